@@ -1,0 +1,43 @@
+# blade_rig_sim: `make demo` runs the main job, `make test` the whole suite (lint, types, tests).
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
+export MPLBACKEND := Agg
+
+.PHONY: all venv demo test lint typecheck pytest bench clean
+
+all: test
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip==26.3
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $@
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m blade_rig_sim.cli simulate --duration 20 --out bags/demo/trajectory.npz --plot bags/demo
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check blade_rig_sim tests benches
+
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy blade_rig_sim
+
+pytest: $(STAMP)
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q tests
+
+test: lint typecheck pytest
+
+bench: $(STAMP)
+	$(PY) benches/bench_kernel.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info

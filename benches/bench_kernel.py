@@ -1,0 +1,124 @@
+"""Kernel speed: the rig's per-step path, whole runs, the batched stepper, and compile cost.
+
+Prints absolute numbers and ratios against baselines measured in the same run: the same RHS
+and RK4 executed as plain Python/numpy (numba's JIT disabled, in a child process) and scipy's
+``solve_ivp`` (DOP853). Not a test: the VM stalls, so read the best of several repeats.
+
+    python benches/bench_kernel.py [--batch 4096] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+CHILD = "_BLADE_RIG_BENCH_CHILD"
+
+
+def best_of(repeats: int, func) -> float:  # type: ignore[no-untyped-def]
+    """Best wall time [s] of ``repeats`` calls."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        func()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def rig_step_us(steps: int, repeats: int) -> float:
+    from blade_rig_sim.params import preset
+    from blade_rig_sim.stepper import Stepper
+
+    stepper = Stepper(preset("C"))
+
+    def loop() -> None:
+        for _ in range(steps):
+            stepper.step()
+
+    return best_of(repeats, loop) / steps * 1e6
+
+
+def child_numpy_step_us() -> None:
+    """Run in a child with NUMBA_DISABLE_JIT=1: the same kernel as plain Python/numpy."""
+    print(json.dumps({"numpy_step_us": rig_step_us(200, 1)}))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--batch", type=int, default=4096)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+
+    # compile cost: a cold cache in a child, then this process loading the warm cache
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        code = ("import time; t=time.perf_counter(); from blade_rig_sim.params import preset; "
+                "from blade_rig_sim.stepper import Stepper, BatchStepper; Stepper(preset('C')); "
+                "b=BatchStepper(preset('C'), 2); b.advance(1); print(time.perf_counter()-t)")
+        cold = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                    capture_output=True, text=True).stdout)
+        warm = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                    capture_output=True, text=True).stdout)
+
+    from scipy.integrate import solve_ivp
+
+    from blade_rig_sim import kernel
+    from blade_rig_sim.params import preset
+    from blade_rig_sim.stepper import BatchStepper, Stepper, simulate
+
+    cfg = preset("C")
+    step_us = rig_step_us(20000, args.repeats)
+    run_us = best_of(args.repeats, lambda: simulate(cfg, 20.0)) / 20000 * 1e6
+
+    batch = BatchStepper(cfg, args.batch)
+    batch.set_initial(phi=np.linspace(-0.5, 0.5, args.batch))
+    batch.advance(1)
+    nsteps = 500
+    batch_rate = args.batch * nsteps / best_of(args.repeats, lambda: batch.advance(nsteps))
+
+    child = subprocess.run([sys.executable, __file__], env=dict(os.environ, NUMBA_DISABLE_JIT="1",
+                           **{CHILD: "1"}), check=True, capture_output=True, text=True)
+    numpy_us = json.loads(child.stdout)["numpy_step_us"]
+
+    s = Stepper(cfg)
+    dq, w, out = np.empty(s.q.size), np.empty(kernel.scratch_size(4)), np.empty(0)
+
+    def f(t: float, q: np.ndarray) -> np.ndarray:
+        kernel.eval_rhs(t, 0.0, q, s.p, s.u, dq, w, out, False)
+        return dq.copy()
+
+    span = 0.2
+    t_ivp = best_of(1, lambda: solve_ivp(f, (0, span), s.q.copy(), method="DOP853",
+                                         rtol=1e-8, max_step=1e-3))
+    ivp_ms = t_ivp / (span * 1000) * 1e3
+
+    rows = [
+        ("rig path: Stepper.step(), case C", f"{step_us:.2f} µs/step",
+         f"{numpy_us / step_us:,.0f}× numpy"),
+        ("whole run: simulate() incl. outputs", f"{run_us:.2f} µs/step",
+         f"{numpy_us / run_us:,.0f}× numpy"),
+        (f"batched, M = {args.batch}, {os.cpu_count()} cores",
+         f"{batch_rate:.3g} traj-steps/s", f"{batch_rate * numpy_us * 1e-6:,.0f}× numpy"),
+        ("plain numpy RK4 (same RHS, JIT off)", f"{numpy_us:.0f} µs/step", "1×"),
+        ("scipy solve_ivp DOP853, rtol 1e-8", f"{ivp_ms:.2f} ms per sim ms",
+         f"{ivp_ms * 1e3 / run_us:,.0f}× slower than RK4"),
+        ("first call, cold numba cache", f"{cold:.1f} s", ""),
+        ("first call, warm cache (every later start)", f"{warm:.2f} s", ""),
+    ]
+    width = max(len(r[0]) for r in rows)
+    for name, value, ratio in rows:
+        print(f"{name:<{width}}  {value:>24}  {ratio}")
+
+
+if __name__ == "__main__":
+    if os.environ.get(CHILD):
+        child_numpy_step_us()
+    else:
+        main()

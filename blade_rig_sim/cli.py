@@ -1,0 +1,164 @@
+"""``blade-rig``: the command-line front end.
+
+Every user error (bad option, out-of-range parameter, missing file) ends with one line on
+stderr naming the problem and exit status 2; nothing prints a traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from blade_rig_sim.errors import BladeRigError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (and exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    p.add_argument("--case", choices=("A", "B", "C"))
+    p.add_argument("--U", dest="airspeed_mps", type=float, metavar="M_PER_S", help="airspeed")
+    p.add_argument("--theta0-deg", type=float)
+    p.add_argument("--theta-s-deg", type=float)
+    p.add_argument("--freq-hz", type=float)
+    p.add_argument("--phi0", type=float, metavar="RAD", help="initial φ")
+    p.add_argument("--phid0", type=float, metavar="RAD_PER_S", help="initial φ'")
+    p.add_argument("--beta0", type=float, metavar="RAD", help="initial β")
+    p.add_argument("--betad0", type=float, metavar="RAD_PER_S", help="initial β'")
+    p.add_argument("--dt", type=float, metavar="S", help="RK4 step")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="any model parameter, e.g. --set onera.sigma_m=0 (repeatable)",
+    )
+
+
+_OPTION_KEYS = {
+    "case": "case", "airspeed_mps": "airspeed_mps", "theta0_deg": "theta0_deg",
+    "theta_s_deg": "theta_s_deg", "freq_hz": "freq_hz", "phi0": "initial.phi_rad",
+    "phid0": "initial.phi_dot_radps", "beta0": "initial.beta_rad",
+    "betad0": "initial.beta_dot_radps", "dt": "dt_s",
+}
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, object]:
+    out: dict[str, object] = {
+        key: getattr(args, attr)
+        for attr, key in _OPTION_KEYS.items()
+        if getattr(args, attr, None) is not None
+    }
+    for item in args.set:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise BladeRigError(f"--set expects KEY=VALUE, got {item!r}")
+        out[key.strip()] = _scalar(text.strip())
+    return out
+
+
+def _scalar(text: str) -> object:
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from blade_rig_sim.params import load_config
+
+    return load_config(args.config, _overrides(args))
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from blade_rig_sim.stepper import simulate
+
+    config = _load(args)
+    traj = simulate(config, args.duration, method=args.method)
+    summary = traj.summary()
+    if args.out is not None:
+        summary["out"] = str(traj.save_npz(args.out))
+    if args.plot is not None:
+        from blade_rig_sim.plots import plot_trajectory
+
+        summary["plots"] = [str(p) for p in plot_trajectory(traj, args.plot)]
+    print(json.dumps(summary))
+    return 0
+
+
+def cmd_flutter(args: argparse.Namespace) -> int:
+    from blade_rig_sim import flutter
+
+    config = _load(args)
+    model = config.model
+    if args.keq_ratio < 0 or not math.isfinite(args.keq_ratio):
+        raise BladeRigError(f"--keq-ratio must be a finite number ≥ 0, got {args.keq_ratio}")
+    k_eq = args.keq_ratio * model.structure.K_phi
+    result: dict[str, object] = {
+        "case": model.case,
+        "keq_ratio": args.keq_ratio,
+        "flutter_speed_mps": _num(flutter.flutter_speed(model, k_eq)),
+        "flutter_speed_appendix_literal_mps": _num(
+            flutter.flutter_speed(model, k_eq, appendix_literal=True)
+        ),
+        "eq20_flutter_speed_mps": _num(flutter.eq20_flutter_speed(model, k_eq)),
+        "divergence_speed_mps": _num(flutter.divergence_speed(model, k_eq)),
+    }
+    if args.airspeed_mps is not None:
+        result["U"] = args.airspeed_mps
+        result["mu"] = _num(flutter.lco_amplitude(model, args.airspeed_mps))
+    print(json.dumps(result))
+    return 0
+
+
+def _num(x: float) -> float | None:
+    return round(x, 6) if math.isfinite(x) else None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="blade-rig", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="integrate one run offline (no ROS)")
+    _add_run_options(sim)
+    sim.add_argument("--duration", type=float, default=20.0, metavar="S")
+    sim.add_argument("--method", choices=("rk4", "fine", "event"), default="rk4")
+    sim.add_argument("--out", type=Path, help="write the trajectory (.npz)")
+    sim.add_argument("--plot", type=Path, metavar="DIR", help="write time-history and phase plots")
+    sim.set_defaults(func=cmd_simulate)
+
+    flt = sub.add_parser("flutter", help="linear flutter and divergence speeds (§6)")
+    _add_run_options(flt)
+    flt.add_argument("--keq-ratio", type=float, default=1.0, help="K_eq/K_φ (default 1)")
+    flt.set_defaults(func=cmd_flutter)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except BladeRigError as exc:
+        print(f"blade-rig {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""The package's exception types.
+
+Every error a user can cause (a bad parameter, a bad command line, a damaged file) is one of
+these, so that front ends can print one clear line and exit with status 2 instead of a traceback.
+"""
+
+from __future__ import annotations
+
+
+class BladeRigError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ConfigError(BladeRigError, ValueError):
+    """A parameter is unknown, of the wrong type, non-finite or out of its allowed range."""
+
+    def __init__(self, key: str, problem: str) -> None:
+        super().__init__(f"parameter '{key}': {problem}")
+        self.key = key
+        self.problem = problem
+
+
+class InputError(BladeRigError, ValueError):
+    """A run-time input (a command, an initial state, an array) is malformed."""

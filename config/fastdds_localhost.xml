@@ -1,0 +1,19 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Fast DDS default participant profile: announce often at start-up so that discovery on
+     loopback takes well under 0.5 s instead of up to ~2.6 s (ROS-STACK.md §2). -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="blade_rig_fast_discovery" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <initialAnnouncements>
+            <count>10</count>
+            <period><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+          <leaseDuration><sec>10</sec></leaseDuration>
+          <leaseAnnouncement><nanosec>300000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>

@@ -1,0 +1,79 @@
+"""Case A (freeplay, linear aero) against MODEL.md §6, §9.1 and claims A1–A3, A5–A7."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blade_rig_sim import flutter
+from blade_rig_sim.params import preset
+from blade_rig_sim.stepper import simulate
+
+STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
+MODEL_A = preset("A").model
+
+
+def run_a(airspeed: float, phi0: float, duration: float = 20.0, **kw: object):  # type: ignore[no-untyped-def]
+    return simulate(preset("A", airspeed_mps=airspeed, initial__phi_rad=phi0, **STEADY), duration,
+                    **kw)
+
+
+def test_linear_flutter_and_divergence_speeds() -> None:
+    assert 24.4 <= flutter.flutter_speed(MODEL_A) <= 24.8
+    assert flutter.flutter_speed(MODEL_A, appendix_literal=True) == pytest.approx(24.52, abs=0.01)
+    assert flutter.divergence_speed(MODEL_A) == pytest.approx(52.88, abs=0.01)
+
+
+def test_eq20_reconstruction() -> None:
+    f = flutter.eq20_coefficients(MODEL_A)
+    np.testing.assert_allclose(f, (-0.065978, 9.10746, 131.389, -100.496, 3226.77, -35553.1),
+                               rtol=1e-5)
+    assert flutter.eq20_flutter_speed(MODEL_A) == pytest.approx(
+        flutter.flutter_speed(MODEL_A, appendix_literal=True), abs=1e-6)
+
+
+def test_describing_function_mu_at_10_mps() -> None:
+    assert flutter.lco_amplitude(MODEL_A, 10.0) == pytest.approx(1.98, abs=0.02)
+
+
+def test_fig3_curve_and_fold() -> None:
+    curve = flutter.describing_function_curve(MODEL_A, [1.05, 1.2, 1.46, 1.979, 3.0, 10.0])
+    np.testing.assert_allclose(curve.flutter_mps, [16.2, 9.8, 5.9, 9.97, 15.5, 22.2], atol=0.06)
+    np.testing.assert_allclose(curve.divergence_mps, [5.9, 14.9, 23.8, 32.8, 40.4, 49.4], atol=0.06)
+    # A7: with freeplay the flutter speed lies below the linear one at every amplitude
+    assert np.all(curve.flutter_mps < flutter.flutter_speed(MODEL_A))
+
+
+def test_bistability_near_the_fold() -> None:
+    small = run_a(10.3, 0.03)
+    large = run_a(10.3, 0.1)
+    assert small.mu() == pytest.approx(1.04, abs=0.01) and small.mu_pp() < 1e-3   # A1
+    assert 2.0 <= large.mu() <= 2.1 and large.mu_pp() > 1.9                       # A2
+
+
+@pytest.mark.parametrize(
+    ("airspeed", "phi0"), [(12.0, 1e-3), (14.0, 1e-3), (18.0, 0.1), (22.0, 0.1)]
+)
+def test_lco_between_12_and_22_mps(airspeed: float, phi0: float) -> None:
+    traj = run_a(airspeed, phi0)
+    assert traj.diverged_at is None
+    assert traj.mu_pp() > 2.0  # A3: an LCO, not the static equilibrium
+
+
+def test_lco_amplitudes_agree_with_the_reference() -> None:
+    assert run_a(14.0, 1e-3).mu() == pytest.approx(2.70, abs=0.02)
+    assert run_a(20.0, 0.1).mu() == pytest.approx(5.72, abs=0.03)  # A5
+
+
+@pytest.mark.parametrize("airspeed", [24.5, 26.0])
+def test_unbounded_above_the_linear_flutter_speed(airspeed: float) -> None:
+    traj = run_a(airspeed, 0.1)  # A6
+    assert traj.diverged_at is not None and traj.diverged_at < 20.0
+    assert np.all(np.isfinite(traj.states))
+
+
+@pytest.mark.parametrize("method", ["fine", "event"])
+def test_verification_methods_agree_on_the_lco_amplitude(method: str) -> None:
+    rk4 = run_a(10.5, 0.1).mu()
+    assert rk4 == pytest.approx(2.1117, abs=0.003)
+    assert run_a(10.5, 0.1, method=method).mu() == pytest.approx(rk4, rel=0.004)

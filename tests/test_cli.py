@@ -1,0 +1,72 @@
+"""`blade-rig simulate` and `blade-rig flutter` as a user runs them, in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", *args],
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_simulate_writes_the_trajectory_and_a_json_summary(tmp_path: Path) -> None:
+    out = tmp_path / "run.npz"
+    res = blade_rig("simulate", "--case", "A", "--U", "14", "--theta0-deg", "0",
+                    "--theta-s-deg", "0", "--freq-hz", "0", "--phi0", "0.001", "--phid0", "0",
+                    "--duration", "20", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert summary["mu"] == pytest.approx(2.70, abs=0.02)
+    assert summary["diverged"] is False and summary["t_diverged"] is None
+    with np.load(out) as z:
+        assert z["t"].size == 20001 and z["phi"].shape == z["t"].shape
+        for key in ("beta", "beta_dot", "phi_dot", "alpha_4", "cl_1", "cm_section"):
+            assert key in z
+        assert np.max(np.abs(z["phi"][14000:])) / np.radians(1) == pytest.approx(summary["mu"])
+
+
+def test_simulate_reports_divergence() -> None:
+    res = blade_rig("simulate", "--case", "A", "--U", "26", "--theta-s-deg", "0", "--duration", "5")
+    summary = json.loads(res.stdout)
+    assert summary["diverged"] is True and 0 < summary["t_diverged"] < 5
+    assert summary["mu"] is None
+
+
+def test_flutter_command() -> None:
+    res = blade_rig("flutter", "--case", "A", "--U", "10")
+    data = json.loads(res.stdout)
+    assert 24.4 <= data["flutter_speed_mps"] <= 24.8
+    assert data["divergence_speed_mps"] == pytest.approx(52.88, abs=0.01)
+    assert data["mu"] == pytest.approx(1.98, abs=0.02)
+    half = json.loads(blade_rig("flutter", "--case", "A", "--keq-ratio", "0.5").stdout)
+    assert half["flutter_speed_mps"] < data["flutter_speed_mps"]
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["simulate", "--U", "nan"], "'airspeed_mps': got nan, expected a finite number"),
+        (["simulate", "--U", "-4"], "'airspeed_mps': -4 m/s is outside (0, 100]"),
+        (["simulate", "--U", "fast"], "argument --U: invalid float value: 'fast'"),
+        (["simulate", "--case", "Q"], "argument --case: invalid choice: 'Q'"),
+        (["simulate", "--set", "onera.sigma=0"], "'onera.sigma': unknown parameter"),
+        (["simulate", "--set", "oops"], "--set expects KEY=VALUE"),
+        (["simulate", "--duration", "-1"], "duration must be positive"),
+        (["simulate", "--config", "/nonexistent.yaml"], "no such file: /nonexistent.yaml"),
+        (["flutter", "--keq-ratio", "-1"], "--keq-ratio must be a finite number"),
+        (["bogus"], "invalid choice: 'bogus'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args: list[str], needle: str) -> None:
+    res = blade_rig(*args)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
