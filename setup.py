@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "blade-rig = blade_rig_sim.cli:main",
+            "rig_node = blade_rig_sim.node:main",
         ],
     },
 )

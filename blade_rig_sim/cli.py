@@ -124,6 +124,19 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_node(args: argparse.Namespace) -> int:
+    from blade_rig_sim.node import main as node_main
+    from blade_rig_sim.resources import default_config_path
+
+    config = args.config if args.config is not None else default_config_path()
+    if not config.exists():
+        raise BladeRigError(f"no such file: {config}")
+    ros_args = ["--ros-args", "--params-file", str(config)]
+    for item in args.param:
+        ros_args += ["-p", item]
+    return node_main(["rig_node", *ros_args, *args.ros_args])
+
+
 def _num(x: float) -> float | None:
     return round(x, 6) if math.isfinite(x) else None
 
@@ -144,6 +157,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(flt)
     flt.add_argument("--keq-ratio", type=float, default=1.0, help="K_eq/K_φ (default 1)")
     flt.set_defaults(func=cmd_flutter)
+
+    node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
+    node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    node.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                      help="override one parameter, e.g. -p rig.real_time_factor:=4.0")
+    node.add_argument("ros_args", nargs=argparse.REMAINDER, help="further --ros-args")
+    node.set_defaults(func=cmd_node)
     return parser
 
 

@@ -25,7 +25,7 @@ Case = Literal["A", "B", "C"]
 Forcing = Literal["inertial", "spring", "aero"]
 Aero = Literal["quasi_steady", "onera"]
 
-ParamValue = float | int | str
+ParamValue = bool | float | int | str
 
 #: Prefix of the keys that belong to the ROS node, not to the model.
 NODE_PREFIX = "rig."
@@ -58,6 +58,10 @@ class ParamSpec:
     def validate(self, value: object) -> ParamValue:
         """Return ``value`` converted to this parameter's type, or raise :class:`ConfigError`."""
         kind = self.kind
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(self.key, f"got {value!r}, expected true or false")
+            return value
         if kind is str:
             if not isinstance(value, str) or value not in self.choices:
                 raise ConfigError(self.key, f"got {value!r}, expected {self.range_text()}")

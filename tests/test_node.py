@@ -1,0 +1,168 @@
+"""rig_node across processes: data equal to `simulate`, commands, services, divergence, exit."""
+
+from __future__ import annotations
+
+import math
+import signal
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from blade_rig_sim.params import load_config
+from blade_rig_sim.stepper import simulate
+from tests.rig_harness import rig, stamp_s
+
+RELIABLE = "rig.qos:=reliable"
+
+
+def test_joint_states_equal_simulate_step_for_step() -> None:
+    with rig(RELIABLE, "rig.real_time_factor:=2.0") as (_proc, probe):
+        assert probe.spin_until(lambda: len(probe.joints) >= 1500, 30)
+    msgs = probe.joints
+    assert msgs[0].name == ["flap", "pitch"]
+    cfg = load_config()
+    steps = np.array([round(stamp_s(m) / cfg.dt_s) for m in msgs])
+    assert np.all(np.diff(steps) == 1)  # every physics step, in order, none lost (reliable)
+    ref = simulate(cfg, steps[-1] * cfg.dt_s)
+    got = np.array([m.position for m in msgs])
+    np.testing.assert_allclose(got[:, 0], ref.beta[steps], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got[:, 1], ref.phi[steps], rtol=0, atol=1e-9)
+    rates = np.array([m.velocity for m in msgs])
+    np.testing.assert_allclose(rates[:, 1], ref.phi_dot[steps], rtol=0, atol=1e-9)
+
+
+def test_bad_commands_are_rejected_counted_and_the_rig_keeps_running() -> None:
+    with rig() as (_proc, probe):
+        swash = probe.publisher(Float64MultiArray, "/swashplate")
+        pitch = probe.publisher(Float64, "/pitch_command")
+        speed = probe.publisher(Float64, "/airspeed")
+        pitch.publish(Float64(data=math.nan))
+        pitch.publish(Float64(data=3.0))  # beyond the servo's position limit
+        swash.publish(Float64MultiArray(data=[0.01, 0.02]))  # wrong length
+        swash.publish(Float64MultiArray(data=[0.01, math.inf, 60.0]))
+        speed.publish(Float64(data=-5.0))
+        assert probe.spin_until(lambda: bool(probe.diagnostics)
+                                and int(probe.diagnostics[-1]["commands_rejected"]) >= 5)
+        n = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > n + 100)  # still publishing
+        assert probe.diagnostics[-1]["command_source"] == "swashplate"
+
+
+def test_pitch_command_goes_through_the_servo_and_falls_back_when_stale() -> None:
+    from sensor_msgs.msg import JointState
+
+    from tests.rig_harness import BEST_EFFORT as QOS
+
+    applied: list[JointState] = []
+    with rig("rig.command_timeout_s:=0.2") as (_proc, probe):
+        probe.node.create_subscription(JointState, "/pitch/applied", applied.append, QOS)
+        pitch = probe.publisher(Float64, "/pitch_command")
+        for _ in range(60):  # 0.6 s of a 100 Hz controller holding 0.05 rad
+            pitch.publish(Float64(data=0.05))
+            probe.spin_for(0.01)
+        assert applied[-1].position[0] == pytest.approx(0.05, abs=2e-3)
+        assert applied[-1].velocity[0] == pytest.approx(0.0, abs=0.05)
+        probe.spin_for(1.5)  # no more commands: stale after 0.2 s of sim time
+        diag = probe.latest_diag()
+        assert diag["command_source"] == "swashplate" and int(diag["command_fallbacks"]) == 1
+        assert int(diag["commands_accepted"]) >= 55
+        cfg = load_config()
+        t = stamp_s(applied[-1])
+        law = cfg.operating.theta0_rad + cfg.operating.theta_s_rad * math.sin(
+            cfg.operating.omega_radps * t)
+        assert applied[-1].position[0] == pytest.approx(law, abs=1e-9)
+
+
+def test_pause_step_and_sim_time_for_other_nodes() -> None:
+    with rig(RELIABLE, "rig.start_paused:=true", "rig.step_count:=250") as (_proc, probe):
+        assert probe.spin_until(lambda: len(probe.joints) >= 1)  # the t = 0 sample
+        listener = Node("listener", context=probe.context,
+                        parameter_overrides=[Parameter("use_sim_time", value=True)])
+        probe.executor.add_node(listener)
+        clocks: list[Clock] = []
+        probe.node.create_subscription(Clock, "/clock", clocks.append, 10)
+        probe.spin_for(0.5)
+        assert len(probe.joints) == 1  # paused: nothing advances
+        reply = probe.call(Trigger, "/rig_node/step", Trigger.Request())
+        assert reply.success, reply.message
+        assert probe.spin_until(lambda: len(probe.joints) >= 251)
+        probe.spin_for(0.3)
+        assert len(probe.joints) == 251
+        assert stamp_s(probe.joints[-1]) == pytest.approx(0.25, abs=1e-12)
+        assert probe.spin_until(lambda: listener.get_clock().now().nanoseconds == 250_000_000)
+        assert probe.call(SetBool, "/rig_node/pause", SetBool.Request(data=False)).success
+        assert probe.spin_until(lambda: len(probe.joints) > 400)
+        reply = probe.call(Trigger, "/rig_node/step", Trigger.Request())
+        assert not reply.success and "paused" in reply.message
+        assert probe.call(Trigger, "/rig_node/reset", Trigger.Request()).success
+        n = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > n and stamp_s(probe.joints[-1]) < 0.2)
+        listener.destroy_node()
+
+
+def test_divergence_stops_with_error_and_no_non_finite_values() -> None:
+    params = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0", "rig.qos:=reliable")
+    with rig(*params) as (_proc, probe):
+        assert probe.spin_until(lambda: bool(probe.diagnostics)
+                                and probe.diagnostics[-1]["motion"] == "diverged", 20)
+        n = len(probe.joints)
+        probe.spin_for(0.5)
+        assert len(probe.joints) == n  # stopped
+        assert probe.levels[-1] == 2  # DiagnosticStatus.ERROR
+    values = np.array([[*m.position, *m.velocity, *m.effort] for m in probe.joints])
+    assert values.size and np.all(np.isfinite(values))
+    assert np.all(np.abs(values[:, 1]) <= math.pi / 2)
+
+
+def test_parameters_are_validated_at_run_time() -> None:
+    from rcl_interfaces.msg import Parameter as ParamMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    def set_one(probe, name: str, value: float):  # type: ignore[no-untyped-def]
+        req = SetParameters.Request(parameters=[ParamMsg(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
+        return probe.call(SetParameters, "/rig_node/set_parameters", req).results[0]
+
+    with rig() as (_proc, probe):
+        assert not set_one(probe, "airspeed_mps", math.nan).successful
+        bad = set_one(probe, "airspeed_mps", 500.0)
+        assert not bad.successful
+        assert not set_one(probe, "structure.radius_m", 0.7).successful  # read-only
+        assert set_one(probe, "airspeed_mps", 15.0).successful
+        assert probe.spin_until(lambda: probe.latest_diag()["airspeed_mps"] == "15")
+
+
+def test_sigterm_is_a_clean_exit() -> None:
+    with rig() as (proc, probe):
+        assert probe.spin_until(lambda: len(probe.joints) > 10)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+        _out, err = proc.communicate()
+        assert "Traceback" not in err, err
+
+
+def test_bad_parameter_file_exits_with_a_clear_message(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    airspeed_mps: 500.0\n")
+    with rig(config=bad) as (proc, _probe):
+        assert proc.wait(timeout=20) == 2
+        err = proc.communicate()[1]
+    assert "airspeed_mps" in err and "Traceback" not in err
+
+
+def test_rclpy_is_not_imported_by_the_core() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, blade_rig_sim.stepper, blade_rig_sim.flutter, blade_rig_sim.cli; "
+            "print('rclpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    assert rclpy is not None
