@@ -374,6 +374,19 @@ def run(
     return nsteps
 
 
+@numba.njit(cache=True, error_model="numpy")
+def advance(
+    step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
+    k: FloatArray, w: FloatArray,
+) -> int:
+    """Advance one trajectory ``nsteps`` steps without recording; returns the steps taken
+    (fewer if it diverged, the last one being the diverging step)."""
+    for i in range(nsteps):
+        if rk4_step((step0 + i) * dt, dt, q, p, u, k, w) != OK:
+            return i + 1
+    return nsteps
+
+
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def advance_batch(
     step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,

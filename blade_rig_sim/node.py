@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -193,22 +194,36 @@ class RigNode(Node):
         if self.paused or self.halted:
             return
         due = self.pacer.due(time.monotonic(), self.stepper.step_count)
-        self._advance(due)
+        with self._unless_shutting_down():
+            self._advance(due)
+
+    @contextmanager
+    def _unless_shutting_down(self) -> Iterator[None]:
+        """A signal shuts the context down under a running callback; its publishes then fail.
+        That is the end of the run, not an error: anything else still raises."""
+        try:
+            yield
+        except Exception:
+            if self.context.ok():
+                raise
 
     def _advance(self, steps: int) -> None:
-        for _ in range(steps):
+        """Take ``steps`` steps, publishing on the publish schedule. Between two publishes
+        under the swashplate law the inputs are constant, so those steps go in one call."""
+        end = self.stepper.step_count + steps
+        while self.stepper.step_count < end:
             self._apply_command_source()
-            if not self.stepper.step():
+            if self.external:
+                ok = self.stepper.step()
+                self.servo.step()
+            else:
+                to_publish = self.publish_every - self.stepper.step_count % self.publish_every
+                ok = self.stepper.advance(min(to_publish, end - self.stepper.step_count))
+            if not ok:
                 self._on_diverged()
                 return
-            if self.servo_active:
-                self.servo.step()
             if self.stepper.step_count % self.publish_every == 0:
                 self._publish()
-
-    @property
-    def servo_active(self) -> bool:
-        return self.external
 
     def _apply_command_source(self) -> None:
         """External command while fresh (through the servo); else the swashplate law."""
@@ -267,7 +282,7 @@ class RigNode(Node):
             self._reset()
         else:
             self.halted = True
-        self._on_diagnostics()
+        self._publish_diagnostics()
 
     def _reset(self) -> None:
         self.stepper.reset()
@@ -394,6 +409,10 @@ class RigNode(Node):
         return "static" if hi - lo < _MOTION_STATIC_PTP_RAD else "oscillating"
 
     def _on_diagnostics(self) -> None:
+        with self._unless_shutting_down():
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
         now = time.monotonic()
         wall0, steps0 = self._diag_last
         steps = self.stepper.step_count

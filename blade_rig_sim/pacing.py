@@ -22,7 +22,7 @@ class Pacer:
     dt: float
     real_time_factor: float = 1.0
     max_catchup_steps: int = 200
-    as_fast_chunk: int = 50
+    as_fast_chunk: int = 100
     lost_s: float = 0.0
     reanchors: int = 0
     catchup_steps: int = 0

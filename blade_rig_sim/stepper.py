@@ -90,6 +90,7 @@ class Stepper:
     def _warm_up(self) -> None:
         q = self.q.copy()
         kernel.rk4_step(0.0, self.dt, q, self.p, self.u, self._k, self._w)
+        kernel.advance(0, self.dt, 1, q, self.p, self.u, self._k, self._w)
         kernel.outputs(0.0, self.q, self.p, self.u, self._dq, self._w, self._out)
 
     # --- time and state ---------------------------------------------------------------------
@@ -153,6 +154,18 @@ class Stepper:
         status = kernel.rk4_step(self.time, self.dt, self.q, self.p, self.u, self._k, self._w)
         self.step_count += 1
         if status != kernel.OK:
+            self.diverged_at = self.step_count
+            return False
+        return True
+
+    def advance(self, nsteps: int) -> bool:
+        """Advance ``nsteps`` steps in one compiled call (inputs held); False if it diverged."""
+        if self.diverged_at is not None:
+            return False
+        taken = kernel.advance(self.step_count, self.dt, nsteps, self.q, self.p, self.u,
+                               self._k, self._w)
+        self.step_count += taken
+        if taken < nsteps or kernel.check_state(self.q, self.p) != kernel.OK:
             self.diverged_at = self.step_count
             return False
         return True

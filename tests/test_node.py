@@ -166,3 +166,20 @@ def test_rclpy_is_not_imported_by_the_core() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
     assert rclpy is not None
+
+
+def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
+    params = ("case:=A", "airspeed_mps:=8.0", "theta0_deg:=0.0", "theta_s_deg:=0.0",
+              "initial.phi_rad:=0.0", "initial.phi_dot_radps:=0.0", RELIABLE,
+              "rig.real_time_factor:=4.0")
+    with rig(*params) as (_proc, probe):
+        swash = probe.publisher(Float64MultiArray, "/swashplate")
+        assert probe.spin_until(lambda: len(probe.joints) > 10)
+        assert max(abs(m.position[1]) for m in probe.joints) == 0.0  # at rest, unforced
+        swash.publish(Float64MultiArray(data=[0.0, math.radians(1.5), 2 * math.pi * 7.0]))
+        start = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > start + 4096, 30)
+    phi = np.array([m.position[1] for m in probe.joints[-4096:]])
+    spec = np.abs(np.fft.rfft((phi - phi.mean()) * np.hanning(phi.size)))
+    peak_hz = np.fft.rfftfreq(phi.size, 1e-3)[int(np.argmax(spec))]
+    assert peak_hz == pytest.approx(7.0, abs=0.3)
