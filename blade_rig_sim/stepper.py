@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from blade_rig_sim import kernel
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.params import SimConfig, config_from_values
+from blade_rig_sim.params import PARAMETERS, SimConfig, config_from_values
 
 FloatArray = npt.NDArray[np.float64]
 Method = Literal["rk4", "fine", "event"]
@@ -120,24 +120,18 @@ class Stepper:
 
     # --- inputs ------------------------------------------------------------------------------
     def set_airspeed(self, airspeed_mps: float) -> None:
-        """Change U; it takes effect at the next step."""
-        value = _finite("airspeed", airspeed_mps)
-        spec_lo, spec_hi = 0.0, 100.0
-        if not spec_lo < value <= spec_hi:
-            raise InputError(f"airspeed must be in (0, 100] m/s, got {value:g}")
-        self.u[kernel.U_AIRSPEED] = value
+        """Change U; it takes effect at the next step. Validated like ``airspeed_mps``."""
+        self.u[kernel.U_AIRSPEED] = PARAMETERS["airspeed_mps"].validate(float(airspeed_mps))
 
     def set_swashplate(self, theta0_rad: float, theta_s_rad: float, omega_radps: float) -> None:
-        """The swashplate law θ_con = θ0 + θs sin Ωt (10), from the next step on."""
-        values = [
-            _finite(n, v)
-            for n, v in (("theta0", theta0_rad), ("theta_s", theta_s_rad), ("omega", omega_radps))
-        ]
-        if abs(values[0]) > math.radians(30) or not 0 <= values[1] <= math.radians(30):
-            raise InputError("swashplate angles must satisfy |θ0| ≤ 30°, 0 ≤ θs ≤ 30°")
-        if not 0 <= values[2] <= 2 * math.pi * 200:
-            raise InputError("swashplate frequency must be in [0, 200] Hz")
-        self.u[kernel.U_THETA0], self.u[kernel.U_THETA_S], self.u[kernel.U_OMEGA] = values
+        """The swashplate law θ_con = θ0 + θs sin Ωt (10), from the next step on; validated
+        like ``theta0_deg``, ``theta_s_deg`` and ``freq_hz``."""
+        PARAMETERS["theta0_deg"].validate(math.degrees(theta0_rad))
+        PARAMETERS["theta_s_deg"].validate(math.degrees(theta_s_rad))
+        PARAMETERS["freq_hz"].validate(omega_radps / (2 * math.pi))
+        self.u[kernel.U_THETA0] = theta0_rad
+        self.u[kernel.U_THETA_S] = theta_s_rad
+        self.u[kernel.U_OMEGA] = omega_radps
 
     def set_external(self, theta: float, theta_dot: float = 0.0, theta_ddot: float = 0.0) -> None:
         """An external pitch command, added to the swashplate law and extrapolated over the
