@@ -191,6 +191,10 @@ class RigNode(Node):
 
     # --- the loop ----------------------------------------------------------------------------
     def _on_tick(self) -> None:
+        if self.halted and self.values["rig.on_divergence"] == "hold":
+            with self._unless_shutting_down():
+                self._republish_last()  # consumers keep seeing the last finite sample
+            return
         if self.paused or self.halted:
             return
         due = self.pacer.due(time.monotonic(), self.stepper.step_count)
@@ -271,6 +275,12 @@ class RigNode(Node):
         self.pub_clock.publish(clock)
         self._diag_window[0] = min(self._diag_window[0], float(q[3]))
         self._diag_window[1] = max(self._diag_window[1], float(q[3]))
+
+    def _republish_last(self) -> None:
+        joints, aero, pitch, _clock = self._msgs
+        self.pub_joints.publish(joints)
+        self.pub_aero.publish(aero)
+        self.pub_pitch.publish(pitch)
 
     def _on_diverged(self) -> None:
         self.counts["divergences"] += 1

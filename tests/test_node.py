@@ -183,3 +183,15 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
     spec = np.abs(np.fft.rfft((phi - phi.mean()) * np.hanning(phi.size)))
     peak_hz = np.fft.rfftfreq(phi.size, 1e-3)[int(np.argmax(spec))]
     assert peak_hz == pytest.approx(7.0, abs=0.3)
+
+
+def test_on_divergence_hold_keeps_publishing_the_last_finite_sample() -> None:
+    params = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0", "rig.on_divergence:=hold")
+    with rig(*params) as (_proc, probe):
+        assert probe.spin_until(lambda: bool(probe.diagnostics)
+                                and probe.diagnostics[-1]["motion"] == "diverged", 20)
+        n = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > n + 50)
+    tail = probe.joints[-20:]
+    assert len({stamp_s(m) for m in tail}) == 1  # sim time is frozen at the last good step
+    assert all(np.all(np.isfinite(m.position)) for m in tail)
