@@ -81,19 +81,25 @@ def test_pitch_command_goes_through_the_servo_and_falls_back_when_stale() -> Non
 
 def test_pause_step_and_sim_time_for_other_nodes() -> None:
     with rig(RELIABLE, "rig.start_paused:=true", "rig.step_count:=250") as (_proc, probe):
-        assert probe.spin_until(lambda: len(probe.joints) >= 1)  # the t = 0 sample
+        # the t = 0 sample may predate discovery; wait for the rig to be up and matched
+        assert probe.spin_until(lambda: probe.node.count_publishers("/joint_states") > 0
+                                and bool(probe.diagnostics))
         listener = Node("listener", context=probe.context,
                         parameter_overrides=[Parameter("use_sim_time", value=True)])
         probe.executor.add_node(listener)
         clocks: list[Clock] = []
         probe.node.create_subscription(Clock, "/clock", clocks.append, 10)
         probe.spin_for(0.5)
-        assert len(probe.joints) == 1  # paused: nothing advances
+        assert all(stamp_s(m) == 0.0 for m in probe.joints)  # paused: nothing advances
+
+        def stepped() -> int:
+            return sum(stamp_s(m) > 0 for m in probe.joints)
+
         reply = probe.call(Trigger, "/rig_node/step", Trigger.Request())
         assert reply.success, reply.message
-        assert probe.spin_until(lambda: len(probe.joints) >= 251)
+        assert probe.spin_until(lambda: stepped() >= 250)
         probe.spin_for(0.3)
-        assert len(probe.joints) == 251
+        assert stepped() == 250
         assert stamp_s(probe.joints[-1]) == pytest.approx(0.25, abs=1e-12)
         assert probe.spin_until(lambda: listener.get_clock().now().nanoseconds == 250_000_000)
         assert probe.call(SetBool, "/rig_node/pause", SetBool.Request(data=False)).success
