@@ -108,8 +108,12 @@ def pack(model: Model, *, phi_max_rad: float, beta_max_rad: float) -> FloatArray
     return p
 
 
+#: Scratch floats per strip that :func:`eval_rhs` keeps between its two strip loops.
+SCRATCH_PER_STRIP = 9
+
+
 def scratch_size(n_strips: int) -> int:
-    return 9 * n_strips
+    return SCRATCH_PER_STRIP * n_strips
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -212,7 +216,7 @@ def eval_rhs(
         m11 -= w_p * t_tau2 * (kv_m - yac * kv_l)
         r0 += w_f * p_l
         r1 += w_p * (p_m - yac * p_l)
-        j = 9 * i
+        j = SCRATCH_PER_STRIP * i
         w[j] = alpha
         w[j + 1] = a_i
         w[j + 2] = b_i
@@ -245,7 +249,7 @@ def eval_rhs(
         ast2 = p[P_AST2]
         e2 = p[P_E2]
         for i in range(n):
-            j = 9 * i
+            j = SCRATCH_PER_STRIP * i
             k = 4 + 6 * i
             alpha = w[j]
             alpha_d = w[j + 1] + w[j + 2] * beta_dd
@@ -272,7 +276,7 @@ def eval_rhs(
         flap = 0.0
         pitch = 0.0
         for i in range(n):
-            j = 9 * i
+            j = SCRATCH_PER_STRIP * i
             rbar = p[P_FIXED + i]
             delta = p[P_FIXED + n + i]
             b_i = w[j + 2]
@@ -361,7 +365,7 @@ def run(
     """
     n = q.shape[0]
     k = np.empty((5, n))
-    w = np.empty(9 * int(p[P_NSTRIP]))
+    w = np.empty(SCRATCH_PER_STRIP * int(p[P_NSTRIP]))
     states[0] = q
     outputs(step0 * dt, q, p, u, derivs[0], w, outs[0])
     for i in range(nsteps):
@@ -398,7 +402,7 @@ def advance_batch(
     the step number after which it did.
     """
     m_rows, n = q.shape
-    nw = 9 * int(p[P_NSTRIP])
+    nw = SCRATCH_PER_STRIP * int(p[P_NSTRIP])
     for m in numba.prange(m_rows):
         if div_step[m] >= 0:
             continue

@@ -326,9 +326,6 @@ class SimConfig:
         flat.update({k.replace("__", "."): v for k, v in overrides.items()})
         return config_from_values(flat)
 
-    def with_case(self, case: Case) -> SimConfig:
-        return self.with_values(case=case)
-
 
 def defaults() -> dict[str, ParamValue]:
     """The default flat parameter mapping."""

@@ -19,6 +19,14 @@ from blade_rig_sim.stepper import simulate
 from tests.rig_harness import rig, stamp_s
 
 RELIABLE = "rig.qos:=reliable"
+DIVERGING = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0")  # above U_F: unbounded
+
+
+def wait_for_divergence(probe) -> int:  # type: ignore[no-untyped-def]
+    """Spin until the rig reports a diverged run; return how many joint states came so far."""
+    assert probe.spin_until(lambda: bool(probe.diagnostics)
+                            and probe.diagnostics[-1]["motion"] == "diverged", 20)
+    return len(probe.joints)
 
 
 def test_joint_states_equal_simulate_step_for_step() -> None:
@@ -113,11 +121,8 @@ def test_pause_step_and_sim_time_for_other_nodes() -> None:
 
 
 def test_divergence_stops_with_error_and_no_non_finite_values() -> None:
-    params = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0", "rig.qos:=reliable")
-    with rig(*params) as (_proc, probe):
-        assert probe.spin_until(lambda: bool(probe.diagnostics)
-                                and probe.diagnostics[-1]["motion"] == "diverged", 20)
-        n = len(probe.joints)
+    with rig(*DIVERGING, RELIABLE) as (_proc, probe):
+        n = wait_for_divergence(probe)
         probe.spin_for(0.5)
         assert len(probe.joints) == n  # stopped
         assert probe.levels[-1] == 2  # DiagnosticStatus.ERROR
@@ -192,11 +197,8 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
 
 
 def test_on_divergence_hold_keeps_publishing_the_last_finite_sample() -> None:
-    params = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0", "rig.on_divergence:=hold")
-    with rig(*params) as (_proc, probe):
-        assert probe.spin_until(lambda: bool(probe.diagnostics)
-                                and probe.diagnostics[-1]["motion"] == "diverged", 20)
-        n = len(probe.joints)
+    with rig(*DIVERGING, "rig.on_divergence:=hold") as (_proc, probe):
+        n = wait_for_divergence(probe)
         assert probe.spin_until(lambda: len(probe.joints) > n + 50)
     tail = probe.joints[-20:]
     assert len({stamp_s(m) for m in tail}) == 1  # sim time is frozen at the last good step
