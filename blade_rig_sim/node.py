@@ -23,11 +23,13 @@ law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,8 +52,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim import kernel
+from blade_rig_sim import kernel, messages
 from blade_rig_sim.actuator import Servo, ServoSpec
+from blade_rig_sim.bagio import CONFIG_METADATA, BagWriter
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.pacing import Pacer
 from blade_rig_sim.params import PARAMETERS, ParamSpec, ParamValue, config_from_values
@@ -90,9 +93,23 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
               lo=0.0, hi=1000.0, lo_open=True),
         _spec("rig.servo.position_limit_deg", 20.0, "pitch servo position limit", unit="deg",
               lo=0.0, hi=90.0, lo_open=True),
+        _spec("rig.record", False, "record what the rig publishes and accepts into a bag"),
+        _spec("rig.bag_dir", "bags", "directory of the rig's bags"),
+        _spec("rig.bag_name", "", "bag name (default rig-<UTC timestamp>); never overwritten"),
+        _spec("rig.flush_interval_s", 1.0, "longest stretch of data a crash may lose",
+              unit="s", lo=0.0, hi=60.0, lo_open=True),
+        _spec("rig.duration_s", 0.0, "stop (and close the bag) after this sim time; 0 = never",
+              unit="s", lo=0.0, hi=1e7),
     )
 }
 ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
+#: What the rig records of itself (published streams and accepted commands).
+RECORDED_TOPICS = {
+    "/joint_states": messages.JOINT_STATE, "/aero/coefficients": messages.JOINT_STATE,
+    "/pitch/applied": messages.JOINT_STATE, "/clock": messages.CLOCK,
+    "/swashplate": messages.FLOAT64_ARRAY, "/pitch_command": messages.FLOAT64,
+    "/airspeed": messages.FLOAT64,
+}
 _MOTION_STATIC_PTP_RAD = 1e-6
 
 
@@ -144,6 +161,8 @@ class RigNode(Node):
             max_catchup_steps=int(values["rig.max_catchup_steps"]),
         )
         self.publish_every = self._publish_every(float(values["rig.publish_rate_hz"]))
+        self._dt_ns = round(self.dt * 1e9)
+        self.duration_steps = round(float(values["rig.duration_s"]) / self.dt)
         self.paused = bool(values["rig.start_paused"])
         self.halted = False  # diverged and stopped/held
         self.swashplate = tuple(self.stepper.u[kernel.U_THETA0:kernel.U_OMEGA + 1])
@@ -171,6 +190,8 @@ class RigNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._msgs = self._make_messages()
+        self.bag: BagWriter | None = self._open_bag() if values["rig.record"] else None
+        self.finished = False
         self.timer = self.create_timer(self._tick_period(), self._on_tick)
         self.create_timer(1.0, self._on_diagnostics)
         self._publish()  # the initial state, at t = 0
@@ -189,15 +210,44 @@ class RigNode(Node):
         pitch = JointState(name=["theta_con"])
         return [joints, aero, pitch, Clock()]
 
+    def _open_bag(self) -> BagWriter:
+        name = str(self.values["rig.bag_name"]) or time.strftime("rig-%Y%m%d-%H%M%S", time.gmtime())
+        path = Path(str(self.values["rig.bag_dir"])) / name
+        try:
+            bag = BagWriter(path, flush_interval_s=float(self.values["rig.flush_interval_s"]))
+        except BladeRigError as exc:
+            raise SystemExit(f"rig_node: cannot record: {exc}") from None
+        for topic, msgtype in RECORDED_TOPICS.items():
+            bag.add_topic(topic, msgtype)
+        bag.add_metadata(CONFIG_METADATA, {"values": json.dumps(self.values, sort_keys=True)})
+        self.get_logger().info(f"recording to {path}")
+        return bag
+
+    def close(self) -> None:
+        """Finalise the bag (file and metadata.yaml); safe to call twice."""
+        if self.bag is not None and not self.bag.closed:
+            self.bag.close()
+            counts = ", ".join(f"{k} {v}" for k, v in self.bag.counts.items())
+            print(f"rig_node: bag {self.bag.path} closed: {counts}", file=sys.stderr)
+
+    def _record(self, topic: str, data: bytes) -> None:
+        if self.bag is not None:
+            self.bag.write(topic, self.stepper.step_count * self._dt_ns, data)
+
     # --- the loop ----------------------------------------------------------------------------
     def _on_tick(self) -> None:
         if self.halted and self.values["rig.on_divergence"] == "hold":
             with self._unless_shutting_down():
                 self._republish_last()  # consumers keep seeing the last finite sample
             return
-        if self.paused or self.halted:
+        if self.paused or self.halted or self.finished:
             return
         due = self.pacer.due(time.monotonic(), self.stepper.step_count)
+        if self.duration_steps:
+            due = min(due, self.duration_steps - self.stepper.step_count)
+            if due <= 0:
+                self.finished = True
+                return
         with self._unless_shutting_down():
             self._advance(due)
 
@@ -249,7 +299,7 @@ class RigNode(Node):
         n = self.n_strips
         if not (np.all(np.isfinite(out)) and np.all(np.isfinite(q))):
             return  # never publish a non-finite value
-        t_ns = self.stepper.step_count * round(self.dt * 1e9)
+        t_ns = self.stepper.step_count * self._dt_ns
         sec, nsec = divmod(t_ns, 1_000_000_000)
         joints, aero, pitch, clock = self._msgs
         for msg in (joints, aero, pitch):
@@ -273,6 +323,14 @@ class RigNode(Node):
         self.pub_aero.publish(aero)
         self.pub_pitch.publish(pitch)
         self.pub_clock.publish(clock)
+        if self.bag is not None:
+            self._record("/joint_states", messages.joint_state(
+                sec, nsec, joints.name, joints.position, joints.velocity, joints.effort))
+            self._record("/aero/coefficients", messages.joint_state(
+                sec, nsec, aero.name, aero.position, aero.velocity, aero.effort))
+            self._record("/pitch/applied", messages.joint_state(
+                sec, nsec, pitch.name, pitch.position, pitch.velocity, pitch.effort))
+            self._record("/clock", messages.clock(sec, nsec))
         self._diag_window[0] = min(self._diag_window[0], float(q[3]))
         self._diag_window[1] = max(self._diag_window[1], float(q[3]))
 
@@ -319,6 +377,7 @@ class RigNode(Node):
             self._reject("swashplate command", str(exc))
             return
         self.swashplate = (data[0], data[1], data[2])
+        self._record("/swashplate", messages.float64_array(data))
         if self.external:  # the law applies again after the external command goes stale
             self.stepper.set_swashplate(0.0, 0.0, 0.0)
         self.counts["accepted"] += 1
@@ -338,6 +397,7 @@ class RigNode(Node):
             self.external = True
         self.servo.set_command(theta)
         self.last_command_step = self.stepper.step_count
+        self._record("/pitch_command", messages.float64(theta))
         self.counts["accepted"] += 1
 
     def _on_airspeed(self, msg: Float64) -> None:
@@ -346,6 +406,7 @@ class RigNode(Node):
         except BladeRigError as exc:
             self._reject("airspeed", str(exc))
             return
+        self._record("/airspeed", messages.float64(msg.data))
         self.counts["accepted"] += 1
 
     # --- services ----------------------------------------------------------------------------
@@ -457,6 +518,7 @@ class RigNode(Node):
             "motion": motion,
             "paused": str(self.paused).lower(),
             "airspeed_mps": f"{self.stepper.u[kernel.U_AIRSPEED]:g}",
+            "recorded_messages": str(sum(self.bag.counts.values())) if self.bag else "0",
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
@@ -476,7 +538,7 @@ def main(args: Sequence[str] | None = None) -> int:
         executor.add_node(node)
         # rclpy's SIGINT/SIGTERM handlers shut the context down, which ends this loop cleanly
         # (EventsExecutor.spin() does not return on shutdown in rclpy 7.1.6).
-        while rclpy.ok():
+        while rclpy.ok() and not node.finished:
             try:
                 executor.spin_once(timeout_sec=0.1)
             except RCLError:
@@ -490,6 +552,7 @@ def main(args: Sequence[str] | None = None) -> int:
         return 2
     finally:
         if node is not None:
+            node.close()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -52,6 +52,8 @@ class ParamSpec:
     def range_text(self) -> str:
         if self.choices:
             return "one of " + ", ".join(self.choices)
+        if self.kind in (str, bool):
+            return f"any {self.kind.__name__}"
         left = "(" if self.lo_open else "["
         return f"{left}{self.lo:g}, {self.hi:g}]"
 
@@ -63,7 +65,7 @@ class ParamSpec:
                 raise ConfigError(self.key, f"got {value!r}, expected true or false")
             return value
         if kind is str:
-            if not isinstance(value, str) or value not in self.choices:
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise ConfigError(self.key, f"got {value!r}, expected {self.range_text()}")
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
