@@ -22,8 +22,13 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 
 venv: $(STAMP)
 
+# the rig, headless, on config/rig.yaml for 20 s of sim time, recording itself; then the analysis
 demo: $(STAMP)
-	$(PY) -m blade_rig_sim.cli simulate --duration 20 --out bags/demo/trajectory.npz --plot bags/demo
+	@name=demo-$$(date -u +%Y%m%d-%H%M%S); \
+	export ROS_LOG_DIR=$$(mktemp -d) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-17}; \
+	$(VENV)/bin/blade-rig node -p rig.record:=true -p rig.bag_name:=$$name -p rig.duration_s:=20.0 \
+	  && $(VENV)/bin/blade-rig bag info bags/$$name | head -4 \
+	  && $(VENV)/bin/blade-rig analyze bags/$$name
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check blade_rig_sim tests benches

@@ -148,6 +148,9 @@ class BagWriter:
     def counts(self) -> dict[str, int]:
         return {t.name: t.count for t in self._topics.values()}
 
+    def _topic_table(self) -> dict[str, tuple[str, int]]:
+        return {t.name: (t.msgtype, t.count) for t in self._topics.values()}
+
     def close(self) -> None:
         """Finish the MCAP file and write ``metadata.yaml``; idempotent."""
         if self.closed:
@@ -155,11 +158,8 @@ class BagWriter:
         self.closed = True
         self._writer.finish()  # type: ignore[no-untyped-call]
         self._stream.close()
-        write_metadata_yaml(
-            self.path, self.file.name,
-            {t.name: (t.msgtype, t.count) for t in self._topics.values()},
-            self.start_ns or 0, self.end_ns or 0,
-        )
+        write_metadata_yaml(self.path, self.file.name, self._topic_table(),
+                            self.start_ns or 0, self.end_ns or 0)
 
 
 def write_metadata_yaml(
@@ -324,8 +324,9 @@ def repair(path: str | Path) -> dict[str, Any]:
             out.add_topic(topic, msgtype)
             out.write(topic, t, data)
     os.replace(_mcap_path(tmp), file)
-    os.replace(tmp / "metadata.yaml", bag / "metadata.yaml")
+    (tmp / "metadata.yaml").unlink()
     tmp.rmdir()
+    write_metadata_yaml(bag, file.name, out._topic_table(), out.start_ns or 0, out.end_ns or 0)
     last = max((k[2] for k in kept), default=0)
     first = min((k[2] for k in kept), default=0)
     return {

@@ -92,9 +92,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         summary["out"] = str(traj.save_npz(args.out))
     if args.plot is not None:
-        from blade_rig_sim.plots import plot_trajectory
+        from blade_rig_sim.analysis import Recording
+        from blade_rig_sim.plots import plot_recording
 
-        summary["plots"] = [str(p) for p in plot_trajectory(traj, args.plot)]
+        rec = Recording.from_trajectory(traj, str(args.out or ""))
+        summary["plots"] = [str(p) for p in plot_recording(rec, args.plot)]
     print(json.dumps(summary))
     return 0
 
@@ -137,6 +139,44 @@ def cmd_node(args: argparse.Namespace) -> int:
     return node_main(["rig_node", *ros_args, *args.ros_args])
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from blade_rig_sim.analysis import load_recording, summarize
+    from blade_rig_sim.plots import plot_recording
+
+    if args.transient < 0 or not math.isfinite(args.transient):
+        raise BladeRigError(f"--transient must be a finite number ≥ 0, got {args.transient}")
+    rec = load_recording(args.bag)
+    summary = summarize(rec, transient_s=args.transient, lyapunov=not args.no_lyapunov)
+    out = args.out if args.out is not None else _default_analysis_dir(args.bag)
+    plots = plot_recording(rec, out, transient_s=args.transient)
+    summary["plots"] = [str(p) for p in plots]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    brief = {k: summary[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
+    print(json.dumps({**brief, "summary": str(out / "summary.json")}))
+    print(f"pictures in {out}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
+    return 0
+
+
+def _default_analysis_dir(bag: Path) -> Path:
+    base = bag.parent / bag.stem if bag.suffix in (".npz", ".mcap") else bag
+    return Path(f"{base}-analysis")
+
+
+def cmd_bag_info(args: argparse.Namespace) -> int:
+    from blade_rig_sim.bagio import bag_info
+
+    print(json.dumps(bag_info(args.bag), indent=2))
+    return 0
+
+
+def cmd_bag_repair(args: argparse.Namespace) -> int:
+    from blade_rig_sim.bagio import repair
+
+    print(json.dumps(repair(args.bag)))
+    return 0
+
+
 def _num(x: float) -> float | None:
     return round(x, 6) if math.isfinite(x) else None
 
@@ -157,6 +197,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(flt)
     flt.add_argument("--keq-ratio", type=float, default=1.0, help="K_eq/K_φ (default 1)")
     flt.set_defaults(func=cmd_flutter)
+
+    ana = sub.add_parser("analyze", help="plots and summary.json of a bag or simulate output")
+    ana.add_argument("bag", type=Path, help="rosbag2 directory, .mcap or simulate .npz")
+    ana.add_argument("--out", type=Path, help="output directory (default BAG-analysis)")
+    ana.add_argument("--transient", type=float, default=10.0, metavar="S",
+                     help="sim time discarded before sections (default 10 s, §7.3)")
+    ana.add_argument("--no-lyapunov", action="store_true",
+                     help="classify chaos by the distinct-points proxy only")
+    ana.set_defaults(func=cmd_analyze)
+
+    bag = sub.add_parser("bag", help="inspect or repair a bag")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    info = bag_sub.add_parser("info", help="topics, types, counts, duration, rates")
+    info.add_argument("bag", type=Path)
+    info.set_defaults(func=cmd_bag_info)
+    rep = bag_sub.add_parser("repair", help="salvage the complete chunks of a truncated bag")
+    rep.add_argument("bag", type=Path)
+    rep.set_defaults(func=cmd_bag_repair)
 
     node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
     node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")

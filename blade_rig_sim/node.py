@@ -245,11 +245,10 @@ class RigNode(Node):
         due = self.pacer.due(time.monotonic(), self.stepper.step_count)
         if self.duration_steps:
             due = min(due, self.duration_steps - self.stepper.step_count)
-            if due <= 0:
-                self.finished = True
-                return
         with self._unless_shutting_down():
             self._advance(due)
+        if self.duration_steps and self.stepper.step_count >= self.duration_steps:
+            self.finished = True  # main() ends the run and closes the bag
 
     @contextmanager
     def _unless_shutting_down(self) -> Iterator[None]:
@@ -346,6 +345,8 @@ class RigNode(Node):
         self.get_logger().error(
             f"run diverged at t = {self.stepper.time:.3f} s (|φ| or |β| beyond its limit); "
             f"on_divergence = {policy}")
+        if self.bag is not None:
+            self.bag.add_metadata("blade_rig_events", {"diverged_at_s": f"{self.stepper.time:.6f}"})
         if policy == "reset":
             self._reset()
         else:

@@ -1,4 +1,8 @@
-"""Figures of one run: time histories and phase planes (matplotlib, no display needed)."""
+"""Figures of one run: time histories, phase planes, Poincaré sections, C_l–α loops, spectra.
+
+Everything takes an :class:`~blade_rig_sim.analysis.Recording`, so bags and ``simulate``
+outputs give the same pictures. matplotlib's Agg backend: no display needed.
+"""
 
 from __future__ import annotations
 
@@ -9,53 +13,120 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from blade_rig_sim.stepper import Trajectory
+from blade_rig_sim.analysis import (
+    TRANSIENT_S,
+    Recording,
+    external_section,
+    internal_section,
+)
+
+DEG = 180.0 / math.pi
+DPI = 110
 
 
-def run_title(traj: Trajectory) -> str:
-    c = traj.config
+def run_title(rec: Recording) -> str:
+    if rec.config is None:
+        return Path(rec.source).name or "recording"
+    c = rec.config
     op = c.operating
     return (
         f"case {c.model.case}, U = {op.airspeed_mps:g} m/s, θ0 = {math.degrees(op.theta0_rad):g}°, "
-        f"θs = {math.degrees(op.theta_s_rad):g}°, Ω = {op.omega_radps / (2 * math.pi):g} Hz"
+        f"θs = {math.degrees(op.theta_s_rad):g}°, Ω = {rec.omega_radps / (2 * math.pi):g} Hz"
     )
 
 
-def plot_trajectory(traj: Trajectory, out_dir: str | Path) -> list[Path]:
-    """Write ``time_history.png`` and ``phase_planes.png`` into ``out_dir``; return their paths."""
+def _save(fig: Figure, path: Path, title: str) -> Path:
+    fig.suptitle(title)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_recording(
+    rec: Recording, out_dir: str | Path, transient_s: float = TRANSIENT_S
+) -> list[Path]:
+    """Write every figure of a run into ``out_dir``; return their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    title = run_title(traj)
-    deg = 180.0 / math.pi
+    title = run_title(rec)
+    paths = [_time_history(rec, out, title), _phase_planes(rec, out, title)]
+    if rec.omega_radps > 0:
+        paths.append(_external(rec, out, title, transient_s))
+    paths.append(_internal(rec, out, title, transient_s))
+    paths += [_cl_alpha(rec, out, title), _spectra(rec, out, title)]
+    return paths
 
+
+def _last(rec: Recording, fraction: float = 0.3) -> slice:
+    return slice(int(rec.t.size * (1 - fraction)), rec.t.size)
+
+
+def _time_history(rec: Recording, out: Path, title: str) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, layout="constrained")
-    axes[0].plot(traj.t, traj.phi * deg, lw=0.8)
+    axes[0].plot(rec.t, rec.phi * DEG, lw=0.8)
     axes[0].set_ylabel("pitch φ [deg]")
-    axes[1].plot(traj.t, traj.beta * deg, lw=0.8, color="tab:orange")
+    axes[1].plot(rec.t, rec.beta * DEG, lw=0.8, color="tab:orange")
     axes[1].set_ylabel("flap β [deg]")
-    axes[2].plot(traj.t, traj.output("cl_section"), lw=0.8, label="C_l")
-    axes[2].plot(traj.t, traj.output("cm_section"), lw=0.8, label="C_m")
-    axes[2].set_ylabel("section coefficient [-]")
-    axes[2].set_xlabel("time t [s]")
+    axes[2].plot(rec.t, rec.cl[:, -1], lw=0.8, label="C_l, tip strip")
+    axes[2].plot(rec.t, rec.cm[:, -1], lw=0.8, label="C_m, tip strip")
+    axes[2].set_ylabel("coefficient [-]")
+    axes[2].set_xlabel("sim time t [s]")
     axes[2].legend(loc="upper right")
-    fig.suptitle(f"Time history — {title}")
-    history = out / "time_history.png"
-    fig.savefig(history, dpi=110)
-    plt.close(fig)
+    return _save(fig, out / "time_history.png", f"Time history — {title}")
 
-    window = traj.window()
+
+def _phase_planes(rec: Recording, out: Path, title: str) -> Path:
+    w = _last(rec)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
-    axes[0].plot(traj.phi[window] * deg, traj.phi_dot[window], lw=0.5)
-    axes[0].set_xlabel("φ [deg]")
-    axes[0].set_ylabel("φ' [rad/s]")
-    axes[0].set_title("pitch")
-    axes[1].plot(traj.beta[window] * deg, traj.states[window, 0], lw=0.5, color="tab:orange")
-    axes[1].set_xlabel("β [deg]")
-    axes[1].set_ylabel("β' [rad/s]")
-    axes[1].set_title("flap")
-    fig.suptitle(f"Phase planes, last 30 % — {title}")
-    phase = out / "phase_planes.png"
-    fig.savefig(phase, dpi=110)
-    plt.close(fig)
-    return [history, phase]
+    axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.5)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch")
+    axes[1].plot(rec.beta[w] * DEG, rec.beta_dot[w], lw=0.5, color="tab:orange")
+    axes[1].set(xlabel="β [deg]", ylabel="β' [rad/s]", title="flap")
+    return _save(fig, out / "phase_planes.png", f"Phase planes, last 30 % — {title}")
+
+
+def _external(rec: Recording, out: Path, title: str, transient_s: float) -> Path:
+    sec = external_section(rec, transient_s)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    axes[0].plot(sec["phi"] * DEG, sec["phi_dot"], ".", ms=2.5)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]",
+                title=f"pitch, {sec['phi'].size} points")
+    axes[1].plot(sec["alpha_tip"] * DEG, sec["cl_tip"], ".", ms=2.5, color="tab:red")
+    axes[1].set(xlabel="α at r̄ = tip strip [deg]", ylabel="C_l [-]", title="C_l vs α, tip strip")
+    return _save(fig, out / "poincare_external.png",
+                 f"Poincaré section, external clock (sin Ωt = 0, cos Ωt > 0) — {title}")
+
+
+def _internal(rec: Recording, out: Path, title: str, transient_s: float) -> Path:
+    sec = internal_section(rec, transient_s)
+    fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+    ax.plot(sec["phi"] * DEG, sec["phi_dot"], ".", ms=2.5, color="tab:green")
+    ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"{sec['phi'].size} points")
+    return _save(fig, out / "poincare_internal.png",
+                 f"Poincaré section, internal clock (β = 0) — {title}")
+
+
+def _cl_alpha(rec: Recording, out: Path, title: str) -> Path:
+    w = _last(rec)
+    n = rec.alpha.shape[1]
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.6), layout="constrained", squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        ax.plot(rec.alpha[w, i] * DEG, rec.cl[w, i], lw=0.6)
+        ax.set(xlabel="α [deg]", title=f"strip {i + 1}, r̄ = {(i + 0.5) / n:.3f}")
+    axes[0][0].set_ylabel("C_l [-]")
+    return _save(fig, out / "cl_alpha.png", f"C_l–α loops, last 30 % — {title}")
+
+
+def _spectra(rec: Recording, out: Path, title: str) -> Path:
+    w = _last(rec, 0.5)
+    dt = float(np.median(np.diff(rec.t)))
+    fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
+    for x, label in ((rec.phi[w], "φ"), (rec.beta[w], "β")):
+        spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size)))
+        ax.semilogy(np.fft.rfftfreq(x.size, dt), spec + 1e-16, lw=0.8, label=label)
+    ax.set(xlabel="frequency [Hz]", ylabel="|FFT| [rad]", xlim=(0, 80))
+    ax.legend()
+    return _save(fig, out / "spectra.png", f"Spectra, last 50 % — {title}")

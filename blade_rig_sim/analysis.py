@@ -1,0 +1,331 @@
+"""Offline analysis of a run (a bag or a ``simulate`` npz): sections, spectra, classification.
+
+MODEL.md §7.3 made executable: Poincaré sections with the external clock (sin Ωt = 0,
+cos Ωt > 0) and the internal clock (β = 0 crossings), both located on cubic Hermite
+interpolants of the recorded states and rates; the motion class (static / periodic-m /
+quasi-periodic / chaotic / divergent) with its evidence, the largest Lyapunov exponent by
+Benettin's method, re-simulating from the recorded configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicHermiteSpline
+
+from blade_rig_sim.bagio import BagError, read_bag
+from blade_rig_sim.messages import decode
+from blade_rig_sim.params import SimConfig, config_from_values
+from blade_rig_sim.stepper import Stepper, Trajectory
+
+FloatArray = npt.NDArray[np.float64]
+
+#: §7.3 thresholds
+TRANSIENT_S = 10.0
+STATIC_STD_RAD = 1e-6
+PERIOD_TOLERANCE = 1e-3
+MAX_PERIOD = 32
+DISTINCT_RESOLUTION = 1e-3
+CHAOS_DISTINCT_FRACTION = 0.2
+LYAPUNOV_THRESHOLD = 0.05
+LYAPUNOV_OFFSET = 1e-8
+
+
+@dataclass
+class Recording:
+    """The rig's signals on a common sim-time base."""
+
+    t: FloatArray
+    beta: FloatArray
+    beta_dot: FloatArray
+    phi: FloatArray
+    phi_dot: FloatArray
+    alpha: FloatArray  # (n, N) per strip [rad]
+    cl: FloatArray  # (n, N)
+    cm: FloatArray  # (n, N)
+    theta_con: FloatArray
+    config: SimConfig | None
+    omega_radps: float
+    diverged: bool = False
+    source: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def phi_a(self) -> float:
+        return self.config.model.freeplay.phi_a_rad if self.config else math.radians(1.0)
+
+    @classmethod
+    def from_trajectory(cls, traj: Trajectory, source: str = "") -> Recording:
+        n = traj.config.model.n_strips
+        out = traj.outputs
+        return cls(
+            t=traj.t, beta=traj.beta, beta_dot=traj.states[:, 0], phi=traj.phi,
+            phi_dot=traj.phi_dot, alpha=out[:, :n], cl=out[:, n:2 * n], cm=out[:, 2 * n:3 * n],
+            theta_con=traj.output("theta_con"), config=traj.config,
+            omega_radps=traj.config.operating.omega_radps, diverged=traj.diverged_at is not None,
+            source=source,
+        )
+
+
+def load_recording(path: str | Path) -> Recording:
+    """Load a rig bag (directory or .mcap) or a ``blade-rig simulate`` npz."""
+    p = Path(path)
+    if p.suffix == ".npz":
+        if not p.exists():
+            raise BagError(f"no such file: {p}")
+        try:
+            return Recording.from_trajectory(Trajectory.load_npz(p), str(p))
+        except (KeyError, ValueError, OSError) as exc:
+            raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
+    contents = read_bag(p)
+    if not contents.messages:
+        raise BagError(f"{p} is empty")
+    by_topic: dict[str, list[Any]] = {}
+    for m in contents.messages:
+        by_topic.setdefault(m.topic, []).append(m)
+    if "/joint_states" not in by_topic or "/aero/coefficients" not in by_topic:
+        found = ", ".join(sorted(by_topic)) or "none"
+        raise BagError(f"{p} has no rig topics (/joint_states, /aero/coefficients); it has {found}")
+    joints = _joint_arrays(by_topic["/joint_states"])
+    aero = _joint_arrays(by_topic["/aero/coefficients"])
+    pitch = _joint_arrays(by_topic.get("/pitch/applied", []))
+    t = joints["t"]
+    # align the streams on the joint-state stamps (the rig stamps all three alike)
+    ia = np.searchsorted(aero["t"], t).clip(0, aero["t"].size - 1)
+    values = contents.config_values()
+    config = config_from_values(values) if values else None
+    omega = config.operating.omega_radps if config else 0.0
+    for m in by_topic.get("/swashplate", []):  # the law in force at the end of the run
+        omega = float(decode(m.data, m.msgtype).data[2])  # type: ignore[attr-defined]
+    events = contents.metadata.get("blade_rig_events", {})
+    n = aero["position"].shape[1] - 1
+    theta = (pitch["position"][np.searchsorted(pitch["t"], t).clip(0, pitch["t"].size - 1), 0]
+             if pitch["t"].size else np.full(t.size, np.nan))
+    return Recording(
+        t=t, beta=joints["position"][:, 0], phi=joints["position"][:, 1],
+        beta_dot=joints["velocity"][:, 0], phi_dot=joints["velocity"][:, 1],
+        alpha=aero["position"][ia, :n], cl=aero["velocity"][ia, :n], cm=aero["effort"][ia, :n],
+        theta_con=theta, config=config, omega_radps=omega,
+        diverged="diverged_at_s" in events, source=str(p),
+    )
+
+
+def _joint_arrays(msgs: list[Any]) -> dict[str, FloatArray]:
+    if not msgs:
+        return {"t": np.empty(0), "position": np.empty((0, 1))}
+    decoded = [decode(m.data, m.msgtype) for m in msgs]
+    t = np.array([d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 for d in decoded])  # type: ignore[attr-defined]
+    order = np.argsort(t, kind="stable")
+    return {
+        "t": t[order],
+        "position": np.array([d.position for d in decoded])[order],  # type: ignore[attr-defined]
+        "velocity": np.array([d.velocity for d in decoded])[order],  # type: ignore[attr-defined]
+        "effort": np.array([d.effort for d in decoded])[order],  # type: ignore[attr-defined]
+    }
+
+
+# --- sections ------------------------------------------------------------------------------------
+def _window(rec: Recording, transient_s: float) -> npt.NDArray[np.bool_]:
+    start = min(transient_s, 0.5 * float(rec.t[-1]))
+    mask: npt.NDArray[np.bool_] = rec.t >= rec.t[0] + start
+    return mask
+
+
+def _spline(t: FloatArray, x: FloatArray, dxdt: FloatArray) -> CubicHermiteSpline:
+    return CubicHermiteSpline(t, x, dxdt)
+
+
+def external_section(rec: Recording, transient_s: float = TRANSIENT_S) -> dict[str, FloatArray]:
+    """States at t_k = 2πk/Ω (sin Ωt = 0, cos Ωt > 0), by cubic Hermite interpolation (§7.3)."""
+    if rec.omega_radps <= 0:
+        return {"t": np.empty(0), "phi": np.empty(0), "phi_dot": np.empty(0),
+                "beta": np.empty(0), "beta_dot": np.empty(0)}
+    w = _window(rec, transient_s)
+    t = rec.t[w]
+    period = 2 * math.pi / rec.omega_radps
+    k = np.arange(math.ceil(t[0] / period), math.floor(t[-1] / period) + 1)
+    tk = k * period
+    phi_dd = np.gradient(rec.phi_dot[w], t)
+    beta_dd = np.gradient(rec.beta_dot[w], t)
+    return {
+        "t": tk,
+        "phi": _spline(t, rec.phi[w], rec.phi_dot[w])(tk),
+        "phi_dot": _spline(t, rec.phi_dot[w], phi_dd)(tk),
+        "beta": _spline(t, rec.beta[w], rec.beta_dot[w])(tk),
+        "beta_dot": _spline(t, rec.beta_dot[w], beta_dd)(tk),
+        "alpha_tip": np.interp(tk, t, rec.alpha[w, -1]),
+        "cl_tip": np.interp(tk, t, rec.cl[w, -1]),
+    }
+
+
+def internal_section(
+    rec: Recording, transient_s: float = TRANSIENT_S, *, upward_only: bool = False
+) -> dict[str, FloatArray]:
+    """States at the β = 0 crossings (both directions unless ``upward_only``), located on the
+    Hermite interpolant of (β, β')."""
+    w = _window(rec, transient_s)
+    t = rec.t[w]
+    beta = rec.beta[w]
+    sign = np.signbit(beta)
+    idx = np.nonzero(sign[1:] != sign[:-1])[0]
+    if upward_only:
+        idx = idx[rec.beta_dot[w][idx] > 0]
+    spline = _spline(t, beta, rec.beta_dot[w])
+    tc = np.array([_root(spline, t[i], t[i + 1]) for i in idx])
+    phi_dd = np.gradient(rec.phi_dot[w], t)
+    return {
+        "t": tc,
+        "phi": _spline(t, rec.phi[w], rec.phi_dot[w])(tc) if tc.size else tc,
+        "phi_dot": _spline(t, rec.phi_dot[w], phi_dd)(tc) if tc.size else tc,
+    }
+
+
+def _root(spline: CubicHermiteSpline, a: float, b: float) -> float:
+    fa = float(spline(a))
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        fm = float(spline(mid))
+        if (fm < 0) == (fa < 0):
+            a, fa = mid, fm
+        else:
+            b = mid
+    return 0.5 * (a + b)
+
+
+def distinct_points(phi: FloatArray, phi_dot: FloatArray, res: float = DISTINCT_RESOLUTION) -> int:
+    """Distinct section points on a (φ, φ') grid of ``res`` (rad, rad/s)."""
+    if phi.size == 0:
+        return 0
+    cells = np.stack([np.round(phi / res), np.round(phi_dot / res)], axis=1)
+    return int(np.unique(cells, axis=0).shape[0])
+
+
+def period_order(x: FloatArray, max_m: int = MAX_PERIOD) -> int | None:
+    """The least m ≤ max_m with max|x_{k+m} − x_k| < 1e-3·max(ptp, 1°), or None (§7.3)."""
+    if x.size < 2 * max_m + 2:
+        max_m = max(1, x.size // 2 - 1)
+    if x.size < 4:
+        return None
+    tol = PERIOD_TOLERANCE * max(float(np.ptp(x)), math.radians(1.0))
+    for m in range(1, max_m + 1):
+        if np.max(np.abs(x[m:] - x[:-m])) < tol:
+            return m
+    return None
+
+
+# --- Lyapunov ------------------------------------------------------------------------------------
+def largest_lyapunov(
+    config: SimConfig, *, transient_s: float = TRANSIENT_S, periods: int = 500,
+    renorm_s: float | None = None,
+) -> float:
+    """λ1 [1/s] by Benettin: a companion offset by 1e-8 in the full state, renormalised every
+    forcing period (or 0.1 s unforced), averaged over ``periods`` renormalisations (§7.3)."""
+    omega = config.operating.omega_radps
+    interval = renorm_s or (2 * math.pi / omega if omega > 0 else 0.1)
+    steps = max(1, round(interval / config.dt_s))
+    base = Stepper(config)
+    if not base.advance(round(transient_s / config.dt_s)):
+        return math.inf
+    comp = Stepper(config)
+    comp.q[:] = base.q
+    comp.step_count = base.step_count
+    rng = np.random.default_rng(0)
+    d = rng.standard_normal(base.q.size)
+    comp.q += LYAPUNOV_OFFSET * d / np.linalg.norm(d)
+    total = 0.0
+    for _ in range(periods):
+        if not (base.advance(steps) and comp.advance(steps)):
+            return math.inf
+        diff = comp.q - base.q
+        dist = float(np.linalg.norm(diff))
+        if dist == 0.0:
+            return -math.inf
+        total += math.log(dist / LYAPUNOV_OFFSET)
+        comp.q[:] = base.q + diff * (LYAPUNOV_OFFSET / dist)
+    return total / (periods * steps * config.dt_s)
+
+
+# --- the summary ---------------------------------------------------------------------------------
+def dominant_frequencies(t: FloatArray, x: FloatArray, count: int = 3) -> list[float]:
+    """The ``count`` strongest spectral peaks [Hz] (Hann window)."""
+    if x.size < 16:
+        return []
+    dt = float(np.median(np.diff(t)))
+    spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size)))
+    freqs = np.fft.rfftfreq(x.size, dt)
+    peaks = [i for i in range(1, spec.size - 1) if spec[i - 1] < spec[i] >= spec[i + 1]]
+    best = sorted(peaks, key=lambda i: spec[i], reverse=True)[:count]
+    return [round(float(freqs[i]), 3) for i in best]
+
+
+def classify(
+    rec: Recording, *, transient_s: float = TRANSIENT_S, lyapunov: bool = True
+) -> dict[str, Any]:
+    """The motion class of §7.3 and its evidence."""
+    evidence: dict[str, Any] = {}
+    w = _window(rec, transient_s)
+    phi = rec.phi[w]
+    limits = (math.pi / 2, math.pi / 4) if rec.config is None else (
+        rec.config.phi_max_rad, rec.config.beta_max_rad)
+    if (rec.diverged or not np.all(np.isfinite(rec.phi)) or np.max(np.abs(rec.phi)) > limits[0]
+            or np.max(np.abs(rec.beta)) > limits[1]):
+        return {"class": "divergent", "evidence": evidence}
+    evidence["phi_std_rad"] = float(np.std(phi))
+    if evidence["phi_std_rad"] < STATIC_STD_RAD:
+        return {"class": "static", "evidence": evidence}
+    if rec.omega_radps > 0:
+        sec = external_section(rec, transient_s)
+        evidence["clock"] = "external"
+    else:
+        sec = internal_section(rec, transient_s, upward_only=True)
+        evidence["clock"] = "internal (β = 0, upward)"
+    evidence["section_points"] = int(sec["phi"].size)
+    evidence["distinct_points"] = distinct_points(sec["phi"], sec["phi_dot"])
+    m = period_order(sec["phi"])
+    if m is not None:
+        return {"class": f"periodic-{m}", "evidence": evidence}
+    if lyapunov and rec.config is not None:
+        lam = largest_lyapunov(rec.config, transient_s=transient_s)
+        evidence["lyapunov_per_s"] = lam
+        cls = "chaotic" if lam > LYAPUNOV_THRESHOLD else "quasi-periodic"
+    else:
+        diffuse = evidence["distinct_points"] > CHAOS_DISTINCT_FRACTION * max(
+            evidence["section_points"], 1)
+        evidence["lyapunov_per_s"] = None
+        evidence["proxy"] = "distinct section points (no configuration to re-simulate)"
+        cls = "chaotic" if diffuse else "quasi-periodic"
+    return {"class": cls, "evidence": evidence}
+
+
+def summarize(
+    rec: Recording, *, transient_s: float = TRANSIENT_S, lyapunov: bool = True,
+    window_fraction: float = 0.3,
+) -> dict[str, Any]:
+    """μ, μ_pp (last 30 %), dominant frequencies and the motion class."""
+    n = rec.t.size
+    last = slice(int(n * (1 - window_fraction)), n)
+    phi = rec.phi[last]
+    result = classify(rec, transient_s=transient_s, lyapunov=lyapunov)
+    divergent = result["class"] == "divergent"
+
+    def num(x: float) -> float | None:
+        return None if divergent or not math.isfinite(x) else round(x, 6)
+
+    return {
+        "source": rec.source,
+        "duration_s": float(rec.t[-1] - rec.t[0]),
+        "samples": int(n),
+        "omega_radps": rec.omega_radps,
+        "mu": num(float(np.max(np.abs(phi)) / rec.phi_a)),
+        "mu_pp": num(float(0.5 * np.ptp(phi) / rec.phi_a)),
+        "dominant_hz": {"phi": dominant_frequencies(rec.t[last], phi),
+                        "beta": dominant_frequencies(rec.t[last], rec.beta[last])},
+        "class": result["class"],
+        "evidence": result["evidence"],
+        "parameters": dict(rec.config.values) if rec.config else None,
+    }
