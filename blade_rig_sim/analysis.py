@@ -32,6 +32,7 @@ PERIOD_TOLERANCE = 1e-3
 MAX_PERIOD = 32
 DISTINCT_RESOLUTION = 1e-3
 CHAOS_DISTINCT_FRACTION = 0.2
+MIN_PROXY_POINTS = 200  # fewer section points cannot tell chaos from a long period
 LYAPUNOV_THRESHOLD = 0.05
 LYAPUNOV_OFFSET = 1e-8
 
@@ -88,13 +89,16 @@ def load_recording(path: str | Path) -> Recording:
     by_topic: dict[str, list[Any]] = {}
     for m in contents.messages:
         by_topic.setdefault(m.topic, []).append(m)
-    if "/joint_states" not in by_topic or "/aero/coefficients" not in by_topic:
+    if "/joint_states" not in by_topic:
         found = ", ".join(sorted(by_topic)) or "none"
-        raise BagError(f"{p} has no rig topics (/joint_states, /aero/coefficients); it has {found}")
+        raise BagError(f"{p} has no rig topics (/joint_states); it has {found}")
     joints = _joint_arrays(by_topic["/joint_states"])
-    aero = _joint_arrays(by_topic["/aero/coefficients"])
-    pitch = _joint_arrays(by_topic.get("/pitch/applied", []))
     t = joints["t"]
+    aero = _joint_arrays(by_topic.get("/aero/coefficients", []))
+    if aero["t"].size == 0:  # a recording of the joint states alone
+        aero = {"t": t, "position": np.full((t.size, 2), np.nan),
+                "velocity": np.full((t.size, 2), np.nan), "effort": np.full((t.size, 2), np.nan)}
+    pitch = _joint_arrays(by_topic.get("/pitch/applied", []))
     # align the streams on the joint-state stamps (the rig stamps all three alike)
     ia = np.searchsorted(aero["t"], t).clip(0, aero["t"].size - 1)
     values = contents.config_values()
@@ -266,7 +270,8 @@ def dominant_frequencies(t: FloatArray, x: FloatArray, count: int = 3) -> list[f
 def classify(
     rec: Recording, *, transient_s: float = TRANSIENT_S, lyapunov: bool = True
 ) -> dict[str, Any]:
-    """The motion class of §7.3 and its evidence."""
+    """The motion class of §7.3 and its evidence: static, periodic-m, quasi-periodic, chaotic,
+    divergent, or unresolved (too few section points for the proxy and no re-simulation)."""
     evidence: dict[str, Any] = {}
     w = _window(rec, transient_s)
     phi = rec.phi[w]
@@ -294,10 +299,11 @@ def classify(
         evidence["lyapunov_per_s"] = lam
         cls = "chaotic" if lam > LYAPUNOV_THRESHOLD else "quasi-periodic"
     else:
-        diffuse = evidence["distinct_points"] > CHAOS_DISTINCT_FRACTION * max(
-            evidence["section_points"], 1)
         evidence["lyapunov_per_s"] = None
-        evidence["proxy"] = "distinct section points (no configuration to re-simulate)"
+        evidence["proxy"] = "distinct section points (no re-simulation)"
+        if evidence["section_points"] < MIN_PROXY_POINTS:
+            return {"class": "unresolved", "evidence": evidence}
+        diffuse = evidence["distinct_points"] > CHAOS_DISTINCT_FRACTION * evidence["section_points"]
         cls = "chaotic" if diffuse else "quasi-periodic"
     return {"class": cls, "evidence": evidence}
 

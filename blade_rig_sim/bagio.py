@@ -32,6 +32,8 @@ from rosbags.typesys import Stores, get_typestore
 from blade_rig_sim.errors import BladeRigError
 
 CONFIG_METADATA = "blade_rig_config"
+#: The latched topic on which the rig (and a replay) announce the run's parameters as JSON.
+CONFIG_TOPIC = "/blade_rig/config"
 RECORDING_METADATA = "blade_rig_recording"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEFAULT_FLUSH_INTERVAL_S = 1.0

@@ -126,6 +126,29 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    from blade_rig_sim.recorder import main as record_main
+
+    if not args.flush_interval > 0:
+        raise BladeRigError(f"--flush-interval must be positive, got {args.flush_interval}")
+    return record_main(args.output, args.topics, args.flush_interval)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from blade_rig_sim.replay import ReplayOptions, parse_remaps
+    from blade_rig_sim.replay import main as replay_main
+
+    opts = ReplayOptions(
+        rate=args.rate, loop=args.loop, clock=args.clock, topics=tuple(args.topics),
+        remap=parse_remaps(args.remap), start_offset_s=args.start_offset,
+    )
+    if not (math.isfinite(opts.rate) and opts.rate > 0):
+        raise BladeRigError(f"--rate must be a positive number, got {args.rate}")
+    if not (math.isfinite(opts.start_offset_s) and opts.start_offset_s >= 0):
+        raise BladeRigError(f"--start-offset must be ≥ 0, got {args.start_offset}")
+    return replay_main(args.bag, opts)
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from blade_rig_sim.node import main as node_main
     from blade_rig_sim.resources import default_config_path
@@ -206,6 +229,23 @@ def build_parser() -> argparse.ArgumentParser:
     ana.add_argument("--no-lyapunov", action="store_true",
                      help="classify chaos by the distinct-points proxy only")
     ana.set_defaults(func=cmd_analyze)
+
+    rec = sub.add_parser("record", help="record topics of the graph (raw CDR) into a bag")
+    rec.add_argument("topics", nargs="*", help="topics to record (default: all)")
+    rec.add_argument("-o", "--output", type=Path, required=True, help="bag directory to create")
+    rec.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
+                     help="longest stretch of data a crash may lose (default 1 s)")
+    rec.set_defaults(func=cmd_record)
+
+    rpl = sub.add_parser("replay", help="republish a bag with its original timing")
+    rpl.add_argument("bag", type=Path)
+    rpl.add_argument("--rate", type=float, default=1.0)
+    rpl.add_argument("--loop", action="store_true")
+    rpl.add_argument("--clock", action="store_true", help="publish /clock from the bag's time")
+    rpl.add_argument("--topics", nargs="+", default=[], metavar="TOPIC")
+    rpl.add_argument("--remap", action="append", default=[], metavar="FROM:=TO")
+    rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
+    rpl.set_defaults(func=cmd_replay)
 
     bag = sub.add_parser("bag", help="inspect or repair a bag")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)

@@ -46,18 +46,19 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 from blade_rig_sim import kernel, messages
 from blade_rig_sim.actuator import Servo, ServoSpec
-from blade_rig_sim.bagio import CONFIG_METADATA, BagWriter
+from blade_rig_sim.bagio import CONFIG_METADATA, CONFIG_TOPIC, BagWriter
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.pacing import Pacer
 from blade_rig_sim.params import PARAMETERS, ParamSpec, ParamValue, config_from_values
+from blade_rig_sim.qos import COMMANDS, LATCHED, RELIABLE_STREAM
 from blade_rig_sim.stepper import Stepper
 
 NODE_NAME = "rig_node"
@@ -174,13 +175,15 @@ class RigNode(Node):
         self._diag_last = (time.monotonic(), 0)
 
         stream_qos = (qos_profile_sensor_data if values["rig.qos"] == "sensor_data"
-                      else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-        command_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+                      else RELIABLE_STREAM)
+        command_qos = COMMANDS
         self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos)
         self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos)
         self.pub_pitch = self.create_publisher(JointState, "pitch/applied", stream_qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_config = self.create_publisher(String, CONFIG_TOPIC, LATCHED)
+        self.pub_config.publish(String(data=json.dumps(values, sort_keys=True)))
         self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, command_qos)
         self.create_subscription(Float64, "pitch_command", self._on_pitch_command, command_qos)
         self.create_subscription(Float64, "airspeed", self._on_airspeed, command_qos)

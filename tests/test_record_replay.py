@@ -1,0 +1,73 @@
+"""`blade-rig record` and `blade-rig replay` across processes, and analysis after a round trip."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from blade_rig_sim.analysis import load_recording, summarize
+from blade_rig_sim.bagio import bag_info, read_bag
+from tests.rig_harness import REPO, next_domain
+
+
+def run(args: list[str], env: dict[str, str], **kw: object) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "blade_rig_sim.cli", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)  # type: ignore[call-overload]
+
+
+def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
+    original = tmp_path / "original"
+    rig = subprocess.run(
+        [sys.executable, "-m", "blade_rig_sim.node", "--ros-args", "--params-file",
+         str(REPO / "config/rig.yaml"), "-p", "rig.record:=true", "-p", f"rig.bag_dir:={tmp_path}",
+         "-p", "rig.bag_name:=original", "-p", "rig.duration_s:=20.0",
+         "-p", "rig.real_time_factor:=0.0"], env=env, capture_output=True, text=True, timeout=120,
+        check=False)
+    assert rig.returncode == 0, rig.stderr
+
+    recorder = run(["record", "/joint_states", "-o", str(tmp_path / "again")], env)
+    time.sleep(1.0)
+    replay = run(["replay", str(original), "--rate", "4", "--topics", "/joint_states"], env)
+    out, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    report = json.loads(out)
+    assert report["published"] == 20001 and report["bag_span_s"] == 20.0
+    assert report["wall_s"] >= report["ideal_wall_s"] - 0.01  # never ahead of the bag's timing
+    time.sleep(0.5)
+    recorder.send_signal(signal.SIGINT)
+    rec_out, rec_err = recorder.communicate(timeout=20)
+    assert recorder.returncode == 0 and "Traceback" not in rec_err
+    counts = json.loads(rec_out)["topics"]["/joint_states"]
+    assert counts["received"] == counts["written"] >= 0.99 * 20001
+
+    again = tmp_path / "again"
+    assert bag_info(again)["topics"][0]["count"] == counts["written"]
+    assert read_bag(again).config_values() == read_bag(original).config_values()  # via the latch
+    a = summarize(load_recording(original))
+    b = summarize(load_recording(again))
+    for key in ("mu", "mu_pp", "class", "dominant_hz", "omega_radps"):
+        assert a[key] == b[key], key
+
+
+def test_replay_and_record_refuse_bad_input(tmp_path: Path) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
+    sample = REPO / "bags/sample"
+    cases = [
+        (["replay", str(tmp_path / "none")], "no such bag"),
+        (["replay", str(sample), "--rate", "0"], "--rate must be a positive number"),
+        (["replay", str(sample), "--topics", "/nothing"], "nothing to replay"),
+        (["replay", str(sample), "--remap", "oops"], "--remap expects FROM:=TO"),
+        (["replay", str(sample), "--start-offset", "99"], "past the end of the bag"),
+        (["record", "-o", str(sample)], "exists already"),
+    ]
+    for args, needle in cases:
+        proc = run(args, env)
+        _out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, (args, err)
+        assert needle in err and "Traceback" not in err, (args, err)
