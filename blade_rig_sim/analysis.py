@@ -9,6 +9,7 @@ Benettin's method, re-simulating from the recorded configuration.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,10 +17,12 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from mcap.exceptions import McapError
 from scipy.interpolate import CubicHermiteSpline
 
-from blade_rig_sim.bagio import BagError, read_bag
-from blade_rig_sim.messages import decode
+from blade_rig_sim.bagio import CONFIG_METADATA, BagError, find_mcap, iter_messages, read_metadata
+from blade_rig_sim.chunkscan import iter_batches
+from blade_rig_sim.messages import decode, decode_joint_states
 from blade_rig_sim.params import SimConfig, config_from_values
 from blade_rig_sim.stepper import Stepper, Trajectory
 
@@ -83,30 +86,27 @@ def load_recording(path: str | Path) -> Recording:
             return Recording.from_trajectory(Trajectory.load_npz(p), str(p))
         except (KeyError, ValueError, OSError) as exc:
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
-    contents = read_bag(p)
-    if not contents.messages:
-        raise BagError(f"{p} is empty")
-    by_topic: dict[str, list[Any]] = {}
-    for m in contents.messages:
-        by_topic.setdefault(m.topic, []).append(m)
-    if "/joint_states" not in by_topic:
-        found = ", ".join(sorted(by_topic)) or "none"
-        raise BagError(f"{p} has no rig topics (/joint_states); it has {found}")
-    joints = _joint_arrays(by_topic["/joint_states"])
+    streams, omega_cmds = _read_streams(p)
+    joints = _join(streams["/joint_states"])
+    if joints["t"].size == 0:
+        found = sorted(_topics_of(p))
+        if not found:
+            raise BagError(f"{p} is empty")
+        raise BagError(f"{p} has no rig topics (/joint_states); it has {', '.join(found)}")
     t = joints["t"]
-    aero = _joint_arrays(by_topic.get("/aero/coefficients", []))
+    aero = _join(streams["/aero/coefficients"])
     if aero["t"].size == 0:  # a recording of the joint states alone
         aero = {"t": t, "position": np.full((t.size, 2), np.nan),
                 "velocity": np.full((t.size, 2), np.nan), "effort": np.full((t.size, 2), np.nan)}
-    pitch = _joint_arrays(by_topic.get("/pitch/applied", []))
+    pitch = _join(streams["/pitch/applied"])
     # align the streams on the joint-state stamps (the rig stamps all three alike)
     ia = np.searchsorted(aero["t"], t).clip(0, aero["t"].size - 1)
-    values = contents.config_values()
-    config = config_from_values(values) if values else None
+    metadata = read_metadata(p)
+    raw = metadata.get(CONFIG_METADATA, {}).get("values")
+    config = config_from_values(json.loads(raw)) if raw else None
     omega = config.operating.omega_radps if config else 0.0
-    for m in by_topic.get("/swashplate", []):  # the law in force at the end of the run
-        omega = float(decode(m.data, m.msgtype).data[2])  # type: ignore[attr-defined]
-    events = contents.metadata.get("blade_rig_events", {})
+    if omega_cmds:  # the law in force at the end of the run
+        omega = omega_cmds[-1]
     n = aero["position"].shape[1] - 1
     theta = (pitch["position"][np.searchsorted(pitch["t"], t).clip(0, pitch["t"].size - 1), 0]
              if pitch["t"].size else np.full(t.size, np.nan))
@@ -115,22 +115,42 @@ def load_recording(path: str | Path) -> Recording:
         beta_dot=joints["velocity"][:, 0], phi_dot=joints["velocity"][:, 1],
         alpha=aero["position"][ia, :n], cl=aero["velocity"][ia, :n], cm=aero["effort"][ia, :n],
         theta_con=theta, config=config, omega_radps=omega,
-        diverged="diverged_at_s" in events, source=str(p),
+        diverged="diverged_at_s" in metadata.get("blade_rig_events", {}), source=str(p),
     )
 
 
-def _joint_arrays(msgs: list[Any]) -> dict[str, FloatArray]:
-    if not msgs:
+_JOINT_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied")
+
+
+def _read_streams(path: Path) -> tuple[dict[str, list[dict[str, FloatArray]]], list[float]]:
+    """Decode the rig's JointState topics chunk by chunk (bounded memory), and the Ω commands."""
+    streams: dict[str, list[dict[str, FloatArray]]] = {t: [] for t in _JOINT_TOPICS}
+    omega: list[float] = []
+    file = find_mcap(path)
+    try:
+        for batch in iter_batches(file, (*_JOINT_TOPICS, "/swashplate")):
+            if batch.topic == "/swashplate":
+                rows = batch.rows if isinstance(batch.rows, list) else [
+                    r.tobytes() for r in batch.rows]
+                omega += [float(decode(r, batch.msgtype).data[2]) for r in rows]  # type: ignore[attr-defined]
+            else:
+                streams[batch.topic].append(decode_joint_states(batch.rows))
+    except (McapError, ValueError, EOFError, OSError) as exc:
+        raise BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
+                       f"try 'blade-rig bag repair {path}'") from None
+    return streams, omega
+
+
+def _topics_of(path: Path) -> set[str]:
+    return {m.topic for m in iter_messages(path)}
+
+
+def _join(parts: list[dict[str, FloatArray]]) -> dict[str, FloatArray]:
+    if not parts:
         return {"t": np.empty(0), "position": np.empty((0, 1))}
-    decoded = [decode(m.data, m.msgtype) for m in msgs]
-    t = np.array([d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 for d in decoded])  # type: ignore[attr-defined]
-    order = np.argsort(t, kind="stable")
-    return {
-        "t": t[order],
-        "position": np.array([d.position for d in decoded])[order],  # type: ignore[attr-defined]
-        "velocity": np.array([d.velocity for d in decoded])[order],  # type: ignore[attr-defined]
-        "effort": np.array([d.effort for d in decoded])[order],  # type: ignore[attr-defined]
-    }
+    joined = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    order = np.argsort(joined["t"], kind="stable")
+    return {k: v[order] for k, v in joined.items()}
 
 
 # --- sections ------------------------------------------------------------------------------------
@@ -179,8 +199,7 @@ def internal_section(
     idx = np.nonzero(sign[1:] != sign[:-1])[0]
     if upward_only:
         idx = idx[rec.beta_dot[w][idx] > 0]
-    spline = _spline(t, beta, rec.beta_dot[w])
-    tc = np.array([_root(spline, t[i], t[i + 1]) for i in idx])
+    tc = _roots(_spline(t, beta, rec.beta_dot[w]), t[idx], t[idx + 1])
     phi_dd = np.gradient(rec.phi_dot[w], t)
     return {
         "t": tc,
@@ -189,16 +208,19 @@ def internal_section(
     }
 
 
-def _root(spline: CubicHermiteSpline, a: float, b: float) -> float:
-    fa = float(spline(a))
-    for _ in range(60):
-        mid = 0.5 * (a + b)
-        fm = float(spline(mid))
-        if (fm < 0) == (fa < 0):
-            a, fa = mid, fm
-        else:
-            b = mid
-    return 0.5 * (a + b)
+def _roots(spline: CubicHermiteSpline, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Zeros of ``spline`` bracketed by [lo, hi], all at once by bisection (to ~1e-15 s)."""
+    lo, hi = lo.copy(), hi.copy()
+    f_lo = spline(lo)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        f_mid = spline(mid)
+        same = np.signbit(f_mid) == np.signbit(f_lo)
+        lo = np.where(same, mid, lo)
+        f_lo = np.where(same, f_mid, f_lo)
+        hi = np.where(same, hi, mid)
+    result: FloatArray = 0.5 * (lo + hi)
+    return result
 
 
 def distinct_points(phi: FloatArray, phi_dot: FloatArray, res: float = DISTINCT_RESOLUTION) -> int:

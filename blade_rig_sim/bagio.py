@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -225,24 +225,47 @@ class BagContents:
         return None if raw is None else dict(json.loads(raw))
 
 
-def read_bag(path: str | Path) -> BagContents:
-    """Read a whole bag with the indexed reader; a damaged file is a :class:`BagError`."""
+def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
+    return BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
+                    f"try 'blade-rig bag repair {path}'")
+
+
+_READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError)
+
+
+def iter_messages(
+    path: str | Path, topics: Collection[str] | None = None
+) -> Iterator[BagMessage]:
+    """Stream a bag's messages (file order), optionally of some topics only."""
     file = find_mcap(path)
-    messages: list[BagMessage] = []
-    topics: dict[str, str] = {}
     try:
         with file.open("rb") as f:
             reader = make_reader(f)
-            for schema, channel, msg in reader.iter_messages(log_time_order=False):
-                name = schema.name if schema is not None else ""
-                topics.setdefault(channel.topic, name)
-                messages.append(BagMessage(channel.topic, name, msg.log_time, msg.data))
-            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    except (McapError, ValueError, EOFError, OSError, KeyError) as exc:
-        raise BagError(
-            f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
-            f"try 'blade-rig bag repair {path}'") from None
-    return BagContents(messages, topics, metadata)
+            for schema, channel, msg in reader.iter_messages(
+                    topics=list(topics) if topics is not None else None, log_time_order=False):
+                yield BagMessage(channel.topic, schema.name if schema is not None else "",
+                                 msg.log_time, msg.data)
+    except _READ_ERRORS as exc:
+        raise _damaged(file, path, exc) from None
+
+
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The MCAP metadata records of a bag, by name."""
+    file = find_mcap(path)
+    try:
+        with file.open("rb") as f:
+            return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    except _READ_ERRORS as exc:
+        raise _damaged(file, path, exc) from None
+
+
+def read_bag(path: str | Path) -> BagContents:
+    """Read a whole bag into memory; a damaged file is a :class:`BagError`."""
+    messages = list(iter_messages(path))
+    topics: dict[str, str] = {}
+    for m in messages:
+        topics.setdefault(m.topic, m.msgtype)
+    return BagContents(messages, topics, read_metadata(path))
 
 
 def bag_info(path: str | Path) -> dict[str, Any]:

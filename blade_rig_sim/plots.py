@@ -25,6 +25,7 @@ from blade_rig_sim.analysis import (
 
 DEG = 180.0 / math.pi
 DPI = 110
+MAX_LINE_POINTS = 200_000  # longer lines are thinned: a picture has no more pixels than that
 
 
 def run_title(rec: Recording) -> str:
@@ -61,17 +62,23 @@ def plot_recording(
 
 
 def _last(rec: Recording, fraction: float = 0.3) -> slice:
-    return slice(int(rec.t.size * (1 - fraction)), rec.t.size)
+    start = int(rec.t.size * (1 - fraction))
+    return slice(start, rec.t.size, _stride(rec.t.size - start))
+
+
+def _stride(n: int) -> int:
+    return max(1, n // MAX_LINE_POINTS)
 
 
 def _time_history(rec: Recording, out: Path, title: str) -> Path:
+    w = slice(None, None, _stride(rec.t.size))
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, layout="constrained")
-    axes[0].plot(rec.t, rec.phi * DEG, lw=0.8)
+    axes[0].plot(rec.t[w], rec.phi[w] * DEG, lw=0.8)
     axes[0].set_ylabel("pitch φ [deg]")
-    axes[1].plot(rec.t, rec.beta * DEG, lw=0.8, color="tab:orange")
+    axes[1].plot(rec.t[w], rec.beta[w] * DEG, lw=0.8, color="tab:orange")
     axes[1].set_ylabel("flap β [deg]")
-    axes[2].plot(rec.t, rec.cl[:, -1], lw=0.8, label="C_l, tip strip")
-    axes[2].plot(rec.t, rec.cm[:, -1], lw=0.8, label="C_m, tip strip")
+    axes[2].plot(rec.t[w], rec.cl[w, -1], lw=0.8, label="C_l, tip strip")
+    axes[2].plot(rec.t[w], rec.cm[w, -1], lw=0.8, label="C_m, tip strip")
     axes[2].set_ylabel("coefficient [-]")
     axes[2].set_xlabel("sim time t [s]")
     axes[2].legend(loc="upper right")
@@ -121,7 +128,7 @@ def _cl_alpha(rec: Recording, out: Path, title: str) -> Path:
 
 
 def _spectra(rec: Recording, out: Path, title: str) -> Path:
-    w = _last(rec, 0.5)
+    w = slice(rec.t.size // 2, rec.t.size)
     dt = float(np.median(np.diff(rec.t)))
     fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
     for x, label in ((rec.phi[w], "φ"), (rec.beta[w], "β")):

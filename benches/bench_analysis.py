@@ -1,0 +1,136 @@
+"""Analysis of a long recording: a generated 1-hour, 1 kHz rig bag through `blade-rig analyze`.
+
+Generates the bag (the default case-C run, three JointState topics as the rig records them)
+with the compiled stepper, then times the analysis in a child process and reads its peak RSS.
+Also prints the rig-side recording cost: the in-process serialisation of one step's messages.
+
+    python benches/bench_analysis.py [--hours 1.0] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from blade_rig_sim import kernel, messages
+from blade_rig_sim.bagio import CONFIG_METADATA, BagWriter
+from blade_rig_sim.messages import _joint_state_layout
+from blade_rig_sim.params import load_config
+from blade_rig_sim.stepper import Stepper
+
+CHUNK = 100_000
+
+
+def template(names: list[str]) -> tuple[np.ndarray, tuple[int, tuple[int, int, int]]]:
+    k = len(names)
+    data = messages.joint_state(0, 0, names, [0.0] * k, [0.0] * k, [0.0] * k)
+    layout = _joint_state_layout(data)
+    assert layout is not None
+    return np.frombuffer(data, dtype=np.uint8), layout
+
+
+def generate(path: Path, hours: float) -> int:
+    import json
+
+    cfg = load_config()
+    stepper = Stepper(cfg)
+    n_total = round(hours * 3600 / cfg.dt_s)
+    n = cfg.model.n_strips
+    topics = {
+        "/joint_states": ["flap", "pitch"],
+        "/aero/coefficients": [f"strip_{i + 1}" for i in range(n)] + ["section"],
+        "/pitch/applied": ["theta_con"],
+    }
+    temps = {t: template(names) for t, names in topics.items()}
+    states = np.empty((CHUNK + 1, stepper.q.size))
+    derivs = np.empty_like(states)
+    outs = np.empty((CHUNK + 1, kernel.n_outputs(n)))
+    written = 0
+    with BagWriter(path) as bag:
+        for t in topics:
+            bag.add_topic(t, messages.JOINT_STATE)
+        bag.add_metadata(CONFIG_METADATA, {"values": json.dumps(dict(cfg.values))})
+        step = 0
+        while step < n_total:
+            m = min(CHUNK, n_total - step)
+            kernel.run(step, cfg.dt_s, m, stepper.q, stepper.p, stepper.u, states, derivs, outs)
+            rows = slice(1, m + 1) if step else slice(0, m + 1)
+            idx = np.arange(step + (1 if step else 0), step + m + 1)
+            o = 3 * n
+            fields = {
+                "/joint_states": (states[rows][:, [1, 3]], states[rows][:, [0, 2]],
+                                  outs[rows][:, [o + kernel.O_FLAP_MOMENT, o + kernel.O_PITCH_MOMENT]]),
+                "/aero/coefficients": (
+                    np.column_stack([outs[rows][:, :n], outs[rows][:, :n].mean(axis=1)]),
+                    np.column_stack([outs[rows][:, n:2 * n], outs[rows][:, o + kernel.O_CL]]),
+                    np.column_stack([outs[rows][:, 2 * n:3 * n], outs[rows][:, o + kernel.O_CM]])),
+                "/pitch/applied": tuple(outs[rows][:, [o + c]] for c in (
+                    kernel.O_THETA_CON, kernel.O_THETA_CON_D, kernel.O_THETA_CON_DD)),
+            }
+            t_ns = idx * round(cfg.dt_s * 1e9)
+            for topic, (pos, vel, eff) in fields.items():
+                tmpl, (k, offs) = temps[topic]
+                block = np.tile(tmpl, (idx.size, 1))
+                stamp = np.column_stack([t_ns // 10**9, t_ns % 10**9]).astype("<u4")
+                block[:, 4:12] = stamp.view(np.uint8).reshape(idx.size, 8)
+                for off, arr in zip(offs, (pos, vel, eff), strict=True):
+                    block[:, off:off + 8 * k] = np.ascontiguousarray(arr, "<f8").view(
+                        np.uint8).reshape(idx.size, 8 * k)
+                for row, tn in zip(block, t_ns, strict=True):
+                    bag.write(topic, int(tn), row.tobytes())
+                    written += 1
+            step += m
+    return written
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--hours", type=float, default=1.0)
+    ap.add_argument("--keep", type=Path)
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp())
+    bag = tmp / "long"
+    t0 = time.perf_counter()
+    count = generate(bag, args.hours)
+    gen = time.perf_counter() - t0
+    size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
+    print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, in {gen:.0f} s")
+
+    code = ("import resource, sys, time; from blade_rig_sim.cli import main; t=time.perf_counter(); "
+            f"rc = main(['analyze', {str(bag)!r}, '--out', {str(tmp / 'out')!r}]); "
+            "print('ANALYSIS', time.perf_counter()-t, "
+            "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    line = next(ln for ln in res.stderr.splitlines() if ln.startswith("ANALYSIS"))
+    seconds, rss_kb = float(line.split()[1]), int(line.split()[2])
+    print(f"analyze: {seconds:.1f} s wall (goal ≤ 60 s), peak RSS {rss_kb / 1e6:.2f} GB "
+          f"(goal ≤ 2 GB), {count / seconds:,.0f} messages/s")
+
+    # the rig's own recording cost per step: 3 JointStates + Clock serialised with rosbags
+    t0 = time.perf_counter()
+    for i in range(2000):
+        messages.joint_state(0, i, ["flap", "pitch"], [0.1, 0.2], [0.0, 1.0], [2.0, 3.0])
+        messages.joint_state(0, i, ["s1", "s2", "s3", "s4", "section"], [0.1] * 5, [0.2] * 5,
+                             [0.3] * 5)
+        messages.joint_state(0, i, ["theta_con"], [0.1], [0.2], [0.3])
+        messages.clock(0, i)
+    per_step = (time.perf_counter() - t0) / 2000 * 1e6
+    print(f"rig recording: {per_step:.0f} µs of serialisation per 1 kHz step "
+          f"({per_step / 10:.1f} % of a core at 1 kHz)")
+    if args.keep:
+        shutil.move(str(bag), args.keep)
+    shutil.rmtree(tmp, ignore_errors=True)
+    print("peak RSS of this process (generation):",
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f} GB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""Fast bulk reading of MCAP messages: whole chunks decompressed and scanned by a compiled loop.
+
+The ``mcap`` package parses each message record in Python (~17 µs a message); a one-hour 1 kHz
+rig bag has ten million. Here each chunk is decompressed once and a numba loop finds its message
+records; messages of one channel in a chunk come back as one (n, length) byte matrix when they
+are all as long (a JointState topic always is), ready for vectorised decoding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import lz4.frame
+import numba
+import numpy as np
+import numpy.typing as npt
+import zstandard
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
+
+OP_MESSAGE = 0x05
+_MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+
+
+@dataclass(frozen=True)
+class MessageBatch:
+    """Messages of one topic from one chunk: log times and payloads."""
+
+    topic: str
+    msgtype: str
+    log_time_ns: npt.NDArray[np.uint64]
+    rows: npt.NDArray[np.uint8] | list[bytes]  # (n, length) when all are equally long
+
+
+@numba.njit(cache=True)
+def _u64(buf: npt.NDArray[np.uint8], i: int) -> int:
+    v = 0
+    for k in range(7, -1, -1):
+        v = (v << 8) | int(buf[i + k])
+    return v
+
+
+@numba.njit(cache=True)
+def scan_chunk(
+    buf: npt.NDArray[np.uint8], channel: npt.NDArray[np.int64], log_time: npt.NDArray[np.uint64],
+    offset: npt.NDArray[np.int64], length: npt.NDArray[np.int64],
+) -> int:
+    """Find the message records of a decompressed chunk; returns how many were found."""
+    i = 0
+    n = 0
+    size = buf.size
+    while i + 9 <= size:
+        op = buf[i]
+        rec_len = _u64(buf, i + 1)
+        body = i + 9
+        if body + rec_len > size:
+            break
+        if op == OP_MESSAGE:
+            channel[n] = int(buf[body]) | (int(buf[body + 1]) << 8)
+            log_time[n] = _u64(buf, body + 6)
+            offset[n] = body + _MESSAGE_HEADER
+            length[n] = rec_len - _MESSAGE_HEADER
+            n += 1
+        i = body + rec_len
+    return n
+
+
+def _decompress(chunk: Chunk) -> bytes:
+    if chunk.compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+    if chunk.compression == "lz4":
+        return bytes(lz4.frame.decompress(chunk.data))
+    if chunk.compression == "":
+        return chunk.data
+    raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+
+
+def iter_batches(file: Path, topics: Collection[str]) -> Iterator[MessageBatch]:
+    """Batches of the given topics, chunk by chunk, in file order."""
+    with file.open("rb") as f:
+        summary = make_reader(f).get_summary()
+        if summary is None:
+            raise McapError("the file has no summary section")
+        schemas = {sid: s.name for sid, s in summary.schemas.items()}
+        wanted = {cid: (c.topic, schemas.get(c.schema_id, ""))
+                  for cid, c in summary.channels.items() if c.topic in topics}
+        f.seek(0)
+        for record in StreamReader(f, emit_chunks=True).records:
+            if not isinstance(record, Chunk) or not wanted:
+                continue
+            buf = np.frombuffer(_decompress(record), dtype=np.uint8)
+            cap = buf.size // (9 + _MESSAGE_HEADER) + 1
+            channel = np.empty(cap, np.int64)
+            log_time = np.empty(cap, np.uint64)
+            offset = np.empty(cap, np.int64)
+            length = np.empty(cap, np.int64)
+            n = scan_chunk(buf, channel, log_time, offset, length)
+            for cid, (topic, msgtype) in wanted.items():
+                sel = np.nonzero(channel[:n] == cid)[0]
+                if sel.size == 0:
+                    continue
+                lens = length[sel]
+                rows: npt.NDArray[np.uint8] | list[bytes]
+                if np.all(lens == lens[0]):
+                    rows = buf[offset[sel][:, None] + np.arange(lens[0])]
+                else:
+                    rows = [buf[o:o + ln].tobytes() for o, ln in
+                            zip(offset[sel], lens, strict=True)]
+                yield MessageBatch(topic, msgtype, log_time[sel], rows)
