@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from blade_rig_sim import kernel, messages
 from blade_rig_sim.bagio import CONFIG_METADATA, BagWriter
@@ -94,15 +95,22 @@ def generate(path: Path, hours: float) -> int:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--hours", type=float, default=1.0)
-    ap.add_argument("--keep", type=Path)
+    ap.add_argument("--keep", type=Path, help="keep the generated bag here")
+    ap.add_argument("--reuse", type=Path, help="analyse this bag instead of generating one")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
-    bag = tmp / "long"
-    t0 = time.perf_counter()
-    count = generate(bag, args.hours)
-    gen = time.perf_counter() - t0
-    size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
-    print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, in {gen:.0f} s")
+    if args.reuse:
+        bag = args.reuse
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())
+        count = int(info["rosbag2_bagfile_information"]["message_count"])
+    else:
+        bag = tmp / "long"
+        t0 = time.perf_counter()
+        count = generate(bag, args.hours)
+        gen = time.perf_counter() - t0
+        size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
+        print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, "
+              f"in {gen:.0f} s")
 
     code = ("import resource, sys, time; from blade_rig_sim.cli import main; t=time.perf_counter(); "
             f"rc = main(['analyze', {str(bag)!r}, '--out', {str(tmp / 'out')!r}]); "
@@ -125,7 +133,7 @@ def main() -> None:
     per_step = (time.perf_counter() - t0) / 2000 * 1e6
     print(f"rig recording: {per_step:.0f} µs of serialisation per 1 kHz step "
           f"({per_step / 10:.1f} % of a core at 1 kHz)")
-    if args.keep:
+    if args.keep and not args.reuse:
         shutil.move(str(bag), args.keep)
     shutil.rmtree(tmp, ignore_errors=True)
     print("peak RSS of this process (generation):",

@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from mcap.exceptions import McapError
-from scipy.interpolate import CubicHermiteSpline
 
 from blade_rig_sim.bagio import CONFIG_METADATA, BagError, find_mcap, iter_messages, read_metadata
 from blade_rig_sim.chunkscan import iter_batches
@@ -100,7 +99,7 @@ def load_recording(path: str | Path) -> Recording:
                 "velocity": np.full((t.size, 2), np.nan), "effort": np.full((t.size, 2), np.nan)}
     pitch = _join(streams["/pitch/applied"])
     # align the streams on the joint-state stamps (the rig stamps all three alike)
-    ia = np.searchsorted(aero["t"], t).clip(0, aero["t"].size - 1)
+    ia = _align(aero["t"], t)
     metadata = read_metadata(p)
     raw = metadata.get(CONFIG_METADATA, {}).get("values")
     config = config_from_values(json.loads(raw)) if raw else None
@@ -108,8 +107,8 @@ def load_recording(path: str | Path) -> Recording:
     if omega_cmds:  # the law in force at the end of the run
         omega = omega_cmds[-1]
     n = aero["position"].shape[1] - 1
-    theta = (pitch["position"][np.searchsorted(pitch["t"], t).clip(0, pitch["t"].size - 1), 0]
-             if pitch["t"].size else np.full(t.size, np.nan))
+    theta = (pitch["position"][_align(pitch["t"], t), 0] if pitch["t"].size
+             else np.full(t.size, np.nan))
     return Recording(
         t=t, beta=joints["position"][:, 0], phi=joints["position"][:, 1],
         beta_dot=joints["velocity"][:, 0], phi_dot=joints["velocity"][:, 1],
@@ -117,6 +116,14 @@ def load_recording(path: str | Path) -> Recording:
         theta_con=theta, config=config, omega_radps=omega,
         diverged="diverged_at_s" in metadata.get("blade_rig_events", {}), source=str(p),
     )
+
+
+def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:
+    """Indices of ``ts`` at the stamps ``t``: a plain slice (no copy) when they coincide."""
+    if ts.size == t.size and np.array_equal(ts, t):
+        return slice(None)
+    idx: npt.NDArray[np.intp] = np.searchsorted(ts, t).clip(0, ts.size - 1)
+    return idx
 
 
 _JOINT_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied")
@@ -149,6 +156,9 @@ def _join(parts: list[dict[str, FloatArray]]) -> dict[str, FloatArray]:
     if not parts:
         return {"t": np.empty(0), "position": np.empty((0, 1))}
     joined = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    parts.clear()  # let the pieces go before any reordering copy
+    if np.all(np.diff(joined["t"]) >= 0):
+        return joined
     order = np.argsort(joined["t"], kind="stable")
     return {k: v[order] for k, v in joined.items()}
 
@@ -160,8 +170,22 @@ def _window(rec: Recording, transient_s: float) -> npt.NDArray[np.bool_]:
     return mask
 
 
-def _spline(t: FloatArray, x: FloatArray, dxdt: FloatArray) -> CubicHermiteSpline:
-    return CubicHermiteSpline(t, x, dxdt)
+def _hermite(t: FloatArray, x: FloatArray, dxdt: FloatArray, tq: FloatArray) -> FloatArray:
+    """The cubic Hermite interpolant of (t, x, x') at ``tq`` — what
+    ``scipy.interpolate.CubicHermiteSpline`` gives, without building it over the whole run."""
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+    return _hermite_on(t, x, dxdt, i, tq)
+
+
+def _hermite_on(
+    t: FloatArray, x: FloatArray, dxdt: FloatArray, i: npt.NDArray[np.intp], tq: FloatArray
+) -> FloatArray:
+    h = t[i + 1] - t[i]
+    s = (tq - t[i]) / h
+    s2, s3 = s * s, s * s * s
+    result: FloatArray = ((2 * s3 - 3 * s2 + 1) * x[i] + (s3 - 2 * s2 + s) * h * dxdt[i]
+                          + (-2 * s3 + 3 * s2) * x[i + 1] + (s3 - s2) * h * dxdt[i + 1])
+    return result
 
 
 def external_section(rec: Recording, transient_s: float = TRANSIENT_S) -> dict[str, FloatArray]:
@@ -174,14 +198,13 @@ def external_section(rec: Recording, transient_s: float = TRANSIENT_S) -> dict[s
     period = 2 * math.pi / rec.omega_radps
     k = np.arange(math.ceil(t[0] / period), math.floor(t[-1] / period) + 1)
     tk = k * period
-    phi_dd = np.gradient(rec.phi_dot[w], t)
-    beta_dd = np.gradient(rec.beta_dot[w], t)
+    phi, phi_d, beta, beta_d = rec.phi[w], rec.phi_dot[w], rec.beta[w], rec.beta_dot[w]
     return {
         "t": tk,
-        "phi": _spline(t, rec.phi[w], rec.phi_dot[w])(tk),
-        "phi_dot": _spline(t, rec.phi_dot[w], phi_dd)(tk),
-        "beta": _spline(t, rec.beta[w], rec.beta_dot[w])(tk),
-        "beta_dot": _spline(t, rec.beta_dot[w], beta_dd)(tk),
+        "phi": _hermite(t, phi, phi_d, tk),
+        "phi_dot": _hermite(t, phi_d, np.gradient(phi_d, t), tk),
+        "beta": _hermite(t, beta, beta_d, tk),
+        "beta_dot": _hermite(t, beta_d, np.gradient(beta_d, t), tk),
         "alpha_tip": np.interp(tk, t, rec.alpha[w, -1]),
         "cl_tip": np.interp(tk, t, rec.cl[w, -1]),
     }
@@ -199,22 +222,25 @@ def internal_section(
     idx = np.nonzero(sign[1:] != sign[:-1])[0]
     if upward_only:
         idx = idx[rec.beta_dot[w][idx] > 0]
-    tc = _roots(_spline(t, beta, rec.beta_dot[w]), t[idx], t[idx + 1])
-    phi_dd = np.gradient(rec.phi_dot[w], t)
+    tc = _roots(t, beta, rec.beta_dot[w], idx)
+    phi_d = rec.phi_dot[w]
     return {
         "t": tc,
-        "phi": _spline(t, rec.phi[w], rec.phi_dot[w])(tc) if tc.size else tc,
-        "phi_dot": _spline(t, rec.phi_dot[w], phi_dd)(tc) if tc.size else tc,
+        "phi": _hermite_on(t, rec.phi[w], phi_d, idx, tc),
+        "phi_dot": _hermite_on(t, phi_d, np.gradient(phi_d, t), idx, tc),
     }
 
 
-def _roots(spline: CubicHermiteSpline, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Zeros of ``spline`` bracketed by [lo, hi], all at once by bisection (to ~1e-15 s)."""
-    lo, hi = lo.copy(), hi.copy()
-    f_lo = spline(lo)
+def _roots(
+    t: FloatArray, x: FloatArray, dxdt: FloatArray, idx: npt.NDArray[np.intp]
+) -> FloatArray:
+    """Zeros of the Hermite interpolant inside the intervals [t_i, t_i+1] (i in ``idx``) where
+    x changes sign, all at once by bisection (to ~1e-15 s)."""
+    lo, hi = t[idx].copy(), t[idx + 1].copy()
+    f_lo = x[idx]
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        f_mid = spline(mid)
+        f_mid = _hermite_on(t, x, dxdt, idx, mid)
         same = np.signbit(f_mid) == np.signbit(f_lo)
         lo = np.where(same, mid, lo)
         f_lo = np.where(same, f_mid, f_lo)
