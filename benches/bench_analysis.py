@@ -68,7 +68,8 @@ def generate(path: Path, hours: float) -> int:
             o = 3 * n
             fields = {
                 "/joint_states": (states[rows][:, [1, 3]], states[rows][:, [0, 2]],
-                                  outs[rows][:, [o + kernel.O_FLAP_MOMENT, o + kernel.O_PITCH_MOMENT]]),
+                                  outs[rows][:, [o + kernel.O_FLAP_MOMENT,
+                                                 o + kernel.O_PITCH_MOMENT]]),
                 "/aero/coefficients": (
                     np.column_stack([outs[rows][:, :n], outs[rows][:, :n].mean(axis=1)]),
                     np.column_stack([outs[rows][:, n:2 * n], outs[rows][:, o + kernel.O_CL]]),
@@ -112,7 +113,8 @@ def main() -> None:
         print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, "
               f"in {gen:.0f} s")
 
-    code = ("import resource, sys, time; from blade_rig_sim.cli import main; t=time.perf_counter(); "
+    code = ("import resource, sys, time; from blade_rig_sim.cli import main; "
+            "t = time.perf_counter(); "
             f"rc = main(['analyze', {str(bag)!r}, '--out', {str(tmp / 'out')!r}]); "
             "print('ANALYSIS', time.perf_counter()-t, "
             "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")

@@ -20,7 +20,7 @@ import numpy.typing as npt
 from mcap.exceptions import McapError
 
 from blade_rig_sim.bagio import CONFIG_METADATA, BagError, find_mcap, iter_messages, read_metadata
-from blade_rig_sim.chunkscan import iter_batches
+from blade_rig_sim.chunkscan import iter_batches, message_counts
 from blade_rig_sim.messages import decode, decode_joint_states
 from blade_rig_sim.params import SimConfig, config_from_values
 from blade_rig_sim.stepper import Stepper, Trajectory
@@ -86,18 +86,18 @@ def load_recording(path: str | Path) -> Recording:
         except (KeyError, ValueError, OSError) as exc:
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
     streams, omega_cmds = _read_streams(p)
-    joints = _join(streams["/joint_states"])
+    joints = streams["/joint_states"]
     if joints["t"].size == 0:
         found = sorted(_topics_of(p))
         if not found:
             raise BagError(f"{p} is empty")
         raise BagError(f"{p} has no rig topics (/joint_states); it has {', '.join(found)}")
     t = joints["t"]
-    aero = _join(streams["/aero/coefficients"])
+    aero = streams["/aero/coefficients"]
     if aero["t"].size == 0:  # a recording of the joint states alone
         aero = {"t": t, "position": np.full((t.size, 2), np.nan),
                 "velocity": np.full((t.size, 2), np.nan), "effort": np.full((t.size, 2), np.nan)}
-    pitch = _join(streams["/pitch/applied"])
+    pitch = streams["/pitch/applied"]
     # align the streams on the joint-state stamps (the rig stamps all three alike)
     ia = _align(aero["t"], t)
     metadata = read_metadata(p)
@@ -129,45 +129,64 @@ def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:
 _JOINT_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied")
 
 
-def _read_streams(path: Path) -> tuple[dict[str, list[dict[str, FloatArray]]], list[float]]:
-    """Decode the rig's JointState topics chunk by chunk (bounded memory), and the Ω commands."""
-    streams: dict[str, list[dict[str, FloatArray]]] = {t: [] for t in _JOINT_TOPICS}
+class _Stream:
+    """One JointState topic's columns, preallocated from the bag's message counts."""
+
+    def __init__(self, count: int) -> None:
+        self.count = count
+        self.filled = 0
+        self.cols: dict[str, FloatArray] = {}
+
+    def add(self, part: dict[str, FloatArray]) -> None:
+        n = part["t"].size
+        if not self.cols:
+            self.cols = {k: np.empty((self.count, *v.shape[1:])) for k, v in part.items()}
+        if self.filled + n > self.count:
+            raise BagError("the bag holds more messages than its summary says")
+        for k, v in part.items():
+            self.cols[k][self.filled:self.filled + n] = v
+        self.filled += n
+
+    def arrays(self) -> dict[str, FloatArray]:
+        if not self.cols:
+            return {"t": np.empty(0), "position": np.empty((0, 1))}
+        cols = {k: v[:self.filled] for k, v in self.cols.items()}
+        if np.all(np.diff(cols["t"]) >= 0):
+            return cols
+        order = np.argsort(cols["t"], kind="stable")
+        return {k: v[order] for k, v in cols.items()}
+
+
+def _read_streams(path: Path) -> tuple[dict[str, dict[str, FloatArray]], list[float]]:
+    """Decode the rig's JointState topics chunk by chunk into preallocated columns, and the
+    Ω commands."""
     omega: list[float] = []
     file = find_mcap(path)
     try:
+        counts = message_counts(file)
+        streams = {t: _Stream(counts.get(t, 0)) for t in _JOINT_TOPICS}
         for batch in iter_batches(file, (*_JOINT_TOPICS, "/swashplate")):
             if batch.topic == "/swashplate":
                 rows = batch.rows if isinstance(batch.rows, list) else [
                     r.tobytes() for r in batch.rows]
                 omega += [float(decode(r, batch.msgtype).data[2]) for r in rows]  # type: ignore[attr-defined]
             else:
-                streams[batch.topic].append(decode_joint_states(batch.rows))
+                streams[batch.topic].add(decode_joint_states(batch.rows))
     except (McapError, ValueError, EOFError, OSError) as exc:
         raise BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
                        f"try 'blade-rig bag repair {path}'") from None
-    return streams, omega
+    return {t: s.arrays() for t, s in streams.items()}, omega
 
 
 def _topics_of(path: Path) -> set[str]:
     return {m.topic for m in iter_messages(path)}
 
 
-def _join(parts: list[dict[str, FloatArray]]) -> dict[str, FloatArray]:
-    if not parts:
-        return {"t": np.empty(0), "position": np.empty((0, 1))}
-    joined = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    parts.clear()  # let the pieces go before any reordering copy
-    if np.all(np.diff(joined["t"]) >= 0):
-        return joined
-    order = np.argsort(joined["t"], kind="stable")
-    return {k: v[order] for k, v in joined.items()}
-
-
 # --- sections ------------------------------------------------------------------------------------
-def _window(rec: Recording, transient_s: float) -> npt.NDArray[np.bool_]:
-    start = min(transient_s, 0.5 * float(rec.t[-1]))
-    mask: npt.NDArray[np.bool_] = rec.t >= rec.t[0] + start
-    return mask
+def _window(rec: Recording, transient_s: float) -> slice:
+    """The samples after the transient (at most the first half is discarded): a view."""
+    start = min(transient_s, 0.5 * float(rec.t[-1] - rec.t[0]))
+    return slice(int(np.searchsorted(rec.t, rec.t[0] + start)), None)
 
 
 def _hermite(t: FloatArray, x: FloatArray, dxdt: FloatArray, tq: FloatArray) -> FloatArray:

@@ -80,6 +80,19 @@ def _decompress(chunk: Chunk) -> bytes:
     raise McapError(f"unsupported chunk compression {chunk.compression!r}")
 
 
+def message_counts(file: Path) -> dict[str, int]:
+    """Messages per topic, from the file's summary statistics."""
+    with file.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None or summary.statistics is None:
+        raise McapError("the file has no summary statistics")
+    counts: dict[str, int] = {}
+    for cid, n in summary.statistics.channel_message_counts.items():
+        topic = summary.channels[cid].topic
+        counts[topic] = counts.get(topic, 0) + n
+    return counts
+
+
 def iter_batches(file: Path, topics: Collection[str]) -> Iterator[MessageBatch]:
     """Batches of the given topics, chunk by chunk, in file order."""
     with file.open("rb") as f:

@@ -25,7 +25,8 @@ from blade_rig_sim.analysis import (
 
 DEG = 180.0 / math.pi
 DPI = 110
-MAX_LINE_POINTS = 200_000  # longer lines are thinned: a picture has no more pixels than that
+MAX_LINE_POINTS = 40_000  # longer lines are thinned: Agg would need ~5 kB a point
+MAX_ORBIT_S = 20.0  # phase planes and loops show at most the last 20 s
 
 
 def run_title(rec: Recording) -> str:
@@ -62,8 +63,16 @@ def plot_recording(
 
 
 def _last(rec: Recording, fraction: float = 0.3) -> slice:
-    start = int(rec.t.size * (1 - fraction))
+    """The last ``fraction`` of the run, at most :data:`MAX_ORBIT_S` of it: an attractor traced
+    thousands of times over draws no differently, only slower."""
+    start = max(int(rec.t.size * (1 - fraction)),
+                int(np.searchsorted(rec.t, rec.t[-1] - MAX_ORBIT_S)))
     return slice(start, rec.t.size, _stride(rec.t.size - start))
+
+
+def _last_label(rec: Recording) -> str:
+    w = _last(rec)
+    return f"last {rec.t[-1] - rec.t[w.start]:.3g} s"
 
 
 def _stride(n: int) -> int:
@@ -92,7 +101,7 @@ def _phase_planes(rec: Recording, out: Path, title: str) -> Path:
     axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch")
     axes[1].plot(rec.beta[w] * DEG, rec.beta_dot[w], lw=0.5, color="tab:orange")
     axes[1].set(xlabel="β [deg]", ylabel="β' [rad/s]", title="flap")
-    return _save(fig, out / "phase_planes.png", f"Phase planes, last 30 % — {title}")
+    return _save(fig, out / "phase_planes.png", f"Phase planes, {_last_label(rec)} — {title}")
 
 
 def _external(rec: Recording, out: Path, title: str, transient_s: float) -> Path:
@@ -124,7 +133,7 @@ def _cl_alpha(rec: Recording, out: Path, title: str) -> Path:
         ax.plot(rec.alpha[w, i] * DEG, rec.cl[w, i], lw=0.6)
         ax.set(xlabel="α [deg]", title=f"strip {i + 1}, r̄ = {(i + 0.5) / n:.3f}")
     axes[0][0].set_ylabel("C_l [-]")
-    return _save(fig, out / "cl_alpha.png", f"C_l–α loops, last 30 % — {title}")
+    return _save(fig, out / "cl_alpha.png", f"C_l–α loops, {_last_label(rec)} — {title}")
 
 
 def _spectra(rec: Recording, out: Path, title: str) -> Path:

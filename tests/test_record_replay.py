@@ -71,3 +71,40 @@ def test_replay_and_record_refuse_bad_input(tmp_path: Path) -> None:
         _out, err = proc.communicate(timeout=60)
         assert proc.returncode == 2, (args, err)
         assert needle in err and "Traceback" not in err, (args, err)
+
+
+def test_replay_remaps_offsets_and_drives_a_sim_time_node() -> None:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from tests.rig_harness import RELIABLE
+
+    domain = next_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("follower", context=ctx,
+                             parameter_overrides=[Parameter("use_sim_time", value=True)])
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    got: list[JointState] = []
+    node.create_subscription(JointState, "/replayed", got.append, RELIABLE)
+    try:
+        replay = run(["replay", str(REPO / "bags/sample"), "--rate", "5", "--clock",
+                      "--topics", "/joint_states", "--remap", "/joint_states:=/replayed",
+                      "--start-offset", "6"], env)
+        while replay.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.01)
+        assert replay.returncode == 0, replay.communicate()[1]
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got]
+        assert len(got) >= 0.99 * 4001 and min(stamps) >= 6.0 - 1e-9  # the last 4 s only
+        assert node.get_clock().now().nanoseconds / 1e9 >= 9.9  # /clock from the bag's time
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
