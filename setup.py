@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             "blade-rig = blade_rig_sim.cli:main",
             "rig_node = blade_rig_sim.node:main",
+            "pitch_controller = blade_rig_sim.controller:main",
         ],
     },
 )

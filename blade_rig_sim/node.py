@@ -94,6 +94,9 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
               lo=0.0, hi=1000.0, lo_open=True),
         _spec("rig.servo.position_limit_deg", 20.0, "pitch servo position limit", unit="deg",
               lo=0.0, hi=90.0, lo_open=True),
+        _spec("rig.lockstep", False, "wait for a pitch command after every publish (HIL lockstep)"),
+        _spec("rig.lockstep_timeout_s", 1.0, "wall time a lockstep rig waits for a command",
+              unit="s", lo=0.0, hi=600.0, lo_open=True),
         _spec("rig.record", False, "record what the rig publishes and accepts into a bag"),
         _spec("rig.bag_dir", "bags", "directory of the rig's bags"),
         _spec("rig.bag_name", "", "bag name (default rig-<UTC timestamp>); never overwritten"),
@@ -169,7 +172,8 @@ class RigNode(Node):
         self.swashplate = tuple(self.stepper.u[kernel.U_THETA0:kernel.U_OMEGA + 1])
         self.external = False
         self.last_command_step = -1
-        self.counts = {"accepted": 0, "rejected": 0, "fallbacks": 0, "divergences": 0}
+        self.counts = {"accepted": 0, "rejected": 0, "fallbacks": 0, "divergences": 0,
+                       "lockstep_timeouts": 0}
         self._last_good: list[Any] | None = None
         self._diag_window = [math.inf, -math.inf]
         self._diag_last = (time.monotonic(), 0)
@@ -195,6 +199,11 @@ class RigNode(Node):
         self._msgs = self._make_messages()
         self.bag: BagWriter | None = self._open_bag() if values["rig.record"] else None
         self.finished = False
+        self.lockstep = bool(values["rig.lockstep"])
+        self._awaiting_command = self.lockstep  # the t = 0 sample below awaits its answer
+        self._ever_commanded = False
+        self._last_publish_wall = time.monotonic()
+        self._latency: list[float] = []
         self.timer = self.create_timer(self._tick_period(), self._on_tick)
         self.create_timer(1.0, self._on_diagnostics)
         self._publish()  # the initial state, at t = 0
@@ -239,6 +248,9 @@ class RigNode(Node):
 
     # --- the loop ----------------------------------------------------------------------------
     def _on_tick(self) -> None:
+        if self.lockstep:
+            self._lockstep_tick()
+            return
         if self.halted and self.values["rig.on_divergence"] == "hold":
             with self._unless_shutting_down():
                 self._republish_last()  # consumers keep seeing the last finite sample
@@ -252,6 +264,38 @@ class RigNode(Node):
             self._advance(due)
         if self.duration_steps and self.stepper.step_count >= self.duration_steps:
             self.finished = True  # main() ends the run and closes the bag
+
+    def _lockstep_tick(self) -> None:
+        """Lockstep: time only moves when the controller has answered the last publish.
+
+        Until a first command ever arrives the last sample is re-published (a late controller
+        still gets it); after that a silent controller times out, the swashplate law takes the
+        period, and the timeout is counted."""
+        if self.paused or self.halted or self.finished:
+            return
+        if not self._awaiting_command:
+            self._lockstep_advance()
+            return
+        waited = time.monotonic() - self._last_publish_wall
+        if not self._ever_commanded:
+            if waited > 0.1:
+                with self._unless_shutting_down():
+                    self._republish_last()
+                self._last_publish_wall = time.monotonic()
+            return
+        if waited > float(self.values["rig.lockstep_timeout_s"]):
+            self.counts["lockstep_timeouts"] += 1
+            self.get_logger().warn(f"lockstep: no command for {waited:.3f} s; the swashplate "
+                                   "law takes this period", throttle_duration_sec=1.0)
+            self._fall_back()
+            self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        self._awaiting_command = True
+        with self._unless_shutting_down():
+            self._advance(self.publish_every)
+        if self.duration_steps and self.stepper.step_count >= self.duration_steps:
+            self.finished = True
 
     @contextmanager
     def _unless_shutting_down(self) -> Iterator[None]:
@@ -285,17 +329,23 @@ class RigNode(Node):
         """External command while fresh (through the servo); else the swashplate law."""
         if self.external:
             age = (self.stepper.step_count - self.last_command_step) * self.dt
-            if age > float(self.values["rig.command_timeout_s"]):
-                self.external = False
-                self.counts["fallbacks"] += 1
-                self.stepper.set_swashplate(*self.swashplate)
-                self.stepper.set_external(0.0)
+            if age > float(self.values["rig.command_timeout_s"]) and not self.lockstep:
+                self._fall_back()
                 self.get_logger().warn(
                     f"pitch command stale for {age:.3f} s: back to the swashplate law")
                 return
             self.stepper.set_external(*self.servo.output())
 
+    def _fall_back(self) -> None:
+        """Back to the swashplate law, counted as a fallback."""
+        if self.external:
+            self.counts["fallbacks"] += 1
+        self.external = False
+        self.stepper.set_swashplate(*self.swashplate)
+        self.stepper.set_external(0.0)
+
     def _publish(self) -> None:
+        self._last_publish_wall = time.monotonic()
         out = self.stepper.outputs()
         q = self.stepper.q
         n = self.n_strips
@@ -401,7 +451,13 @@ class RigNode(Node):
             self.external = True
         self.servo.set_command(theta)
         self.last_command_step = self.stepper.step_count
+        self._latency.append(time.monotonic() - self._last_publish_wall)
         self._record("/pitch_command", messages.float64(theta))
+        self._ever_commanded = True
+        if self.lockstep and self._awaiting_command:
+            self._awaiting_command = False  # answered: the next period runs at once
+            if not (self.paused or self.halted or self.finished):
+                self._lockstep_advance()
         self.counts["accepted"] += 1
 
     def _on_airspeed(self, msg: Float64) -> None:
@@ -494,6 +550,9 @@ class RigNode(Node):
         achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
         self._diag_last = (now, steps)
         p50, p99, worst = self.pacer.lateness_stats()
+        lat = np.asarray(self._latency) if self._latency else np.zeros(1)
+        lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+        self._latency.clear()
         motion = self.motion_state()
         self._diag_window = [math.inf, -math.inf]
         status = DiagnosticStatus(name="blade_rig: physics", hardware_id="blade_rig_sim")
@@ -523,6 +582,10 @@ class RigNode(Node):
             "paused": str(self.paused).lower(),
             "airspeed_mps": f"{self.stepper.u[kernel.U_AIRSPEED]:g}",
             "recorded_messages": str(sum(self.bag.counts.values())) if self.bag else "0",
+            "lockstep": str(self.lockstep).lower(),
+            "lockstep_timeouts": str(self.counts["lockstep_timeouts"]),
+            "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
+            "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
