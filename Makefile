@@ -31,7 +31,7 @@ demo: $(STAMP)
 	  && $(VENV)/bin/blade-rig analyze bags/$$name
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check blade_rig_sim tests benches
+	$(VENV)/bin/ruff check blade_rig_sim tests benches launch
 
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy blade_rig_sim

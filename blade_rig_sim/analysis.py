@@ -37,6 +37,7 @@ CHAOS_DISTINCT_FRACTION = 0.2
 MIN_PROXY_POINTS = 200  # fewer section points cannot tell chaos from a long period
 LYAPUNOV_THRESHOLD = 0.05
 LYAPUNOV_OFFSET = 1e-8
+LYAPUNOV_SETTLE_FRACTION = 5  # the first periods/5 renormalisations are not averaged
 
 
 @dataclass
@@ -55,6 +56,7 @@ class Recording:
     config: SimConfig | None
     omega_radps: float
     diverged: bool = False
+    commanded: bool = False  # external pitch commands acted on the run
     source: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -85,7 +87,7 @@ def load_recording(path: str | Path) -> Recording:
             return Recording.from_trajectory(Trajectory.load_npz(p), str(p))
         except (KeyError, ValueError, OSError) as exc:
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
-    streams, omega_cmds = _read_streams(p)
+    streams, omega_cmds, commanded = _read_streams(p)
     joints = streams["/joint_states"]
     if joints["t"].size == 0:
         found = sorted(_topics_of(p))
@@ -114,7 +116,8 @@ def load_recording(path: str | Path) -> Recording:
         beta_dot=joints["velocity"][:, 0], phi_dot=joints["velocity"][:, 1],
         alpha=aero["position"][ia, :n], cl=aero["velocity"][ia, :n], cm=aero["effort"][ia, :n],
         theta_con=theta, config=config, omega_radps=omega,
-        diverged="diverged_at_s" in metadata.get("blade_rig_events", {}), source=str(p),
+        diverged="diverged_at_s" in metadata.get("blade_rig_events", {}),
+        commanded=commanded, source=str(p),
     )
 
 
@@ -157,13 +160,16 @@ class _Stream:
         return {k: v[order] for k, v in cols.items()}
 
 
-def _read_streams(path: Path) -> tuple[dict[str, dict[str, FloatArray]], list[float]]:
+def _read_streams(
+    path: Path,
+) -> tuple[dict[str, dict[str, FloatArray]], list[float], bool]:
     """Decode the rig's JointState topics chunk by chunk into preallocated columns, and the
     Ω commands."""
     omega: list[float] = []
     file = find_mcap(path)
     try:
         counts = message_counts(file)
+        commanded = counts.get("/pitch_command", 0) > 0
         streams = {t: _Stream(counts.get(t, 0)) for t in _JOINT_TOPICS}
         for batch in iter_batches(file, (*_JOINT_TOPICS, "/swashplate")):
             if batch.topic == "/swashplate":
@@ -175,7 +181,7 @@ def _read_streams(path: Path) -> tuple[dict[str, dict[str, FloatArray]], list[fl
     except (McapError, ValueError, EOFError, OSError) as exc:
         raise BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
                        f"try 'blade-rig bag repair {path}'") from None
-    return {t: s.arrays() for t, s in streams.items()}, omega
+    return {t: s.arrays() for t, s in streams.items()}, omega, commanded
 
 
 def _topics_of(path: Path) -> set[str]:
@@ -268,6 +274,18 @@ def _roots(
     return result
 
 
+def maxima_section(rec: Recording, transient_s: float = TRANSIENT_S) -> dict[str, FloatArray]:
+    """φ and φ' at the maxima of φ (φ' = 0 crossings downward): the autonomous section of §7.3
+    that works when β barely moves."""
+    w = _window(rec, transient_s)
+    t, phi, phi_d = rec.t[w], rec.phi[w], rec.phi_dot[w]
+    idx = np.nonzero((phi_d[:-1] > 0) & (phi_d[1:] <= 0))[0]
+    phi_dd = np.gradient(phi_d, t)
+    tc = _roots(t, phi_d, phi_dd, idx)
+    return {"t": tc, "phi": _hermite_on(t, phi, phi_d, idx, tc),
+            "phi_dot": np.zeros(tc.size)}
+
+
 def distinct_points(phi: FloatArray, phi_dot: FloatArray, res: float = DISTINCT_RESOLUTION) -> int:
     """Distinct section points on a (φ, φ') grid of ``res`` (rad, rad/s)."""
     if phi.size == 0:
@@ -309,14 +327,16 @@ def largest_lyapunov(
     d = rng.standard_normal(base.q.size)
     comp.q += LYAPUNOV_OFFSET * d / np.linalg.norm(d)
     total = 0.0
-    for _ in range(periods):
+    settle = periods // LYAPUNOV_SETTLE_FRACTION  # let the offset align with the leading direction
+    for k in range(settle + periods):
         if not (base.advance(steps) and comp.advance(steps)):
             return math.inf
         diff = comp.q - base.q
         dist = float(np.linalg.norm(diff))
         if dist == 0.0:
             return -math.inf
-        total += math.log(dist / LYAPUNOV_OFFSET)
+        if k >= settle:
+            total += math.log(dist / LYAPUNOV_OFFSET)
         comp.q[:] = base.q + diff * (LYAPUNOV_OFFSET / dist)
     return total / (periods * steps * config.dt_s)
 
@@ -354,14 +374,20 @@ def classify(
         sec = external_section(rec, transient_s)
         evidence["clock"] = "external"
     else:
-        sec = internal_section(rec, transient_s, upward_only=True)
-        evidence["clock"] = "internal (β = 0, upward)"
+        sec = maxima_section(rec, transient_s)
+        evidence["clock"] = "internal (φ' = 0 maxima)"
     evidence["section_points"] = int(sec["phi"].size)
     evidence["distinct_points"] = distinct_points(sec["phi"], sec["phi_dot"])
-    m = period_order(sec["phi"])
+    if rec.omega_radps > 0:
+        m = period_order(sec["phi"])
+    else:  # autonomous: the section collapses to at most MAX_PERIOD clusters (§7.3)
+        clusters = evidence["distinct_points"]
+        m = clusters if 0 < clusters <= MAX_PERIOD else None
     if m is not None:
         return {"class": f"periodic-{m}", "evidence": evidence}
-    if lyapunov and rec.config is not None:
+    if rec.commanded:
+        evidence["note"] = "externally commanded: the recorded parameters cannot re-simulate it"
+    if lyapunov and rec.config is not None and not rec.commanded:
         lam = largest_lyapunov(rec.config, transient_s=transient_s)
         evidence["lyapunov_per_s"] = lam
         cls = "chaotic" if lam > LYAPUNOV_THRESHOLD else "quasi-periodic"

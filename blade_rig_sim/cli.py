@@ -149,6 +149,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return replay_main(args.bag, opts)
 
 
+def cmd_runsheet(args: argparse.Namespace) -> int:
+    from blade_rig_sim.runsheet import execute, load_sheet
+
+    index = execute(load_sheet(args.sheet))
+    print(json.dumps({"runs": len(index), "index": str(Path(index[0]["bag"]).parent /
+                                                      "index.json")}))
+    return 0 if all(e["exit_code"] == 0 for e in index) else 1
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from blade_rig_sim.bringup import up
+
+    return up(args.config_file)
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from blade_rig_sim.node import main as node_main
     from blade_rig_sim.resources import default_config_path
@@ -178,6 +193,18 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     brief = {k: summary[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
     print(json.dumps({**brief, "summary": str(out / "summary.json")}))
     print(f"pictures in {out}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from blade_rig_sim.analysis import load_recording, summarize
+    from blade_rig_sim.plots import plot_comparison
+
+    recs = {str(b): load_recording(b) for b in args.bags}
+    path = plot_comparison(recs, args.out, args.mark)
+    rows = {label: {k: summarize(r, lyapunov=False)[k] for k in ("mu", "mu_pp")}
+            for label, r in recs.items()}
+    print(json.dumps({"plot": str(path), "runs": rows}))
     return 0
 
 
@@ -246,6 +273,20 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--remap", action="append", default=[], metavar="FROM:=TO")
     rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
     rpl.set_defaults(func=cmd_replay)
+
+    sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")
+    sheet.add_argument("sheet", type=Path)
+    sheet.set_defaults(func=cmd_runsheet)
+
+    upp = sub.add_parser("up", help="start the rig, a recorder and controllers together")
+    upp.add_argument("config_file", type=Path, metavar="CONFIG.yaml")
+    upp.set_defaults(func=cmd_up)
+
+    cmp_ = sub.add_parser("compare", help="φ(t) of several bags in one figure")
+    cmp_.add_argument("bags", type=Path, nargs="+")
+    cmp_.add_argument("--out", type=Path, required=True, help="PNG to write")
+    cmp_.add_argument("--mark", type=float, metavar="S", help="draw a line at this sim time")
+    cmp_.set_defaults(func=cmd_compare)
 
     bag = sub.add_parser("bag", help="inspect or repair a bag")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)

@@ -146,3 +146,18 @@ def _spectra(rec: Recording, out: Path, title: str) -> Path:
     ax.set(xlabel="frequency [Hz]", ylabel="|FFT| [rad]", xlim=(0, 80))
     ax.legend()
     return _save(fig, out / "spectra.png", f"Spectra, last 50 % — {title}")
+
+
+def plot_comparison(recs: dict[str, Recording], path: str | Path, mark_s: float | None = None
+                    ) -> Path:
+    """φ(t) of several recorded runs over each other (e.g. controller off / on)."""
+    fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
+    for label, rec in recs.items():
+        w = slice(None, None, _stride(rec.t.size))
+        ax.plot(rec.t[w], rec.phi[w] * DEG, lw=0.7, label=label)
+    if mark_s is not None:
+        ax.axvline(mark_s, color="k", ls="--", lw=0.8, label=f"t = {mark_s:g} s")
+    ax.set(xlabel="sim time t [s]", ylabel="pitch φ [deg]")
+    ax.legend(loc="upper right")
+    first = next(iter(recs.values()))
+    return _save(fig, Path(path), f"Pitch response — {run_title(first)}")

@@ -1,0 +1,89 @@
+"""`blade-rig runsheet` and `blade-rig up` end to end, in their own ROS domain."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from blade_rig_sim.bagio import bag_info, read_bag
+from tests.rig_harness import next_domain
+
+CASE_A = ("{case: A, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0, "
+          "initial: {phi_dot_radps: 0.0}}")
+
+
+def blade_rig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", *args], env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def test_a_run_sheet_of_three_runs(tmp_path: Path) -> None:
+    sheet = tmp_path / "sheet.yaml"
+    sheet.write_text(f"""
+output: out
+defaults: {CASE_A}
+runs:
+  - {{name: slow, airspeed_mps: 9.0, dwell_s: 10.0}}
+  - {{name: lco, airspeed_mps: 14.0, dwell_s: 3.0}}
+  - {{name: lco-pd, airspeed_mps: 11.0, dwell_s: 3.0,
+     controller: {{kd: 0.0025, start_time_s: 1.0}}}}
+""")
+    res = blade_rig("runsheet", str(sheet))
+    assert res.returncode == 0, res.stderr
+    index = json.loads((tmp_path / "out/index.json").read_text())
+    assert [e["name"] for e in index] == ["slow", "lco", "lco-pd"]
+    for e in index:
+        assert bag_info(e["bag"])["topics"][0]["count"] >= 3001
+        assert e["summary"]["class"] and e["summary"]["mu"] is not None
+    assert index[0]["summary"]["class"] == "static"
+    assert index[1]["summary"]["mu_pp"] > 2.0
+    assert "/pitch_command" in read_bag(index[2]["bag"]).topics  # the controller was in it
+    assert "| lco-pd |" in (tmp_path / "out/index.md").read_text()
+
+
+def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None:
+    cases = {
+        "unknown: 1\noutput: o\nruns: [{name: a, dwell_s: 1.0}]\n": "unknown key(s) unknown",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, airspeed_mps: -3.0}]\n":
+            "run a: parameter 'airspeed_mps': -3 m/s is outside",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, controller: {gain: 1.0}}]\n": "controller keys",
+        "output: o\nruns: [{name: a}]\n": "needs a name and a dwell_s",
+    }
+    for body, needle in cases.items():
+        sheet = tmp_path / "s.yaml"
+        sheet.write_text(body)
+        res = blade_rig("runsheet", str(sheet))
+        assert res.returncode == 2 and needle in res.stderr, (body, res.stderr)
+        assert not (tmp_path / "o").exists()
+
+
+def test_up_brings_rig_recorder_and_controller_up_and_down_together(tmp_path: Path) -> None:
+    conf = tmp_path / "up.yaml"
+    conf.write_text("""
+rig:
+  params: {case: A, airspeed_mps: 11.0, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0,
+           rig.lockstep: true, rig.qos: reliable, rig.duration_s: 3.0}
+record: {output: bag, topics: [/joint_states, /pitch_command]}
+controllers:
+  - {kd: 0.0025, start_time_s: 1.0}
+""")
+    res = blade_rig("up", str(conf), timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "Traceback" not in res.stderr
+    contents = read_bag(tmp_path / "bag")
+    assert set(contents.topics) == {"/joint_states", "/pitch_command"}
+    assert contents.config_values() is not None  # the rig's latched parameters
+
+
+def test_the_launch_file_is_installed_and_parses() -> None:
+    import ast
+
+    repo = Path(__file__).resolve().parent.parent
+    tree = ast.parse((repo / "launch/rig.launch.py").read_text())
+    assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
+               for n in tree.body)
+    assert "launch/*.launch.py" in (repo / "setup.py").read_text()
