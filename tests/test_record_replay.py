@@ -93,7 +93,7 @@ def test_replay_remaps_offsets_and_drives_a_sim_time_node() -> None:
     got: list[JointState] = []
     node.create_subscription(JointState, "/replayed", got.append, RELIABLE)
     try:
-        replay = run(["replay", str(REPO / "bags/sample"), "--rate", "5", "--clock",
+        replay = run(["replay", str(REPO / "bags/sample"), "--rate", "1", "--clock",
                       "--topics", "/joint_states", "--remap", "/joint_states:=/replayed",
                       "--start-offset", "6"], env)
         while replay.poll() is None:
