@@ -164,6 +164,17 @@ def cmd_up(args: argparse.Namespace) -> int:
     return up(args.config_file)
 
 
+def cmd_paper(args: argparse.Namespace) -> int:
+    from blade_rig_sim.paper import build
+
+    rep = build(args.out, quick=args.quick)
+    verdicts: dict[str, int] = {}
+    for c in rep.claims:
+        verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
+    print(json.dumps({"report": str(args.out / "report.md"), "claims": verdicts}))
+    return 0
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from blade_rig_sim.node import main as node_main
     from blade_rig_sim.resources import default_config_path
@@ -273,6 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--remap", action="append", default=[], metavar="FROM:=TO")
     rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
     rpl.set_defaults(func=cmd_replay)
+
+    pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")
+    pap.add_argument("--out", type=Path, default=Path("paper-report"))
+    pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
+    pap.set_defaults(func=cmd_paper)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")
     sheet.add_argument("sheet", type=Path)

@@ -423,3 +423,70 @@ def restoring_moment_curve(phi: FloatArray, p: FloatArray) -> FloatArray:
     for i in range(phi.size):
         out[i] = restoring_moment(phi[i], p)
     return out
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _hermite(x0: float, d0: float, x1: float, d1: float, s: float, h: float) -> float:
+    s2 = s * s
+    s3 = s2 * s
+    return ((2 * s3 - 3 * s2 + 1) * x0 + (s3 - 2 * s2 + s) * h * d0
+            + (-2 * s3 + 3 * s2) * x1 + (s3 - s2) * h * d1)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def sweep_batch(
+    step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
+    div_step: npt.NDArray[np.int64], window_step: int, stats: FloatArray,
+    sec_phi: FloatArray, sec_phid: FloatArray, sec_n: npt.NDArray[np.int64],
+    pending: FloatArray,
+) -> None:
+    """:func:`advance_batch` that also keeps, from ``window_step`` on, per row: ``stats`` =
+    (max|φ|, min φ, max φ), and the external-clock section (t_k = 2πk/Ω_m, sin Ωt = 0,
+    cos Ωt > 0) of φ and φ', each by cubic Hermite interpolation between the step ends (§7.3).
+
+    φ' needs φ'' at both ends; the end value is the next step's first stage, so a section found
+    in one step is completed in the next (``pending`` carries it across calls)."""
+    m_rows, n = q.shape
+    nw = SCRATCH_PER_STRIP * int(p[P_NSTRIP])
+    max_sec = sec_phi.shape[1]
+    for m in numba.prange(m_rows):
+        if div_step[m] >= 0:
+            continue
+        k = np.empty((5, n))
+        w = np.empty(nw)
+        qm = q[m]
+        um = u[m]
+        omega = um[U_OMEGA]
+        period = 2.0 * math.pi / omega if omega > 0.0 else 0.0
+        abs_max, lo, hi = stats[m, 0], stats[m, 1], stats[m, 2]
+        for i in range(nsteps):
+            step = step0 + i
+            t0 = step * dt
+            phi0, phid0 = qm[3], qm[2]
+            if rk4_step(t0, dt, qm, p, um, k, w) != OK:
+                div_step[m] = step + 1
+                break
+            if pending[m, 0] >= 0.0:  # finish last step's section: k[0] is f(q) there
+                s, d0, dd0, d1 = pending[m, 0], pending[m, 1], pending[m, 2], pending[m, 3]
+                sec_phid[m, sec_n[m]] = _hermite(d0, dd0, d1, k[0, 2], s, dt)
+                sec_n[m] += 1
+                pending[m, 0] = -1.0
+            if step + 1 < window_step:
+                continue
+            phi = qm[3]
+            abs_max = max(abs_max, abs(phi))
+            lo = min(lo, phi)
+            hi = max(hi, phi)
+            if period > 0.0 and sec_n[m] < max_sec:
+                if pending[m, 4] < 0.0:  # the first section time at or after the window
+                    pending[m, 4] = math.ceil(t0 / period - 1e-9)
+                tk = pending[m, 4] * period
+                if tk <= t0 + dt * (1.0 + 1e-9):
+                    pending[m, 4] += 1.0
+                    s = min(max((tk - t0) / dt, 0.0), 1.0)
+                    sec_phi[m, sec_n[m]] = _hermite(phi0, phid0, phi, qm[2], s, dt)
+                    pending[m, 0] = s
+                    pending[m, 1] = phid0
+                    pending[m, 2] = k[0, 2]
+                    pending[m, 3] = qm[2]
+        stats[m, 0], stats[m, 1], stats[m, 2] = abs_max, lo, hi

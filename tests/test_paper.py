@@ -1,0 +1,57 @@
+"""`blade-rig paper --quick`: the robust claims of MODEL.md §7 hold; every claim has a verdict."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blade_rig_sim.analysis import Recording, external_section
+from blade_rig_sim.paper import build
+from blade_rig_sim.params import preset
+from blade_rig_sim.stepper import simulate
+from blade_rig_sim.sweeps import sweep
+
+ROBUST = ("A1", "A2-DF", "A3", "A5", "A6", "A7", "F1", "B1", "C2", "34Hz", "eq-5.2")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("paper")
+    build(out, quick=True)
+    return out
+
+
+def test_robust_claims_are_reproduced(report: Path) -> None:
+    claims = {c["id"]: c for c in json.loads((report / "claims.json").read_text())}
+    for cid in ROBUST:
+        assert claims[cid]["verdict"] == "reproduced", claims[cid]
+    assert claims["F1"]["ours"]["distinct_points"] >= 500
+    assert claims["C2"]["ours"]["onset_C_mps"] > claims["C2"]["ours"]["onset_A_mps"]
+
+
+def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> None:
+    claims = json.loads((report / "claims.json").read_text())
+    ids = {c["id"] for c in claims}
+    assert {"A1", "A4", "A8", "F1", "F2", "B1", "B2", "C1", "C4", "C5", "C7", "C8"} <= ids
+    assert all(c["verdict"] in ("reproduced", "differs", "not evaluated") for c in claims)
+    text = (report / "report.md").read_text()
+    pngs = sorted(report.glob("fig*.png"))
+    assert len(pngs) >= 9
+    for png in pngs:
+        assert f"({png.name})" in text and png.stat().st_size > 10_000
+
+
+def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
+    cfg = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
+                 initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
+    res = sweep(cfg, duration_s=30.0, transient_s=10.0, phi=np.zeros(3),
+                airspeed_mps=np.array([8.0, 8.0, 9.0]))
+    sec = external_section(Recording.from_trajectory(simulate(cfg, 30.0)))
+    n = int(res.sec_n[0])
+    assert n == sec["phi"].size - 1 or n == sec["phi"].size
+    np.testing.assert_allclose(res.sec_phi[0, :n], sec["phi"][:n], atol=1e-12)
+    np.testing.assert_allclose(res.sec_phi_dot[0, :n], sec["phi_dot"][:n], atol=1e-9)
+    np.testing.assert_array_equal(res.sec_phi[0], res.sec_phi[1])  # rows are independent
