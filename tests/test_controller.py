@@ -69,10 +69,15 @@ def test_killed_controller_falls_back_and_the_recording_has_no_gap(tmp_path: Pat
         assert probe.spin_until(lambda: bool(probe.diagnostics)
                                 and probe.diagnostics[-1]["command_source"] == "external", 30)
         assert float(probe.diagnostics[-1]["command_latency_p50_ms"]) > 0.0
+        # a VM stall can already have made a command stale once: count from here
+        before = int(probe.diagnostics[-1]["command_fallbacks"])
         ctl.kill()
         ctl.wait()
         assert probe.spin_until(lambda: probe.diagnostics[-1]["command_source"] == "swashplate"
-                                and int(probe.diagnostics[-1]["command_fallbacks"]) == 1, 10)
+                                and int(probe.diagnostics[-1]["command_fallbacks"]) > before, 10)
+        n = len(probe.diagnostics)
+        assert probe.spin_until(lambda: len(probe.diagnostics) > n + 1, 10)
+        assert probe.diagnostics[-1]["command_source"] == "swashplate"  # and it stays there
         probe.spin_for(0.5)
     rec = load_recording(tmp_path / "kill")
     steps = np.round(rec.t / 1e-3).astype(int)

@@ -78,7 +78,7 @@ def test_pitch_command_goes_through_the_servo_and_falls_back_when_stale() -> Non
         assert applied[-1].velocity[0] == pytest.approx(0.0, abs=0.05)
         probe.spin_for(1.5)  # no more commands: stale after 0.2 s of sim time
         diag = probe.latest_diag()
-        assert diag["command_source"] == "swashplate" and int(diag["command_fallbacks"]) == 1
+        assert diag["command_source"] == "swashplate" and int(diag["command_fallbacks"]) >= 1
         assert int(diag["commands_accepted"]) >= 55
         cfg = load_config()
         t = stamp_s(applied[-1])
