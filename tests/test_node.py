@@ -26,6 +26,7 @@ def wait_for_divergence(probe) -> int:  # type: ignore[no-untyped-def]
     """Spin until the rig reports a diverged run; return how many joint states came so far."""
     assert probe.spin_until(lambda: bool(probe.diagnostics)
                             and probe.diagnostics[-1]["motion"] == "diverged", 20)
+    probe.spin_for(0.5)  # messages published before the divergence may still be in flight
     return len(probe.joints)
 
 
