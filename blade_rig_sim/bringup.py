@@ -19,22 +19,16 @@ import time
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from blade_rig_sim import processes
 from blade_rig_sim.errors import BladeRigError
+from blade_rig_sim.params import read_yaml
 from blade_rig_sim.resources import default_config_path
 
 KEYS = {"rig", "record", "controllers"}
 
 
 def load(path: Path) -> dict[str, Any]:
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise BladeRigError(f"no such bring-up file: {path}") from None
-    except yaml.YAMLError as exc:
-        raise BladeRigError(f"{path} is not valid YAML: {exc}") from None
+    doc = read_yaml(path, "bring-up")
     if not isinstance(doc, dict) or not isinstance(doc.get("rig"), dict):
         raise BladeRigError(f"{path}: needs a 'rig' mapping")
     if set(doc) - KEYS:

@@ -22,8 +22,8 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -31,6 +31,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from blade_rig_sim.bagio import CONFIG_TOPIC
 from blade_rig_sim.qos import ANY_STREAM, COMMANDS, LATCHED
+from blade_rig_sim.spinning import spin_until_shutdown
 
 DEFAULTS: dict[str, Any] = {
     "kp": 0.0,            # [rad/rad]
@@ -106,12 +107,9 @@ def main(args: Sequence[str] | None = None) -> int:
     node: PitchController | None = None
     try:
         node = PitchController()
-        while rclpy.ok():
-            try:
-                rclpy.spin_once(node, timeout_sec=0.1)
-            except RCLError:
-                if rclpy.ok():
-                    raise
+        executor = EventsExecutor()
+        executor.add_node(node)
+        spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -41,7 +41,6 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -59,6 +58,7 @@ from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.pacing import Pacer
 from blade_rig_sim.params import PARAMETERS, ParamSpec, ParamValue, config_from_values
 from blade_rig_sim.qos import COMMANDS, LATCHED, RELIABLE_STREAM
+from blade_rig_sim.spinning import spin_until_shutdown
 from blade_rig_sim.stepper import Stepper
 
 NODE_NAME = "rig_node"
@@ -603,15 +603,7 @@ def main(args: Sequence[str] | None = None) -> int:
         node = RigNode()
         executor = EventsExecutor()
         executor.add_node(node)
-        # rclpy's SIGINT/SIGTERM handlers shut the context down, which ends this loop cleanly
-        # (EventsExecutor.spin() does not return on shutdown in rclpy 7.1.6).
-        while rclpy.ok() and not node.finished:
-            try:
-                executor.spin_once(timeout_sec=0.1)
-            except RCLError:
-                if rclpy.ok():
-                    raise
-                break  # a publish raced the signal's shutdown: nothing was lost
+        spin_until_shutdown(executor, lambda: node is not None and node.finished)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -426,19 +426,25 @@ def flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return out
 
 
-def read_parameter_file(path: str | Path, node_name: str = "rig_node") -> dict[str, object]:
-    """Read a ROS 2 parameters YAML file: the ``/**`` section, then ``node_name``'s, flattened."""
+def read_yaml(path: str | Path, what: str = "config") -> object:
+    """A YAML file's document; a missing, unreadable or malformed file is a ConfigError."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError("config", f"no such file: {path}") from None
+        raise ConfigError(what, f"no such file: {path}") from None
     except OSError as exc:
-        raise ConfigError("config", f"cannot read {path}: {exc.strerror}") from None
+        raise ConfigError(what, f"cannot read {path}: {exc.strerror}") from None
     try:
-        doc = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError("config", f"{path} is not valid YAML: {exc}") from None
+        raise ConfigError(what, f"{path} is not valid YAML: {exc}") from None
+
+
+def read_parameter_file(path: str | Path, node_name: str = "rig_node") -> dict[str, object]:
+    """Read a ROS 2 parameters YAML file: the ``/**`` section, then ``node_name``'s, flattened."""
+    path = Path(path)
+    doc = read_yaml(path)
     if doc is None:
         return {}
     if not isinstance(doc, dict):

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -26,6 +25,7 @@ from std_msgs.msg import String
 from blade_rig_sim.bagio import CONFIG_METADATA, CONFIG_TOPIC, BagWriter
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.qos import ANY_STREAM, LATCHED
+from blade_rig_sim.spinning import spin_until_shutdown
 
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
 DISCOVERY_PERIOD_S = 0.5
@@ -92,12 +92,7 @@ def main(out: Path, topics: Sequence[str], flush_interval_s: float) -> int:
         node = Recorder(bag, topics)
         executor = EventsExecutor()  # ~3× the callback rate of the default executor
         executor.add_node(node)
-        while rclpy.ok():
-            try:
-                executor.spin_once(timeout_sec=0.1)
-            except RCLError:
-                if rclpy.ok():
-                    raise
+        spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -20,11 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from blade_rig_sim import processes
 from blade_rig_sim.errors import BladeRigError, ConfigError
-from blade_rig_sim.params import flatten, read_parameter_file, validate_values
+from blade_rig_sim.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
 
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
@@ -49,12 +47,7 @@ class Sheet:
 
 
 def load_sheet(path: Path) -> Sheet:
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise BladeRigError(f"no such run sheet: {path}") from None
-    except yaml.YAMLError as exc:
-        raise BladeRigError(f"{path} is not valid YAML: {exc}") from None
+    doc = read_yaml(path, "run sheet")
     if not isinstance(doc, dict):
         raise BladeRigError(f"{path}: a run sheet is a mapping with output and runs")
     unknown = set(doc) - SHEET_KEYS
