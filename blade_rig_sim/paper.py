@@ -303,6 +303,44 @@ def fig10_11(rep: Report) -> None:
               "distinct-points proxy per map cell (§7.3)", pitch=pitch, flap=flap)
 
 
+def fig8(rep: Report) -> None:
+    cfg = preset("B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0, freq_hz=11.0,
+                 initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
+    rec = Recording.from_trajectory(simulate(cfg, 110.0))
+    sec = external_section(rec)
+    summary = classify(rec)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    w = slice(rec.t.size - 5000, None)
+    axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.4)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
+    axes[1].plot(sec["alpha_tip"] * DEG, sec["cl_tip"], ".", ms=2, color="tab:red")
+    axes[1].set(xlabel="α at r̄ = 0.875 [deg]", ylabel="C_l [-]",
+                title=f"Poincaré, external clock, {sec['phi'].size} points")
+    rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
+               fig)
+    alpha = rec.alpha[rec.t >= 10.0, -1] * DEG
+    rep.claim("B2", "case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz: chaotic; tip α spans −5…28°",
+              summary["class"] == "chaotic", motion=summary["class"],
+              lyapunov_per_s=summary["evidence"].get("lyapunov_per_s"),
+              tip_alpha_range_deg=[float(alpha.min()), float(alpha.max())])
+
+
+def fig13_14(rep: Report) -> None:
+    cfg = preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
+    pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
+                    "θ0 = 9°)", cfg, "phi", "phi_dot", 0.8, 80.0)
+    flap = _ic_map(rep, "fig14_ic_map_flap", "Fig. 14 — case C IC map, flap (U = 16, θ0 = 9°)",
+                   cfg, "beta", "beta_dot", 0.4, 40.0)
+    first = pitch["chaotic_in_first_quadrant"] / max(pitch["chaotic_total"], 1.0)
+    rep.claim("C6", "U = 16, θ0 = 9°: pitch-map chaos mostly in the first quadrant; flap map "
+              "without chaos", pitch["chaotic_total"] > 0 and first > 0.5
+              and flap["chaotic_total"] == 0, pitch=pitch, flap=flap)
+    at18 = _ic_map(rep, "fig13b_ic_map_pitch_u18", "Case C IC map, pitch, U = 18 (claim C8)",
+                   cfg.with_values(airspeed_mps=18.0), "phi", "phi_dot", 0.8, 80.0)
+    rep.claim("C8", "U = 18 in that configuration: chaos dominates", at18["chaotic_fraction"] > 0.5,
+              pitch=at18)
+
+
 def fig12_15(rep: Report) -> None:
     for fig_id, claim_id, phi0, phid0, cfg_kw, expect in (
         ("fig12", "C5", 0.1, -5.0, {"airspeed_mps": 12.0, "theta0_deg": 1.0,
@@ -330,14 +368,11 @@ def check_34hz(rep: Report) -> None:
               abs(f - 34.0) < 0.1, frequency_hz=f)
 
 
-FIGURES: list[Callable[[Report], None]] = [fig2, fig3, fig4, fig6, fig7, fig9, fig10_11,
-                                           fig12_15, check_34hz]
+FIGURES: list[Callable[[Report], None]] = [fig2, fig3, fig4, fig6, fig7, fig8, fig9, fig10_11,
+                                           fig12_15, fig13_14, check_34hz]
 NOT_YET = {
     "A8": "Fig. 5 (biased harmonic balance, θ0 = 3°) is not implemented yet",
-    "B2": "Fig. 8 (case B chaotic forced response) is not implemented yet",
     "C1": "case C μ at U = 12 is a calibration target (MODEL.md §9.3); sensitivity sweep pending",
-    "C6": "Figs. 13/14 (U = 16, θ0 = 9°) maps are not implemented yet",
-    "C8": "U = 18 chaos-dominance map is not implemented yet",
 }
 
 
