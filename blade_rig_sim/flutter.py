@@ -14,7 +14,12 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import brentq
 
-from blade_rig_sim.freeplay import aero_stiffness, describing_function
+from blade_rig_sim.freeplay import (
+    aero_stiffness,
+    biased_describing_function,
+    describing_function,
+    mean_balance,
+)
 from blade_rig_sim.params import Model
 
 FloatArray = npt.NDArray[np.float64]
@@ -170,6 +175,13 @@ class DescribingFunctionCurve:
         i = int(np.argmin(self.flutter_mps))
         return float(self.mu[i]), float(self.flutter_mps[i])
 
+    def stable_lco(self, airspeed_mps: npt.ArrayLike) -> FloatArray:
+        """μ of the stable LCO (the branch beyond the fold, dU_F/dμ > 0) at each airspeed,
+        interpolated on the curve's μ grid; nan outside the branch."""
+        i = int(np.argmin(self.flutter_mps))
+        u, mu = self.flutter_mps[i:], self.mu[i:]
+        return np.interp(np.asarray(airspeed_mps, np.float64), u, mu, left=np.nan, right=np.nan)
+
 
 def describing_function_curve(model: Model, mu: npt.ArrayLike) -> DescribingFunctionCurve:
     mu = np.asarray(mu, dtype=np.float64)
@@ -198,3 +210,44 @@ def lco_amplitude(model: Model, airspeed_mps: float, *, mu_max: float = 50.0) ->
         if values[i] <= 0.0 < values[i + 1]:
             return float(brentq(uf, grid[i], grid[i + 1], xtol=1e-6))
     return math.nan
+
+
+@dataclass(frozen=True, kw_only=True)
+class BiasedBalance:
+    """Fig. 5: harmonic balance with bias θ0 (§6.4). Each solution is an oscillation
+    φ0 + A sin ψ whose mean balances (N0 = Q(θ0 + φ0)) and whose equivalent stiffness N1 puts
+    the flutter boundary exactly at U: U_F(N1) = U. μ = (|φ0| + A)/φ_a."""
+
+    theta0_rad: float
+    airspeed_mps: FloatArray
+    amplitude_rad: FloatArray
+    phi0_rad: FloatArray
+    mu: FloatArray
+
+
+def biased_balance(
+    model: Model, theta0_rad: float, amplitudes_rad: npt.ArrayLike, speeds_mps: npt.ArrayLike,
+    *, stiffness_points: int = 121,
+) -> BiasedBalance:
+    """Solve §6.4 (i) and (ii) for every amplitude: the airspeeds at which U_F(N1) − U changes
+    sign on ``speeds_mps``, refined linearly between grid points.
+
+    U_F(K_eq) depends on K_eq alone, so it is tabulated once on ``stiffness_points`` values
+    of K_eq ∈ [0, K_φ], denser at small K_eq where it varies fastest, and interpolated.
+    (With bias there is no divergence boundary to balance: the mean deflection φ0 grows
+    without bound as U → U_D of the linear spring.)
+    """
+    amps = np.asarray(amplitudes_rad, np.float64)
+    speeds = np.asarray(speeds_mps, np.float64)
+    k_table = model.structure.K_phi * np.linspace(0.0, 1.0, stiffness_points) ** 2
+    uf_table = np.array([min(flutter_speed(model, float(k)), SCAN_MAX_MPS) for k in k_table])
+    aa, uu = np.meshgrid(amps, speeds, indexing="ij")
+    phi0 = mean_balance(model, theta0_rad, aa, uu)
+    _, n1 = biased_describing_function(model, np.nan_to_num(phi0), aa)
+    h = np.where(np.isfinite(phi0), np.interp(n1, k_table, uf_table) - uu, np.nan)
+    i, j = np.nonzero(np.sign(h[:, :-1]) * np.sign(h[:, 1:]) < 0)
+    s = h[i, j] / (h[i, j] - h[i, j + 1])
+    p0 = phi0[i, j] + s * (phi0[i, j + 1] - phi0[i, j])
+    u = speeds[j] + s * (speeds[j + 1] - speeds[j])
+    return BiasedBalance(theta0_rad=theta0_rad, airspeed_mps=u, amplitude_rad=amps[i], phi0_rad=p0,
+                         mu=(np.abs(p0) + amps[i]) / model.freeplay.phi_a_rad)

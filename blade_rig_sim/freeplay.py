@@ -15,7 +15,8 @@ from blade_rig_sim import kernel
 from blade_rig_sim.params import Model
 
 FloatArray = npt.NDArray[np.float64]
-_QUADRATURE_POINTS = 2048
+_QUADRATURE_POINTS = 512
+_BISECTIONS = 40
 
 
 def aero_stiffness(model: Model, airspeed_mps: float) -> float:
@@ -73,12 +74,43 @@ def describing_function(mu: npt.ArrayLike) -> FloatArray:
 
 
 def biased_describing_function(
-    model: Model, phi0: float, amplitude: float
-) -> tuple[float, float]:
+    model: Model, phi0: npt.ArrayLike, amplitude: npt.ArrayLike
+) -> tuple[FloatArray, FloatArray]:
     """(N0, N1) of φ = φ0 + A sin ψ by quadrature (§5.3): the mean moment and the equivalent
-    stiffness, both over I_β."""
+    stiffness, both over I_β. ``phi0`` and ``amplitude`` broadcast; N1 is 0 where A = 0."""
+    phi0, amp = np.broadcast_arrays(np.asarray(phi0, np.float64), np.asarray(amplitude, np.float64))
     psi = np.linspace(0.0, 2.0 * np.pi, _QUADRATURE_POINTS, endpoint=False)
-    m = restoring_moment(model, phi0 + amplitude * np.sin(psi))
-    n0 = float(m.mean())
-    n1 = float(2.0 * np.mean(m * np.sin(psi)) / amplitude) if amplitude > 0 else 0.0
+    m = restoring_moment(model, phi0[..., None] + amp[..., None] * np.sin(psi))
+    n0 = m.mean(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n1 = np.where(amp > 0, 2.0 * np.mean(m * np.sin(psi), axis=-1) / amp, 0.0)
     return n0, n1
+
+
+def mean_balance(
+    model: Model, theta0_rad: float, amplitude: npt.ArrayLike, airspeed_mps: npt.ArrayLike,
+    *, phi_max_rad: float = 1.0,
+) -> FloatArray:
+    """φ0 with N0(φ0, A) = Q(U)(θ0 + φ0), §6.4 (i): the mean of an oscillation φ0 + A sin ψ.
+
+    The root taken is the one on θ0's side, between −θ0 and ±``phi_max_rad`` (for θ0 = 0, the
+    symmetric φ0 = 0); nan where there is none (past divergence, Q ≥ K_φ). Bisection, so that
+    ``amplitude`` and ``airspeed_mps`` may be arrays of any (broadcast) shape.
+    """
+    amp, u = np.broadcast_arrays(np.asarray(amplitude, np.float64),
+                                 np.asarray(airspeed_mps, np.float64))
+    sign = 1.0 if theta0_rad >= 0.0 else -1.0
+    q = aero_stiffness(model, 1.0) * u**2
+
+    def g(phi0: FloatArray) -> FloatArray:  # rises through the root on θ0's side
+        return sign * (biased_describing_function(model, phi0, amp)[0] - q * (theta0_rad + phi0))
+
+    lo = np.full(amp.shape, -theta0_rad)
+    hi = np.full(amp.shape, sign * phi_max_rad)
+    found = g(hi) > 0.0
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        up = g(mid) > 0.0
+        hi = np.where(up, mid, hi)
+        lo = np.where(up, lo, mid)
+    return np.where(found, 0.5 * (lo + hi), np.nan)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blade_rig_sim import flutter
+from blade_rig_sim import flutter, freeplay
 from blade_rig_sim.params import preset
 from blade_rig_sim.stepper import simulate
 
@@ -77,3 +77,40 @@ def test_verification_methods_agree_on_the_lco_amplitude(method: str) -> None:
     rk4 = run_a(10.5, 0.1).mu()
     assert rk4 == pytest.approx(2.1117, abs=0.003)
     assert run_a(10.5, 0.1, method=method).mu() == pytest.approx(rk4, rel=0.004)
+
+
+def test_biased_describing_function_matches_the_closed_form() -> None:
+    model = preset("A").model
+    phi_a, k_phi = np.radians(1.0), model.structure.K_phi
+    phi0, amp = np.radians([0.0, 0.5, 1.3, 3.0]), np.radians([1.2, 0.7, 2.0, 5.0])
+    u1 = np.clip((phi_a - phi0) / amp, -1, 1)
+    u2 = np.clip((phi_a + phi0) / amp, -1, 1)
+    closed = k_phi * (1 - (np.arcsin(u1) + u1 * np.sqrt(1 - u1**2) + np.arcsin(u2)
+                           + u2 * np.sqrt(1 - u2**2)) / np.pi)  # §5.3
+    _, n1 = freeplay.biased_describing_function(model, phi0, amp)
+    np.testing.assert_allclose(n1, closed, rtol=1e-4)
+
+
+def test_mean_balance_of_a_vanishing_oscillation_is_the_static_equilibrium() -> None:
+    model = preset("A").model
+    phi0 = freeplay.mean_balance(model, np.radians(3.0), 1e-9, 15.0)
+    assert np.degrees(phi0) == pytest.approx(1.350, abs=1e-3)  # §5.2: φ_p+ = 1.350°
+    assert np.isnan(freeplay.mean_balance(model, np.radians(3.0), 1e-3, 60.0))  # past U_D
+
+
+def test_biased_balance_without_bias_is_the_describing_function() -> None:
+    model = preset("A").model
+    hb = flutter.biased_balance(model, 0.0, np.radians(np.geomspace(1.5, 10.0, 12)),
+                                np.arange(5.0, 25.0, 0.1))
+    df = flutter.describing_function_curve(model, hb.mu)
+    np.testing.assert_allclose(hb.airspeed_mps, df.flutter_mps, atol=0.05)
+    np.testing.assert_allclose(hb.phi0_rad, 0.0, atol=1e-9)
+
+
+def test_fig5_stable_branch_sits_above_fig3s_by_the_mean_deflection() -> None:
+    model = preset("A").model
+    hb = flutter.biased_balance(model, np.radians(3.0), np.radians(np.geomspace(2.5, 10.0, 8)),
+                                np.arange(5.0, 25.0, 0.1))
+    df = flutter.describing_function_curve(model, np.geomspace(2.0, 12.0, 30))
+    assert np.all(hb.phi0_rad > 0)
+    assert np.all(hb.mu > df.stable_lco(hb.airspeed_mps))  # μ = (|φ0| + A)/φ_a, φ0 > 0
