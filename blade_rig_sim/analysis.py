@@ -308,6 +308,12 @@ def period_order(x: FloatArray, max_m: int = MAX_PERIOD) -> int | None:
 
 
 # --- Lyapunov ------------------------------------------------------------------------------------
+def lyapunov_direction(n: int) -> FloatArray:
+    """The unit offset of Benettin's companion: fixed, so that every run gives the same λ1."""
+    d = np.random.default_rng(0).standard_normal(n)
+    return d / np.linalg.norm(d)
+
+
 def largest_lyapunov(
     config: SimConfig, *, transient_s: float = TRANSIENT_S, periods: int = 500,
     renorm_s: float | None = None,
@@ -323,9 +329,7 @@ def largest_lyapunov(
     comp = Stepper(config)
     comp.q[:] = base.q
     comp.step_count = base.step_count
-    rng = np.random.default_rng(0)
-    d = rng.standard_normal(base.q.size)
-    comp.q += LYAPUNOV_OFFSET * d / np.linalg.norm(d)
+    comp.q += LYAPUNOV_OFFSET * lyapunov_direction(base.q.size)
     total = 0.0
     settle = periods // LYAPUNOV_SETTLE_FRACTION  # let the offset align with the leading direction
     for k in range(settle + periods):

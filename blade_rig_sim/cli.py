@@ -166,8 +166,16 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     from blade_rig_sim.paper import build
+    from blade_rig_sim.sweeps import connect
 
-    rep = build(args.out, quick=args.quick)
+    only = [name.strip() for name in args.only.split(",")] if args.only else None
+    client = connect(args.scheduler) if args.scheduler else None
+    try:
+        rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
+                    only=only)
+    finally:
+        if client is not None:
+            client.close()  # type: ignore[no-untyped-call]
     verdicts: dict[str, int] = {}
     for c in rep.claims:
         verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
@@ -288,6 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")
     pap.add_argument("--out", type=Path, default=Path("paper-report"))
     pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
+    pap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                     help="run the sweeps on this dask.distributed cluster (default: local cores)")
+    pap.add_argument("--sensitivity", action="store_true",
+                     help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
+    pap.add_argument("--only", metavar="STEP[,STEP]",
+                     help="only these steps (fig2, fig3, …, c1, check_34hz)")
     pap.set_defaults(func=cmd_paper)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")

@@ -490,3 +490,30 @@ def sweep_batch(
                     pending[m, 2] = k[0, 2]
                     pending[m, 3] = qm[2]
         stats[m, 0], stats[m, 1], stats[m, 2] = abs_max, lo, hi
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def renormalise(
+    q: FloatArray, companion: FloatArray, div_step: npt.NDArray[np.int64],
+    companion_div: npt.NDArray[np.int64], offset: float, log_growth: FloatArray,
+    accumulate: bool,
+) -> None:
+    """One Benettin step for every row alive in both: add ln(|companion − q|/offset) to
+    ``log_growth`` (if ``accumulate``) and pull the companion back to distance ``offset``."""
+    m_rows, n = q.shape
+    for m in numba.prange(m_rows):
+        if div_step[m] >= 0 or companion_div[m] >= 0:
+            continue
+        d2 = 0.0
+        for j in range(n):
+            d = companion[m, j] - q[m, j]
+            d2 += d * d
+        dist = math.sqrt(d2)
+        if dist == 0.0:  # the companion has merged with the trajectory: contracting
+            log_growth[m] = -math.inf
+            continue
+        if accumulate:
+            log_growth[m] += math.log(dist / offset)
+        scale = offset / dist
+        for j in range(n):
+            companion[m, j] = q[m, j] + (companion[m, j] - q[m, j]) * scale

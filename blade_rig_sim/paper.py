@@ -1,8 +1,9 @@
 """``blade-rig paper``: the paper's figures and its claims (MODEL.md §7), reproduced or not.
 
-Writes ``report.md``, one PNG per figure reproduced so far and ``claims.json`` (id, the paper's
-statement, our numbers, a verdict). Sweeps and maps run on the batched stepper
-(:mod:`blade_rig_sim.sweeps`); ``--quick`` uses coarse grids.
+Writes ``report.md`` (each figure with its grid and wall time), one PNG per figure of the paper
+and ``claims.json`` (id, the paper's statement, our numbers, a verdict). Sweeps and maps run on
+the batched stepper (:mod:`blade_rig_sim.sweeps`), on this machine's cores or on a dask cluster;
+``quick`` uses coarse grids.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -25,13 +26,17 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from blade_rig_sim import flutter
+from blade_rig_sim import calibration, flutter
 from blade_rig_sim.airfoil import static_curves
 from blade_rig_sim.analysis import Recording, classify, external_section, internal_section
+from blade_rig_sim.errors import InputError
 from blade_rig_sim.freeplay import net_static_moment, static_equilibria
-from blade_rig_sim.params import Case, SimConfig, preset
+from blade_rig_sim.params import PARAMETERS, Case, SimConfig, preset
 from blade_rig_sim.stepper import simulate
-from blade_rig_sim.sweeps import sweep
+from blade_rig_sim.sweeps import SweepJob, SweepResult, run
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 DEG = 180 / math.pi
 STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
@@ -50,20 +55,40 @@ class Claim:
 class Report:
     out: Path
     quick: bool
+    client: Client | None = None
+    sensitivity: bool = False
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
+    grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
+    timings: list[tuple[str, float]] = field(default_factory=list)
+    sections: list[str] = field(default_factory=list)  # Markdown after the claims table
+    _memo: dict[Any, Any] = field(default_factory=dict)
 
     def claim(self, cid: str, statement: str, ok: bool | None, detail: str = "",
               **ours: Any) -> None:
         verdict = "not evaluated" if ok is None else ("reproduced" if ok else "differs")
         self.claims.append(Claim(cid, statement, _plain(ours), verdict, detail))
 
-    def figure(self, name: str, title: str, fig: Figure) -> None:
+    def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
         path = self.out / f"{name}.png"
         fig.suptitle(title)
         fig.savefig(path, dpi=100)
         plt.close(fig)
         self.figures.append((title, path))
+        if grid:
+            self.grids.setdefault(name, []).append(grid)
+
+    def sweep(self, config: SimConfig, **kw: Any) -> SweepResult:
+        return self.sweeps([SweepJob.of(config, **kw)])[0]
+
+    def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
+        return run(jobs, client=self.client, progress=not self.quick)
+
+    def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per report (results that two figures share)."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]
 
 
 def _plain(d: dict[str, Any]) -> dict[str, Any]:
@@ -101,31 +126,56 @@ def fig2(rep: Report) -> None:
               phi_p_over_phi_a=max(eq) / model.freeplay.phi_a_rad)
 
 
+def _speeds(rep: Report) -> npt.NDArray[np.float64]:
+    return np.arange(9.0, 25.0, 1.0 if rep.quick else 0.5)
+
+
+def _lco_points(rep: Report, theta0_deg: float) -> dict[str, SweepResult]:
+    """Cases A and C from φ(0) = 0.1 rad at every speed of :func:`_speeds` (Figs. 3 and 5)."""
+    def compute() -> dict[str, SweepResult]:
+        speeds = _speeds(rep)
+        jobs = [SweepJob.of(preset(case, **{**STEADY, "theta0_deg": theta0_deg}),
+                            duration_s=20.0, transient_s=14.0, airspeed_mps=speeds,
+                            phi=np.full(speeds.size, 0.1)) for case in ("A", "C")]
+        return dict(zip(("A", "C"), rep.sweeps(jobs), strict=True))
+    points: dict[str, SweepResult] = rep.memo(("lco", theta0_deg), compute)
+    return points
+
+
+def _plot_lco_points(ax: Any, speeds: npt.NDArray[np.float64],
+                     points: dict[str, SweepResult]) -> None:
+    for (case, res), marker in zip(points.items(), ("o", "s"), strict=True):
+        ax.plot(speeds[res.lco], res.mu[res.lco], marker, mfc="none",
+                label=f"time integration, case {case}")
+
+
+def _df_curve(rep: Report) -> flutter.DescribingFunctionCurve:
+    mu = np.concatenate([np.linspace(1.02, 2.0, 25 if rep.quick else 60),
+                         np.geomspace(2.05, 30, 20 if rep.quick else 60)])
+    curve: flutter.DescribingFunctionCurve = rep.memo(
+        "df", lambda: flutter.describing_function_curve(preset("A").model, mu))
+    return curve
+
+
 def fig3(rep: Report) -> None:
     """DF curves and time-integration LCO points, cases A and C."""
     model = preset("A").model
-    mu = np.concatenate([np.linspace(1.02, 2.0, 25 if rep.quick else 60),
-                         np.geomspace(2.05, 30, 20 if rep.quick else 60)])
-    curve = flutter.describing_function_curve(model, mu)
-    speeds = np.arange(9.0, 25.0, 1.0 if rep.quick else 0.5)
-    points = {}
-    for case in ("A", "C"):
-        cfg = preset(case, **STEADY)
-        res = sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=speeds,
-                    phi=np.full(speeds.size, 0.1))
-        points[case] = (speeds, res.mu, res.mu_pp, res.diverged)
+    curve = _df_curve(rep)
+    mu = curve.mu
+    speeds = _speeds(rep)
+    points = _lco_points(rep, 0.0)
     fig, ax = plt.subplots(figsize=(8, 5.5), layout="constrained")
     ax.plot(curve.flutter_mps, mu, label="U_F (describing function)")
     ax.plot(curve.divergence_mps, mu, label="U_D (describing function)")
-    for case, marker in (("A", "o"), ("C", "s")):
-        u, m, pp, div = points[case]
-        lco = (~div) & (pp > 0.5)
-        ax.plot(u[lco], m[lco], marker, mfc="none", label=f"time integration, case {case}")
+    _plot_lco_points(ax, speeds, points)
     lin = flutter.flutter_speed(model)
     ax.axvline(lin, ls="--", color="gray", label=f"linear U_F = {lin:.2f} m/s")
     ax.set(xlabel="U [m/s]", ylabel="μ = φ_L/φ_a", yscale="log", xlim=(0, 55), ylim=(1, 30))
     ax.legend(fontsize=8)
-    rep.figure("fig03_flutter_vs_mu", "Fig. 3 — flutter and divergence speed vs μ (θ0 = 0)", fig)
+    rep.figure("fig03_flutter_vs_mu", "Fig. 3 — flutter and divergence speed vs μ (θ0 = 0)", fig,
+               f"DF: {mu.size} values of μ; time integration: U = {speeds[0]:g}…{speeds[-1]:g} "
+               f"m/s every {speeds[1] - speeds[0]:g}, 20 s runs from φ(0) = 0.1, μ over the last "
+               "6 s")
     fold_mu, fold_u = curve.fold
     rep.claim("A7", "with freeplay the flutter speed is below the linear one, at every μ",
               bool(np.all(curve.flutter_mps < lin)), fold_mu=fold_mu, fold_u=fold_u,
@@ -133,21 +183,73 @@ def fig3(rep: Report) -> None:
     df10 = flutter.lco_amplitude(model, 10.0)
     rep.claim("A2-DF", "describing function at U = 10: μ = 1.979", abs(df10 - 1.979) < 0.02,
               mu=df10)
-    onset = {}
-    cases: tuple[Case, ...] = ("A", "C")
-    for case in cases:  # from a small disturbance, after 30 s
-        res = sweep(preset(case, **STEADY), duration_s=40.0, transient_s=30.0,
-                    airspeed_mps=speeds, phi=np.full(speeds.size, 0.01))
-        lco = (~res.diverged) & (res.mu_pp > 0.5)
-        onset[case] = float(speeds[lco].min(initial=np.inf))
-    rep.claim("C2", "case C critical (LCO-onset) speed above case A's", onset["C"] > onset["A"],
-              f"LCO from φ(0) = 0.01 rad on a {speeds[1] - speeds[0]:g} m/s grid",
-              onset_A_mps=onset["A"], onset_C_mps=onset["C"])
-    u_a, _m, pp_a, div_a = points["A"]
-    lco_band = (u_a >= 12) & (u_a <= 22)
+    jobs = [SweepJob.of(preset(case, **STEADY), duration_s=calibration.DURATION_S,
+                        transient_s=calibration.TRANSIENT_S, airspeed_mps=speeds,
+                        phi=np.full(speeds.size, calibration.ONSET_PHI0_RAD))
+            for case in ("A", "C")]
+    onset_a, onset_c = (calibration.onset(r, speeds) for r in rep.sweeps(jobs))
+    rep.claim("C2", "case C critical (LCO-onset) speed above case A's", onset_c > onset_a,
+              f"LCO from φ(0) = {calibration.ONSET_PHI0_RAD} rad after "
+              f"{calibration.TRANSIENT_S:g} s, on a {speeds[1] - speeds[0]:g} m/s grid",
+              onset_A_mps=onset_a, onset_C_mps=onset_c)
+    res_a = points["A"]
+    band = (speeds >= 12) & (speeds <= 22)
     rep.claim("A3", "U > 13 m/s: LCO (cases A and C), here from φ(0) = 0.1 for U = 12–22",
-              bool(np.all((~div_a[lco_band]) & (pp_a[lco_band] > 1.5))),
-              mu_pp=pp_a[lco_band].tolist(), speeds=u_a[lco_band].tolist())
+              bool(np.all((~res_a.diverged[band]) & (res_a.mu_pp[band] > 1.5))),
+              mu_pp=res_a.mu_pp[band].tolist(), speeds=speeds[band].tolist())
+
+
+def _stable_branch(hb: flutter.BiasedBalance, u_linear: float) -> tuple[
+        npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(U, μ) of the stable LCO branch, dU_F/dμ > 0: from the largest amplitude down while U
+    keeps falling (solutions at the linear U_F, small oscillations about the deflected
+    equilibrium, are left out)."""
+    keep = hb.airspeed_mps < u_linear - 1e-3
+    order = np.argsort(-hb.amplitude_rad[keep])
+    u, mu = hb.airspeed_mps[keep][order], hb.mu[keep][order]
+    stop = next((i for i in range(1, u.size) if u[i] > u[i - 1]), u.size)
+    return u[:stop][::-1], mu[:stop][::-1]
+
+
+def fig5(rep: Report) -> None:
+    """Biased harmonic balance at θ0 = 3° (§6.4) with time-integration points, cases A and C."""
+    model = preset("A").model
+    theta0 = math.radians(3.0)
+    amps = np.radians(np.geomspace(0.02, 25.0, 40 if rep.quick else 120))
+    hb_speeds = np.arange(0.5, 30.0, 0.25 if rep.quick else 0.1)
+    hb = flutter.biased_balance(model, theta0, amps, hb_speeds)
+    lin = flutter.flutter_speed(model)
+    u_branch, mu_branch = _stable_branch(hb, lin)
+    speeds = _speeds(rep)
+    points = _lco_points(rep, 3.0)
+    fig, ax = plt.subplots(figsize=(8, 5.5), layout="constrained")
+    ax.plot(hb.airspeed_mps, hb.mu, ".", ms=3, color="tab:blue",
+            label="harmonic balance with bias: U_F(N1) = U")
+    ax.plot(u_branch, mu_branch, "-", color="tab:blue", lw=1, label="its stable branch")
+    _plot_lco_points(ax, speeds, points)
+    ax.axvline(lin, ls="--", color="gray", label=f"linear U_F = {lin:.2f} m/s")
+    ax.set(xlabel="U [m/s]", ylabel="μ = (|φ0| + A)/φ_a", yscale="log", xlim=(0, 30),
+           ylim=(1, 30))
+    ax.legend(fontsize=8)
+    rep.figure("fig05_flutter_vs_mu_theta3", "Fig. 5 — instability boundary, case A, θ0 = 3°",
+               fig, f"harmonic balance: {amps.size} amplitudes × {hb_speeds.size} speeds; time "
+               "integration as Fig. 3")
+    a3, a0 = points["A"], _lco_points(rep, 0.0)["A"]
+    lco3, lco0 = a3.lco, a0.lco
+    band = lco3 & (speeds >= 12) & (speeds <= 22)
+    hb_error = np.abs(np.interp(speeds[band], u_branch, mu_branch) / a3.mu[band] - 1)
+    df_error = np.abs(_df_curve(rep).stable_lco(speeds[band]) / a0.mu[band] - 1)
+    worst3 = float(hb_error.max()) if hb_error.size else math.inf
+    worst0 = float(df_error.max()) if df_error.size else math.inf
+    same_pattern = bool(np.array_equal(lco3, lco0)
+                        and np.array_equal(a3.diverged, a0.diverged))
+    rep.claim("A8", "θ0 = 3°: the time-integration points are similar to Fig. 3's",
+              same_pattern and worst3 < worst0 + 0.05,
+              "the same speeds give an LCO and divergence as at θ0 = 0, and over U = 12–22 the "
+              "biased harmonic balance is as close to time integration as the describing "
+              "function is in Fig. 3 (within 5 points)", lco_speeds=speeds[lco3].tolist(),
+              max_hb_error_theta3=worst3, max_df_error_theta0=worst0,
+              mu_theta3=a3.mu[band].tolist(), mu_theta0=a0.mu[band].tolist())
 
 
 def fig4(rep: Report) -> None:
@@ -172,11 +274,14 @@ def fig4(rep: Report) -> None:
     mu1 = float(np.max(np.abs(a1.phi[-6000:])) / math.radians(1))
     rep.claim("A1", "U = 10, φ(0) ≤ 0.045: static equilibrium, μ ≈ 1.04",
               abs(mu1 - 1.04) < 0.01 and float(np.ptp(a1.phi[-6000:])) < 1e-6, mu=mu1)
-    a2 = _run("A", 20.0, airspeed_mps=10.3, initial__phi_rad=0.1, **STEADY)
-    mu2 = float(np.max(np.abs(a2.phi[-6000:])) / math.radians(1))
-    rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", None,
-              "Checked at U = 10.3 m/s, because here the fold lies near 10.1 m/s (MODEL.md "
-              f"§9.1); μ = {mu2:.3f} there", mu_at_10_3=mu2)
+    mu2 = {}
+    for u in (10.0, 10.3):
+        a2 = _run("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
+        mu2[u] = float(np.max(np.abs(a2.phi[-6000:])) / math.radians(1))
+    rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", abs(mu2[10.0] / 1.979 - 1) < 0.05,
+              "here the fold lies near 10.1 m/s (MODEL.md §9.1): at U = 10 the run settles on "
+              f"φ_p; at 10.3 m/s it is an LCO with μ = {mu2[10.3]:.3f} "
+              f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", mu=mu2[10.0], mu_at_10_3=mu2[10.3])
     div = simulate(preset("A", airspeed_mps=24.5, initial__phi_rad=0.1, **STEADY), 20.0)
     rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged_at is not None,
               t_diverged_s=div.diverged_at)
@@ -215,7 +320,7 @@ def fig7(rep: Report) -> None:
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
     cfg = preset("B", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.01,
                  initial__phi_dot_radps=0.0)
-    res = sweep(cfg, duration_s=20.0, transient_s=15.0, airspeed_mps=uu.ravel(),
+    res = rep.sweep(cfg, duration_s=20.0, transient_s=15.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
     unstable = (res.diverged | (res.mu_pp > 0.05)).reshape(tt.shape)
     boundary = np.array([speeds[row].min() if row.any() else np.nan for row in unstable])
@@ -226,7 +331,9 @@ def fig7(rep: Report) -> None:
     ax.plot(ref_t, ref_u, "s--", mfc="none", label="linearised boundary (MODEL.md §9.1)")
     ax.set(xlabel="θ0 [deg]", ylabel="U_F [m/s]")
     ax.legend()
-    rep.figure("fig07_case_b_boundary", "Fig. 7 — case B instability boundary vs θ0", fig)
+    rep.figure("fig07_case_b_boundary", "Fig. 7 — case B instability boundary vs θ0", fig,
+               f"{thetas.size} θ0 × {speeds.size} speeds ({speeds[1] - speeds[0]:g} m/s), 20 s "
+               "runs from φ(0) = 0.01; unstable if divergent or μ_pp > 0.05 after 15 s")
     ok = bool(np.isfinite(boundary[0]) and np.nanmin(boundary[thetas >= 12]) < boundary[0])
     rep.claim("B1", "case B flutter boundary falls as θ0 rises", ok,
               theta0_deg=thetas.tolist(), boundary_mps=boundary.tolist())
@@ -238,7 +345,7 @@ def fig9(rep: Report) -> None:
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
     cfg = preset("C", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.05,
                  initial__phi_dot_radps=0.0)
-    res = sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=uu.ravel(),
+    res = rep.sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
     mu = res.mu.reshape(tt.shape)
     osc = (res.mu_pp > 0.05).reshape(tt.shape)
@@ -249,7 +356,8 @@ def fig9(rep: Report) -> None:
         ax.plot(thetas[osc[:, j]], mu[osc[:, j], j], "o", color=line.get_color())
     ax.set(xlabel="θ0 [deg]", ylabel="μ", yscale="log")
     ax.legend(title="markers: LCO")
-    rep.figure("fig09_mu_vs_theta0", "Fig. 9 — case C: μ vs θ0, φ(0) = 0.05 rad", fig)
+    rep.figure("fig09_mu_vs_theta0", "Fig. 9 — case C: μ vs θ0, φ(0) = 0.05 rad", fig,
+               f"{thetas.size} θ0 × {speeds.size} speeds, 20 s runs, μ over the last 6 s")
     grows = bool(np.all(np.diff(mu[:4, 0]) > -1e-6))
     div22 = bool(np.all(~np.isfinite(mu[thetas > 11, -1])))
     rep.claim("C3", "μ grows with θ0 and U; divergent for U ≳ 22 and θ0 > 11°",
@@ -269,9 +377,9 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     rows: dict[str, npt.ArrayLike] = {k: 0.0 for k in ("beta", "beta_dot", "phi", "phi_dot")}
     rows[x], rows[y] = xx.ravel(), yy.ravel()
     duration = 40.0 if rep.quick else 110.0
-    res = sweep(cfg, duration_s=duration, transient_s=10.0, progress=not rep.quick,
-                beta=rows["beta"], beta_dot=rows["beta_dot"], phi=rows["phi"],
-                phi_dot=rows["phi_dot"])
+    res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=True,
+                    beta=rows["beta"], beta_dot=rows["beta_dot"], phi=rows["phi"],
+                    phi_dot=rows["phi_dot"])
     classes = res.classify()
     kind = np.array([0 if c.startswith("periodic") or c == "static" else
                      1 if c == "chaotic" else 2 if c == "divergent" else 3 for c in classes])
@@ -283,7 +391,8 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     handles = [Rectangle((0, 0), 1, 1, color=c) for c in _CLASS_COLOURS.values()]
     ax.legend(handles, ["periodic/static", "chaotic", "divergent", "quasi-periodic/other"],
               loc="upper right", fontsize=8)
-    rep.figure(name, title, fig)
+    rep.figure(name, title, fig, f"{n} × {n} initial conditions, {duration:g} s each, 10 s "
+               "transient; chaotic = not periodic and λ1 > 0.05/s (Benettin, every period)")
     total = kind.size
     first = (xx.ravel() > 0) & (yy.ravel() > 0)
     return {"chaotic_fraction": float(np.mean(kind == 1)),
@@ -300,7 +409,7 @@ def fig10_11(rep: Report) -> None:
                    "beta", "beta_dot", 0.8, 80.0)
     rep.claim("C4", "U = 12, θ0 = 1°, θs = 1.5°, 11 Hz: chaos more sensitive to flap ICs",
               flap["chaotic_fraction"] > pitch["chaotic_fraction"],
-              "distinct-points proxy per map cell (§7.3)", pitch=pitch, flap=flap)
+              "λ1 per map cell (§7.3)", pitch=pitch, flap=flap)
 
 
 def fig8(rep: Report) -> None:
@@ -368,33 +477,108 @@ def check_34hz(rep: Report) -> None:
               abs(f - 34.0) < 0.1, frequency_hz=f)
 
 
-FIGURES: list[Callable[[Report], None]] = [fig2, fig3, fig4, fig6, fig7, fig8, fig9, fig10_11,
-                                           fig12_15, fig13_14, check_34hz]
-NOT_YET = {
-    "A8": "Fig. 5 (biased harmonic balance, θ0 = 3°) is not implemented yet",
-    "C1": "case C μ at U = 12 is a calibration target (MODEL.md §9.3); sensitivity sweep pending",
+def c1(rep: Report) -> None:
+    """Claim C1 with the default ONERA constants; with ``sensitivity``, the σ_m × α_m × e2 grid
+    of :mod:`blade_rig_sim.calibration`, ranked by closeness to C1 among variants keeping C2."""
+    defaults = tuple(float(PARAMETERS[f"onera.{k}"].default) for k in ("sigma_m", "alpha_m", "e2"))
+    if rep.sensitivity:
+        grids: tuple[Any, ...] = (np.linspace(defaults[0], 0.0, 4 if rep.quick else 9),
+                                  np.linspace(defaults[1], 1.0, 3 if rep.quick else 6),
+                                  (defaults[2], -0.07) if rep.quick else (defaults[2], -0.3, -0.07))
+    else:
+        grids = tuple([d] for d in defaults)
+    speeds = _speeds(rep)
+    cal = calibration.calibrate(grids[0], grids[1], grids[2], speeds, client=rep.client,
+                                progress=not rep.quick)
+    default = next(v for v in cal.variants if (v.sigma_m, v.alpha_m, v.e2) == defaults)
+    (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS
+    rep.claim("C1", f"case C, θ0 = 0, U = 12: μ = {ref1} from φ(0) = {phi1}, {ref2} from {phi2}",
+              default.c1_error() < math.log(1.05),
+              "a calibration target (MODEL.md §9.3): the paper's ONERA moment constants are "
+              "unknown; `--sensitivity` ranks σ_m, α_m, e2", mu_from_0_035=default.mu_c1[0],
+              mu_from_0_05=default.mu_c1[1], c1_rms_log_error=default.c1_error())
+    if not rep.sensitivity:
+        return
+    ranked = cal.ranked()
+    (rep.out / "sensitivity.json").write_text(json.dumps(
+        {"onset_A_mps": cal.onset_a_mps, "speeds_mps": speeds.tolist(),
+         "variants": [_plain({**v.__dict__, "c1_error": v.c1_error(),
+                              "keeps_C2": v.keeps_c2(cal.onset_a_mps)}) for v in ranked]},
+        indent=2))
+    sig, alp, e2s = (np.asarray(g, np.float64) for g in grids)
+    fig, axes = plt.subplots(1, e2s.size, figsize=(4.5 * e2s.size, 4.2), layout="constrained",
+                             squeeze=False)
+    lookup = {(v.sigma_m, v.alpha_m, v.e2): v for v in cal.variants}
+    for ax, e2 in zip(axes[0], e2s, strict=True):
+        err = np.array([[lookup[(s_, a, e2)].c1_error() for s_ in sig] for a in alp])
+        im = ax.imshow(err, origin="lower", aspect="auto", cmap="viridis_r", vmin=0, vmax=1,
+                       extent=(sig[0], sig[-1], alp[0], alp[-1]) if sig.size > 1 and alp.size > 1
+                       else None)
+        for a in alp:
+            for s_ in sig:
+                v = lookup[(s_, a, e2)]
+                mark = "" if v.keeps_c2(cal.onset_a_mps) else " ✗C2"
+                ax.text(s_, a, f"{v.mu_c1[1]:.2f}{mark}", ha="center", va="center", fontsize=6,
+                        color="w")
+        ax.set(xlabel="σ_m", ylabel="α_m", title=f"e2 = {e2:g}")
+    fig.colorbar(im, ax=axes[0].tolist(), label="C1 RMS log error (text: μ from φ(0) = 0.05)")
+    rep.figure("sensitivity_c1", "C1 sensitivity to the ONERA moment constants (case C, U = 12)",
+               fig, f"{sig.size} σ_m × {alp.size} α_m × {e2s.size} e2; each: μ from the two C1 "
+               f"ICs and the LCO onset on {speeds.size} speeds (40 s runs)")
+    best = ranked[0]
+    rep.sections.append("\n".join([
+        "## Calibration of C1 (`--sensitivity`)", "",
+        f"Case A's LCO onset: {cal.onset_a_mps:g} m/s. Closest to C1 (C2 kept, then LCOs "
+        "before static runs, then the error): "
+        f"σ_m = {best.sigma_m:.4g}, α_m = {best.alpha_m:.4g}, e2 = {best.e2:g} "
+        f"(μ = {best.mu_c1[0]:.3f} / {best.mu_c1[1]:.3f} against {ref1} / {ref2}).", "",
+        "| σ_m | α_m | e2 | μ from 0.035 | μ from 0.05 | motion | C1 RMS log error | "
+        "onset [m/s] | keeps C2 |", "|---|---|---|---|---|---|---|---|---|",
+        *(f"| {v.sigma_m:.4g} | {v.alpha_m:.4g} | {v.e2:g} | {v.mu_c1[0]:.3f} | "
+          f"{v.mu_c1[1]:.3f} | {'LCO' if v.lco_c1 else 'static'} | {v.c1_error():.3f} | "
+          f"{v.onset_mps:g} | "
+          f"{'yes' if v.keeps_c2(cal.onset_a_mps) else 'no'} |" for v in ranked[:10]),
+        "", f"All {len(ranked)} variants: `sensitivity.json`.", ""]))
+
+
+#: The report's steps, in order; ``only`` selects some by name.
+FIGURES: dict[str, Callable[[Report], None]] = {
+    f.__name__: f for f in (fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, fig10_11, fig12_15,
+                            fig13_14, c1, check_34hz)
 }
 
 
-def build(out: Path, *, quick: bool) -> Report:
+def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
+          only: list[str] | None = None) -> Report:
+    """Run the steps (all, or ``only`` those named) and write the report into ``out``."""
+    steps = list(FIGURES) if only is None else only
+    unknown = [name for name in steps if name not in FIGURES]
+    if unknown:
+        raise InputError(f"unknown report steps {unknown}; choose from {', '.join(FIGURES)}")
+    if sensitivity and "c1" not in steps:
+        steps.append("c1")
     out.mkdir(parents=True, exist_ok=True)
-    rep = Report(out, quick)
+    rep = Report(out, quick, client=client, sensitivity=sensitivity)
     t0 = time.perf_counter()
-    for step in FIGURES:
-        step(rep)
-    for cid, why in NOT_YET.items():
-        rep.claim(cid, "see MODEL.md §7", None, why)
+    for name in steps:
+        t = time.perf_counter()
+        FIGURES[name](rep)
+        rep.timings.append((name, time.perf_counter() - t))
     wall = time.perf_counter() - t0
     (out / "claims.json").write_text(json.dumps(
         [c.__dict__ for c in rep.claims], indent=2, ensure_ascii=False))
+    dask: Any = client
+    where = "on this machine" if dask is None else f"on dask scheduler {dask.scheduler.address}"
     lines = [f"# Tang & Dowell, reproduced ({'quick' if quick else 'full'} grids, "
-             f"{wall:.0f} s wall)", "", "| claim | statement | verdict | ours |",
+             f"{wall:.0f} s wall {where})", "", "| claim | statement | verdict | ours |",
              "|---|---|---|---|"]
     for c in rep.claims:
         ours = ", ".join(f"{k}={v}" for k, v in c.ours.items() if not isinstance(v, (list, dict)))
         lines.append(f"| {c.id} | {c.statement} | **{c.verdict}** {c.detail} | {ours} |")
-    lines.append("")
+    lines += ["", "Wall time per step: " + ", ".join(f"{n} {t:.0f} s" for n, t in rep.timings),
+              "", *rep.sections]
     for title, path in rep.figures:
         lines += [f"## {title}", "", f"![{title}]({path.name})", ""]
+        lines += [f"*Grid:* {g}" for g in rep.grids.get(path.stem, [])] + [""]
     (out / "report.md").write_text("\n".join(lines))
     return rep

@@ -14,13 +14,15 @@ from blade_rig_sim.params import preset
 from blade_rig_sim.stepper import simulate
 from blade_rig_sim.sweeps import sweep
 
-ROBUST = ("A1", "A2-DF", "A3", "A5", "A6", "A7", "F1", "B1", "C2", "34Hz", "eq-5.2")
+ROBUST = ("A1", "A2-DF", "A3", "A5", "A6", "A7", "A8", "F1", "B1", "C2", "34Hz", "eq-5.2")
+CHECKLIST = {f"A{i}" for i in range(1, 9)} | {"F1", "F2", "B1", "B2"} | {
+    f"C{i}" for i in range(1, 9)}
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("paper")
-    build(out, quick=True)
+    build(out, quick=True, sensitivity=True)
     return out
 
 
@@ -30,16 +32,18 @@ def test_robust_claims_are_reproduced(report: Path) -> None:
         assert claims[cid]["verdict"] == "reproduced", claims[cid]
     assert claims["F1"]["ours"]["distinct_points"] >= 500
     assert claims["C2"]["ours"]["onset_C_mps"] > claims["C2"]["ours"]["onset_A_mps"]
+    # A2 holds just above the fold, which lies near 10.1 m/s here (MODEL.md §9.1)
+    assert claims["A2"]["ours"]["mu_at_10_3"] == pytest.approx(2.08, abs=0.02)
+    assert claims["A8"]["ours"]["lco_speeds"] == list(range(11, 23))
 
 
 def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> None:
     claims = json.loads((report / "claims.json").read_text())
-    ids = {c["id"] for c in claims}
-    assert {"A1", "A4", "A8", "F1", "F2", "B1", "B2", "C1", "C4", "C5", "C7", "C8"} <= ids
-    assert all(c["verdict"] in ("reproduced", "differs", "not evaluated") for c in claims)
+    assert {c["id"] for c in claims} >= CHECKLIST
+    assert all(c["verdict"] in ("reproduced", "differs") and c["ours"] for c in claims)
     text = (report / "report.md").read_text()
-    pngs = sorted(report.glob("fig*.png"))
-    assert len(pngs) >= 9
+    pngs = sorted(report.glob("*.png"))
+    assert {f"fig{i:02d}" for i in range(2, 16)} <= {p.name[:5] for p in pngs}
     for png in pngs:
         assert f"({png.name})" in text and png.stat().st_size > 10_000
 
@@ -55,3 +59,12 @@ def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
     np.testing.assert_allclose(res.sec_phi[0, :n], sec["phi"][:n], atol=1e-12)
     np.testing.assert_allclose(res.sec_phi_dot[0, :n], sec["phi_dot"][:n], atol=1e-9)
     np.testing.assert_array_equal(res.sec_phi[0], res.sec_phi[1])  # rows are independent
+
+
+def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
+    sens = json.loads((report / "sensitivity.json").read_text())
+    variants = sens["variants"]
+    assert len(variants) == 4 * 3 * 2
+    best = variants[0]
+    assert best["keeps_C2"] and best["lco_c1"]  # an LCO at U = 12 that keeps C2 exists
+    assert "Closest to C1" in (report / "report.md").read_text()

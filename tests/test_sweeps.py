@@ -1,0 +1,111 @@
+"""Sweeps: Lyapunov companions, a real dask.distributed cluster on loopback, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from distributed import Client, LocalCluster
+
+from blade_rig_sim.analysis import largest_lyapunov
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.params import preset
+from blade_rig_sim.sweeps import SweepResult, connect, sweep
+
+FORCED_A = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
+                  initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
+FORCED_C = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[LocalCluster]:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as lc:
+        yield lc
+
+
+def assert_same(a: SweepResult, b: SweepResult) -> None:
+    for name in ("div_step", "max_abs_phi", "min_phi", "max_phi", "sec_phi", "sec_phi_dot",
+                 "sec_n", "lyapunov_per_s"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_sweep_lyapunov_equals_benettin_on_one_trajectory() -> None:
+    res = sweep(FORCED_A, duration_s=70.0, transient_s=10.0, lyapunov=True,
+                airspeed_mps=np.array([8.0, 22.0]))
+    assert res.lyapunov_per_s[0] == largest_lyapunov(FORCED_A, periods=500)  # 600 periods in all
+    assert res.lyapunov_per_s[0] > 1.0 and res.lyapunov_per_s[1] < 0.0  # F1 chaos, F2 periodic
+    assert res.classify() == ["chaotic", "periodic-5"]
+
+
+def test_companions_do_not_change_the_trajectories() -> None:
+    kw = {"duration_s": 15.0, "transient_s": 5.0, "phi": np.linspace(-0.8, 0.8, 9)}
+    with_l, without = sweep(FORCED_C, lyapunov=True, **kw), sweep(FORCED_C, **kw)
+    np.testing.assert_array_equal(with_l.sec_phi, without.sec_phi)
+    np.testing.assert_array_equal(with_l.div_step, without.div_step)
+    assert np.all(np.isnan(without.lyapunov_per_s))
+    assert np.all(np.isnan(with_l.lyapunov_per_s[with_l.diverged]))
+    assert np.all(np.isfinite(with_l.lyapunov_per_s[~with_l.diverged]))
+
+
+def test_a_dask_cluster_gives_the_local_numbers_row_for_row(cluster: LocalCluster) -> None:
+    kw = {"duration_s": 12.0, "transient_s": 2.0, "lyapunov": True,
+          "phi": np.linspace(-0.8, 0.8, 23), "phi_dot": np.linspace(-80, 80, 23)}
+    with Client(cluster) as client:
+        remote = sweep(FORCED_C, client=client, **kw)
+    local = sweep(FORCED_C, **kw)
+    assert remote.diverged.any() and not remote.diverged.all()
+    assert_same(remote, local)
+
+
+def test_paper_with_scheduler_writes_the_local_claims(cluster: LocalCluster,
+                                                      tmp_path: Path) -> None:
+    def paper(out: Path, *extra: str) -> dict[str, object]:
+        res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick",
+                              "--only", "fig7", "--out", str(out), *extra],
+                             capture_output=True, text=True, timeout=300, check=False)
+        assert res.returncode == 0, res.stderr
+        claims: dict[str, object] = json.loads((out / "claims.json").read_text())[0]
+        return claims
+
+    remote = paper(tmp_path / "remote", "--scheduler", cluster.scheduler_address)
+    assert remote == paper(tmp_path / "local")
+    assert cluster.scheduler_address in (tmp_path / "remote/report.md").read_text()
+
+
+def test_an_unreachable_scheduler_is_one_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="cannot use the dask scheduler"):
+        connect("tcp://127.0.0.1:9", timeout_s=1.0)
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick",
+                          "--scheduler", "no-port", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and "dask scheduler" in res.stderr
+    assert "Traceback" not in res.stderr and not (tmp_path / "claims.json").exists()
+
+
+def test_unknown_report_steps_are_named(tmp_path: Path) -> None:
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--only",
+                          "fig3,fig99", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and "fig99" in res.stderr and "fig5" in res.stderr
+
+
+@pytest.mark.parametrize(("rows", "message"), [
+    ({"phi": np.zeros(3), "airspeed_mps": np.full(4, 10.0)}, "one common length"),
+    ({"pitch": np.zeros(3)}, "unknown sweep rows"),
+    ({"phi": np.zeros((2, 2))}, "one-dimensional"),
+    ({"airspeed_mps": np.array([10.0, np.nan])}, "finite"),
+])
+def test_malformed_sweeps_are_refused(rows: dict[str, np.ndarray], message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        sweep(FORCED_A, duration_s=1.0, transient_s=0.5, **rows)
+
+
+def test_a_transient_longer_than_the_run_is_refused() -> None:
+    with pytest.raises(InputError, match="transient_s < duration_s"):
+        sweep(FORCED_A, duration_s=1.0, transient_s=2.0, phi=np.zeros(2))
