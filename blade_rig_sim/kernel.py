@@ -54,6 +54,11 @@ TOTAL_LABELS = (
 # status codes returned by the steppers
 OK, DIVERGED = 0, 1
 
+#: States smaller than this are set to zero after each step. An unforced aerodynamic state
+#: decays freely towards zero and would turn subnormal after ~20 s of sim time, where x86
+#: arithmetic is several times slower (a 64 × 64 map ran 4.5× slower from then on).
+FLUSH_BELOW = 1e-150
+
 STATE_LABELS_STRUCT = ("beta_dot", "beta", "phi_dot", "phi")
 STATE_LABELS_STRIP = ("cl_gamma", "cl_b", "cl_b_dot", "cm_gamma", "cm_b", "cm_b_dot")
 
@@ -339,7 +344,10 @@ def rk4_step(
     eval_rhs(t + h, h, y, p, u, k4, w, no_out, False)
     sixth = h / 6.0
     for j in range(n):
-        q[j] += sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+        x = q[j] + sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+        if abs(x) < FLUSH_BELOW:  # (NaN passes, to be caught as divergence)
+            x = 0.0
+        q[j] = x
     return check_state(q, p)
 
 

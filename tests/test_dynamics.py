@@ -191,3 +191,16 @@ def test_batch_marks_diverged_rows_and_freezes_them() -> None:
     frozen = batch.q[1].copy()
     batch.advance(10)
     np.testing.assert_array_equal(batch.q[1], frozen)
+
+
+
+def test_freely_decaying_states_never_turn_subnormal() -> None:
+    """Unforced ONERA states decay towards zero; subnormals would slow the kernel ~5×."""
+    cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
+    phi, phi_dot = np.meshgrid(np.linspace(-0.8, 0.8, 8), np.linspace(-80, 80, 8))
+    batch = BatchStepper(cfg, phi.size)
+    batch.set_initial(phi=phi.ravel(), phi_dot=phi_dot.ravel())
+    batch.advance(25_000)  # without the flush, ~40 % of these rows hold subnormals by now
+    q = batch.q[batch.alive]
+    assert q.size and not np.any((q != 0) & (np.abs(q) < np.finfo(np.float64).tiny))
+    assert np.any(q[:, 4:] == 0.0)  # decayed stall states were flushed to zero
