@@ -69,9 +69,8 @@ def main() -> None:
 
     from scipy.integrate import solve_ivp
 
-    from blade_rig_sim import kernel
     from blade_rig_sim.params import preset
-    from blade_rig_sim.stepper import BatchStepper, Stepper, simulate
+    from blade_rig_sim.stepper import BatchStepper, initial_state, scipy_rhs, simulate
 
     cfg = preset("C")
     step_us = rig_step_us(20000, args.repeats)
@@ -87,15 +86,9 @@ def main() -> None:
                            **{CHILD: "1"}), check=True, capture_output=True, text=True)
     numpy_us = json.loads(child.stdout)["numpy_step_us"]
 
-    s = Stepper(cfg)
-    dq, w, out = np.empty(s.q.size), np.empty(kernel.scratch_size(4)), np.empty(0)
-
-    def f(t: float, q: np.ndarray) -> np.ndarray:
-        kernel.eval_rhs(t, 0.0, q, s.p, s.u, dq, w, out, False)
-        return dq.copy()
-
+    f = scipy_rhs(cfg)
     span = 0.2
-    t_ivp = best_of(1, lambda: solve_ivp(f, (0, span), s.q.copy(), method="DOP853",
+    t_ivp = best_of(1, lambda: solve_ivp(f, (0, span), initial_state(cfg), method="DOP853",
                                          rtol=1e-8, max_step=1e-3))
     ivp_ms = t_ivp / (span * 1000) * 1e3
 

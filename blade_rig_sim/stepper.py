@@ -12,6 +12,7 @@ state whoever drives them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -278,6 +279,20 @@ def _json(obj: object) -> str:
     import json
 
     return json.dumps(obj, sort_keys=True)
+
+
+def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
+    """f(t, q) of the configured operating point (swashplate law, no external command) as a
+    plain function, for scipy's integrators: cross-checks and benchmark baselines."""
+    p, u = packed_parameters(config), operating_inputs(config)
+    w, out = np.empty(kernel.scratch_size(config.model.n_strips)), np.empty(0)
+
+    def f(t: float, q: FloatArray) -> FloatArray:
+        dq = np.empty_like(q)
+        kernel.eval_rhs(t, 0.0, q, p, u, dq, w, out, False)
+        return dq
+
+    return f
 
 
 def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") -> Trajectory:
