@@ -9,7 +9,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo test lint typecheck pytest bench clean
+.PHONY: all venv demo test lint typecheck pytest bench bench-map paper clean
 
 all: test
 
@@ -43,6 +43,14 @@ test: lint typecheck pytest
 
 bench: $(STAMP)
 	$(PY) benches/bench_kernel.py
+
+# the paper-sized 64 x 64 x 110 s initial-condition map against per-trajectory loops (~10 min)
+bench-map: $(STAMP)
+	$(PY) benches/bench_icmap.py
+
+# the full paper report with the C1 calibration (~30 min on two cores); see docs/paper-full
+paper: $(STAMP)
+	$(VENV)/bin/blade-rig paper --out docs/paper-full --sensitivity
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -365,6 +365,8 @@ def fig9(rep: Report) -> None:
               theta0_deg=thetas.tolist())
 
 
+_IC_LABELS = {"phi": "φ(0) [rad]", "phi_dot": "φ'(0) [rad/s]", "beta": "β(0) [rad]",
+              "beta_dot": "β'(0) [rad/s]"}
 _CLASS_COLOURS = {"periodic": "#4c72b0", "chaotic": "#dd8452", "divergent": "#222222",
                   "other": "#bbbbbb"}
 
@@ -386,8 +388,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     fig, ax = plt.subplots(figsize=(6.5, 5.5), layout="constrained")
     cmap = ListedColormap(list(_CLASS_COLOURS.values()))
     ax.pcolormesh(gx, gy, kind.reshape(n, n), cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
-    unit = "rad/s" if x.endswith("dot") else "rad"
-    ax.set(xlabel=f"{x}(0) [rad]", ylabel=f"{y}(0) [{unit if y.endswith('dot') else 'rad'}]")
+    ax.set(xlabel=_IC_LABELS[x], ylabel=_IC_LABELS[y])
     handles = [Rectangle((0, 0), 1, 1, color=c) for c in _CLASS_COLOURS.values()]
     ax.legend(handles, ["periodic/static", "chaotic", "divergent", "quasi-periodic/other"],
               loc="upper right", fontsize=8)
@@ -541,6 +542,18 @@ def c1(rep: Report) -> None:
         "", f"All {len(ranked)} variants: `sensitivity.json`.", ""]))
 
 
+def _scalars(ours: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """The claim's scalar numbers for the table, nested ones as ``outer.inner`` (lists are
+    left to claims.json)."""
+    out: list[tuple[str, Any]] = []
+    for k, v in ours.items():
+        if isinstance(v, dict):
+            out += _scalars(v, f"{prefix}{k}.")
+        elif not isinstance(v, list):
+            out.append((prefix + k, v))
+    return out
+
+
 #: The report's steps, in order; ``only`` selects some by name.
 FIGURES: dict[str, Callable[[Report], None]] = {
     f.__name__: f for f in (fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, fig10_11, fig12_15,
@@ -573,7 +586,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
              f"{wall:.0f} s wall {where})", "", "| claim | statement | verdict | ours |",
              "|---|---|---|---|"]
     for c in rep.claims:
-        ours = ", ".join(f"{k}={v}" for k, v in c.ours.items() if not isinstance(v, (list, dict)))
+        ours = ", ".join(f"{k}={v}" for k, v in _scalars(c.ours))
         lines.append(f"| {c.id} | {c.statement} | **{c.verdict}** {c.detail} | {ours} |")
     lines += ["", "Wall time per step: " + ", ".join(f"{n} {t:.0f} s" for n, t in rep.timings),
               "", *rep.sections]
