@@ -168,7 +168,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from blade_rig_sim.paper import build
     from blade_rig_sim.sweeps import connect
 
-    only = [name.strip() for name in args.only.split(",")] if args.only else None
+    only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
     client = connect(args.scheduler) if args.scheduler else None
     try:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,

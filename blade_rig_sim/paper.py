@@ -228,7 +228,10 @@ def fig5(rep: Report) -> None:
     ax.plot(u_branch, mu_branch, "-", color="tab:blue", lw=1, label="its stable branch")
     _plot_lco_points(ax, speeds, points)
     ax.axvline(lin, ls="--", color="gray", label=f"linear U_F = {lin:.2f} m/s")
-    ax.set(xlabel="U [m/s]", ylabel="μ = (|φ0| + A)/φ_a", yscale="log", xlim=(0, 30),
+    u_d = flutter.divergence_speed(model)
+    ax.axvline(u_d, ls=":", color="tab:orange",
+               label=f"U_D = {u_d:.2f} m/s: with bias the mean deflection φ0 → ∞ there")
+    ax.set(xlabel="U [m/s]", ylabel="μ = (|φ0| + A)/φ_a", yscale="log", xlim=(0, 55),
            ylim=(1, 30))
     ax.legend(fontsize=8)
     rep.figure("fig05_flutter_vs_mu_theta3", "Fig. 5 — instability boundary, case A, θ0 = 3°",
@@ -564,13 +567,19 @@ FIGURES: dict[str, Callable[[Report], None]] = {
 def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
           only: list[str] | None = None) -> Report:
     """Run the steps (all, or ``only`` those named) and write the report into ``out``."""
-    steps = list(FIGURES) if only is None else only
+    steps = list(FIGURES) if only is None else list(only)
     unknown = [name for name in steps if name not in FIGURES]
-    if unknown:
-        raise InputError(f"unknown report steps {unknown}; choose from {', '.join(FIGURES)}")
+    if unknown or not steps:
+        raise InputError(f"unknown report steps {unknown or '(none given)'}; choose from "
+                         f"{', '.join(FIGURES)}")
     if sensitivity and "c1" not in steps:
         steps.append("c1")
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file, not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot write the report into {out}: {exc.strerror}") from None
     rep = Report(out, quick, client=client, sensitivity=sensitivity)
     t0 = time.perf_counter()
     for name in steps:

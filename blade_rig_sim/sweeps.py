@@ -268,9 +268,8 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
                            window, stats, sec_phi, sec_phi_dot, sec_n, pending)
         if lyap is not None:
             lyap.follow(start, stop)
-        if bar is not None:
-            bar.n = round(stop * dt)
-            bar.refresh()
+        if bar is not None and round(stop * dt) > bar.n:
+            bar.update(round(stop * dt) - bar.n)
     if bar is not None:
         bar.close()
     lam = lyap.exponents() if lyap else np.full(m, np.nan)

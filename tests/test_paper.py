@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -68,3 +70,17 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     best = variants[0]
     assert best["keeps_C2"] and best["lco_c1"]  # an LCO at U = 12 that keeps C2 exists
     assert "Closest to C1" in (report / "report.md").read_text()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--only", "fig3,fig99"], "fig99"),
+    (["--only", ""], "none given"),
+    (["--out", "README.md"], "is a file"),
+    (["--out", "/proc/blade-rig"], "cannot write the report"),
+])
+def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
+                                               repo: Path) -> None:
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick", *args],
+                         capture_output=True, text=True, timeout=60, check=False, cwd=repo)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and "Traceback" not in res.stderr

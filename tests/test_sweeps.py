@@ -88,13 +88,6 @@ def test_an_unreachable_scheduler_is_one_clear_error(tmp_path: Path) -> None:
     assert "Traceback" not in res.stderr and not (tmp_path / "claims.json").exists()
 
 
-def test_unknown_report_steps_are_named(tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--only",
-                          "fig3,fig99", "--out", str(tmp_path)],
-                         capture_output=True, text=True, timeout=60, check=False)
-    assert res.returncode == 2 and "fig99" in res.stderr and "fig5" in res.stderr
-
-
 @pytest.mark.parametrize(("rows", "message"), [
     ({"phi": np.zeros(3), "airspeed_mps": np.full(4, 10.0)}, "one common length"),
     ({"pitch": np.zeros(3)}, "unknown sweep rows"),
