@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.params import SimConfig, preset
+from blade_rig_sim.params import ParamValue, SimConfig, preset
 from blade_rig_sim.sweeps import SweepJob, SweepResult, run
 
 if TYPE_CHECKING:
@@ -81,15 +82,18 @@ def _job(config: SimConfig, speeds: FloatArray) -> SweepJob:
 
 def calibrate(
     sigma_m: npt.ArrayLike, alpha_m: npt.ArrayLike, e2: npt.ArrayLike, speeds_mps: npt.ArrayLike,
-    *, client: Client | None = None, progress: bool = False,
+    *, base: Mapping[str, ParamValue] | None = None, client: Client | None = None,
+    progress: bool = False,
 ) -> Calibration:
-    """Every (σ_m, α_m, e2) combination of case C, plus case A's onset, in one batch of jobs."""
+    """Every (σ_m, α_m, e2) combination of case C, plus case A's onset, in one batch of jobs;
+    ``base`` holds further parameter overrides (flat keys) for every run."""
+    common = {**(base or {}), **STEADY}
     speeds = np.asarray(speeds_mps, np.float64)
     grid = list(itertools.product(*(np.atleast_1d(np.asarray(g, np.float64)).tolist()
                                     for g in (sigma_m, alpha_m, e2))))
-    jobs = [_job(preset("A", **STEADY), speeds)]
-    jobs += [_job(preset("C", onera__sigma_m=s, onera__alpha_m=a, onera__e2=e, **STEADY), speeds)
-             for s, a, e in grid]
+    jobs = [_job(preset("A", **common), speeds)]
+    jobs += [_job(preset("C", **{**common, "onera.sigma_m": s, "onera.alpha_m": a,
+                                 "onera.e2": e}), speeds) for s, a, e in grid]
     results = run(jobs, client=client, progress=progress)
     n = len(C1_POINTS)
     variants = [Variant(s, a, e, tuple(float(x) for x in res.mu[:n]),

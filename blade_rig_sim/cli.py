@@ -58,7 +58,14 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
         for attr, key in _OPTION_KEYS.items()
         if getattr(args, attr, None) is not None
     }
-    for item in args.set:
+    out.update(_set_values(args.set))
+    return out
+
+
+def _set_values(items: Sequence[str]) -> dict[str, int | float | str]:
+    """``--set KEY=VALUE`` options as a flat mapping (values typed as int, float or str)."""
+    out: dict[str, int | float | str] = {}
+    for item in items:
         key, sep, text = item.partition("=")
         if not sep:
             raise BladeRigError(f"--set expects KEY=VALUE, got {item!r}")
@@ -66,7 +73,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
-def _scalar(text: str) -> object:
+def _scalar(text: str) -> int | float | str:
     try:
         return int(text)
     except ValueError:
@@ -172,7 +179,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     client = connect(args.scheduler) if args.scheduler else None
     try:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
-                    only=only)
+                    only=only, overrides=_set_values(args.set))
     finally:
         if client is not None:
             client.close()  # type: ignore[no-untyped-call]
@@ -302,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
     pap.add_argument("--only", metavar="STEP[,STEP]",
                      help="only these steps (fig2, fig3, …, c1, check_34hz)")
+    pap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="a model parameter for every run, e.g. a calibrated onera.sigma_m")
     pap.set_defaults(func=cmd_paper)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")

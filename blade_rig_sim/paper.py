@@ -31,7 +31,7 @@ from blade_rig_sim.airfoil import static_curves
 from blade_rig_sim.analysis import Recording, classify, external_section, internal_section
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.freeplay import net_static_moment, static_equilibria
-from blade_rig_sim.params import PARAMETERS, Case, SimConfig, preset
+from blade_rig_sim.params import PARAMETERS, Case, ParamValue, SimConfig, preset
 from blade_rig_sim.stepper import simulate
 from blade_rig_sim.sweeps import SweepJob, SweepResult, run
 
@@ -57,6 +57,7 @@ class Report:
     quick: bool
     client: Client | None = None
     sensitivity: bool = False
+    overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
     grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
@@ -77,6 +78,13 @@ class Report:
         self.figures.append((title, path))
         if grid:
             self.grids.setdefault(name, []).append(grid)
+
+    def preset(self, case: Case, **kw: ParamValue) -> SimConfig:
+        """The case with the report's overrides, then the figure's own settings."""
+        return preset(case, **{**self.overrides, **kw})
+
+    def trajectory(self, case: Case, duration: float, **kw: ParamValue) -> Recording:
+        return Recording.from_trajectory(simulate(self.preset(case, **kw), duration))
 
     def sweep(self, config: SimConfig, **kw: Any) -> SweepResult:
         return self.sweeps([SweepJob.of(config, **kw)])[0]
@@ -103,13 +111,11 @@ def _plain(d: dict[str, Any]) -> dict[str, Any]:
     return {k: conv(v) for k, v in d.items()}
 
 
-def _run(case: Case, duration: float, **kw: Any) -> Recording:
-    return Recording.from_trajectory(simulate(preset(case, **kw), duration))
 
 
 # --- the figures --------------------------------------------------------------------------------
 def fig2(rep: Report) -> None:
-    model = preset("A").model
+    model = rep.preset("A").model
     phi = np.radians(np.linspace(-4, 4, 801))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), layout="constrained")
     for ax, theta0 in zip(axes, (0.0, 3.0), strict=True):
@@ -134,7 +140,7 @@ def _lco_points(rep: Report, theta0_deg: float) -> dict[str, SweepResult]:
     """Cases A and C from φ(0) = 0.1 rad at every speed of :func:`_speeds` (Figs. 3 and 5)."""
     def compute() -> dict[str, SweepResult]:
         speeds = _speeds(rep)
-        jobs = [SweepJob.of(preset(case, **{**STEADY, "theta0_deg": theta0_deg}),
+        jobs = [SweepJob.of(rep.preset(case, **{**STEADY, "theta0_deg": theta0_deg}),
                             duration_s=20.0, transient_s=14.0, airspeed_mps=speeds,
                             phi=np.full(speeds.size, 0.1)) for case in ("A", "C")]
         return dict(zip(("A", "C"), rep.sweeps(jobs), strict=True))
@@ -153,13 +159,13 @@ def _df_curve(rep: Report) -> flutter.DescribingFunctionCurve:
     mu = np.concatenate([np.linspace(1.02, 2.0, 25 if rep.quick else 60),
                          np.geomspace(2.05, 30, 20 if rep.quick else 60)])
     curve: flutter.DescribingFunctionCurve = rep.memo(
-        "df", lambda: flutter.describing_function_curve(preset("A").model, mu))
+        "df", lambda: flutter.describing_function_curve(rep.preset("A").model, mu))
     return curve
 
 
 def fig3(rep: Report) -> None:
     """DF curves and time-integration LCO points, cases A and C."""
-    model = preset("A").model
+    model = rep.preset("A").model
     curve = _df_curve(rep)
     mu = curve.mu
     speeds = _speeds(rep)
@@ -183,7 +189,7 @@ def fig3(rep: Report) -> None:
     df10 = flutter.lco_amplitude(model, 10.0)
     rep.claim("A2-DF", "describing function at U = 10: μ = 1.979", abs(df10 - 1.979) < 0.02,
               mu=df10)
-    jobs = [SweepJob.of(preset(case, **STEADY), duration_s=calibration.DURATION_S,
+    jobs = [SweepJob.of(rep.preset(case, **STEADY), duration_s=calibration.DURATION_S,
                         transient_s=calibration.TRANSIENT_S, airspeed_mps=speeds,
                         phi=np.full(speeds.size, calibration.ONSET_PHI0_RAD))
             for case in ("A", "C")]
@@ -213,7 +219,7 @@ def _stable_branch(hb: flutter.BiasedBalance, u_linear: float) -> tuple[
 
 def fig5(rep: Report) -> None:
     """Biased harmonic balance at θ0 = 3° (§6.4) with time-integration points, cases A and C."""
-    model = preset("A").model
+    model = rep.preset("A").model
     theta0 = math.radians(3.0)
     amps = np.radians(np.geomspace(0.02, 25.0, 40 if rep.quick else 120))
     hb_speeds = np.arange(0.5, 30.0, 0.25 if rep.quick else 0.1)
@@ -259,7 +265,7 @@ def fig4(rep: Report) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     results = {}
     for ax, u in zip(axes, (9.5, 20.0), strict=True):
-        rec = _run("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
+        rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
         w = slice(rec.t.size - 10000, None)
         ax.plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.5)
         ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"U = {u:g} m/s, φ(0) = 0.1")
@@ -273,25 +279,25 @@ def fig4(rep: Report) -> None:
     cls20, mu20 = results[20.0]
     rep.claim("A5", "U = 20, φ(0) = 0.1: bounded periodic LCO", cls20.startswith("periodic"),
               motion=cls20, mu=mu20)
-    a1 = _run("A", 20.0, airspeed_mps=10.0, initial__phi_rad=0.03, **STEADY)
+    a1 = rep.trajectory("A", 20.0, airspeed_mps=10.0, initial__phi_rad=0.03, **STEADY)
     mu1 = float(np.max(np.abs(a1.phi[-6000:])) / math.radians(1))
     rep.claim("A1", "U = 10, φ(0) ≤ 0.045: static equilibrium, μ ≈ 1.04",
               abs(mu1 - 1.04) < 0.01 and float(np.ptp(a1.phi[-6000:])) < 1e-6, mu=mu1)
     mu2 = {}
     for u in (10.0, 10.3):
-        a2 = _run("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
+        a2 = rep.trajectory("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
         mu2[u] = float(np.max(np.abs(a2.phi[-6000:])) / math.radians(1))
     rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", abs(mu2[10.0] / 1.979 - 1) < 0.05,
               "here the fold lies near 10.1 m/s (MODEL.md §9.1): at U = 10 the run settles on "
               f"φ_p; at 10.3 m/s it is an LCO with μ = {mu2[10.3]:.3f} "
               f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", mu=mu2[10.0], mu_at_10_3=mu2[10.3])
-    div = simulate(preset("A", airspeed_mps=24.5, initial__phi_rad=0.1, **STEADY), 20.0)
+    div = simulate(rep.preset("A", airspeed_mps=24.5, initial__phi_rad=0.1, **STEADY), 20.0)
     rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged_at is not None,
               t_diverged_s=div.diverged_at)
 
 
 def fig6(rep: Report) -> None:
-    cfg = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
+    cfg = rep.preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
                  initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
     rec = Recording.from_trajectory(simulate(cfg, 110.0))
     sec = external_section(rec)
@@ -310,8 +316,8 @@ def fig6(rep: Report) -> None:
               motion=summary["class"], section_points=ev["section_points"],
               distinct_points=ev["distinct_points"], lyapunov_per_s=ev.get("lyapunov_per_s"),
               phi_range_deg=[float(sec["phi"].min() * DEG), float(sec["phi"].max() * DEG)])
-    hi = classify(_run("A", 60.0, airspeed_mps=22.0, theta0_deg=0.0, theta_s_deg=1.5,
-                       freq_hz=10.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0))
+    hi = classify(rep.trajectory("A", 60.0, airspeed_mps=22.0, theta0_deg=0.0, theta_s_deg=1.5,
+                                 freq_hz=10.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0))
     rep.claim("F2", "near the high flutter speed the forced response is periodic (U = 22 here)",
               hi["class"].startswith("periodic"), motion=hi["class"])
 
@@ -321,7 +327,7 @@ def fig7(rep: Report) -> None:
     thetas = np.arange(0.0, 17.0, 4.0 if rep.quick else 1.0)
     speeds = np.arange(14.0, 34.0, 1.0 if rep.quick else 0.5)
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
-    cfg = preset("B", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.01,
+    cfg = rep.preset("B", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.01,
                  initial__phi_dot_radps=0.0)
     res = rep.sweep(cfg, duration_s=20.0, transient_s=15.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
@@ -346,7 +352,7 @@ def fig9(rep: Report) -> None:
     thetas = np.arange(0.0, 17.0, 2.0 if rep.quick else 1.0)
     speeds = np.array([10.0, 14.0, 18.0, 22.0])
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
-    cfg = preset("C", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.05,
+    cfg = rep.preset("C", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.05,
                  initial__phi_dot_radps=0.0)
     res = rep.sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
@@ -406,7 +412,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
 
 
 def fig10_11(rep: Report) -> None:
-    cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
+    cfg = rep.preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     pitch = _ic_map(rep, "fig10_ic_map_pitch", "Fig. 10 — case C IC map, pitch (U = 12)", cfg,
                     "phi", "phi_dot", 0.8, 80.0)
     flap = _ic_map(rep, "fig11_ic_map_flap", "Fig. 11 — case C IC map, flap (U = 12)", cfg,
@@ -417,7 +423,7 @@ def fig10_11(rep: Report) -> None:
 
 
 def fig8(rep: Report) -> None:
-    cfg = preset("B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0, freq_hz=11.0,
+    cfg = rep.preset("B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0, freq_hz=11.0,
                  initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
     rec = Recording.from_trajectory(simulate(cfg, 110.0))
     sec = external_section(rec)
@@ -439,7 +445,7 @@ def fig8(rep: Report) -> None:
 
 
 def fig13_14(rep: Report) -> None:
-    cfg = preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
+    cfg = rep.preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
     pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
                     "θ0 = 9°)", cfg, "phi", "phi_dot", 0.8, 80.0)
     flap = _ic_map(rep, "fig14_ic_map_flap", "Fig. 14 — case C IC map, flap (U = 16, θ0 = 9°)",
@@ -461,8 +467,8 @@ def fig12_15(rep: Report) -> None:
         ("fig15", "C7", 0.5, 40.0, {"airspeed_mps": 16.0, "theta0_deg": 9.0,
                                      "theta_s_deg": 3.0}, 2372),
     ):
-        rec = _run("C", 110.0, freq_hz=11.0, initial__phi_rad=phi0, initial__phi_dot_radps=phid0,
-                   **cfg_kw)
+        rec = rep.trajectory("C", 110.0, freq_hz=11.0, initial__phi_rad=phi0,
+                             initial__phi_dot_radps=phid0, **cfg_kw)
         sec = internal_section(rec)
         motion = classify(rec)["class"]
         fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
@@ -482,27 +488,30 @@ def check_34hz(rep: Report) -> None:
 
 
 def c1(rep: Report) -> None:
-    """Claim C1 with the default ONERA constants; with ``sensitivity``, the σ_m × α_m × e2 grid
-    of :mod:`blade_rig_sim.calibration`, ranked by closeness to C1 among variants keeping C2."""
-    defaults = tuple(float(PARAMETERS[f"onera.{k}"].default) for k in ("sigma_m", "alpha_m", "e2"))
-    if rep.sensitivity:
-        grids: tuple[Any, ...] = (np.linspace(defaults[0], 0.0, 4 if rep.quick else 9),
-                                  np.linspace(defaults[1], 1.0, 3 if rep.quick else 6),
-                                  (defaults[2], -0.07) if rep.quick else (defaults[2], -0.3, -0.07))
-    else:
-        grids = tuple([d] for d in defaults)
+    """Claim C1 with the report's ONERA constants; with ``sensitivity``, the σ_m × α_m × e2 grid
+    of :mod:`blade_rig_sim.calibration` over MODEL.md's ranges, ranked by closeness to C1."""
+    keys = ("onera.sigma_m", "onera.alpha_m", "onera.e2")
+    values = rep.preset("C").values
     speeds = _speeds(rep)
-    cal = calibration.calibrate(grids[0], grids[1], grids[2], speeds, client=rep.client,
-                                progress=not rep.quick)
-    default = next(v for v in cal.variants if (v.sigma_m, v.alpha_m, v.e2) == defaults)
+    run_kw: dict[str, Any] = {"base": rep.overrides, "client": rep.client,
+                              "progress": not rep.quick}
+    sigma_m, alpha_m, e2 = ([float(values[k])] for k in keys)
+    current = calibration.calibrate(sigma_m, alpha_m, e2, speeds, **run_kw)
+    used = current.variants[0]
     (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS
     rep.claim("C1", f"case C, θ0 = 0, U = 12: μ = {ref1} from φ(0) = {phi1}, {ref2} from {phi2}",
-              default.c1_error() < math.log(1.05),
+              used.c1_error() < math.log(1.05),
               "a calibration target (MODEL.md §9.3): the paper's ONERA moment constants are "
-              "unknown; `--sensitivity` ranks σ_m, α_m, e2", mu_from_0_035=default.mu_c1[0],
-              mu_from_0_05=default.mu_c1[1], c1_rms_log_error=default.c1_error())
+              "unknown; `--sensitivity` ranks σ_m, α_m, e2", mu_from_0_035=used.mu_c1[0],
+              mu_from_0_05=used.mu_c1[1], c1_rms_log_error=used.c1_error(),
+              sigma_m=used.sigma_m, alpha_m=used.alpha_m, e2=used.e2)
     if not rep.sensitivity:
         return
+    lo = [float(PARAMETERS[k].default) for k in keys]  # the ranges of MODEL.md §9.3
+    grids = (np.linspace(lo[0], 0.0, 4 if rep.quick else 9),
+             np.linspace(lo[1], 1.0, 3 if rep.quick else 6),
+             np.array([lo[2], -0.07] if rep.quick else [lo[2], -0.3, -0.07]))
+    cal = calibration.calibrate(grids[0], grids[1], grids[2], speeds, **run_kw)
     ranked = cal.ranked()
     (rep.out / "sensitivity.json").write_text(json.dumps(
         {"onset_A_mps": cal.onset_a_mps, "speeds_mps": speeds.tolist(),
@@ -565,8 +574,16 @@ FIGURES: dict[str, Callable[[Report], None]] = {
 
 
 def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
-          only: list[str] | None = None) -> Report:
-    """Run the steps (all, or ``only`` those named) and write the report into ``out``."""
+          only: list[str] | None = None,
+          overrides: dict[str, ParamValue] | None = None) -> Report:
+    """Run the steps (all, or ``only`` those named) and write the report into ``out``.
+
+    ``overrides`` (flat parameter keys, e.g. a calibrated ``onera.sigma_m``) apply to every
+    configuration of the report; each figure's own operating point still takes precedence.
+    """
+    overrides = dict(overrides or {})
+    for case in ("A", "B", "C"):
+        preset(case, **overrides)  # a bad key or value fails here, before any work
     steps = list(FIGURES) if only is None else list(only)
     unknown = [name for name in steps if name not in FIGURES]
     if unknown or not steps:
@@ -580,7 +597,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot write the report into {out}: {exc.strerror}") from None
-    rep = Report(out, quick, client=client, sensitivity=sensitivity)
+    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides)
     t0 = time.perf_counter()
     for name in steps:
         t = time.perf_counter()
@@ -592,8 +609,11 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     dask: Any = client
     where = "on this machine" if dask is None else f"on dask scheduler {dask.scheduler.address}"
     lines = [f"# Tang & Dowell, reproduced ({'quick' if quick else 'full'} grids, "
-             f"{wall:.0f} s wall {where})", "", "| claim | statement | verdict | ours |",
-             "|---|---|---|---|"]
+             f"{wall:.0f} s wall {where})", ""]
+    if overrides:
+        lines += ["Parameters changed from MODEL.md's defaults: " + ", ".join(
+            f"`{k} = {v}`" for k, v in overrides.items()) + ".", ""]
+    lines += ["| claim | statement | verdict | ours |", "|---|---|---|---|"]
     for c in rep.claims:
         ours = ", ".join(f"{k}={v}" for k, v in _scalars(c.ours))
         lines.append(f"| {c.id} | {c.statement} | **{c.verdict}** {c.detail} | {ours} |")

@@ -77,6 +77,8 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     (["--only", ""], "none given"),
     (["--out", "README.md"], "is a file"),
     (["--out", "/proc/blade-rig"], "cannot write the report"),
+    (["--set", "onera.sigma_mm=0"], "did you mean 'onera.sigma_m'"),
+    (["--set", "onera.alpha_m=-1"], "onera.alpha_m"),
 ])
 def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
                                                repo: Path) -> None:
@@ -84,3 +86,15 @@ def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
                          capture_output=True, text=True, timeout=60, check=False, cwd=repo)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and "Traceback" not in res.stderr
+
+
+def test_calibrated_constants_reach_every_run_of_the_report(tmp_path: Path) -> None:
+    """The best --sensitivity variant of the full grid, applied with overrides, makes the
+    forced case C of Fig. 12 chaotic (C5), where the default constants give periodic-11."""
+    calibrated = {"onera.sigma_m": -0.2945, "onera.alpha_m": 0.624}
+    build(tmp_path, quick=True, only=["fig12_15", "c1"], overrides=calibrated)
+    claims = {c["id"]: c for c in json.loads((tmp_path / "claims.json").read_text())}
+    assert claims["C5"]["verdict"] == "reproduced", claims["C5"]
+    assert claims["C1"]["ours"]["sigma_m"] == -0.2945
+    assert claims["C1"]["ours"]["mu_from_0_05"] == pytest.approx(2.13, abs=0.02)
+    assert "`onera.sigma_m = -0.2945`" in (tmp_path / "report.md").read_text()
