@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.params import ParamValue, SimConfig, preset
+from blade_rig_sim.params import UNFORCED, ParamValue, SimConfig, preset
 from blade_rig_sim.sweeps import SweepJob, SweepResult, run
 
 if TYPE_CHECKING:
@@ -32,7 +32,8 @@ C1_AIRSPEED_MPS = 12.0
 ONSET_PHI0_RAD = 0.01
 DURATION_S = 40.0
 TRANSIENT_S = 30.0
-STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
+#: The constants a variant sets, in the order of :class:`Variant`'s fields.
+KEYS = ("onera.sigma_m", "onera.alpha_m", "onera.e2")
 
 
 @dataclass(frozen=True)
@@ -80,24 +81,29 @@ def _job(config: SimConfig, speeds: FloatArray) -> SweepJob:
         phi=np.concatenate([c1_phi, np.full(speeds.size, ONSET_PHI0_RAD)]))
 
 
+def grid(sigma_m: npt.ArrayLike, alpha_m: npt.ArrayLike,
+         e2: npt.ArrayLike) -> list[tuple[float, float, float]]:
+    """Every (σ_m, α_m, e2) combination of the three axes."""
+    axes = (np.atleast_1d(np.asarray(g, np.float64)).tolist() for g in (sigma_m, alpha_m, e2))
+    return list(itertools.product(*axes))
+
+
 def calibrate(
-    sigma_m: npt.ArrayLike, alpha_m: npt.ArrayLike, e2: npt.ArrayLike, speeds_mps: npt.ArrayLike,
-    *, base: Mapping[str, ParamValue] | None = None, client: Client | None = None,
+    variants: Sequence[tuple[float, float, float]], speeds_mps: npt.ArrayLike, *,
+    base: Mapping[str, ParamValue] | None = None, client: Client | None = None,
     progress: bool = False,
 ) -> Calibration:
-    """Every (σ_m, α_m, e2) combination of case C, plus case A's onset, in one batch of jobs;
-    ``base`` holds further parameter overrides (flat keys) for every run."""
-    common = {**(base or {}), **STEADY}
+    """Case C for every (σ_m, α_m, e2) of ``variants``, plus case A's onset, in one batch of
+    jobs; ``base`` holds further parameter overrides (flat keys) for every run."""
+    common = {**(base or {}), **UNFORCED}
     speeds = np.asarray(speeds_mps, np.float64)
-    grid = list(itertools.product(*(np.atleast_1d(np.asarray(g, np.float64)).tolist()
-                                    for g in (sigma_m, alpha_m, e2))))
     jobs = [_job(preset("A", **common), speeds)]
-    jobs += [_job(preset("C", **{**common, "onera.sigma_m": s, "onera.alpha_m": a,
-                                 "onera.e2": e}), speeds) for s, a, e in grid]
+    jobs += [_job(preset("C", **{**common, **dict(zip(KEYS, v, strict=True))}), speeds)
+             for v in variants]
     results = run(jobs, client=client, progress=progress)
     n = len(C1_POINTS)
-    variants = [Variant(s, a, e, tuple(float(x) for x in res.mu[:n]),
+    measured = [Variant(s, a, e, tuple(float(x) for x in res.mu[:n]),
                         bool(np.all(res.lco[:n])),
                         onset(res.select(slice(n, None)), speeds))
-                for (s, a, e), res in zip(grid, results[1:], strict=True)]
-    return Calibration(variants, onset(results[0].select(slice(n, None)), speeds), speeds)
+                for (s, a, e), res in zip(variants, results[1:], strict=True)]
+    return Calibration(measured, onset(results[0].select(slice(n, None)), speeds), speeds)

@@ -20,10 +20,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -31,7 +28,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from blade_rig_sim.bagio import CONFIG_TOPIC
 from blade_rig_sim.qos import ANY_STREAM, COMMANDS, LATCHED
-from blade_rig_sim.spinning import spin_until_shutdown
+from blade_rig_sim.spinning import run_node
 
 DEFAULTS: dict[str, Any] = {
     "kp": 0.0,            # [rad/rad]
@@ -103,20 +100,7 @@ class PitchController(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=list(args) if args is not None else sys.argv)
-    node: PitchController | None = None
-    try:
-        node = PitchController()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(sys.argv if args is None else args, PitchController)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -42,7 +41,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -58,7 +56,7 @@ from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.pacing import Pacer
 from blade_rig_sim.params import PARAMETERS, ParamSpec, ParamValue, config_from_values
 from blade_rig_sim.qos import COMMANDS, LATCHED, RELIABLE_STREAM
-from blade_rig_sim.spinning import spin_until_shutdown
+from blade_rig_sim.spinning import run_node
 from blade_rig_sim.stepper import Stepper
 
 NODE_NAME = "rig_node"
@@ -595,26 +593,8 @@ class RigNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``rig_node`` (``ros2 run blade_rig_sim rig_node`` or ``blade-rig node``)."""
-    from rclpy.experimental import EventsExecutor
-
-    rclpy.init(args=list(args) if args is not None else sys.argv)
-    node: RigNode | None = None
-    try:
-        node = RigNode()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        spin_until_shutdown(executor, lambda: node is not None and node.finished)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        print(exc, file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(sys.argv if args is None else args, RigNode,
+                    done=lambda node: node.finished, on_exit=RigNode.close)
 
 
 if __name__ == "__main__":

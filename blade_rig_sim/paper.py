@@ -31,7 +31,7 @@ from blade_rig_sim.airfoil import static_curves
 from blade_rig_sim.analysis import Recording, classify, external_section, internal_section
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.freeplay import net_static_moment, static_equilibria
-from blade_rig_sim.params import PARAMETERS, Case, ParamValue, SimConfig, preset
+from blade_rig_sim.params import PARAMETERS, UNFORCED, Case, ParamValue, SimConfig, preset
 from blade_rig_sim.stepper import simulate
 from blade_rig_sim.sweeps import SweepJob, SweepResult, run
 
@@ -39,7 +39,6 @@ if TYPE_CHECKING:
     from distributed import Client
 
 DEG = 180 / math.pi
-STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
 
 
 @dataclass
@@ -140,7 +139,7 @@ def _lco_points(rep: Report, theta0_deg: float) -> dict[str, SweepResult]:
     """Cases A and C from φ(0) = 0.1 rad at every speed of :func:`_speeds` (Figs. 3 and 5)."""
     def compute() -> dict[str, SweepResult]:
         speeds = _speeds(rep)
-        jobs = [SweepJob.of(rep.preset(case, **{**STEADY, "theta0_deg": theta0_deg}),
+        jobs = [SweepJob.of(rep.preset(case, **{**UNFORCED, "theta0_deg": theta0_deg}),
                             duration_s=20.0, transient_s=14.0, airspeed_mps=speeds,
                             phi=np.full(speeds.size, 0.1)) for case in ("A", "C")]
         return dict(zip(("A", "C"), rep.sweeps(jobs), strict=True))
@@ -189,11 +188,8 @@ def fig3(rep: Report) -> None:
     df10 = flutter.lco_amplitude(model, 10.0)
     rep.claim("A2-DF", "describing function at U = 10: μ = 1.979", abs(df10 - 1.979) < 0.02,
               mu=df10)
-    jobs = [SweepJob.of(rep.preset(case, **STEADY), duration_s=calibration.DURATION_S,
-                        transient_s=calibration.TRANSIENT_S, airspeed_mps=speeds,
-                        phi=np.full(speeds.size, calibration.ONSET_PHI0_RAD))
-            for case in ("A", "C")]
-    onset_a, onset_c = (calibration.onset(r, speeds) for r in rep.sweeps(jobs))
+    current = _current_calibration(rep)
+    onset_a, onset_c = current.onset_a_mps, current.variants[0].onset_mps
     rep.claim("C2", "case C critical (LCO-onset) speed above case A's", onset_c > onset_a,
               f"LCO from φ(0) = {calibration.ONSET_PHI0_RAD} rad after "
               f"{calibration.TRANSIENT_S:g} s, on a {speeds[1] - speeds[0]:g} m/s grid",
@@ -265,7 +261,7 @@ def fig4(rep: Report) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     results = {}
     for ax, u in zip(axes, (9.5, 20.0), strict=True):
-        rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
+        rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
         w = slice(rec.t.size - 10000, None)
         ax.plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.5)
         ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"U = {u:g} m/s, φ(0) = 0.1")
@@ -279,36 +275,42 @@ def fig4(rep: Report) -> None:
     cls20, mu20 = results[20.0]
     rep.claim("A5", "U = 20, φ(0) = 0.1: bounded periodic LCO", cls20.startswith("periodic"),
               motion=cls20, mu=mu20)
-    a1 = rep.trajectory("A", 20.0, airspeed_mps=10.0, initial__phi_rad=0.03, **STEADY)
+    a1 = rep.trajectory("A", 20.0, airspeed_mps=10.0, initial__phi_rad=0.03, **UNFORCED)
     mu1 = float(np.max(np.abs(a1.phi[-6000:])) / math.radians(1))
     rep.claim("A1", "U = 10, φ(0) ≤ 0.045: static equilibrium, μ ≈ 1.04",
               abs(mu1 - 1.04) < 0.01 and float(np.ptp(a1.phi[-6000:])) < 1e-6, mu=mu1)
     mu2 = {}
     for u in (10.0, 10.3):
-        a2 = rep.trajectory("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **STEADY)
+        a2 = rep.trajectory("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
         mu2[u] = float(np.max(np.abs(a2.phi[-6000:])) / math.radians(1))
     rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", abs(mu2[10.0] / 1.979 - 1) < 0.05,
               "here the fold lies near 10.1 m/s (MODEL.md §9.1): at U = 10 the run settles on "
               f"φ_p; at 10.3 m/s it is an LCO with μ = {mu2[10.3]:.3f} "
               f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", mu=mu2[10.0], mu_at_10_3=mu2[10.3])
-    div = simulate(rep.preset("A", airspeed_mps=24.5, initial__phi_rad=0.1, **STEADY), 20.0)
-    rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged_at is not None,
-              t_diverged_s=div.diverged_at)
+    div = rep.trajectory("A", 20.0, airspeed_mps=24.5, initial__phi_rad=0.1, **UNFORCED)
+    rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged, t_diverged_s=div.t[-1])
 
 
-def fig6(rep: Report) -> None:
-    cfg = rep.preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
-                 initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
-    rec = Recording.from_trajectory(simulate(cfg, 110.0))
+def _forced_run(rep: Report, case: Case, **kw: ParamValue) -> tuple[
+        Recording, dict[str, npt.NDArray[np.float64]], dict[str, Any], Figure, Any]:
+    """110 s of a forced run from rest (Figs. 6 and 8): the recording, its external-clock
+    section, its §7.3 class, and a figure whose left panel is the pitch phase plane of the
+    last 5 s; the right panel, returned, is the caller's to draw the section on."""
+    rec = rep.trajectory(case, 110.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0, **kw)
     sec = external_section(rec)
-    summary = classify(rec)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     w = slice(rec.t.size - 5000, None)
     axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.4)
-    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="phase plane, last 5 s")
-    axes[1].plot(sec["phi"] * DEG, sec["phi_dot"], ".", ms=2)
-    axes[1].set(xlabel="φ [deg]", ylabel="φ' [rad/s]",
-                title=f"Poincaré, external clock, {sec['phi'].size} points")
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
+    axes[1].set(title=f"Poincaré, external clock, {sec['phi'].size} points")
+    return rec, sec, classify(rec), fig, axes[1]
+
+
+def fig6(rep: Report) -> None:
+    _, sec, summary, fig, ax = _forced_run(rep, "A", airspeed_mps=8.0, theta0_deg=0.0,
+                                           theta_s_deg=1.5, freq_hz=10.0)
+    ax.plot(sec["phi"] * DEG, sec["phi_dot"], ".", ms=2)
+    ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]")
     rep.figure("fig06_forced_case_a", "Fig. 6 — case A forced, U = 8, θs = 1.5°, 10 Hz", fig)
     ev = summary["evidence"]
     rep.claim("F1", "case A, U = 8, θs = 1.5°, 10 Hz: chaotic, diffuse 1000-point section",
@@ -328,7 +330,7 @@ def fig7(rep: Report) -> None:
     speeds = np.arange(14.0, 34.0, 1.0 if rep.quick else 0.5)
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
     cfg = rep.preset("B", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.01,
-                 initial__phi_dot_radps=0.0)
+                     initial__phi_dot_radps=0.0)
     res = rep.sweep(cfg, duration_s=20.0, transient_s=15.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
     unstable = (res.diverged | (res.mu_pp > 0.05)).reshape(tt.shape)
@@ -353,7 +355,7 @@ def fig9(rep: Report) -> None:
     speeds = np.array([10.0, 14.0, 18.0, 22.0])
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
     cfg = rep.preset("C", theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.05,
-                 initial__phi_dot_radps=0.0)
+                     initial__phi_dot_radps=0.0)
     res = rep.sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
     mu = res.mu.reshape(tt.shape)
@@ -423,18 +425,10 @@ def fig10_11(rep: Report) -> None:
 
 
 def fig8(rep: Report) -> None:
-    cfg = rep.preset("B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0, freq_hz=11.0,
-                 initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
-    rec = Recording.from_trajectory(simulate(cfg, 110.0))
-    sec = external_section(rec)
-    summary = classify(rec)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
-    w = slice(rec.t.size - 5000, None)
-    axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.4)
-    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
-    axes[1].plot(sec["alpha_tip"] * DEG, sec["cl_tip"], ".", ms=2, color="tab:red")
-    axes[1].set(xlabel="α at r̄ = 0.875 [deg]", ylabel="C_l [-]",
-                title=f"Poincaré, external clock, {sec['phi'].size} points")
+    rec, sec, summary, fig, ax = _forced_run(rep, "B", airspeed_mps=20.4, theta0_deg=7.8,
+                                             theta_s_deg=3.0, freq_hz=11.0)
+    ax.plot(sec["alpha_tip"] * DEG, sec["cl_tip"], ".", ms=2, color="tab:red")
+    ax.set(xlabel="α at r̄ = 0.875 [deg]", ylabel="C_l [-]")
     rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
                fig)
     alpha = rec.alpha[rec.t >= 10.0, -1] * DEG
@@ -487,17 +481,24 @@ def check_34hz(rep: Report) -> None:
               abs(f - 34.0) < 0.1, frequency_hz=f)
 
 
+def _current_calibration(rep: Report) -> calibration.Calibration:
+    """C1 amplitudes and LCO onsets (C2) with the report's own ONERA constants, computed once
+    for Fig. 3's C2 and for C1."""
+    values = rep.preset("C").values
+    sigma_m, alpha_m, e2 = (float(values[k]) for k in calibration.KEYS)
+
+    def compute() -> calibration.Calibration:
+        return calibration.calibrate([(sigma_m, alpha_m, e2)], _speeds(rep), base=rep.overrides,
+                                     client=rep.client, progress=not rep.quick)
+
+    current: calibration.Calibration = rep.memo("calibration", compute)
+    return current
+
+
 def c1(rep: Report) -> None:
     """Claim C1 with the report's ONERA constants; with ``sensitivity``, the σ_m × α_m × e2 grid
     of :mod:`blade_rig_sim.calibration` over MODEL.md's ranges, ranked by closeness to C1."""
-    keys = ("onera.sigma_m", "onera.alpha_m", "onera.e2")
-    values = rep.preset("C").values
-    speeds = _speeds(rep)
-    run_kw: dict[str, Any] = {"base": rep.overrides, "client": rep.client,
-                              "progress": not rep.quick}
-    sigma_m, alpha_m, e2 = ([float(values[k])] for k in keys)
-    current = calibration.calibrate(sigma_m, alpha_m, e2, speeds, **run_kw)
-    used = current.variants[0]
+    used = _current_calibration(rep).variants[0]
     (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS
     rep.claim("C1", f"case C, θ0 = 0, U = 12: μ = {ref1} from φ(0) = {phi1}, {ref2} from {phi2}",
               used.c1_error() < math.log(1.05),
@@ -507,11 +508,13 @@ def c1(rep: Report) -> None:
               sigma_m=used.sigma_m, alpha_m=used.alpha_m, e2=used.e2)
     if not rep.sensitivity:
         return
-    lo = [float(PARAMETERS[k].default) for k in keys]  # the ranges of MODEL.md §9.3
+    lo = [float(PARAMETERS[k].default) for k in calibration.KEYS]  # MODEL.md §9.3's ranges
     grids = (np.linspace(lo[0], 0.0, 4 if rep.quick else 9),
              np.linspace(lo[1], 1.0, 3 if rep.quick else 6),
              np.array([lo[2], -0.07] if rep.quick else [lo[2], -0.3, -0.07]))
-    cal = calibration.calibrate(grids[0], grids[1], grids[2], speeds, **run_kw)
+    speeds = _speeds(rep)
+    cal = calibration.calibrate(calibration.grid(*grids), speeds, base=rep.overrides,
+                                client=rep.client, progress=not rep.quick)
     ranked = cal.ranked()
     (rep.out / "sensitivity.json").write_text(json.dumps(
         {"onset_A_mps": cal.onset_a_mps, "speeds_mps": speeds.tolist(),

@@ -473,6 +473,11 @@ def load_config(
     return config_from_values(values)
 
 
+#: Overrides for an unforced run at θ0 = 0 starting with φ' = 0 (the paper's autonomous cases).
+UNFORCED: dict[str, ParamValue] = {
+    "theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
+
+
 def preset(case: Case, **overrides: ParamValue) -> SimConfig:
     """The paper's defaults for one case, with flat-key overrides (dots written as ``__``)."""
     flat: dict[str, object] = dict(defaults())

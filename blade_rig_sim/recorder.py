@@ -17,15 +17,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from blade_rig_sim.bagio import CONFIG_METADATA, CONFIG_TOPIC, BagWriter
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.qos import ANY_STREAM, LATCHED
-from blade_rig_sim.spinning import spin_until_shutdown
+from blade_rig_sim.spinning import run_node
 
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
 DISCOVERY_PERIOD_S = 0.5
@@ -84,22 +82,13 @@ class Recorder(Node):
 
 def main(out: Path, topics: Sequence[str], flush_interval_s: float) -> int:
     bag = BagWriter(out, flush_interval_s=flush_interval_s)
-    from rclpy.experimental import EventsExecutor
 
-    rclpy.init(args=["blade_rig_recorder"])
-    node: Recorder | None = None
-    try:
-        node = Recorder(bag, topics)
-        executor = EventsExecutor()  # ~3× the callback rate of the default executor
-        executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
+    def finish(node: Recorder) -> None:
         bag.close()
-        if node is not None:
-            print(json.dumps({"bag": str(out), "topics": node.report()}))
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        print(json.dumps({"bag": str(out), "topics": node.report()}))
+
+    try:
+        return run_node(["blade_rig_recorder"], lambda: Recorder(bag, topics), on_exit=finish)
+    finally:
+        bag.close()  # also when the node could not be built (closing twice is harmless)
 

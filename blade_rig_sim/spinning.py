@@ -1,12 +1,18 @@
-"""The one spin loop of the package's ROS processes (rig, controller, recorder)."""
+"""The one spin loop and the one process lifecycle of the package's ROS processes (rig,
+controller, recorder)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+NodeT = TypeVar("NodeT", bound=Node)
 
 
 def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False) -> None:
@@ -22,3 +28,35 @@ def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False)
             if rclpy.ok():
                 raise
             break
+
+
+def run_node(
+    args: Sequence[str], make: Callable[[], NodeT], *,
+    done: Callable[[NodeT], bool] = lambda node: False,
+    on_exit: Callable[[NodeT], None] = lambda node: None,
+) -> int:
+    """A ROS process: ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor``
+    (the best 1 kHz executor here) until shutdown or ``done(node)``, then ``on_exit(node)``,
+    destroy it and shut rclpy down. A ``SystemExit`` while building or running (a refused
+    parameter) is printed as one line and gives exit status 2."""
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=list(args))
+    node: NodeT | None = None
+    try:
+        node = make()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        built = node
+        spin_until_shutdown(executor, lambda: done(built))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

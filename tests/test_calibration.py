@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from blade_rig_sim.calibration import calibrate
+from blade_rig_sim.calibration import calibrate, grid
 
 
 def test_sigma_m_zero_gives_an_lco_at_12_but_breaks_c2() -> None:
-    cal = calibrate([-math.pi / 4, 0.0], [0.53], [-0.6], np.arange(9.0, 25.0, 1.0))
+    cal = calibrate(grid([-math.pi / 4, 0.0], [0.53], [-0.6]), np.arange(9.0, 25.0, 1.0))
     default, zero = cal.variants
     assert default.mu_c1 == pytest.approx((1.054, 1.054), abs=2e-3)  # §9.3: static
     assert not default.lco_c1 and default.keeps_c2(cal.onset_a_mps)
