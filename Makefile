@@ -9,14 +9,14 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo test lint typecheck pytest bench bench-map paper clean
+.PHONY: all venv demo test lint typecheck pytest check-install bench bench-map paper clean
 
 all: test
 
-$(STAMP): requirements.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==26.3
-	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet -r requirements-dev.txt
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $@
 
@@ -39,7 +39,17 @@ typecheck: $(STAMP)
 pytest: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q tests
 
-test: lint typecheck pytest
+test: lint typecheck pytest check-install
+
+# `pip install .` (not -e) into a fresh venv gives a working blade-rig that finds its config:
+# install_requires alone decides what is installed; requirements.txt only pins the versions
+check-install:
+	@d=$$(mktemp -d); $(PYTHON) -m venv $$d/venv \
+	  && $$d/venv/bin/python -m pip install --quiet --upgrade pip==26.3 \
+	  && $$d/venv/bin/python -m pip install --quiet -c requirements.txt . \
+	  && (cd $$d && ROS_LOG_DIR=$$d venv/bin/blade-rig simulate --duration 0.5 --out run.npz) \
+	  && test -f $$d/run.npz && echo "check-install: pip install . gives a working blade-rig" \
+	  && rm -rf $$d
 
 bench: $(STAMP)
 	$(PY) benches/bench_kernel.py

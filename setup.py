@@ -1,14 +1,18 @@
 """ament_python packaging: works with colcon, `pip install .` and `pip install -e .`."""
 
+import re
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "blade_rig_sim"
+#: The one place the version is written: package.xml (ROS needs it there).
+VERSION = re.search(r"<version>([^<]+)</version>", Path("package.xml").read_text()).group(1)
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -16,7 +20,12 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["setuptools"],
+    # what `pip install .` needs to run blade-rig; make pins them (requirements.txt)
+    install_requires=[
+        "ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "numpy", "scipy", "numba",
+        "PyYAML", "matplotlib", "rosbags", "mcap", "zstandard", "lz4", "tqdm", "dask",
+        "distributed",
+    ],
     zip_safe=False,
     maintainer="blade_rig_sim developers",
     maintainer_email="dev@blade-rig-sim.local",
@@ -25,9 +34,9 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "blade-rig = blade_rig_sim.cli:main",
-            "rig_node = blade_rig_sim.node:main",
-            "pitch_controller = blade_rig_sim.controller:main",
+            "blade-rig = blade_rig_sim.tools.cli:main",
+            "rig_node = blade_rig_sim.ros.node:main",
+            "pitch_controller = blade_rig_sim.ros.controller:main",
         ],
     },
 )

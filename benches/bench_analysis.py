@@ -21,11 +21,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from blade_rig_sim import kernel, messages
-from blade_rig_sim.bagio import CONFIG_METADATA, BagWriter
-from blade_rig_sim.messages import _joint_state_layout
-from blade_rig_sim.params import load_config
-from blade_rig_sim.stepper import Stepper
+from blade_rig_sim.bags import cdr as messages
+from blade_rig_sim.bags.cdr import _joint_state_layout
+from blade_rig_sim.bags.writer import CONFIG_METADATA, BagWriter
+from blade_rig_sim.model.params import load_config
+from blade_rig_sim.stepping.stepper import Stepper
+from blade_rig_sim.stepping.trajectory import Trajectory
 
 CHUNK = 100_000
 
@@ -51,9 +52,6 @@ def generate(path: Path, hours: float) -> int:
         "/pitch/applied": ["theta_con"],
     }
     temps = {t: template(names) for t, names in topics.items()}
-    states = np.empty((CHUNK + 1, stepper.q.size))
-    derivs = np.empty_like(states)
-    outs = np.empty((CHUNK + 1, kernel.n_outputs(n)))
     written = 0
     with BagWriter(path) as bag:
         for t in topics:
@@ -62,20 +60,24 @@ def generate(path: Path, hours: float) -> int:
         step = 0
         while step < n_total:
             m = min(CHUNK, n_total - step)
-            kernel.run(step, cfg.dt_s, m, stepper.q, stepper.p, stepper.u, states, derivs, outs)
+            run = stepper.record(m)
             rows = slice(1, m + 1) if step else slice(0, m + 1)
             idx = np.arange(step + (1 if step else 0), step + m + 1)
-            o = 3 * n
+
+            def col(*labels: str, run: Trajectory = run, rows: slice = rows) -> np.ndarray:
+                return np.column_stack([run.output(x)[rows] if x in run.output_labels
+                                        else run.state(x)[rows] for x in labels])
+
+            alpha = col(*(f"alpha_{i + 1}" for i in range(n)))
             fields = {
-                "/joint_states": (states[rows][:, [1, 3]], states[rows][:, [0, 2]],
-                                  outs[rows][:, [o + kernel.O_FLAP_MOMENT,
-                                                 o + kernel.O_PITCH_MOMENT]]),
+                "/joint_states": (col("beta", "phi"), col("beta_dot", "phi_dot"),
+                                  col("flap_moment", "pitch_moment")),
                 "/aero/coefficients": (
-                    np.column_stack([outs[rows][:, :n], outs[rows][:, :n].mean(axis=1)]),
-                    np.column_stack([outs[rows][:, n:2 * n], outs[rows][:, o + kernel.O_CL]]),
-                    np.column_stack([outs[rows][:, 2 * n:3 * n], outs[rows][:, o + kernel.O_CM]])),
-                "/pitch/applied": tuple(outs[rows][:, [o + c]] for c in (
-                    kernel.O_THETA_CON, kernel.O_THETA_CON_D, kernel.O_THETA_CON_DD)),
+                    np.column_stack([alpha, alpha.mean(axis=1)]),
+                    col(*(f"cl_{i + 1}" for i in range(n)), "cl_section"),
+                    col(*(f"cm_{i + 1}" for i in range(n)), "cm_section")),
+                "/pitch/applied": (col("theta_con"), col("theta_con_dot"),
+                                   col("theta_con_ddot")),
             }
             t_ns = idx * round(cfg.dt_s * 1e9)
             for topic, (pos, vel, eff) in fields.items():
@@ -113,7 +115,7 @@ def main() -> None:
         print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, "
               f"in {gen:.0f} s")
 
-    code = ("import resource, sys, time; from blade_rig_sim.cli import main; "
+    code = ("import resource, sys, time; from blade_rig_sim.tools.cli import main; "
             "t = time.perf_counter(); "
             f"rc = main(['analyze', {str(bag)!r}, '--out', {str(tmp / 'out')!r}]); "
             "print('ANALYSIS', time.perf_counter()-t, "

@@ -30,9 +30,10 @@ def main() -> None:
 
     from scipy.integrate import solve_ivp
 
-    from blade_rig_sim.params import preset
-    from blade_rig_sim.stepper import initial_state, scipy_rhs, simulate
-    from blade_rig_sim.sweeps import sweep
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.report.sweeps import sweep
+    from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
+    from blade_rig_sim.stepping.stepper import initial_state
 
     cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     g = np.linspace(-1.0, 1.0, args.n)

@@ -33,8 +33,8 @@ def best_of(repeats: int, func) -> float:  # type: ignore[no-untyped-def]
 
 
 def rig_step_us(steps: int, repeats: int) -> float:
-    from blade_rig_sim.params import preset
-    from blade_rig_sim.stepper import Stepper
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.stepping.stepper import Stepper
 
     stepper = Stepper(preset("C"))
 
@@ -59,9 +59,11 @@ def main() -> None:
     # compile cost: a cold cache in a child, then this process loading the warm cache
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        code = ("import time; t=time.perf_counter(); from blade_rig_sim.params import preset; "
-                "from blade_rig_sim.stepper import Stepper, BatchStepper; Stepper(preset('C')); "
-                "b=BatchStepper(preset('C'), 2); b.advance(1); print(time.perf_counter()-t)")
+        code = ("import time; t=time.perf_counter(); "
+                "from blade_rig_sim.model.params import preset; "
+                "from blade_rig_sim.stepping.stepper import Stepper, BatchStepper; "
+                "Stepper(preset('C')); b=BatchStepper(preset('C'), 2); b.advance(1); "
+                "print(time.perf_counter()-t)")
         cold = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
                                     capture_output=True, text=True).stdout)
         warm = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
@@ -69,8 +71,9 @@ def main() -> None:
 
     from scipy.integrate import solve_ivp
 
-    from blade_rig_sim.params import preset
-    from blade_rig_sim.stepper import BatchStepper, initial_state, scipy_rhs, simulate
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
+    from blade_rig_sim.stepping.stepper import BatchStepper, initial_state
 
     cfg = preset("C")
     step_us = rig_step_us(20000, args.repeats)

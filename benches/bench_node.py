@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parent.parent
 def run(seconds: float, *params: str) -> dict[str, float]:
     domain = 90 + os.getpid() % 10
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    args = [sys.executable, "-m", "blade_rig_sim.node", "--ros-args", "--params-file",
+    args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
             str(REPO / "config/rig.yaml")]
     for p in params:
         args += ["-p", p]

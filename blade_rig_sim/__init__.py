@@ -1,7 +1,18 @@
 """blade_rig_sim: the Tang & Dowell helicopter blade section as a ROS 2 wind-tunnel rig.
 
-The pure core (``params``, ``airfoil``, ``kernel``, ``stepper``, ``freeplay``, ``flutter``) needs
-only numpy, scipy and numba; the ROS adapters live in their own modules and import rclpy.
+The layers, each a folder, import only from those before them (``tests/test_layers.py``):
+
+``model`` → ``stepping`` → ``rig`` | ``bags`` → ``analysis`` → ``report`` | ``ros`` → ``tools``
+
+``model``, ``stepping``, ``bags``, ``analysis``, ``rig`` and ``report`` are pure Python on
+numpy, scipy and numba; rclpy appears only in ``ros``, matplotlib only in ``analysis.plots``
+and ``report``.
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    #: The package's version: ``package.xml``'s, which ``setup.py`` installs.
+    __version__ = version("blade_rig_sim")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+source"

@@ -1,7 +1,8 @@
-"""The package's exception types.
+"""Every exception the package raises on purpose, in one place.
 
-Every error a user can cause (a bad parameter, a bad command line, a damaged file) is one of
-these, so that front ends can print one clear line and exit with status 2 instead of a traceback.
+Every error a user can cause (a bad parameter, a bad command line, a damaged file, a refused
+peer input) is one of these, so that the front ends (``blade-rig``, the ROS processes) can print
+one clear line and exit with status 2 instead of a traceback.
 """
 
 from __future__ import annotations
@@ -21,4 +22,8 @@ class ConfigError(BladeRigError, ValueError):
 
 
 class InputError(BladeRigError, ValueError):
-    """A run-time input (a command, an initial state, an array) is malformed."""
+    """A run-time input (a command, an initial state, an array, an option) is malformed."""
+
+
+class BagError(BladeRigError):
+    """A bag is missing, not a bag, damaged or of no use for the asked operation."""

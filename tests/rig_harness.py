@@ -83,7 +83,7 @@ def rig(
     test can count every message), best effort otherwise."""
     domain = next_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    args = [sys.executable, "-m", "blade_rig_sim.node", "--ros-args",
+    args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args",
             "--params-file", str(config or REPO / "config/rig.yaml")]
     for p in params:
         args += ["-p", p]

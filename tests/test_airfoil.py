@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blade_rig_sim.airfoil import static_curves
+from blade_rig_sim.model.airfoil import static_curves
 
 ALPHA_DEG = np.array([12, 14, 15.6, 16, 20, 24, 28, 40])
 CLS = [1.1902, 1.1953, 1.1325, 1.1280, 1.0838, 1.0413, 1.0005, 0.8873]

@@ -13,8 +13,11 @@ import pytest
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
 
-from blade_rig_sim import messages
-from blade_rig_sim.bagio import BagError, BagWriter, bag_info, read_bag, repair
+from blade_rig_sim.bags import cdr as messages
+from blade_rig_sim.bags.reader import bag_info, read_bag
+from blade_rig_sim.bags.repair import repair
+from blade_rig_sim.bags.writer import BagWriter
+from blade_rig_sim.errors import BagError
 
 SAMPLE = Path(__file__).resolve().parent.parent / "bags/sample"
 
@@ -49,8 +52,8 @@ def test_round_trip_through_rosbags_and_mcap(tmp_path: Path) -> None:
     assert len(mcap_msgs) == 3001
     assert list(mcap_msgs[10].ros_msg.position) == [0.01, -0.02]
     info = bag_info(bag)
-    assert info["message_count"] == 3001 and info["has_config"]
-    assert info["topics"][0]["rate_hz"] == pytest.approx(1000.0)
+    assert info.message_count == 3001 and info.has_config
+    assert info.topics[0].rate_hz == pytest.approx(1000.0)
 
 
 def test_a_bag_is_never_overwritten(tmp_path: Path) -> None:
@@ -68,13 +71,13 @@ def test_truncated_bag_is_refused_then_repaired(tmp_path: Path) -> None:
     with pytest.raises(BagError, match=r"damaged or truncated.*bag repair"):
         read_bag(bag)
     report = repair(bag)
-    assert report["repaired"] and report["lost_at_most_s"] == 0.5
-    saved = report["messages_saved"]
+    assert report.repaired and report.lost_at_most_s == 0.5
+    saved = report.messages_saved
     assert 3000 < saved < 6000  # everything up to the last complete chunk
     with Reader(bag) as r:
         assert sum(1 for _ in r.messages()) == saved
     assert read_bag(bag).config_values() == {"case": "A"}  # the configuration survives
-    assert repair(bag)["repaired"] is False
+    assert repair(bag).repaired is False
 
 
 @pytest.mark.parametrize(
@@ -94,7 +97,7 @@ def test_not_bags(tmp_path: Path, make, needle: str) -> None:  # type: ignore[no
 
 
 def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", *args],
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args],
                           capture_output=True, text=True, timeout=300, check=False)
 
 

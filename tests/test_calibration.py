@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from blade_rig_sim.calibration import calibrate, grid
+from blade_rig_sim.report.calibration import calibrate, grid
 
 
 def test_sigma_m_zero_gives_an_lco_at_12_but_breaks_c2() -> None:

@@ -5,12 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blade_rig_sim import flutter, freeplay
-from blade_rig_sim.params import preset
-from blade_rig_sim.stepper import simulate
+from blade_rig_sim.analysis.amplitude import run_amplitude
+from blade_rig_sim.model import flutter, freeplay
+from blade_rig_sim.model.params import preset
+from blade_rig_sim.stepping.simulate import simulate
+from blade_rig_sim.stepping.trajectory import Trajectory
 
 STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
 MODEL_A = preset("A").model
+
+
+def mu(traj: Trajectory) -> float:
+    return run_amplitude(traj.phi, traj.config.model.freeplay.phi_a_rad)[0]
+
+
+def mu_pp(traj: Trajectory) -> float:
+    return run_amplitude(traj.phi, traj.config.model.freeplay.phi_a_rad)[1]
 
 
 def run_a(airspeed: float, phi0: float, duration: float = 20.0, **kw: object):  # type: ignore[no-untyped-def]
@@ -47,8 +57,8 @@ def test_fig3_curve_and_fold() -> None:
 def test_bistability_near_the_fold() -> None:
     small = run_a(10.3, 0.03)
     large = run_a(10.3, 0.1)
-    assert small.mu() == pytest.approx(1.04, abs=0.01) and small.mu_pp() < 1e-3   # A1
-    assert 2.0 <= large.mu() <= 2.1 and large.mu_pp() > 1.9                       # A2
+    assert mu(small) == pytest.approx(1.04, abs=0.01) and mu_pp(small) < 1e-3   # A1
+    assert 2.0 <= mu(large) <= 2.1 and mu_pp(large) > 1.9                       # A2
 
 
 @pytest.mark.parametrize(
@@ -57,12 +67,12 @@ def test_bistability_near_the_fold() -> None:
 def test_lco_between_12_and_22_mps(airspeed: float, phi0: float) -> None:
     traj = run_a(airspeed, phi0)
     assert traj.diverged_at is None
-    assert traj.mu_pp() > 2.0  # A3: an LCO, not the static equilibrium
+    assert mu_pp(traj) > 2.0  # A3: an LCO, not the static equilibrium
 
 
 def test_lco_amplitudes_agree_with_the_reference() -> None:
-    assert run_a(14.0, 1e-3).mu() == pytest.approx(2.70, abs=0.02)
-    assert run_a(20.0, 0.1).mu() == pytest.approx(5.72, abs=0.03)  # A5
+    assert mu(run_a(14.0, 1e-3)) == pytest.approx(2.70, abs=0.02)
+    assert mu(run_a(20.0, 0.1)) == pytest.approx(5.72, abs=0.03)  # A5
 
 
 @pytest.mark.parametrize("airspeed", [24.5, 26.0])
@@ -74,9 +84,9 @@ def test_unbounded_above_the_linear_flutter_speed(airspeed: float) -> None:
 
 @pytest.mark.parametrize("method", ["fine", "event"])
 def test_verification_methods_agree_on_the_lco_amplitude(method: str) -> None:
-    rk4 = run_a(10.5, 0.1).mu()
+    rk4 = mu(run_a(10.5, 0.1))
     assert rk4 == pytest.approx(2.1117, abs=0.003)
-    assert run_a(10.5, 0.1, method=method).mu() == pytest.approx(rk4, rel=0.004)
+    assert mu(run_a(10.5, 0.1, method=method)) == pytest.approx(rk4, rel=0.004)
 
 
 def test_biased_describing_function_matches_the_closed_form() -> None:

@@ -12,7 +12,7 @@ import pytest
 
 
 def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", *args],
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args],
                           capture_output=True, text=True, timeout=120, check=False)
 
 

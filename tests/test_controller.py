@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blade_rig_sim.analysis import load_recording
+from blade_rig_sim.analysis.recording import load_recording
 from tests.rig_harness import rig
 
 # case A at U = 11 m/s, unforced: an LCO of μ_pp ≈ 2.2 from φ(0) = 0.1 rad
@@ -20,11 +20,12 @@ LCO_11 = ("case:=A", "airspeed_mps:=11.0", "theta0_deg:=0.0", "theta_s_deg:=0.0"
           "initial.phi_dot_radps:=0.0")
 
 
-def controller(*params: str) -> subprocess.Popen[str]:
-    args = [sys.executable, "-m", "blade_rig_sim.controller", "--ros-args"]
+def controller(domain: int, *params: str) -> subprocess.Popen[str]:
+    args = [sys.executable, "-m", "blade_rig_sim.ros.controller", "--ros-args"]
     for p in params:
         args += ["-p", p]
-    return subprocess.Popen(args, env=dict(os.environ), stdout=subprocess.PIPE,
+    return subprocess.Popen(args, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
@@ -32,14 +33,12 @@ def lockstep_run(tmp: Path, name: str, duration: float, *ctl: str) -> np.ndarray
     params = (*LCO_11, "rig.lockstep:=true", "rig.qos:=reliable", "rig.record:=true",
               f"rig.bag_dir:={tmp}", f"rig.bag_name:={name}", f"rig.duration_s:={duration}")
     with rig(*params) as (proc, probe):
-        os.environ["ROS_DOMAIN_ID"] = str(probe.context.get_domain_id())
-        ctl_proc = controller(*ctl)
+        ctl_proc = controller(probe.context.get_domain_id(), *ctl)
         try:
             assert probe.spin_until(lambda: proc.poll() is not None, 120), "lockstep run stalled"
         finally:
             ctl_proc.send_signal(signal.SIGINT)
             ctl_proc.wait(timeout=10)
-            os.environ.pop("ROS_DOMAIN_ID")
     rec = load_recording(tmp / name)
     assert rec.t.size == round(duration * 1000) + 1
     return rec.phi
@@ -63,9 +62,7 @@ def test_killed_controller_falls_back_and_the_recording_has_no_gap(tmp_path: Pat
     params = ("rig.record:=true", f"rig.bag_dir:={tmp_path}", "rig.bag_name:=kill",
               "rig.command_timeout_s:=0.1")
     with rig(*params) as (_proc, probe):
-        os.environ["ROS_DOMAIN_ID"] = str(probe.context.get_domain_id())
-        ctl = controller("kd:=0.0005")
-        os.environ.pop("ROS_DOMAIN_ID")
+        ctl = controller(probe.context.get_domain_id(), "kd:=0.0005")
         assert probe.spin_until(lambda: bool(probe.diagnostics)
                                 and probe.diagnostics[-1]["command_source"] == "external", 30)
         assert float(probe.diagnostics[-1]["command_latency_p50_ms"]) > 0.0

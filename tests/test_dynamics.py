@@ -8,17 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from blade_rig_sim import kernel
-from blade_rig_sim.airfoil import static_curves
-from blade_rig_sim.flutter import natural_frequencies_hz
-from blade_rig_sim.freeplay import static_equilibria
-from blade_rig_sim.params import SimConfig, preset
-from blade_rig_sim.stepper import (
+from blade_rig_sim.model import kernel
+from blade_rig_sim.model.airfoil import static_curves
+from blade_rig_sim.model.flutter import natural_frequencies_hz
+from blade_rig_sim.model.freeplay import static_equilibria
+from blade_rig_sim.model.params import SimConfig, preset
+from blade_rig_sim.stepping.simulate import simulate
+from blade_rig_sim.stepping.stepper import (
     BatchStepper,
     Stepper,
     operating_inputs,
     packed_parameters,
-    simulate,
 )
 
 STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0}
@@ -138,14 +138,14 @@ def test_batch_equals_single_bit_for_bit() -> None:
     phis = np.array([0.1, -0.3, 0.05])
     speeds = np.array([12.0, 16.0, 9.0])
     batch = BatchStepper(cfg, 3)
-    batch.set_initial(phi=phis)
+    batch.reinit(phi=phis)
     batch.set_inputs(airspeed_mps=speeds)
     batch.advance(700)
     batch.advance(1300)
     for m in range(3):
         single = simulate(cfg.with_values(initial__phi_rad=float(phis[m]),
                                           airspeed_mps=float(speeds[m])), 2.0)
-        np.testing.assert_array_equal(batch.q[m], single.states[-1])
+        np.testing.assert_array_equal(batch.current_state()[m], single.states[-1])
 
 
 def test_stepper_equals_simulate_and_inputs_apply_at_the_next_step() -> None:
@@ -154,12 +154,13 @@ def test_stepper_equals_simulate_and_inputs_apply_at_the_next_step() -> None:
     for _ in range(500):
         a.step()
         b.step()
-    np.testing.assert_array_equal(a.q, simulate(cfg, 0.5).states[-1])
-    b.set_airspeed(14.0)
-    np.testing.assert_array_equal(a.q, b.q)  # nothing happens until the next step
+    np.testing.assert_array_equal(a.current_state(), simulate(cfg, 0.5).states[-1])
+    b.set_inputs(airspeed_mps=14.0)
+    # nothing happens until the next step
+    np.testing.assert_array_equal(a.current_state(), b.current_state())
     a.step()
     b.step()
-    assert not np.array_equal(a.q, b.q)
+    assert not np.array_equal(a.current_state(), b.current_state())
     c, twin = Stepper(cfg), Stepper(cfg)
     for _ in range(500):
         c.step()
@@ -177,7 +178,7 @@ def test_divergence_stops_the_stepper_and_marks_when() -> None:
     while s.step():
         pass
     assert s.diverged and s.diverged_at is not None
-    assert abs(s.q[3]) > math.pi / 2 or abs(s.q[1]) > math.pi / 4
+    assert abs(s.current_state()[3]) > math.pi / 2 or abs(s.current_state()[1]) > math.pi / 4
     steps = s.diverged_at
     assert not s.step() and s.step_count == steps  # stays put
 
@@ -188,9 +189,9 @@ def test_batch_marks_diverged_rows_and_freezes_them() -> None:
     batch.set_inputs(airspeed_mps=[14.0, 26.0])
     batch.advance(3000)
     assert batch.div_step[0] == -1 and 0 < batch.div_step[1] < 3000
-    frozen = batch.q[1].copy()
+    frozen = batch.current_state()[1].copy()
     batch.advance(10)
-    np.testing.assert_array_equal(batch.q[1], frozen)
+    np.testing.assert_array_equal(batch.current_state()[1], frozen)
 
 
 
@@ -199,8 +200,8 @@ def test_freely_decaying_states_never_turn_subnormal() -> None:
     cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     phi, phi_dot = np.meshgrid(np.linspace(-0.8, 0.8, 8), np.linspace(-80, 80, 8))
     batch = BatchStepper(cfg, phi.size)
-    batch.set_initial(phi=phi.ravel(), phi_dot=phi_dot.ravel())
+    batch.reinit(phi=phi.ravel(), phi_dot=phi_dot.ravel())
     batch.advance(25_000)  # without the flush, ~40 % of these rows hold subnormals by now
-    q = batch.q[batch.alive]
+    q = batch.current_state()[batch.alive]
     assert q.size and not np.any((q != 0) & (np.abs(q) < np.finfo(np.float64).tiny))
     assert np.any(q[:, 4:] == 0.0)  # decayed stall states were flushed to zero

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from blade_rig_sim.bagio import bag_info, read_bag
+from blade_rig_sim.bags.reader import bag_info, read_bag
 from tests.rig_harness import next_domain
 
 CASE_A = ("{case: A, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0, "
@@ -17,7 +17,7 @@ CASE_A = ("{case: A, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0, "
 
 def blade_rig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
-    return subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", *args], env=env,
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args], env=env,
                           capture_output=True, text=True, timeout=timeout, check=False)
 
 
@@ -37,7 +37,7 @@ runs:
     index = json.loads((tmp_path / "out/index.json").read_text())
     assert [e["name"] for e in index] == ["slow", "lco", "lco-pd"]
     for e in index:
-        assert bag_info(e["bag"])["topics"][0]["count"] >= 3001
+        assert bag_info(e["bag"]).topics[0].count >= 3001
         assert e["summary"]["class"] and e["summary"]["mu"] is not None
     assert index[0]["summary"]["class"] == "static"
     assert index[1]["summary"]["mu_pp"] > 2.0

@@ -7,15 +7,14 @@ import signal
 
 import numpy as np
 import pytest
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim.params import load_config
-from blade_rig_sim.stepper import simulate
+from blade_rig_sim.model.params import load_config
+from blade_rig_sim.stepping.simulate import simulate
 from tests.rig_harness import rig, stamp_s
 
 RELIABLE = "rig.qos:=reliable"
@@ -175,11 +174,10 @@ def test_rclpy_is_not_imported_by_the_core() -> None:
     import subprocess
     import sys
 
-    code = ("import sys, blade_rig_sim.stepper, blade_rig_sim.flutter, blade_rig_sim.cli; "
-            "print('rclpy' in sys.modules)")
+    code = ("import sys, blade_rig_sim.stepping.stepper, blade_rig_sim.model.flutter, "
+            "blade_rig_sim.rig.session, blade_rig_sim.tools.cli; print('rclpy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
-    assert rclpy is not None
 
 
 def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:

@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blade_rig_sim.analysis import Recording, external_section
-from blade_rig_sim.paper import build
-from blade_rig_sim.params import preset
-from blade_rig_sim.stepper import simulate
-from blade_rig_sim.sweeps import sweep
+from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.analysis.sections import external_section
+from blade_rig_sim.model.params import preset
+from blade_rig_sim.report.paper import build
+from blade_rig_sim.report.sweeps import sweep
+from blade_rig_sim.stepping.simulate import simulate
 
 ROBUST = ("A1", "A2-DF", "A3", "A5", "A6", "A7", "A8", "F1", "B1", "C2", "34Hz", "eq-5.2")
 CHECKLIST = {f"A{i}" for i in range(1, 9)} | {"F1", "F2", "B1", "B2"} | {
@@ -57,9 +58,9 @@ def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
                 airspeed_mps=np.array([8.0, 8.0, 9.0]))
     sec = external_section(Recording.from_trajectory(simulate(cfg, 30.0)))
     n = int(res.sec_n[0])
-    assert n == sec["phi"].size - 1 or n == sec["phi"].size
-    np.testing.assert_allclose(res.sec_phi[0, :n], sec["phi"][:n], atol=1e-12)
-    np.testing.assert_allclose(res.sec_phi_dot[0, :n], sec["phi_dot"][:n], atol=1e-9)
+    assert n == sec.phi.size - 1 or n == sec.phi.size
+    np.testing.assert_allclose(res.sec_phi[0, :n], sec.phi[:n], atol=1e-12)
+    np.testing.assert_allclose(res.sec_phi_dot[0, :n], sec.phi_dot[:n], atol=1e-9)
     np.testing.assert_array_equal(res.sec_phi[0], res.sec_phi[1])  # rows are independent
 
 
@@ -82,7 +83,7 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
 ])
 def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
                                                repo: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick", *args],
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim", "paper", "--quick", *args],
                          capture_output=True, text=True, timeout=60, check=False, cwd=repo)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and "Traceback" not in res.stderr

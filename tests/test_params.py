@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.errors import ConfigError
-from blade_rig_sim.params import PARAMETERS, defaults, load_config, preset
+from blade_rig_sim.model.params import PARAMETERS, defaults, load_config, preset
 
 
 def write(tmp_path: Path, body: str) -> Path:
@@ -20,7 +20,7 @@ def write(tmp_path: Path, body: str) -> Path:
 def test_packaged_config_equals_the_table_defaults(repo: Path) -> None:
     cfg = load_config(repo / "config/rig.yaml")
     for key, value in defaults().items():
-        assert cfg.values[key] == pytest.approx(value) if isinstance(value, float) else value
+        assert cfg.values[key] == (pytest.approx(value) if isinstance(value, float) else value), key
 
 
 def test_default_config_is_found_without_a_path() -> None:

@@ -10,13 +10,14 @@ import sys
 import time
 from pathlib import Path
 
-from blade_rig_sim.analysis import load_recording, summarize
-from blade_rig_sim.bagio import bag_info, read_bag
+from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.summary import summarize
+from blade_rig_sim.bags.reader import bag_info, read_bag
 from tests.rig_harness import REPO, next_domain
 
 
 def run(args: list[str], env: dict[str, str], **kw: object) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "blade_rig_sim.cli", *args], env=env,
+    return subprocess.Popen([sys.executable, "-m", "blade_rig_sim", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)  # type: ignore[call-overload]
 
 
@@ -24,7 +25,7 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
     original = tmp_path / "original"
     rig = subprocess.run(
-        [sys.executable, "-m", "blade_rig_sim.node", "--ros-args", "--params-file",
+        [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
          str(REPO / "config/rig.yaml"), "-p", "rig.record:=true", "-p", f"rig.bag_dir:={tmp_path}",
          "-p", "rig.bag_name:=original", "-p", "rig.duration_s:=20.0",
          "-p", "rig.real_time_factor:=0.0"], env=env, capture_output=True, text=True, timeout=120,
@@ -47,10 +48,10 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     assert counts["received"] == counts["written"] >= 0.99 * 20001
 
     again = tmp_path / "again"
-    assert bag_info(again)["topics"][0]["count"] == counts["written"]
+    assert bag_info(again).topics[0].count == counts["written"]
     assert read_bag(again).config_values() == read_bag(original).config_values()  # via the latch
-    a = summarize(load_recording(original))
-    b = summarize(load_recording(again))
+    a = summarize(load_recording(original)).as_dict()
+    b = summarize(load_recording(again)).as_dict()
     for key in ("mu", "mu_pp", "class", "dominant_hz", "omega_radps"):
         assert a[key] == b[key], key
 

@@ -9,8 +9,9 @@ import numpy as np
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
 
-from blade_rig_sim import messages
-from blade_rig_sim.bagio import read_bag, repair
+from blade_rig_sim.bags import cdr as messages
+from blade_rig_sim.bags.reader import read_bag
+from blade_rig_sim.bags.repair import repair
 from tests.rig_harness import rig, stamp_s
 
 
@@ -51,7 +52,7 @@ def test_kill_9_loses_at_most_one_flush_interval(tmp_path: Path) -> None:
     bag = tmp_path / "crash"
     assert not (bag / "metadata.yaml").exists()
     report = repair(bag)
-    assert report["repaired"] and report["lost_at_most_s"] == 0.5
+    assert report.repaired and report.lost_at_most_s == 0.5
     saved = read_bag(bag)
     last_saved = max(m.log_time_ns for m in saved.messages) * 1e-9
     assert last_saved >= last_seen - 0.5 - 0.05

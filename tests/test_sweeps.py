@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from distributed import Client, LocalCluster
 
-from blade_rig_sim.analysis import largest_lyapunov
+from blade_rig_sim.analysis.lyapunov import largest_lyapunov
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.params import preset
-from blade_rig_sim.sweeps import SweepResult, connect, sweep
+from blade_rig_sim.model.params import preset
+from blade_rig_sim.report.sweeps import SweepResult, connect, sweep
 
 FORCED_A = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
                   initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
@@ -30,8 +30,8 @@ def cluster() -> Iterator[LocalCluster]:
 
 
 def assert_same(a: SweepResult, b: SweepResult) -> None:
-    for name in ("div_step", "max_abs_phi", "min_phi", "max_phi", "sec_phi", "sec_phi_dot",
-                 "sec_n", "lyapunov_per_s"):
+    for name in ("div_step", "max_abs_phi", "min_phi", "max_phi", "std_phi", "sec_phi",
+                 "sec_phi_dot", "sec_n", "lyapunov_per_s"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
@@ -66,7 +66,7 @@ def test_a_dask_cluster_gives_the_local_numbers_row_for_row(cluster: LocalCluste
 def test_paper_with_scheduler_writes_the_local_claims(cluster: LocalCluster,
                                                       tmp_path: Path) -> None:
     def paper(out: Path, *extra: str) -> dict[str, object]:
-        res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick",
+        res = subprocess.run([sys.executable, "-m", "blade_rig_sim", "paper", "--quick",
                               "--only", "fig7", "--out", str(out), *extra],
                              capture_output=True, text=True, timeout=300, check=False)
         assert res.returncode == 0, res.stderr
@@ -81,7 +81,7 @@ def test_paper_with_scheduler_writes_the_local_claims(cluster: LocalCluster,
 def test_an_unreachable_scheduler_is_one_clear_error(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="cannot use the dask scheduler"):
         connect("tcp://127.0.0.1:9", timeout_s=1.0)
-    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.cli", "paper", "--quick",
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim", "paper", "--quick",
                           "--scheduler", "no-port", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=60, check=False)
     assert res.returncode == 2 and "dask scheduler" in res.stderr

@@ -1,0 +1,65 @@
+"""μ and μ_pp (MODEL.md §5.4): the one definition of a run's pitch amplitude.
+
+μ = max|φ|/φ_a and μ_pp = ½(max φ − min φ)/φ_a over the last part of the run; both are
+infinite for a run that diverged. Recordings, whole runs and the sweeps' streaming extremes all
+end in :func:`amplitudes`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from blade_rig_sim.analysis.defaults import DEFAULTS
+from blade_rig_sim.model.params import SimConfig
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Amplitude:
+    """μ and μ_pp, scalars or one per row of a sweep."""
+
+    mu: FloatArray
+    mu_pp: FloatArray
+
+
+def reference_phi(config: SimConfig | None) -> float:
+    """φ_a of the model, or the default reference where there is no freeplay half-width."""
+    if config is None:
+        return DEFAULTS.reference_phi_rad
+    return config.model.freeplay.phi_a_rad or DEFAULTS.reference_phi_rad
+
+
+def amplitudes(
+    max_abs_phi: npt.ArrayLike, min_phi: npt.ArrayLike, max_phi: npt.ArrayLike,
+    phi_ref: float, diverged: npt.ArrayLike = False,
+) -> Amplitude:
+    """μ and μ_pp from the extremes of φ over the window (inf where ``diverged``)."""
+    div = np.asarray(diverged, dtype=bool)
+    mu = np.where(div, np.inf, np.asarray(max_abs_phi, np.float64) / phi_ref)
+    mu_pp = np.where(div, np.inf, 0.5 * (np.asarray(max_phi, np.float64)
+                                          - np.asarray(min_phi, np.float64)) / phi_ref)
+    return Amplitude(mu, mu_pp)
+
+
+def steady_window(n: int, fraction: float = DEFAULTS.window_fraction) -> slice:
+    """The last ``fraction`` of ``n`` samples: where amplitudes are measured."""
+    return slice(int(n * (1.0 - fraction)), n)
+
+
+def window_amplitude(phi: FloatArray, phi_ref: float) -> tuple[float, float]:
+    """(μ, μ_pp) of the samples ``phi`` (a window already chosen)."""
+    if phi.size == 0:
+        return np.inf, np.inf
+    amp = amplitudes(np.max(np.abs(phi)), phi.min(), phi.max(), phi_ref)
+    return float(amp.mu), float(amp.mu_pp)
+
+
+def run_amplitude(
+    phi: FloatArray, phi_ref: float, *, fraction: float = DEFAULTS.window_fraction
+) -> tuple[float, float]:
+    """(μ, μ_pp) of a sampled φ(t) over its steady window (the last ``fraction``)."""
+    return window_amplitude(phi[steady_window(phi.size, fraction)], phi_ref)

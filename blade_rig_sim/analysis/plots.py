@@ -1,0 +1,160 @@
+"""Figures of one run: time histories, phase planes, Poincaré sections, C_l–α loops, spectra.
+
+Everything takes an :class:`~blade_rig_sim.analysis.recording.Recording`, so bags and ``simulate``
+outputs give the same pictures. matplotlib's Agg backend: no display needed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from blade_rig_sim.analysis.defaults import DEFAULTS
+from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.analysis.sections import external_section, internal_section
+
+DEG = 180.0 / math.pi
+DPI = 110
+MAX_LINE_POINTS = 40_000  # longer lines are thinned: Agg would need ~5 kB a point
+MAX_ORBIT_S = 20.0  # phase planes and loops show at most the last 20 s
+
+
+def run_title(rec: Recording) -> str:
+    if rec.config is None:
+        return Path(rec.source).name or "recording"
+    c = rec.config
+    op = c.operating
+    return (
+        f"case {c.model.case}, U = {op.airspeed_mps:g} m/s, θ0 = {math.degrees(op.theta0_rad):g}°, "
+        f"θs = {math.degrees(op.theta_s_rad):g}°, Ω = {rec.omega_radps / (2 * math.pi):g} Hz"
+    )
+
+
+def _save(fig: Figure, path: Path, title: str) -> Path:
+    fig.suptitle(title)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_recording(
+    rec: Recording, out_dir: str | Path, transient_s: float = DEFAULTS.transient_s
+) -> list[Path]:
+    """Write every figure of a run into ``out_dir``; return their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    title = run_title(rec)
+    paths = [_time_history(rec, out, title), _phase_planes(rec, out, title)]
+    if rec.omega_radps > 0:
+        paths.append(_external(rec, out, title, transient_s))
+    paths.append(_internal(rec, out, title, transient_s))
+    paths += [_cl_alpha(rec, out, title), _spectra(rec, out, title)]
+    return paths
+
+
+def _last(rec: Recording, fraction: float = DEFAULTS.window_fraction) -> slice:
+    """The last ``fraction`` of the run, at most :data:`MAX_ORBIT_S` of it: an attractor traced
+    thousands of times over draws no differently, only slower."""
+    start = max(int(rec.t.size * (1 - fraction)),
+                int(np.searchsorted(rec.t, rec.t[-1] - MAX_ORBIT_S)))
+    return slice(start, rec.t.size, _stride(rec.t.size - start))
+
+
+def _last_label(rec: Recording) -> str:
+    w = _last(rec)
+    return f"last {rec.t[-1] - rec.t[w.start]:.3g} s"
+
+
+def _stride(n: int) -> int:
+    return max(1, n // MAX_LINE_POINTS)
+
+
+def _time_history(rec: Recording, out: Path, title: str) -> Path:
+    w = slice(None, None, _stride(rec.t.size))
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, layout="constrained")
+    axes[0].plot(rec.t[w], rec.phi[w] * DEG, lw=0.8)
+    axes[0].set_ylabel("pitch φ [deg]")
+    axes[1].plot(rec.t[w], rec.beta[w] * DEG, lw=0.8, color="tab:orange")
+    axes[1].set_ylabel("flap β [deg]")
+    axes[2].plot(rec.t[w], rec.cl[w, -1], lw=0.8, label="C_l, tip strip")
+    axes[2].plot(rec.t[w], rec.cm[w, -1], lw=0.8, label="C_m, tip strip")
+    axes[2].set_ylabel("coefficient [-]")
+    axes[2].set_xlabel("sim time t [s]")
+    axes[2].legend(loc="upper right")
+    return _save(fig, out / "time_history.png", f"Time history — {title}")
+
+
+def _phase_planes(rec: Recording, out: Path, title: str) -> Path:
+    w = _last(rec)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.5)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch")
+    axes[1].plot(rec.beta[w] * DEG, rec.beta_dot[w], lw=0.5, color="tab:orange")
+    axes[1].set(xlabel="β [deg]", ylabel="β' [rad/s]", title="flap")
+    return _save(fig, out / "phase_planes.png", f"Phase planes, {_last_label(rec)} — {title}")
+
+
+def _external(rec: Recording, out: Path, title: str, transient_s: float) -> Path:
+    sec = external_section(rec, transient_s)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    axes[0].plot(sec.phi * DEG, sec.phi_dot, ".", ms=2.5)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]",
+                title=f"pitch, {sec.phi.size} points")
+    axes[1].plot(sec.alpha_tip * DEG, sec.cl_tip, ".", ms=2.5, color="tab:red")
+    axes[1].set(xlabel="α at r̄ = tip strip [deg]", ylabel="C_l [-]", title="C_l vs α, tip strip")
+    return _save(fig, out / "poincare_external.png",
+                 f"Poincaré section, external clock (sin Ωt = 0, cos Ωt > 0) — {title}")
+
+
+def _internal(rec: Recording, out: Path, title: str, transient_s: float) -> Path:
+    sec = internal_section(rec, transient_s)
+    fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+    ax.plot(sec.phi * DEG, sec.phi_dot, ".", ms=2.5, color="tab:green")
+    ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"{sec.phi.size} points")
+    return _save(fig, out / "poincare_internal.png",
+                 f"Poincaré section, internal clock (β = 0) — {title}")
+
+
+def _cl_alpha(rec: Recording, out: Path, title: str) -> Path:
+    w = _last(rec)
+    n = rec.alpha.shape[1]
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.6), layout="constrained", squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        ax.plot(rec.alpha[w, i] * DEG, rec.cl[w, i], lw=0.6)
+        ax.set(xlabel="α [deg]", title=f"strip {i + 1}, r̄ = {(i + 0.5) / n:.3f}")
+    axes[0][0].set_ylabel("C_l [-]")
+    return _save(fig, out / "cl_alpha.png", f"C_l–α loops, {_last_label(rec)} — {title}")
+
+
+def _spectra(rec: Recording, out: Path, title: str) -> Path:
+    w = slice(rec.t.size // 2, rec.t.size)
+    dt = float(np.median(np.diff(rec.t)))
+    fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
+    for x, label in ((rec.phi[w], "φ"), (rec.beta[w], "β")):
+        spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size)))
+        ax.semilogy(np.fft.rfftfreq(x.size, dt), spec + 1e-16, lw=0.8, label=label)
+    ax.set(xlabel="frequency [Hz]", ylabel="|FFT| [rad]", xlim=(0, 80))
+    ax.legend()
+    return _save(fig, out / "spectra.png", f"Spectra, last 50 % — {title}")
+
+
+def plot_comparison(recs: dict[str, Recording], path: str | Path, mark_s: float | None = None
+                    ) -> Path:
+    """φ(t) of several recorded runs over each other (e.g. controller off / on)."""
+    fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
+    for label, rec in recs.items():
+        w = slice(None, None, _stride(rec.t.size))
+        ax.plot(rec.t[w], rec.phi[w] * DEG, lw=0.7, label=label)
+    if mark_s is not None:
+        ax.axvline(mark_s, color="k", ls="--", lw=0.8, label=f"t = {mark_s:g} s")
+    ax.set(xlabel="sim time t [s]", ylabel="pitch φ [deg]")
+    ax.legend(loc="upper right")
+    first = next(iter(recs.values()))
+    return _save(fig, Path(path), f"Pitch response — {run_title(first)}")

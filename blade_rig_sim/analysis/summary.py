@@ -1,0 +1,111 @@
+"""What a recorded run is: μ, μ_pp, dominant frequencies and its motion class with evidence."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from blade_rig_sim.analysis.amplitude import run_amplitude, steady_window
+from blade_rig_sim.analysis.classify import Classification, Clock, classify_motion
+from blade_rig_sim.analysis.defaults import DEFAULTS
+from blade_rig_sim.analysis.lyapunov import largest_lyapunov
+from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.analysis.sections import after_transient, external_section, maxima_section
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def dominant_frequencies(t: FloatArray, x: FloatArray, count: int = 3) -> list[float]:
+    """The ``count`` strongest spectral peaks [Hz] (Hann window)."""
+    if x.size < 16:
+        return []
+    dt = float(np.median(np.diff(t)))
+    spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size)))
+    freqs = np.fft.rfftfreq(x.size, dt)
+    peaks = [i for i in range(1, spec.size - 1) if spec[i - 1] < spec[i] >= spec[i + 1]]
+    best = sorted(peaks, key=lambda i: spec[i], reverse=True)[:count]
+    return [round(float(freqs[i]), 3) for i in best]
+
+
+def _diverged(rec: Recording) -> bool:
+    phi_max, beta_max = (math.pi / 2, math.pi / 4) if rec.config is None else (
+        rec.config.phi_max_rad, rec.config.beta_max_rad)
+    return bool(rec.diverged or not np.all(np.isfinite(rec.phi))
+                or np.max(np.abs(rec.phi)) > phi_max or np.max(np.abs(rec.beta)) > beta_max)
+
+
+def classify(
+    rec: Recording, *, transient_s: float = DEFAULTS.transient_s, lyapunov: bool = True
+) -> Classification:
+    """The §7.3 class of a recorded run: its external-clock section when forced, its φ-maxima
+    section when autonomous, and λ1 re-simulated from the recorded parameters when periodicity
+    does not decide (not for externally commanded runs, which the parameters cannot repeat)."""
+    phi = rec.phi[after_transient(rec, transient_s)]
+    forced = rec.omega_radps > 0
+    sec = external_section(rec, transient_s) if forced else maxima_section(rec, transient_s)
+    config = rec.config
+    estimate: Callable[[], float] | None = None
+    if lyapunov and config is not None and not rec.commanded:
+        estimate = partial(largest_lyapunov, config, transient_s=transient_s)
+    clock: Clock = "external" if forced else "maxima"
+    return classify_motion(
+        diverged=_diverged(rec), phi_std_rad=float(np.std(phi)), clock=clock,
+        section_phi=sec.phi, section_phi_dot=sec.phi_dot, lyapunov=estimate,
+        note="externally commanded: the recorded parameters cannot re-simulate it"
+        if rec.commanded else None)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Summary:
+    source: str
+    duration_s: float
+    samples: int
+    omega_radps: float
+    mu: float | None
+    mu_pp: float | None
+    dominant_hz: dict[str, list[float]]
+    classification: Classification
+    parameters: dict[str, Any] | None
+
+    @property
+    def motion(self) -> str:
+        return self.classification.motion
+
+    def as_dict(self) -> dict[str, Any]:
+        """The ``summary.json`` layout."""
+        return {
+            "source": self.source, "duration_s": self.duration_s, "samples": self.samples,
+            "omega_radps": self.omega_radps, "mu": self.mu, "mu_pp": self.mu_pp,
+            "dominant_hz": self.dominant_hz, "class": self.motion,
+            "evidence": self.classification.evidence.as_dict(), "parameters": self.parameters,
+        }
+
+
+def summarize(
+    rec: Recording, *, transient_s: float = DEFAULTS.transient_s, lyapunov: bool = True,
+    window_fraction: float = DEFAULTS.window_fraction,
+) -> Summary:
+    """μ, μ_pp (over the last ``window_fraction``), dominant frequencies and the class."""
+    n = rec.t.size
+    last = steady_window(n, window_fraction)
+    result = classify(rec, transient_s=transient_s, lyapunov=lyapunov)
+    divergent = result.motion == "divergent"
+    mu, mu_pp = run_amplitude(rec.phi, rec.phi_a, fraction=window_fraction)
+
+    def num(x: float) -> float | None:
+        return None if divergent or not math.isfinite(x) else round(x, 6)
+
+    return Summary(
+        source=rec.source, duration_s=float(rec.t[-1] - rec.t[0]), samples=int(n),
+        omega_radps=rec.omega_radps, mu=num(mu), mu_pp=num(mu_pp),
+        dominant_hz={"phi": dominant_frequencies(rec.t[last], rec.phi[last]),
+                     "beta": dominant_frequencies(rec.t[last], rec.beta[last])},
+        classification=result,
+        parameters=dict(rec.config.values) if rec.config else None,
+    )

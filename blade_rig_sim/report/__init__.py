@@ -1,0 +1,3 @@
+"""The report layer: sweeps and maps on the batched stepper (:mod:`.sweeps`, locally or on a
+dask cluster), the ONERA calibration (:mod:`.calibration`) and ``blade-rig paper``
+(:mod:`.paper`): the paper's figures and claims."""

@@ -1,0 +1,272 @@
+"""Sweeps and initial-condition maps on the batched stepper (no ROS).
+
+Each row of a sweep is one trajectory with its own initial state and operating point, stepped
+by the :class:`~blade_rig_sim.stepping.stepper.BatchStepper`; a
+:class:`~blade_rig_sim.analysis.sections.SectionStream` keeps the amplitude extremes and the
+external-clock Poincaré section of every row, so that thousands of trajectories are classified
+(MODEL.md §7.3, the one classifier) without storing their histories. With ``lyapunov=True``
+every row also carries a Benettin companion, giving its largest Lyapunov exponent.
+
+Rows never interact, so a sweep can be cut into blocks anywhere: :func:`run` integrates the
+jobs on this machine's cores, or, given a ``dask.distributed`` client, as blocks on its workers,
+with the same numbers either way.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from blade_rig_sim.analysis.amplitude import Amplitude, amplitudes, reference_phi
+from blade_rig_sim.analysis.classify import classify_motion
+from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
+from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.stepping.stepper import BatchStepper
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+FloatArray = npt.NDArray[np.float64]
+#: Steps per compiled call before the transient ends, and per sampled call after it.
+CHUNK_STEPS = 2000
+SAMPLE_CHUNK_STEPS = 250
+#: Blocks per worker thread when a sweep is spread over a dask cluster (load balance).
+BLOCKS_PER_THREAD = 2
+#: An unforced oscillation counts as an LCO when half its peak-to-peak exceeds this many φ_a.
+LCO_MU_PP = 0.5
+INITIAL_KEYS = ("beta", "beta_dot", "phi", "phi_dot")
+INPUT_KEYS = ("airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps")
+
+
+@dataclass(frozen=True)
+class SweepResult(StreamedSections):
+    """Per row: the streamed statistics and section, where it diverged, and λ1."""
+
+    div_step: npt.NDArray[np.int64]
+    lyapunov_per_s: FloatArray  # nan where not computed (or the row diverged)
+    phi_a: float
+
+    @property
+    def diverged(self) -> npt.NDArray[np.bool_]:
+        return self.div_step >= 0
+
+    @property
+    def amplitude(self) -> Amplitude:
+        return amplitudes(self.max_abs_phi, self.min_phi, self.max_phi, self.phi_a,
+                          self.diverged)
+
+    @property
+    def mu(self) -> FloatArray:
+        return self.amplitude.mu
+
+    @property
+    def mu_pp(self) -> FloatArray:
+        return self.amplitude.mu_pp
+
+    @property
+    def lco(self) -> npt.NDArray[np.bool_]:
+        """Rows that oscillate with μ_pp > LCO_MU_PP and stay bounded."""
+        return (~self.diverged) & (self.mu_pp > LCO_MU_PP)
+
+    def classify(self) -> list[str]:
+        """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`)
+        from the external-clock section and, where computed, λ1."""
+        return [self._classify_row(m) for m in range(self.div_step.size)]
+
+    def _classify_row(self, m: int) -> str:
+        n = int(self.sec_n[m])
+        lam = float(self.lyapunov_per_s[m])
+        return classify_motion(
+            diverged=bool(self.diverged[m]), phi_std_rad=float(self.std_phi[m]),
+            clock="external" if n else "none", section_phi=self.sec_phi[m, :n],
+            section_phi_dot=self.sec_phi_dot[m, :n], lyapunov=lambda: lam).motion
+
+    def select(self, index: slice | npt.NDArray[np.intp]) -> SweepResult:
+        """The rows ``index`` of this result."""
+        arrays = {f.name: getattr(self, f.name)[index] for f in fields(self) if f.name != "phi_a"}
+        return SweepResult(**arrays, phi_a=self.phi_a)
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[SweepResult]) -> SweepResult:
+        arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                  for f in fields(cls) if f.name != "phi_a"}
+        return cls(**arrays, phi_a=parts[0].phi_a)
+
+
+@dataclass(frozen=True)
+class SweepJob:
+    """One batch: a configuration, how long to integrate it, and its rows.
+
+    ``rows`` may hold ``beta``, ``beta_dot``, ``phi``, ``phi_dot`` (initial states),
+    ``airspeed_mps``, ``theta0_rad``, ``theta_s_rad`` and ``omega_radps``, broadcast to one
+    length; anything absent takes the configuration's value.
+    """
+
+    config: SimConfig
+    duration_s: float
+    transient_s: float
+    rows: dict[str, FloatArray]
+    max_sections: int = 1200
+    lyapunov: bool = False
+
+    @classmethod
+    def of(cls, config: SimConfig, *, duration_s: float, transient_s: float,
+           max_sections: int = 1200, lyapunov: bool = False,
+           **rows: npt.ArrayLike) -> SweepJob:
+        unknown = set(rows) - set(INITIAL_KEYS) - set(INPUT_KEYS)
+        if unknown:
+            raise InputError(f"unknown sweep rows {sorted(unknown)}; "
+                             f"allowed: {', '.join(INITIAL_KEYS + INPUT_KEYS)}")
+        if not 0.0 <= transient_s < duration_s:
+            raise InputError(f"need 0 <= transient_s < duration_s, got {transient_s}, "
+                             f"{duration_s}")
+        arrays = {k: np.atleast_1d(np.asarray(v, dtype=np.float64)) for k, v in rows.items()}
+        try:
+            shape = np.broadcast_shapes(*(a.shape for a in arrays.values()), (1,))
+        except ValueError as exc:
+            raise InputError(f"sweep rows must have one common length: {exc}") from None
+        if len(shape) != 1:
+            raise InputError(f"sweep rows must be one-dimensional, got shape {shape}")
+        arrays = {k: np.ascontiguousarray(np.broadcast_to(a, shape)) for k, a in arrays.items()}
+        return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov)
+
+    @property
+    def size(self) -> int:
+        return next(iter(self.rows.values())).size if self.rows else 1
+
+    def block(self, lo: int, hi: int) -> SweepJob:
+        rows = self.rows or {"phi": np.full(1, self.config.initial.phi)}
+        return replace(self, rows={k: v[lo:hi] for k, v in rows.items()})
+
+    def blocks(self, count: int) -> list[SweepJob]:
+        edges = np.linspace(0, self.size, min(count, self.size) + 1).round().astype(int)
+        return [self.block(lo, hi) for lo, hi in itertools.pairwise(edges)]
+
+
+def sweep(
+    config: SimConfig, *, duration_s: float, transient_s: float, max_sections: int = 1200,
+    lyapunov: bool = False, progress: bool = False, client: Client | None = None,
+    **rows: npt.ArrayLike,
+) -> SweepResult:
+    """Integrate one row per element of the broadcast ``rows`` arrays (see :class:`SweepJob`)."""
+    job = SweepJob.of(config, duration_s=duration_s, transient_s=transient_s,
+                      max_sections=max_sections, lyapunov=lyapunov, **rows)
+    return run([job], client=client, progress=progress)[0]
+
+
+def run(jobs: Sequence[SweepJob], *, client: Client | None = None,
+        progress: bool = False) -> list[SweepResult]:
+    """Integrate every job: here, one after another on all cores, or all at once as blocks on
+    the workers of ``client``. The results are the same either way, row for row."""
+    if client is None:
+        return [integrate(job, progress=progress) for job in jobs]
+    dask: Any = client  # distributed's API carries no type hints
+    threads = max(1, sum(dask.nthreads().values()))
+    blocks = [job.blocks(BLOCKS_PER_THREAD * threads) for job in jobs]
+    flat = [b for bs in blocks for b in bs]
+    futures = dask.map(integrate, flat, pure=False)
+    if progress:
+        from distributed import as_completed
+        from tqdm import tqdm
+
+        completed: Any = as_completed
+        for _ in tqdm(completed(futures), total=len(futures), desc="sweep blocks", leave=False):
+            pass
+    results: Iterator[SweepResult] = iter(dask.gather(futures))
+    return [SweepResult.concatenate([next(results) for _ in bs]) for bs in blocks]
+
+
+def connect(address: str, *, timeout_s: float = 10.0) -> Client:
+    """A client of the dask.distributed scheduler at ``address`` (``tcp://HOST:PORT``), once
+    its workers are known to run this version of the package."""
+    import distributed
+
+    dist: Any = distributed  # distributed's API carries no type hints
+    try:
+        dask = dist.Client(address, timeout=timeout_s)
+    except (OSError, ValueError, TypeError) as exc:
+        raise InputError(f"cannot use the dask scheduler at {address!r}: {exc}") from None
+    try:
+        versions = dask.run(_package_version)
+    except Exception as exc:  # a worker that cannot import the package at all
+        dask.close()
+        raise InputError(f"the workers of {address} cannot run blade_rig_sim: {exc}") from None
+    wrong = {w: v for w, v in versions.items() if v != _package_version()}
+    if not versions or wrong:
+        dask.close()
+        raise InputError(f"the scheduler at {address} has no workers with blade_rig_sim "
+                         f"{_package_version()}" + (f" (found {wrong})" if wrong else ""))
+    client: Client = dask
+    return client
+
+
+def _package_version() -> str:
+    from blade_rig_sim import __version__
+
+    return __version__
+
+
+def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
+    """Integrate one job in this process (all local cores)."""
+    config, m = job.config, job.size
+    # rows are shuffled so that the cores, which take contiguous blocks, share the early
+    # divergers evenly; results come back in the caller's order
+    order = np.random.default_rng(0).permutation(m)
+    rows = {k: v[order] for k, v in job.rows.items()}
+    batch = BatchStepper(config, m)
+    batch.reinit(**{k: rows[k] for k in INITIAL_KEYS if k in rows})
+    batch.set_inputs(**{k: rows[k] for k in INPUT_KEYS if k in rows})
+    dt = config.dt_s
+    nsteps = round(job.duration_s / dt)
+    window = round(job.transient_s / dt)
+    omega = rows.get("omega_radps", np.full(m, config.operating.omega_radps))
+    interval = renorm_steps(config) if job.lyapunov else None
+    stream = SectionStream(batch, omega, window=window, max_sections=job.max_sections,
+                           chunk_steps=max(SAMPLE_CHUNK_STEPS, interval or 0))
+    companions: Benettin | None = None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(job.duration_s), desc=f"{m} trajectories", unit="s sim",
+                   leave=False)
+    for start, stop in _chunks(nsteps, window, interval):
+        if interval is not None and start == window:  # the end of the transient
+            companions = Benettin(batch, interval=interval, total=(nsteps - window) // interval)
+        if start < window - 1:
+            batch.advance(stop - start)
+        else:
+            stream.advance(stop - start)
+        if companions is not None:
+            companions.follow()
+        if bar is not None and round(stop * dt) > bar.n:
+            bar.update(round(stop * dt) - bar.n)
+    if bar is not None:
+        bar.close()
+    lam = companions.exponents() if companions is not None else np.full(m, np.nan)
+    sec = stream.result()
+    back = np.argsort(order)
+    streamed: dict[str, Any] = {f.name: getattr(sec, f.name)[back]
+                                for f in fields(StreamedSections)}
+    return SweepResult(**streamed, div_step=batch.div_step[back], lyapunov_per_s=lam[back],
+                       phi_a=reference_phi(config))
+
+
+def _chunks(nsteps: int, window: int, interval: int | None) -> Iterator[tuple[int, int]]:
+    """Step ranges: unsampled ones of ``CHUNK_STEPS`` up to the step before the window, then
+    sampled ones of ``SAMPLE_CHUNK_STEPS``; with Lyapunov companions every range from the
+    window on is one renormalisation interval."""
+    edges = [0, *range(CHUNK_STEPS, max(window - 1, 0), CHUNK_STEPS)]
+    if window >= 1:
+        edges += [window - 1, window]
+    after = interval if interval is not None else SAMPLE_CHUNK_STEPS
+    edges += list(range(max(window, 0) + after, nsteps, after))
+    edges = sorted({min(e, nsteps) for e in edges} | {nsteps})
+    yield from itertools.pairwise(edges)

@@ -1,0 +1,51 @@
+"""The rig's own parameters (``rig.*``), beside the model's :data:`PARAMETERS`: one table, read
+by the session, declared by the ROS node with the same ranges and documentation."""
+
+from __future__ import annotations
+
+from blade_rig_sim.model.params import PARAMETERS, ParamSpec
+
+#: The node's own parameters (the model's are :data:`blade_rig_sim.model.params.PARAMETERS`).
+NODE_PARAMETERS: dict[str, ParamSpec] = {
+    s.key: s
+    for s in (
+        ParamSpec("rig.real_time_factor", 1.0,
+                  "sim seconds per wall second (0 = as fast as possible)", lo=0.0, hi=1000.0,
+                  runtime=True),
+        ParamSpec("rig.publish_rate_hz", 1000.0, "publish rate in sim time (capped at 1/dt)",
+                  unit="Hz", lo=0.0, hi=1e6, lo_open=True, runtime=True),
+        ParamSpec("rig.max_catchup_steps", 200,
+                  "steps one tick may take to catch up after a stall", lo=1, hi=100000),
+        ParamSpec("rig.on_divergence", "stop", "what a diverged run does",
+                  choices=("stop", "reset", "hold")),
+        ParamSpec("rig.command_timeout_s", 0.1, "sim time after which a pitch command is stale",
+                  unit="s", lo=0.0, hi=60.0, lo_open=True),
+        ParamSpec("rig.qos", "sensor_data", "QoS of the high-rate streams",
+                  choices=("sensor_data", "reliable")),
+        ParamSpec("rig.start_paused", False, "start paused (for lockstep use)"),
+        ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=1000000,
+                  runtime=True),
+        ParamSpec("rig.servo.bandwidth_hz", 40.0, "pitch servo natural frequency", unit="Hz",
+                  lo=0.0, hi=1000.0, lo_open=True),
+        ParamSpec("rig.servo.damping", 0.7, "pitch servo damping ratio", lo=0.0, hi=10.0,
+                  lo_open=True),
+        ParamSpec("rig.servo.rate_limit_radps", 10.0, "pitch servo rate limit", unit="rad/s",
+                  lo=0.0, hi=1000.0, lo_open=True),
+        ParamSpec("rig.servo.position_limit_deg", 20.0, "pitch servo position limit",
+                  unit="deg", lo=0.0, hi=90.0, lo_open=True),
+        ParamSpec("rig.lockstep", False,
+                  "wait for a pitch command after every publish (HIL lockstep)"),
+        ParamSpec("rig.lockstep_timeout_s", 1.0, "wall time a lockstep rig waits for a command",
+                  unit="s", lo=0.0, hi=600.0, lo_open=True),
+        ParamSpec("rig.record", False, "record what the rig publishes and accepts into a bag"),
+        ParamSpec("rig.bag_dir", "bags", "directory of the rig's bags"),
+        ParamSpec("rig.bag_name", "",
+                  "bag name (default rig-<UTC timestamp>); never overwritten"),
+        ParamSpec("rig.flush_interval_s", 1.0, "longest stretch of data a crash may lose",
+                  unit="s", lo=0.0, hi=60.0, lo_open=True),
+        ParamSpec("rig.duration_s", 0.0,
+                  "stop (and close the bag) after this sim time; 0 = never", unit="s",
+                  lo=0.0, hi=1e7),
+    )
+}
+ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}

@@ -1,0 +1,88 @@
+"""The swashplate actuator between an external pitch command and the blade (a rig's servo).
+
+A stepwise command cannot be differentiated twice, but the model needs θ_con' and θ_con''
+(eqs. 5, 6, D1). As on a real rig, commands go through a second-order servo
+
+    θ'' = ω_n² (θ_cmd − θ) − 2 ζ ω_n θ',   |θ'| ≤ rate limit,   |θ| ≤ position limit,
+
+stepped exactly (zero-order-hold discretisation of the linear part) at the physics dt. Its
+state gives θ_con, θ_con', θ_con'' smoothly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from blade_rig_sim.errors import InputError
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServoSpec:
+    bandwidth_hz: float = 40.0
+    damping: float = 0.7
+    rate_limit_radps: float = 10.0
+    position_limit_rad: float = math.radians(20.0)
+
+
+class Servo:
+    """Second-order rate- and position-limited servo, stepped at a fixed dt."""
+
+    def __init__(self, spec: ServoSpec, dt: float) -> None:
+        if spec.bandwidth_hz <= 0 or spec.damping <= 0 or dt <= 0:
+            raise InputError("servo bandwidth, damping and dt must be positive")
+        self.spec = spec
+        self.dt = dt
+        wn = 2 * math.pi * spec.bandwidth_hz
+        self._wn2 = wn * wn
+        self._2zwn = 2 * spec.damping * wn
+        a = np.array([[0.0, 1.0], [-self._wn2, -self._2zwn]])
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = a
+        aug[1, 2] = self._wn2
+        phi = expm(aug * dt)
+        self._ad = phi[:2, :2]
+        self._bd = phi[:2, 2]
+        self.theta = 0.0
+        self.theta_dot = 0.0
+        self.command = 0.0
+
+    def reset(self, theta: float, theta_dot: float = 0.0) -> None:
+        """Start from (θ, θ') with the command held at θ (no jump when it takes over)."""
+        self.theta = self._clip_pos(theta)
+        self.theta_dot = self._clip_rate(theta_dot)
+        self.command = self.theta
+
+    def _clip_pos(self, x: float) -> float:
+        lim = self.spec.position_limit_rad
+        return min(max(x, -lim), lim)
+
+    def _clip_rate(self, x: float) -> float:
+        lim = self.spec.rate_limit_radps
+        return min(max(x, -lim), lim)
+
+    def set_command(self, theta_cmd: float) -> None:
+        self.command = self._clip_pos(theta_cmd)
+
+    @property
+    def theta_ddot(self) -> float:
+        acc = self._wn2 * (self.command - self.theta) - self._2zwn * self.theta_dot
+        rate = self.spec.rate_limit_radps
+        if (self.theta_dot >= rate and acc > 0) or (self.theta_dot <= -rate and acc < 0):
+            return 0.0
+        return acc
+
+    def output(self) -> tuple[float, float, float]:
+        """(θ, θ', θ'') now."""
+        return self.theta, self.theta_dot, self.theta_ddot
+
+    def step(self) -> None:
+        x = self._ad @ np.array([self.theta, self.theta_dot]) + self._bd * self.command
+        self.theta_dot = self._clip_rate(float(x[1]))
+        self.theta = float(x[0])
+        if abs(self.theta) > self.spec.position_limit_rad:
+            self.theta = self._clip_pos(self.theta)
+            self.theta_dot = 0.0

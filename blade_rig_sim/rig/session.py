@@ -1,0 +1,536 @@
+"""The rig session: everything the rig decides, with no ROS in it.
+
+A :class:`RigSession` owns the stepper, the pacer, the pitch servo and the bag. It decides how
+many steps are due at each tick (pacing, bounded catch-up), which pitch law acts (the swashplate
+law, or an external command while it is fresh, through the servo), when a lockstep rig may move
+on, what a divergence does, what gets recorded and what the diagnostics say. The ROS node is
+wiring: it calls :meth:`RigSession.tick` from a timer, hands over commands, services and
+parameter changes, and implements :class:`RigOutputs` to put samples and diagnostics on
+topics. Tests drive a session with a fake wall clock and fake outputs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Protocol
+
+import numpy as np
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.writer import CONFIG_METADATA, BagWriter
+from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.model.params import ParamValue, config_from_values
+from blade_rig_sim.rig.pacing import Pacer
+from blade_rig_sim.rig.parameters import ALL_PARAMETERS
+from blade_rig_sim.rig.servo import Servo, ServoSpec
+from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
+
+#: What the rig records of itself (published streams and accepted commands).
+RECORDED_TOPICS = {
+    "/joint_states": cdr.JOINT_STATE, "/aero/coefficients": cdr.JOINT_STATE,
+    "/pitch/applied": cdr.JOINT_STATE, "/clock": cdr.CLOCK,
+    "/swashplate": cdr.FLOAT64_ARRAY, "/pitch_command": cdr.FLOAT64,
+    "/airspeed": cdr.FLOAT64,
+}
+#: The joint names of the three JointState streams.
+JOINTS = ("flap", "pitch")
+PITCH_JOINTS = ("theta_con",)
+#: φ moving less than this peak to peak between two diagnostics is "static" [rad].
+MOTION_STATIC_PTP_RAD = 1e-6
+#: Until a lockstep controller first answers, the last sample is re-published this often [s].
+LOCKSTEP_HELLO_S = 0.1
+#: Tick period when running as fast as possible, and the shortest one otherwise [s].
+FAST_TICK_S = 5e-4
+MIN_TICK_S = 1e-3
+
+Level = Literal["info", "warn", "error"]
+Values = list[float]
+
+
+@dataclass(frozen=True, slots=True)
+class JointValues:
+    """The three parallel arrays of one JointState."""
+
+    position: Values
+    velocity: Values
+    effort: Values
+
+
+@dataclass(frozen=True, slots=True)
+class RigSample:
+    """One published step: its stamp and the three JointState streams' values."""
+
+    stamp_ns: int
+    joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
+    aero: JointValues  # strips + section: α; C_l; C_m
+    pitch: JointValues  # θ_con, θ_con', θ_con''
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    level: Literal["ok", "warn", "error"]
+    message: str
+    values: dict[str, str]
+
+
+@dataclass
+class Counters:
+    accepted: int = 0
+    rejected: int = 0
+    fallbacks: int = 0
+    divergences: int = 0
+    lockstep_timeouts: int = 0
+
+
+class RigOutputs(Protocol):
+    """Where a session's results go (the ROS node, or a test's collector)."""
+
+    def publish(self, sample: RigSample, *, fresh: bool) -> None:
+        """A sample: ``fresh`` at a new step, else the last one again (hold, lockstep)."""
+
+    def diagnostics(self, report: Diagnostics) -> None: ...
+
+    def log(self, level: Level, text: str) -> None: ...
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The answer to a request (a service call, a parameter change)."""
+
+    ok: bool
+    message: str
+
+
+def _stamp(t_ns: int) -> tuple[int, int]:
+    sec, nsec = divmod(t_ns, 1_000_000_000)
+    return sec, nsec
+
+
+@dataclass
+class _Lockstep:
+    awaiting: bool = False  # a published sample awaits its command
+    ever_commanded: bool = False
+    last_publish_wall: float = 0.0
+    latency: list[float] = field(default_factory=list)
+
+
+class RigSession:
+    """One run of the rig: validated parameters in, samples, bag and diagnostics out."""
+
+    def __init__(self, values: Mapping[str, ParamValue], outputs: RigOutputs, *,
+                 wall: Callable[[], float] = time.monotonic) -> None:
+        for key, value in values.items():
+            spec = ALL_PARAMETERS.get(key)
+            if spec is not None:
+                spec.validate(value)
+        self.values = dict(values)
+        self.config = config_from_values(self.values)
+        self.outputs = outputs
+        self.wall = wall
+        self.dt = self.config.dt_s
+        self._dt_ns = round(self.dt * 1e9)
+        self.stepper = Stepper(self.config)
+        self._o = self.stepper.output_index
+        self._s = {label: i for i, label in enumerate(self.stepper.state_labels)}
+        n = self.config.model.n_strips
+        self.aero_names = (*(f"strip_{i + 1}" for i in range(n)), "section")
+        self.servo = Servo(ServoSpec(
+            bandwidth_hz=self._float("rig.servo.bandwidth_hz"),
+            damping=self._float("rig.servo.damping"),
+            rate_limit_radps=self._float("rig.servo.rate_limit_radps"),
+            position_limit_rad=math.radians(self._float("rig.servo.position_limit_deg")),
+        ), self.dt)
+        self.pacer = Pacer(dt=self.dt, real_time_factor=self._float("rig.real_time_factor"),
+                           max_catchup_steps=int(self.values["rig.max_catchup_steps"]))
+        self.publish_every = self._publish_every(self._float("rig.publish_rate_hz"))
+        self.duration_steps = round(self._float("rig.duration_s") / self.dt)
+        self.paused = bool(self.values["rig.start_paused"])
+        self.lockstep = bool(self.values["rig.lockstep"])
+        self.halted = False  # diverged and stopped or held
+        self.finished = False  # rig.duration_s reached
+        op = self.config.operating
+        self.swashplate = (op.theta0_rad, op.theta_s_rad, op.omega_radps)
+        self.external = False  # an external command acts, through the servo
+        self.last_command_step = -1
+        self.counts = Counters()
+        self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
+        self._phi_range = [math.inf, -math.inf]
+        self._diag_last = (self.wall(), 0)
+        self.last_sample: RigSample | None = None
+        self.bag: BagWriter | None = self._open_bag() if self.values["rig.record"] else None
+
+    def _float(self, key: str) -> float:
+        return float(self.values[key])
+
+    def _publish_every(self, rate_hz: float) -> int:
+        return max(1, round(1.0 / (rate_hz * self.dt)))
+
+    @property
+    def tick_period_s(self) -> float:
+        """How often the node should call :meth:`tick` [s of wall time]."""
+        per = self.pacer.wall_per_step
+        return FAST_TICK_S if per == 0 else max(per, MIN_TICK_S)
+
+    @property
+    def config_json(self) -> str:
+        """The run's parameters, as announced on the latched config topic and recorded."""
+        return json.dumps(self.values, sort_keys=True)
+
+    # --- recording ---------------------------------------------------------------------------
+    def _open_bag(self) -> BagWriter:
+        name = str(self.values["rig.bag_name"]) or time.strftime("rig-%Y%m%d-%H%M%S",
+                                                                 time.gmtime())
+        path = Path(str(self.values["rig.bag_dir"])) / name
+        bag = BagWriter(path, flush_interval_s=self._float("rig.flush_interval_s"))
+        for topic, msgtype in RECORDED_TOPICS.items():
+            bag.add_topic(topic, msgtype)
+        bag.add_metadata(CONFIG_METADATA, {"values": self.config_json})
+        self.outputs.log("info", f"recording to {path}")
+        return bag
+
+    def _record(self, topic: str, data: bytes) -> None:
+        if self.bag is not None:
+            self.bag.write(topic, self.stepper.step_count * self._dt_ns, data)
+
+    def _record_sample(self, s: RigSample) -> None:
+        if self.bag is None:
+            return
+        sec, nsec = _stamp(s.stamp_ns)
+        for topic, names, v in (("/joint_states", JOINTS, s.joints),
+                                ("/aero/coefficients", self.aero_names, s.aero),
+                                ("/pitch/applied", PITCH_JOINTS, s.pitch)):
+            self._record(topic, cdr.joint_state(sec, nsec, names, v.position, v.velocity,
+                                                v.effort))
+        self._record("/clock", cdr.clock(sec, nsec))
+
+    def close(self) -> str | None:
+        """Finalise the bag (file and metadata.yaml); a line saying what it holds, or None
+        without a bag. Safe to call twice."""
+        if self.bag is None or self.bag.closed:
+            return None
+        self.bag.close()
+        counts = ", ".join(f"{k} {v}" for k, v in self.bag.counts.items())
+        return f"bag {self.bag.path} closed: {counts}"
+
+    # --- the loop ----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Publish the initial state, at t = 0."""
+        self._publish()
+
+    def tick(self) -> None:
+        """One timer tick: the steps that are due (or, in lockstep, the next period)."""
+        if self.lockstep:
+            self._lockstep_tick()
+            return
+        if self.halted and self.values["rig.on_divergence"] == "hold":
+            self._republish()  # consumers keep seeing the last finite sample
+            return
+        if self.paused or self.halted or self.finished:
+            return
+        due = self.pacer.due(self.wall(), self.stepper.step_count)
+        if self.duration_steps:
+            due = min(due, self.duration_steps - self.stepper.step_count)
+        self._advance(due)
+        self._check_finished()
+
+    def _check_finished(self) -> None:
+        if self.duration_steps and self.stepper.step_count >= self.duration_steps:
+            self.finished = True
+
+    def _lockstep_tick(self) -> None:
+        """Lockstep: time only moves when the controller has answered the last publish.
+
+        Until a first command ever arrives the last sample is re-published (a late controller
+        still gets it); after that a silent controller times out, the swashplate law takes the
+        period, and the timeout is counted."""
+        if self.paused or self.halted or self.finished:
+            return
+        if not self._step.awaiting:
+            self._lockstep_advance()
+            return
+        waited = self.wall() - self._step.last_publish_wall
+        if not self._step.ever_commanded:
+            if waited > LOCKSTEP_HELLO_S:
+                self._republish()
+                self._step.last_publish_wall = self.wall()
+            return
+        if waited > self._float("rig.lockstep_timeout_s"):
+            self.counts.lockstep_timeouts += 1
+            self.outputs.log("warn", f"lockstep: no command for {waited:.3f} s; the "
+                             "swashplate law takes this period")
+            self._fall_back()
+            self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        self._step.awaiting = True
+        self._advance(self.publish_every)
+        self._check_finished()
+
+    def _advance(self, steps: int) -> None:
+        """Take ``steps`` steps, publishing on the publish schedule. Between two publishes
+        under the swashplate law the inputs are constant, so those steps go in one call."""
+        stepper = self.stepper
+        end = stepper.step_count + steps
+        while stepper.step_count < end:
+            self._apply_command_source()
+            if self.external:
+                ok = stepper.step()
+                self.servo.step()
+            else:
+                to_publish = self.publish_every - stepper.step_count % self.publish_every
+                ok = stepper.advance(min(to_publish, end - stepper.step_count))
+            if not ok:
+                self._on_diverged()
+                return
+            if stepper.step_count % self.publish_every == 0:
+                self._publish()
+
+    def _apply_command_source(self) -> None:
+        """External command while fresh (through the servo); else the swashplate law."""
+        if not self.external:
+            return
+        age = (self.stepper.step_count - self.last_command_step) * self.dt
+        if age > self._float("rig.command_timeout_s") and not self.lockstep:
+            self._fall_back()
+            self.outputs.log("warn", f"pitch command stale for {age:.3f} s: back to the "
+                             "swashplate law")
+            return
+        self.stepper.set_external(*self.servo.output())
+
+    def _fall_back(self) -> None:
+        """Back to the swashplate law, counted as a fallback."""
+        if self.external:
+            self.counts.fallbacks += 1
+        self.external = False
+        self._apply_law()
+        self.stepper.set_external(0.0)
+
+    def _apply_law(self) -> None:
+        theta0, theta_s, omega = self.swashplate
+        self.stepper.set_inputs(theta0_rad=theta0, theta_s_rad=theta_s, omega_radps=omega)
+
+    def _sample(self) -> RigSample | None:
+        out = self.stepper.outputs()
+        q = self.stepper.current_state()
+        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(q))):
+            return None  # never publish a non-finite value
+        o, s = self._o, self._s
+        alpha = out[o["alpha"]]
+        return RigSample(
+            stamp_ns=self.stepper.step_count * self._dt_ns,
+            joints=JointValues([float(q[s["beta"]]), float(q[s["phi"]])],
+                               [float(q[s["beta_dot"]]), float(q[s["phi_dot"]])],
+                               [float(out[o["flap_moment"]]), float(out[o["pitch_moment"]])]),
+            aero=JointValues([*map(float, alpha), float(alpha.mean())],
+                             [*map(float, out[o["cl"]]), float(out[o["cl_section"]])],
+                             [*map(float, out[o["cm"]]), float(out[o["cm_section"]])]),
+            pitch=JointValues([float(out[o["theta_con"]])], [float(out[o["theta_con_dot"]])],
+                              [float(out[o["theta_con_ddot"]])]),
+        )
+
+    def _publish(self) -> None:
+        self._step.last_publish_wall = self.wall()
+        sample = self._sample()
+        if sample is None:
+            return
+        self.last_sample = sample
+        self.outputs.publish(sample, fresh=True)
+        self._record_sample(sample)
+        phi = sample.joints.position[1]
+        self._phi_range[0] = min(self._phi_range[0], phi)
+        self._phi_range[1] = max(self._phi_range[1], phi)
+
+    def _republish(self) -> None:
+        if self.last_sample is not None:
+            self.outputs.publish(self.last_sample, fresh=False)
+
+    def _on_diverged(self) -> None:
+        self.counts.divergences += 1
+        policy = self.values["rig.on_divergence"]
+        self.outputs.log("error", f"run diverged at t = {self.stepper.time:.3f} s (|φ| or |β| "
+                         f"beyond its limit); on_divergence = {policy}")
+        if self.bag is not None:
+            self.bag.add_metadata("blade_rig_events",
+                                  {"diverged_at_s": f"{self.stepper.time:.6f}"})
+        if policy == "reset":
+            self.reset()
+        else:
+            self.halted = True
+        self.outputs.diagnostics(self.diagnostics())
+
+    # --- commands ----------------------------------------------------------------------------
+    def _reject(self, what: str, why: str) -> None:
+        self.counts.rejected += 1
+        self.outputs.log("warn", f"rejected {what}: {why}")
+
+    def command_swashplate(self, data: Sequence[float]) -> None:
+        """[θ0 rad, θs rad, Ω rad/s]: the law from now on (after an external command while
+        that is fresh)."""
+        values = list(data)
+        if len(values) != 3:
+            self._reject("swashplate command", f"expected 3 values [θ0, θs, Ω], got {len(values)}")
+            return
+        try:
+            checked_inputs({"theta0_rad": values[0], "theta_s_rad": values[1],
+                            "omega_radps": values[2]})
+        except InputError as exc:
+            self._reject("swashplate command", str(exc))
+            return
+        self.swashplate = (values[0], values[1], values[2])
+        if not self.external:  # else the law applies again when the command goes stale
+            self._apply_law()
+        self._record("/swashplate", cdr.float64_array(values))
+        self.counts.accepted += 1
+
+    def command_pitch(self, theta: float) -> None:
+        """θ_cmd [rad], absolute, through the servo; in lockstep it answers the last sample."""
+        limit = self.servo.spec.position_limit_rad
+        if not math.isfinite(theta) or abs(theta) > limit:
+            self._reject("pitch command", f"θ_cmd must be finite and within ±{limit:.4g} rad")
+            return
+        if not self.external:
+            out = self.stepper.outputs()
+            self.servo.reset(float(out[self._o["theta_con"]]),
+                             float(out[self._o["theta_con_dot"]]))
+            self.stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
+            self.external = True
+        self.servo.set_command(theta)
+        self.last_command_step = self.stepper.step_count
+        self._step.latency.append(self.wall() - self._step.last_publish_wall)
+        self._record("/pitch_command", cdr.float64(theta))
+        self._step.ever_commanded = True
+        self.counts.accepted += 1
+        if self.lockstep and self._step.awaiting:
+            self._step.awaiting = False  # answered: the next period runs at once
+            if not (self.paused or self.halted or self.finished):
+                self._lockstep_advance()
+
+    def command_airspeed(self, airspeed_mps: float) -> None:
+        try:
+            self.stepper.set_inputs(airspeed_mps=airspeed_mps)
+        except InputError as exc:
+            self._reject("airspeed", str(exc))
+            return
+        self._record("/airspeed", cdr.float64(airspeed_mps))
+        self.counts.accepted += 1
+
+    # --- requests ----------------------------------------------------------------------------
+    def reset(self) -> Outcome:
+        """Back to the configured initial state, running the swashplate law."""
+        self.stepper.reinit()
+        self.external = False
+        self._apply_law()
+        self.stepper.set_external(0.0)
+        self.halted = False
+        self.pacer.anchor(self.wall(), 0)
+        self._publish()
+        return Outcome(True, "reset to the configured initial conditions")
+
+    def pause(self, paused: bool) -> Outcome:
+        self.paused = paused
+        if not paused:
+            self.pacer.anchor(self.wall(), self.stepper.step_count)
+        return Outcome(True, "paused" if paused else "running")
+
+    def step_paused(self) -> Outcome:
+        """``rig.step_count`` steps, only while paused."""
+        if not self.paused:
+            return Outcome(False, "step works only while paused")
+        if self.halted:
+            return Outcome(False, "the run diverged; reset first")
+        before = self.stepper.step_count
+        self._advance(int(self.values["rig.step_count"]))
+        return Outcome(True, f"stepped {self.stepper.step_count - before}, "
+                       f"t = {self.stepper.time:.6f} s")
+
+    def set_parameters(self, changes: Mapping[str, object]) -> Outcome:
+        """Validate and apply runtime parameters, all or none; unknown keys are ignored
+        (they belong to rclpy)."""
+        updates: dict[str, ParamValue] = {}
+        for key, value in changes.items():
+            spec = ALL_PARAMETERS.get(key)
+            if spec is None:
+                continue
+            try:
+                updates[key] = spec.validate(value)
+            except BladeRigError as exc:
+                return Outcome(False, str(exc))
+            if not spec.runtime:
+                return Outcome(False, f"{key} is read-only")
+        merged = {**self.values, **updates}
+        if "airspeed_mps" in updates:
+            self.stepper.set_inputs(airspeed_mps=float(merged["airspeed_mps"]))
+        if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
+            self.swashplate = (math.radians(float(merged["theta0_deg"])),
+                               math.radians(float(merged["theta_s_deg"])),
+                               2 * math.pi * float(merged["freq_hz"]))
+            if not self.external:
+                self._apply_law()
+        if "rig.real_time_factor" in updates:
+            self.pacer.set_real_time_factor(float(merged["rig.real_time_factor"]), self.wall(),
+                                            self.stepper.step_count)
+        if "rig.publish_rate_hz" in updates:
+            self.publish_every = self._publish_every(float(merged["rig.publish_rate_hz"]))
+        self.values = merged
+        return Outcome(True, "")
+
+    # --- diagnostics -------------------------------------------------------------------------
+    def motion_state(self) -> str:
+        if self.halted or self.stepper.diverged:
+            return "diverged"
+        lo, hi = self._phi_range
+        if not math.isfinite(lo):
+            return "unknown"
+        return "static" if hi - lo < MOTION_STATIC_PTP_RAD else "oscillating"
+
+    def diagnostics(self) -> Diagnostics:
+        """The state of the rig since the last call (timing, commands, motion)."""
+        now = self.wall()
+        wall0, steps0 = self._diag_last
+        steps = self.stepper.step_count
+        achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
+        self._diag_last = (now, steps)
+        p50, p99, worst = self.pacer.lateness_stats()
+        lat = np.asarray(self._step.latency) if self._step.latency else np.zeros(1)
+        lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+        self._step.latency.clear()
+        motion = self.motion_state()
+        self._phi_range = [math.inf, -math.inf]
+        level: Literal["ok", "warn", "error"]
+        if motion == "diverged":
+            level, message = "error", "run diverged"
+        elif self.pacer.reanchors and self.pacer.lost_s > 0:
+            level, message = "warn", f"lost {self.pacer.lost_s:.3f} s of real time to stalls"
+        else:
+            level, message = "ok", "paused" if self.paused else "running"
+        c = self.counts
+        airspeed = self.stepper.input("airspeed_mps")
+        return Diagnostics(level, message, {
+            "sim_time_s": f"{self.stepper.time:.6f}",
+            "real_time_factor_set": f"{self.pacer.real_time_factor:g}",
+            "real_time_factor_achieved": f"{achieved:.4f}",
+            "lateness_p50_ms": f"{p50 * 1e3:.3f}",
+            "lateness_p99_ms": f"{p99 * 1e3:.3f}",
+            "lateness_max_ms": f"{worst * 1e3:.3f}",
+            "catchup_steps": str(self.pacer.catchup_steps),
+            "reanchors": str(self.pacer.reanchors),
+            "real_time_lost_s": f"{self.pacer.lost_s:.6f}",
+            "commands_accepted": str(c.accepted),
+            "commands_rejected": str(c.rejected),
+            "command_fallbacks": str(c.fallbacks),
+            "command_source": "external" if self.external else "swashplate",
+            "motion": motion,
+            "paused": str(self.paused).lower(),
+            "airspeed_mps": f"{airspeed:g}",
+            "recorded_messages": str(sum(self.bag.counts.values())) if self.bag else "0",
+            "lockstep": str(self.lockstep).lower(),
+            "lockstep_timeouts": str(c.lockstep_timeouts),
+            "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
+            "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
+        })
+

@@ -1,0 +1,107 @@
+"""``pitch_controller``: an example external controller closing the loop over topics.
+
+It reads the rig's ``/joint_states`` and publishes ``/pitch_command``:
+
+    θ_cmd(t) = θ0 + θs sin Ωt − (k_p φ + k_d φ')      (clipped to ±limit, slew-limited)
+
+that is, a PD law on the elastic pitch superposed on the swashplate law, which it follows from
+the rig's latched ``/blade_rig/config`` and from ``/swashplate`` commands. Time is the joint
+state's stamp (sim time), so the law is right at any real-time factor. Before ``start_time_s``
+and while ``enabled`` is false it sends the swashplate law alone. ``delay_s`` makes it
+artificially slow, for lockstep tests.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+from blade_rig_sim.bags.writer import CONFIG_TOPIC
+from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED
+from blade_rig_sim.ros.spinning import run_node
+
+DEFAULTS: dict[str, Any] = {
+    "kp": 0.0,            # [rad/rad]
+    "kd": 0.0025,         # [rad/(rad/s)] = s
+    "enabled": True,
+    "start_time_s": 0.0,  # sim time at which the PD law switches on
+    "limit_deg": 5.0,     # |θ_cmd − law| bound
+    "slew_limit_radps": 5.0,
+    "delay_s": 0.0,       # artificial processing time per command
+}
+
+
+class PitchController(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("pitch_controller", **kwargs)
+        for name, value in DEFAULTS.items():
+            self.declare_parameter(name, value)
+        self.gains = {n: self.get_parameter(n).value for n in DEFAULTS}
+        self.add_on_set_parameters_callback(self._on_set)
+        self.law = (0.0, 0.0, 0.0)  # θ0, θs, Ω
+        self.last: tuple[float, float] | None = None  # (t, θ_cmd)
+        self.pub = self.create_publisher(Float64, "pitch_command", COMMANDS)
+        self.create_subscription(JointState, "joint_states", self._on_state, ANY_STREAM)
+        self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
+        self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name not in DEFAULTS:
+                continue
+            if p.name != "enabled" and not (isinstance(p.value, float) and math.isfinite(p.value)):
+                return SetParametersResult(successful=False, reason=f"{p.name} must be a float")
+            self.gains[p.name] = p.value
+        return SetParametersResult(successful=True)
+
+    def _on_config(self, msg: String) -> None:
+        values = json.loads(msg.data)
+        self.law = (math.radians(values["theta0_deg"]), math.radians(values["theta_s_deg"]),
+                    2 * math.pi * values["freq_hz"])
+
+    def _on_swashplate(self, msg: Float64MultiArray) -> None:
+        if len(msg.data) == 3 and all(math.isfinite(x) for x in msg.data):
+            self.law = (msg.data[0], msg.data[1], msg.data[2])
+
+    def command(self, t: float, phi: float, phi_dot: float) -> float:
+        """θ_cmd at sim time ``t`` for the measured φ, φ'."""
+        theta0, theta_s, omega = self.law
+        law = theta0 + theta_s * math.sin(omega * t)
+        g = self.gains
+        feedback = 0.0
+        if g["enabled"] and t >= g["start_time_s"]:
+            limit = math.radians(g["limit_deg"])
+            feedback = max(-limit, min(limit, -(g["kp"] * phi + g["kd"] * phi_dot)))
+        cmd = law + feedback
+        if self.last is not None and t > self.last[0]:
+            step = g["slew_limit_radps"] * (t - self.last[0])
+            cmd = max(self.last[1] - step, min(self.last[1] + step, cmd))
+        self.last = (t, cmd)
+        return cmd
+
+    def _on_state(self, msg: JointState) -> None:
+        if len(msg.position) < 2 or len(msg.velocity) < 2:
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        cmd = self.command(t, msg.position[1], msg.velocity[1])
+        if self.gains["delay_s"] > 0:
+            time.sleep(self.gains["delay_s"])
+        self.pub.publish(Float64(data=cmd))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node("pitch_controller", sys.argv if args is None else args, PitchController)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,218 @@
+"""``rig_node``: the wind-tunnel rig on ROS 2 — the model stepped in real-time-scaled sim time.
+
+Topics (all stamped with the same sim time = step count × dt):
+
+=====================  ==========================  =============================================
+``/joint_states``      sensor_msgs/JointState      joints ``flap``, ``pitch``: position β, φ [rad],
+                                                   velocity β', φ' [rad/s], effort: aerodynamic
+                                                   flap and pitch moments over I_β [1/s²]
+``/aero/coefficients`` sensor_msgs/JointState      names ``strip_1..N``, ``section``: position α
+                                                   [rad] (section: span mean), velocity C_l,
+                                                   effort C_m (about ¼ chord)
+``/pitch/applied``     sensor_msgs/JointState      name ``theta_con``: θ_con [rad], θ_con'
+                                                   [rad/s], θ_con'' [rad/s²] as applied
+``/clock``             rosgraph_msgs/Clock         sim time, for ``use_sim_time`` nodes
+``/diagnostics``       diagnostic_msgs/Diagnostic  ~1 Hz wall: timing, commands, motion state
+=====================  ==========================  =============================================
+
+Subscriptions: ``/swashplate`` (std_msgs/Float64MultiArray [θ0 rad, θs rad, Ω rad/s]),
+``/pitch_command`` (std_msgs/Float64, θ_cmd rad, through the servo; overrides the swashplate
+law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (Trigger),
+``~/pause`` (SetBool), ``~/step`` (Trigger: ``rig.step_count`` steps while paused).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+from std_srvs.srv import SetBool, Trigger
+
+from blade_rig_sim.bags.writer import CONFIG_TOPIC
+from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.model.params import ParamSpec
+from blade_rig_sim.rig.parameters import ALL_PARAMETERS
+from blade_rig_sim.rig.session import (
+    JOINTS,
+    PITCH_JOINTS,
+    Diagnostics,
+    JointValues,
+    Level,
+    Outcome,
+    RigSample,
+    RigSession,
+)
+from blade_rig_sim.ros.qos import COMMANDS, LATCHED, RELIABLE_STREAM
+from blade_rig_sim.ros.spinning import run_node
+
+NODE_NAME = "rig_node"
+_LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+           "error": DiagnosticStatus.ERROR}
+
+
+def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    desc = ParameterDescriptor(description=f"{spec.doc}{unit}", read_only=not spec.runtime)
+    if spec.kind is float and math.isfinite(spec.lo) and math.isfinite(spec.hi):
+        desc.floating_point_range = [FloatingPointRange(from_value=spec.lo, to_value=spec.hi)]
+    elif spec.kind is int and math.isfinite(spec.lo) and math.isfinite(spec.hi):
+        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
+    if spec.choices:
+        desc.additional_constraints = "one of " + ", ".join(spec.choices)
+    return desc
+
+
+def _fill(msg: Any, values: JointValues) -> None:
+    msg.position = values.position
+    msg.velocity = values.velocity
+    msg.effort = values.effort
+
+
+class RigNode(Node):
+    """The rig: a :class:`RigSession` wired to parameters, topics, services and a timer."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        # --- parameters: declared from the one table, validated by the session
+        for key, spec in ALL_PARAMETERS.items():
+            try:
+                self.declare_parameter(key, spec.default, _descriptor(spec))
+            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+                raise ConfigError(key, f"{exc} (allowed: {spec.range_text()})") from None
+        values = {k: self.get_parameter(k).value for k in ALL_PARAMETERS}
+        self.session = RigSession(values, self)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        # --- topics
+        stream_qos = (qos_profile_sensor_data if values["rig.qos"] == "sensor_data"
+                      else RELIABLE_STREAM)
+        self._joints = JointState(name=list(JOINTS))
+        self._aero = JointState(name=list(self.session.aero_names))
+        self._pitch = JointState(name=list(PITCH_JOINTS))
+        self._clock_msg = Clock()
+        self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos)
+        self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos)
+        self.pub_pitch = self.create_publisher(JointState, "pitch/applied", stream_qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_config = self.create_publisher(String, CONFIG_TOPIC, LATCHED)
+        self.pub_config.publish(String(data=self.session.config_json))
+        s = self.session
+        self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
+        self.create_subscription(Float64, "pitch_command", self._on_pitch_command, COMMANDS)
+        self.create_subscription(Float64, "airspeed", self._on_airspeed, COMMANDS)
+
+        # --- services
+        self.create_service(Trigger, "~/reset", lambda _q, r: self._answer(s.reset(), r))
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/step", lambda _q, r: self._answer(s.step_paused(), r))
+
+        # --- the loop
+        self.timer = self.create_timer(s.tick_period_s, lambda: self._guarded(s.tick))
+        self.create_timer(1.0, lambda: self._guarded(lambda: self.diagnostics(s.diagnostics())))
+        s.start()
+
+    @property
+    def finished(self) -> bool:
+        return self.session.finished
+
+    def close(self) -> None:
+        """Finalise the bag; safe to call twice."""
+        line = self.session.close()
+        if line is not None:
+            print(f"rig_node: {line}", file=sys.stderr)
+
+    @contextmanager
+    def _unless_shutting_down(self) -> Iterator[None]:
+        """A signal shuts the context down under a running callback; its publishes then fail.
+        That is the end of the run, not an error: anything else still raises."""
+        try:
+            yield
+        except Exception:
+            if self.context.ok():
+                raise
+
+    def _guarded(self, call: Any, *args: Any) -> None:
+        with self._unless_shutting_down():
+            call(*args)
+
+    def _on_swashplate(self, msg: Float64MultiArray) -> None:
+        self._guarded(self.session.command_swashplate, list(msg.data))
+
+    def _on_pitch_command(self, msg: Float64) -> None:
+        self._guarded(self.session.command_pitch, float(msg.data))
+
+    def _on_airspeed(self, msg: Float64) -> None:
+        self._guarded(self.session.command_airspeed, float(msg.data))
+
+    def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        return self._answer(self.session.pause(bool(req.data)), res)
+
+    @staticmethod
+    def _answer(outcome: Outcome, response: Any) -> Any:
+        response.success, response.message = outcome.ok, outcome.message
+        return response
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        outcome = self.session.set_parameters({p.name: p.value for p in params})
+        if outcome.ok:
+            self.timer.timer_period_ns = int(self.session.tick_period_s * 1e9)
+        return SetParametersResult(successful=outcome.ok, reason=outcome.message)
+
+    # --- RigOutputs ----------------------------------------------------------------------------
+    def publish(self, sample: RigSample, *, fresh: bool) -> None:
+        sec, nsec = divmod(sample.stamp_ns, 1_000_000_000)
+        for msg, values in ((self._joints, sample.joints), (self._aero, sample.aero),
+                            (self._pitch, sample.pitch)):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+            _fill(msg, values)
+        self.pub_joints.publish(self._joints)
+        self.pub_aero.publish(self._aero)
+        self.pub_pitch.publish(self._pitch)
+        if fresh:
+            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nsec
+            self.pub_clock.publish(self._clock_msg)
+
+    def diagnostics(self, report: Diagnostics) -> None:
+        status = DiagnosticStatus(name="blade_rig: physics", hardware_id="blade_rig_sim",
+                                  level=_LEVELS[report.level], message=report.message)
+        status.values = [KeyValue(key=k, value=v) for k, v in report.values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    def log(self, level: Level, text: str) -> None:
+        logger = self.get_logger()
+        if level == "error":
+            logger.error(text)
+        elif level == "warn":
+            logger.warn(text, throttle_duration_sec=1.0)
+        else:
+            logger.info(text)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``rig_node`` (``ros2 run blade_rig_sim rig_node`` or ``blade-rig node``)."""
+    return run_node(NODE_NAME, sys.argv if args is None else args, RigNode,
+                    done=lambda node: node.finished, on_exit=RigNode.close)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""Whole runs: :func:`simulate` integrates one configuration for a duration and returns a
+:class:`~blade_rig_sim.stepping.trajectory.Trajectory`, with the production RK4 (a
+:class:`~blade_rig_sim.stepping.stepper.Stepper` recording every step) or one of the two
+verification methods of MODEL.md §8."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model import kernel
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.stepping.protocol import FloatArray
+from blade_rig_sim.stepping.stepper import (
+    Stepper,
+    finite,
+    initial_state,
+    operating_inputs,
+    packed_parameters,
+)
+from blade_rig_sim.stepping.trajectory import Trajectory
+
+Method = Literal["rk4", "fine", "event"]
+
+#: Sub-steps per dt in the "fine" verification method (dt = 2.5e-4 s at the default, §8).
+FINE_SUBSTEPS = 4
+#: Bisections that locate a freeplay crossing inside a step in the "event" method.
+EVENT_BISECTIONS = 50
+
+
+def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
+    """f(t, q) of the configured operating point (swashplate law, no external command) as a
+    plain function, for scipy's integrators: cross-checks and benchmark baselines."""
+    p, u = packed_parameters(config), operating_inputs(config)
+    w, out = np.empty(kernel.scratch_size(config.model.n_strips)), np.empty(0)
+
+    def f(t: float, q: FloatArray) -> FloatArray:
+        dq = np.empty_like(q)
+        kernel.eval_rhs(t, 0.0, q, p, u, dq, w, out, False)
+        return dq
+
+    return f
+
+
+def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") -> Trajectory:
+    """Run ``config`` for ``duration_s`` with the swashplate law, recording every dt step.
+
+    ``method``: ``"rk4"`` (the production integrator), ``"fine"`` (RK4 with dt/4 sub-steps) or
+    ``"event"`` (RK4 with freeplay crossings located by bisection and stepped to exactly),
+    the two verification modes of MODEL.md §8.
+    """
+    duration = finite("duration", duration_s)
+    if duration <= 0:
+        raise InputError(f"duration must be positive, got {duration:g} s")
+    dt = config.dt_s
+    nsteps = round(duration / dt)
+    if method == "rk4":
+        return Stepper(config).record(nsteps)
+    if method not in ("fine", "event"):
+        raise InputError(f"unknown method {method!r}; expected rk4, fine or event")
+    model = config.model
+    n = model.n_states
+    states = np.zeros((nsteps + 1, n))
+    derivs = np.zeros((nsteps + 1, n))
+    outs = np.zeros((nsteps + 1, kernel.n_outputs(model.n_strips)))
+    q = initial_state(config)
+    p = packed_parameters(config)
+    u = operating_inputs(config)
+    taken = _run_verified(method, dt, nsteps, q, p, u, states, derivs, outs)
+    end = taken + 1
+    diverged = taken < nsteps or kernel.check_state(states[taken], p) != kernel.OK
+    return Trajectory(
+        t=np.arange(end, dtype=np.float64) * dt,
+        states=states[:end],
+        derivs=derivs[:end],
+        outputs=outs[:end],
+        state_labels=kernel.state_labels(model),
+        output_labels=kernel.output_labels(model.n_strips),
+        config=config,
+        diverged_at=taken * dt if diverged else None,
+        meta={"method": method},
+    )
+
+
+def _run_verified(
+    method: Method, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
+    states: FloatArray, derivs: FloatArray, outs: FloatArray,
+) -> int:
+    k = np.empty((5, q.size))
+    w = np.empty(kernel.scratch_size(int(p[kernel.P_NSTRIP])))
+    states[0] = q
+    kernel.outputs(0.0, q, p, u, derivs[0], w, outs[0])
+    for i in range(nsteps):
+        t = i * dt
+        if method == "fine":
+            h = dt / FINE_SUBSTEPS
+            status = kernel.OK
+            for j in range(FINE_SUBSTEPS):
+                status = kernel.rk4_step(t + j * h, h, q, p, u, k, w)
+        else:
+            status = _event_step(t, dt, q, p, u, k, w)
+        states[i + 1] = q
+        if status != kernel.OK:
+            return i + 1
+        kernel.outputs((i + 1) * dt, q, p, u, derivs[i + 1], w, outs[i + 1])
+    return nsteps
+
+
+def _gap(q: FloatArray, p: FloatArray) -> float:
+    """Signed distance of φ from the freeplay edges: negative inside the gap."""
+    return float(abs(q[3] - p[kernel.P_PHIC]) - p[kernel.P_PHIA])
+
+
+def _event_step(
+    t: float, dt: float, q: FloatArray, p: FloatArray, u: FloatArray, k: FloatArray, w: FloatArray
+) -> int:
+    """One dt step that lands exactly on a freeplay crossing inside it, then finishes the step."""
+    q0 = q.copy()
+    status = kernel.rk4_step(t, dt, q, p, u, k, w)
+    g0 = _gap(q0, p)
+    if status != kernel.OK or p[kernel.P_PHIA] == 0.0 or (g0 < 0) == (_gap(q, p) < 0):
+        return status
+    lo, hi = 0.0, dt
+    trial = np.empty_like(q)
+    for _ in range(EVENT_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        trial[:] = q0
+        kernel.rk4_step(t, mid, trial, p, u, k, w)
+        if (_gap(trial, p) < 0) == (g0 < 0):
+            lo = mid
+        else:
+            hi = mid
+    q[:] = q0
+    kernel.rk4_step(t, hi, q, p, u, k, w)
+    # re-anchor the external command polynomial at the crossing for the rest of the step
+    u2 = u.copy()
+    u2[kernel.U_EXT_P] += hi * (u[kernel.U_EXT_V] + 0.5 * hi * u[kernel.U_EXT_A])
+    u2[kernel.U_EXT_V] += hi * u[kernel.U_EXT_A]
+    return kernel.rk4_step(t + hi, dt - hi, q, p, u2, k, w)
+
+

@@ -1,0 +1,421 @@
+"""The two implementations of the stepping protocol over the compiled kernel.
+
+:class:`Stepper` is one trajectory: what the rig drives, ``step()`` once per physics tick,
+inputs changeable between steps, outputs on demand. :class:`BatchStepper` is M trajectories of
+one model, each with its own initial state and operating point, advanced in parallel, for
+sweeps, maps and Lyapunov companions; it can also sample chosen state columns and their time
+derivatives at every step (:class:`SampleBuffer`), which is what section finding needs.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model import kernel
+from blade_rig_sim.model.params import (
+    PARAMETERS,
+    RUNTIME_KEYS,
+    ParamValue,
+    SimConfig,
+    config_from_values,
+)
+from blade_rig_sim.stepping.protocol import INPUT_NAMES, FloatArray
+from blade_rig_sim.stepping.trajectory import Trajectory
+
+_INPUT_COLUMNS = {
+    "airspeed_mps": kernel.U_AIRSPEED, "theta0_rad": kernel.U_THETA0,
+    "theta_s_rad": kernel.U_THETA_S, "omega_radps": kernel.U_OMEGA,
+}
+#: Each input's parameter (for its allowed range) and the factor from the input's unit to the
+#: parameter's.
+_INPUT_SPECS = {
+    "airspeed_mps": ("airspeed_mps", 1.0), "theta0_rad": ("theta0_deg", 180.0 / math.pi),
+    "theta_s_rad": ("theta_s_deg", 180.0 / math.pi), "omega_radps": ("freq_hz", 0.5 / math.pi),
+}
+#: The runtime parameters and the input each sets: (input name, factor to the input's unit).
+_RUNTIME_INPUTS = {param: (name, 1.0 / factor) for name, (param, factor) in _INPUT_SPECS.items()}
+
+
+def initial_state(config: SimConfig) -> FloatArray:
+    """The state vector of eq. (21) at t = 0: prescribed structural values, zero aero states."""
+    q = np.zeros(config.model.n_states)
+    ic = config.initial
+    q[:4] = (ic.beta_dot, ic.beta, ic.phi_dot, ic.phi)
+    return q
+
+
+def operating_inputs(config: SimConfig) -> FloatArray:
+    """The kernel input vector for the configured operating point (no external command)."""
+    u = np.zeros(kernel.N_INPUTS)
+    op = config.operating
+    u[kernel.U_AIRSPEED] = op.airspeed_mps
+    u[kernel.U_THETA0] = op.theta0_rad
+    u[kernel.U_THETA_S] = op.theta_s_rad
+    u[kernel.U_OMEGA] = op.omega_radps
+    return u
+
+
+def packed_parameters(config: SimConfig) -> FloatArray:
+    return kernel.pack(
+        config.model, phi_max_rad=config.phi_max_rad, beta_max_rad=config.beta_max_rad
+    )
+
+
+def finite(name: str, value: float) -> float:
+    """``value`` as a float, or :class:`InputError` if it is not finite."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def checked_inputs(inputs: dict[str, npt.ArrayLike]) -> dict[int, FloatArray]:
+    """Kernel input columns → values, each checked against its parameter's range."""
+    out: dict[int, FloatArray] = {}
+    for name, values in inputs.items():
+        if name not in _INPUT_COLUMNS:
+            raise InputError(f"unknown input {name!r}; inputs are {', '.join(INPUT_NAMES)}")
+        arr = np.asarray(values, dtype=np.float64)
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} must be finite")
+        param, factor = _INPUT_SPECS[name]
+        spec = PARAMETERS[param]
+        scaled = arr * factor
+        low = scaled <= spec.lo if spec.lo_open else scaled < spec.lo
+        if np.any(low | (scaled > spec.hi)):
+            raise InputError(f"{name}: {param} must be within {spec.range_text()}")
+        out[_INPUT_COLUMNS[name]] = arr
+    return out
+
+
+ArrayT = TypeVar("ArrayT", bound=np.ndarray[Any, Any])
+
+
+def _read_only(a: ArrayT) -> ArrayT:
+    view: ArrayT = a.view()
+    view.flags.writeable = False
+    return view
+
+
+class _Stepping(ABC):
+    """What both steppers share: time from the step count, and ``set_parameter`` (a new
+    validated configuration, re-packed)."""
+
+    config: SimConfig
+    dt: float
+    p: FloatArray
+    _step_count: int
+
+    @property
+    def step_count(self) -> int:
+        return self._step_count
+
+    @property
+    def time(self) -> float:
+        return self._step_count * self.dt
+
+    def set_parameter(self, key: str, value: ParamValue) -> None:
+        spec = PARAMETERS.get(key)
+        if spec is None:
+            raise InputError(f"unknown model parameter {key!r}")
+        config = config_from_values({**self.config.values, key: spec.validate(value)})
+        if config.model.n_states != self.config.model.n_states or config.dt_s != self.dt:
+            raise InputError(f"{key} changes the state or the step; build a new stepper")
+        self.config = config
+        self.p[:] = packed_parameters(config)
+        if key in RUNTIME_KEYS:
+            name, factor = _RUNTIME_INPUTS[key]
+            self.set_inputs(**{name: float(config.values[key]) * factor})
+
+    @abstractmethod
+    def set_inputs(self, **inputs: npt.ArrayLike) -> None: ...
+
+
+class Stepper(_Stepping):
+    """One trajectory of the blade, stepped one fixed RK4 step at a time.
+
+    The constructor compiles (or loads from cache) and runs the kernel once, so that no cold
+    compile can land inside a real-time loop.
+    """
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.dt = config.dt_s
+        self.p = packed_parameters(config)
+        n = config.model.n_states
+        self._k = np.empty((5, n))
+        self._w = np.empty(kernel.scratch_size(config.model.n_strips))
+        self._dq = np.empty(n)
+        self._out = np.empty(kernel.n_outputs(config.model.n_strips))
+        self._u = operating_inputs(config)
+        self._q = initial_state(config)
+        self._step_count = 0
+        self.diverged_at: int | None = None
+        self.output_labels = kernel.output_labels(config.model.n_strips)
+        #: label → index (strip names ``alpha``, ``cl``, ``cm`` → a slice) into :meth:`outputs`
+        self.output_index = kernel.output_index(config.model.n_strips)
+        self.state_labels = kernel.state_labels(config.model)
+        self._views = (_read_only(self._q), _read_only(self._out))
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        q = self._q.copy()
+        kernel.rk4_step(0.0, self.dt, q, self.p, self._u, self._k, self._w)
+        kernel.advance(0, self.dt, 1, q, self.p, self._u, self._k, self._w)
+        kernel.outputs(0.0, self._q, self.p, self._u, self._dq, self._w, self._out)
+
+    # --- time and state ---------------------------------------------------------------------
+    @property
+    def diverged(self) -> bool:
+        return self.diverged_at is not None
+
+    def current_state(self) -> FloatArray:
+        return self._views[0]
+
+    def input(self, label: str) -> float:
+        """One input now, by its label (``kernel.INPUT_LABELS``: ``airspeed_mps`` …)."""
+        return float(self._u[kernel.INPUT_LABELS.index(label)])
+
+    def set_state(self, state: npt.ArrayLike) -> None:
+        self._q[:] = self._checked_state(state)
+
+    def reinit(self, state: npt.ArrayLike | None = None) -> None:
+        q = initial_state(self.config) if state is None else self._checked_state(state)
+        self._q[:] = q
+        self._step_count = 0
+        self.diverged_at = None
+
+    def fork(self) -> Stepper:
+        """An independent copy at the same state, time and inputs."""
+        twin = Stepper(self.config)
+        twin.p[:] = self.p
+        twin._u[:] = self._u
+        twin._q[:] = self._q
+        twin._step_count = self._step_count
+        twin.diverged_at = self.diverged_at
+        return twin
+
+    def _checked_state(self, state: npt.ArrayLike) -> FloatArray:
+        q = np.asarray(state, dtype=np.float64)
+        if q.shape != self._q.shape:
+            raise InputError(f"state must have shape {self._q.shape}, got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InputError("state must be finite")
+        return q
+
+    # --- inputs ------------------------------------------------------------------------------
+    def set_inputs(self, **inputs: npt.ArrayLike) -> None:
+        """The operating point (:data:`INPUT_NAMES`), from the next step on; each value is
+        validated against its parameter's range (``theta0_rad`` against ``theta0_deg`` …)."""
+        for col, value in checked_inputs(inputs).items():
+            if value.ndim:
+                raise InputError("a single stepper takes scalar inputs")
+            self._u[col] = float(value)
+
+    def set_external(self, theta: float, theta_dot: float = 0.0, theta_ddot: float = 0.0) -> None:
+        """An external pitch command, added to the swashplate law and extrapolated over the
+        next step as θ + θ'τ + θ''τ²/2 (so that θ_con' and θ_con'' exist, §1.4)."""
+        self._u[kernel.U_EXT_P] = finite("theta", theta)
+        self._u[kernel.U_EXT_V] = finite("theta_dot", theta_dot)
+        self._u[kernel.U_EXT_A] = finite("theta_ddot", theta_ddot)
+
+    # --- stepping ----------------------------------------------------------------------------
+    def step(self) -> bool:
+        """Advance one step of dt. Returns False (and stays put) once the run has diverged."""
+        if self.diverged_at is not None:
+            return False
+        status = kernel.rk4_step(self.time, self.dt, self._q, self.p, self._u, self._k, self._w)
+        self._step_count += 1
+        if status != kernel.OK:
+            self.diverged_at = self._step_count
+            return False
+        return True
+
+    def advance(self, nsteps: int) -> bool:
+        """Advance ``nsteps`` steps in one compiled call (inputs held); False if it diverged."""
+        if self.diverged_at is not None:
+            return False
+        taken = kernel.advance(self._step_count, self.dt, nsteps, self._q, self.p, self._u,
+                               self._k, self._w)
+        self._step_count += taken
+        if taken < nsteps or kernel.check_state(self._q, self.p) != kernel.OK:
+            self.diverged_at = self._step_count
+            return False
+        return True
+
+    def record(self, nsteps: int) -> Trajectory:
+        """Advance ``nsteps`` steps (inputs held) recording every one: the current state
+        first, then each step's; a run that diverges ends at the step that did."""
+        n = self._q.size
+        states, derivs = np.zeros((nsteps + 1, n)), np.zeros((nsteps + 1, n))
+        outs = np.zeros((nsteps + 1, self._out.size))
+        step0 = self._step_count
+        taken = 0 if self.diverged_at is not None else kernel.run(
+            step0, self.dt, nsteps, self._q, self.p, self._u, states, derivs, outs)
+        self._step_count += taken
+        diverged = taken < nsteps or kernel.check_state(self._q, self.p) != kernel.OK
+        if diverged and self.diverged_at is None:
+            self.diverged_at = self._step_count
+        end = taken + 1
+        return Trajectory(
+            t=(step0 + np.arange(end, dtype=np.float64)) * self.dt, states=states[:end],
+            derivs=derivs[:end], outputs=outs[:end], state_labels=self.state_labels,
+            output_labels=self.output_labels, config=self.config,
+            diverged_at=self.time if diverged else None, meta={"method": "rk4"})
+
+    def outputs(self) -> FloatArray:
+        """The per-step outputs at the current state, labelled by :attr:`output_labels`
+        (α_i, C_l,i, C_m,i, section C_l, C_m, aerodynamic flap and pitch moments [1/s²],
+        θ_con, θ_con', θ_con''). A read-only view, overwritten by the next call."""
+        kernel.outputs(self.time, self._q, self.p, self._u, self._dq, self._w, self._out)
+        return self._views[1]
+
+
+class SampleBuffer:
+    """State columns and their time derivatives at the start of every step of one
+    :meth:`BatchStepper.advance`: ``x[m, i]``, ``dx[m, i]`` at step ``step0 + i``, valid for
+    ``i < count[m]`` (a row that diverges keeps the samples of the steps it completed)."""
+
+    def __init__(self, labels: Sequence[str], columns: Sequence[int], rows: int,
+                 capacity: int) -> None:
+        self.labels = tuple(labels)
+        self.columns = np.asarray(columns, dtype=np.int64)
+        self.x = np.empty((rows, capacity, len(self.columns)))
+        self.dx = np.empty_like(self.x)
+        self.count = np.zeros(rows, dtype=np.int64)
+        self.step0 = 0
+        self.steps = 0
+
+    @property
+    def capacity(self) -> int:
+        return int(self.x.shape[1])
+
+
+_NO_COLUMNS = np.empty(0, dtype=np.int64)
+_NO_SAMPLES = np.empty((0, 0, 0))
+
+
+class BatchStepper(_Stepping):
+    """M trajectories of one model, each with its own initial state and inputs (U, θ0, θs, Ω).
+
+    Rows that diverge are frozen and marked with the step after which they did
+    (:attr:`div_step`, −1 while alive). Advancing is parallel over rows on all local cores.
+    """
+
+    def __init__(self, config: SimConfig, m: int) -> None:
+        if m < 1:
+            raise InputError(f"batch size must be at least 1, got {m}")
+        self.config = config
+        self.dt = config.dt_s
+        self.p = packed_parameters(config)
+        self._q = np.tile(initial_state(config), (m, 1))
+        self._u = np.tile(operating_inputs(config), (m, 1))
+        self._div_step = np.full(m, -1, dtype=np.int64)
+        self._step_count = 0
+        self.state_labels = kernel.state_labels(config.model)
+        self._views = (_read_only(self._q), _read_only(self._div_step))
+
+    @property
+    def size(self) -> int:
+        return int(self._q.shape[0])
+
+    @property
+    def div_step(self) -> npt.NDArray[np.int64]:
+        """Per row: the step after which it diverged, −1 while alive (read-only)."""
+        return self._views[1]
+
+    @property
+    def alive(self) -> npt.NDArray[np.bool_]:
+        return self._div_step < 0
+
+    def current_state(self) -> FloatArray:
+        return self._views[0]
+
+    def set_state(self, state: npt.ArrayLike) -> None:
+        """Move the live rows to ``state`` (M, n) at the current time."""
+        q = np.asarray(state, dtype=np.float64)
+        if q.shape != self._q.shape:
+            raise InputError(f"state must have shape {self._q.shape}, got {q.shape}")
+        alive = self.alive
+        if not np.all(np.isfinite(q[alive])):
+            raise InputError("states of live rows must be finite")
+        self._q[alive] = q[alive]
+
+    def reinit(
+        self, state: npt.ArrayLike | None = None, *, beta: npt.ArrayLike | None = None,
+        beta_dot: npt.ArrayLike | None = None, phi: npt.ArrayLike | None = None,
+        phi_dot: npt.ArrayLike | None = None,
+    ) -> None:
+        """Back to t = 0 with every row alive: at ``state`` (M, n), or at the configured initial
+        state with the structural columns given per row (scalars broadcast)."""
+        if state is not None:
+            q = np.asarray(state, dtype=np.float64)
+            if q.shape != self._q.shape or not np.all(np.isfinite(q)):
+                raise InputError(f"state must be finite, of shape {self._q.shape}")
+            self._q[:] = q
+        else:
+            self._q[:] = initial_state(self.config)
+            for col, values in ((0, beta_dot), (1, beta), (2, phi_dot), (3, phi)):
+                if values is not None:
+                    self._q[:, col] = self._column(values)
+        self._div_step[:] = -1
+        self._step_count = 0
+
+    def fork(self, state: npt.ArrayLike) -> BatchStepper:
+        """A batch with these inputs, time and dead rows, its live rows at ``state``."""
+        twin = BatchStepper(self.config, self.size)
+        twin.p[:] = self.p
+        twin._u[:] = self._u
+        twin._div_step[:] = self._div_step
+        twin._step_count = self._step_count
+        twin._q[:] = self._q
+        twin.set_state(state)
+        return twin
+
+    def set_inputs(self, **inputs: npt.ArrayLike) -> None:
+        """Set the operating point per row (scalars broadcast); takes effect at the next step."""
+        for col, values in checked_inputs(inputs).items():
+            self._u[:, col] = self._column(values)
+
+    def _column(self, values: npt.ArrayLike) -> FloatArray:
+        arr = np.broadcast_to(np.asarray(values, dtype=np.float64), (self.size,))
+        if not np.all(np.isfinite(arr)):
+            raise InputError("batch inputs must be finite")
+        return arr
+
+    def sample_buffer(self, labels: Sequence[str], capacity: int) -> SampleBuffer:
+        """A buffer for :meth:`advance` to sample the state columns ``labels`` into."""
+        unknown = [x for x in labels if x not in self.state_labels]
+        if unknown:
+            raise InputError(f"unknown state labels {unknown}")
+        columns = [self.state_labels.index(x) for x in labels]
+        return SampleBuffer(labels, columns, self.size, capacity)
+
+    def step(self) -> None:
+        self.advance(1)
+
+    def advance(self, nsteps: int, *, record: SampleBuffer | None = None) -> None:
+        """Advance every live row ``nsteps`` steps; with ``record``, sample into it."""
+        if record is None:
+            columns, x, dx = _NO_COLUMNS, _NO_SAMPLES, _NO_SAMPLES
+        else:
+            if nsteps > record.capacity:
+                raise InputError(f"{nsteps} steps exceed the sample buffer ({record.capacity})")
+            columns, x, dx = record.columns, record.x, record.dx
+            before = self._div_step.copy()
+        kernel.advance_batch(self._step_count, self.dt, nsteps, self._q, self.p, self._u,
+                             self._div_step, columns, x, dx)
+        if record is not None:
+            died = (before < 0) & (self._div_step >= 0)
+            record.count[:] = np.where(before >= 0, 0, nsteps)
+            record.count[died] = self._div_step[died] - self._step_count - 1
+            record.step0 = self._step_count
+            record.steps = nsteps
+        self._step_count += nsteps

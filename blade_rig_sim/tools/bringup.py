@@ -1,0 +1,73 @@
+"""``blade-rig up CONFIG.yaml``: the rig, a recorder and controllers as one unit.
+
+    rig:                        # required
+      config: config/rig.yaml   # parameters file (default: the packaged one)
+      params: {rig.real_time_factor: 1.0}
+    record: {output: bags/up-1, topics: []}   # optional; [] = every topic
+    controllers:                               # optional
+      - {kd: 0.0025, start_time_s: 4.0}
+
+The children start in that order and stop together: on SIGINT/SIGTERM, or as soon as any of
+them ends (a rig with ``rig.duration_s`` ends the whole bring-up when its run is over). The
+exit status is the rig's.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model.params import read_yaml
+from blade_rig_sim.resources import default_config_path
+from blade_rig_sim.tools import processes
+
+KEYS = {"rig", "record", "controllers"}
+
+
+def load(path: Path) -> dict[str, Any]:
+    doc = read_yaml(path, "bring-up")
+    if not isinstance(doc, dict) or not isinstance(doc.get("rig"), dict):
+        raise InputError(f"{path}: needs a 'rig' mapping")
+    if set(doc) - KEYS:
+        raise InputError(f"{path}: unknown key(s) {', '.join(sorted(set(doc) - KEYS))}")
+    return doc
+
+
+def up(path: Path) -> int:
+    doc = load(path)
+    base = path.parent
+    rig = doc["rig"]
+    config = base / rig["config"] if "config" in rig else default_config_path()
+    if not config.exists():
+        raise InputError(f"no such file: {config}")
+    commands = [processes.rig_command(config, rig.get("params") or {})]
+    record = doc.get("record")
+    if record is not None:
+        output = base / record["output"]
+        if output.exists():
+            raise InputError(f"{output} exists already; a bag is never overwritten")
+        commands.append(processes.recorder_command(output, record.get("topics") or []))
+    for ctl in doc.get("controllers") or []:
+        commands.append(processes.controller_command(ctl))
+
+    stopping = False
+
+    def on_signal(_sig: int, _frame: object) -> None:
+        nonlocal stopping
+        stopping = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    children = []
+    try:
+        for cmd in commands:
+            children.append(processes.start(cmd))
+        while not stopping and all(c.poll() is None for c in children):
+            time.sleep(0.05)
+    finally:
+        codes = processes.stop(children[::-1])[::-1]
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return codes[0] if codes else 0

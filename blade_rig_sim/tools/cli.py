@@ -1,0 +1,375 @@
+"""``blade-rig``: the command-line front end.
+
+Every user error (bad option, out-of-range parameter, missing file) ends with one line on
+stderr naming the problem and exit status 2; nothing prints a traceback for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from blade_rig_sim.errors import BladeRigError, InputError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (and exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    p.add_argument("--case", choices=("A", "B", "C"))
+    p.add_argument("--U", dest="airspeed_mps", type=float, metavar="M_PER_S", help="airspeed")
+    p.add_argument("--theta0-deg", type=float)
+    p.add_argument("--theta-s-deg", type=float)
+    p.add_argument("--freq-hz", type=float)
+    p.add_argument("--phi0", type=float, metavar="RAD", help="initial φ")
+    p.add_argument("--phid0", type=float, metavar="RAD_PER_S", help="initial φ'")
+    p.add_argument("--beta0", type=float, metavar="RAD", help="initial β")
+    p.add_argument("--betad0", type=float, metavar="RAD_PER_S", help="initial β'")
+    p.add_argument("--dt", type=float, metavar="S", help="RK4 step")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="any model parameter, e.g. --set onera.sigma_m=0 (repeatable)",
+    )
+
+
+_OPTION_KEYS = {
+    "case": "case", "airspeed_mps": "airspeed_mps", "theta0_deg": "theta0_deg",
+    "theta_s_deg": "theta_s_deg", "freq_hz": "freq_hz", "phi0": "initial.phi_rad",
+    "phid0": "initial.phi_dot_radps", "beta0": "initial.beta_rad",
+    "betad0": "initial.beta_dot_radps", "dt": "dt_s",
+}
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, object]:
+    out: dict[str, object] = {
+        key: getattr(args, attr)
+        for attr, key in _OPTION_KEYS.items()
+        if getattr(args, attr, None) is not None
+    }
+    out.update(_set_values(args.set))
+    return out
+
+
+def _set_values(items: Sequence[str]) -> dict[str, int | float | str]:
+    """``--set KEY=VALUE`` options as a flat mapping (values typed as int, float or str)."""
+    out: dict[str, int | float | str] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise InputError(f"--set expects KEY=VALUE, got {item!r}")
+        out[key.strip()] = _scalar(text.strip())
+    return out
+
+
+def _scalar(text: str) -> int | float | str:
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from blade_rig_sim.model.params import load_config
+
+    return load_config(args.config, _overrides(args))
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from blade_rig_sim.analysis.amplitude import reference_phi, run_amplitude
+    from blade_rig_sim.stepping.simulate import simulate
+
+    config = _load(args)
+    traj = simulate(config, args.duration, method=args.method)
+    diverged = traj.diverged_at is not None
+    mu, mu_pp = ((math.inf, math.inf) if diverged
+                 else run_amplitude(traj.phi, reference_phi(config)))
+    summary: dict[str, object] = {
+        "case": config.model.case, "airspeed_mps": config.operating.airspeed_mps,
+        "duration_s": float(traj.t[-1]), "mu": _num(mu), "mu_pp": _num(mu_pp),
+        "diverged": diverged, "t_diverged": traj.diverged_at,
+    }
+    if args.out is not None:
+        summary["out"] = str(traj.save_npz(args.out))
+    if args.plot is not None:
+        from blade_rig_sim.analysis.plots import plot_recording
+        from blade_rig_sim.analysis.recording import Recording
+
+        rec = Recording.from_trajectory(traj, str(args.out or ""))
+        summary["plots"] = [str(p) for p in plot_recording(rec, args.plot)]
+    print(json.dumps(summary))
+    return 0
+
+
+def cmd_flutter(args: argparse.Namespace) -> int:
+    from blade_rig_sim.model import flutter
+
+    config = _load(args)
+    model = config.model
+    if args.keq_ratio < 0 or not math.isfinite(args.keq_ratio):
+        raise InputError(f"--keq-ratio must be a finite number ≥ 0, got {args.keq_ratio}")
+    k_eq = args.keq_ratio * model.structure.K_phi
+    result: dict[str, object] = {
+        "case": model.case,
+        "keq_ratio": args.keq_ratio,
+        "flutter_speed_mps": _num(flutter.flutter_speed(model, k_eq)),
+        "flutter_speed_appendix_literal_mps": _num(
+            flutter.flutter_speed(model, k_eq, appendix_literal=True)
+        ),
+        "eq20_flutter_speed_mps": _num(flutter.eq20_flutter_speed(model, k_eq)),
+        "divergence_speed_mps": _num(flutter.divergence_speed(model, k_eq)),
+    }
+    if args.airspeed_mps is not None:
+        result["U"] = args.airspeed_mps
+        result["mu"] = _num(flutter.lco_amplitude(model, args.airspeed_mps))
+    print(json.dumps(result))
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from blade_rig_sim.ros.recorder import main as record_main
+
+    if not args.flush_interval > 0:
+        raise InputError(f"--flush-interval must be positive, got {args.flush_interval}")
+    return record_main(args.output, args.topics, args.flush_interval)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from blade_rig_sim.ros.replay import ReplayOptions, parse_remaps
+    from blade_rig_sim.ros.replay import main as replay_main
+
+    opts = ReplayOptions(
+        rate=args.rate, loop=args.loop, clock=args.clock, topics=tuple(args.topics),
+        remap=parse_remaps(args.remap), start_offset_s=args.start_offset,
+    )
+    if not (math.isfinite(opts.rate) and opts.rate > 0):
+        raise InputError(f"--rate must be a positive number, got {args.rate}")
+    if not (math.isfinite(opts.start_offset_s) and opts.start_offset_s >= 0):
+        raise InputError(f"--start-offset must be ≥ 0, got {args.start_offset}")
+    return replay_main(args.bag, opts)
+
+
+def cmd_runsheet(args: argparse.Namespace) -> int:
+    from blade_rig_sim.tools.runsheet import execute, load_sheet
+
+    index = execute(load_sheet(args.sheet))
+    print(json.dumps({"runs": len(index), "index": str(Path(index[0]["bag"]).parent /
+                                                      "index.json")}))
+    return 0 if all(e["exit_code"] == 0 for e in index) else 1
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from blade_rig_sim.tools.bringup import up
+
+    return up(args.config_file)
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from blade_rig_sim.report.paper import build
+    from blade_rig_sim.report.sweeps import connect
+
+    only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
+    client = connect(args.scheduler) if args.scheduler else None
+    try:
+        rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
+                    only=only, overrides=_set_values(args.set))
+    finally:
+        if client is not None:
+            client.close()  # type: ignore[no-untyped-call]
+    verdicts: dict[str, int] = {}
+    for c in rep.claims:
+        verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
+    print(json.dumps({"report": str(args.out / "report.md"), "claims": verdicts}))
+    return 0
+
+
+def cmd_node(args: argparse.Namespace) -> int:
+    from blade_rig_sim.resources import default_config_path
+    from blade_rig_sim.ros.node import main as node_main
+
+    config = args.config if args.config is not None else default_config_path()
+    if not config.exists():
+        raise InputError(f"no such file: {config}")
+    ros_args = ["--ros-args", "--params-file", str(config)]
+    for item in args.param:
+        ros_args += ["-p", item]
+    return node_main(["rig_node", *ros_args, *args.ros_args])
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from blade_rig_sim.analysis.plots import plot_recording
+    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.summary import summarize
+
+    if args.transient < 0 or not math.isfinite(args.transient):
+        raise InputError(f"--transient must be a finite number ≥ 0, got {args.transient}")
+    rec = load_recording(args.bag)
+    summary = summarize(rec, transient_s=args.transient,
+                        lyapunov=not args.no_lyapunov).as_dict()
+    out = args.out if args.out is not None else _default_analysis_dir(args.bag)
+    plots = plot_recording(rec, out, transient_s=args.transient)
+    summary["plots"] = [str(p) for p in plots]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    brief = {k: summary[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
+    print(json.dumps({**brief, "summary": str(out / "summary.json")}))
+    print(f"pictures in {out}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from blade_rig_sim.analysis.plots import plot_comparison
+    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.summary import summarize
+
+    recs = {str(b): load_recording(b) for b in args.bags}
+    path = plot_comparison(recs, args.out, args.mark)
+    rows = {}
+    for label, r in recs.items():
+        s = summarize(r, lyapunov=False)
+        rows[label] = {"mu": s.mu, "mu_pp": s.mu_pp}
+    print(json.dumps({"plot": str(path), "runs": rows}))
+    return 0
+
+
+def _default_analysis_dir(bag: Path) -> Path:
+    base = bag.parent / bag.stem if bag.suffix in (".npz", ".mcap") else bag
+    return Path(f"{base}-analysis")
+
+
+def cmd_bag_info(args: argparse.Namespace) -> int:
+    from blade_rig_sim.bags.reader import bag_info
+
+    print(json.dumps(bag_info(args.bag).as_dict(), indent=2))
+    return 0
+
+
+def cmd_bag_repair(args: argparse.Namespace) -> int:
+    from blade_rig_sim.bags.repair import repair
+
+    print(json.dumps(repair(args.bag).as_dict()))
+    return 0
+
+
+def _num(x: float) -> float | None:
+    return round(x, 6) if math.isfinite(x) else None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="blade-rig", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sim = sub.add_parser("simulate", help="integrate one run offline (no ROS)")
+    _add_run_options(sim)
+    sim.add_argument("--duration", type=float, default=20.0, metavar="S")
+    sim.add_argument("--method", choices=("rk4", "fine", "event"), default="rk4")
+    sim.add_argument("--out", type=Path, help="write the trajectory (.npz)")
+    sim.add_argument("--plot", type=Path, metavar="DIR", help="write time-history and phase plots")
+    sim.set_defaults(func=cmd_simulate)
+
+    flt = sub.add_parser("flutter", help="linear flutter and divergence speeds (§6)")
+    _add_run_options(flt)
+    flt.add_argument("--keq-ratio", type=float, default=1.0, help="K_eq/K_φ (default 1)")
+    flt.set_defaults(func=cmd_flutter)
+
+    ana = sub.add_parser("analyze", help="plots and summary.json of a bag or simulate output")
+    ana.add_argument("bag", type=Path, help="rosbag2 directory, .mcap or simulate .npz")
+    ana.add_argument("--out", type=Path, help="output directory (default BAG-analysis)")
+    ana.add_argument("--transient", type=float, default=10.0, metavar="S",
+                     help="sim time discarded before sections (default 10 s, §7.3)")
+    ana.add_argument("--no-lyapunov", action="store_true",
+                     help="classify chaos by the distinct-points proxy only")
+    ana.set_defaults(func=cmd_analyze)
+
+    rec = sub.add_parser("record", help="record topics of the graph (raw CDR) into a bag")
+    rec.add_argument("topics", nargs="*", help="topics to record (default: all)")
+    rec.add_argument("-o", "--output", type=Path, required=True, help="bag directory to create")
+    rec.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
+                     help="longest stretch of data a crash may lose (default 1 s)")
+    rec.set_defaults(func=cmd_record)
+
+    rpl = sub.add_parser("replay", help="republish a bag with its original timing")
+    rpl.add_argument("bag", type=Path)
+    rpl.add_argument("--rate", type=float, default=1.0)
+    rpl.add_argument("--loop", action="store_true")
+    rpl.add_argument("--clock", action="store_true", help="publish /clock from the bag's time")
+    rpl.add_argument("--topics", nargs="+", default=[], metavar="TOPIC")
+    rpl.add_argument("--remap", action="append", default=[], metavar="FROM:=TO")
+    rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
+    rpl.set_defaults(func=cmd_replay)
+
+    pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")
+    pap.add_argument("--out", type=Path, default=Path("paper-report"))
+    pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
+    pap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                     help="run the sweeps on this dask.distributed cluster (default: local cores)")
+    pap.add_argument("--sensitivity", action="store_true",
+                     help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
+    pap.add_argument("--only", metavar="STEP[,STEP]",
+                     help="only these steps (fig2, fig3, …, c1, check_34hz)")
+    pap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="a model parameter for every run, e.g. a calibrated onera.sigma_m")
+    pap.set_defaults(func=cmd_paper)
+
+    sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")
+    sheet.add_argument("sheet", type=Path)
+    sheet.set_defaults(func=cmd_runsheet)
+
+    upp = sub.add_parser("up", help="start the rig, a recorder and controllers together")
+    upp.add_argument("config_file", type=Path, metavar="CONFIG.yaml")
+    upp.set_defaults(func=cmd_up)
+
+    cmp_ = sub.add_parser("compare", help="φ(t) of several bags in one figure")
+    cmp_.add_argument("bags", type=Path, nargs="+")
+    cmp_.add_argument("--out", type=Path, required=True, help="PNG to write")
+    cmp_.add_argument("--mark", type=float, metavar="S", help="draw a line at this sim time")
+    cmp_.set_defaults(func=cmd_compare)
+
+    bag = sub.add_parser("bag", help="inspect or repair a bag")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    info = bag_sub.add_parser("info", help="topics, types, counts, duration, rates")
+    info.add_argument("bag", type=Path)
+    info.set_defaults(func=cmd_bag_info)
+    rep = bag_sub.add_parser("repair", help="salvage the complete chunks of a truncated bag")
+    rep.add_argument("bag", type=Path)
+    rep.set_defaults(func=cmd_bag_repair)
+
+    node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
+    node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    node.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                      help="override one parameter, e.g. -p rig.real_time_factor:=4.0")
+    node.add_argument("ros_args", nargs=argparse.REMAINDER, help="further --ros-args")
+    node.set_defaults(func=cmd_node)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except BladeRigError as exc:
+        print(f"blade-rig {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""Child processes of the rig's tools (there is no ``launch`` on PyPI): start, stop, supervise.
+
+Used by ``blade-rig runsheet`` and ``blade-rig up``. Every child is this interpreter running a
+module of this package, in the caller's environment (so the wheels' bootstrap variables travel
+together), and is stopped with SIGINT first, SIGKILL only if it does not end in time.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from blade_rig_sim.errors import InputError
+
+STOP_TIMEOUT_S = 10.0
+
+
+def ros_value(value: object) -> str:
+    """A parameter value as ``-p name:=value`` wants it (floats keep their decimal point)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (int, str)):
+        return str(value)
+    raise InputError(f"parameter value {value!r} must be a number, a string or a boolean")
+
+
+def ros_args(params_file: Path | None, params: Mapping[str, object]) -> list[str]:
+    args = ["--ros-args"]
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
+    for name, value in params.items():
+        args += ["-p", f"{name}:={ros_value(value)}"]
+    return args
+
+
+def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
+    return [sys.executable, "-m", "blade_rig_sim.ros.node", *ros_args(params_file, params)]
+
+
+def controller_command(params: Mapping[str, object]) -> list[str]:
+    return [sys.executable, "-m", "blade_rig_sim.ros.controller", *ros_args(None, params)]
+
+
+def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:
+    return [sys.executable, "-m", "blade_rig_sim", "record", *topics, "-o", str(output)]
+
+
+def start(command: list[str], log: Path | None = None) -> subprocess.Popen[bytes]:
+    """Start a child; its output goes to ``log`` (or is inherited)."""
+    out = log.open("wb") if log is not None else None
+    return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT if out else None)
+
+
+def stop(procs: Sequence[subprocess.Popen[bytes]]) -> list[int]:
+    """SIGINT every running child, wait, SIGKILL stragglers; their exit codes."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    codes = []
+    for p in procs:
+        try:
+            codes.append(p.wait(timeout=STOP_TIMEOUT_S))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            codes.append(p.wait())
+    return codes

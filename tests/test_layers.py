@@ -1,0 +1,104 @@
+"""The package's layers, read from its source: no upward import, no cycle, rclpy and matplotlib
+only where they belong."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "blade_rig_sim"
+#: Each layer and the layers it may import (besides itself and the package's base modules).
+LAYERS: dict[str, set[str]] = {
+    "model": set(),
+    "stepping": {"model"},
+    "bags": set(),
+    "rig": {"model", "stepping", "bags"},
+    "analysis": {"model", "stepping", "bags"},
+    "report": {"model", "stepping", "analysis"},
+    "ros": {"model", "stepping", "bags", "rig"},
+    "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "ros"},
+}
+BASE = {"errors", "resources"}  # below every layer; they import only each other
+#: Third-party packages that only some modules may import.
+RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report.")}
+
+
+def modules() -> dict[str, Path]:
+    return {".".join(p.relative_to(PACKAGE).with_suffix("").parts): p
+            for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts}
+
+
+def imports(path: Path) -> set[str]:
+    """Every module a file imports, lazily inside functions or not, TYPE_CHECKING included."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            found |= {f"{node.module}.{a.name}" for a in node.names}
+    return found
+
+
+def layer_of(module: str) -> str:
+    return module.split(".", maxsplit=1)[0]
+
+
+def internal(path: Path) -> set[str]:
+    """This package's modules that ``path`` imports, without the package prefix."""
+    names = {m.removeprefix("blade_rig_sim.") for m in imports(path)
+             if m.startswith("blade_rig_sim.")}
+    known = modules()
+    return {n for n in names if n in known or n in LAYERS or n in BASE}
+
+
+@pytest.mark.parametrize("module", sorted(modules()))
+def test_imports_go_down_the_layers_only(module: str) -> None:
+    layer = layer_of(module)
+    if module in ("__init__", "__main__"):
+        return
+    allowed = ({layer} | LAYERS[layer] | BASE) if layer in LAYERS else BASE
+    upward = {m for m in internal(modules()[module]) if layer_of(m) not in allowed}
+    assert not upward, f"{module} imports {sorted(upward)} from a layer above or beside it"
+
+
+@pytest.mark.parametrize("module", sorted(modules()))
+def test_rclpy_and_matplotlib_only_where_they_belong(module: str) -> None:
+    used = {m.split(".")[0] for m in imports(modules()[module])}
+    for package, owners in RESTRICTED.items():
+        if package in used:
+            assert module.startswith(owners), f"{module} imports {package}"
+
+
+def test_no_module_import_cycle() -> None:
+    graph = {m: {d for d in internal(p) if d in modules()} for m, p in modules().items()}
+    state: dict[str, int] = {}
+
+    def visit(m: str, path: list[str]) -> None:
+        state[m] = 1
+        for d in graph[m]:
+            if state.get(d) == 1:
+                raise AssertionError("import cycle: " + " → ".join([*path, m, d]))
+            if d not in state:
+                visit(d, [*path, m])
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, [])
+
+
+def test_every_layer_is_a_folder_and_every_folder_a_layer() -> None:
+    folders = {p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"}
+    assert folders == set(LAYERS)
+    loose = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__", "__main__"}
+    assert loose == BASE
+
+
+def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
+    """The test above can fail: a model module importing the ROS layer is caught."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f():\n    from blade_rig_sim.ros.node import RigNode\n")
+    assert "ros.node" in {m.removeprefix("blade_rig_sim.") for m in imports(bad)}

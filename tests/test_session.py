@@ -1,0 +1,239 @@
+"""The rig session, policy by policy, with a fake wall clock and no ROS; the pacer and the servo
+on their own."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blade_rig_sim.bags.reader import read_bag
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.model.params import defaults
+from blade_rig_sim.rig.pacing import Pacer
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.rig.servo import Servo, ServoSpec
+from blade_rig_sim.rig.session import Diagnostics, Level, RigSample, RigSession
+from blade_rig_sim.stepping.simulate import simulate
+
+
+class FakeWall:
+    """Wall time in whole microseconds, so that ticks land exactly on step boundaries."""
+
+    def __init__(self) -> None:
+        self.us = 0
+
+    def __call__(self) -> float:
+        return self.us * 1e-6
+
+    def advance(self, seconds: float) -> None:
+        self.us += round(seconds * 1e6)
+
+
+@dataclass
+class Collector:
+    """RigOutputs that keeps everything."""
+
+    samples: list[RigSample] = field(default_factory=list)
+    repeats: int = 0
+    reports: list[Diagnostics] = field(default_factory=list)
+    logs: list[tuple[Level, str]] = field(default_factory=list)
+
+    def publish(self, sample: RigSample, *, fresh: bool) -> None:
+        if fresh:
+            self.samples.append(sample)
+        else:
+            self.repeats += 1
+
+    def diagnostics(self, report: Diagnostics) -> None:
+        self.reports.append(report)
+
+    def log(self, level: Level, text: str) -> None:
+        self.logs.append((level, text))
+
+    @property
+    def phi(self) -> np.ndarray:
+        return np.array([s.joints.position[1] for s in self.samples])
+
+
+def session(**values: object) -> tuple[RigSession, Collector, FakeWall]:
+    flat = {**defaults(), **{k: s.default for k, s in NODE_PARAMETERS.items()}}
+    flat.update({k.replace("__", "."): v for k, v in values.items()})
+    out, wall = Collector(), FakeWall()
+    rig = RigSession(flat, out, wall=wall)
+    rig.start()
+    rig.tick()  # the first tick anchors the pacer: sim time 0 is now
+    return rig, out, wall
+
+
+def test_paced_ticks_give_the_simulated_trajectory_step_for_step() -> None:
+    rig, out, wall = session()
+    for _ in range(500):
+        wall.advance(1e-3)
+        rig.tick()
+    reference = simulate(rig.config, 0.5)
+    assert len(out.samples) == 501
+    np.testing.assert_array_equal(out.phi, reference.phi)
+    assert out.samples[-1].stamp_ns == 500_000_000
+
+
+def test_a_stall_is_caught_up_within_bounds_then_lost_and_reported() -> None:
+    rig, _, wall = session(rig__max_catchup_steps=50)
+    wall.advance(0.02)  # 20 steps late: all caught up at once
+    rig.tick()
+    assert rig.stepper.step_count == 20 and rig.pacer.lost_s == 0.0
+    wall.advance(0.5)  # 500 steps late: 50 taken, the rest is lost and said so
+    rig.tick()
+    assert rig.stepper.step_count == 70
+    assert rig.pacer.lost_s == pytest.approx(0.45) and rig.pacer.reanchors == 1
+    report = rig.diagnostics()
+    assert report.level == "warn" and "lost" in report.message
+
+
+def test_a_fresh_command_acts_through_the_servo_and_a_stale_one_falls_back() -> None:
+    rig, out, wall = session(rig__command_timeout_s=0.05)
+    rig.command_pitch(0.02)
+    for _ in range(30):
+        wall.advance(1e-3)
+        rig.tick()
+    theta = [s.pitch.position[0] for s in out.samples]
+    assert rig.external and 0.0 < theta[-1] < 0.02 + 1e-9  # the servo moves towards θ_cmd
+    assert np.all(np.abs(np.diff(theta)) <= 10.0 * 1e-3 + 1e-12)  # within its rate limit
+    for _ in range(100):  # no further command: stale after 50 ms of sim time
+        wall.advance(1e-3)
+        rig.tick()
+    assert not rig.external and rig.counts.fallbacks == 1
+    assert any("stale" in text for _, text in out.logs)
+
+
+def test_bad_commands_are_refused_counted_and_change_nothing() -> None:
+    rig, out, _ = session()
+    rig.command_pitch(math.nan)
+    rig.command_pitch(10.0)  # beyond the servo's ±20°
+    rig.command_swashplate([0.0, 0.1])
+    rig.command_swashplate([0.0, 0.1, math.inf])
+    rig.command_airspeed(-3.0)
+    assert rig.counts.rejected == 5 and rig.counts.accepted == 0
+    assert not rig.external and rig.stepper.input("airspeed_mps") == 12.0
+    assert len([1 for level, _ in out.logs if level == "warn"]) == 5
+
+
+def test_a_swashplate_command_during_an_external_command_waits_for_it_to_go_stale() -> None:
+    rig, _, wall = session(rig__command_timeout_s=0.01)
+    rig.command_pitch(0.0)
+    rig.command_swashplate([0.05, 0.0, 0.0])
+    assert rig.stepper.input("theta0_rad") == 0.0  # the external command still acts
+    for _ in range(20):
+        wall.advance(1e-3)
+        rig.tick()
+    assert not rig.external and rig.stepper.input("theta0_rad") == 0.05
+
+
+def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
+    rig, out, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                             rig__lockstep_timeout_s=0.5)
+    for _ in range(5):
+        wall.advance(0.2)
+        rig.tick()
+    assert rig.stepper.step_count == 0 and out.repeats == 5  # hello until a first answer
+    rig.command_pitch(0.0)
+    assert rig.stepper.step_count == 10  # one control period, at once
+    wall.advance(0.4)
+    rig.tick()
+    assert rig.stepper.step_count == 10  # waiting, not yet timed out
+    wall.advance(0.2)
+    rig.tick()
+    assert rig.stepper.step_count == 20 and rig.counts.lockstep_timeouts == 1
+
+
+@pytest.mark.parametrize("policy", ["stop", "reset", "hold"])
+def test_the_divergence_policies(policy: str) -> None:
+    rig, out, wall = session(case="A", airspeed_mps=30.0, rig__on_divergence=policy)
+    for _ in range(2000):
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.counts.divergences >= 1
+    assert all(np.isfinite(s.joints.position).all() for s in out.samples)
+    if policy == "reset":
+        assert not rig.halted and out.samples[-1].stamp_ns < 2_000_000_000
+    else:
+        assert out.reports[0].level == "error" and rig.halted
+        assert rig.diagnostics().values["motion"] == "diverged"
+        assert (out.repeats > 0) == (policy == "hold")
+
+
+def test_pause_step_and_reset() -> None:
+    rig, out, wall = session(rig__step_count=7)
+    assert not rig.step_paused().ok
+    rig.pause(True)
+    wall.advance(1.0)
+    rig.tick()
+    assert rig.stepper.step_count == 0
+    assert rig.step_paused().ok and rig.stepper.step_count == 7
+    rig.pause(False)
+    wall.advance(0.003)
+    rig.tick()
+    assert rig.stepper.step_count == 10  # resumed from now, not from before the pause
+    assert rig.reset().ok and rig.stepper.step_count == 0 and out.samples[-1].stamp_ns == 0
+
+
+def test_runtime_parameters_apply_and_read_only_ones_are_refused() -> None:
+    rig, _, _ = session()
+    assert rig.set_parameters({"airspeed_mps": 14.0, "use_sim_time": True}).ok
+    assert rig.stepper.input("airspeed_mps") == 14.0
+    refused = rig.set_parameters({"case": "A"})
+    assert not refused.ok and "read-only" in refused.message
+    bad = rig.set_parameters({"airspeed_mps": -1.0, "theta0_deg": 2.0})
+    assert not bad.ok and "airspeed_mps" in bad.message
+    assert rig.values["theta0_deg"] == 1.0  # all or nothing
+    assert rig.set_parameters({"rig.real_time_factor": 4.0}).ok
+    assert rig.tick_period_s == pytest.approx(1e-3)
+
+
+def test_a_bad_value_is_refused_before_anything_runs() -> None:
+    with pytest.raises(ConfigError, match=r"rig\.real_time_factor"):
+        session(rig__real_time_factor=-1.0)
+
+
+def test_the_session_records_what_it_publishes_and_accepts(tmp_path: Path) -> None:
+    rig, out, wall = session(rig__record=True, rig__bag_dir=str(tmp_path), rig__bag_name="run")
+    rig.command_airspeed(13.0)
+    for _ in range(100):
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.close() is not None and rig.close() is None
+    bag = read_bag(tmp_path / "run")
+    counts = {t: sum(1 for m in bag.messages if m.topic == t) for t in bag.topics}
+    assert counts["/joint_states"] == len(out.samples) == 101 and counts["/airspeed"] == 1
+    assert bag.config_values() == rig.values
+
+
+def test_pacer_counts_due_steps_catch_up_and_loss() -> None:
+    pacer = Pacer(dt=1e-3, real_time_factor=2.0, max_catchup_steps=10)
+    assert pacer.due(0.0, 0) == 0  # anchors
+    assert pacer.due(0.0025, 0) == 5  # 2.5 ms of wall = 5 ms of sim at factor 2
+    assert pacer.due(0.1, 5) == 10 and pacer.reanchors == 1
+    assert pacer.lost_s == pytest.approx((195 - 10) * 0.5e-3)
+    with pytest.raises(InputError):
+        pacer.set_real_time_factor(math.nan, 0.0, 0)
+    fast = Pacer(dt=1e-3, real_time_factor=0.0)
+    assert fast.due(0.0, 0) == fast.as_fast_chunk
+
+
+def test_servo_tracks_a_step_within_its_limits() -> None:
+    spec = ServoSpec(bandwidth_hz=40.0, damping=0.7, rate_limit_radps=1.0,
+                     position_limit_rad=0.1)
+    servo = Servo(spec, 1e-3)
+    servo.reset(0.0)
+    servo.set_command(0.5)  # clipped to the position limit
+    assert servo.command == 0.1
+    rates = []
+    for _ in range(500):
+        servo.step()
+        rates.append(servo.theta_dot)
+    assert max(rates) <= 1.0 and servo.theta == pytest.approx(0.1, abs=1e-6)
+    with pytest.raises(InputError):
+        Servo(ServoSpec(bandwidth_hz=0.0), 1e-3)
