@@ -3,17 +3,20 @@ PYTHON ?= python3.11
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# Debian's browser, for the dashboard's tests (playwright drives it; its own downloads are
+# not reachable here)
+CHROMIUM := /usr/bin/chromium
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo test lint typecheck pytest check-install bench bench-map paper clean
+.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-map paper clean
 
 all: test
 
-$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml | $(CHROMIUM)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==26.3
 	$(PY) -m pip install --quiet -r requirements-dev.txt
@@ -21,6 +24,14 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	touch $@
 
 venv: $(STAMP)
+
+$(CHROMIUM):
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
+# the rig in real time with its live view: open the printed address in a browser (Ctrl-C ends)
+live: $(STAMP)
+	@export ROS_LOG_DIR=$$(mktemp -d) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-17}; \
+	$(VENV)/bin/blade-rig node --live
 
 # the rig, headless, on config/rig.yaml for 20 s of sim time, recording itself; then the analysis
 demo: $(STAMP)

@@ -14,17 +14,19 @@ setup(
     name=PACKAGE,
     version=VERSION,
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
+    package_data={f"{PACKAGE}.live": ["dashboard/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")
+         + glob("config/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     # what `pip install .` needs to run blade-rig; make pins them (requirements.txt)
     install_requires=[
         "ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "numpy", "scipy", "numba",
         "PyYAML", "matplotlib", "rosbags", "mcap", "zstandard", "lz4", "tqdm", "dask",
-        "distributed",
+        "distributed", "foxglove-sdk",
     ],
     zip_safe=False,
     maintainer="blade_rig_sim developers",

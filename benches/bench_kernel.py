@@ -80,7 +80,7 @@ def main() -> None:
     run_us = best_of(args.repeats, lambda: simulate(cfg, 20.0)) / 20000 * 1e6
 
     batch = BatchStepper(cfg, args.batch)
-    batch.set_initial(phi=np.linspace(-0.5, 0.5, args.batch))
+    batch.reinit(phi=np.linspace(-0.5, 0.5, args.batch))
     batch.advance(1)
     nsteps = 500
     batch_rate = args.batch * nsteps / best_of(args.repeats, lambda: batch.advance(nsteps))

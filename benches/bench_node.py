@@ -5,23 +5,29 @@ Starts ``rig_node`` in a child process on a private domain and reads its ``/diag
 * real_time_factor 1, 1 kHz physics, 1 kHz publishing for ``--seconds`` (default 60):
   sim/wall ratio, step lateness p50/p99/max, real time lost to stalls, CPU of the node;
 * as fast as possible (real_time_factor 0), publishing every step and at 100 Hz of sim time:
-  the achieved real-time factor.
+  the achieved real-time factor;
+* real time with the live view on, without and with a Foxglove client subscribed to every
+  channel (``--live``): sim/wall, lateness, CPU, and the messages the client got.
 
-    python benches/bench_node.py [--seconds 60]
+    python benches/bench_node.py [--seconds 60] [--live]
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
+import json
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import psutil
 import rclpy
+import websockets
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -29,7 +35,40 @@ from rclpy.executors import SingleThreadedExecutor
 REPO = Path(__file__).resolve().parent.parent
 
 
-def run(seconds: float, *params: str) -> dict[str, float]:
+class LiveClient(threading.Thread):
+    """A Foxglove WebSocket client subscribed to every channel, counting what it gets."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.port, self.received, self.done = port, 0, threading.Event()
+
+    def run(self) -> None:
+        asyncio.run(self._session())
+
+    async def _session(self) -> None:
+        for _ in range(100):  # the rig may still be starting
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{self.port}",
+                                              subprotocols=["foxglove.sdk.v1"])
+                break
+            except OSError:
+                await asyncio.sleep(0.1)
+        async with ws:
+            while not self.done.is_set():
+                try:
+                    frame = await asyncio.wait_for(ws.recv(), 0.5)
+                except TimeoutError:
+                    continue
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg["op"] == "advertise":
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": c["id"], "channelId": c["id"]} for c in msg["channels"]]}))
+                else:
+                    self.received += 1
+
+
+def run(seconds: float, *params: str, client_port: int | None = None) -> dict[str, float]:
     domain = 90 + os.getpid() % 10
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
@@ -46,6 +85,9 @@ def run(seconds: float, *params: str) -> dict[str, float]:
     node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: diags.append({kv.key: kv.value for kv in m.status[0].values}), 10)
+    client = LiveClient(client_port) if client_port is not None else None
+    if client is not None:
+        client.start()
     while len(diags) < 2:  # skip start-up
         ex.spin_once(timeout_sec=0.1)
     proc = psutil.Process(child.pid)
@@ -56,6 +98,9 @@ def run(seconds: float, *params: str) -> dict[str, float]:
     cpu1, wall1 = proc.cpu_times(), time.monotonic()
     last = diags[-1]
     window = diags[start:]
+    if client is not None:
+        client.done.set()
+        client.join(timeout=5)
     child.send_signal(signal.SIGINT)
     child.wait(timeout=10)
     node.destroy_node()
@@ -69,13 +114,23 @@ def run(seconds: float, *params: str) -> dict[str, float]:
         "catchup_steps": float(last["catchup_steps"]),
         "cpu_percent": 100 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system))
         / (wall1 - wall0),
+        "live_messages_per_s": client.received / (wall1 - wall0) if client else 0.0,
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--live", action="store_true", help="only the live-view runs")
     ns = ap.parse_args()
+    if ns.live:
+        live = ("rig.real_time_factor:=1.0", "rig.live:=true", "rig.live_port:=18901",
+                "rig.live_http_port:=18902")
+        for label, port in (("live view on, no client", None), ("live view, one client", 18901)):
+            res = run(ns.seconds, *live, client_port=port)
+            print(f"{label}, {ns.seconds:g} s: " + ", ".join(
+                f"{k} {v:.3f}" for k, v in res.items()))
+        return
     rt = run(ns.seconds, "rig.real_time_factor:=1.0", "rig.publish_rate_hz:=1000.0")
     print(f"real time, 1 kHz physics + publishing, {ns.seconds:g} s:")
     for key, value in rt.items():

@@ -17,12 +17,14 @@ LAYERS: dict[str, set[str]] = {
     "rig": {"model", "stepping", "bags"},
     "analysis": {"model", "stepping", "bags"},
     "report": {"model", "stepping", "analysis"},
-    "ros": {"model", "stepping", "bags", "rig"},
-    "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "ros"},
+    "live": {"model", "stepping", "bags", "rig", "analysis"},
+    "ros": {"model", "stepping", "bags", "rig", "live"},
+    "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros"},
 }
 BASE = {"errors", "resources"}  # below every layer; they import only each other
 #: Third-party packages that only some modules may import.
-RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report.")}
+RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report."),
+              "foxglove": ("live.",)}
 
 
 def modules() -> dict[str, Path]:

@@ -237,3 +237,21 @@ def test_servo_tracks_a_step_within_its_limits() -> None:
     assert max(rates) <= 1.0 and servo.theta == pytest.approx(0.1, abs=1e-6)
     with pytest.raises(InputError):
         Servo(ServoSpec(bandwidth_hz=0.0), 1e-3)
+
+
+def test_recording_starts_and_stops_on_request_into_new_bags(tmp_path: Path) -> None:
+    rig, _, wall = session(rig__bag_dir=str(tmp_path), rig__bag_name="first")
+    assert not rig.recording and not rig.set_recording(False).ok
+    assert rig.set_recording(True).ok and rig.bag is not None
+    assert rig.bag.path == tmp_path / "first"
+    for _ in range(50):
+        wall.advance(1e-3)
+        rig.tick()
+    stopped = rig.set_recording(False)
+    assert stopped.ok and "closed" in stopped.message and not rig.recording
+    assert rig.set_recording(True).ok  # a second bag, named by the time: never overwritten
+    assert rig.bag is not None and rig.bag.path.name.startswith("rig-")
+    rig.close()
+    first = read_bag(tmp_path / "first")
+    assert sum(1 for m in first.messages if m.topic == "/joint_states") == 50
+    assert rig.diagnostics().values["recording"] == "false"

@@ -85,6 +85,7 @@ class Counters:
     fallbacks: int = 0
     divergences: int = 0
     lockstep_timeouts: int = 0
+    parameter_refusals: int = 0
 
 
 class RigOutputs(Protocol):
@@ -162,7 +163,9 @@ class RigSession:
         self._phi_range = [math.inf, -math.inf]
         self._diag_last = (self.wall(), 0)
         self.last_sample: RigSample | None = None
-        self.bag: BagWriter | None = self._open_bag() if self.values["rig.record"] else None
+        self.bag: BagWriter | None = None
+        if self.values["rig.record"]:
+            self.bag = self._open_bag()
 
     def _float(self, key: str) -> float:
         return float(self.values[key])
@@ -182,10 +185,21 @@ class RigSession:
         return json.dumps(self.values, sort_keys=True)
 
     # --- recording ---------------------------------------------------------------------------
+    def _bag_path(self) -> Path:
+        """``rig.bag_name`` the first time, then (or without one) rig-<UTC time>[-n]."""
+        folder = Path(str(self.values["rig.bag_dir"]))
+        name = str(self.values["rig.bag_name"])
+        if name and self.bag is None:
+            return folder / name
+        stem = time.strftime("rig-%Y%m%d-%H%M%S", time.gmtime())
+        path, n = folder / stem, 1
+        while path.exists():
+            n += 1
+            path = folder / f"{stem}-{n}"
+        return path
+
     def _open_bag(self) -> BagWriter:
-        name = str(self.values["rig.bag_name"]) or time.strftime("rig-%Y%m%d-%H%M%S",
-                                                                 time.gmtime())
-        path = Path(str(self.values["rig.bag_dir"])) / name
+        path = self._bag_path()
         bag = BagWriter(path, flush_interval_s=self._float("rig.flush_interval_s"))
         for topic, msgtype in RECORDED_TOPICS.items():
             bag.add_topic(topic, msgtype)
@@ -207,6 +221,22 @@ class RigSession:
             self._record(topic, cdr.joint_state(sec, nsec, names, v.position, v.velocity,
                                                 v.effort))
         self._record("/clock", cdr.clock(sec, nsec))
+
+    @property
+    def recording(self) -> bool:
+        return self.bag is not None and not self.bag.closed
+
+    def set_recording(self, on: bool) -> Outcome:
+        """Start recording into a new bag, or close the current one."""
+        if on == self.recording:
+            return Outcome(False, "recording already" if on else "not recording")
+        if not on:
+            return Outcome(True, self.close() or "")
+        try:
+            self.bag = self._open_bag()
+        except BladeRigError as exc:
+            return Outcome(False, str(exc))
+        return Outcome(True, f"recording to {self.bag.path}")
 
     def close(self) -> str | None:
         """Finalise the bag (file and metadata.yaml); a line saying what it holds, or None
@@ -459,8 +489,10 @@ class RigSession:
             try:
                 updates[key] = spec.validate(value)
             except BladeRigError as exc:
+                self.counts.parameter_refusals += 1
                 return Outcome(False, str(exc))
             if not spec.runtime:
+                self.counts.parameter_refusals += 1
                 return Outcome(False, f"{key} is read-only")
         merged = {**self.values, **updates}
         if "airspeed_mps" in updates:
@@ -523,10 +555,12 @@ class RigSession:
             "commands_accepted": str(c.accepted),
             "commands_rejected": str(c.rejected),
             "command_fallbacks": str(c.fallbacks),
+            "parameter_refusals": str(c.parameter_refusals),
             "command_source": "external" if self.external else "swashplate",
             "motion": motion,
             "paused": str(self.paused).lower(),
             "airspeed_mps": f"{airspeed:g}",
+            "recording": str(self.recording).lower(),
             "recorded_messages": str(sum(self.bag.counts.values())) if self.bag else "0",
             "lockstep": str(self.lockstep).lower(),
             "lockstep_timeouts": str(c.lockstep_timeouts),

@@ -27,7 +27,7 @@ import math
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
@@ -62,7 +62,11 @@ from blade_rig_sim.rig.session import (
 from blade_rig_sim.ros.qos import COMMANDS, LATCHED, RELIABLE_STREAM
 from blade_rig_sim.ros.spinning import run_node
 
+if TYPE_CHECKING:
+    from blade_rig_sim.live.server import LiveView
+
 NODE_NAME = "rig_node"
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
 _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
            "error": DiagnosticStatus.ERROR}
 
@@ -97,8 +101,15 @@ class RigNode(Node):
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
                 raise ConfigError(key, f"{exc} (allowed: {spec.range_text()})") from None
         values = {k: self.get_parameter(k).value for k in ALL_PARAMETERS}
+        self.live: LiveView | None = None
         self.session = RigSession(values, self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        if values["rig.live"]:
+            try:
+                self.live = self._start_live(values)
+            except BaseException:
+                self.session.close()  # a bag already opened keeps what it has, valid
+                raise
 
         # --- topics
         stream_qos = (qos_profile_sensor_data if values["rig.qos"] == "sensor_data"
@@ -122,10 +133,11 @@ class RigNode(Node):
         # --- services
         self.create_service(Trigger, "~/reset", lambda _q, r: self._answer(s.reset(), r))
         self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(SetBool, "~/record", self._on_record)
         self.create_service(Trigger, "~/step", lambda _q, r: self._answer(s.step_paused(), r))
 
         # --- the loop
-        self.timer = self.create_timer(s.tick_period_s, lambda: self._guarded(s.tick))
+        self.timer = self.create_timer(s.tick_period_s, lambda: self._guarded(self._tick))
         self.create_timer(1.0, lambda: self._guarded(lambda: self.diagnostics(s.diagnostics())))
         s.start()
 
@@ -133,8 +145,30 @@ class RigNode(Node):
     def finished(self) -> bool:
         return self.session.finished
 
+    def _start_live(self, values: dict[str, Any]) -> LiveView:
+        from blade_rig_sim.live.server import LiveView
+
+        host = str(values["rig.live_host"])
+        if host not in LOOPBACK:
+            self.get_logger().warn(f"the live view listens on {host}, not on loopback: anyone "
+                                   "who can reach it can steer the rig")
+        live = LiveView(self.session, host=host, port=int(values["rig.live_port"]),
+                        http_port=int(values["rig.live_http_port"]),
+                        rate_hz=float(values["rig.live_rate_hz"]))
+        page, ws = live.urls
+        print(f"rig_node: live view at {page} (Foxglove: {ws})", file=sys.stderr, flush=True)
+        return live
+
+    def _tick(self) -> None:
+        if self.live is not None:
+            self.live.serve()
+        self.session.tick()
+
     def close(self) -> None:
-        """Finalise the bag; safe to call twice."""
+        """Stop the live view and finalise the bag; safe to call twice."""
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
         line = self.session.close()
         if line is not None:
             print(f"rig_node: {line}", file=sys.stderr)
@@ -165,6 +199,9 @@ class RigNode(Node):
     def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
         return self._answer(self.session.pause(bool(req.data)), res)
 
+    def _on_record(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        return self._answer(self.session.set_recording(bool(req.data)), res)
+
     @staticmethod
     def _answer(outcome: Outcome, response: Any) -> Any:
         response.success, response.message = outcome.ok, outcome.message
@@ -189,6 +226,8 @@ class RigNode(Node):
         if fresh:
             self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nsec
             self.pub_clock.publish(self._clock_msg)
+            if self.live is not None:
+                self.live.offer(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
         status = DiagnosticStatus(name="blade_rig: physics", hardware_id="blade_rig_sim",
@@ -197,6 +236,8 @@ class RigNode(Node):
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
+        if self.live is not None:
+            self.live.diagnostics(report)
 
     def log(self, level: Level, text: str) -> None:
         logger = self.get_logger()

@@ -206,6 +206,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     if not config.exists():
         raise InputError(f"no such file: {config}")
     ros_args = ["--ros-args", "--params-file", str(config)]
+    if args.live:
+        ros_args += ["-p", "rig.live:=true"]
     for item in args.param:
         ros_args += ["-p", item]
     return node_main(["rig_node", *ros_args, *args.ros_args])
@@ -351,6 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
     node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    node.add_argument("--live", action="store_true",
+                      help="serve the live view: a browser dashboard and Foxglove WebSocket")
     node.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
                       help="override one parameter, e.g. -p rig.real_time_factor:=4.0")
     node.add_argument("ros_args", nargs=argparse.REMAINDER, help="further --ros-args")

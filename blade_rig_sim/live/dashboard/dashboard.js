@@ -1,0 +1,260 @@
+// The rig's live dashboard: a client of the rig's Foxglove WebSocket server (the same server the
+// Foxglove app connects to). Channels are JSON; controls go through the rig's own runtime
+// parameters (setParameters) and services, so the rig validates them as it validates ROS ones.
+"use strict";
+
+const DEG = 180 / Math.PI;
+const HISTORY_S = 10;
+const ORBIT_S = 2;
+const POINCARE_MAX = 300;
+const TOPICS = ["/joint_states", "/aero/coefficients", "/diagnostics", "/blade_rig/poincare",
+  "/blade_rig/motion"];
+
+// Everything the page knows, also for tests (window.dashboard).
+const state = {
+  connected: false, samples: 0, joints: [], aero: [], poincare: [], diagnostics: null,
+  motion: "–", params: {}, services: {}, refused: {}, lastMessage: "",
+};
+window.dashboard = state;
+
+const channelsById = new Map();
+const topicBySubscription = new Map();
+const pendingParams = new Map(); // request id → the values asked for
+const pendingCalls = new Map(); // call id → service name
+let ws = null;
+let nextId = 1;
+
+function stampS(header) { return header.stamp.sec + header.stamp.nanosec * 1e-9; }
+
+function say(text) {
+  state.lastMessage = text;
+  document.getElementById("message").textContent = text;
+}
+
+// --- the protocol ----------------------------------------------------------------------------------
+async function connect() {
+  const config = await (await fetch("/config.json")).json();
+  ws = new WebSocket(`ws://${location.hostname}:${config.ws_port}`,
+    ["foxglove.sdk.v1", "foxglove.websocket.v1"]);
+  ws.binaryType = "arraybuffer";
+  ws.onopen = () => {
+    state.connected = true;
+    const badge = document.getElementById("connection");
+    badge.textContent = "live"; badge.className = "good";
+    send({ op: "getParameters", parameterNames: controlNames(), id: "initial" });
+  };
+  ws.onclose = () => {
+    state.connected = false;
+    const badge = document.getElementById("connection");
+    badge.textContent = "disconnected"; badge.className = "bad";
+  };
+  ws.onmessage = (event) => (typeof event.data === "string"
+    ? onText(JSON.parse(event.data)) : onBinary(new DataView(event.data)));
+}
+
+function send(message) { ws.send(JSON.stringify(message)); }
+
+function onText(msg) {
+  switch (msg.op) {
+    case "advertise": {
+      const subscriptions = [];
+      for (const channel of msg.channels) {
+        channelsById.set(channel.id, channel);
+        if (TOPICS.includes(channel.topic)) {
+          const id = nextId++;
+          topicBySubscription.set(id, channel.topic);
+          subscriptions.push({ id, channelId: channel.id });
+        }
+      }
+      if (subscriptions.length) send({ op: "subscribe", subscriptions });
+      break;
+    }
+    case "advertiseServices":
+      for (const service of msg.services) state.services[service.name.split("/").pop()] = service.id;
+      break;
+    case "parameterValues": onParameters(msg); break;
+    case "status": say(msg.message); break;
+    case "serviceCallFailure": say(`${pendingCalls.get(msg.callId) || "call"} failed: ${msg.message}`); break;
+    default: break;
+  }
+}
+
+function onBinary(view) {
+  const op = view.getUint8(0);
+  if (op === 1) { // message data: subscription id, log time, payload
+    const topic = topicBySubscription.get(view.getUint32(1, true));
+    const payload = new Uint8Array(view.buffer, view.byteOffset + 13);
+    onMessage(topic, JSON.parse(new TextDecoder().decode(payload)));
+  } else if (op === 3) { // service call response: service id, call id, encoding, payload
+    const callId = view.getUint32(5, true);
+    const encodingLength = view.getUint32(9, true);
+    const payload = new Uint8Array(view.buffer, view.byteOffset + 13 + encodingLength);
+    const response = JSON.parse(new TextDecoder().decode(payload));
+    const name = pendingCalls.get(callId);
+    pendingCalls.delete(callId);
+    say(`${name}: ${response.success ? "ok" : "refused"}${response.message ? " — " + response.message : ""}`);
+  }
+}
+
+function onMessage(topic, msg) {
+  if (topic === "/joint_states") {
+    state.samples += 1;
+    state.joints.push({ t: stampS(msg.header), beta: msg.position[0], phi: msg.position[1],
+      phiDot: msg.velocity[1] });
+    trim(state.joints, HISTORY_S);
+  } else if (topic === "/aero/coefficients") {
+    state.aero.push({ t: stampS(msg.header), alpha: msg.position.slice(0, -1),
+      cl: msg.velocity.slice(0, -1) });
+    trim(state.aero, ORBIT_S);
+  } else if (topic === "/blade_rig/poincare") {
+    state.poincare.push(msg);
+    if (state.poincare.length > POINCARE_MAX) state.poincare.shift();
+  } else if (topic === "/blade_rig/motion") {
+    state.motion = `${msg.class} (${msg.section_points} points)`;
+  } else if (topic === "/diagnostics") {
+    state.diagnostics = msg;
+  }
+}
+
+function trim(list, seconds) {
+  const last = list[list.length - 1].t;
+  while (list.length && list[0].t < last - seconds) list.shift();
+  if (list.length && list[0].t > last) list.length = 0; // a reset: time went back
+}
+
+// --- controls -------------------------------------------------------------------------------------
+function controlNames() {
+  return [...new Set([...document.querySelectorAll("[data-param]")].map((e) => e.dataset.param))];
+}
+
+function onParameters(msg) {
+  const asked = pendingParams.get(msg.id);
+  pendingParams.delete(msg.id);
+  for (const p of msg.parameters) {
+    state.params[p.name] = p.value;
+    const refused = asked !== undefined && p.name in asked && asked[p.name] !== p.value;
+    state.refused[p.name] = refused;
+    for (const input of document.querySelectorAll(`[data-param="${p.name}"]`)) {
+      input.value = p.value;
+      input.classList.toggle("refused", refused);
+    }
+    if (refused) say(`refused ${p.name} = ${asked[p.name]}; it stays ${p.value}`);
+    else if (asked !== undefined && p.name in asked) say(`${p.name} = ${p.value}`);
+  }
+}
+
+function setParameter(name, value) {
+  if (!Number.isFinite(value)) { say(`${name}: not a number`); return; }
+  const id = `set-${nextId++}`;
+  pendingParams.set(id, { [name]: value });
+  send({ op: "setParameters", parameters: [{ name, value }], id });
+}
+
+function callService(name, body) {
+  const serviceId = state.services[name];
+  if (serviceId === undefined) { say(`the rig offers no ${name} service`); return; }
+  const callId = nextId++;
+  pendingCalls.set(callId, name);
+  const encoding = new TextEncoder().encode("json");
+  const payload = new TextEncoder().encode(JSON.stringify(body));
+  const frame = new DataView(new ArrayBuffer(13 + encoding.length + payload.length));
+  frame.setUint8(0, 2);
+  frame.setUint32(1, serviceId, true);
+  frame.setUint32(5, callId, true);
+  frame.setUint32(9, encoding.length, true);
+  new Uint8Array(frame.buffer, 13).set(encoding);
+  new Uint8Array(frame.buffer, 13 + encoding.length).set(payload);
+  ws.send(frame.buffer);
+}
+
+function wireControls() {
+  for (const input of document.querySelectorAll("[data-param]")) {
+    input.addEventListener("change", () => setParameter(input.dataset.param, Number(input.value)));
+  }
+  document.getElementById("pause").addEventListener("click", () => {
+    const paused = state.diagnostics && state.diagnostics.values.paused === "true";
+    callService("pause", { data: !paused });
+  });
+  document.getElementById("step").addEventListener("click", () => callService("step", {}));
+  document.getElementById("reset").addEventListener("click", () => callService("reset", {}));
+  document.getElementById("record").addEventListener("click", () => {
+    const on = state.diagnostics && state.diagnostics.values.recording === "true";
+    callService("record", { data: !on });
+  });
+}
+
+// --- drawing --------------------------------------------------------------------------------------
+function frame(canvas, xs, ys, pad = 34) {
+  const ctx = canvas.getContext("2d");
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  const finite = (a) => a.filter(Number.isFinite);
+  let [x0, x1] = [Math.min(...finite(xs)), Math.max(...finite(xs))];
+  let [y0, y1] = [Math.min(...finite(ys)), Math.max(...finite(ys))];
+  if (!(x1 > x0)) { x0 -= 1; x1 += 1; }
+  if (!(y1 > y0)) { y0 -= 1e-3; y1 += 1e-3; }
+  const w = canvas.width - pad - 8;
+  const h = canvas.height - pad - 8;
+  const map = (x, y) => [pad + ((x - x0) / (x1 - x0)) * w, 8 + (1 - (y - y0) / (y1 - y0)) * h];
+  ctx.strokeStyle = "#999"; ctx.strokeRect(pad, 8, w, h);
+  ctx.fillStyle = "#555"; ctx.font = "11px sans-serif";
+  ctx.fillText(y1.toPrecision(3), 2, 16); ctx.fillText(y0.toPrecision(3), 2, 8 + h);
+  ctx.fillText(x0.toPrecision(4), pad, canvas.height - 12);
+  ctx.fillText(x1.toPrecision(4), pad + w - 40, canvas.height - 12);
+  return { ctx, map };
+}
+
+function line(ctx, map, xs, ys, colour) {
+  ctx.strokeStyle = colour; ctx.lineWidth = 1.2; ctx.beginPath();
+  xs.forEach((x, i) => { const [u, v] = map(x, ys[i]); i ? ctx.lineTo(u, v) : ctx.moveTo(u, v); });
+  ctx.stroke();
+}
+
+function draw() {
+  const j = state.joints;
+  if (j.length > 1) {
+    const t = j.map((s) => s.t);
+    const phi = j.map((s) => s.phi * DEG);
+    const beta = j.map((s) => s.beta * DEG);
+    const hist = frame(document.getElementById("history"), t, phi.concat(beta));
+    line(hist.ctx, hist.map, t, phi, "#1f77b4");
+    line(hist.ctx, hist.map, t, beta, "#ff7f0e");
+    const recent = j.filter((s) => s.t >= t[t.length - 1] - ORBIT_S);
+    const px = recent.map((s) => s.phi * DEG);
+    const py = recent.map((s) => s.phiDot);
+    const sx = state.poincare.map((p) => p.phi * DEG);
+    const sy = state.poincare.map((p) => p.phi_dot);
+    const ph = frame(document.getElementById("phase"), px.concat(sx), py.concat(sy));
+    line(ph.ctx, ph.map, px, py, "#1f77b4");
+    ph.ctx.fillStyle = "#d62728";
+    sx.forEach((x, i) => { const [u, v] = ph.map(x, sy[i]); ph.ctx.fillRect(u - 1.5, v - 1.5, 3, 3); });
+  }
+  const a = state.aero;
+  if (a.length > 1) {
+    const strips = a[0].alpha.length;
+    const colours = ["#1f77b4", "#2ca02c", "#9467bd", "#d62728", "#8c564b", "#e377c2"];
+    const xs = a.flatMap((s) => s.alpha.map((x) => x * DEG));
+    const ys = a.flatMap((s) => s.cl);
+    const lp = frame(document.getElementById("loops"), xs, ys);
+    for (let i = 0; i < strips; i++) {
+      line(lp.ctx, lp.map, a.map((s) => s.alpha[i] * DEG), a.map((s) => s.cl[i]), colours[i % colours.length]);
+    }
+  }
+  const d = state.diagnostics;
+  if (d) {
+    const v = d.values;
+    document.getElementById("sim-time").textContent = Number(v.sim_time_s).toFixed(2);
+    document.getElementById("rtf").textContent = v.real_time_factor_achieved;
+    document.getElementById("rtf-set").textContent = v.real_time_factor_set;
+    document.getElementById("lateness").textContent = `${v.lateness_p99_ms} / ${v.lateness_max_ms}`;
+    document.getElementById("source").textContent = v.command_source;
+    document.getElementById("recording").textContent = v.recording;
+    document.getElementById("pause").textContent = v.paused === "true" ? "resume" : "pause";
+    document.getElementById("record").textContent = v.recording === "true" ? "stop recording" : "start recording";
+  }
+  document.getElementById("motion").textContent = state.motion;
+  requestAnimationFrame(draw);
+}
+
+wireControls();
+connect().catch((error) => say(`cannot connect: ${error}`));
+requestAnimationFrame(draw);

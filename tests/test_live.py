@@ -1,0 +1,155 @@
+"""The live view across processes: a Foxglove-protocol client (websockets) and the dashboard in
+a real headless Chromium, both against a real rig_node."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import struct
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import websockets
+
+from blade_rig_sim.model.params import preset
+from blade_rig_sim.stepping.stepper import Stepper
+from tests.rig_harness import Probe, rig, stamp_s
+
+CHROMIUM = Path("/usr/bin/chromium")
+#: Case A, unforced: the four published joint values are the whole state, so the stream can be
+#: re-simulated exactly from any one sample.
+CASE_A = ("case:=A", "theta0_deg:=0.0", "theta_s_deg:=0.0", "freq_hz:=0.0",
+          "initial.phi_dot_radps:=0.0", "rig.qos:=reliable")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextmanager
+def live_rig(*params: str) -> Iterator[tuple[Probe, int, int]]:
+    ws_port, http_port = free_port(), free_port()
+    with rig("rig.live:=true", f"rig.live_port:={ws_port}", f"rig.live_http_port:={http_port}",
+             *params) as (proc, probe):
+        assert probe.spin_until(lambda: len(probe.joints) > 10, 30), "the rig did not start"
+        assert proc.poll() is None
+        yield probe, ws_port, http_port
+
+
+async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
+    """Subscribe to everything, send a refused parameter and malformed frames, and collect."""
+    seen: dict[str, Any] = {"counts": {}, "first": {}, "status": [], "parameters": [],
+                            "sim_times": []}
+    async with websockets.connect(f"ws://127.0.0.1:{port}",
+                                  subprotocols=["foxglove.sdk.v1"]) as ws:
+        topics: dict[int, str] = {}
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            try:
+                frame = await asyncio.wait_for(ws.recv(), 2.0)
+            except TimeoutError:
+                continue
+            if isinstance(frame, str):
+                msg = json.loads(frame)
+                if msg["op"] == "advertise":
+                    topics.update({c["id"]: c["topic"] for c in msg["channels"]})
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": cid, "channelId": cid} for cid in topics]}))
+                    await ws.send(json.dumps({"op": "setParameters", "id": "bad", "parameters": [
+                        {"name": "airspeed_mps", "value": 500.0}]}))
+                    await ws.send("{not json")
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": 999, "channelId": 424242}]}))
+                    await ws.send(b"\x7f garbage")
+                elif msg["op"] == "status":
+                    seen["status"].append(msg)
+                elif msg["op"] == "parameterValues":
+                    seen["parameters"].append(msg)
+                continue
+            topic = topics.get(struct.unpack_from("<I", frame, 1)[0], "?")
+            body = json.loads(frame[13:])
+            seen["counts"][topic] = seen["counts"].get(topic, 0) + 1
+            seen["first"].setdefault(topic, body)
+            if topic == "/diagnostics":
+                seen["sim_times"].append(float(body["values"]["sim_time_s"]))
+    return seen
+
+
+def test_a_foxglove_client_gets_decodable_channels_and_clear_refusals() -> None:
+    with live_rig() as (probe, ws_port, _):
+        seen = asyncio.run(foxglove_session(ws_port, 6.0))
+        assert probe.spin_until(lambda: len(probe.diagnostics) > 1, 10)
+        assert probe.diagnostics[-1]["airspeed_mps"] == "12"  # the refused value did not apply
+    counts = seen["counts"]
+    for topic in ("/joint_states", "/aero/coefficients", "/pitch/applied", "/diagnostics",
+                  "/blade_rig/config", "/blade_rig/poincare", "/blade_rig/motion"):
+        assert counts.get(topic, 0) > 0, topic
+    assert 100 < counts["/joint_states"] <= 110 * 6  # decimated: ≤ 100 Hz of wall time
+    joints = seen["first"]["/joint_states"]
+    assert joints["name"] == ["flap", "pitch"] and all(np.isfinite(joints["position"]))
+    assert seen["first"]["/blade_rig/config"]["case"] == "C"
+    assert seen["parameters"][0]["parameters"][0]["value"] == 12.0
+    messages = [s["message"] for s in seen["status"]]
+    assert any("refused" in m and "airspeed_mps" in m for m in messages)
+    assert any("Invalid message" in m for m in messages)
+    assert any("424242" in m for m in messages)
+    assert seen["sim_times"] == sorted(seen["sim_times"]) and len(seen["sim_times"]) >= 4
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Any]:
+    from playwright.sync_api import sync_playwright
+
+    assert CHROMIUM.exists(), "Debian's chromium is not installed (make installs it)"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run"])
+        yield browser
+        browser.close()
+
+
+def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path: Path) -> None:
+    with live_rig(*CASE_A) as (probe, _, http_port):
+        page = chromium.new_page(viewport={"width": 1200, "height": 760})
+        page.goto(f"http://127.0.0.1:{http_port}/")
+        page.wait_for_function("window.dashboard.samples > 50", timeout=20000)
+        before = page.evaluate("document.getElementById('history').toDataURL()")
+        n = page.evaluate("window.dashboard.samples")
+        page.wait_for_function(f"window.dashboard.samples > {n + 50}", timeout=20000)
+        assert page.evaluate("document.getElementById('history').toDataURL()") != before
+        assert page.evaluate("window.dashboard.params.airspeed_mps") == 12
+
+        page.fill("#airspeed_mps", "500")  # out of range: refused, shown, nothing changes
+        page.dispatch_event("#airspeed_mps", "change")
+        page.wait_for_function("window.dashboard.refused.airspeed_mps === true", timeout=10000)
+        assert "refused" in page.inner_text("#message")
+        assert "refused" in (page.get_attribute("#airspeed_mps", "class") or "")
+
+        page.fill("#airspeed_mps", "14")
+        page.dispatch_event("#airspeed_mps", "change")
+        page.wait_for_function("window.dashboard.params.airspeed_mps === 14", timeout=10000)
+        assert probe.spin_until(lambda: bool(probe.diagnostics)
+                                and probe.diagnostics[-1]["airspeed_mps"] == "14", 10)
+        page.screenshot(path=str(tmp_path / "dashboard.png"))
+        page.close()
+        changed = len(probe.joints)  # (samples queued before the change are in here)
+        assert probe.spin_until(lambda: len(probe.joints) > changed + 3000, 30)
+    # the rig's own stream now follows U = 14: re-simulate from one late sample and compare
+    stream = probe.joints[-201:]
+    assert np.allclose(np.diff([stamp_s(m) for m in stream]), 1e-3)  # consecutive steps
+    first, last = stream[0], stream[-1]
+    twin = Stepper(preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0))
+    twin.set_state([first.velocity[0], first.position[0], first.velocity[1], first.position[1]])
+    twin.advance(200)
+    q = twin.current_state()
+    np.testing.assert_allclose([q[1], q[3]], last.position, rtol=1e-9, atol=1e-12)
+    assert (tmp_path / "dashboard.png").stat().st_size > 20_000
