@@ -69,6 +69,12 @@ async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                         {"id": 999, "channelId": 424242}]}))
                     await ws.send(b"\x7f garbage")
+                elif msg["op"] == "advertiseServices":
+                    pause = next(x["id"] for x in msg["services"] if x["name"].endswith("pause"))
+                    for call_id, body in ((1, b"{not json"), (2, b'{"data": "yes"}')):
+                        await ws.send(struct.pack("<BIII", 2, pause, call_id, 4) + b"json" + body)
+                elif msg["op"] == "serviceCallFailure":
+                    seen.setdefault("failures", []).append(msg)
                 elif msg["op"] == "status":
                     seen["status"].append(msg)
                 elif msg["op"] == "parameterValues":
@@ -101,6 +107,8 @@ def test_a_foxglove_client_gets_decodable_channels_and_clear_refusals() -> None:
     assert any("refused" in m and "airspeed_mps" in m for m in messages)
     assert any("Invalid message" in m for m in messages)
     assert any("424242" in m for m in messages)
+    assert sorted(f["callId"] for f in seen["failures"]) == [1, 2]  # malformed service calls
+    assert any("data" in f["message"] for f in seen["failures"])
     assert seen["sim_times"] == sorted(seen["sim_times"]) and len(seen["sim_times"]) >= 4
 
 
