@@ -12,7 +12,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-map paper clean
+.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-map soak paper clean
 
 all: test
 
@@ -68,6 +68,11 @@ bench: $(STAMP)
 # the paper-sized 64 x 64 x 110 s initial-condition map against per-trajectory loops (~10 min)
 bench-map: $(STAMP)
 	$(PY) benches/bench_icmap.py
+
+# an hour at 1 kHz: the rig recording itself, a controller, a recorder; RSS and steps accounted
+# for (not part of CI; figures in the README)
+soak: $(STAMP)
+	$(PY) benches/soak.py --hours 1 --out bags/soak-$$(date -u +%Y%m%d-%H%M%S)
 
 # the full paper report with the C1 calibration (~30 min on two cores); see docs/paper-full
 paper: $(STAMP)

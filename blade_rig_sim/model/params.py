@@ -12,6 +12,7 @@ and are validated there; every other key must be one of :data:`PARAMETERS`.
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Mapping
 from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
@@ -19,7 +20,8 @@ from typing import Literal
 
 import yaml
 
-from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.files import read_text
 
 Case = Literal["A", "B", "C"]
 Forcing = Literal["inertial", "spring", "aero"]
@@ -44,6 +46,7 @@ class ParamSpec:
     hi: float = math.inf
     lo_open: bool = False
     choices: tuple[str, ...] = ()
+    also: tuple[float, ...] = ()  # special values allowed outside [lo, hi] (0 = as fast as …)
     runtime: bool = False  # may change between steps without a reset
 
     @property
@@ -56,35 +59,41 @@ class ParamSpec:
         if self.kind in (str, bool):
             return f"any {self.kind.__name__}"
         left = "(" if self.lo_open else "["
-        return f"{left}{self.lo:g}, {self.hi:g}]"
+        special = "".join(f"{x:g} or " for x in self.also)
+        return f"{special}{left}{self.lo:g}, {self.hi:g}]"
 
     def validate(self, value: object) -> ParamValue:
         """Return ``value`` converted to this parameter's type, or raise :class:`ConfigError`."""
         kind = self.kind
         if kind is bool:
             if not isinstance(value, bool):
-                raise ConfigError(self.key, f"got {value!r}, expected true or false")
+                raise ConfigError(self.key, f"got {_short(value)}, expected true or false")
             return value
         if kind is str:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
-                raise ConfigError(self.key, f"got {value!r}, expected {self.range_text()}")
+                raise ConfigError(self.key, f"got {_short(value)}, expected {self.range_text()}")
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             kind_name = type(value).__name__
-            raise ConfigError(self.key, f"got {value!r} ({kind_name}), expected a number")
+            raise ConfigError(self.key, f"got {_short(value)} ({kind_name}), expected a number")
         if kind is int:
             if not isinstance(value, int) and not float(value).is_integer():
-                raise ConfigError(self.key, f"got {value!r}, expected an integer")
+                raise ConfigError(self.key, f"got {_short(value)}, expected an integer")
             value = int(value)
         else:
             value = float(value)
         if not math.isfinite(value):
-            raise ConfigError(self.key, f"got {value!r}, expected a finite number")
+            raise ConfigError(self.key, f"got {_short(value)}, expected a finite number")
         too_low = value <= self.lo if self.lo_open else value < self.lo
-        if too_low or value > self.hi:
+        if (too_low or value > self.hi) and value not in self.also:
             unit = f" {self.unit}" if self.unit else ""
             raise ConfigError(self.key, f"{value:g}{unit} is outside {self.range_text()}")
         return value
+
+
+def _short(value: object) -> str:
+    """``repr(value)`` cut to a line: a hostile value (a nested alias bomb) never expands."""
+    return reprlib.repr(value)
 
 
 #: Short for :class:`ParamSpec` in the table below.
@@ -425,19 +434,40 @@ def flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return out
 
 
+#: Aliases one YAML document may use: enough for any hand-written file, too few for an alias
+#: bomb, whose expansion (by flattening or printing) would be exponential in them.
+MAX_YAML_ALIASES = 16
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing documents with more than ``MAX_YAML_ALIASES`` aliases."""
+
+    aliases = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: int) -> yaml.Node | None:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+            if self.aliases > MAX_YAML_ALIASES:
+                raise yaml.YAMLError(f"more than {MAX_YAML_ALIASES} aliases")
+        node: yaml.Node | None = super().compose_node(parent, index)
+        return node
+
+
 def read_yaml(path: str | Path, what: str = "config") -> object:
-    """A YAML file's document; a missing, unreadable or malformed file is a ConfigError."""
+    """A YAML file's document; a missing, unreadable, oversized, non-UTF-8, malformed or
+    alias-bombed file (or one that is not a regular file) is one ConfigError."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(what, f"no such file: {path}") from None
-    except OSError as exc:
-        raise ConfigError(what, f"cannot read {path}: {exc.strerror}") from None
+        text = read_text(path, what)
+    except InputError as exc:
+        raise ConfigError(what, str(exc).removeprefix(f"{what}: ")) from None
+    loader = _BoundedLoader(text)
     try:
-        return yaml.safe_load(text)
+        return loader.get_single_data()
     except yaml.YAMLError as exc:
         raise ConfigError(what, f"{path} is not valid YAML: {exc}") from None
+    finally:
+        loader.dispose()
 
 
 def read_parameter_file(path: str | Path, node_name: str = "rig_node") -> dict[str, object]:

@@ -10,10 +10,10 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
     s.key: s
     for s in (
         ParamSpec("rig.real_time_factor", 1.0,
-                  "sim seconds per wall second (0 = as fast as possible)", lo=0.0, hi=1000.0,
-                  runtime=True),
+                  "sim seconds per wall second (0 = as fast as possible)", lo=0.01, hi=100.0,
+                  also=(0.0,), runtime=True),
         ParamSpec("rig.publish_rate_hz", 1000.0, "publish rate in sim time (capped at 1/dt)",
-                  unit="Hz", lo=0.0, hi=1e6, lo_open=True, runtime=True),
+                  unit="Hz", lo=0.1, hi=1e6, runtime=True),
         ParamSpec("rig.max_catchup_steps", 200,
                   "steps one tick may take to catch up after a stall", lo=1, hi=100000),
         ParamSpec("rig.on_divergence", "stop", "what a diverged run does",
@@ -23,7 +23,7 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
         ParamSpec("rig.qos", "sensor_data", "QoS of the high-rate streams",
                   choices=("sensor_data", "reliable")),
         ParamSpec("rig.start_paused", False, "start paused (for lockstep use)"),
-        ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=1000000,
+        ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=100000,
                   runtime=True),
         ParamSpec("rig.servo.bandwidth_hz", 40.0, "pitch servo natural frequency", unit="Hz",
                   lo=0.0, hi=1000.0, lo_open=True),

@@ -44,9 +44,15 @@ PITCH_JOINTS = ("theta_con",)
 MOTION_STATIC_PTP_RAD = 1e-6
 #: Until a lockstep controller first answers, the last sample is re-published this often [s].
 LOCKSTEP_HELLO_S = 0.1
-#: Tick period when running as fast as possible, and the shortest one otherwise [s].
+#: Tick period when running as fast as possible, the shortest one otherwise, and the longest,
+#: so that a slow real-time factor never freezes the loop past a change [s of wall time].
 FAST_TICK_S = 5e-4
 MIN_TICK_S = 1e-3
+MAX_TICK_S = 0.02
+#: A warning of one kind at most this often; the ones in between are counted [s of wall time].
+WARN_EVERY_S = 1.0
+#: Achieved below this share of the set real-time factor is "behind".
+BEHIND_FRACTION = 0.9
 
 Level = Literal["info", "warn", "error"]
 Values = list[float]
@@ -161,7 +167,8 @@ class RigSession:
         self.counts = Counters()
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
         self._phi_range = [math.inf, -math.inf]
-        self._diag_last = (self.wall(), 0)
+        self._diag_last = (self.wall(), 0, 0.0)  # wall, steps, real time lost
+        self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
         self.last_sample: RigSample | None = None
         self.bag: BagWriter | None = None
         if self.values["rig.record"]:
@@ -177,7 +184,7 @@ class RigSession:
     def tick_period_s(self) -> float:
         """How often the node should call :meth:`tick` [s of wall time]."""
         per = self.pacer.wall_per_step
-        return FAST_TICK_S if per == 0 else max(per, MIN_TICK_S)
+        return FAST_TICK_S if per == 0 else min(max(per, MIN_TICK_S), MAX_TICK_S)
 
     @property
     def config_json(self) -> str:
@@ -291,8 +298,8 @@ class RigSession:
             return
         if waited > self._float("rig.lockstep_timeout_s"):
             self.counts.lockstep_timeouts += 1
-            self.outputs.log("warn", f"lockstep: no command for {waited:.3f} s; the "
-                             "swashplate law takes this period")
+            self._warn("lockstep", f"lockstep: no command for {waited:.3f} s; the "
+                       "swashplate law takes this period")
             self._fall_back()
             self._lockstep_advance()
 
@@ -327,8 +334,8 @@ class RigSession:
         age = (self.stepper.step_count - self.last_command_step) * self.dt
         if age > self._float("rig.command_timeout_s") and not self.lockstep:
             self._fall_back()
-            self.outputs.log("warn", f"pitch command stale for {age:.3f} s: back to the "
-                             "swashplate law")
+            self._warn("stale", f"pitch command stale for {age:.3f} s: back to the "
+                       "swashplate law")
             return
         self.stepper.set_external(*self.servo.output())
 
@@ -394,9 +401,20 @@ class RigSession:
         self.outputs.diagnostics(self.diagnostics())
 
     # --- commands ----------------------------------------------------------------------------
+    def _warn(self, kind: str, text: str) -> None:
+        """Log a warning of ``kind`` at most every ``WARN_EVERY_S``; count the rest, so that a
+        flood of bad input costs a dictionary look-up a message."""
+        now = self.wall()
+        last, suppressed = self._warned.get(kind, (-math.inf, 0))
+        if now - last < WARN_EVERY_S:
+            self._warned[kind] = (last, suppressed + 1)
+            return
+        self._warned[kind] = (now, 0)
+        self.outputs.log("warn", text + (f" (and {suppressed} more like it)" if suppressed else ""))
+
     def _reject(self, what: str, why: str) -> None:
         self.counts.rejected += 1
-        self.outputs.log("warn", f"rejected {what}: {why}")
+        self._warn(what, f"rejected {what}: {why}")
 
     def command_swashplate(self, data: Sequence[float]) -> None:
         """[θ0 rad, θs rad, Ω rad/s]: the law from now on (after an external command while
@@ -523,10 +541,12 @@ class RigSession:
     def diagnostics(self) -> Diagnostics:
         """The state of the rig since the last call (timing, commands, motion)."""
         now = self.wall()
-        wall0, steps0 = self._diag_last
+        wall0, steps0, lost0 = self._diag_last
         steps = self.stepper.step_count
         achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
-        self._diag_last = (now, steps)
+        self._diag_last = (now, steps, self.pacer.lost_s)
+        running = not (self.paused or self.halted or self.finished or self.lockstep)
+        rtf = self.pacer.real_time_factor
         p50, p99, worst = self.pacer.lateness_stats()
         lat = np.asarray(self._step.latency) if self._step.latency else np.zeros(1)
         lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
@@ -536,8 +556,13 @@ class RigSession:
         level: Literal["ok", "warn", "error"]
         if motion == "diverged":
             level, message = "error", "run diverged"
-        elif self.pacer.reanchors and self.pacer.lost_s > 0:
-            level, message = "warn", f"lost {self.pacer.lost_s:.3f} s of real time to stalls"
+        elif running and steps == steps0:
+            level, message = "warn", "not stepping although running"
+        elif self.pacer.lost_s > lost0:
+            level, message = "warn", (f"lost {self.pacer.lost_s - lost0:.3f} s of real time to "
+                                      f"stalls ({self.pacer.lost_s:.3f} s in all)")
+        elif running and rtf > 0 and achieved < BEHIND_FRACTION * rtf:
+            level, message = "warn", f"behind: real-time factor {achieved:.3f} of {rtf:g}"
         else:
             level, message = "ok", "paused" if self.paused else "running"
         c = self.counts

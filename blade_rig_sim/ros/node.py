@@ -46,8 +46,9 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 from blade_rig_sim.bags.writer import CONFIG_TOPIC
-from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
+from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
     JOINTS,
@@ -74,8 +75,9 @@ _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     unit = f" [{spec.unit}]" if spec.unit else ""
     desc = ParameterDescriptor(description=f"{spec.doc}{unit}", read_only=not spec.runtime)
-    if spec.kind is float and math.isfinite(spec.lo) and math.isfinite(spec.hi):
-        desc.floating_point_range = [FloatingPointRange(from_value=spec.lo, to_value=spec.hi)]
+    lo = min(spec.lo, *spec.also)  # ROS ranges are one interval; the session checks the rest
+    if spec.kind is float and math.isfinite(lo) and math.isfinite(spec.hi):
+        desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=spec.hi)]
     elif spec.kind is int and math.isfinite(spec.lo) and math.isfinite(spec.hi):
         desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
     if spec.choices:
@@ -209,8 +211,10 @@ class RigNode(Node):
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         outcome = self.session.set_parameters({p.name: p.value for p in params})
-        if outcome.ok:
-            self.timer.timer_period_ns = int(self.session.tick_period_s * 1e9)
+        period_ns = int(self.session.tick_period_s * 1e9)
+        if outcome.ok and period_ns != self.timer.timer_period_ns:
+            self.timer.timer_period_ns = period_ns
+            self.timer.reset()  # from now, not after the old period
         return SetParametersResult(successful=outcome.ok, reason=outcome.message)
 
     # --- RigOutputs ----------------------------------------------------------------------------
@@ -243,16 +247,25 @@ class RigNode(Node):
         logger = self.get_logger()
         if level == "error":
             logger.error(text)
-        elif level == "warn":
-            logger.warn(text, throttle_duration_sec=1.0)
+        elif level == "warn":  # the session rate-limits its warnings itself, cheaply
+            logger.warn(text)
         else:
             logger.info(text)
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Entry point of ``rig_node`` (``ros2 run blade_rig_sim rig_node`` or ``blade-rig node``)."""
-    return run_node(NODE_NAME, sys.argv if args is None else args, RigNode,
-                    done=lambda node: node.finished, on_exit=RigNode.close)
+    """Entry point of ``rig_node`` (``ros2 run blade_rig_sim rig_node`` or ``blade-rig node``).
+
+    The command line's parameters are checked before rclpy starts: a value the rig cannot use
+    is one line and exit status 2, before anything runs."""
+    argv = sys.argv if args is None else args
+    try:
+        check_ros_arguments(argv, NODE_NAME)
+    except BladeRigError as exc:
+        print(f"{NODE_NAME}: {exc}", file=sys.stderr)
+        return 2
+    return run_node(NODE_NAME, argv, RigNode, done=lambda node: node.finished,
+                    on_exit=RigNode.close)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ controller, recorder)."""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -32,6 +33,19 @@ def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False)
             break
 
 
+DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+
+
+def keep_discovery_local(name: str) -> None:
+    """Unless the user chose otherwise, ROS discovery stays on this machine: every node on a
+    graph can set the rig's parameters and publish on its topics, so the graph is not opened to
+    the network by default. Says so, once, on stderr."""
+    if DISCOVERY_RANGE not in os.environ:
+        os.environ[DISCOVERY_RANGE] = "LOCALHOST"
+        print(f"{name}: ROS discovery kept on this machine ({DISCOVERY_RANGE}=LOCALHOST); "
+              f"set {DISCOVERY_RANGE}=SUBNET to open it to the network", file=sys.stderr)
+
+
 def run_node(
     name: str, args: Sequence[str], make: Callable[[], NodeT], *,
     done: Callable[[NodeT], bool] = lambda node: False,
@@ -44,6 +58,7 @@ def run_node(
     exit status 2."""
     from rclpy.experimental import EventsExecutor
 
+    keep_discovery_local(name)
     rclpy.init(args=list(args))
     node: NodeT | None = None
     try:
