@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import stat
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from blade_rig_sim.errors import InputError
@@ -56,14 +56,24 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     :class:`InputError` naming the target."""
     target = Path(path)
     tmp = target.with_name(f".{target.stem}.partial-{os.getpid()}{target.suffix}")
+    if target.is_dir():
+        raise InputError(f"cannot write {target}: it is a directory")
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
+        output_dir(target.parent)
         yield tmp
         os.replace(tmp, target)
     except OSError as exc:
         raise InputError(f"cannot write {target}: {exc.strerror or exc}") from None
     finally:
-        tmp.unlink(missing_ok=True)
+        with suppress(OSError):
+            tmp.unlink(missing_ok=True)
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (:func:`atomic_output`)."""
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
 
 
 def output_dir(path: str | Path) -> Path:
@@ -74,7 +84,9 @@ def output_dir(path: str | Path) -> Path:
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"cannot write into {p}: {exc.strerror}") from None
+        what = "a path through a file" if isinstance(exc, (FileExistsError, NotADirectoryError)) \
+            else exc.strerror
+        raise InputError(f"cannot write into {p}: {what}") from None
     if not os.access(p, os.W_OK):
         raise InputError(f"cannot write into {p}: permission denied")
     return p

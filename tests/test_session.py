@@ -118,7 +118,22 @@ def test_bad_commands_are_refused_counted_and_change_nothing() -> None:
     rig.command_airspeed(-3.0)
     assert rig.counts.rejected == 5 and rig.counts.accepted == 0
     assert not rig.external and rig.stepper.input("airspeed_mps") == 12.0
-    assert len([1 for level, _ in out.logs if level == "warn"]) == 5
+    assert len([1 for level, _ in out.logs if level == "warn"]) == 3  # one per kind and second
+
+
+def test_a_flood_of_bad_commands_is_counted_whole_and_logged_once_a_second() -> None:
+    rig, out, wall = session()
+    for i in range(20000):  # a 20 kHz NaN flood for one second
+        if i % 20 == 0:
+            wall.advance(1e-3)
+            rig.tick()
+        rig.command_pitch(math.nan)
+    warnings = [text for level, text in out.logs if level == "warn"]
+    assert rig.counts.rejected == 20000 and rig.stepper.step_count == 1000
+    assert len(warnings) == 1 and rig.stepper.time == pytest.approx(1.0)
+    wall.advance(1.0)
+    rig.command_pitch(math.nan)
+    assert "(and 19999 more like it)" in out.logs[-1][1]
 
 
 def test_a_swashplate_command_during_an_external_command_waits_for_it_to_go_stale() -> None:

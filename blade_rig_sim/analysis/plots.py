@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import external_section, internal_section
+from blade_rig_sim.files import atomic_output, output_dir
 
 DEG = 180.0 / math.pi
 DPI = 110
@@ -39,7 +40,8 @@ def run_title(rec: Recording) -> str:
 
 def _save(fig: Figure, path: Path, title: str) -> Path:
     fig.suptitle(title)
-    fig.savefig(path, dpi=DPI)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -48,8 +50,7 @@ def plot_recording(
     rec: Recording, out_dir: str | Path, transient_s: float = DEFAULTS.transient_s
 ) -> list[Path]:
     """Write every figure of a run into ``out_dir``; return their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     title = run_title(rec)
     paths = [_time_history(rec, out, title), _phase_planes(rec, out, title)]
     if rec.omega_radps > 0:

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from mcap.exceptions import McapError
 
 from blade_rig_sim.analysis.amplitude import reference_phi
 from blade_rig_sim.bags.cdr import decode, decode_joint_states
 from blade_rig_sim.bags.chunkscan import iter_batches, message_counts
-from blade_rig_sim.bags.reader import find_mcap, iter_messages, read_metadata
+from blade_rig_sim.bags.reader import READ_ERRORS, find_mcap, iter_messages, read_metadata
 from blade_rig_sim.bags.writer import CONFIG_METADATA
 from blade_rig_sim.errors import BagError
 from blade_rig_sim.model.params import SimConfig, config_from_values
@@ -170,7 +169,7 @@ def _read_streams(
                 omega += [float(decode(r, batch.msgtype).data[2]) for r in rows]  # type: ignore[attr-defined]
             else:
                 streams[batch.topic].add(decode_joint_states(batch.rows))
-    except (McapError, ValueError, EOFError, OSError) as exc:
+    except READ_ERRORS as exc:
         raise BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
                        f"try 'blade-rig bag repair {path}'") from None
     return {t: s.arrays() for t, s in streams.items()}, omega, commanded

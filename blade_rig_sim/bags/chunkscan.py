@@ -69,7 +69,31 @@ def scan_chunk(
     return n
 
 
-def _decompress(chunk: Chunk) -> bytes:
+@numba.njit(cache=True)
+def find_records(
+    buf: npt.NDArray[np.uint8], opcode: int, offset: npt.NDArray[np.int64],
+    length: npt.NDArray[np.int64],
+) -> int:
+    """Offsets and lengths of the bodies of the records with ``opcode`` in a decompressed
+    chunk (schemas and channels, which a chunked writer keeps inside its chunks)."""
+    i = 0
+    n = 0
+    size = buf.size
+    while i + 9 <= size and n < offset.size:
+        rec_len = _u64(buf, i + 1)
+        body = i + 9
+        if body + rec_len > size:
+            break
+        if buf[i] == opcode:
+            offset[n] = body
+            length[n] = rec_len
+            n += 1
+        i = body + rec_len
+    return n
+
+
+def decompress(chunk: Chunk) -> bytes:
+    """A chunk's records, uncompressed."""
     if chunk.compression == "zstd":
         return zstandard.ZstdDecompressor().decompress(
             chunk.data, max_output_size=chunk.uncompressed_size)
@@ -106,7 +130,7 @@ def iter_batches(file: Path, topics: Collection[str]) -> Iterator[MessageBatch]:
         for record in StreamReader(f, emit_chunks=True).records:
             if not isinstance(record, Chunk) or not wanted:
                 continue
-            buf = np.frombuffer(_decompress(record), dtype=np.uint8)
+            buf = np.frombuffer(decompress(record), dtype=np.uint8)
             cap = buf.size // (9 + _MESSAGE_HEADER) + 1
             channel = np.empty(cap, np.int64)
             log_time = np.empty(cap, np.uint64)

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import struct
 from collections.abc import Collection, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
@@ -55,7 +57,9 @@ def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
                     f"try 'blade-rig bag repair {path}'")
 
 
-_READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError)
+#: What the mcap and zstd readers raise on a damaged or truncated file.
+READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
+               RuntimeError, zstandard.ZstdError)
 
 
 def iter_messages(
@@ -70,7 +74,7 @@ def iter_messages(
                     topics=list(topics) if topics is not None else None, log_time_order=False):
                 yield BagMessage(channel.topic, schema.name if schema is not None else "",
                                  msg.log_time, msg.data)
-    except _READ_ERRORS as exc:
+    except READ_ERRORS as exc:
         raise _damaged(file, path, exc) from None
 
 
@@ -80,7 +84,7 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     try:
         with file.open("rb") as f:
             return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
-    except _READ_ERRORS as exc:
+    except READ_ERRORS as exc:
         raise _damaged(file, path, exc) from None
 
 

@@ -1,38 +1,26 @@
-"""``blade-rig bag repair``: salvage every complete chunk of a truncated MCAP bag."""
+"""``blade-rig bag repair``: salvage every complete chunk of a truncated MCAP bag.
+
+The repaired bag is built beside the damaged one, in ``NAME.repairing/`` (a stale one, left by
+an interrupted repair, is cleared first), and swapped in only once it reads back: a repair
+that fails, for a full disk or anything else, leaves the bag exactly as it found it.
+"""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
-
-from blade_rig_sim.bags.reader import find_mcap, read_bag
+from blade_rig_sim.bags.reader import find_mcap, read_bag, read_metadata
+from blade_rig_sim.bags.seal import seal
 from blade_rig_sim.bags.writer import (
     DEFAULT_FLUSH_INTERVAL_S,
     RECORDING_METADATA,
-    BagWriter,
-    mcap_path,
     write_metadata_yaml,
 )
 from blade_rig_sim.errors import BagError
-
-
-def _scan(file: Path) -> Iterator[Schema | Channel | Message | Metadata]:
-    """Linear scan of every complete record, stopping quietly at the first damaged one."""
-    with file.open("rb") as f:
-        reader = StreamReader(f, skip_magic=False, emit_chunks=False)
-        try:
-            for record in reader.records:
-                if isinstance(record, (Schema, Channel, Message, Metadata)):
-                    yield record
-        except (McapError, EOFError, ValueError, OSError):
-            return
 
 
 @dataclass(frozen=True)
@@ -51,57 +39,44 @@ class RepairReport:
         return {k: v for k, v in asdict(self).items() if v != "" or k == "path"}
 
 
+def _intact(bag: Path) -> bool:
+    try:
+        read_bag(bag)
+    except BagError:
+        return False
+    return (bag / "metadata.yaml").exists()
+
+
 def repair(path: str | Path) -> RepairReport:
-    """Salvage the complete chunks of a truncated bag into a valid bag in place.
+    """Salvage the complete chunks (and the metadata records) of a truncated bag.
 
     The damaged file is kept as ``*.mcap.damaged``. Returns what was saved and lost.
     """
     bag = Path(path)
-    file = find_mcap(bag)
     if bag.is_file():
         raise BagError("repair works on a bag directory")
+    file = find_mcap(bag)
+    if _intact(bag):
+        return RepairReport(path=str(bag), repaired=False, reason="the bag is intact")
+    work = bag.with_name(bag.name + ".repairing")
+    shutil.rmtree(work, ignore_errors=True)  # a stale one from an interrupted repair
     try:
-        read_bag(bag)
-        if (bag / "metadata.yaml").exists():
-            return RepairReport(path=str(bag), repaired=False, reason="the bag is intact")
-    except BagError:
-        pass
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    kept: list[tuple[str, str, int, bytes]] = []
-    metadata: list[Metadata] = []
-    for record in _scan(file):
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Metadata):
-            metadata.append(record)
-        else:
-            ch = channels.get(record.channel_id)
-            if ch is not None:
-                sch = schemas.get(ch.schema_id)
-                kept.append((ch.topic, sch.name if sch else "", record.log_time, record.data))
+        work.mkdir()
+        kept = seal(file, into=work / file.name)
+        t0, t1 = kept.time_range_ns()
+        write_metadata_yaml(work, file.name, kept.topic_counts(), t0, t1)
+        read_bag(work)  # it reads back before it replaces anything
+    except (OSError, BagError) as exc:
+        shutil.rmtree(work, ignore_errors=True)
+        why = exc.strerror if isinstance(exc, OSError) else str(exc)
+        raise BagError(f"cannot repair {bag}: {why}; the bag is left as it was") from None
     damaged = file.with_name(file.name + ".damaged")
     os.replace(file, damaged)
-    flush = DEFAULT_FLUSH_INTERVAL_S
-    for m in metadata:
-        if m.name == RECORDING_METADATA:
-            flush = float(m.metadata.get("flush_interval_s", flush))
-    tmp = bag.with_name(bag.name + ".repairing")
-    with BagWriter(tmp, flush_interval_s=flush) as out:
-        for m in metadata:
-            if m.name != RECORDING_METADATA:
-                out.add_metadata(m.name, m.metadata)
-        for topic, msgtype, t, data in kept:
-            out.add_topic(topic, msgtype)
-            out.write(topic, t, data)
-    os.replace(mcap_path(tmp), file)
-    (tmp / "metadata.yaml").unlink()
-    tmp.rmdir()
-    write_metadata_yaml(bag, file.name, out.topic_table(), out.start_ns or 0, out.end_ns or 0)
-    last = max((k[2] for k in kept), default=0)
-    first = min((k[2] for k in kept), default=0)
-    return RepairReport(path=str(bag), repaired=True, messages_saved=len(kept),
-                        recovered_duration_s=(last - first) * 1e-9, lost_at_most_s=flush,
+    os.replace(work / file.name, file)
+    os.replace(work / "metadata.yaml", bag / "metadata.yaml")
+    work.rmdir()
+    flush = float(read_metadata(bag).get(RECORDING_METADATA, {}).get(
+        "flush_interval_s", DEFAULT_FLUSH_INTERVAL_S))
+    return RepairReport(path=str(bag), repaired=True, messages_saved=kept.message_count,
+                        recovered_duration_s=(t1 - t0) * 1e-9, lost_at_most_s=flush,
                         damaged_copy=str(damaged))

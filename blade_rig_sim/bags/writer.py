@@ -12,16 +12,18 @@ outside any chunk, so that it survives a crash too.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, BinaryIO, cast
 
 import yaml
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from blade_rig_sim.bags.seal import seal
 from blade_rig_sim.errors import BagError
 
 CONFIG_METADATA = "blade_rig_config"
@@ -31,6 +33,39 @@ RECORDING_METADATA = "blade_rig_recording"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEFAULT_FLUSH_INTERVAL_S = 1.0
 DEFAULT_CHUNK_BYTES = 4 * 1024 * 1024
+#: Room kept free beside every bag being written, given back when it ends, so that a full
+#: disk still leaves space for the summary and metadata.yaml of what was written.
+RESERVE_BYTES = 1 << 20
+
+
+class _WholeWrites:
+    """An unbuffered file whose ``write`` writes everything or raises: what the MCAP writer
+    hands over is on disk when the call returns, and a full disk is an error at once (a
+    buffered or raw file may hold or drop part of it, and the writer would not notice)."""
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self._pos = 0
+        self.closed = False
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data).cast("B")
+        done = 0
+        while done < len(view):
+            done += os.write(self._fd, view[done:])
+        self._pos += done
+        return done
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        """Nothing is buffered."""
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            os.close(self._fd)
 
 
 def mcap_path(bag: Path) -> Path:
@@ -57,15 +92,21 @@ class BagWriter:
             raise BagError(f"{self.path} exists already; a bag is never overwritten")
         if flush_interval_s <= 0:
             raise BagError("flush_interval_s must be positive")
-        self.path.mkdir(parents=True)
-        self.file = mcap_path(self.path)
-        self._stream = self.file.open("wb")
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}.get(compression)
         if kind is None:
             raise BagError(f"unknown compression {compression!r}: zstd, lz4 or none")
-        self._writer = Writer(self._stream, chunk_size=chunk_bytes, compression=kind)
-        self._writer.start(profile="ros2", library="blade_rig_sim")
+        self.file = mcap_path(self.path)
+        self._reserve = self.path / ".reserve"
+        try:
+            self.path.mkdir(parents=True)
+            self._reserve.write_bytes(bytes(RESERVE_BYTES))
+            self._stream = _WholeWrites(self.file)
+            self._writer = Writer(cast(BinaryIO, self._stream), chunk_size=chunk_bytes,
+                                  compression=kind)
+            self._writer.start(profile="ros2", library="blade_rig_sim")
+        except OSError as exc:
+            raise BagError(f"cannot create the bag {self.path}: {exc.strerror}") from None
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self.flush_interval_ns = int(flush_interval_s * 1e9)
@@ -102,23 +143,43 @@ class BagWriter:
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """An MCAP metadata record, written (and flushed) at once."""
-        self._writer.add_metadata(name, dict(data))
-        self._stream.flush()
+        try:
+            self._writer.add_metadata(name, dict(data))
+        except OSError as exc:
+            self._failed(exc)
 
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
+        """Add a message. A write error (a full disk) ends the bag: it is sealed with every
+        chunk written completely, its metadata.yaml written, and :class:`BagError` says so."""
+        if self.closed:
+            raise BagError(f"{self.path} is closed")
         t = self._topics.get(topic)
         if t is None:
             raise BagError(f"topic {topic!r} was not added")
-        self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns)
-        t.count += 1
-        if self.start_ns is None:
-            self.start_ns = self._last_flush = log_time_ns
-        self.end_ns = log_time_ns
-        assert self._last_flush is not None
-        if log_time_ns - self._last_flush >= self.flush_interval_ns:
-            self._writer.flush()  # type: ignore[no-untyped-call]
-            self._last_flush = log_time_ns
+        try:
+            self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
+                                     publish_time=log_time_ns)
+            t.count += 1
+            if self.start_ns is None:
+                self.start_ns = self._last_flush = log_time_ns
+            self.end_ns = log_time_ns
+            assert self._last_flush is not None
+            if log_time_ns - self._last_flush >= self.flush_interval_ns:
+                self._writer.flush()  # type: ignore[no-untyped-call]
+                self._last_flush = log_time_ns
+        except OSError as exc:
+            self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        """Seal what is on disk after a write error, then raise it as a BagError."""
+        self.closed = True
+        self._stream.close()
+        self._reserve.unlink(missing_ok=True)  # room for the summary and metadata.yaml
+        kept = seal(self.file)
+        t0, t1 = kept.time_range_ns()
+        write_metadata_yaml(self.path, self.file.name, kept.topic_counts(), t0, t1)
+        raise BagError(f"writing {self.file} failed ({exc.strerror}): the bag is closed "
+                       f"with its {kept.message_count} messages up to t = {t1 * 1e-9:.3f} s")
 
     @property
     def counts(self) -> dict[str, int]:
@@ -131,8 +192,12 @@ class BagWriter:
         """Finish the MCAP file and write ``metadata.yaml``; idempotent."""
         if self.closed:
             return
+        self._reserve.unlink(missing_ok=True)
+        try:
+            self._writer.finish()  # type: ignore[no-untyped-call]
+        except OSError as exc:
+            self._failed(exc)
         self.closed = True
-        self._writer.finish()  # type: ignore[no-untyped-call]
         self._stream.close()
         write_metadata_yaml(self.path, self.file.name, self.topic_table(),
                             self.start_ns or 0, self.end_ns or 0)

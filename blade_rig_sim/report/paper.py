@@ -38,6 +38,7 @@ from blade_rig_sim.analysis.sections import (
 )
 from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.errors import InputError
+from blade_rig_sim.files import atomic_output, output_dir, write_text
 from blade_rig_sim.model import flutter
 from blade_rig_sim.model.airfoil import static_curves
 from blade_rig_sim.model.freeplay import net_static_moment, static_equilibria
@@ -83,7 +84,8 @@ class Report:
     def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
         path = self.out / f"{name}.png"
         fig.suptitle(title)
-        fig.savefig(path, dpi=100)
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, dpi=100)
         plt.close(fig)
         self.figures.append((title, path))
         if grid:
@@ -528,7 +530,7 @@ def c1(rep: Report) -> None:
     cal = calibration.calibrate(calibration.grid(*grids), speeds, base=rep.overrides,
                                 client=rep.client, progress=not rep.quick)
     ranked = cal.ranked()
-    (rep.out / "sensitivity.json").write_text(json.dumps(
+    write_text(rep.out / "sensitivity.json", json.dumps(
         {"onset_A_mps": cal.onset_a_mps, "speeds_mps": speeds.tolist(),
          "variants": [_plain({**v.__dict__, "c1_error": v.c1_error(),
                               "keeps_C2": v.keeps_c2(cal.onset_a_mps)}) for v in ranked]},
@@ -606,12 +608,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
                          f"{', '.join(FIGURES)}")
     if sensitivity and "c1" not in steps:
         steps.append("c1")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out} is a file, not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot write the report into {out}: {exc.strerror}") from None
+    output_dir(out)
     rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides)
     t0 = time.perf_counter()
     for name in steps:
@@ -619,7 +616,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
         FIGURES[name](rep)
         rep.timings.append((name, time.perf_counter() - t))
     wall = time.perf_counter() - t0
-    (out / "claims.json").write_text(json.dumps(
+    write_text(out / "claims.json", json.dumps(
         [c.__dict__ for c in rep.claims], indent=2, ensure_ascii=False))
     dask: Any = client
     where = "on this machine" if dask is None else f"on dask scheduler {dask.scheduler.address}"
@@ -637,5 +634,5 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     for title, path in rep.figures:
         lines += [f"## {title}", "", f"![{title}]({path.name})", ""]
         lines += [f"*Grid:* {g}" for g in rep.grids.get(path.stem, [])] + [""]
-    (out / "report.md").write_text("\n".join(lines))
+    write_text(out / "report.md", "\n".join(lines))
     return rep

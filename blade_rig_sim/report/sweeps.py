@@ -27,6 +27,7 @@ from blade_rig_sim.analysis.classify import classify_motion
 from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
 from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
+from blade_rig_sim.files import check_memory
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.stepping.stepper import BatchStepper
 
@@ -135,6 +136,9 @@ class SweepJob:
         if len(shape) != 1:
             raise InputError(f"sweep rows must be one-dimensional, got shape {shape}")
         arrays = {k: np.ascontiguousarray(np.broadcast_to(a, shape)) for k, a in arrays.items()}
+        per_row = (2 * max_sections + config.model.n_states * (2 if lyapunov else 1)
+                   + 4 * SAMPLE_CHUNK_STEPS + 16) * 8
+        check_memory(shape[0] * per_row, f"a sweep of {shape[0]} rows")
         return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov)
 
     @property

@@ -24,6 +24,7 @@ import numpy as np
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.writer import CONFIG_METADATA, BagWriter
 from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import ParamValue, config_from_values
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
@@ -171,6 +172,7 @@ class RigSession:
         self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
         self.last_sample: RigSample | None = None
         self.bag: BagWriter | None = None
+        self.recording_error = ""  # why the last recording stopped by itself
         if self.values["rig.record"]:
             self.bag = self._open_bag()
 
@@ -196,6 +198,8 @@ class RigSession:
         """``rig.bag_name`` the first time, then (or without one) rig-<UTC time>[-n]."""
         folder = Path(str(self.values["rig.bag_dir"]))
         name = str(self.values["rig.bag_name"])
+        if name:
+            plain_name(name, "rig.bag_name")
         if name and self.bag is None:
             return folder / name
         stem = time.strftime("rig-%Y%m%d-%H%M%S", time.gmtime())
@@ -215,8 +219,14 @@ class RigSession:
         return bag
 
     def _record(self, topic: str, data: bytes) -> None:
-        if self.bag is not None:
+        if self.bag is None or self.bag.closed:
+            return
+        try:
             self.bag.write(topic, self.stepper.step_count * self._dt_ns, data)
+        except BladeRigError as exc:  # a full disk: the bag is sealed, the rig runs on
+            self.recording_error = str(exc)
+            self.outputs.log("error", f"recording stopped: {exc}; the rig keeps running")
+            self.outputs.diagnostics(self.diagnostics())
 
     def _record_sample(self, s: RigSample) -> None:
         if self.bag is None:
@@ -243,6 +253,7 @@ class RigSession:
             self.bag = self._open_bag()
         except BladeRigError as exc:
             return Outcome(False, str(exc))
+        self.recording_error = ""
         return Outcome(True, f"recording to {self.bag.path}")
 
     def close(self) -> str | None:
@@ -250,7 +261,10 @@ class RigSession:
         without a bag. Safe to call twice."""
         if self.bag is None or self.bag.closed:
             return None
-        self.bag.close()
+        try:
+            self.bag.close()
+        except BladeRigError as exc:
+            return str(exc)
         counts = ", ".join(f"{k} {v}" for k, v in self.bag.counts.items())
         return f"bag {self.bag.path} closed: {counts}"
 
@@ -391,9 +405,13 @@ class RigSession:
         policy = self.values["rig.on_divergence"]
         self.outputs.log("error", f"run diverged at t = {self.stepper.time:.3f} s (|φ| or |β| "
                          f"beyond its limit); on_divergence = {policy}")
-        if self.bag is not None:
-            self.bag.add_metadata("blade_rig_events",
-                                  {"diverged_at_s": f"{self.stepper.time:.6f}"})
+        if self.recording:
+            assert self.bag is not None
+            try:
+                self.bag.add_metadata("blade_rig_events",
+                                      {"diverged_at_s": f"{self.stepper.time:.6f}"})
+            except BladeRigError as exc:
+                self.recording_error = str(exc)
         if policy == "reset":
             self.reset()
         else:
@@ -556,6 +574,8 @@ class RigSession:
         level: Literal["ok", "warn", "error"]
         if motion == "diverged":
             level, message = "error", "run diverged"
+        elif self.recording_error:
+            level, message = "error", f"recording stopped: {self.recording_error}"
         elif running and steps == steps0:
             level, message = "warn", "not stepping although running"
         elif self.pacer.lost_s > lost0:

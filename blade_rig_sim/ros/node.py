@@ -75,7 +75,7 @@ _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     unit = f" [{spec.unit}]" if spec.unit else ""
     desc = ParameterDescriptor(description=f"{spec.doc}{unit}", read_only=not spec.runtime)
-    lo = min(spec.lo, *spec.also)  # ROS ranges are one interval; the session checks the rest
+    lo = min((spec.lo, *spec.also))  # a ROS range is one interval; the session checks the rest
     if spec.kind is float and math.isfinite(lo) and math.isfinite(spec.hi):
         desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=spec.hi)]
     elif spec.kind is int and math.isfinite(spec.lo) and math.isfinite(spec.hi):

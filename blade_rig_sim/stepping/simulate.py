@@ -11,6 +11,7 @@ from typing import Literal
 import numpy as np
 
 from blade_rig_sim.errors import InputError
+from blade_rig_sim.files import check_memory
 from blade_rig_sim.model import kernel
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.stepping.protocol import FloatArray
@@ -57,12 +58,16 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
         raise InputError(f"duration must be positive, got {duration:g} s")
     dt = config.dt_s
     nsteps = round(duration / dt)
+    if nsteps < 1:
+        raise InputError(f"duration {duration:g} s is shorter than one step (dt = {dt:g} s)")
     if method == "rk4":
         return Stepper(config).record(nsteps)
     if method not in ("fine", "event"):
         raise InputError(f"unknown method {method!r}; expected rk4, fine or event")
     model = config.model
     n = model.n_states
+    check_memory((nsteps + 1) * (2 * n + kernel.n_outputs(model.n_strips)) * 8,
+                 f"a {duration:g} s run")
     states = np.zeros((nsteps + 1, n))
     derivs = np.zeros((nsteps + 1, n))
     outs = np.zeros((nsteps + 1, kernel.n_outputs(model.n_strips)))

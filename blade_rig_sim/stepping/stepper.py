@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from blade_rig_sim.errors import InputError
+from blade_rig_sim.files import check_memory
 from blade_rig_sim.model import kernel
 from blade_rig_sim.model.params import (
     PARAMETERS,
@@ -254,6 +255,8 @@ class Stepper(_Stepping):
         """Advance ``nsteps`` steps (inputs held) recording every one: the current state
         first, then each step's; a run that diverges ends at the step that did."""
         n = self._q.size
+        check_memory((nsteps + 1) * (2 * n + self._out.size) * 8,
+                     f"recording {nsteps * self.dt:g} s")
         states, derivs = np.zeros((nsteps + 1, n)), np.zeros((nsteps + 1, n))
         outs = np.zeros((nsteps + 1, self._out.size))
         step0 = self._step_count

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from blade_rig_sim.files import atomic_output
 from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.stepping.protocol import FloatArray
 
@@ -51,21 +52,21 @@ class Trajectory:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
         cols: dict[str, object] = {"t": self.t}
         cols.update({name: self.states[:, i] for i, name in enumerate(self.state_labels)})
         cols.update({name: self.outputs[:, i] for i, name in enumerate(self.output_labels)})
-        np.savez_compressed(
-            path,
-            **cols,  # type: ignore[arg-type]
-            states=self.states,
-            derivs=self.derivs,
-            outputs=self.outputs,
-            state_labels=np.array(self.state_labels),
-            output_labels=np.array(self.output_labels),
-            parameters=np.array(json.dumps(dict(self.config.values), sort_keys=True)),
-            diverged_at=np.array(np.nan if self.diverged_at is None else self.diverged_at),
-        )
+        with atomic_output(path) as tmp:
+            np.savez_compressed(
+                tmp,
+                **cols,  # type: ignore[arg-type]
+                states=self.states,
+                derivs=self.derivs,
+                outputs=self.outputs,
+                state_labels=np.array(self.state_labels),
+                output_labels=np.array(self.output_labels),
+                parameters=np.array(json.dumps(dict(self.config.values), sort_keys=True)),
+                diverged_at=np.array(np.nan if self.diverged_at is None else self.diverged_at),
+            )
         return path
 
     @classmethod

@@ -15,8 +15,11 @@ from pathlib import Path
 from typing import NoReturn
 
 from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.files import write_text
 
 EXIT_USAGE = 2
+#: K_eq/K_φ beyond this is no freeplay question (and overflows the eigenproblem).
+MAX_KEQ_RATIO = 100.0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -121,8 +124,9 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 
     config = _load(args)
     model = config.model
-    if args.keq_ratio < 0 or not math.isfinite(args.keq_ratio):
-        raise InputError(f"--keq-ratio must be a finite number ≥ 0, got {args.keq_ratio}")
+    if not 0.0 <= args.keq_ratio <= MAX_KEQ_RATIO:
+        raise InputError(f"--keq-ratio must be within [0, {MAX_KEQ_RATIO:g}], got "
+                         f"{args.keq_ratio}")
     k_eq = args.keq_ratio * model.structure.K_phi
     result: dict[str, object] = {
         "case": model.case,
@@ -226,8 +230,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else _default_analysis_dir(args.bag)
     plots = plot_recording(rec, out, transient_s=args.transient)
     summary["plots"] = [str(p) for p in plots]
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    write_text(out / "summary.json", json.dumps(summary, indent=2, default=str))
     brief = {k: summary[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
     print(json.dumps({**brief, "summary": str(out / "summary.json")}))
     print(f"pictures in {out}/: " + ", ".join(p.name for p in plots), file=sys.stderr)

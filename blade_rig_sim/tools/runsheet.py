@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.files import write_text
 from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.tools import processes
@@ -128,8 +129,8 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
         index.append(entry)
         result = entry["summary"] or {"error": entry["error"]}
         print(json.dumps({"run": run.name, **result}), flush=True)
-    (sheet.output / "index.json").write_text(json.dumps(index, indent=2))
-    (sheet.output / "index.md").write_text(_markdown(index))
+    write_text(sheet.output / "index.json", json.dumps(index, indent=2))
+    write_text(sheet.output / "index.md", _markdown(index))
     return index
 
 

@@ -1,0 +1,196 @@
+"""Hostile files, command lines and faults: one clear line each, nothing lost, nothing worse."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.reader import read_bag
+from blade_rig_sim.bags.repair import repair
+from blade_rig_sim.bags.writer import BagWriter
+from blade_rig_sim.errors import BagError
+from blade_rig_sim.tools.cli import main as cli
+
+REPO = Path(__file__).resolve().parent.parent
+SAMPLE = REPO / "bags/sample"
+
+
+def run_cli(*args: str) -> tuple[int, str]:
+    """``blade-rig ARGS`` in this process: (exit status, stderr). A traceback fails the test."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = cli(list(args))
+    return code, err.getvalue()
+
+
+def truncated(tmp: Path, size: int) -> Path:
+    bag = tmp / f"cut{size}"
+    shutil.copytree(SAMPLE, bag)
+    (bag / "metadata.yaml").unlink()
+    data = (SAMPLE / "sample_0.mcap").read_bytes()
+    (bag / "sample_0.mcap").rename(bag / f"cut{size}_0.mcap")
+    (bag / f"cut{size}_0.mcap").write_bytes(data[:size])
+    return bag
+
+
+def offsets() -> list[int]:
+    size = (SAMPLE / "sample_0.mcap").stat().st_size
+    return sorted({*range(0, 200), *range(200, size, 97_003), size - 1})
+
+
+def test_every_truncation_is_repaired_or_one_clear_line(tmp_path: Path) -> None:
+    outcomes: dict[str, int] = {}
+    for size in offsets():
+        bag = truncated(tmp_path, size)
+        for command in (("bag", "info", str(bag)), ("analyze", str(bag), "--no-lyapunov"),
+                        ("replay", str(bag))):
+            code, err = run_cli(*command)
+            assert code == 2 and len(err.strip().splitlines()) == 1, (size, command, err)
+        code, err = run_cli("bag", "repair", str(bag))
+        assert code in (0, 2) and (code == 0 or len(err.strip().splitlines()) == 1), (size, err)
+        if code == 0:  # a repaired bag reads, with every complete chunk
+            assert run_cli("bag", "info", str(bag))[0] == 0
+            outcomes["repaired"] = outcomes.get("repaired", 0) + 1
+        else:
+            assert "nothing to salvage" in err or "not an MCAP" in err, (size, err)
+            assert sorted(p.name for p in bag.iterdir()) == [f"cut{size}_0.mcap"]  # untouched
+            outcomes["refused"] = outcomes.get("refused", 0) + 1
+        shutil.rmtree(bag)
+    assert outcomes["repaired"] >= 150 and outcomes["refused"] >= 20  # (header cut: refused)
+
+
+def test_repair_keeps_every_complete_chunk_and_analyses(tmp_path: Path) -> None:
+    bag = truncated(tmp_path, 2_000_000)
+    report = repair(bag)
+    kept = read_bag(bag)
+    assert report.repaired and report.messages_saved == len(kept.messages) > 20000
+    assert kept.config_values() is not None
+    assert run_cli("analyze", str(bag), "--no-lyapunov", "--out", str(tmp_path / "a"))[0] == 0
+    assert (bag / "cut2000000_0.mcap.damaged").stat().st_size == 2_000_000
+
+
+def test_a_stale_repairing_folder_does_not_wedge_the_bag(tmp_path: Path) -> None:
+    bag = truncated(tmp_path, 1_500_000)
+    stale = bag.with_name(bag.name + ".repairing")
+    stale.mkdir()
+    (stale / "junk").write_text("left by a repair that was killed")
+    assert repair(bag).repaired and not stale.exists()
+    assert len(read_bag(bag).messages) > 10000
+
+
+@contextlib.contextmanager
+def small_disk(tmp: Path, size: str) -> Iterator[Path]:
+    mount = tmp / "disk"
+    mount.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mount)],
+                   check=True)
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=True)
+
+
+def test_a_full_disk_seals_the_bag_with_what_was_written(tmp_path: Path) -> None:
+    with small_disk(tmp_path, "2m") as disk:
+        writer = BagWriter(disk / "full", flush_interval_s=0.05, chunk_bytes=64 * 1024,
+                           compression="none")
+        writer.add_topic("/joint_states", cdr.JOINT_STATE)
+        writer.add_metadata("blade_rig_config", {"values": "{}"})
+        data = cdr.joint_state(0, 0, ["flap", "pitch"], [0.0, 0.1], [0.0, -5.0], [1.0, 2.0])
+        written = 0
+        with pytest.raises(BagError, match=r"failed \(No space left on device\).*closed with"):
+            for i in range(10**6):
+                writer.write("/joint_states", i * 1_000_000, data)
+                written += 1
+        bag = read_bag(disk / "full")  # sealed: rosbags and mcap both read it
+        assert 0 < len(bag.messages) <= written and (disk / "full/metadata.yaml").exists()
+        assert not (disk / "full/.reserve").exists()
+        # a repair finds nothing to do, and refuses cleanly where there is no room
+        assert not repair(disk / "full").repaired
+
+
+def test_the_rig_reports_a_full_disk_and_keeps_running(tmp_path: Path) -> None:
+    from tests.rig_harness import rig
+
+    with small_disk(tmp_path, "2m") as disk, rig(
+            "rig.record:=true", f"rig.bag_dir:={disk}", "rig.bag_name:=run",
+            "rig.flush_interval_s:=0.2") as (proc, probe):
+        assert probe.spin_until(lambda: 2 in probe.levels, 60), "no ERROR in the diagnostics"
+        assert probe.diagnostics[probe.levels.index(2)]["recording"] == "false"
+        n = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > n + 100, 10)  # still running
+        assert proc.poll() is None
+        bag = read_bag(disk / "run")
+        assert len(bag.messages) > 1000 and (disk / "run/metadata.yaml").exists()
+
+
+BOMB = "\n".join(
+    [f"l0: &l0 [{', '.join(['lol'] * 9)}]"]
+    + [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]" for i in range(1, 9)]) + "\n"
+
+
+@pytest.mark.parametrize(("content", "needle"), [
+    (BOMB, "more than 16 aliases"),
+    (b"\xff\xfe\x00binary", "not UTF-8"),
+    ("x" * (1 << 21), "larger than 1 MiB"),
+    ("/**:\n  ros__parameters:\n    airspeed_mps: [1, 2]\n", "expected a number"),
+])
+def test_hostile_configs_are_one_line_fast(tmp_path: Path, content: str | bytes,
+                                           needle: str) -> None:
+    path = tmp_path / "config.yaml"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    t0 = time.perf_counter()
+    code, err = run_cli("simulate", "--config", str(path), "--duration", "0.01")
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_a_device_as_config_is_refused_not_read() -> None:
+    code, err = run_cli("simulate", "--config", "/dev/zero")
+    assert code == 2 and "not a regular file" in err
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["simulate", "--duration", "1e6"], "GiB of memory"),
+    (["simulate", "--duration", "1e-9"], "shorter than one step"),
+    (["flutter", "--keq-ratio", "1e300"], "--keq-ratio must be within"),
+    (["simulate", "--duration", "0.01", "--out", "/etc/passwd/x.npz"], "is a file"),
+    (["simulate", "--duration", "0.01", "--plot", "/etc/passwd"], "is a file"),
+])
+def test_impossible_requests_are_one_line(args: list[str], needle: str) -> None:
+    code, err = run_cli(*args)
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_failed_write_leaves_no_partial_file(tmp_path: Path) -> None:
+    with small_disk(tmp_path, "64k") as disk:
+        code, err = run_cli("simulate", "--duration", "2", "--out", str(disk / "run.npz"))
+        assert code == 2 and "No space left" in err
+        assert list(disk.iterdir()) == []
+
+
+@pytest.mark.parametrize(("param", "needle"), [
+    ("airspeed_mps:=abc", "expected a number"),
+    ("rig.real_time_factor:=1e-300", "outside 0 or [0.01, 100]"),
+    ("rig.publish_rate_hz:=1e-320", "outside [0.1"),
+    ("airspeed:=12.0", "did you mean 'airspeed_mps'"),
+    ("airspeed_mps:=12", "write 12.0"),
+    ("rig.bag_name:=../../escape", "must be a plain name"),
+])
+def test_the_rig_refuses_unusable_parameters_before_it_starts(param: str, needle: str,
+                                                              tmp_path: Path) -> None:
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args",
+                          "--params-file", str(REPO / "config/rig.yaml"), "-p", param,
+                          "-p", f"rig.bag_dir:={tmp_path}", "-p", "rig.record:=true"],
+                         capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr and not any(tmp_path.iterdir())
