@@ -67,7 +67,11 @@ def main() -> None:
     for p in (controller, recorder, rig):
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
-        p.wait(timeout=30)
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
 
     info = bag_info(out / "rig")
     counts = {t.name: t.count for t in info.topics}

@@ -102,3 +102,51 @@ def test_malformed_sweeps_are_refused(rows: dict[str, np.ndarray], message: str)
 def test_a_transient_longer_than_the_run_is_refused() -> None:
     with pytest.raises(InputError, match="transient_s < duration_s"):
         sweep(FORCED_A, duration_s=1.0, transient_s=2.0, phi=np.zeros(2))
+
+
+def test_a_scheduler_off_this_machine_needs_an_explicit_flag() -> None:
+    with pytest.raises(InputError, match=r"not on this machine.*--allow-remote-scheduler"):
+        connect("tcp://10.1.2.3:8786", timeout_s=1.0)
+    with pytest.raises(InputError, match="expected tcp://HOST:PORT"):
+        connect("http://127.0.0.1:8786")
+
+
+def test_the_timeout_holds_against_a_server_that_is_not_dask() -> None:
+    import http.server
+    import threading
+    import time
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(InputError, match="dask scheduler"):
+            connect(f"tcp://127.0.0.1:{server.server_address[1]}", timeout_s=2.0)
+        assert time.monotonic() - t0 < 10.0
+    finally:
+        server.shutdown()
+
+
+def test_a_tls_cluster_is_used_with_its_certificates(tmp_path: Path) -> None:
+    from distributed import Security
+
+    from blade_rig_sim.report.sweeps import SchedulerTLS
+
+    security = Security.temporary()
+    files = {}
+    for name in ("tls_ca_file", "tls_client_cert", "tls_client_key"):
+        files[name] = tmp_path / f"{name}.pem"
+        files[name].write_text(getattr(security, name))
+    tls = SchedulerTLS(ca_file=str(files["tls_ca_file"]), cert_file=str(files["tls_client_cert"]),
+                       key_file=str(files["tls_client_key"]))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tls",
+                      security=security, host="127.0.0.1", dashboard_address=None) as lc:
+        assert lc.scheduler_address.startswith("tls://")
+        client = connect(lc.scheduler_address, tls=tls)
+        try:
+            kw = {"duration_s": 2.0, "transient_s": 1.0, "phi": np.linspace(-0.1, 0.1, 4)}
+            assert_same(sweep(FORCED_C, client=client, **kw), sweep(FORCED_C, **kw))
+        finally:
+            client.close()
+        with pytest.raises(InputError, match="tls"):
+            connect(lc.scheduler_address)

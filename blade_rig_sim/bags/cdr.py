@@ -9,8 +9,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from rosbags.serde import SerdeError
 
 from blade_rig_sim.bags.writer import TYPESTORE
+from blade_rig_sim.errors import BagError
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
@@ -54,7 +56,11 @@ def float64_array(values: Sequence[float]) -> bytes:
 
 
 def decode(data: bytes, msgtype: str) -> object:
-    return TYPESTORE.deserialize_cdr(data, msgtype)
+    """A message from its CDR bytes; a damaged one is a :class:`BagError`."""
+    try:
+        return TYPESTORE.deserialize_cdr(data, msgtype)
+    except (SerdeError, KeyError) as exc:
+        raise BagError(f"a {msgtype} message cannot be decoded ({exc})") from None
 
 
 def _u32(data: bytes, offset: int) -> int:

@@ -49,17 +49,18 @@ def scan_chunk(
     buf: npt.NDArray[np.uint8], channel: npt.NDArray[np.int64], log_time: npt.NDArray[np.uint64],
     offset: npt.NDArray[np.int64], length: npt.NDArray[np.int64],
 ) -> int:
-    """Find the message records of a decompressed chunk; returns how many were found."""
+    """Find the message records of a decompressed chunk; returns how many were found (at most
+    the arrays' size: a damaged chunk never makes the scan write past them)."""
     i = 0
     n = 0
     size = buf.size
-    while i + 9 <= size:
+    while i + 9 <= size and n < channel.size:
         op = buf[i]
         rec_len = _u64(buf, i + 1)
         body = i + 9
         if body + rec_len > size:
             break
-        if op == OP_MESSAGE:
+        if op == OP_MESSAGE and rec_len >= _MESSAGE_HEADER:
             channel[n] = int(buf[body]) | (int(buf[body + 1]) << 8)
             log_time[n] = _u64(buf, body + 6)
             offset[n] = body + _MESSAGE_HEADER

@@ -58,7 +58,7 @@ def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
 
 
 #: What the mcap and zstd readers raise on a damaged or truncated file.
-READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
+READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
                RuntimeError, zstandard.ZstdError)
 
 

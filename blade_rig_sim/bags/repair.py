@@ -7,6 +7,7 @@ that fails, for a full disk or anything else, leaves the bag exactly as it found
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 from dataclasses import asdict, dataclass
@@ -47,6 +48,15 @@ def _intact(bag: Path) -> bool:
     return (bag / "metadata.yaml").exists()
 
 
+def _flush_interval(recording: dict[str, str]) -> float:
+    """The writer's flush interval from its metadata, or the default if it is unreadable."""
+    try:
+        value = float(recording.get("flush_interval_s", DEFAULT_FLUSH_INTERVAL_S))
+    except ValueError:
+        return DEFAULT_FLUSH_INTERVAL_S
+    return value if math.isfinite(value) and value > 0 else DEFAULT_FLUSH_INTERVAL_S
+
+
 def repair(path: str | Path) -> RepairReport:
     """Salvage the complete chunks (and the metadata records) of a truncated bag.
 
@@ -75,8 +85,7 @@ def repair(path: str | Path) -> RepairReport:
     os.replace(work / file.name, file)
     os.replace(work / "metadata.yaml", bag / "metadata.yaml")
     work.rmdir()
-    flush = float(read_metadata(bag).get(RECORDING_METADATA, {}).get(
-        "flush_interval_s", DEFAULT_FLUSH_INTERVAL_S))
+    flush = _flush_interval(read_metadata(bag).get(RECORDING_METADATA, {}))
     return RepairReport(path=str(bag), repaired=True, messages_saved=kept.message_count,
                         recovered_duration_s=(t1 - t0) * 1e-9, lost_at_most_s=flush,
                         damaged_copy=str(damaged))

@@ -203,6 +203,15 @@ class BagWriter:
                             self.start_ns or 0, self.end_ns or 0)
 
 
+def _type_hash(msgtype: str) -> str:
+    """The RIHS01 hash of a type the store knows; empty for one it does not (a foreign or a
+    damaged bag's type)."""
+    try:
+        return str(TYPESTORE.hash_rihs01(msgtype))
+    except (KeyError, ValueError):
+        return ""
+
+
 def write_metadata_yaml(
     bag: Path, mcap_name: str, topics: Mapping[str, tuple[str, int]], start_ns: int, end_ns: int
 ) -> Path:
@@ -221,7 +230,7 @@ def write_metadata_yaml(
                 "topic_metadata": {
                     "name": name, "type": msgtype, "serialization_format": "cdr",
                     "offered_qos_profiles": [],
-                    "type_description_hash": TYPESTORE.hash_rihs01(msgtype),
+                    "type_description_hash": _type_hash(msgtype),
                 },
                 "message_count": n,
             }

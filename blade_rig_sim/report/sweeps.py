@@ -15,6 +15,7 @@ with the same numbers either way.
 from __future__ import annotations
 
 import itertools
+import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
@@ -187,16 +188,46 @@ def run(jobs: Sequence[SweepJob], *, client: Client | None = None,
     return [SweepResult.concatenate([next(results) for _ in bs]) for bs in blocks]
 
 
-def connect(address: str, *, timeout_s: float = 10.0) -> Client:
-    """A client of the dask.distributed scheduler at ``address`` (``tcp://HOST:PORT``), once
-    its workers are known to run this version of the package."""
+@dataclass(frozen=True, kw_only=True)
+class SchedulerTLS:
+    """Certificates for a dask cluster that requires TLS (``tls://`` addresses)."""
+
+    ca_file: str
+    cert_file: str
+    key_file: str
+
+
+LOOPBACK = ("127.", "localhost", "[::1]", "::1")
+
+
+def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False,
+            tls: SchedulerTLS | None = None) -> Client:
+    """A client of the dask.distributed scheduler at ``address`` (``tcp://HOST:PORT``, or
+    ``tls://`` with ``tls``), once its workers are known to run this version of the package.
+
+    dask's protocol unpickles what the scheduler and workers send: a scheduler can run code in
+    this process. Only a trusted one may be used, so an address off this machine is refused
+    unless ``allow_remote``. ``timeout_s`` holds whatever answers at the address (dask's own
+    timeout does not cover a server that accepts the connection and never speaks dask)."""
     import distributed
 
+    scheme, sep, rest = address.partition("://")
+    host = rest.rsplit(":", 1)[0] if sep else ""
+    if not sep or scheme not in ("tcp", "tls") or not host:
+        raise InputError(f"cannot use the dask scheduler at {address!r}: expected "
+                         "tcp://HOST:PORT or tls://HOST:PORT")
+    if not host.startswith(LOOPBACK) and not allow_remote:
+        raise InputError(f"the dask scheduler at {address} is not on this machine; dask can "
+                         "run code in this process, so only a scheduler you trust may be used: "
+                         "pass --allow-remote-scheduler to use it")
+    if (scheme == "tls") != (tls is not None):
+        raise InputError("a tls:// scheduler needs --tls-ca, --tls-cert and --tls-key, and "
+                         "they go with a tls:// address only")
     dist: Any = distributed  # distributed's API carries no type hints
-    try:
-        dask = dist.Client(address, timeout=timeout_s)
-    except (OSError, ValueError, TypeError) as exc:
-        raise InputError(f"cannot use the dask scheduler at {address!r}: {exc}") from None
+    security = None if tls is None else dist.Security(
+        tls_ca_file=tls.ca_file, tls_client_cert=tls.cert_file, tls_client_key=tls.key_file,
+        require_encryption=True)
+    dask = _client_within(dist, address, timeout_s, security)
     try:
         versions = dask.run(_package_version)
     except Exception as exc:  # a worker that cannot import the package at all
@@ -209,6 +240,28 @@ def connect(address: str, *, timeout_s: float = 10.0) -> Client:
                          f"{_package_version()}" + (f" (found {wrong})" if wrong else ""))
     client: Client = dask
     return client
+
+
+def _client_within(dist: Any, address: str, timeout_s: float, security: Any) -> Any:
+    """``distributed.Client(address)``, given up on after ``timeout_s`` whatever the server
+    does (it runs in a daemon thread, so a server that never answers cannot hold the exit)."""
+    result: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            result["client"] = dist.Client(address, timeout=timeout_s, security=security)
+        except Exception as exc:  # anything the connection raises is the user's answer
+            result["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 2.0)
+    if thread.is_alive():
+        raise InputError(f"no dask scheduler answered at {address} within {timeout_s:g} s")
+    if "error" in result:
+        raise InputError(f"cannot use the dask scheduler at {address!r}: "
+                         f"{result['error']}") from None
+    return result["client"]
 
 
 def _package_version() -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import importlib
 import json
+import re
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,11 +30,27 @@ SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config i
 DISCOVERY_PERIOD_S = 0.5
 
 
+#: The interface packages whose message classes a name from a bag or a peer may select; a name
+#: never makes the process import anything else.
+INTERFACE_PACKAGES = frozenset({
+    "action_msgs", "actionlib_msgs", "builtin_interfaces", "diagnostic_msgs",
+    "geometry_msgs", "lifecycle_msgs", "nav_msgs", "rcl_interfaces", "rosgraph_msgs",
+    "sensor_msgs", "service_msgs", "shape_msgs", "statistics_msgs", "std_msgs", "std_srvs",
+    "stereo_msgs", "trajectory_msgs", "type_description_interfaces", "unique_identifier_msgs",
+    "visualization_msgs",
+})
+_TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)")
+
+
 def message_class(msgtype: str) -> Any:
-    """``pkg/msg/Type`` → the rclpy message class."""
-    pkg, _, name = msgtype.partition("/msg/")
+    """``pkg/msg/Type`` → the rclpy message class, for the interface packages installed with
+    ROS only (:data:`INTERFACE_PACKAGES`)."""
+    match = _TYPE_NAME.fullmatch(msgtype)
+    if match is None or match.group(1) not in INTERFACE_PACKAGES:
+        raise BladeRigError(f"message type {msgtype!r} is not one of the installed "
+                            "interface packages")
     try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+        return getattr(importlib.import_module(f"{match.group(1)}.msg"), match.group(2))
     except (ImportError, AttributeError):
         raise BladeRigError(f"message type {msgtype!r} is not installed") from None
 
@@ -44,6 +61,7 @@ class Recorder(Node):
         self.bag = bag
         self.wanted = [t if t.startswith("/") else f"/{t}" for t in topics]
         self.received: dict[str, int] = {}
+        self.skipped: dict[str, str] = {}  # topic → why it is not recorded
         self._subs: dict[str, Any] = {}
         self._qos = ANY_STREAM
         self._config_done = False
@@ -58,8 +76,14 @@ class Recorder(Node):
             if self.wanted and topic not in self.wanted:
                 continue
             msgtype = types[0]
-            cls = message_class(msgtype)
-            self.bag.add_topic(topic, msgtype)
+            try:
+                cls = message_class(msgtype)
+                self.bag.add_topic(topic, msgtype)
+            except BladeRigError as exc:  # a peer's type never ends the recording
+                self._subs[topic] = None
+                self.skipped[topic] = str(exc)
+                self.get_logger().warn(f"not recording {topic}: {exc}")
+                continue
             self.received[topic] = 0
             self._subs[topic] = self.create_subscription(
                 cls, topic, functools.partial(self._on_message, topic), self._qos, raw=True)
@@ -75,9 +99,12 @@ class Recorder(Node):
         self.received[topic] += 1
         self.bag.write(topic, time.time_ns(), bytes(data))
 
-    def report(self) -> dict[str, dict[str, int]]:
+    def report(self) -> dict[str, dict[str, Any]]:
         written = self.bag.counts
-        return {t: {"received": n, "written": written.get(t, 0)} for t, n in self.received.items()}
+        report: dict[str, dict[str, Any]] = {
+            t: {"received": n, "written": written.get(t, 0)} for t, n in self.received.items()}
+        report.update({t: {"skipped": why} for t, why in self.skipped.items()})
+        return report
 
 
 def main(out: Path, topics: Sequence[str], flush_interval_s: float) -> int:

@@ -16,13 +16,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rclpy.exceptions import InvalidNamespaceException, InvalidTopicNameException
 from rclpy.node import Node
+from rclpy.validate_topic_name import validate_topic_name
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from blade_rig_sim.bags.reader import BagMessage, read_bag
 from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC
-from blade_rig_sim.errors import BagError, InputError
+from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.ros.qos import LATCHED, RELIABLE_STREAM
 from blade_rig_sim.ros.recorder import message_class
 from blade_rig_sim.ros.spinning import run_node
@@ -49,6 +51,11 @@ def parse_remaps(items: Sequence[str]) -> tuple[tuple[str, str], ...]:
         src, sep, dst = item.partition(":=")
         if not sep or not src or not dst:
             raise InputError(f"--remap expects FROM:=TO, got {item!r}")
+        try:
+            validate_topic_name(dst)
+        except InvalidTopicNameException as exc:
+            why = str(exc).splitlines()[0].rstrip(":")
+            raise InputError(f"--remap {item!r}: {why}") from None
         pairs.append((src, dst))
     return tuple(pairs)
 
@@ -79,9 +86,21 @@ class Replayer(Node):
             self.create_publisher(String, CONFIG_TOPIC, LATCHED).publish(String(data=config))
         self.pubs: dict[str, Any] = {}
         for m in msgs:
-            if m.topic not in self.pubs:
-                self.pubs[m.topic] = self.create_publisher(
-                    message_class(m.msgtype), remap.get(m.topic, m.topic), RELIABLE_STREAM)
+            if m.topic in self.pubs:
+                continue
+            target = remap.get(m.topic, m.topic)
+            try:
+                self.pubs[m.topic] = self.create_publisher(message_class(m.msgtype), target,
+                                                           RELIABLE_STREAM)
+            except BladeRigError as exc:  # a type we cannot publish: the rest still plays
+                self.pubs[m.topic] = None
+                self.get_logger().warn(f"not replaying {m.topic}: {exc}")
+            except (InvalidTopicNameException, InvalidNamespaceException) as exc:
+                why = str(exc).splitlines()[0].rstrip(":")
+                raise InputError(f"cannot publish on {target!r}: {why}") from None
+        self.msgs = msgs = [m for m in msgs if self.pubs[m.topic] is not None]
+        if not msgs:
+            raise BagError("nothing to replay: no topic of the bag has a type that is installed")
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if opts.clock else None
         self.start_deadline = time.monotonic() + opts.wait_for_subscribers_s
         self.wall_start: float | None = None

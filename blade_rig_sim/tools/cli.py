@@ -185,10 +185,16 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     from blade_rig_sim.report.paper import build
-    from blade_rig_sim.report.sweeps import connect
+    from blade_rig_sim.report.sweeps import SchedulerTLS, connect
 
     only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
-    client = connect(args.scheduler) if args.scheduler else None
+    tls_files = (args.tls_ca, args.tls_cert, args.tls_key)
+    if any(tls_files) and not all(tls_files):
+        raise InputError("--tls-ca, --tls-cert and --tls-key go together")
+    tls = SchedulerTLS(ca_file=args.tls_ca, cert_file=args.tls_cert,
+                       key_file=args.tls_key) if all(tls_files) else None
+    client = connect(args.scheduler, allow_remote=args.allow_remote_scheduler,
+                     tls=tls) if args.scheduler else None
     try:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
                     only=only, overrides=_set_values(args.set))
@@ -323,6 +329,12 @@ def build_parser() -> argparse.ArgumentParser:
     pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
     pap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                      help="run the sweeps on this dask.distributed cluster (default: local cores)")
+    pap.add_argument("--allow-remote-scheduler", action="store_true",
+                     help="accept a scheduler off this machine (dask can run code here: only "
+                          "one you trust)")
+    pap.add_argument("--tls-ca", metavar="FILE", help="CA of a tls:// dask cluster")
+    pap.add_argument("--tls-cert", metavar="FILE", help="this client's certificate")
+    pap.add_argument("--tls-key", metavar="FILE", help="this client's private key")
     pap.add_argument("--sensitivity", action="store_true",
                      help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
     pap.add_argument("--only", metavar="STEP[,STEP]",

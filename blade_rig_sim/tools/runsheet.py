@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.files import write_text
+from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.tools import processes
@@ -68,7 +68,7 @@ def load_sheet(path: Path) -> Sheet:
         if not isinstance(line, dict) or "name" not in line or "dwell_s" not in line:
             raise InputError(f"{path}: run {i + 1} needs a name and a dwell_s")
         item = dict(line)
-        name = str(item.pop("name"))
+        name = plain_name(str(item.pop("name")), f"{path}: run name")
         dwell = float(item.pop("dwell_s"))
         if not dwell > 0:
             raise InputError(f"{path}: run {name}: dwell_s must be positive")

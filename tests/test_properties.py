@@ -1,0 +1,107 @@
+"""Property-based tests (hypothesis): whatever a user or a file throws at the parameter table,
+the command line and the bag readers, the answer is a value or one of the package's errors."""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import io
+import math
+import shutil
+import tempfile
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.reader import bag_info, read_bag
+from blade_rig_sim.bags.repair import repair
+from blade_rig_sim.bags.writer import BagWriter
+from blade_rig_sim.errors import BladeRigError, ConfigError
+from blade_rig_sim.model.params import PARAMETERS
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.tools.cli import main as cli
+
+SPECS = {**PARAMETERS, **NODE_PARAMETERS}
+ANYTHING = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12), st.lists(st.integers(), max_size=3),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+@settings(max_examples=400, deadline=None)
+@given(key=st.sampled_from(sorted(SPECS)), value=ANYTHING)
+def test_a_parameter_is_validated_or_refused_with_a_config_error(key: str, value: object) -> None:
+    spec = SPECS[key]
+    try:
+        got = spec.validate(value)
+    except ConfigError as exc:
+        assert exc.key == key and len(str(exc)) < 300
+        return
+    assert type(got) is spec.kind
+    if spec.choices:
+        assert got in spec.choices
+    if spec.kind in (int, float):
+        assert isinstance(got, (int, float)) and math.isfinite(got)
+        assert got in spec.also or spec.lo <= got <= spec.hi
+
+
+def run_cli(args: list[str]) -> int:
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            return cli(args)
+        except SystemExit as exc:  # argparse's own usage errors
+            return int(exc.code or 0)
+
+
+NUMBER_TEXT = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                        st.integers(-10**9, 10**9).map(str), st.text(max_size=6))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(option=st.sampled_from(["--U", "--theta0-deg", "--theta-s-deg", "--freq-hz", "--phi0",
+                               "--phid0", "--dt", "--case", "--method", "--set"]),
+       value=NUMBER_TEXT, duration=st.sampled_from(["0.05", "-1", "nan", "1e-12", "abc"]))
+def test_simulate_with_any_option_exits_0_or_2(option: str, value: str, duration: str) -> None:
+    assert run_cli(["simulate", "--duration", duration, option, value]) in (0, 2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(ratio=NUMBER_TEXT, airspeed=NUMBER_TEXT)
+def test_flutter_with_any_numbers_exits_0_or_2(ratio: str, airspeed: str) -> None:
+    assert run_cli(["flutter", "--keq-ratio", ratio, "--U", airspeed]) in (0, 2)
+
+
+@functools.cache
+def small_bag() -> bytes:
+    with tempfile.TemporaryDirectory() as tmp:
+        with BagWriter(Path(tmp) / "b", flush_interval_s=0.05) as w:
+            w.add_topic("/joint_states", cdr.JOINT_STATE)
+            w.add_metadata("blade_rig_config", {"values": '{"case": "A"}'})
+            for i in range(400):
+                w.write("/joint_states", i * 1_000_000, cdr.joint_state(
+                    0, i * 1_000_000, ["flap", "pitch"], [0.0, 0.01 * i], [0.0, 0.0],
+                    [0.0, 0.0]))
+        return (Path(tmp) / "b" / "b_0.mcap").read_bytes()
+
+
+@settings(max_examples=400, deadline=None)
+@given(data=st.data())
+def test_damaged_bags_are_read_or_refused_with_a_bag_error(data: st.DataObject) -> None:
+    blob = bytearray(small_bag())
+    cut = data.draw(st.integers(0, len(blob)))
+    for _ in range(data.draw(st.integers(0, 4))):
+        i = data.draw(st.integers(0, len(blob) - 1))
+        blob[i] = data.draw(st.integers(0, 255))
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        bag = tmp / "b"
+        bag.mkdir()
+        (bag / "b_0.mcap").write_bytes(bytes(blob[:cut]))
+        for read in (read_bag, bag_info, load_recording, repair):
+            with contextlib.suppress(BladeRigError):
+                read(bag)
+    finally:
+        shutil.rmtree(tmp)
