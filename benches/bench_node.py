@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import os
 import signal
 import subprocess
@@ -31,6 +32,7 @@ import websockets
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -68,7 +70,8 @@ class LiveClient(threading.Thread):
                     self.received += 1
 
 
-def run(seconds: float, *params: str, client_port: int | None = None) -> dict[str, float]:
+def run(seconds: float, *params: str, client_port: int | None = None,
+        flood_hz: float = 0.0, flood_value: float = math.nan) -> dict[str, float]:
     domain = 90 + os.getpid() % 10
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
@@ -88,6 +91,20 @@ def run(seconds: float, *params: str, client_port: int | None = None) -> dict[st
     client = LiveClient(client_port) if client_port is not None else None
     if client is not None:
         client.start()
+    stop_flood = threading.Event()
+    if flood_hz > 0:
+        pub = node.create_publisher(Float64, "/pitch_command", 10)
+
+        def flood() -> None:
+            msg, t0, sent = Float64(data=flood_value), time.monotonic(), 0
+            while not stop_flood.is_set():
+                due = int((time.monotonic() - t0) * flood_hz)
+                for _ in range(due - sent):
+                    pub.publish(msg)
+                sent = max(sent, due)
+                time.sleep(0.001)
+
+        threading.Thread(target=flood, daemon=True).start()
     while len(diags) < 2:  # skip start-up
         ex.spin_once(timeout_sec=0.1)
     proc = psutil.Process(child.pid)
@@ -98,6 +115,7 @@ def run(seconds: float, *params: str, client_port: int | None = None) -> dict[st
     cpu1, wall1 = proc.cpu_times(), time.monotonic()
     last = diags[-1]
     window = diags[start:]
+    stop_flood.set()
     if client is not None:
         client.done.set()
         client.join(timeout=5)
@@ -115,6 +133,8 @@ def run(seconds: float, *params: str, client_port: int | None = None) -> dict[st
         "cpu_percent": 100 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system))
         / (wall1 - wall0),
         "live_messages_per_s": client.received / (wall1 - wall0) if client else 0.0,
+        "commands_rejected": float(last["commands_rejected"]),
+        "commands_accepted": float(last["commands_accepted"]),
     }
 
 
@@ -122,7 +142,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--live", action="store_true", help="only the live-view runs")
+    ap.add_argument("--flood", action="store_true",
+                    help="only real time under a 20 kHz flood of NaN, then of valid commands")
     ns = ap.parse_args()
+    if ns.flood:
+        for label, value in (("NaN", math.nan), ("valid", 0.0)):
+            res = run(ns.seconds, "rig.real_time_factor:=1.0", flood_hz=20000.0,
+                      flood_value=value)
+            print(f"20 kHz flood of {label} commands, {ns.seconds:g} s: " + ", ".join(
+                f"{k} {v:.3f}" for k, v in res.items() if not k.startswith("live")))
+        return
     if ns.live:
         live = ("rig.real_time_factor:=1.0", "rig.live:=true", "rig.live_port:=18901",
                 "rig.live_http_port:=18902")

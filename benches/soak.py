@@ -10,6 +10,7 @@ Not part of CI (``make soak``). Prints a table and writes ``soak.json`` into ``-
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -58,10 +59,8 @@ def main() -> None:
     t0 = time.monotonic()
     while rig.poll() is None and time.monotonic() - t0 < seconds + 120:
         for name, p in procs.items():
-            try:
+            with contextlib.suppress(psutil.NoSuchProcess):
                 rss[name].append(psutil.Process(p.pid).memory_info().rss / 2**20)
-            except psutil.NoSuchProcess:
-                pass
         time.sleep(SAMPLE_EVERY_S)
     wall = time.monotonic() - t0
     for p in (controller, recorder, rig):

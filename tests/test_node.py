@@ -148,8 +148,18 @@ def test_parameters_are_validated_at_run_time() -> None:
         bad = set_one(probe, "airspeed_mps", 500.0)
         assert not bad.successful
         assert not set_one(probe, "structure.radius_m", 0.7).successful  # read-only
+        for tiny in (1e-300, 1e-5):  # below the range: refused, not a crash
+            assert not set_one(probe, "rig.real_time_factor", tiny).successful
+        assert not set_one(probe, "rig.publish_rate_hz", 1e-320).successful
         assert set_one(probe, "airspeed_mps", 15.0).successful
         assert probe.spin_until(lambda: probe.latest_diag()["airspeed_mps"] == "15")
+        assert int(probe.latest_diag()["parameter_refusals"]) == 6
+        # the slowest factor, then real time again: no frozen stretch in between
+        assert set_one(probe, "rig.real_time_factor", 0.01).successful
+        probe.spin_for(1.0)
+        assert set_one(probe, "rig.real_time_factor", 1.0).successful
+        n = len(probe.joints)
+        assert probe.spin_until(lambda: len(probe.joints) > n + 500, 10), "no steps after"
 
 
 def test_sigterm_is_a_clean_exit() -> None:

@@ -153,6 +153,8 @@ class RigSession:
             rate_limit_radps=self._float("rig.servo.rate_limit_radps"),
             position_limit_rad=math.radians(self._float("rig.servo.position_limit_deg")),
         ), self.dt)
+        self._pitch_limit = self.servo.spec.position_limit_rad
+        self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
         self.pacer = Pacer(dt=self.dt, real_time_factor=self._float("rig.real_time_factor"),
                            max_catchup_steps=int(self.values["rig.max_catchup_steps"]))
         self.publish_every = self._publish_every(self._float("rig.publish_rate_hz"))
@@ -419,20 +421,22 @@ class RigSession:
         self.outputs.diagnostics(self.diagnostics())
 
     # --- commands ----------------------------------------------------------------------------
-    def _warn(self, kind: str, text: str) -> None:
-        """Log a warning of ``kind`` at most every ``WARN_EVERY_S``; count the rest, so that a
-        flood of bad input costs a dictionary look-up a message."""
+    def _warn(self, kind: str, text: str, detail: str = "") -> None:
+        """Log ``text`` + ``detail`` at most every ``WARN_EVERY_S`` per ``kind``; count the
+        rest, so that a flood of bad input costs a dictionary look-up a message (nothing is
+        formatted unless it is logged)."""
         now = self.wall()
         last, suppressed = self._warned.get(kind, (-math.inf, 0))
         if now - last < WARN_EVERY_S:
             self._warned[kind] = (last, suppressed + 1)
             return
         self._warned[kind] = (now, 0)
-        self.outputs.log("warn", text + (f" (and {suppressed} more like it)" if suppressed else ""))
+        more = f" (and {suppressed} more like it)" if suppressed else ""
+        self.outputs.log("warn", f"{text}{detail}{more}")
 
     def _reject(self, what: str, why: str) -> None:
         self.counts.rejected += 1
-        self._warn(what, f"rejected {what}: {why}")
+        self._warn(what, f"rejected {what}: ", why)
 
     def command_swashplate(self, data: Sequence[float]) -> None:
         """[θ0 rad, θs rad, Ω rad/s]: the law from now on (after an external command while
@@ -455,9 +459,8 @@ class RigSession:
 
     def command_pitch(self, theta: float) -> None:
         """θ_cmd [rad], absolute, through the servo; in lockstep it answers the last sample."""
-        limit = self.servo.spec.position_limit_rad
-        if not math.isfinite(theta) or abs(theta) > limit:
-            self._reject("pitch command", f"θ_cmd must be finite and within ±{limit:.4g} rad")
+        if not -self._pitch_limit <= theta <= self._pitch_limit:  # NaN fails this too
+            self._reject("pitch command", self._pitch_refusal)
             return
         if not self.external:
             out = self.stepper.outputs()

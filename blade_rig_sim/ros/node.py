@@ -23,19 +23,13 @@ law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -73,16 +67,14 @@ _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The parameter's documentation for ROS tools. The constraints are stated, not enforced
+    by rclpy: every change, of any type, reaches the session, which validates it (one message
+    for ROS, the live view and the command line) and counts what it refuses."""
     unit = f" [{spec.unit}]" if spec.unit else ""
-    desc = ParameterDescriptor(description=f"{spec.doc}{unit}", read_only=not spec.runtime)
-    lo = min((spec.lo, *spec.also))  # a ROS range is one interval; the session checks the rest
-    if spec.kind is float and math.isfinite(lo) and math.isfinite(spec.hi):
-        desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=spec.hi)]
-    elif spec.kind is int and math.isfinite(spec.lo) and math.isfinite(spec.hi):
-        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
-    if spec.choices:
-        desc.additional_constraints = "one of " + ", ".join(spec.choices)
-    return desc
+    access = "" if spec.runtime else " (read-only: set at start-up)"
+    return ParameterDescriptor(description=f"{spec.doc}{unit}{access}", dynamic_typing=True,
+                               additional_constraints=f"{spec.kind.__name__}, "
+                                                      f"{spec.range_text()}")
 
 
 def _fill(msg: Any, values: JointValues) -> None:
