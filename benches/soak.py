@@ -13,7 +13,6 @@ import argparse
 import contextlib
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -23,6 +22,7 @@ from pathlib import Path
 import psutil
 
 from blade_rig_sim.bags.reader import bag_info, read_metadata
+from blade_rig_sim.tools import processes
 
 REPO = Path(__file__).resolve().parent.parent
 SAMPLE_EVERY_S = 10.0
@@ -63,14 +63,7 @@ def main() -> None:
                 rss[name].append(psutil.Process(p.pid).memory_info().rss / 2**20)
         time.sleep(SAMPLE_EVERY_S)
     wall = time.monotonic() - t0
-    for p in (controller, recorder, rig):
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    processes.stop([controller, recorder, rig], timeout_s=30.0)
 
     info = bag_info(out / "rig")
     counts = {t.name: t.count for t in info.topics}

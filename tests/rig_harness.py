@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -21,6 +20,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+
+from blade_rig_sim.tools import processes
 
 REPO = Path(__file__).resolve().parent.parent
 _domains = itertools.count((os.getpid() * 7) % 60)
@@ -107,13 +108,7 @@ def rig(
     try:
         yield proc, probe
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        processes.stop([proc])
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)

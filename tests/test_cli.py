@@ -60,7 +60,7 @@ def test_flutter_command() -> None:
         (["simulate", "--set", "oops"], "--set expects KEY=VALUE"),
         (["simulate", "--duration", "-1"], "duration must be positive"),
         (["simulate", "--config", "/nonexistent.yaml"], "no such file: /nonexistent.yaml"),
-        (["flutter", "--keq-ratio", "-1"], "--keq-ratio must be a finite number"),
+        (["flutter", "--keq-ratio", "-1"], "--keq-ratio must be within"),
         (["bogus"], "invalid choice: 'bogus'"),
     ],
 )

@@ -77,7 +77,7 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     (["--only", "fig3,fig99"], "fig99"),
     (["--only", ""], "none given"),
     (["--out", "README.md"], "is a file"),
-    (["--out", "/proc/blade-rig"], "cannot write the report"),
+    (["--out", "/proc/blade-rig"], "cannot write into"),
     (["--set", "onera.sigma_mm=0"], "did you mean 'onera.sigma_m'"),
     (["--set", "onera.alpha_m=-1"], "onera.alpha_m"),
 ])

@@ -93,8 +93,14 @@ def find_records(
     return n
 
 
+#: A chunk claiming to hold more than this is damaged (writers use 1–8 MiB) [bytes].
+MAX_CHUNK_BYTES = 256 << 20
+
+
 def decompress(chunk: Chunk) -> bytes:
-    """A chunk's records, uncompressed."""
+    """A chunk's records, uncompressed; a chunk claiming an implausible size is refused."""
+    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+        raise McapError(f"a chunk claims {chunk.uncompressed_size} bytes uncompressed")
     if chunk.compression == "zstd":
         return zstandard.ZstdDecompressor().decompress(
             chunk.data, max_output_size=chunk.uncompressed_size)

@@ -57,9 +57,10 @@ def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
                     f"try 'blade-rig bag repair {path}'")
 
 
-#: What the mcap and zstd readers raise on a damaged or truncated file.
+#: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
+#: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).
 READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
-               RuntimeError, zstandard.ZstdError)
+               RuntimeError, MemoryError, zstandard.ZstdError)
 
 
 def iter_messages(

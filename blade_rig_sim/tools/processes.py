@@ -12,6 +12,7 @@ import subprocess
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from blade_rig_sim.errors import InputError
 
@@ -56,7 +57,7 @@ def start(command: list[str], log: Path | None = None) -> subprocess.Popen[bytes
     return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT if out else None)
 
 
-def stop(procs: Sequence[subprocess.Popen[bytes]]) -> list[int]:
+def stop(procs: Sequence[subprocess.Popen[Any]], timeout_s: float = STOP_TIMEOUT_S) -> list[int]:
     """SIGINT every running child, wait, SIGKILL stragglers; their exit codes."""
     for p in procs:
         if p.poll() is None:
@@ -64,7 +65,7 @@ def stop(procs: Sequence[subprocess.Popen[bytes]]) -> list[int]:
     codes = []
     for p in procs:
         try:
-            codes.append(p.wait(timeout=STOP_TIMEOUT_S))
+            codes.append(p.wait(timeout=timeout_s))
         except subprocess.TimeoutExpired:
             p.kill()
             codes.append(p.wait())
