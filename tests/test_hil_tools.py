@@ -50,15 +50,32 @@ def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None
         "unknown: 1\noutput: o\nruns: [{name: a, dwell_s: 1.0}]\n": "unknown key(s) unknown",
         "output: o\nruns: [{name: a, dwell_s: 1.0, airspeed_mps: -3.0}]\n":
             "run a: parameter 'airspeed_mps': -3 m/s is outside",
-        "output: o\nruns: [{name: a, dwell_s: 1.0, controller: {gain: 1.0}}]\n": "controller keys",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, controller: {gain: 1.0}}]\n":
+            "controller: unknown key 'gain'",
         "output: o\nruns: [{name: a}]\n": "needs a name and a dwell_s",
+        "output: o\nreal_time_factor: abc\nruns: [{name: a, dwell_s: 1.0}]\n":
+            "real_time_factor must be a number",
+        "output: o\nruns: [{name: a, dwell_s: abc}]\n": "dwell_s must be a number",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, controller: {kd: abc}}]\n":
+            "parameter 'kd': got 'abc'",
+        "output: 5\nruns: [{name: a, dwell_s: 1.0}]\n": "output must be a non-empty string",
+        "output: o\nruns: [{name: ../x, dwell_s: 1.0}]\n": "must be a plain name",
     }
     for body, needle in cases.items():
         sheet = tmp_path / "s.yaml"
         sheet.write_text(body)
         res = blade_rig("runsheet", str(sheet))
         assert res.returncode == 2 and needle in res.stderr, (body, res.stderr)
-        assert not (tmp_path / "o").exists()
+        assert "Traceback" not in res.stderr and not (tmp_path / "o").exists()
+    for body, needle in {"rig: {params: [1, 2]}\n": "rig.params must be a mapping",
+                         "rig: {}\nrecord: {topics: []}\n": "record needs an output",
+                         "rig: {}\ncontrollers: [5]\n": "controller 1 must be a mapping",
+                         "rig: {}\ncontrollers: [{kd: abc}]\n": "parameter 'kd'"}.items():
+        sheet = tmp_path / "u.yaml"
+        sheet.write_text(body)
+        res = blade_rig("up", str(sheet))
+        assert res.returncode == 2 and needle in res.stderr, (body, res.stderr)
+        assert "Traceback" not in res.stderr
 
 
 def test_up_brings_rig_recorder_and_controller_up_and_down_together(tmp_path: Path) -> None:

@@ -58,3 +58,23 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
     )
 }
 ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
+
+#: The example pitch controller's parameters (``pitch_controller``, run sheets, bring-up).
+CONTROLLER_PARAMETERS: dict[str, ParamSpec] = {
+    s.key: s
+    for s in (
+        ParamSpec("kp", 0.0, "proportional gain on φ", unit="rad/rad", lo=-100.0, hi=100.0,
+                  runtime=True),
+        ParamSpec("kd", 0.0025, "derivative gain on φ'", unit="s", lo=-1.0, hi=1.0,
+                  runtime=True),
+        ParamSpec("enabled", True, "add the PD term to the swashplate law", runtime=True),
+        ParamSpec("start_time_s", 0.0, "sim time at which the PD term switches on", unit="s",
+                  lo=0.0, hi=1e7, runtime=True),
+        ParamSpec("limit_deg", 5.0, "bound of the PD term |θ_cmd − law|", unit="deg", lo=0.0,
+                  hi=30.0, runtime=True),
+        ParamSpec("slew_limit_radps", 5.0, "slew-rate limit of θ_cmd", unit="rad/s", lo=0.0,
+                  hi=1000.0, lo_open=True, runtime=True),
+        ParamSpec("delay_s", 0.0, "artificial processing time per command (tests)", unit="s",
+                  lo=0.0, hi=1.0, runtime=True),
+    )
+}

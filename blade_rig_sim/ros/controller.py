@@ -27,18 +27,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from blade_rig_sim.bags.writer import CONFIG_TOPIC
+from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
 from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED
 from blade_rig_sim.ros.spinning import run_node
 
-DEFAULTS: dict[str, Any] = {
-    "kp": 0.0,            # [rad/rad]
-    "kd": 0.0025,         # [rad/(rad/s)] = s
-    "enabled": True,
-    "start_time_s": 0.0,  # sim time at which the PD law switches on
-    "limit_deg": 5.0,     # |θ_cmd − law| bound
-    "slew_limit_radps": 5.0,
-    "delay_s": 0.0,       # artificial processing time per command
-}
+DEFAULTS: dict[str, Any] = {k: s.default for k, s in CONTROLLER_PARAMETERS.items()}
 
 
 class PitchController(Node):
@@ -56,12 +50,16 @@ class PitchController(Node):
         self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        updates = {}
         for p in params:
-            if p.name not in DEFAULTS:
+            spec = CONTROLLER_PARAMETERS.get(p.name)
+            if spec is None:
                 continue
-            if p.name != "enabled" and not (isinstance(p.value, float) and math.isfinite(p.value)):
-                return SetParametersResult(successful=False, reason=f"{p.name} must be a float")
-            self.gains[p.name] = p.value
+            try:
+                updates[p.name] = spec.validate(p.value)
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        self.gains.update(updates)
         return SetParametersResult(successful=True)
 
     def _on_config(self, msg: String) -> None:

@@ -22,7 +22,7 @@ from typing import Any
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import read_yaml
 from blade_rig_sim.resources import default_config_path
-from blade_rig_sim.tools import processes
+from blade_rig_sim.tools import documents, processes
 
 KEYS = {"rig", "record", "controllers"}
 
@@ -40,18 +40,27 @@ def up(path: Path) -> int:
     doc = load(path)
     base = path.parent
     rig = doc["rig"]
-    config = base / rig["config"] if "config" in rig else default_config_path()
+    config = (documents.path(base, rig["config"], f"{path}: rig.config") if "config" in rig
+              else default_config_path())
     if not config.exists():
         raise InputError(f"no such file: {config}")
-    commands = [processes.rig_command(config, rig.get("params") or {})]
+    params = documents.mapping(rig.get("params") or {}, f"{path}: rig.params")
+    commands = [processes.rig_command(config, params)]
     record = doc.get("record")
     if record is not None:
-        output = base / record["output"]
+        record = documents.mapping(record, f"{path}: record")
+        if "output" not in record:
+            raise InputError(f"{path}: record needs an output")
+        output = documents.path(base, record["output"], f"{path}: record.output")
         if output.exists():
             raise InputError(f"{output} exists already; a bag is never overwritten")
-        commands.append(processes.recorder_command(output, record.get("topics") or []))
-    for ctl in doc.get("controllers") or []:
-        commands.append(processes.controller_command(ctl))
+        topics = [documents.text(t, f"{path}: record.topics")
+                  for t in documents.items(record.get("topics") or [], f"{path}: record.topics")]
+        commands.append(processes.recorder_command(output, topics))
+    for i, ctl in enumerate(documents.items(doc.get("controllers") or [],
+                                            f"{path}: controllers")):
+        commands.append(processes.controller_command(
+            documents.controller(ctl, f"{path}: controller {i + 1}")))
 
     stopping = False
 

@@ -24,11 +24,9 @@ from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
-from blade_rig_sim.tools import processes
+from blade_rig_sim.tools import documents, processes
 
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
-CONTROLLER_KEYS = {"kp", "kd", "enabled", "start_time_s", "limit_deg", "slew_limit_radps",
-                   "delay_s"}
 
 
 @dataclass(frozen=True)
@@ -57,27 +55,26 @@ def load_sheet(path: Path) -> Sheet:
     if "output" not in doc or not isinstance(doc.get("runs"), list) or not doc["runs"]:
         raise InputError(f"{path}: needs 'output' and a non-empty list 'runs'")
     base = path.parent
-    config = base / doc["config"] if "config" in doc else default_config_path()
-    rtf = float(doc.get("real_time_factor", 0.0))
-    if rtf < 0:
-        raise InputError(f"{path}: real_time_factor must be ≥ 0")
+    config = (documents.path(base, doc["config"], f"{path}: config") if "config" in doc
+              else default_config_path())
+    rtf = documents.number(doc.get("real_time_factor", 0.0), f"{path}: real_time_factor",
+                           minimum=0.0)
     base_values = read_parameter_file(config)
-    defaults = flatten(doc.get("defaults") or {})
+    defaults = flatten(documents.mapping(doc.get("defaults") or {}, f"{path}: defaults"))
     runs: list[Run] = []
     for i, line in enumerate(doc["runs"]):
         if not isinstance(line, dict) or "name" not in line or "dwell_s" not in line:
             raise InputError(f"{path}: run {i + 1} needs a name and a dwell_s")
         item = dict(line)
-        name = plain_name(str(item.pop("name")), f"{path}: run name")
-        dwell = float(item.pop("dwell_s"))
+        raw_name = item.pop("name")
+        name = plain_name(str(raw_name) if isinstance(raw_name, int) else documents.text(
+            raw_name, f"{path}: run {i + 1}: name"), f"{path}: run name")
+        dwell = documents.number(item.pop("dwell_s"), f"{path}: run {name}: dwell_s")
         if not dwell > 0:
             raise InputError(f"{path}: run {name}: dwell_s must be positive")
         ctl = item.pop("controller", None)
         if ctl is not None:
-            if not isinstance(ctl, dict) or set(ctl) - CONTROLLER_KEYS:
-                raise InputError(f"{path}: run {name}: controller keys are "
-                                    f"{', '.join(sorted(CONTROLLER_KEYS))}")
-            ctl = {k: float(v) if not isinstance(v, bool) else v for k, v in ctl.items()}
+            ctl = documents.controller(ctl, f"{path}: run {name}: controller")
         params = {**defaults, **flatten(item)}
         try:
             checked = validate_values({**base_values, **params})
@@ -87,7 +84,7 @@ def load_sheet(path: Path) -> Sheet:
         if any(r.name == name for r in runs):
             raise InputError(f"{path}: run name {name!r} is used twice")
         runs.append(Run(name, dwell, params, ctl))
-    output = base / doc["output"]
+    output = documents.path(base, doc["output"], f"{path}: output")
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
     return Sheet(output, config, rtf, runs)

@@ -1,0 +1,58 @@
+"""The fields of the YAML documents users write (run sheets, bring-up files), checked one by
+one: a wrong type or value is one :class:`InputError` naming the file and the field."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
+
+
+def mapping(value: object, what: str) -> dict[str, Any]:
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise InputError(f"{what} must be a mapping")
+    return value
+
+
+def items(value: object, what: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise InputError(f"{what} must be a list")
+    return value
+
+
+def text(value: object, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise InputError(f"{what} must be a non-empty string")
+    return value
+
+
+def number(value: object, what: str, *, minimum: float = -math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{what} must be a number, got {value!r:.40}")
+    if not math.isfinite(value) or value < minimum:
+        raise InputError(f"{what} must be a finite number ≥ {minimum:g}, got {value!r}")
+    return float(value)
+
+
+def path(base: Path, value: object, what: str) -> Path:
+    return base / text(value, what)
+
+
+def controller(value: object, what: str) -> dict[str, float | bool]:
+    """A controller's parameters, validated against the controller's own table."""
+    out: dict[str, float | bool] = {}
+    for key, v in mapping(value, what).items():
+        spec = CONTROLLER_PARAMETERS.get(key)
+        if spec is None:
+            raise InputError(f"{what}: unknown key {key!r}; the keys are "
+                             f"{', '.join(CONTROLLER_PARAMETERS)}")
+        try:
+            checked = spec.validate(v)
+        except ConfigError as exc:
+            raise InputError(f"{what}: {exc}") from None
+        assert isinstance(checked, (float, bool))
+        out[key] = checked
+    return out
