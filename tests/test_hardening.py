@@ -165,10 +165,18 @@ def test_a_device_as_config_is_refused_not_read() -> None:
     (["flutter", "--keq-ratio", "1e300"], "--keq-ratio must be within"),
     (["simulate", "--duration", "0.01", "--out", "/etc/passwd/x.npz"], "is a file"),
     (["simulate", "--duration", "0.01", "--plot", "/etc/passwd"], "is a file"),
+    (["record", "-o", "/tmp/never-made", "--flush-interval", "inf"], "--flush-interval must be"),
 ])
 def test_impossible_requests_are_one_line(args: list[str], needle: str) -> None:
     code, err = run_cli(*args)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_recording_onto_a_read_only_disk_is_one_line(tmp_path: Path) -> None:
+    with small_disk(tmp_path, "64k") as disk:
+        subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True)
+        code, err = run_cli("record", "-o", str(disk / "bag"))
+        assert code == 2 and "Read-only file system" in err and list(disk.iterdir()) == []
 
 
 def test_a_failed_write_leaves_no_partial_file(tmp_path: Path) -> None:

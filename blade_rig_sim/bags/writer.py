@@ -12,6 +12,7 @@ outside any chunk, so that it survives a crash too.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -90,8 +91,8 @@ class BagWriter:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path} exists already; a bag is never overwritten")
-        if flush_interval_s <= 0:
-            raise BagError("flush_interval_s must be positive")
+        if not 0 < flush_interval_s < math.inf:
+            raise BagError("flush_interval_s must be positive and finite")
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}.get(compression)
         if kind is None:

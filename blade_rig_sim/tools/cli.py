@@ -18,6 +18,8 @@ from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.files import write_text
 
 EXIT_USAGE = 2
+#: The longest stretch a recording may risk losing (as rig.flush_interval_s) [s].
+MAX_FLUSH_INTERVAL_S = 60.0
 #: K_eq/K_φ beyond this is no freeplay question (and overflows the eigenproblem).
 MAX_KEQ_RATIO = 100.0
 
@@ -148,8 +150,9 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 def cmd_record(args: argparse.Namespace) -> int:
     from blade_rig_sim.ros.recorder import main as record_main
 
-    if not args.flush_interval > 0:
-        raise InputError(f"--flush-interval must be positive, got {args.flush_interval}")
+    if not 0 < args.flush_interval <= MAX_FLUSH_INTERVAL_S:
+        raise InputError(f"--flush-interval must be within (0, {MAX_FLUSH_INTERVAL_S:g}] s, "
+                         f"got {args.flush_interval}")
     return record_main(args.output, args.topics, args.flush_interval)
 
 
