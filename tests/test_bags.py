@@ -113,3 +113,21 @@ def test_bag_cli_info_and_repair(tmp_path: Path) -> None:
     assert res.returncode == 2 and "bag repair" in res.stderr and "Traceback" not in res.stderr
     res = blade_rig("bag", "repair", str(bag))
     assert res.returncode == 0 and json.loads(res.stdout)["messages_saved"] > 1000
+
+
+def test_the_chunk_scans_stop_at_a_damaged_length() -> None:
+    """Found by hypothesis (a segfault): lengths ≥ 2⁶³ read negative, tiny records outnumber
+    the output arrays."""
+    import struct
+
+    import numpy as np
+
+    from blade_rig_sim.bags.chunkscan import find_records, scan_chunk
+
+    huge = np.frombuffer(struct.pack("<BQ", 5, 2**63 + 5) + bytes(64), np.uint8)
+    tiny = np.frombuffer(struct.pack("<BQ", 5, 0) * 100, np.uint8)
+    for buf in (huge, tiny):
+        out = [np.empty(4, np.int64), np.empty(4, np.uint64), np.empty(4, np.int64),
+               np.empty(4, np.int64)]
+        assert scan_chunk(buf, *out) <= 4
+        assert find_records(buf, 5, np.empty(4, np.int64), np.empty(4, np.int64)) <= 4

@@ -58,7 +58,7 @@ def scan_chunk(
         op = buf[i]
         rec_len = _u64(buf, i + 1)
         body = i + 9
-        if body + rec_len > size:
+        if rec_len < 0 or body + rec_len > size:  # a damaged length (≥ 2⁶³ reads negative)
             break
         if op == OP_MESSAGE and rec_len >= _MESSAGE_HEADER:
             channel[n] = int(buf[body]) | (int(buf[body + 1]) << 8)
@@ -83,7 +83,7 @@ def find_records(
     while i + 9 <= size and n < offset.size:
         rec_len = _u64(buf, i + 1)
         body = i + 9
-        if body + rec_len > size:
+        if rec_len < 0 or body + rec_len > size:  # a damaged length (≥ 2⁶³ reads negative)
             break
         if buf[i] == opcode:
             offset[n] = body

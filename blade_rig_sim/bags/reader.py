@@ -60,7 +60,7 @@ def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
 #: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
 #: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).
 READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
-               RuntimeError, MemoryError, zstandard.ZstdError)
+               RuntimeError, MemoryError, OverflowError, zstandard.ZstdError)
 
 
 def iter_messages(

@@ -44,6 +44,7 @@ from blade_rig_sim.errors import BagError
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEADER = 9  # opcode (1) and length (8)
 _PARSE_ERRORS = (McapError, ValueError, EOFError, struct.error, KeyError, RuntimeError,
+                 OverflowError, MemoryError,
                  zstandard.ZstdError)
 
 
