@@ -147,12 +147,16 @@ def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path:
         page.wait_for_function("window.dashboard.params.airspeed_mps === 14", timeout=10000)
         assert probe.spin_until(lambda: bool(probe.diagnostics)
                                 and probe.diagnostics[-1]["airspeed_mps"] == "14", 10)
+        changed_by = float(probe.diagnostics[-1]["sim_time_s"])  # U = 14 from here at the latest
         page.screenshot(path=str(tmp_path / "dashboard.png"))
         page.close()
-        changed = len(probe.joints)  # (samples queued before the change are in here)
-        assert probe.spin_until(lambda: len(probe.joints) > changed + 3000, 30)
+        # samples still queued from before the change arrive first: wait for later ones
+        mark = len(probe.joints)
+        assert probe.spin_until(lambda: sum(
+            stamp_s(m) > changed_by + 0.1 for m in probe.joints[mark:]) > 400, 60)
     # the rig's own stream now follows U = 14: re-simulate from one late sample and compare
     stream = probe.joints[-201:]
+    assert stamp_s(stream[0]) > changed_by
     assert np.allclose(np.diff([stamp_s(m) for m in stream]), 1e-3)  # consecutive steps
     first, last = stream[0], stream[-1]
     twin = Stepper(preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0))
