@@ -57,7 +57,7 @@ class Probe:
 
     def publisher(self, msg_type: Any, topic: str) -> Any:
         pub = self.node.create_publisher(msg_type, topic, QoSProfile(
-            depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         assert self.spin_until(lambda: pub.get_subscription_count() > 0), f"no match on {topic}"
         return pub
 

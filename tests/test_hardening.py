@@ -204,38 +204,26 @@ def test_the_rig_refuses_unusable_parameters_before_it_starts(param: str, needle
     assert "Traceback" not in res.stderr and not any(tmp_path.iterdir())
 
 
-def test_rejecting_a_flood_costs_no_more_than_accepting_one() -> None:
-    """Commands beyond what the rig's executor takes are dropped by DDS whatever they hold;
-    of those it takes, NaN ones are refused as cheaply as valid ones are accepted, every one
-    counted, and the rig keeps running."""
+def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
+    """Bad commands at a rate the rig takes, sent in bursts (as after a stall): every one is
+    refused and counted, none accepted, and the rig keeps publishing. What a flood costs is
+    measured in benches/bench_node.py --flood (wall time: not for a test)."""
     import math as m
 
     from std_msgs.msg import Float64
 
     from tests.rig_harness import rig
 
-    def flood(pub: object, value: float, seconds: float = 2.0) -> int:
-        msg, sent, end = Float64(data=value), 0, time.monotonic() + seconds
-        while time.monotonic() < end:
-            for _ in range(200):
-                pub.publish(msg)  # type: ignore[attr-defined]
-            sent += 200
-            probe.executor.spin_once(timeout_sec=0)
-        return sent
-
-    def settled(key: str) -> int:
-        probe.spin_for(2.5)  # let the counts settle into a report after the flood
-        return int(probe.latest_diag()[key])
-
     with rig("rig.qos:=reliable") as (proc, probe):
         pub = probe.publisher(Float64, "/pitch_command")
-        good_sent = flood(pub, 0.0)
-        accepted = settled("commands_accepted")
-        bad_sent = flood(pub, m.nan)
-        rejected = settled("commands_rejected")
-        assert rejected > 0 and accepted > 0
-        assert rejected / bad_sent >= 0.8 * accepted / good_sent, (rejected, bad_sent,
-                                                                    accepted, good_sent)
+        bad = Float64(data=m.nan)
+        for _ in range(30):
+            for _ in range(100):  # a burst of 100, then 100 ms for the rig to take them
+                pub.publish(bad)
+            probe.spin_for(0.1)
+        assert probe.spin_until(lambda: bool(probe.diagnostics) and int(
+            probe.diagnostics[-1]["commands_rejected"]) == 3000, 20), probe.diagnostics[-1]
+        assert probe.diagnostics[-1]["commands_accepted"] == "0"
         n = len(probe.joints)
         assert probe.spin_until(lambda: len(probe.joints) > n + 200, 10)
         assert proc.poll() is None

@@ -151,14 +151,15 @@ def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path:
         page.screenshot(path=str(tmp_path / "dashboard.png"))
         page.close()
         # samples still queued from before the change arrive first: wait for later ones
-        mark = len(probe.joints)
-        assert probe.spin_until(lambda: sum(
-            stamp_s(m) > changed_by + 0.1 for m in probe.joints[mark:]) > 400, 60)
-    # the rig's own stream now follows U = 14: re-simulate from one late sample and compare
-    stream = probe.joints[-201:]
-    assert stamp_s(stream[0]) > changed_by
-    assert np.allclose(np.diff([stamp_s(m) for m in stream]), 1e-3)  # consecutive steps
-    first, last = stream[0], stream[-1]
+        assert probe.spin_until(lambda: stamp_s(probe.joints[-1]) > changed_by + 1.0, 60)
+    # the rig's own stream now follows U = 14: re-simulate from a late stretch of 200
+    # consecutive steps (a probe that fell behind may have lost some samples before it)
+    stamps = np.array([stamp_s(m) for m in probe.joints])
+    steady = np.abs(np.diff(stamps) - 1e-3) < 1e-6
+    run = np.convolve(steady, np.ones(200, dtype=int), mode="valid") == 200
+    starts = np.nonzero(run & (stamps[:run.size] > changed_by))[0]
+    assert starts.size, "no 200 consecutive steps after the change"
+    first, last = probe.joints[starts[-1]], probe.joints[starts[-1] + 200]
     twin = Stepper(preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0))
     twin.set_state([first.velocity[0], first.position[0], first.velocity[1], first.position[1]])
     twin.advance(200)
