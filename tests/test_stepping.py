@@ -60,17 +60,20 @@ def test_set_parameter_repacks_and_equals_a_fresh_stepper() -> None:
         a.set_parameter("airspeed_mps", -1.0)
 
 
-def test_fork_continues_identically_and_independently() -> None:
-    s = Stepper(CFG)
-    s.advance(100)
-    twin = s.fork()
-    s.advance(100)
+def test_a_forked_batch_continues_identically_and_independently() -> None:
+    batch = BatchStepper(CFG, 3)
+    batch.set_inputs(airspeed_mps=[10.0, 12.0, 40.0])
+    batch.advance(300)  # the U = 40 row diverges
+    assert list(batch.alive) == [True, True, False]
+    twin = batch.fork(batch.current_state())
+    assert twin.step_count == 300 and list(twin.alive) == [True, True, False]
+    batch.advance(100)
     twin.advance(100)
-    np.testing.assert_array_equal(s.current_state(), twin.current_state())
-    twin.set_external(0.01)
-    twin.advance(10)
-    s.advance(10)
-    assert not np.array_equal(s.current_state(), twin.current_state())
+    np.testing.assert_array_equal(batch.current_state(), twin.current_state())
+    moved = twin.current_state().copy()
+    moved[:, 3] += 1e-3
+    twin.set_state(moved)
+    assert not np.array_equal(batch.current_state()[:2], twin.current_state()[:2])
 
 
 def test_state_views_are_read_only_and_moves_are_checked() -> None:

@@ -193,16 +193,6 @@ class Stepper(_Stepping):
         self._step_count = 0
         self.diverged_at = None
 
-    def fork(self) -> Stepper:
-        """An independent copy at the same state, time and inputs."""
-        twin = Stepper(self.config)
-        twin.p[:] = self.p
-        twin._u[:] = self._u
-        twin._q[:] = self._q
-        twin._step_count = self._step_count
-        twin.diverged_at = self.diverged_at
-        return twin
-
     def _checked_state(self, state: npt.ArrayLike) -> FloatArray:
         q = np.asarray(state, dtype=np.float64)
         if q.shape != self._q.shape:
