@@ -21,7 +21,7 @@ LAYERS: dict[str, set[str]] = {
     "ros": {"model", "stepping", "bags", "rig", "live"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros"},
 }
-BASE = {"errors", "resources", "files"}  # below every layer; they import only each other
+BASE = {"errors", "resources", "files", "network"}  # below every layer; they import only each other
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report."),
               "foxglove": ("live.",)}

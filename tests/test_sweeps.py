@@ -109,6 +109,10 @@ def test_a_scheduler_off_this_machine_needs_an_explicit_flag() -> None:
         connect("tcp://10.1.2.3:8786", timeout_s=1.0)
     with pytest.raises(InputError, match="expected tcp://HOST:PORT"):
         connect("http://127.0.0.1:8786")
+    from blade_rig_sim.network import is_loopback
+
+    assert all(map(is_loopback, ("127.0.0.1", "127.1.2.3", "localhost", "::1", "[::1]")))
+    assert not any(map(is_loopback, ("10.1.2.3", "0.0.0.0", "example.org", "127.evil.org")))
 
 
 def test_the_timeout_holds_against_a_server_that_is_not_dask() -> None:

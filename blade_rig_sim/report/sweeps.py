@@ -30,6 +30,7 @@ from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
 from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.network import is_loopback
 from blade_rig_sim.stepping.stepper import BatchStepper
 
 if TYPE_CHECKING:
@@ -197,9 +198,6 @@ class SchedulerTLS:
     key_file: str
 
 
-LOOPBACK = ("127.", "localhost", "[::1]", "::1")
-
-
 def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False,
             tls: SchedulerTLS | None = None) -> Client:
     """A client of the dask.distributed scheduler at ``address`` (``tcp://HOST:PORT``, or
@@ -216,7 +214,7 @@ def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False
     if not sep or scheme not in ("tcp", "tls") or not host:
         raise InputError(f"cannot use the dask scheduler at {address!r}: expected "
                          "tcp://HOST:PORT or tls://HOST:PORT")
-    if not host.startswith(LOOPBACK) and not allow_remote:
+    if not is_loopback(host) and not allow_remote:
         raise InputError(f"the dask scheduler at {address} is not on this machine; dask can "
                          "run code in this process, so only a scheduler you trust may be used: "
                          "pass --allow-remote-scheduler to use it")

@@ -42,6 +42,7 @@ from std_srvs.srv import SetBool, Trigger
 from blade_rig_sim.bags.writer import CONFIG_TOPIC
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
+from blade_rig_sim.network import is_loopback
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
@@ -61,7 +62,6 @@ if TYPE_CHECKING:
     from blade_rig_sim.live.server import LiveView
 
 NODE_NAME = "rig_node"
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
 _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
            "error": DiagnosticStatus.ERROR}
 
@@ -143,7 +143,7 @@ class RigNode(Node):
         from blade_rig_sim.live.server import LiveView
 
         host = str(values["rig.live_host"])
-        if host not in LOOPBACK:
+        if not is_loopback(host):
             self.get_logger().warn(f"the live view listens on {host}, not on loopback: anyone "
                                    "who can reach it can steer the rig")
         live = LiveView(self.session, host=host, port=int(values["rig.live_port"]),
