@@ -104,11 +104,12 @@ def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
 def test_bag_cli_info_and_repair(tmp_path: Path) -> None:
     bag = tmp_path / "s"
     shutil.copytree(SAMPLE, bag)
-    (bag / "sample_0.mcap").rename(bag / "s_0.mcap")
-    info = json.loads(blade_rig("bag", "info", str(bag)).stdout)
+    info = json.loads(blade_rig("bag", "info", "--json", str(bag)).stdout)
     assert {t["name"] for t in info["topics"]} >= {"/joint_states", "/aero/coefficients"}
-    data = (bag / "s_0.mcap").read_bytes()
-    (bag / "s_0.mcap").write_bytes(data[: len(data) // 2])
+    table = blade_rig("bag", "info", str(bag)).stdout
+    assert "/joint_states" in table and "Duration:" in table and "10001" in table
+    data = (bag / "sample_0.mcap").read_bytes()
+    (bag / "sample_0.mcap").write_bytes(data[: len(data) // 2])
     res = blade_rig("bag", "info", str(bag))
     assert res.returncode == 2 and "bag repair" in res.stderr and "Traceback" not in res.stderr
     res = blade_rig("bag", "repair", str(bag))

@@ -7,6 +7,8 @@ used because it can append junk bytes to a JointState (ROS-STACK.md §6).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from rosbags.serde import SerdeError
@@ -18,6 +20,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
 FLOAT64 = "std_msgs/msg/Float64"
 FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"
+STRING = "std_msgs/msg/String"
 
 _T = TYPESTORE.types
 _Time = _T["builtin_interfaces/msg/Time"]
@@ -27,6 +30,7 @@ _Clock = _T[CLOCK]
 _Float64 = _T[FLOAT64]
 _Float64MultiArray = _T[FLOAT64_ARRAY]
 _Layout = _T["std_msgs/msg/MultiArrayLayout"]
+_String = _T[STRING]
 
 
 def joint_state(
@@ -55,6 +59,10 @@ def float64_array(values: Sequence[float]) -> bytes:
     return bytes(TYPESTORE.serialize_cdr(msg, FLOAT64_ARRAY))
 
 
+def string(text: str) -> bytes:
+    return bytes(TYPESTORE.serialize_cdr(_String(data=text), STRING))
+
+
 def decode(data: bytes, msgtype: str) -> object:
     """A message from its CDR bytes; a damaged one is a :class:`BagError`."""
     try:
@@ -67,9 +75,20 @@ def _u32(data: bytes, offset: int) -> int:
     return int.from_bytes(data[offset:offset + 4], "little")
 
 
-def _joint_state_layout(data: bytes) -> tuple[int, tuple[int, int, int]] | None:
-    """(entries, offsets of position, velocity, effort) of a little-endian JointState CDR with
-    equally long arrays, or None. Offsets are absolute (after the 4-byte encapsulation)."""
+@dataclass(frozen=True)
+class JointLayout:
+    """Where the fields of one little-endian JointState CDR are (offsets are absolute, after
+    the 4-byte encapsulation header)."""
+
+    names: tuple[str, ...]
+    names_span: tuple[int, int]  # the bytes from the name count to the last name
+    counts: tuple[int, int, int]  # entries of position, velocity, effort
+    offsets: tuple[int, int, int]
+
+
+def joint_state_layout(data: bytes) -> JointLayout | None:
+    """The layout of a JointState CDR, or None for anything irregular (big-endian, a length
+    past the end, names that are not UTF-8)."""
     if len(data) < 24 or data[1] != 1:  # CDR_LE
         return None
 
@@ -79,30 +98,54 @@ def _joint_state_layout(data: bytes) -> tuple[int, tuple[int, int, int]] | None:
     o = 4 + 8  # stamp
     o += 4 + _u32(data, o)  # frame_id
     o = align(o, 4)
-    names = _u32(data, o)
+    span_start = o
+    count = _u32(data, o)
     o += 4
-    for _ in range(names):
+    if count > len(data):
+        return None
+    names = []
+    for _ in range(count):
         o = align(o, 4)
-        o += 4 + _u32(data, o)
-    offsets = []
-    counts = []
+        size = _u32(data, o)
+        if o + 4 + size > len(data) or size == 0:
+            return None
+        try:
+            names.append(data[o + 4:o + 4 + size - 1].decode("utf-8"))
+        except UnicodeDecodeError:
+            return None
+        o += 4 + size
+    span = (span_start, o)
+    offsets, counts = [], []
     for _ in range(3):
         o = align(o, 4)
+        if o + 4 > len(data):
+            return None
         counts.append(_u32(data, o))
         o = align(o + 4, 8)
         offsets.append(o)
         o += 8 * counts[-1]
-    if len(set(counts)) != 1 or o > len(data):
+    if o > len(data):
         return None
-    return counts[0], (offsets[0], offsets[1], offsets[2])
+    return JointLayout(tuple(names), span, (counts[0], counts[1], counts[2]),
+                       (offsets[0], offsets[1], offsets[2]))
 
 
-def decode_joint_states(datas: Sequence[bytes] | np.ndarray) -> dict[str, np.ndarray]:
-    """Stamps [s] and the position, velocity, effort arrays (n, k) of many JointStates.
+def _missing(joint: str, names: Sequence[str]) -> BagError:
+    have = ", ".join(repr(n) for n in names) if names else "none"
+    return BagError(f"no joint {joint!r} (its joints: {have})")
+
+
+def decode_joint_states(
+    datas: Sequence[bytes] | np.ndarray, joints: Sequence[str], *, need_velocity: bool = False
+) -> dict[str, np.ndarray]:
+    """Header stamps [s] and the position, velocity and effort (n, len(joints)) of the named
+    ``joints`` in many JointStates; velocity and effort are nan where a message has none.
 
     Messages of one topic share one layout (same names), so a batch is read as one
-    (n, length) byte matrix (``datas`` may already be one); anything irregular falls back to
-    the rosbags decoder.
+    (n, length) byte matrix (``datas`` may already be one) when every message has the same
+    bytes up to its last name; anything else is decoded one by one with the rosbags decoder.
+    A joint a message lacks, a position array shorter than its names, or (``need_velocity``)
+    a message without velocities, is a BagError.
     """
     if isinstance(datas, np.ndarray):
         raw = datas
@@ -110,18 +153,59 @@ def decode_joint_states(datas: Sequence[bytes] | np.ndarray) -> dict[str, np.nda
         raw = np.frombuffer(b"".join(datas), dtype=np.uint8).reshape(len(datas), -1)
     else:
         raw = None
-    layout = _joint_state_layout(raw[0].tobytes()) if raw is not None and len(raw) else None
+    layout = joint_state_layout(raw[0].tobytes()) if raw is not None and len(raw) else None
     if raw is not None and layout is not None:
-        k, offsets = layout
-        stamp = np.ascontiguousarray(raw[:, 4:12]).view("<u4")
-        t = stamp[:, 0].astype(np.float64) + stamp[:, 1] * 1e-9
-        cols = [np.ascontiguousarray(raw[:, off:off + 8 * k]).view("<f8") for off in offsets]
-        return {"t": t, "position": cols[0], "velocity": cols[1], "effort": cols[2]}
-    rows = [r.tobytes() for r in raw] if raw is not None else list(datas)
-    msgs = [decode(d, JOINT_STATE) for d in rows]
-    return {
-        "t": np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs]),  # type: ignore[attr-defined]
-        "position": np.array([m.position for m in msgs]),  # type: ignore[attr-defined]
-        "velocity": np.array([m.velocity for m in msgs]),  # type: ignore[attr-defined]
-        "effort": np.array([m.effort for m in msgs]),  # type: ignore[attr-defined]
-    }
+        a, b = layout.names_span
+        if np.all(raw[:, a:b] == raw[0, a:b]):
+            out = _columns(raw, layout, joints)
+        else:
+            out = _decoded([r.tobytes() for r in raw], joints)
+    else:
+        out = _decoded([r.tobytes() for r in raw] if raw is not None else list(datas), joints)
+    if need_velocity and np.isnan(out["velocity"]).any():
+        raise BagError("a JointState has no velocity for its joints (β' and φ' are needed)")
+    return out
+
+
+def _columns(raw: np.ndarray, layout: JointLayout, joints: Sequence[str]) -> dict[str, np.ndarray]:
+    k = len(layout.names)
+    if layout.counts[0] != k:
+        raise BagError(f"a JointState has {k} names but {layout.counts[0]} positions")
+    index = []
+    for joint in joints:
+        if joint not in layout.names:
+            raise _missing(joint, layout.names)
+        index.append(layout.names.index(joint))
+    stamp = np.ascontiguousarray(raw[:, 4:12]).view("<u4")
+    out = {"t": stamp[:, 0].astype(np.float64) + stamp[:, 1] * 1e-9}
+    for field, count, off in zip(("position", "velocity", "effort"), layout.counts,
+                                 layout.offsets, strict=True):
+        if count == k:
+            values = np.ascontiguousarray(raw[:, off:off + 8 * k]).view("<f8")
+            out[field] = values[:, index]
+        else:
+            out[field] = np.full((raw.shape[0], len(joints)), np.nan)
+    return out
+
+
+def _decoded(rows: Sequence[bytes], joints: Sequence[str]) -> dict[str, np.ndarray]:
+    n = len(rows)
+    out = {"t": np.empty(n), **{f: np.full((n, len(joints)), np.nan)
+                                for f in ("position", "velocity", "effort")}}
+    for r, data in enumerate(rows):
+        msg: Any = decode(data, JOINT_STATE)
+        names = list(msg.name)
+        if len(msg.position) != len(names):
+            raise BagError(f"a JointState has {len(names)} names but {len(msg.position)} "
+                           "positions")
+        out["t"][r] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        for j, joint in enumerate(joints):
+            if joint not in names:
+                raise _missing(joint, names)
+            i = names.index(joint)
+            out["position"][r, j] = msg.position[i]
+            for field in ("velocity", "effort"):
+                values = getattr(msg, field)
+                if len(values) == len(names):
+                    out[field][r, j] = values[i]
+    return out

@@ -8,7 +8,7 @@ are all as long (a JointState topic always is), ready for vectorised decoding.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +18,6 @@ import numpy as np
 import numpy.typing as npt
 import zstandard
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
@@ -111,29 +110,13 @@ def decompress(chunk: Chunk) -> bytes:
     raise McapError(f"unsupported chunk compression {chunk.compression!r}")
 
 
-def message_counts(file: Path) -> dict[str, int]:
-    """Messages per topic, from the file's summary statistics."""
+def iter_batches(
+    file: Path, channels: Mapping[int, tuple[str, str]], topics: Collection[str]
+) -> Iterator[MessageBatch]:
+    """Batches of the given topics, chunk by chunk, in file order; ``channels`` maps the
+    file's channel ids to (topic, type), as its summary (or a scan) gives them."""
+    wanted = {cid: tc for cid, tc in channels.items() if tc[0] in topics}
     with file.open("rb") as f:
-        summary = make_reader(f).get_summary()
-    if summary is None or summary.statistics is None:
-        raise McapError("the file has no summary statistics")
-    counts: dict[str, int] = {}
-    for cid, n in summary.statistics.channel_message_counts.items():
-        topic = summary.channels[cid].topic
-        counts[topic] = counts.get(topic, 0) + n
-    return counts
-
-
-def iter_batches(file: Path, topics: Collection[str]) -> Iterator[MessageBatch]:
-    """Batches of the given topics, chunk by chunk, in file order."""
-    with file.open("rb") as f:
-        summary = make_reader(f).get_summary()
-        if summary is None:
-            raise McapError("the file has no summary section")
-        schemas = {sid: s.name for sid, s in summary.schemas.items()}
-        wanted = {cid: (c.topic, schemas.get(c.schema_id, ""))
-                  for cid, c in summary.channels.items() if c.topic in topics}
-        f.seek(0)
         for record in StreamReader(f, emit_chunks=True).records:
             if not isinstance(record, Chunk) or not wanted:
                 continue

@@ -1,35 +1,80 @@
-"""Reading rosbag2 MCAP bags: find the file, stream messages, metadata, a summary."""
+"""Reading rosbag2 MCAP bags, summary first: any bag of the Jazzy layout, split or not.
+
+A bag is a directory whose ``metadata.yaml`` lists its MCAP files in order (a split bag has
+several), a directory of ``.mcap`` files without one (ordered by their first message), or
+one ``.mcap`` file. :func:`open_bag` reads only each file's summary section (schemas,
+channels, statistics, chunk and metadata indexes: kilobytes, whatever the bag's length); a
+file without a summary is counted by a linear scan of its records, with a warning. Messages
+are streamed chunk by chunk in log-time order, and a start time seeks through the chunk
+index, so memory does not grow with the bag.
+"""
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import struct
 from collections.abc import Collection, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, ChunkIndex
+from mcap.summary import Summary
 
+from blade_rig_sim.bags.metadata import BagMetadata, QosDict, parse_qos, read_metadata_yaml
+from blade_rig_sim.bags.seal import scan
 from blade_rig_sim.bags.writer import CONFIG_METADATA
 from blade_rig_sim.errors import BagError
 
+#: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
+#: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).
+READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
+               RuntimeError, MemoryError, OverflowError, zstandard.ZstdError)
+_INDEX = re.compile(r"_(\d+)\.mcap$")
 
-def find_mcap(path: str | Path) -> Path:
-    """The MCAP file of a bag directory, or ``path`` itself when it is an ``.mcap`` file."""
+
+def _damaged(file: Path, bag: Path, exc: BaseException) -> BagError:
+    return BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
+                    f"try 'blade-rig bag repair {bag}'")
+
+
+def _split_order(file: Path) -> tuple[int, str]:
+    match = _INDEX.search(file.name)
+    return (int(match.group(1)) if match else -1, file.name)
+
+
+def bag_files(path: str | Path) -> tuple[tuple[Path, ...], BagMetadata | None]:
+    """The MCAP files of a bag, in ``metadata.yaml`` order (or by split index without one),
+    and its checked metadata."""
     p = Path(path)
     if not p.exists():
         raise BagError(f"no such bag: {p}")
     if p.is_file():
         if p.suffix != ".mcap":
             raise BagError(f"{p} is not a rosbag2 directory or an .mcap file")
-        return p
-    files = sorted(p.glob("*.mcap"))
-    if not files:
-        raise BagError(f"{p} holds no .mcap file: not an MCAP bag")
-    return files[0]
+        return (p,), None
+    meta = read_metadata_yaml(p)
+    if meta is None:
+        files = tuple(sorted(p.glob("*.mcap"), key=_split_order))
+        if not files:
+            raise BagError(f"{p} holds no .mcap file: not an MCAP bag")
+        return files, None
+    if not meta.files:
+        raise BagError(f"{p}/metadata.yaml lists no file")
+    for name in meta.files:
+        if not name.endswith(".mcap"):
+            raise BagError(f"{p}: {name} is not an MCAP file (file-compressed bags are not "
+                           "supported; decompress it first)")
+        if not (p / name).is_file():
+            raise BagError(f"{p}: metadata.yaml lists {name}, which is missing")
+    return tuple(p / name for name in meta.files), meta
+
 
 @dataclass(frozen=True)
 class BagMessage:
@@ -40,62 +85,120 @@ class BagMessage:
 
 
 @dataclass
-class BagContents:
-    """Everything a bag holds, in log-time order per topic."""
+class TopicSummary:
+    """One topic of a file (or, merged, of a bag)."""
 
-    messages: list[BagMessage]
-    topics: dict[str, str]
+    name: str
+    type: str
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+    qos: tuple[QosDict, ...] = ()
+
+    def merge(self, other: TopicSummary) -> None:
+        self.count += other.count
+        firsts = [t for t in (self.first_ns, other.first_ns) if t is not None]
+        lasts = [t for t in (self.last_ns, other.last_ns) if t is not None]
+        self.first_ns = min(firsts) if firsts else None
+        self.last_ns = max(lasts) if lasts else None
+        self.qos = self.qos or other.qos
+
+
+@dataclass
+class FileSummary:
+    path: Path
+    size: int
+    message_count: int
+    start_ns: int
+    end_ns: int
+    indexed: bool  # False: the file has no summary section and was scanned
+    channels: dict[int, tuple[str, str]]  # channel id → (topic, type)
+    topics: dict[str, TopicSummary]
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
-    def config_values(self) -> dict[str, Any] | None:
-        raw = self.metadata.get(CONFIG_METADATA, {}).get("values")
-        return None if raw is None else dict(json.loads(raw))
+
+def _message_index_times(f: io.BufferedReader, offset: int) -> np.ndarray:
+    """Log times of one MessageIndex record (opcode, length, channel id, byte length, pairs)."""
+    f.seek(offset + 1 + 8 + 2)
+    (size,) = struct.unpack("<I", f.read(4))
+    pairs = np.frombuffer(f.read(size), dtype="<u8")
+    return pairs[0::2]
 
 
-def _damaged(file: Path, path: str | Path, exc: Exception) -> BagError:
-    return BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
-                    f"try 'blade-rig bag repair {path}'")
+def _channel_qos(channel: Channel) -> tuple[QosDict, ...]:
+    try:
+        return parse_qos(channel.metadata.get("offered_qos_profiles"), channel.topic)
+    except BagError:
+        return ()
 
 
-#: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
-#: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).
-READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
-               RuntimeError, MemoryError, OverflowError, zstandard.ZstdError)
+def _from_summary(f: io.BufferedReader, file: Path, size: int, summary: Summary,
+                  metadata: dict[str, dict[str, str]]) -> FileSummary:
+    schemas = {sid: s.name for sid, s in summary.schemas.items()}
+    channels = {cid: (c.topic, schemas.get(c.schema_id, "")) for cid, c in
+                summary.channels.items()}
+    topics = {topic: TopicSummary(topic, msgtype, qos=_channel_qos(summary.channels[cid]))
+              for cid, (topic, msgtype) in channels.items()}
+    chunks: list[ChunkIndex] = sorted(summary.chunk_indexes,
+                                      key=lambda c: c.message_start_time)
+    per_channel: dict[int, int] = {}
+    if summary.statistics is not None:
+        per_channel = dict(summary.statistics.channel_message_counts)
+    else:  # count from the chunks' message indexes
+        for c in chunks:
+            for cid, off in c.message_index_offsets.items():
+                per_channel[cid] = per_channel.get(cid, 0) + _message_index_times(f, off).size
+    for cid, (topic, _) in channels.items():
+        t = topics[topic]
+        t.count += per_channel.get(cid, 0)
+        holding = [c for c in chunks if cid in c.message_index_offsets]
+        if holding:  # exact first and last log times, from two message indexes
+            first = _message_index_times(f, holding[0].message_index_offsets[cid])
+            last = _message_index_times(f, max(
+                holding, key=lambda c: c.message_end_time).message_index_offsets[cid])
+            if first.size and last.size:
+                t.first_ns, t.last_ns = int(first.min()), int(last.max())
+    stats = summary.statistics
+    count = stats.message_count if stats is not None else sum(per_channel.values())
+    starts = [t.first_ns for t in topics.values() if t.first_ns is not None]
+    ends = [t.last_ns for t in topics.values() if t.last_ns is not None]
+    start = stats.message_start_time if stats is not None and count else min(starts, default=0)
+    end = stats.message_end_time if stats is not None and count else max(ends, default=0)
+    return FileSummary(file, size, count, start, end, True, channels, topics, metadata)
 
 
-def iter_messages(
-    path: str | Path, topics: Collection[str] | None = None
-) -> Iterator[BagMessage]:
-    """Stream a bag's messages (file order), optionally of some topics only."""
-    file = find_mcap(path)
+def _from_scan(f: io.BufferedReader, file: Path, size: int) -> FileSummary:
+    kept = scan(f, size)
+    schemas = {sid: s.name for sid, s in kept.schemas.items()}
+    channels = {cid: (c.topic, schemas.get(c.schema_id, "")) for cid, c in
+                kept.channels.items()}
+    topics = {topic: TopicSummary(topic, msgtype, qos=_channel_qos(kept.channels[cid]))
+              for cid, (topic, msgtype) in channels.items()}
+    for chunk in kept.chunks:
+        for cid, n in chunk.counts.items():
+            if cid in channels:
+                topics[channels[cid][0]].merge(TopicSummary(
+                    channels[cid][0], channels[cid][1], n, chunk.start_ns, chunk.end_ns))
+    start, end = kept.time_range_ns()
+    return FileSummary(file, size, kept.message_count, start, end, False, channels, topics,
+                       {m.name: dict(m.metadata) for _, _, m in kept.metadata})
+
+
+def file_summary(file: Path, bag: Path) -> FileSummary:
+    """A file's topics, counts and times from its summary section (scanned without one)."""
     try:
         with file.open("rb") as f:
+            size = file.stat().st_size
             reader = make_reader(f)
-            for schema, channel, msg in reader.iter_messages(
-                    topics=list(topics) if topics is not None else None, log_time_order=False):
-                yield BagMessage(channel.topic, schema.name if schema is not None else "",
-                                 msg.log_time, msg.data)
+            summary = reader.get_summary()
+            if summary is None:
+                return _from_scan(f, file, size)
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            return _from_summary(f, file, size, summary, metadata)
+    except BagError:
+        raise
     except READ_ERRORS as exc:
-        raise _damaged(file, path, exc) from None
-
-
-def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
-    """The MCAP metadata records of a bag, by name."""
-    file = find_mcap(path)
-    try:
-        with file.open("rb") as f:
-            return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
-    except READ_ERRORS as exc:
-        raise _damaged(file, path, exc) from None
-
-
-def read_bag(path: str | Path) -> BagContents:
-    """Read a whole bag into memory; a damaged file is a :class:`BagError`."""
-    messages = list(iter_messages(path))
-    topics: dict[str, str] = {}
-    for m in messages:
-        topics.setdefault(m.topic, m.msgtype)
-    return BagContents(messages, topics, read_metadata(path))
+        raise _damaged(file, bag, exc) from None
 
 
 @dataclass(frozen=True)
@@ -104,37 +207,162 @@ class TopicInfo:
     type: str
     count: int
     rate_hz: float
+    qos: list[QosDict]
+
+
+@dataclass(frozen=True)
+class FileInfo:
+    path: str
+    size_bytes: int
+    message_count: int
+    start_ns: int
+    end_ns: int
+    indexed: bool
 
 
 @dataclass(frozen=True)
 class BagInfo:
-    """What ``blade-rig bag info`` says of a bag."""
+    """What ``blade-rig bag info`` says of a bag (as ``ros2 bag info`` does, and rates)."""
 
     path: str
+    files: list[FileInfo]
+    size_bytes: int
+    start_ns: int
+    end_ns: int
     duration_s: float
     message_count: int
     has_config: bool
     topics: list[TopicInfo]
+    warnings: list[str]
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
+class Bag:
+    """An open bag: its files' summaries, its metadata, and its messages as a stream."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        files, self.metadata_yaml = bag_files(self.path)
+        summaries = [file_summary(f, self.path) for f in files]
+        if self.metadata_yaml is None:  # a folder of files: in time order
+            summaries.sort(key=lambda s: (s.start_ns, _split_order(s.path)))
+        self.files = summaries
+
+    @property
+    def start_ns(self) -> int:
+        return min((f.start_ns for f in self.files if f.message_count), default=0)
+
+    @property
+    def end_ns(self) -> int:
+        return max((f.end_ns for f in self.files if f.message_count), default=0)
+
+    @property
+    def message_count(self) -> int:
+        return sum(f.message_count for f in self.files)
+
+    def topics(self) -> dict[str, TopicSummary]:
+        """Every topic of every file (those without messages too), merged."""
+        merged: dict[str, TopicSummary] = {}
+        for f in self.files:
+            for name, t in f.topics.items():
+                mine = merged.setdefault(name, TopicSummary(name, t.type))
+                mine.merge(t)
+        if self.metadata_yaml is not None:
+            for listed in self.metadata_yaml.topics:
+                if listed.name in merged and listed.qos:
+                    merged[listed.name].qos = listed.qos
+        return merged
+
+    def mcap_metadata(self) -> dict[str, dict[str, str]]:
+        """The MCAP metadata records, by name (the first file's where several have one)."""
+        out: dict[str, dict[str, str]] = {}
+        for f in self.files:
+            for name, values in f.metadata.items():
+                out.setdefault(name, values)
+        return out
+
+    def config_values(self) -> dict[str, Any] | None:
+        """The rig's parameters stored in the bag, or None; a damaged record is a BagError."""
+        raw = self.mcap_metadata().get(CONFIG_METADATA, {}).get("values")
+        if raw is None:
+            return None
+        try:
+            values = json.loads(raw)
+        except json.JSONDecodeError as exc:
+            raise BagError(f"{self.path}: the stored rig configuration is not JSON "
+                           f"({exc.msg} at character {exc.pos})") from None
+        if not isinstance(values, dict):
+            raise BagError(f"{self.path}: the stored rig configuration is not a JSON object")
+        return values
+
+    def messages(
+        self, topics: Collection[str] | None = None, start_ns: int | None = None
+    ) -> Iterator[BagMessage]:
+        """The messages (of ``topics``), file by file, in log-time order within each, from
+        ``start_ns`` on (files and chunks that end before it are not read)."""
+        for summary in self.files:
+            if start_ns is not None and summary.message_count and summary.end_ns < start_ns:
+                continue
+            try:
+                with summary.path.open("rb") as f:
+                    for schema, channel, msg in make_reader(f).iter_messages(
+                            topics=list(topics) if topics is not None else None,
+                            starting_at=start_ns, log_time_order=True):
+                        yield BagMessage(channel.topic, schema.name if schema else "",
+                                         msg.log_time, msg.data)
+            except READ_ERRORS as exc:
+                raise _damaged(summary.path, self.path, exc) from None
+
+    def info(self) -> BagInfo:
+        warnings = [f"{f.path.name} has no summary section: its counts come from a scan of "
+                    "its records" for f in self.files if not f.indexed]
+        start, end = self.start_ns, self.end_ns
+
+        def rate(t: TopicSummary) -> float:
+            if t.count < 2 or t.first_ns is None or t.last_ns is None or t.last_ns <= t.first_ns:
+                return 0.0
+            return (t.count - 1) / ((t.last_ns - t.first_ns) * 1e-9)
+
+        return BagInfo(
+            path=str(self.path),
+            files=[FileInfo(str(f.path), f.size, f.message_count, f.start_ns, f.end_ns,
+                            f.indexed) for f in self.files],
+            size_bytes=sum(f.size for f in self.files), start_ns=start, end_ns=end,
+            duration_s=(end - start) * 1e-9, message_count=self.message_count,
+            has_config=CONFIG_METADATA in self.mcap_metadata(),
+            topics=[TopicInfo(t.name, t.type, t.count, rate(t), list(t.qos))
+                    for t in sorted(self.topics().values(), key=lambda t: t.name)],
+            warnings=warnings)
+
+
 def bag_info(path: str | Path) -> BagInfo:
-    """Topics, types, counts, duration and rates of a bag."""
-    contents = read_bag(path)
-    per: dict[str, list[int]] = {}
-    for m in contents.messages:
-        per.setdefault(m.topic, []).append(m.log_time_ns)
-    all_t = [t for ts in per.values() for t in ts]
-    start, end = (min(all_t), max(all_t)) if all_t else (0, 0)
+    """Files, size, times, and per topic type, count, rate and offered QoS: from the summary
+    sections only."""
+    return Bag(path).info()
 
-    def rate(ts: list[int]) -> float:
-        span = (max(ts) - min(ts)) * 1e-9
-        return (len(ts) - 1) / span if len(ts) > 1 and span > 0 else 0.0
 
-    return BagInfo(
-        path=str(path), duration_s=(end - start) * 1e-9, message_count=len(contents.messages),
-        has_config=CONFIG_METADATA in contents.metadata,
-        topics=[TopicInfo(name, contents.topics[name], len(ts), rate(ts))
-                for name, ts in sorted(per.items())])
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The MCAP metadata records of a bag, by name."""
+    return Bag(path).mcap_metadata()
+
+
+@dataclass
+class BagContents:
+    """Everything a (small) bag holds, in log-time order per file."""
+
+    messages: list[BagMessage]
+    topics: dict[str, str]
+    metadata: dict[str, dict[str, str]]
+    config: dict[str, Any] | None
+
+    def config_values(self) -> dict[str, Any] | None:
+        return self.config
+
+
+def read_bag(path: str | Path) -> BagContents:
+    """Read a whole bag into memory (tests and small bags; tools stream with :class:`Bag`)."""
+    bag = Bag(path)
+    return BagContents(list(bag.messages()), {n: t.type for n, t in bag.topics().items()},
+                       bag.mcap_metadata(), bag.config_values())

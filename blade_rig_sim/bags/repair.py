@@ -1,8 +1,9 @@
-"""``blade-rig bag repair``: salvage every complete chunk of a truncated MCAP bag.
+"""``blade-rig bag repair``: salvage every complete chunk of a bag's truncated MCAP files.
 
-The repaired bag is built beside the damaged one, in ``NAME.repairing/`` (a stale one, left by
-an interrupted repair, is cleared first), and swapped in only once it reads back: a repair
-that fails, for a full disk or anything else, leaves the bag exactly as it found it.
+Each damaged file of the bag (usually the last of a split bag, after a crash) is sealed into
+``NAME.repairing/`` (a stale one, left by an interrupted repair, is cleared first), and the
+results are swapped in, with a fresh ``metadata.yaml`` for all files, only once they read
+back: a repair that fails, for a full disk or anything else, leaves the bag as it found it.
 """
 
 from __future__ import annotations
@@ -14,13 +15,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from blade_rig_sim.bags.reader import find_mcap, read_bag, read_metadata
-from blade_rig_sim.bags.seal import seal
-from blade_rig_sim.bags.writer import (
-    DEFAULT_FLUSH_INTERVAL_S,
-    RECORDING_METADATA,
-    write_metadata_yaml,
-)
+from blade_rig_sim.bags.metadata import METADATA_FILE, FileMeta, TopicMeta, write_metadata_yaml
+from blade_rig_sim.bags.reader import Bag, bag_files
+from blade_rig_sim.bags.seal import Scan, seal
+from blade_rig_sim.bags.writer import DEFAULT_FLUSH_INTERVAL_S, RECORDING_METADATA, type_hash
 from blade_rig_sim.errors import BagError
 
 
@@ -34,18 +32,20 @@ class RepairReport:
     messages_saved: int = 0
     recovered_duration_s: float = 0.0
     lost_at_most_s: float = 0.0
-    damaged_copy: str = ""
+    damaged_copies: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
-        return {k: v for k, v in asdict(self).items() if v != "" or k == "path"}
+        return {k: v for k, v in asdict(self).items() if v not in ("", ()) or k == "path"}
 
 
-def _intact(bag: Path) -> bool:
+def _readable(file: Path) -> bool:
+    """Whether every record of ``file`` reads."""
     try:
-        read_bag(bag)
+        for _ in Bag(file).messages():
+            pass
     except BagError:
         return False
-    return (bag / "metadata.yaml").exists()
+    return True
 
 
 def _flush_interval(recording: dict[str, str]) -> float:
@@ -57,35 +57,51 @@ def _flush_interval(recording: dict[str, str]) -> float:
     return value if math.isfinite(value) and value > 0 else DEFAULT_FLUSH_INTERVAL_S
 
 
-def repair(path: str | Path) -> RepairReport:
-    """Salvage the complete chunks (and the metadata records) of a truncated bag.
+def _metadata_of(bag: Bag, into: Path) -> None:
+    """``metadata.yaml`` for the files of ``bag``, written into ``into``."""
+    write_metadata_yaml(
+        into, [FileMeta(f.path.name, f.start_ns, f.end_ns, f.message_count) for f in bag.files],
+        [TopicMeta(t.name, t.type, t.count, t.qos, type_hash(t.type))
+         for t in bag.topics().values()])
 
-    The damaged file is kept as ``*.mcap.damaged``. Returns what was saved and lost.
+
+def repair(path: str | Path) -> RepairReport:
+    """Salvage the complete chunks (and the metadata records) of a bag's truncated files.
+
+    Each damaged file is kept as ``*.mcap.damaged``. Returns what was saved and lost.
     """
     bag = Path(path)
     if bag.is_file():
         raise BagError("repair works on a bag directory")
-    file = find_mcap(bag)
-    if _intact(bag):
+    files, _ = bag_files(bag)
+    damaged = [f for f in files if not _readable(f)]
+    if not damaged and (bag / METADATA_FILE).exists():
         return RepairReport(path=str(bag), repaired=False, reason="the bag is intact")
     work = bag.with_name(bag.name + ".repairing")
     shutil.rmtree(work, ignore_errors=True)  # a stale one from an interrupted repair
+    kept: list[Scan] = []
     try:
         work.mkdir()
-        kept = seal(file, into=work / file.name)
-        t0, t1 = kept.time_range_ns()
-        write_metadata_yaml(work, file.name, kept.topic_counts(), t0, t1)
-        read_bag(work)  # it reads back before it replaces anything
+        for f in damaged:
+            kept.append(seal(f, into=work / f.name))
+            if not _readable(work / f.name):  # it reads back before it replaces anything
+                raise BagError(f"{f.name} does not read back after sealing")
     except (OSError, BagError) as exc:
         shutil.rmtree(work, ignore_errors=True)
         why = exc.strerror if isinstance(exc, OSError) else str(exc)
         raise BagError(f"cannot repair {bag}: {why}; the bag is left as it was") from None
-    damaged = file.with_name(file.name + ".damaged")
-    os.replace(file, damaged)
-    os.replace(work / file.name, file)
-    os.replace(work / "metadata.yaml", bag / "metadata.yaml")
+    copies = []
+    for f in damaged:
+        copies.append(f.with_name(f.name + ".damaged"))
+        os.replace(f, copies[-1])
+        os.replace(work / f.name, f)
+    repaired = Bag(bag)  # the files listed before, or (without metadata.yaml) the *.mcap
+    _metadata_of(repaired, work)
+    os.replace(work / METADATA_FILE, bag / METADATA_FILE)
     work.rmdir()
-    flush = _flush_interval(read_metadata(bag).get(RECORDING_METADATA, {}))
-    return RepairReport(path=str(bag), repaired=True, messages_saved=kept.message_count,
-                        recovered_duration_s=(t1 - t0) * 1e-9, lost_at_most_s=flush,
-                        damaged_copy=str(damaged))
+    flush = _flush_interval(repaired.mcap_metadata().get(RECORDING_METADATA, {}))
+    ranges = [k.time_range_ns() for k in kept]
+    return RepairReport(
+        path=str(bag), repaired=True, messages_saved=sum(k.message_count for k in kept),
+        recovered_duration_s=sum(t1 - t0 for t0, t1 in ranges) * 1e-9, lost_at_most_s=flush,
+        damaged_copies=tuple(str(c) for c in copies))

@@ -1,8 +1,9 @@
 """Writing rosbag2 bags in MCAP storage (no ROS needed).
 
-A bag is a directory ``NAME/`` holding ``NAME_0.mcap`` and ``metadata.yaml`` (rosbag2 version 9,
-storage ``mcap``), the layout ``ros2 bag info/play``, ``rosbags`` and Foxglove read. Messages are
-exact CDR bytes (from a raw subscription, or serialised by the rosbags type store, never by
+A bag is a directory ``NAME/`` holding ``NAME_0.mcap`` (and ``NAME_1.mcap``… when split) and
+``metadata.yaml`` (rosbag2 version 9, storage ``mcap``: :mod:`~blade_rig_sim.bags.metadata`),
+the layout ``ros2 bag info/play``, ``rosbags`` and Foxglove read. Messages are exact CDR
+bytes (from a raw subscription, or serialised by the rosbags type store, never by
 ``rclpy.serialize_message``, which can append junk bytes). The writer closes a chunk at least
 every ``flush_interval_s`` of log time, so a crash loses at most that much.
 
@@ -14,22 +15,27 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO, cast
+from typing import BinaryIO, cast
 
-import yaml
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from blade_rig_sim.bags.metadata import FileMeta, QosDict, TopicMeta, qos_yaml, write_metadata_yaml
 from blade_rig_sim.bags.seal import seal
 from blade_rig_sim.errors import BagError
 
 CONFIG_METADATA = "blade_rig_config"
 #: The latched topic on which the rig (and a replay) announce the run's parameters as JSON.
 CONFIG_TOPIC = "/blade_rig/config"
+#: The rig's events (a reset: ``{"event": "reset", ...}`` as JSON in a std_msgs/String); the
+#: log time of a reset event starts a new segment of the recording.
+EVENTS_TOPIC = "/blade_rig/events"
+#: MCAP metadata of one reset (its log time and the segment it begins).
+RESET_METADATA = "blade_rig_reset"
 RECORDING_METADATA = "blade_rig_recording"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEFAULT_FLUSH_INTERVAL_S = 1.0
@@ -69,53 +75,110 @@ class _WholeWrites:
             os.close(self._fd)
 
 
-def mcap_path(bag: Path) -> Path:
-    return bag / f"{bag.name}_0.mcap"
+def mcap_name(bag: Path, index: int) -> str:
+    """rosbag2's name of a bag's ``index``-th file."""
+    return f"{bag.name}_{index}.mcap"
 
 
 @dataclass
 class _Topic:
     name: str
     msgtype: str
-    channel_id: int
-    count: int = 0
+    qos: tuple[QosDict, ...]
+    definition: str  # the schema text (ros2msg) written with it
+
+
+@dataclass
+class _File:
+    """One MCAP file of the bag being written."""
+
+    name: str
+    stream: _WholeWrites
+    writer: Writer
+    channels: dict[str, int] = field(default_factory=dict)
+    schemas: dict[str, int] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+
+    def meta(self) -> FileMeta:
+        return FileMeta(self.name, self.start_ns or 0, self.end_ns or 0,
+                        sum(self.counts.values()))
+
+
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}
 
 
 class BagWriter:
-    """Write a rosbag2 MCAP bag; a context manager that refuses to overwrite anything."""
+    """Write a rosbag2 MCAP bag; a context manager that refuses to overwrite anything.
+
+    ``max_file_bytes`` and ``max_file_duration_s`` (0: no limit) split it as ``ros2 bag
+    record --max-bag-size/--max-bag-duration`` do: a new file ``NAME_k.mcap`` starts, with
+    every schema, channel and metadata record again (each file reads on its own), once the
+    current one holds that many bytes or that much log time; ``metadata.yaml`` lists them all.
+    """
 
     def __init__(
         self, path: str | Path, *, flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
         chunk_bytes: int = DEFAULT_CHUNK_BYTES, compression: str = "zstd",
+        max_file_bytes: int = 0, max_file_duration_s: float = 0.0,
     ) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path} exists already; a bag is never overwritten")
         if not 0 < flush_interval_s < math.inf:
             raise BagError("flush_interval_s must be positive and finite")
-        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}.get(compression)
+        if not (max_file_bytes >= 0 and 0 <= max_file_duration_s < math.inf):
+            raise BagError("split limits must be ≥ 0 and finite (0: no limit)")
+        kind = _COMPRESSION.get(compression)
         if kind is None:
             raise BagError(f"unknown compression {compression!r}: zstd, lz4 or none")
-        self.file = mcap_path(self.path)
+        self._compression, self._chunk_bytes = kind, chunk_bytes
+        self._max_bytes = int(max_file_bytes)
+        self._max_duration_ns = int(max_file_duration_s * 1e9)
         self._reserve = self.path / ".reserve"
-        try:
-            self.path.mkdir(parents=True)
-            self._reserve.write_bytes(bytes(RESERVE_BYTES))
-            self._stream = _WholeWrites(self.file)
-            self._writer = Writer(cast(BinaryIO, self._stream), chunk_size=chunk_bytes,
-                                  compression=kind)
-            self._writer.start(profile="ros2", library="blade_rig_sim")
-        except OSError as exc:
-            raise BagError(f"cannot create the bag {self.path}: {exc.strerror}") from None
         self._topics: dict[str, _Topic] = {}
-        self._schemas: dict[str, int] = {}
+        self._counts: dict[str, int] = {}
+        self._metadata: list[tuple[str, dict[str, str]]] = []
+        self._done: list[FileMeta] = []
         self.flush_interval_ns = int(flush_interval_s * 1e9)
         self._last_flush: int | None = None
         self.start_ns: int | None = None
         self.end_ns: int | None = None
         self.closed = False
+        try:
+            self.path.mkdir(parents=True)
+            self._reserve.write_bytes(bytes(RESERVE_BYTES))
+        except OSError as exc:
+            raise BagError(f"cannot create the bag {self.path}: {exc.strerror}") from None
+        self._file = self._open_file()
         self.add_metadata(RECORDING_METADATA, {"flush_interval_s": str(flush_interval_s)})
+
+    @property
+    def file(self) -> Path:
+        """The MCAP file being written."""
+        return self.path / self._file.name
+
+    @property
+    def files(self) -> list[Path]:
+        return [self.path / f.path for f in self._done] + [self.file]
+
+    def _open_file(self) -> _File:
+        name = mcap_name(self.path, len(self._done))
+        try:
+            stream = _WholeWrites(self.path / name)
+            writer = Writer(cast(BinaryIO, stream), chunk_size=self._chunk_bytes,
+                            compression=self._compression)
+            writer.start(profile="ros2", library="blade_rig_sim")
+        except OSError as exc:
+            raise BagError(f"cannot create {self.path / name}: {exc.strerror}") from None
+        file = _File(name, stream, writer)
+        for topic in self._topics.values():
+            self._register(file, topic)
+        for record_name, data in self._metadata:
+            writer.add_metadata(record_name, data)
+        return file
 
     def __enter__(self) -> BagWriter:
         return self
@@ -126,47 +189,81 @@ class BagWriter:
     ) -> None:
         self.close()
 
-    def add_topic(self, topic: str, msgtype: str) -> None:
-        """Declare a topic of type ``pkg/msg/Type`` (its schema comes from the type store)."""
+    @staticmethod
+    def _register(file: _File, topic: _Topic) -> None:
+        if topic.msgtype not in file.schemas:
+            file.schemas[topic.msgtype] = file.writer.register_schema(
+                name=topic.msgtype, encoding="ros2msg", data=topic.definition.encode())
+        file.channels[topic.name] = file.writer.register_channel(
+            topic=topic.name, message_encoding="cdr", schema_id=file.schemas[topic.msgtype],
+            metadata={"offered_qos_profiles": qos_yaml(topic.qos)})
+        file.counts.setdefault(topic.name, 0)
+
+    def add_topic(
+        self, topic: str, msgtype: str, *, qos: Sequence[QosDict] = (),
+        definition: str | None = None,
+    ) -> None:
+        """Declare a topic of type ``pkg/msg/Type`` with the QoS profiles its publishers
+        offered. Its schema is the type store's definition, or ``definition`` (ros2msg text,
+        e.g. from the publisher's type description) for a type the store does not know."""
         if topic in self._topics:
             return
-        if msgtype not in self._schemas:
-            try:
-                text = TYPESTORE.generate_msgdef(msgtype, ros_version=2)[0]
-            except Exception as exc:  # rosbags raises several types for unknown messages
-                raise BagError(f"unknown message type {msgtype!r}: {exc}") from None
-            self._schemas[msgtype] = self._writer.register_schema(
-                name=msgtype, encoding="ros2msg", data=text.encode())
-        cid = self._writer.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
-            metadata={"offered_qos_profiles": ""})
-        self._topics[topic] = _Topic(topic, msgtype, cid)
-
-    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
-        """An MCAP metadata record, written (and flushed) at once."""
+        if definition is None:
+            definition = type_definition(msgtype)
+        entry = _Topic(topic, msgtype, tuple(qos), definition)
         try:
-            self._writer.add_metadata(name, dict(data))
+            self._register(self._file, entry)
         except OSError as exc:
             self._failed(exc)
+        self._topics[topic] = entry
+        self._counts[topic] = 0
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """An MCAP metadata record, written (and flushed) at once, and again in every later
+        file of a split bag."""
+        self._metadata.append((name, dict(data)))
+        try:
+            self._file.writer.add_metadata(name, dict(data))
+        except OSError as exc:
+            self._failed(exc)
+
+    def _split_due(self, log_time_ns: int) -> bool:
+        f = self._file
+        if f.start_ns is None:
+            return False
+        too_big = self._max_bytes and f.stream.tell() >= self._max_bytes
+        too_long = (self._max_duration_ns
+                    and log_time_ns - f.start_ns >= self._max_duration_ns)
+        return bool(too_big or too_long)
 
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
         """Add a message. A write error (a full disk) ends the bag: it is sealed with every
         chunk written completely, its metadata.yaml written, and :class:`BagError` says so."""
         if self.closed:
             raise BagError(f"{self.path} is closed")
-        t = self._topics.get(topic)
-        if t is None:
+        if topic not in self._topics:
             raise BagError(f"topic {topic!r} was not added")
         try:
-            self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
-                                     publish_time=log_time_ns)
-            t.count += 1
+            if self._split_due(log_time_ns):
+                self._file.writer.finish()  # type: ignore[no-untyped-call]
+                self._file.stream.close()
+                self._done.append(self._file.meta())
+                self._file = self._open_file()
+                self._last_flush = log_time_ns
+            f = self._file
+            f.writer.add_message(channel_id=f.channels[topic], log_time=log_time_ns, data=data,
+                                 publish_time=log_time_ns)
+            f.counts[topic] += 1
+            self._counts[topic] += 1
+            if f.start_ns is None:
+                f.start_ns = log_time_ns
+            f.end_ns = log_time_ns
             if self.start_ns is None:
                 self.start_ns = self._last_flush = log_time_ns
             self.end_ns = log_time_ns
             assert self._last_flush is not None
             if log_time_ns - self._last_flush >= self.flush_interval_ns:
-                self._writer.flush()  # type: ignore[no-untyped-call]
+                f.writer.flush()  # type: ignore[no-untyped-call]
                 self._last_flush = log_time_ns
         except OSError as exc:
             self._failed(exc)
@@ -174,20 +271,28 @@ class BagWriter:
     def _failed(self, exc: OSError) -> None:
         """Seal what is on disk after a write error, then raise it as a BagError."""
         self.closed = True
-        self._stream.close()
+        self._file.stream.close()
         self._reserve.unlink(missing_ok=True)  # room for the summary and metadata.yaml
         kept = seal(self.file)
         t0, t1 = kept.time_range_ns()
-        write_metadata_yaml(self.path, self.file.name, kept.topic_counts(), t0, t1)
+        lost = {t: n - kept_n for t, n in self._file.counts.items()
+                for kept_n in [kept.topic_counts().get(t, ("", 0))[1]]}
+        for t, n in lost.items():
+            self._counts[t] -= n
+        self._done.append(FileMeta(self._file.name, t0, t1, kept.message_count))
+        self._write_metadata_yaml()
         raise BagError(f"writing {self.file} failed ({exc.strerror}): the bag is closed "
-                       f"with its {kept.message_count} messages up to t = {t1 * 1e-9:.3f} s")
+                       f"with its {sum(self._counts.values())} messages up to "
+                       f"t = {t1 * 1e-9:.3f} s")
 
     @property
     def counts(self) -> dict[str, int]:
-        return {t.name: t.count for t in self._topics.values()}
+        return dict(self._counts)
 
-    def topic_table(self) -> dict[str, tuple[str, int]]:
-        return {t.name: (t.msgtype, t.count) for t in self._topics.values()}
+    def _write_metadata_yaml(self) -> None:
+        write_metadata_yaml(self.path, self._done, [
+            TopicMeta(t.name, t.msgtype, self._counts[t.name], t.qos, type_hash(t.msgtype))
+            for t in self._topics.values()])
 
     def close(self) -> None:
         """Finish the MCAP file and write ``metadata.yaml``; idempotent."""
@@ -195,59 +300,27 @@ class BagWriter:
             return
         self._reserve.unlink(missing_ok=True)
         try:
-            self._writer.finish()  # type: ignore[no-untyped-call]
+            self._file.writer.finish()  # type: ignore[no-untyped-call]
         except OSError as exc:
             self._failed(exc)
         self.closed = True
-        self._stream.close()
-        write_metadata_yaml(self.path, self.file.name, self.topic_table(),
-                            self.start_ns or 0, self.end_ns or 0)
+        self._file.stream.close()
+        self._done.append(self._file.meta())
+        self._write_metadata_yaml()
 
 
-def _type_hash(msgtype: str) -> str:
+def type_definition(msgtype: str) -> str:
+    """The ros2msg schema text of a type the store knows; a BagError for one it does not."""
+    try:
+        return str(TYPESTORE.generate_msgdef(msgtype, ros_version=2)[0])
+    except Exception as exc:  # rosbags raises several types for unknown messages
+        raise BagError(f"unknown message type {msgtype!r}: {exc}") from None
+
+
+def type_hash(msgtype: str) -> str:
     """The RIHS01 hash of a type the store knows; empty for one it does not (a foreign or a
     damaged bag's type)."""
     try:
         return str(TYPESTORE.hash_rihs01(msgtype))
     except (KeyError, ValueError):
         return ""
-
-
-def write_metadata_yaml(
-    bag: Path, mcap_name: str, topics: Mapping[str, tuple[str, int]], start_ns: int, end_ns: int
-) -> Path:
-    """rosbag2 version 9 ``metadata.yaml`` for one MCAP file."""
-    count = sum(c for _, c in topics.values())
-    duration = max(0, end_ns - start_ns)
-    info: dict[str, Any] = {
-        "version": 9,
-        "storage_identifier": "mcap",
-        "relative_file_paths": [mcap_name],
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start_ns},
-        "message_count": count,
-        "topics_with_message_count": [
-            {
-                "topic_metadata": {
-                    "name": name, "type": msgtype, "serialization_format": "cdr",
-                    "offered_qos_profiles": [],
-                    "type_description_hash": _type_hash(msgtype),
-                },
-                "message_count": n,
-            }
-            for name, (msgtype, n) in topics.items()
-        ],
-        "compression_format": "",
-        "compression_mode": "",
-        "files": [{
-            "path": mcap_name,
-            "starting_time": {"nanoseconds_since_epoch": start_ns},
-            "duration": {"nanoseconds": duration},
-            "message_count": count,
-        }],
-        "custom_data": None,
-        "ros_distro": "jazzy",
-    }
-    path = bag / "metadata.yaml"
-    path.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
-    return path
