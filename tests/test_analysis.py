@@ -75,7 +75,7 @@ def write_empty(path: Path) -> None:
 @pytest.mark.parametrize(
     ("make", "needle"),
     [
-        (write_foreign, "has no rig topics"),
+        (write_foreign, "has no messages on /joint_states"),
         (write_empty, "is empty"),
         (lambda p: p.write_text("not a bag"), "not a rosbag2 directory or an .mcap file"),
         (lambda p: None, "no such bag"),

@@ -27,7 +27,7 @@ def test_a_run_sheet_of_three_runs(tmp_path: Path) -> None:
 output: out
 defaults: {CASE_A}
 runs:
-  - {{name: slow, airspeed_mps: 9.0, dwell_s: 10.0}}
+  - {{name: slow, airspeed_mps: 9.0, dwell_s: 12.0}}
   - {{name: lco, airspeed_mps: 14.0, dwell_s: 3.0}}
   - {{name: lco-pd, airspeed_mps: 11.0, dwell_s: 3.0,
      controller: {{kd: 0.0025, start_time_s: 1.0}}}}

@@ -6,6 +6,8 @@ autonomous: the φ-maxima section collapses to m ≤ ``max_period`` clusters); o
 ``chaotic`` when λ1 > ``lyapunov_threshold_per_s`` and ``quasi-periodic`` when not; without λ1,
 the distinct-points proxy (``chaotic`` when more than ``chaos_distinct_fraction`` of the points
 are distinct), ``unresolved`` when there are fewer than ``min_proxy_points`` points to judge.
+A run with fewer than ``min_section_points`` section points after its transient is
+``unresolved`` whatever it looks like: its class would depend on its length.
 """
 
 from __future__ import annotations
@@ -57,12 +59,17 @@ def classify_motion(
     does not decide (it may re-simulate), and may return nan when λ1 cannot be had."""
     if diverged:
         return Classification("divergent", Evidence())
-    ev = Evidence(phi_std_rad=float(phi_std_rad), note=note)
+    ev = Evidence(phi_std_rad=None if math.isnan(phi_std_rad) else float(phi_std_rad),
+                  note=note)
     if phi_std_rad < DEFAULTS.static_std_rad:
         return Classification("static", ev)
     n = int(section_phi.size)
     distinct = distinct_points(section_phi, section_phi_dot)
     ev = replace(ev, clock=_CLOCK_TEXT[clock], section_points=n, distinct_points=distinct)
+    if n < DEFAULTS.min_section_points:
+        return Classification("unresolved", replace(
+            ev, basis=f"too short: {n} section points after the transient, "
+                      f"{DEFAULTS.min_section_points} needed"))
     if clock == "external":
         m = period_order(section_phi)
     else:  # autonomous: the section collapses to at most max_period clusters (§7.3)

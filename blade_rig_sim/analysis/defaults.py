@@ -27,6 +27,10 @@ class AnalysisDefaults:
     period_tolerance: float = 1e-3
     #: The largest period m looked for (§7.3).
     max_period: int = 32
+    #: A run is classified only with at least this many section points after its transient
+    #: (2·max_period + 2: enough to test every period m ≤ max_period twice over); a shorter
+    #: one is ``unresolved``, so that a class never depends on how long a bag happens to be.
+    min_section_points: int = 66
     #: Grid of the distinct-points count [rad, rad/s].
     distinct_resolution: float = 1e-3
     #: Without λ1: chaotic when more than this share of the section points are distinct.

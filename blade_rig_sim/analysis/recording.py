@@ -1,24 +1,35 @@
-"""A run's signals on one sim-time base, from a rig bag or a simulated run.
+"""A run's signals on one sim-time base, from a bag or a simulated run.
 
-Bags are read chunk by chunk into preallocated columns (:mod:`blade_rig_sim.bags.chunkscan`)
-and JointStates decoded as byte matrices, so an hour at 1 kHz loads in seconds.
+Any rosbag2 MCAP bag with a JointState ``/joint_states`` holding the flap and pitch joints
+(found by name: :class:`JointNames`) is read, split or not; the rig's ``/aero/coefficients``
+and ``/pitch/applied`` are used when present. Bags are read chunk by chunk into preallocated
+columns (:mod:`blade_rig_sim.bags.chunkscan`) and JointStates decoded as byte matrices, so an
+hour at 1 kHz loads in seconds.
+
+Time is the header stamps (sim time on the rig); a bag whose stamps are all equal (all zero:
+an unstamped driver) is timed by its log times instead, with a warning. A bag is cut into
+**segments** where sim time starts again: at each reset event of the rig
+(:data:`~blade_rig_sim.bags.writer.EVENTS_TOPIC`), and wherever the stamps go back by more
+than :data:`RESTART_S` in log-time order; each segment is a recording of its own. Repeated
+stamps within a segment are dropped (the first is kept), with a warning.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from blade_rig_sim.analysis.amplitude import reference_phi
-from blade_rig_sim.bags.cdr import decode, decode_joint_states
-from blade_rig_sim.bags.chunkscan import iter_batches, message_counts
-from blade_rig_sim.bags.reader import READ_ERRORS, find_mcap, iter_messages, read_metadata
-from blade_rig_sim.bags.writer import CONFIG_METADATA
-from blade_rig_sim.errors import BagError
+from blade_rig_sim.bags.cdr import FLOAT64_ARRAY, JOINT_STATE, STRING, decode, decode_joint_states
+from blade_rig_sim.bags.chunkscan import MessageBatch, iter_batches
+from blade_rig_sim.bags.reader import READ_ERRORS, Bag
+from blade_rig_sim.bags.writer import EVENTS_TOPIC
+from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.stepping.trajectory import Trajectory
 
@@ -43,6 +54,8 @@ class Recording:
     diverged: bool = False
     commanded: bool = False  # external pitch commands acted on the run
     source: str = ""
+    warnings: tuple[str, ...] = ()
+    segment: tuple[int, int] = (1, 1)  # this one, of how many
 
     @property
     def phi_a(self) -> float:
@@ -68,48 +81,266 @@ class Recording:
         )
 
 
-def load_recording(path: str | Path) -> Recording:
-    """Load a rig bag (directory or .mcap) or a ``blade-rig simulate`` npz."""
+JOINT_TOPIC = "/joint_states"
+AERO_TOPIC = "/aero/coefficients"
+PITCH_TOPIC = "/pitch/applied"
+_OTHER_TOPICS = ("/swashplate", "/pitch_command", EVENTS_TOPIC)
+#: Stamps going back by more than this (in log-time order) start a new segment [s].
+RESTART_S = 1.0
+#: A segment with fewer samples than this cannot be analysed.
+MIN_SAMPLES = 16
+
+
+@dataclass(frozen=True)
+class JointNames:
+    """The names of the flap (β) and pitch (φ) joints in ``/joint_states``."""
+
+    flap: str = "flap"
+    pitch: str = "pitch"
+
+    @classmethod
+    def parse(cls, text: str) -> JointNames:
+        """``flap=NAME,pitch=NAME`` (either may be left out)."""
+        names: dict[str, str] = {}
+        for item in text.split(","):
+            key, sep, name = (part.strip() for part in item.partition("="))
+            if not sep or key not in ("flap", "pitch") or not name:
+                raise InputError(f"--joints expects flap=NAME,pitch=NAME, got {text!r}")
+            if key in names:
+                raise InputError(f"--joints names {key} twice")
+            names[key] = name
+        joints = cls(**names)
+        if joints.flap == joints.pitch:
+            raise InputError(f"--joints: flap and pitch are both {joints.flap!r}")
+        return joints
+
+    def __iter__(self) -> Iterator[str]:
+        return iter((self.flap, self.pitch))
+
+
+def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recording:
+    """A bag's (last) segment or a ``blade-rig simulate`` npz; several segments are said in
+    its warnings."""
+    segments = load_segments(path, joints)
+    return segments[-1]
+
+
+def load_segments(path: str | Path, joints: JointNames = JointNames()) -> list[Recording]:
+    """Every segment of a bag (directory, or .mcap), or the run of a simulate npz."""
     p = Path(path)
     if p.suffix == ".npz":
         if not p.exists():
             raise BagError(f"no such file: {p}")
         try:
-            return Recording.from_trajectory(Trajectory.load_npz(p), str(p))
+            return [Recording.from_trajectory(Trajectory.load_npz(p), str(p))]
         except (KeyError, ValueError, OSError) as exc:
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
-    streams, omega_cmds, commanded = _read_streams(p)
-    joints = streams["/joint_states"]
-    if joints["t"].size == 0:
-        found = sorted(_topics_of(p))
+    bag = Bag(p)
+    topics = bag.topics()
+    joint = topics.get(JOINT_TOPIC)
+    if joint is None or joint.count == 0:
+        found = sorted(t.name for t in topics.values() if t.count)
         if not found:
             raise BagError(f"{p} is empty")
-        raise BagError(f"{p} has no rig topics (/joint_states); it has {', '.join(found)}")
-    t = joints["t"]
-    aero = streams["/aero/coefficients"]
-    if aero["t"].size == 0:  # a recording of the joint states alone
-        aero = {"t": t, "position": np.full((t.size, 2), np.nan),
-                "velocity": np.full((t.size, 2), np.nan), "effort": np.full((t.size, 2), np.nan)}
-    pitch = streams["/pitch/applied"]
-    # align the streams on the joint-state stamps (the rig stamps all three alike)
-    ia = _align(aero["t"], t)
-    metadata = read_metadata(p)
-    raw = metadata.get(CONFIG_METADATA, {}).get("values")
-    config = config_from_values(json.loads(raw)) if raw else None
+        raise BagError(f"{p} has no messages on {JOINT_TOPIC}; it has {', '.join(found)}")
+    if joint.type != JOINT_STATE:
+        raise BagError(f"{p}: {JOINT_TOPIC} is a {joint.type}, not a {JOINT_STATE}")
+    values = bag.config_values()
+    config = config_from_values(values) if values else None
+    streams, warnings = _read_streams(bag, joints, config)
+    return _segments(p, streams, config, bag.mcap_metadata(), warnings)
+
+
+class _Stream:
+    """One topic's columns (log time, stamps, values), preallocated from its message count."""
+
+    def __init__(self, count: int) -> None:
+        self.count = count
+        self.filled = 0
+        self.cols: dict[str, npt.NDArray[np.generic]] = {}
+
+    def add(self, log_ns: npt.NDArray[np.uint64], part: dict[str, FloatArray]) -> None:
+        part = {"log": log_ns.astype(np.int64), **part}
+        n = part["log"].size
+        if not self.cols:
+            self.cols = {k: np.empty((self.count, *v.shape[1:]), v.dtype)
+                         for k, v in part.items()}
+        if self.filled + n > self.count:
+            raise BagError("the bag holds more messages than its summary says")
+        for k, v in part.items():
+            self.cols[k][self.filled:self.filled + n] = v
+        self.filled += n
+
+    def arrays(self) -> dict[str, npt.NDArray[np.generic]]:
+        """The columns in log-time order."""
+        cols = {k: v[:self.filled] for k, v in self.cols.items()}
+        if not cols or np.all(np.diff(cols["log"]) >= 0):
+            return cols
+        order = np.argsort(cols["log"], kind="stable")
+        return {k: v[order] for k, v in cols.items()}
+
+
+@dataclass
+class _Streams:
+    joints: dict[str, npt.NDArray[np.generic]]
+    aero: dict[str, npt.NDArray[np.generic]]
+    pitch: dict[str, npt.NDArray[np.generic]]
+    omega: list[tuple[int, float]] = field(default_factory=list)  # (log ns, Ω)
+    commands: list[int] = field(default_factory=list)  # log ns of each /pitch_command
+    resets: list[int] = field(default_factory=list)  # log ns of each reset event
+
+
+def _rows(batch: MessageBatch) -> list[bytes]:
+    return batch.rows if isinstance(batch.rows, list) else [r.tobytes() for r in batch.rows]
+
+
+def _read_streams(
+    bag: Bag, joints: JointNames, config: SimConfig | None
+) -> tuple[_Streams, list[str]]:
+    """Decode the JointState topics chunk by chunk into preallocated columns; collect the
+    Ω commands, pitch commands and reset events with their log times."""
+    topics = bag.topics()
+    n_strips = config.model.n_strips if config is not None else 4
+    wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: [f"strip_{i + 1}" for i in range(n_strips)],
+              PITCH_TOPIC: ["theta_con"]}
+    streams = {t: _Stream(topics[t].count) for t in wanted if t in topics
+               and topics[t].type == JOINT_STATE}
+    warnings: list[str] = []
+    out = _Streams({}, {}, {})
+    dropped: set[str] = set()
+    for summary in bag.files:
+        try:
+            for batch in iter_batches(summary.path, summary.channels,
+                                      (*streams, *_OTHER_TOPICS)):
+                _take(batch, streams, wanted, out, dropped, warnings)
+        except READ_ERRORS as exc:
+            raise BagError(f"{summary.path} is damaged or truncated ({type(exc).__name__}: "
+                           f"{exc}); try 'blade-rig bag repair {bag.path}'") from None
+    arrays = {t: s.arrays() for t, s in streams.items() if t not in dropped}
+    out.joints = arrays[JOINT_TOPIC]
+    out.aero, out.pitch = arrays.get(AERO_TOPIC, {}), arrays.get(PITCH_TOPIC, {})
+    return out, warnings
+
+
+def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, list[str]],
+          out: _Streams, dropped: set[str], warnings: list[str]) -> None:
+    topic = batch.topic
+    log = batch.log_time_ns.astype(np.int64)
+    if topic in streams:
+        if topic in dropped:
+            return
+        try:
+            streams[topic].add(batch.log_time_ns, decode_joint_states(
+                batch.rows, wanted[topic], need_velocity=topic == JOINT_TOPIC))
+        except BagError as exc:
+            if topic == JOINT_TOPIC:
+                raise BagError(f"{JOINT_TOPIC}: {exc}; name the joints with "
+                               "--joints flap=NAME,pitch=NAME") from None
+            dropped.add(topic)  # the rig's extras, in another shape: the analysis does without
+            warnings.append(f"{topic} is not the rig's ({exc}): not used")
+    elif topic == "/swashplate" and batch.msgtype == FLOAT64_ARRAY:
+        for t, row in zip(log.tolist(), _rows(batch), strict=True):
+            data = decode(row, FLOAT64_ARRAY).data  # type: ignore[attr-defined]
+            if len(data) == 3 and np.isfinite(data[2]):
+                out.omega.append((t, float(data[2])))
+    elif topic == "/pitch_command":
+        out.commands += log.tolist()
+    elif topic == EVENTS_TOPIC and batch.msgtype == STRING:
+        for t, row in zip(log.tolist(), _rows(batch), strict=True):
+            try:
+                event = json.loads(decode(row, STRING).data)  # type: ignore[attr-defined]
+            except json.JSONDecodeError:
+                continue
+            if isinstance(event, dict) and event.get("event") == "reset":
+                out.resets.append(t)
+
+
+def _segments(
+    path: Path, s: _Streams, config: SimConfig | None, metadata: dict[str, dict[str, str]],
+    warnings: list[str],
+) -> list[Recording]:
+    j = s.joints
+    t, log = j["t"].astype(np.float64), j["log"].astype(np.int64)
+    if t.size > 1 and np.all(t == t[0]):
+        warnings.append(f"the header stamps of {JOINT_TOPIC} are all {t[0]:g} s: timed by the "
+                        "log times instead")
+        stamp_of_log = True
+    else:
+        stamp_of_log = False
+    starts = sorted({int(log[0]), *s.resets,
+                     *log[1:][np.diff(t) < -RESTART_S].tolist()} if not stamp_of_log
+                    else {int(log[0]), *s.resets})
+    bounds = [*starts[1:], np.iinfo(np.int64).max]
+    pieces = []
+    for k, (lo, hi) in enumerate(zip(starts, bounds, strict=True)):
+        rec = _segment(path, s, config, metadata, lo, hi, stamp_of_log, warnings)
+        if rec is None:
+            count = int(np.count_nonzero((log >= lo) & (log < hi)))
+            if count:
+                warnings.append(f"segment {k + 1} has {count} samples (< {MIN_SAMPLES}): "
+                                "left out")
+            continue
+        pieces.append(rec)
+    if not pieces:
+        raise BagError(f"{path}: {JOINT_TOPIC} has {t.size} message(s); at least {MIN_SAMPLES} "
+                       "with distinct stamps are needed")
+    if len(pieces) > 1:
+        warnings.append(f"{len(pieces)} segments (sim time starts again at each reset): "
+                        "each is analysed on its own")
+    total = len(pieces)
+    return [replace(r, warnings=tuple(warnings), segment=(k + 1, total))
+            for k, r in enumerate(pieces)]
+
+
+def _segment(
+    path: Path, s: _Streams, config: SimConfig | None, metadata: dict[str, dict[str, str]],
+    lo: int, hi: int, stamp_of_log: bool, warnings: list[str],
+) -> Recording | None:
+    def part(cols: dict[str, npt.NDArray[np.generic]], topic: str = ""
+             ) -> dict[str, npt.NDArray[np.generic]]:
+        if not cols:
+            return cols
+        log = cols["log"]
+        sel = slice(int(np.searchsorted(log, lo)), int(np.searchsorted(log, hi)))
+        piece = {k: v[sel] for k, v in cols.items()}
+        if stamp_of_log:
+            piece["t"] = (piece["log"] - lo).astype(np.float64) * 1e-9
+        order = np.argsort(piece["t"], kind="stable")
+        piece = {k: v[order] for k, v in piece.items()}
+        keep = np.concatenate(([True], np.diff(piece["t"].astype(np.float64)) > 0))
+        if topic and not keep.all():
+            warnings.append(f"{topic}: {np.count_nonzero(~keep)} messages with repeated stamps "
+                            "left out (the first of each is kept)")
+        return {k: v[keep] for k, v in piece.items()}
+
+    joints = part(s.joints, JOINT_TOPIC)
+    n = joints["t"].size
+    if n < MIN_SAMPLES:
+        return None
+    t = joints["t"].astype(np.float64)
+    aero, pitch = part(s.aero), part(s.pitch)
+    strips = config.model.n_strips if config is not None else 4
+    if aero and aero["t"].size:
+        ia = _align(aero["t"].astype(np.float64), t)
+        alpha, cl, cm = (aero[k][ia] for k in ("position", "velocity", "effort"))
+    else:
+        alpha = cl = cm = np.full((n, strips), np.nan)
+    theta = (pitch["position"][_align(pitch["t"].astype(np.float64), t), 0]
+             if pitch and pitch["t"].size else np.full(n, np.nan))
     omega = config.operating.omega_radps if config else 0.0
-    if omega_cmds:  # the law in force at the end of the run
-        omega = omega_cmds[-1]
-    n = aero["position"].shape[1] - 1
-    theta = (pitch["position"][_align(pitch["t"], t), 0] if pitch["t"].size
-             else np.full(t.size, np.nan))
+    laws = [w for when, w in s.omega if when < hi]
+    if laws:  # the law in force at the end of the segment
+        omega = laws[-1]
+    position, velocity = joints["position"], joints["velocity"]
+    commands = np.asarray(s.commands, dtype=np.int64)
     return Recording(
-        t=t, beta=joints["position"][:, 0], phi=joints["position"][:, 1],
-        beta_dot=joints["velocity"][:, 0], phi_dot=joints["velocity"][:, 1],
-        alpha=aero["position"][ia, :n], cl=aero["velocity"][ia, :n], cm=aero["effort"][ia, :n],
-        theta_con=theta, config=config, omega_radps=omega,
-        diverged="diverged_at_s" in metadata.get("blade_rig_events", {}),
-        commanded=commanded, source=str(p),
-    )
+        t=t, beta=position[:, 0].astype(np.float64), phi=position[:, 1].astype(np.float64),
+        beta_dot=velocity[:, 0].astype(np.float64), phi_dot=velocity[:, 1].astype(np.float64),
+        alpha=alpha.astype(np.float64), cl=cl.astype(np.float64), cm=cm.astype(np.float64),
+        theta_con=theta.astype(np.float64), config=config, omega_radps=omega,
+        diverged=hi == np.iinfo(np.int64).max
+        and "diverged_at_s" in metadata.get("blade_rig_events", {}),
+        commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path))
 
 
 def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:
@@ -118,64 +349,3 @@ def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:
         return slice(None)
     idx: npt.NDArray[np.intp] = np.searchsorted(ts, t).clip(0, ts.size - 1)
     return idx
-
-
-_JOINT_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied")
-
-
-class _Stream:
-    """One JointState topic's columns, preallocated from the bag's message counts."""
-
-    def __init__(self, count: int) -> None:
-        self.count = count
-        self.filled = 0
-        self.cols: dict[str, FloatArray] = {}
-
-    def add(self, part: dict[str, FloatArray]) -> None:
-        n = part["t"].size
-        if not self.cols:
-            self.cols = {k: np.empty((self.count, *v.shape[1:])) for k, v in part.items()}
-        if self.filled + n > self.count:
-            raise BagError("the bag holds more messages than its summary says")
-        for k, v in part.items():
-            self.cols[k][self.filled:self.filled + n] = v
-        self.filled += n
-
-    def arrays(self) -> dict[str, FloatArray]:
-        if not self.cols:
-            return {"t": np.empty(0), "position": np.empty((0, 1))}
-        cols = {k: v[:self.filled] for k, v in self.cols.items()}
-        if np.all(np.diff(cols["t"]) >= 0):
-            return cols
-        order = np.argsort(cols["t"], kind="stable")
-        return {k: v[order] for k, v in cols.items()}
-
-
-def _read_streams(
-    path: Path,
-) -> tuple[dict[str, dict[str, FloatArray]], list[float], bool]:
-    """Decode the rig's JointState topics chunk by chunk into preallocated columns, and the
-    Ω commands."""
-    omega: list[float] = []
-    file = find_mcap(path)
-    try:
-        counts = message_counts(file)
-        commanded = counts.get("/pitch_command", 0) > 0
-        streams = {t: _Stream(counts.get(t, 0)) for t in _JOINT_TOPICS}
-        for batch in iter_batches(file, (*_JOINT_TOPICS, "/swashplate")):
-            if batch.topic == "/swashplate":
-                rows = batch.rows if isinstance(batch.rows, list) else [
-                    r.tobytes() for r in batch.rows]
-                omega += [float(decode(r, batch.msgtype).data[2]) for r in rows]  # type: ignore[attr-defined]
-            else:
-                streams[batch.topic].add(decode_joint_states(batch.rows))
-    except READ_ERRORS as exc:
-        raise BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
-                       f"try 'blade-rig bag repair {path}'") from None
-    return {t: s.arrays() for t, s in streams.items()}, omega, commanded
-
-
-def _topics_of(path: Path) -> set[str]:
-    return {m.topic for m in iter_messages(path)}
-
-

@@ -61,9 +61,8 @@ class Section:
 
 
 def after_transient(rec: Recording, transient_s: float = DEFAULTS.transient_s) -> slice:
-    """The samples after the transient (at most the first half is discarded): a view."""
-    start = min(transient_s, 0.5 * float(rec.t[-1] - rec.t[0]))
-    return slice(int(np.searchsorted(rec.t, rec.t[0] + start)), None)
+    """The samples after the transient: a view (empty for a run no longer than it)."""
+    return slice(int(np.searchsorted(rec.t, rec.t[0] + transient_s)), None)
 
 
 def _hermite_at(
@@ -80,14 +79,19 @@ def _interpolate(t: FloatArray, x: FloatArray, dxdt: FloatArray, tq: FloatArray)
     return _hermite_at(t, x, dxdt, i, tq)
 
 
+def _empty() -> Section:
+    """The section of a window too short to have one."""
+    return Section(np.empty(0), np.empty(0), np.empty(0))
+
+
 def external_section(
     rec: Recording, transient_s: float = DEFAULTS.transient_s
 ) -> Section:
     """States at t_k = 2πk/Ω (sin Ωt = 0, cos Ωt > 0), by cubic Hermite interpolation (§7.3)."""
-    if rec.omega_radps <= 0:
-        return Section(np.empty(0), np.empty(0), np.empty(0))
     w = after_transient(rec, transient_s)
     t = rec.t[w]
+    if rec.omega_radps <= 0 or t.size < 3:
+        return _empty()
     period = 2 * math.pi / rec.omega_radps
     k = np.arange(math.ceil(t[0] / period), math.floor(t[-1] / period) + 1)
     tk = k * period
@@ -110,6 +114,8 @@ def internal_section(
     Hermite interpolant of (β, β')."""
     w = after_transient(rec, transient_s)
     t = rec.t[w]
+    if t.size < 3:
+        return _empty()
     beta = rec.beta[w]
     sign = np.signbit(beta)
     idx = np.nonzero(sign[1:] != sign[:-1])[0]
@@ -149,6 +155,8 @@ def maxima_section(
     that works when β barely moves."""
     w = after_transient(rec, transient_s)
     t, phi, phi_d = rec.t[w], rec.phi[w], rec.phi_dot[w]
+    if t.size < 3:
+        return _empty()
     idx = np.nonzero((phi_d[:-1] > 0) & (phi_d[1:] <= 0))[0]
     phi_dd = np.gradient(phi_d, t)
     tc = _roots(t, phi_d, phi_dd, idx)

@@ -48,6 +48,11 @@ def classify(
     does not decide (not for externally commanded runs, which the parameters cannot repeat)."""
     phi = rec.phi[after_transient(rec, transient_s)]
     forced = rec.omega_radps > 0
+    if phi.size < 2:  # nothing after the transient
+        none = np.empty(0)
+        return classify_motion(diverged=_diverged(rec), phi_std_rad=math.nan,
+                               clock="external" if forced else "maxima", section_phi=none,
+                               section_phi_dot=none)
     sec = external_section(rec, transient_s) if forced else maxima_section(rec, transient_s)
     config = rec.config
     estimate: Callable[[], float] | None = None
@@ -72,6 +77,8 @@ class Summary:
     dominant_hz: dict[str, list[float]]
     classification: Classification
     parameters: dict[str, Any] | None
+    warnings: tuple[str, ...] = ()
+    segment: tuple[int, int] = (1, 1)
 
     @property
     def motion(self) -> str:
@@ -84,6 +91,7 @@ class Summary:
             "omega_radps": self.omega_radps, "mu": self.mu, "mu_pp": self.mu_pp,
             "dominant_hz": self.dominant_hz, "class": self.motion,
             "evidence": self.classification.evidence.as_dict(), "parameters": self.parameters,
+            "warnings": list(self.warnings), "segment": list(self.segment),
         }
 
 
@@ -108,4 +116,18 @@ def summarize(
                      "beta": dominant_frequencies(rec.t[last], rec.beta[last])},
         classification=result,
         parameters=dict(rec.config.values) if rec.config else None,
+        warnings=(*rec.warnings, *_length_warning(rec, result, transient_s)),
+        segment=rec.segment,
     )
+
+
+def _length_warning(rec: Recording, result: Classification, transient_s: float) -> list[str]:
+    """Why a run is too short to classify, in seconds of the run's own forcing."""
+    if result.motion != "unresolved" or result.evidence.basis is None or not (
+            result.evidence.basis.startswith("too short") or rec.t[-1] - rec.t[0] <= transient_s):
+        return []
+    need = DEFAULTS.min_section_points
+    periods = (f"{need} forcing periods ({need * 2 * math.pi / rec.omega_radps:.1f} s)"
+               if rec.omega_radps > 0 else f"{need} φ maxima")
+    return [f"the run is {rec.t[-1] - rec.t[0]:.1f} s long: classifying it needs the "
+            f"{transient_s:g} s transient and {periods} after it; 'unresolved'"]
