@@ -54,8 +54,11 @@ def test_kill_9_loses_at_most_one_flush_interval(tmp_path: Path) -> None:
     report = repair(bag)
     assert report.repaired and report.lost_at_most_s == 0.5
     saved = read_bag(bag)
-    last_saved = max(m.log_time_ns for m in saved.messages) * 1e-9
+    joints = [messages.decode(m.data, m.msgtype) for m in saved.messages
+              if m.topic == "/joint_states"]
+    last_saved = max(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # type: ignore[attr-defined]
+                     for m in joints)
     assert last_saved >= last_seen - 0.5 - 0.05
     assert saved.config_values() is not None
-    joint_count = sum(m.topic == "/joint_states" for m in saved.messages)
-    assert joint_count == math.floor(last_saved * 1000 + 1e-6) + 1  # nothing missing before it
+    assert len(joints) == math.floor(last_saved * 1000 + 1e-6) + 1  # nothing missing before it
+    assert min(m.log_time_ns for m in saved.messages) > 1.7e18  # log times are real: 2023 on

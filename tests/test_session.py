@@ -41,6 +41,7 @@ class Collector:
     repeats: int = 0
     reports: list[Diagnostics] = field(default_factory=list)
     logs: list[tuple[Level, str]] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)
 
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
         if fresh:
@@ -53,6 +54,9 @@ class Collector:
 
     def log(self, level: Level, text: str) -> None:
         self.logs.append((level, text))
+
+    def event(self, text: str) -> None:
+        self.events.append(text)
 
     @property
     def phi(self) -> np.ndarray:

@@ -22,7 +22,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from blade_rig_sim.bags import cdr
-from blade_rig_sim.bags.writer import CONFIG_METADATA, BagWriter
+from blade_rig_sim.bags.writer import CONFIG_METADATA, EVENTS_TOPIC, RESET_METADATA, BagWriter
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import ParamValue, config_from_values
@@ -36,7 +36,7 @@ RECORDED_TOPICS = {
     "/joint_states": cdr.JOINT_STATE, "/aero/coefficients": cdr.JOINT_STATE,
     "/pitch/applied": cdr.JOINT_STATE, "/clock": cdr.CLOCK,
     "/swashplate": cdr.FLOAT64_ARRAY, "/pitch_command": cdr.FLOAT64,
-    "/airspeed": cdr.FLOAT64,
+    "/airspeed": cdr.FLOAT64, EVENTS_TOPIC: cdr.STRING,
 }
 #: The joint names of the three JointState streams.
 JOINTS = ("flap", "pitch")
@@ -105,6 +105,9 @@ class RigOutputs(Protocol):
 
     def log(self, level: Level, text: str) -> None: ...
 
+    def event(self, text: str) -> None:
+        """An event of the run (JSON), for :data:`~blade_rig_sim.bags.writer.EVENTS_TOPIC`."""
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -131,7 +134,8 @@ class RigSession:
     """One run of the rig: validated parameters in, samples, bag and diagnostics out."""
 
     def __init__(self, values: Mapping[str, ParamValue], outputs: RigOutputs, *,
-                 wall: Callable[[], float] = time.monotonic) -> None:
+                 wall: Callable[[], float] = time.monotonic,
+                 epoch_ns: Callable[[], int] = time.time_ns) -> None:
         for key, value in values.items():
             spec = ALL_PARAMETERS.get(key)
             if spec is not None:
@@ -140,6 +144,12 @@ class RigSession:
         self.config = config_from_values(self.values)
         self.outputs = outputs
         self.wall = wall
+        self.epoch_ns = epoch_ns
+        #: Log time of sim time 0 in the bag [ns since the epoch]: a bag's log times are real
+        #: (the moment each sample was due), its header stamps sim time.
+        self._log_base_ns = 0
+        self._last_log_ns = -1
+        self._segments = 1
         self.dt = self.config.dt_s
         self._dt_ns = round(self.dt * 1e9)
         self.stepper = Stepper(self.config)
@@ -217,14 +227,18 @@ class RigSession:
         for topic, msgtype in RECORDED_TOPICS.items():
             bag.add_topic(topic, msgtype)
         bag.add_metadata(CONFIG_METADATA, {"values": self.config_json})
+        self._log_base_ns = self.epoch_ns() - self.stepper.step_count * self._dt_ns
+        self._last_log_ns, self._segments = -1, 1
         self.outputs.log("info", f"recording to {path}")
         return bag
 
     def _record(self, topic: str, data: bytes) -> None:
         if self.bag is None or self.bag.closed:
             return
+        log_ns = self._log_base_ns + self.stepper.step_count * self._dt_ns
+        self._last_log_ns = log_ns
         try:
-            self.bag.write(topic, self.stepper.step_count * self._dt_ns, data)
+            self.bag.write(topic, log_ns, data)
         except BladeRigError as exc:  # a full disk: the bag is sealed, the rig runs on
             self.recording_error = str(exc)
             self.outputs.log("error", f"recording stopped: {exc}; the rig keeps running")
@@ -491,14 +505,34 @@ class RigSession:
     # --- requests ----------------------------------------------------------------------------
     def reset(self) -> Outcome:
         """Back to the configured initial state, running the swashplate law."""
+        before = self.stepper.time
         self.stepper.reinit()
         self.external = False
         self._apply_law()
         self.stepper.set_external(0.0)
         self.halted = False
         self.pacer.anchor(self.wall(), 0)
+        self._mark_reset(before)
         self._publish()
         return Outcome(True, "reset to the configured initial conditions")
+
+    def _mark_reset(self, t_before: float) -> None:
+        """Sim time starts again at 0: the event goes out on ROS and, when recording, into
+        the bag (a message and a metadata record) at a log time after everything before it,
+        where the new segment's log times begin."""
+        event = json.dumps({"event": "reset", "t_before_s": round(t_before, 9)})
+        self.outputs.event(event)
+        if not self.recording or self.bag is None:
+            return
+        self._segments += 1
+        self._log_base_ns = max(self.epoch_ns(), self._last_log_ns + self._dt_ns)
+        self._record(EVENTS_TOPIC, cdr.string(event))
+        try:
+            self.bag.add_metadata(f"{RESET_METADATA}_{self._segments - 1}", {
+                "log_time_ns": str(self._log_base_ns), "segment": str(self._segments),
+                "t_before_s": f"{t_before:.9f}"})
+        except BladeRigError as exc:
+            self.recording_error = str(exc)
 
     def pause(self, paused: bool) -> Outcome:
         self.paused = paused

@@ -13,6 +13,8 @@ Topics (all stamped with the same sim time = step count × dt):
                                                    [rad/s], θ_con'' [rad/s²] as applied
 ``/clock``             rosgraph_msgs/Clock         sim time, for ``use_sim_time`` nodes
 ``/diagnostics``       diagnostic_msgs/Diagnostic  ~1 Hz wall: timing, commands, motion state
+``/blade_rig/events``  std_msgs/String             JSON events: ``{"event": "reset", ...}`` when
+                                                   sim time starts again at 0
 =====================  ==========================  =============================================
 
 Subscriptions: ``/swashplate`` (std_msgs/Float64MultiArray [θ0 rad, θs rad, Ω rad/s]),
@@ -39,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim.bags.writer import CONFIG_TOPIC
+from blade_rig_sim.bags.writer import CONFIG_TOPIC, EVENTS_TOPIC
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
@@ -118,6 +120,7 @@ class RigNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_config = self.create_publisher(String, CONFIG_TOPIC, LATCHED)
+        self.pub_events = self.create_publisher(String, EVENTS_TOPIC, COMMANDS)
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
         self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
@@ -234,6 +237,9 @@ class RigNode(Node):
         self.pub_diag.publish(arr)
         if self.live is not None:
             self.live.diagnostics(report)
+
+    def event(self, text: str) -> None:
+        self.pub_events.publish(String(data=text))
 
     def log(self, level: Level, text: str) -> None:
         logger = self.get_logger()
