@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from blade_rig_sim.bags.metadata import QosDict
 
 #: Late joiners still get the last message: the run's configuration.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -14,3 +19,29 @@ COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: Receive anything, whatever the publisher offers.
 ANY_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _time(duration: Any) -> dict[str, int]:
+    sec, nsec = divmod(int(duration.nanoseconds), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def as_metadata(qos: QoSProfile) -> QosDict:
+    """A profile in rosbag2's version-9 ``offered_qos_profiles`` form."""
+    return {
+        "history": qos.history.name.lower(), "depth": int(qos.depth),
+        "reliability": qos.reliability.name.lower(), "durability": qos.durability.name.lower(),
+        "deadline": _time(qos.deadline), "lifespan": _time(qos.lifespan),
+        "liveliness": qos.liveliness.name.lower(),
+        "liveliness_lease_duration": _time(qos.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def from_metadata(profiles: Sequence[QosDict], depth: int) -> QoSProfile:
+    """What a player offers for a recorded topic: reliable, and transient-local (latched)
+    when every recorded publisher offered it, as ``ros2 bag play`` does."""
+    latched = bool(profiles) and all(p.get("durability") == "transient_local" for p in profiles)
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)

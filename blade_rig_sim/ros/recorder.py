@@ -1,93 +1,190 @@
-"""``blade-rig record``: record topics of the ROS graph into a rosbag2 MCAP bag.
+"""``blade-rig record``: record topics of the ROS graph into a rosbag2 MCAP bag, as
+``ros2 bag record`` does.
 
 Raw subscriptions (``raw=True``) hand over the exact CDR bytes that arrived, so the bag holds
-precisely what was on the wire, external commands included. Log time is the wall-clock receive
-time, as ``ros2 bag record`` does. Without topic names every topic of the graph is recorded,
-new ones as they appear. The run's parameters, announced on the latched ``/blade_rig/config`` by
-the rig (or by a replay), are stored as bag metadata so that the run can be re-simulated.
+precisely what was on the wire, external commands included. Every topic is recorded unless
+topics or ``--regex`` choose some (``--exclude`` drops any), new ones as they appear. Log time
+is the receive time on the recorder's clock: wall time, or ``/clock`` with ``--use-sim-time``.
+
+QoS is adapted as rosbag2 adapts it: a topic is subscribed reliable when every publisher
+offers reliable (best effort otherwise) and transient-local when every publisher offers it,
+so that a latched topic published before the recorder started is recorded; the profiles the
+publishers offered go into the bag (per channel and in ``metadata.yaml``) for a player to
+offer again. A type the rosbags store does not know is described by its publisher's
+``~/get_type_description`` service (Jazzy) and recorded with that definition; a type that
+cannot be subscribed or described is skipped with one warning naming topic and type. A peer
+never ends the recording. The run's parameters, announced on the latched
+``/blade_rig/config`` by the rig (or by a replay), are stored as bag metadata.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
 import json
 import re
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
+from type_description_interfaces.srv import GetTypeDescription
 
-from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC, BagWriter
-from blade_rig_sim.errors import BladeRigError
-from blade_rig_sim.ros.qos import ANY_STREAM, LATCHED
+from blade_rig_sim.bags.metadata import QosDict
+from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC, BagWriter, type_definition
+from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.ros.interfaces import message_class
+from blade_rig_sim.ros.qos import LATCHED, as_metadata
 from blade_rig_sim.ros.spinning import run_node
 
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
 DISCOVERY_PERIOD_S = 0.5
+#: How long a publisher's type description may take before its topic is skipped [s].
+DESCRIBE_TIMEOUT_S = 3.0
+#: History kept for each recorded topic (bursts wait here while the bag is written).
+DEPTH = 1000
 
 
-#: The interface packages whose message classes a name from a bag or a peer may select; a name
-#: never makes the process import anything else.
-INTERFACE_PACKAGES = frozenset({
-    "action_msgs", "actionlib_msgs", "builtin_interfaces", "diagnostic_msgs",
-    "geometry_msgs", "lifecycle_msgs", "nav_msgs", "rcl_interfaces", "rosgraph_msgs",
-    "sensor_msgs", "service_msgs", "shape_msgs", "statistics_msgs", "std_msgs", "std_srvs",
-    "stereo_msgs", "trajectory_msgs", "type_description_interfaces", "unique_identifier_msgs",
-    "visualization_msgs",
-})
-_TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)")
+@dataclass(frozen=True, kw_only=True)
+class RecordOptions:
+    topics: tuple[str, ...] = ()
+    regex: str = ""
+    exclude: str = ""
+    use_sim_time: bool = False
+    max_bag_duration_s: float = 0.0
+    max_bag_size: int = 0
+    compression: str = "zstd"
+    flush_interval_s: float = 1.0
+
+    def pattern(self, text: str, option: str) -> re.Pattern[str] | None:
+        try:
+            return re.compile(text) if text else None
+        except re.error as exc:
+            raise InputError(f"{option} {text!r} is not a regular expression: {exc}") from None
 
 
-def message_class(msgtype: str) -> Any:
-    """``pkg/msg/Type`` → the rclpy message class, for the interface packages installed with
-    ROS only (:data:`INTERFACE_PACKAGES`)."""
-    match = _TYPE_NAME.fullmatch(msgtype)
-    if match is None or match.group(1) not in INTERFACE_PACKAGES:
-        raise BladeRigError(f"message type {msgtype!r} is not one of the installed "
-                            "interface packages")
-    try:
-        return getattr(importlib.import_module(f"{match.group(1)}.msg"), match.group(2))
-    except (ImportError, AttributeError):
-        raise BladeRigError(f"message type {msgtype!r} is not installed") from None
+def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """rosbag2's adaptation: reliable if every publisher is, transient-local if every one is."""
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        depth=DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def definition_from_sources(response: Any) -> str | None:
+    """The ros2msg schema text (the type, then each referenced type after a line of ``=``
+    and ``MSG: name``) from a type description's ``.msg`` sources, or None without them."""
+    sources = {s.type_name: s.raw_file_contents for s in response.type_sources
+               if s.encoding == "msg"}
+    main = response.type_description.type_description.type_name
+    refs = [d.type_name for d in response.type_description.referenced_type_descriptions]
+    if main not in sources or any(r not in sources for r in refs):
+        return None
+    parts = [sources[main].rstrip("\n")]
+    parts += [f"{'=' * 80}\nMSG: {r}\n{sources[r].rstrip()}" for r in refs]
+    return "\n".join(parts) + "\n"
 
 
 class Recorder(Node):
-    def __init__(self, bag: BagWriter, topics: Sequence[str]) -> None:
-        super().__init__("blade_rig_recorder")
-        self.bag = bag
-        self.wanted = [t if t.startswith("/") else f"/{t}" for t in topics]
+    def __init__(self, bag: BagWriter, opts: RecordOptions) -> None:
+        super().__init__("blade_rig_recorder", parameter_overrides=[
+            Parameter("use_sim_time", value=opts.use_sim_time)])
+        self.bag, self.opts = bag, opts
+        self.wanted = {t if t.startswith("/") else f"/{t}" for t in opts.topics}
+        self.regex = opts.pattern(opts.regex, "--regex")
+        self.exclude = opts.pattern(opts.exclude, "--exclude")
         self.received: dict[str, int] = {}
         self.skipped: dict[str, str] = {}  # topic → why it is not recorded
         self._subs: dict[str, Any] = {}
-        self._qos = ANY_STREAM
+        self._describing: dict[str, tuple[Any, float, str]] = {}  # future, deadline, type
         self._config_done = False
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover)
 
+    def _selected(self, topic: str) -> bool:
+        if topic in SKIP or (self.exclude is not None and self.exclude.search(topic)):
+            return False
+        if not self.wanted and self.regex is None:
+            return True
+        return topic in self.wanted or bool(self.regex and self.regex.search(topic))
+
+    def _skip(self, topic: str, msgtype: str, why: str) -> None:
+        self._subs[topic] = None
+        self.skipped[topic] = f"{msgtype}: {why}"
+        self.get_logger().warn(f"not recording {topic} [{msgtype}]: {why}")
+
     def _discover(self) -> None:
+        self._check_descriptions()
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in SKIP or not types:
+            if topic in self._subs or topic in self._describing or not types:
                 continue
-            if self.wanted and topic not in self.wanted:
+            if not self._selected(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:  # QoS is decided on what publishers offer: wait for one
                 continue
             msgtype = types[0]
             try:
-                cls = message_class(msgtype)
-                self.bag.add_topic(topic, msgtype)
-            except BladeRigError as exc:  # a peer's type never ends the recording
-                self._subs[topic] = None
-                self.skipped[topic] = str(exc)
-                self.get_logger().warn(f"not recording {topic}: {exc}")
+                message_class(msgtype)
+            except BladeRigError as exc:  # not subscribable here: a peer never ends a run
+                self._skip(topic, msgtype, str(exc))
                 continue
-            self.received[topic] = 0
-            self._subs[topic] = self.create_subscription(
-                cls, topic, functools.partial(self._on_message, topic), self._qos, raw=True)
-            self.get_logger().info(f"recording {topic} [{msgtype}]")
+            try:
+                definition = type_definition(msgtype)
+            except BladeRigError:
+                self._describe(topic, msgtype, publishers[0])
+                continue
+            self._start(topic, msgtype, definition, publishers)
+
+    def _describe(self, topic: str, msgtype: str, publisher: Any) -> None:
+        """Ask the publisher's node for the type's description (answered on the spin loop)."""
+        ns = publisher.node_namespace.rstrip("/")
+        client = self.create_client(GetTypeDescription,
+                                    f"{ns}/{publisher.node_name}/get_type_description")
+        request = GetTypeDescription.Request(type_name=msgtype,
+                                             type_hash=str(publisher.topic_type_hash),
+                                             include_type_sources=True)
+        future = client.call_async(request)
+        self._describing[topic] = (future, time.monotonic() + DESCRIBE_TIMEOUT_S, msgtype)
+
+    def _check_descriptions(self) -> None:
+        for topic, (future, deadline, msgtype) in list(self._describing.items()):
+            if not future.done():
+                if time.monotonic() > deadline:
+                    del self._describing[topic]
+                    self._skip(topic, msgtype, "not in the rosbags type store, and its "
+                               "publisher did not describe it")
+                continue
+            del self._describing[topic]
+            response = future.result()
+            definition = (definition_from_sources(response)
+                          if response is not None and response.successful else None)
+            if definition is None:
+                why = response.failure_reason if response is not None else "no answer"
+                self._skip(topic, msgtype, f"its publisher's type description failed ({why})")
+                continue
+            self._start(topic, msgtype, definition, self.get_publishers_info_by_topic(topic))
+
+    def _start(self, topic: str, msgtype: str, definition: str, publishers: list[Any]) -> None:
+        offered = [p.qos_profile for p in publishers]
+        profiles: list[QosDict] = [as_metadata(q) for q in offered]
+        try:
+            self.bag.add_topic(topic, msgtype, qos=profiles, definition=definition)
+        except BladeRigError as exc:
+            self._skip(topic, msgtype, str(exc))
+            return
+        self.received[topic] = 0
+        self._subs[topic] = self.create_subscription(
+            message_class(msgtype), topic, functools.partial(self._on_message, topic),
+            subscription_qos(offered), raw=True)
+        self.get_logger().info(f"recording {topic} [{msgtype}]")
 
     def _on_config(self, msg: String) -> None:
         if not self._config_done:
@@ -97,9 +194,11 @@ class Recorder(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
-        self.bag.write(topic, time.time_ns(), bytes(data))
+        if not self.bag.closed:
+            self.bag.write(topic, self.get_clock().now().nanoseconds, bytes(data))
 
     def report(self) -> dict[str, dict[str, Any]]:
+        """Per topic: received and written, or skipped and why."""
         written = self.bag.counts
         report: dict[str, dict[str, Any]] = {
             t: {"received": n, "written": written.get(t, 0)} for t, n in self.received.items()}
@@ -107,16 +206,20 @@ class Recorder(Node):
         return report
 
 
-def main(out: Path, topics: Sequence[str], flush_interval_s: float) -> int:
-    bag = BagWriter(out, flush_interval_s=flush_interval_s)
+def main(out: Path, opts: RecordOptions) -> int:
+    for text, option in ((opts.regex, "--regex"), (opts.exclude, "--exclude")):
+        opts.pattern(text, option)  # a bad pattern is one line before anything starts
+    bag = BagWriter(out, flush_interval_s=opts.flush_interval_s, compression=opts.compression,
+                    max_file_bytes=opts.max_bag_size,
+                    max_file_duration_s=opts.max_bag_duration_s)
 
     def finish(node: Recorder) -> None:
         bag.close()
-        print(json.dumps({"bag": str(out), "topics": node.report()}))
+        print(json.dumps({"bag": str(out), "files": [p.name for p in bag.files],
+                          "topics": node.report()}))
 
     try:
-        return run_node("blade_rig_recorder", ["blade_rig_recorder"], lambda: Recorder(bag, topics),
+        return run_node("blade_rig_recorder", ["blade_rig_recorder"], lambda: Recorder(bag, opts),
                         on_exit=finish)
     finally:
         bag.close()  # also when the node could not be built (closing twice is harmless)
-

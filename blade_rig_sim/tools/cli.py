@@ -148,12 +148,23 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    from blade_rig_sim.ros.recorder import RecordOptions
     from blade_rig_sim.ros.recorder import main as record_main
 
     if not 0 < args.flush_interval <= MAX_FLUSH_INTERVAL_S:
         raise InputError(f"--flush-interval must be within (0, {MAX_FLUSH_INTERVAL_S:g}] s, "
                          f"got {args.flush_interval}")
-    return record_main(args.output, args.topics, args.flush_interval)
+    if not (math.isfinite(args.max_bag_duration) and args.max_bag_duration >= 0):
+        raise InputError(f"--max-bag-duration must be ≥ 0 s (0: no split), got "
+                         f"{args.max_bag_duration}")
+    if args.max_bag_size < 0:
+        raise InputError(f"--max-bag-size must be ≥ 0 bytes (0: no split), got "
+                         f"{args.max_bag_size}")
+    return record_main(args.output, RecordOptions(
+        topics=tuple(args.topics), regex=args.regex or "", exclude=args.exclude or "",
+        use_sim_time=args.use_sim_time, max_bag_duration_s=args.max_bag_duration,
+        max_bag_size=args.max_bag_size, compression=args.compression,
+        flush_interval_s=args.flush_interval))
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -226,23 +237,39 @@ def cmd_node(args: argparse.Namespace) -> int:
     return node_main(["rig_node", *ros_args, *args.ros_args])
 
 
+def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from blade_rig_sim.analysis.recording import JointNames
+
+    return JointNames.parse(args.joints) if args.joints else JointNames()
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from blade_rig_sim.analysis.plots import plot_recording
-    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.recording import load_segments
     from blade_rig_sim.analysis.summary import summarize
 
     if args.transient < 0 or not math.isfinite(args.transient):
         raise InputError(f"--transient must be a finite number ≥ 0, got {args.transient}")
-    rec = load_recording(args.bag)
-    summary = summarize(rec, transient_s=args.transient,
-                        lyapunov=not args.no_lyapunov).as_dict()
+    segments = load_segments(args.bag, _joints(args))
     out = args.out if args.out is not None else _default_analysis_dir(args.bag)
-    plots = plot_recording(rec, out, transient_s=args.transient)
-    summary["plots"] = [str(p) for p in plots]
-    write_text(out / "summary.json", json.dumps(summary, indent=2, default=str))
-    brief = {k: summary[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
+    results = []
+    for rec in segments:
+        summary = summarize(rec, transient_s=args.transient,
+                            lyapunov=not args.no_lyapunov).as_dict()
+        where = out if len(segments) == 1 else out / f"segment-{rec.segment[0]}"
+        plots = plot_recording(rec, where, transient_s=args.transient)
+        summary["plots"] = [str(p) for p in plots]
+        results.append(summary)
+        print(f"pictures in {where}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
+    document = results[0] if len(results) == 1 else {
+        "source": str(args.bag), "segments": results, "warnings": results[0]["warnings"]}
+    write_text(out / "summary.json", json.dumps(document, indent=2, default=str))
+    for line in dict.fromkeys(w for r in results for w in r["warnings"]):
+        print(f"blade-rig analyze: warning: {line}", file=sys.stderr)
+    briefs = [{k: r[k] for k in ("segment", "mu", "mu_pp", "class", "dominant_hz")}
+              for r in results]
+    brief = briefs[0] if len(briefs) == 1 else {"segments": briefs}
     print(json.dumps({**brief, "summary": str(out / "summary.json")}))
-    print(f"pictures in {out}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
     return 0
 
 
@@ -251,7 +278,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from blade_rig_sim.analysis.recording import load_recording
     from blade_rig_sim.analysis.summary import summarize
 
-    recs = {str(b): load_recording(b) for b in args.bags}
+    joints = _joints(args)
+    recs = {str(b): load_recording(b, joints) for b in args.bags}
     path = plot_comparison(recs, args.out, args.mark)
     rows = {}
     for label, r in recs.items():
@@ -268,8 +296,10 @@ def _default_analysis_dir(bag: Path) -> Path:
 
 def cmd_bag_info(args: argparse.Namespace) -> int:
     from blade_rig_sim.bags.reader import bag_info
+    from blade_rig_sim.tools.baginfo import info_table
 
-    print(json.dumps(bag_info(args.bag).as_dict(), indent=2))
+    info = bag_info(args.bag)
+    print(json.dumps(info.as_dict(), indent=2) if args.json else info_table(info))
     return 0
 
 
@@ -308,6 +338,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sim time discarded before sections (default 10 s, §7.3)")
     ana.add_argument("--no-lyapunov", action="store_true",
                      help="classify chaos by the distinct-points proxy only")
+    ana.add_argument("--joints", metavar="flap=NAME,pitch=NAME",
+                     help="the names of the flap and pitch joints in /joint_states "
+                          "(default flap, pitch)")
     ana.set_defaults(func=cmd_analyze)
 
     rec = sub.add_parser("record", help="record topics of the graph (raw CDR) into a bag")
@@ -315,6 +348,16 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-o", "--output", type=Path, required=True, help="bag directory to create")
     rec.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
                      help="longest stretch of data a crash may lose (default 1 s)")
+    rec.add_argument("-e", "--regex", metavar="REGEX", help="also the topics matching this")
+    rec.add_argument("-x", "--exclude", metavar="REGEX", help="not the topics matching this")
+    rec.add_argument("--use-sim-time", action="store_true",
+                     help="log times from /clock instead of the wall clock")
+    rec.add_argument("-d", "--max-bag-duration", type=float, default=0.0, metavar="S",
+                     help="start a new file after this much log time (default 0: never)")
+    rec.add_argument("-b", "--max-bag-size", type=int, default=0, metavar="BYTES",
+                     help="start a new file after this many bytes (default 0: never)")
+    rec.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
+                     help="MCAP chunk compression (default zstd)")
     rec.set_defaults(func=cmd_record)
 
     rpl = sub.add_parser("replay", help="republish a bag with its original timing")
@@ -358,12 +401,15 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("bags", type=Path, nargs="+")
     cmp_.add_argument("--out", type=Path, required=True, help="PNG to write")
     cmp_.add_argument("--mark", type=float, metavar="S", help="draw a line at this sim time")
+    cmp_.add_argument("--joints", metavar="flap=NAME,pitch=NAME",
+                      help="the flap and pitch joints' names (default flap, pitch)")
     cmp_.set_defaults(func=cmd_compare)
 
     bag = sub.add_parser("bag", help="inspect or repair a bag")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
-    info = bag_sub.add_parser("info", help="topics, types, counts, duration, rates")
+    info = bag_sub.add_parser("info", help="files, times, and per topic type, count, rate, QoS")
     info.add_argument("bag", type=Path)
+    info.add_argument("--json", action="store_true", help="the same as JSON, for scripts")
     info.set_defaults(func=cmd_bag_info)
     rep = bag_sub.add_parser("repair", help="salvage the complete chunks of a truncated bag")
     rep.add_argument("bag", type=Path)
