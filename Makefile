@@ -12,7 +12,8 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-map soak paper clean
+.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-bags bench-map soak \
+	paper clean
 
 all: test
 
@@ -64,6 +65,10 @@ check-install:
 
 bench: $(STAMP)
 	$(PY) benches/bench_kernel.py
+
+# a generated 1-hour 1 kHz rig bag through bag info, replay and analyze: times and peak RSS
+bench-bags: $(STAMP)
+	$(PY) benches/bench_bags.py --hours 1
 
 # the paper-sized 64 x 64 x 110 s initial-condition map against per-trajectory loops (~10 min)
 bench-map: $(STAMP)

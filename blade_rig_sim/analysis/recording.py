@@ -260,7 +260,7 @@ def _segments(
     warnings: list[str],
 ) -> list[Recording]:
     j = s.joints
-    t, log = j["t"].astype(np.float64), j["log"].astype(np.int64)
+    t, log = j["t"].astype(np.float64, copy=False), j["log"].astype(np.int64, copy=False)
     if t.size > 1 and np.all(t == t[0]):
         warnings.append(f"the header stamps of {JOINT_TOPIC} are all {t[0]:g} s: timed by the "
                         "log times instead")
@@ -305,10 +305,15 @@ def _segment(
         piece = {k: v[sel] for k, v in cols.items()}
         if stamp_of_log:
             piece["t"] = (piece["log"] - lo).astype(np.float64) * 1e-9
-        order = np.argsort(piece["t"], kind="stable")
-        piece = {k: v[order] for k, v in piece.items()}
-        keep = np.concatenate(([True], np.diff(piece["t"].astype(np.float64)) > 0))
-        if topic and not keep.all():
+        step = np.diff(piece["t"])
+        if not np.all(step >= 0):  # (views throughout when in order: an hour is 2 GB)
+            order = np.argsort(piece["t"], kind="stable")
+            piece = {k: v[order] for k, v in piece.items()}
+            step = np.diff(piece["t"])
+        if np.all(step > 0):
+            return piece
+        keep = np.concatenate(([True], step > 0))
+        if topic:
             warnings.append(f"{topic}: {np.count_nonzero(~keep)} messages with repeated stamps "
                             "left out (the first of each is kept)")
         return {k: v[keep] for k, v in piece.items()}
@@ -317,15 +322,15 @@ def _segment(
     n = joints["t"].size
     if n < MIN_SAMPLES:
         return None
-    t = joints["t"].astype(np.float64)
+    t = joints["t"].astype(np.float64, copy=False)
     aero, pitch = part(s.aero), part(s.pitch)
     strips = config.model.n_strips if config is not None else 4
     if aero and aero["t"].size:
-        ia = _align(aero["t"].astype(np.float64), t)
+        ia = _align(aero["t"].astype(np.float64, copy=False), t)
         alpha, cl, cm = (aero[k][ia] for k in ("position", "velocity", "effort"))
     else:
         alpha = cl = cm = np.full((n, strips), np.nan)
-    theta = (pitch["position"][_align(pitch["t"].astype(np.float64), t), 0]
+    theta = (pitch["position"][_align(pitch["t"].astype(np.float64, copy=False), t), 0]
              if pitch and pitch["t"].size else np.full(n, np.nan))
     omega = config.operating.omega_radps if config else 0.0
     laws = [w for when, w in s.omega if when < hi]
@@ -333,11 +338,14 @@ def _segment(
         omega = laws[-1]
     position, velocity = joints["position"], joints["velocity"]
     commands = np.asarray(s.commands, dtype=np.int64)
+    def floats(x: npt.NDArray[np.generic]) -> FloatArray:
+        return x.astype(np.float64, copy=False)
+
     return Recording(
-        t=t, beta=position[:, 0].astype(np.float64), phi=position[:, 1].astype(np.float64),
-        beta_dot=velocity[:, 0].astype(np.float64), phi_dot=velocity[:, 1].astype(np.float64),
-        alpha=alpha.astype(np.float64), cl=cl.astype(np.float64), cm=cm.astype(np.float64),
-        theta_con=theta.astype(np.float64), config=config, omega_radps=omega,
+        t=t, beta=floats(position[:, 0]), phi=floats(position[:, 1]),
+        beta_dot=floats(velocity[:, 0]), phi_dot=floats(velocity[:, 1]),
+        alpha=floats(alpha), cl=floats(cl), cm=floats(cm),
+        theta_con=floats(theta), config=config, omega_radps=omega,
         diverged=hi == np.iinfo(np.int64).max
         and "diverged_at_s" in metadata.get("blade_rig_events", {}),
         commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path))

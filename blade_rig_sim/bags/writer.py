@@ -162,7 +162,9 @@ class BagWriter:
 
     @property
     def files(self) -> list[Path]:
-        return [self.path / f.path for f in self._done] + [self.file]
+        """The bag's MCAP files so far."""
+        done = [self.path / f.path for f in self._done]
+        return done if self.closed else [*done, self.file]
 
     def _open_file(self) -> _File:
         name = mcap_name(self.path, len(self._done))

@@ -22,6 +22,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.metadata import QosDict, qos_profile
 from blade_rig_sim.bags.writer import CONFIG_METADATA, EVENTS_TOPIC, RESET_METADATA, BagWriter
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.files import plain_name
@@ -38,6 +39,8 @@ RECORDED_TOPICS = {
     "/swashplate": cdr.FLOAT64_ARRAY, "/pitch_command": cdr.FLOAT64,
     "/airspeed": cdr.FLOAT64, EVENTS_TOPIC: cdr.STRING,
 }
+#: The recorded topics that are commands taken, not streams published.
+COMMAND_TOPICS = frozenset({"/swashplate", "/pitch_command", "/airspeed"})
 #: The joint names of the three JointState streams.
 JOINTS = ("flap", "pitch")
 PITCH_JOINTS = ("theta_con",)
@@ -225,12 +228,22 @@ class RigSession:
         path = self._bag_path()
         bag = BagWriter(path, flush_interval_s=self._float("rig.flush_interval_s"))
         for topic, msgtype in RECORDED_TOPICS.items():
-            bag.add_topic(topic, msgtype)
+            bag.add_topic(topic, msgtype, qos=self._offered(topic))
         bag.add_metadata(CONFIG_METADATA, {"values": self.config_json})
         self._log_base_ns = self.epoch_ns() - self.stepper.step_count * self._dt_ns
         self._last_log_ns, self._segments = -1, 1
         self.outputs.log("info", f"recording to {path}")
         return bag
+
+    def _offered(self, topic: str) -> tuple[QosDict, ...]:
+        """The QoS the node offers on a topic it publishes (none for the commands it takes)."""
+        if topic in COMMAND_TOPICS:
+            return ()
+        if topic == EVENTS_TOPIC:
+            return (qos_profile(reliability="reliable", durability="volatile", depth=1000),)
+        if self.values["rig.qos"] == "sensor_data":
+            return (qos_profile(reliability="best_effort", durability="volatile", depth=5),)
+        return (qos_profile(reliability="reliable", durability="volatile", depth=1000),)
 
     def _record(self, topic: str, data: bytes) -> None:
         if self.bag is None or self.bag.closed:

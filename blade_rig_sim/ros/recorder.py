@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -106,7 +107,9 @@ class Recorder(Node):
         self._config_done = False
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self._discover()
-        self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        # discovery runs on the steady clock: with use_sim_time, sim time may not move yet
+        self.create_timer(DISCOVERY_PERIOD_S, self._discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _selected(self, topic: str) -> bool:
         if topic in SKIP or (self.exclude is not None and self.exclude.search(topic)):

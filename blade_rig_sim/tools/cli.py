@@ -174,7 +174,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     opts = ReplayOptions(
         rate=args.rate, loop=args.loop, clock=args.clock, topics=tuple(args.topics),
         remap=parse_remaps(args.remap), start_offset_s=args.start_offset,
+        wait_for_subscribers_s=args.wait_for_subscribers,
     )
+    if not (math.isfinite(opts.wait_for_subscribers_s) and opts.wait_for_subscribers_s >= 0):
+        raise InputError(f"--wait-for-subscribers must be ≥ 0 s, got {args.wait_for_subscribers}")
     if not (math.isfinite(opts.rate) and opts.rate > 0):
         raise InputError(f"--rate must be a positive number, got {args.rate}")
     if not (math.isfinite(opts.start_offset_s) and opts.start_offset_s >= 0):
@@ -367,7 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--clock", action="store_true", help="publish /clock from the bag's time")
     rpl.add_argument("--topics", nargs="+", default=[], metavar="TOPIC")
     rpl.add_argument("--remap", action="append", default=[], metavar="FROM:=TO")
-    rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
+    rpl.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                     help="start this far into the bag (seeks; nothing before it is read)")
+    rpl.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
+                     help="wait at most this long for every topic to be subscribed (default 2)")
     rpl.set_defaults(func=cmd_replay)
 
     pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")

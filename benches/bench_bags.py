@@ -1,15 +1,20 @@
-"""Analysis of a long recording: a generated 1-hour, 1 kHz rig bag through `blade-rig analyze`.
+"""A long recording through the bag tools: a generated 1-hour, 1 kHz rig bag.
 
-Generates the bag (the default case-C run, three JointState topics as the rig records them)
-with the compiled stepper, then times the analysis in a child process and reads its peak RSS.
-Also prints the rig-side recording cost: the in-process serialisation of one step's messages.
+Generates the bag (the default case-C run, three JointState topics as the rig records them,
+real log times) with the compiled stepper, then runs each tool in a child process and prints
+its wall time and peak RSS against the goals of issue #11: ``bag info`` (≤ 2 s, ≤ 150 MB),
+``replay --start-offset`` to the last second (first message out ≤ 1 s), a streaming replay of
+the whole hour for a while (≤ 300 MB), and ``analyze`` (≤ 30 s, ≤ 2 GB). Also prints the
+rig-side recording cost: the in-process serialisation of one step's messages.
 
-    python benches/bench_analysis.py [--hours 1.0] [--keep DIR]
+    python benches/bench_bags.py [--hours 1.0] [--keep DIR] [--reuse BAG]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
 import shutil
 import subprocess
@@ -22,7 +27,7 @@ import numpy as np
 import yaml
 
 from blade_rig_sim.bags import cdr as messages
-from blade_rig_sim.bags.cdr import _joint_state_layout
+from blade_rig_sim.bags.cdr import joint_state_layout
 from blade_rig_sim.bags.writer import CONFIG_METADATA, BagWriter
 from blade_rig_sim.model.params import load_config
 from blade_rig_sim.stepping.stepper import Stepper
@@ -31,12 +36,30 @@ from blade_rig_sim.stepping.trajectory import Trajectory
 CHUNK = 100_000
 
 
+CHILD_RSS = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+             "r = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+             "print('MEASURED', time.perf_counter() - t, "
+             "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, r.returncode); "
+             "print(r.stdout); print(r.stderr, file=sys.stderr)")
+
+
+def measure(args: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
+    """Wall time [s], peak RSS [MB] and stdout of one child process."""
+    res = subprocess.run([sys.executable, "-c", CHILD_RSS, *args], capture_output=True,
+                         text=True, check=True, env=env)
+    line, _, out = res.stdout.partition("\n")
+    _, seconds, rss_kb, code = line.split()
+    if code != "0":
+        raise SystemExit(f"{args} failed: {res.stderr}")
+    return float(seconds), int(rss_kb) / 1e3, out
+
+
 def template(names: list[str]) -> tuple[np.ndarray, tuple[int, tuple[int, int, int]]]:
     k = len(names)
     data = messages.joint_state(0, 0, names, [0.0] * k, [0.0] * k, [0.0] * k)
-    layout = _joint_state_layout(data)
+    layout = joint_state_layout(data)
     assert layout is not None
-    return np.frombuffer(data, dtype=np.uint8), layout
+    return np.frombuffer(data, dtype=np.uint8), (k, layout.offsets)
 
 
 def generate(path: Path, hours: float) -> int:
@@ -53,6 +76,7 @@ def generate(path: Path, hours: float) -> int:
     }
     temps = {t: template(names) for t, names in topics.items()}
     written = 0
+    base = time.time_ns()  # log times are real, as the rig writes them
     with BagWriter(path) as bag:
         for t in topics:
             bag.add_topic(t, messages.JOINT_STATE)
@@ -89,7 +113,7 @@ def generate(path: Path, hours: float) -> int:
                     block[:, off:off + 8 * k] = np.ascontiguousarray(arr, "<f8").view(
                         np.uint8).reshape(idx.size, 8 * k)
                 for row, tn in zip(block, t_ns, strict=True):
-                    bag.write(topic, int(tn), row.tobytes())
+                    bag.write(topic, base + int(tn), row.tobytes())
                     written += 1
             step += m
     return written
@@ -115,15 +139,29 @@ def main() -> None:
         print(f"generated {count:,} messages ({args.hours:g} h at 1 kHz), {size:.0f} MB, "
               f"in {gen:.0f} s")
 
-    code = ("import resource, sys, time; from blade_rig_sim.tools.cli import main; "
-            "t = time.perf_counter(); "
-            f"rc = main(['analyze', {str(bag)!r}, '--out', {str(tmp / 'out')!r}]); "
-            "print('ANALYSIS', time.perf_counter()-t, "
-            "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr); sys.exit(rc)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    line = next(ln for ln in res.stderr.splitlines() if ln.startswith("ANALYSIS"))
-    seconds, rss_kb = float(line.split()[1]), int(line.split()[2])
-    print(f"analyze: {seconds:.1f} s wall (goal ≤ 60 s), peak RSS {rss_kb / 1e6:.2f} GB "
+    cli = [sys.executable, "-m", "blade_rig_sim"]
+    seconds, rss, _ = measure([*cli, "bag", "info", "--json", str(bag)])
+    print(f"bag info: {seconds:.2f} s wall (goal ≤ 2 s), peak RSS {rss:.0f} MB (goal ≤ 150 MB)")
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(50 + os.getpid() % 40),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("ROS_LOG_DIR", str(tmp / "ros"))
+    last = args.hours * 3600 - 1.0
+    seconds, rss, out = measure([*cli, "replay", str(bag), "--start-offset", str(last),
+                                 "--wait-for-subscribers", "0"], env)
+    report = json.loads(out)
+    print(f"replay of the last second: first message read {report['first_message_read_s']:.2f}"
+          f" s and out {report['first_message_out_s']:.2f} s after the start (goal ≤ 1 s), "
+          f"{report['published']:,} messages, {seconds:.1f} s wall, peak RSS {rss:.0f} MB")
+    timed = ("import subprocess, sys, signal; p = subprocess.Popen(sys.argv[1:]); "
+             "import time; time.sleep(20); p.send_signal(signal.SIGINT); sys.exit(p.wait())")
+    seconds, rss, out = measure([sys.executable, "-c", timed, *cli, "replay", str(bag),
+                                 "--rate", "100"], env)
+    print(f"replay of the whole hour at ×100, stopped after 20 s: peak RSS {rss:.0f} MB "
+          f"(goal ≤ 300 MB, whatever the length); {json.loads(out)['published']:,} published")
+
+    seconds, rss, _ = measure([*cli, "analyze", str(bag), "--out", str(tmp / "out")])
+    print(f"analyze: {seconds:.1f} s wall (goal ≤ 30 s), peak RSS {rss / 1e3:.2f} GB "
           f"(goal ≤ 2 GB), {count / seconds:,.0f} messages/s")
 
     # the rig's own recording cost per step: 3 JointStates + Clock serialised with rosbags

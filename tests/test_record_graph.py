@@ -1,0 +1,140 @@
+"""``blade-rig record`` on a graph with other nodes: a latched topic published before the
+recorder started, a type the rosbags store does not know, excluded topics, split files, sim
+time; then a replay that starts in the middle of the split bag."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from nav_msgs.msg import Goals
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import Reader
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from blade_rig_sim.bags.reader import Bag, bag_info
+from tests.rig_harness import next_domain
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def blade_rig(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "blade_rig_sim", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_record_a_foreign_graph_and_replay_the_middle(tmp_path: Path) -> None:
+    domain = next_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    peer = rclpy.create_node("peer", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(peer)
+    try:
+        peer.create_publisher(String, "/latched", LATCHED).publish(String(data="before"))
+        chatter = peer.create_publisher(String, "/chatter", 10)  # the tutorials' default
+        goals = peer.create_publisher(Goals, "/goals", 10)  # not in the rosbags store
+        noise = peer.create_publisher(String, "/noise", 10)
+        clock = peer.create_publisher(Clock, "/clock", 10)
+        executor.spin_once(timeout_sec=0.5)
+        wall_bag, sim_bag = tmp_path / "all", tmp_path / "sim"
+        recorders = [
+            blade_rig(["record", "-o", str(wall_bag), "--exclude", "^/noise$",
+                       "--max-bag-duration", "1", "--compression", "lz4"], env),
+            blade_rig(["record", "--regex", "^/chat", "-o", str(sim_bag), "--use-sim-time"], env),
+        ]
+        deadline = time.monotonic() + 30
+        while chatter.get_subscription_count() < 2 or goals.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, "the recorders never subscribed"
+            executor.spin_once(timeout_sec=0.05)
+        for k in range(200):  # 4 s at 50 Hz
+            msg = Clock()
+            msg.clock.sec = 1000 + k // 50
+            msg.clock.nanosec = (k % 50) * 20_000_000
+            clock.publish(msg)
+            chatter.publish(String(data=f"hello {k}"))
+            goals.publish(Goals())
+            noise.publish(String(data="x"))
+            executor.spin_once(timeout_sec=0.02)
+        time.sleep(0.5)
+        reports = []
+        for proc in recorders:
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=30)
+            assert proc.returncode == 0 and "Traceback" not in err, err
+            reports.append(json.loads(out)["topics"])
+    finally:
+        executor.shutdown()
+        peer.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+    every, sim = reports
+    assert "/noise" not in every and every["/latched"] == {"received": 1, "written": 1}
+    assert every["/goals"]["written"] == every["/goals"]["received"] >= 190
+    assert every["/chatter"]["written"] == every["/chatter"]["received"] >= 190
+    assert set(sim) == {"/chatter"}
+
+    meta = yaml.safe_load((wall_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(meta["relative_file_paths"]) >= 3  # split every second of log time
+    assert meta["starting_time"]["nanoseconds_since_epoch"] > 1.7e18  # real, not 1970
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+           for t in meta["topics_with_message_count"]}
+    assert qos["/latched"][0]["durability"] == "transient_local"
+    assert qos["/chatter"][0]["reliability"] == "reliable"  # (discovery does not tell depth)
+    with Reader(wall_bag) as r:  # rosbags reads every file, and agrees on the counts
+        assert r.message_count == bag_info(wall_bag).message_count == sum(
+            t["written"] for t in every.values())
+    first = Bag(wall_bag).files[0].path
+    with first.open("rb") as f:
+        schemas = {s.name: s.data.decode() for s in make_reader(f).get_summary().schemas.values()}
+    assert "MSG: geometry_msgs/msg/PoseStamped" in schemas["nav_msgs/msg/Goals"]
+    start = bag_info(sim_bag).start_ns
+    assert 1000e9 <= start < 1005e9  # log times from /clock
+
+    chatter_times = sorted(m.log_time_ns for m in Bag(wall_bag).messages(["/chatter"]))
+    offset = (chatter_times[-1] - chatter_times[0]) * 1e-9 / 2
+    replay = blade_rig(["replay", str(wall_bag), "--topics", "/chatter", "--start-offset",
+                        str(offset)], dict(env, ROS_DOMAIN_ID=str(next_domain())))
+    out, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    expected = sum(t >= chatter_times[0] + offset * 1e9 for t in chatter_times)
+    assert json.loads(out)["published"] == expected
+
+
+def test_a_type_name_from_a_bag_never_imports_anything(tmp_path: Path) -> None:
+    from blade_rig_sim.bags import cdr
+    from blade_rig_sim.bags.writer import BagWriter
+    from blade_rig_sim.errors import BladeRigError
+    from blade_rig_sim.ros.interfaces import message_class
+
+    for name in ("subprocess/msg/Popen", "os/msg/System", "sensor_msgs/msg/__loader__",
+                 "sensor_msgs/msg/JointState_", "std_msgs/msg/builtins"):
+        with pytest.raises(BladeRigError):
+            message_class(name)
+    assert "subprocess.msg" not in sys.modules and "os.msg" not in sys.modules
+    bag = tmp_path / "hostile"
+    with BagWriter(bag) as w:
+        w.add_topic("/evil", "subprocess/msg/Popen", definition="int32 x\n")
+        w.add_topic("/fine", cdr.FLOAT64)
+        for i in range(20):
+            w.write("/evil", 10**18 + i * 10**6, b"\x00\x01\x00\x00" + bytes(4))
+            w.write("/fine", 10**18 + i * 10**6, cdr.float64(i))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()))
+    replay = blade_rig(["replay", str(bag)], env)
+    out, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    assert json.loads(out)["published"] == 20 and "not replaying /evil" in err
