@@ -39,7 +39,7 @@ demo: $(STAMP)
 	@name=demo-$$(date -u +%Y%m%d-%H%M%S); \
 	export ROS_LOG_DIR=$$(mktemp -d) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-17}; \
 	$(VENV)/bin/blade-rig node -p rig.record:=true -p rig.bag_name:=$$name -p rig.duration_s:=20.0 \
-	  && $(VENV)/bin/blade-rig bag info bags/$$name | head -4 \
+	  && $(VENV)/bin/blade-rig bag info bags/$$name | head -7 \
 	  && $(VENV)/bin/blade-rig analyze bags/$$name
 
 lint: $(STAMP)
