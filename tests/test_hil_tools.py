@@ -41,7 +41,8 @@ runs:
         assert e["summary"]["class"] and e["summary"]["mu"] is not None
     assert index[0]["summary"]["class"] == "static"
     assert index[1]["summary"]["mu_pp"] > 2.0
-    assert "/pitch_command" in read_bag(index[2]["bag"]).topics  # the controller was in it
+    assert any(m.topic == "/pitch_command_stamped"  # the controller was in it
+               for m in read_bag(index[2]["bag"]).messages)
     assert "| lco-pd |" in (tmp_path / "out/index.md").read_text()
 
 
@@ -84,7 +85,7 @@ def test_up_brings_rig_recorder_and_controller_up_and_down_together(tmp_path: Pa
 rig:
   params: {case: A, airspeed_mps: 11.0, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0,
            rig.lockstep: true, rig.qos: reliable, rig.duration_s: 3.0}
-record: {output: bag, topics: [/joint_states, /pitch_command]}
+record: {output: bag, topics: [/joint_states, /pitch_command_stamped]}
 controllers:
   - {kd: 0.0025, start_time_s: 1.0}
 """)
@@ -92,7 +93,9 @@ controllers:
     assert res.returncode == 0, res.stdout + res.stderr
     assert "Traceback" not in res.stderr
     contents = read_bag(tmp_path / "bag")
-    assert set(contents.topics) == {"/joint_states", "/pitch_command"}
+    assert set(contents.topics) == {"/joint_states", "/pitch_command_stamped"}
+    answers = sum(m.topic == "/pitch_command_stamped" for m in contents.messages)
+    assert answers >= 290  # lockstep at 100 Hz for 3 s: one stamped answer a period
     assert contents.config_values() is not None  # the rig's latched parameters
 
 

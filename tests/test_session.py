@@ -158,14 +158,42 @@ def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
         wall.advance(0.2)
         rig.tick()
     assert rig.stepper.step_count == 0 and out.repeats == 5  # hello until a first answer
-    rig.command_pitch(0.0)
+    rig.command_pitch(0.0)  # unstamped: cannot answer
+    assert rig.stepper.step_count == 0 and rig.counts.unstamped_in_lockstep == 1
+    rig.command_pitch_stamped(0.0, 10_000_000)  # a state not yet published
+    assert rig.stepper.step_count == 0 and rig.counts.future_commands == 1
+    rig.command_pitch_stamped(0.0, 0)  # the answer to t = 0
     assert rig.stepper.step_count == 10  # one control period, at once
+    rig.command_pitch_stamped(0.0, 0)  # again: a duplicate
+    assert rig.stepper.step_count == 10 and rig.counts.duplicate_commands == 1
+    rig.command_pitch_stamped(float("nan"), 10_000_000)
+    assert rig.stepper.step_count == 10 and rig.counts.rejected == 1
     wall.advance(0.4)
     rig.tick()
     assert rig.stepper.step_count == 10  # waiting, not yet timed out
     wall.advance(0.2)
     rig.tick()
     assert rig.stepper.step_count == 20 and rig.counts.lockstep_timeouts == 1
+    rig.command_pitch_stamped(0.0, 10_000_000)  # the answer to a state no longer waited for
+    assert rig.stepper.step_count == 20 and rig.counts.stale_commands == 1
+    rig.command_pitch_stamped(0.0, 20_000_000)
+    assert rig.stepper.step_count == 30
+    report = rig.diagnostics().values
+    assert (report["stale_commands"], report["duplicate_commands"], report["future_commands"],
+            report["unstamped_in_lockstep"]) == ("1", "1", "1", "1")
+
+
+def test_stamped_commands_free_running_give_the_command_to_state_latency() -> None:
+    rig, _, wall = session()
+    for _ in range(10):
+        wall.advance(1e-3)
+        rig.tick()
+    wall.advance(3e-4)
+    rig.command_pitch_stamped(0.01, 8_000_000)  # the state of t = 8 ms, answered 2.3 ms on
+    rig.command_pitch_stamped(0.01, 7_000_000)  # out of order: stale
+    assert float(rig.diagnostics().values["command_latency_p99_ms"]) == pytest.approx(2.3)
+    rig.command_pitch(0.01)  # unstamped stays valid free-running
+    assert rig.external and rig.counts.stale_commands == 1 and rig.counts.accepted == 2
 
 
 @pytest.mark.parametrize("policy", ["stop", "reset", "hold"])

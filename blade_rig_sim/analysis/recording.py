@@ -28,7 +28,7 @@ from blade_rig_sim.analysis.amplitude import reference_phi
 from blade_rig_sim.bags.cdr import FLOAT64_ARRAY, JOINT_STATE, STRING, decode, decode_joint_states
 from blade_rig_sim.bags.chunkscan import MessageBatch, iter_batches
 from blade_rig_sim.bags.reader import READ_ERRORS, Bag
-from blade_rig_sim.bags.writer import EVENTS_TOPIC
+from blade_rig_sim.bags.writer import EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.stepping.trajectory import Trajectory
@@ -84,7 +84,8 @@ class Recording:
 JOINT_TOPIC = "/joint_states"
 AERO_TOPIC = "/aero/coefficients"
 PITCH_TOPIC = "/pitch/applied"
-_OTHER_TOPICS = ("/swashplate", "/pitch_command", EVENTS_TOPIC)
+_COMMAND_TOPICS = ("/pitch_command", STAMPED_COMMAND_TOPIC)
+_OTHER_TOPICS = ("/swashplate", *_COMMAND_TOPICS, EVENTS_TOPIC)
 #: Stamps going back by more than this (in log-time order) start a new segment [s].
 RESTART_S = 1.0
 #: A segment with fewer samples than this cannot be analysed.
@@ -186,7 +187,7 @@ class _Streams:
     aero: dict[str, npt.NDArray[np.generic]]
     pitch: dict[str, npt.NDArray[np.generic]]
     omega: list[tuple[int, float]] = field(default_factory=list)  # (log ns, Ω)
-    commands: list[int] = field(default_factory=list)  # log ns of each /pitch_command
+    commands: list[int] = field(default_factory=list)  # log ns of each pitch command
     resets: list[int] = field(default_factory=list)  # log ns of each reset event
 
 
@@ -243,7 +244,7 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
             data = decode(row, FLOAT64_ARRAY).data  # type: ignore[attr-defined]
             if len(data) == 3 and np.isfinite(data[2]):
                 out.omega.append((t, float(data[2])))
-    elif topic == "/pitch_command":
+    elif topic in _COMMAND_TOPICS:
         out.commands += log.tolist()
     elif topic == EVENTS_TOPIC and batch.msgtype == STRING:
         for t, row in zip(log.tolist(), _rows(batch), strict=True):

@@ -34,6 +34,9 @@ CONFIG_TOPIC = "/blade_rig/config"
 #: The rig's events (a reset: ``{"event": "reset", ...}`` as JSON in a std_msgs/String); the
 #: log time of a reset event starts a new segment of the recording.
 EVENTS_TOPIC = "/blade_rig/events"
+#: Stamped pitch commands: a sensor_msgs/JointState with the joint ``theta_cmd`` (position θ_cmd
+#: [rad]) whose header stamp is the stamp of the state it answers.
+STAMPED_COMMAND_TOPIC = "/pitch_command_stamped"
 #: MCAP metadata of one reset (its log time and the segment it begins).
 RESET_METADATA = "blade_rig_reset"
 RECORDING_METADATA = "blade_rig_recording"

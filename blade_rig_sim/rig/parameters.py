@@ -20,7 +20,8 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   choices=("stop", "reset", "hold")),
         ParamSpec("rig.command_timeout_s", 0.1, "sim time after which a pitch command is stale",
                   unit="s", lo=0.0, hi=60.0, lo_open=True),
-        ParamSpec("rig.qos", "sensor_data", "QoS of the high-rate streams",
+        ParamSpec("rig.qos", "reliable", "QoS of the high-rate streams (reliable matches "
+                  "reliable and best-effort subscribers alike)",
                   choices=("sensor_data", "reliable")),
         ParamSpec("rig.start_paused", False, "start paused (for lockstep use)"),
         ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=100000,

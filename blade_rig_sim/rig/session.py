@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +24,13 @@ import numpy as np
 
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.metadata import QosDict, qos_profile
-from blade_rig_sim.bags.writer import CONFIG_METADATA, EVENTS_TOPIC, RESET_METADATA, BagWriter
+from blade_rig_sim.bags.writer import (
+    CONFIG_METADATA,
+    EVENTS_TOPIC,
+    RESET_METADATA,
+    STAMPED_COMMAND_TOPIC,
+    BagWriter,
+)
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import ParamValue, config_from_values
@@ -37,10 +44,14 @@ RECORDED_TOPICS = {
     "/joint_states": cdr.JOINT_STATE, "/aero/coefficients": cdr.JOINT_STATE,
     "/pitch/applied": cdr.JOINT_STATE, "/clock": cdr.CLOCK,
     "/swashplate": cdr.FLOAT64_ARRAY, "/pitch_command": cdr.FLOAT64,
-    "/airspeed": cdr.FLOAT64, EVENTS_TOPIC: cdr.STRING,
+    "/airspeed": cdr.FLOAT64, EVENTS_TOPIC: cdr.STRING, STAMPED_COMMAND_TOPIC: cdr.JOINT_STATE,
 }
 #: The recorded topics that are commands taken, not streams published.
-COMMAND_TOPICS = frozenset({"/swashplate", "/pitch_command", "/airspeed"})
+COMMAND_TOPICS = frozenset({"/swashplate", "/pitch_command", "/airspeed", STAMPED_COMMAND_TOPIC})
+#: The joint name of a stamped command.
+STAMPED_JOINTS = ("theta_cmd",)
+#: Stamped commands remembered for their latency (4 s at 1 kHz).
+RECENT_PUBLISHES = 4096
 #: The joint names of the three JointState streams.
 JOINTS = ("flap", "pitch")
 PITCH_JOINTS = ("theta_con",)
@@ -96,6 +107,11 @@ class Counters:
     divergences: int = 0
     lockstep_timeouts: int = 0
     parameter_refusals: int = 0
+    stale_commands: int = 0  # stamped: older than the state the rig waits for or last took
+    duplicate_commands: int = 0  # stamped: a second answer to one state
+    future_commands: int = 0  # stamped: a state not yet published
+    unstamped_in_lockstep: int = 0  # Float64 commands cannot answer a lockstep state
+    qos_incompatible: int = 0  # peers whose QoS cannot match the rig's endpoints
 
 
 class RigOutputs(Protocol):
@@ -131,6 +147,9 @@ class _Lockstep:
     ever_commanded: bool = False
     last_publish_wall: float = 0.0
     latency: list[float] = field(default_factory=list)
+    #: Wall time of each recent publish by stamp: a stamped command's command-to-state latency.
+    published: OrderedDict[int, float] = field(default_factory=OrderedDict)
+    last_answered_ns: int = -1  # the stamp of the last stamped command taken
 
 
 class RigSession:
@@ -188,6 +207,7 @@ class RigSession:
         self.last_sample: RigSample | None = None
         self.bag: BagWriter | None = None
         self.recording_error = ""  # why the last recording stopped by itself
+        self._last_qos_problem = ""
         if self.values["rig.record"]:
             self.bag = self._open_bag()
 
@@ -419,6 +439,10 @@ class RigSession:
         if sample is None:
             return
         self.last_sample = sample
+        published = self._step.published
+        published[sample.stamp_ns] = self._step.last_publish_wall
+        if len(published) > RECENT_PUBLISHES:
+            published.popitem(last=False)
         self.outputs.publish(sample, fresh=True)
         self._record_sample(sample)
         phi = sample.joints.position[1]
@@ -485,10 +509,75 @@ class RigSession:
         self.counts.accepted += 1
 
     def command_pitch(self, theta: float) -> None:
-        """θ_cmd [rad], absolute, through the servo; in lockstep it answers the last sample."""
+        """θ_cmd [rad], absolute, through the servo, free-running (an unstamped command cannot
+        answer a lockstep state: it is counted and ignored there)."""
+        if self.lockstep:
+            self.counts.unstamped_in_lockstep += 1
+            self._warn("unstamped", "lockstep: an unstamped pitch command cannot answer a "
+                       f"state; answer on {STAMPED_COMMAND_TOPIC} with the state's stamp")
+            return
         if not -self._pitch_limit <= theta <= self._pitch_limit:  # NaN fails this too
             self._reject("pitch command", self._pitch_refusal)
             return
+        self._step.latency.append(self.wall() - self._step.last_publish_wall)
+        self._take_pitch(theta)
+        self._record("/pitch_command", cdr.float64(theta))
+
+    def command_pitch_stamped(self, theta: float, stamp_ns: int) -> None:
+        """θ_cmd [rad] answering the state stamped ``stamp_ns``: in lockstep only the state
+        the rig waits for (the last published); free-running any state not older than the
+        last one answered. Stale, duplicate and future stamps are counted and ignored."""
+        last = self.last_sample.stamp_ns if self.last_sample is not None else 0
+        answered = self._step.last_answered_ns
+        if stamp_ns > last:
+            self.counts.future_commands += 1
+            self._warn("future", f"ignored a pitch command stamped {stamp_ns * 1e-9:.6f} s: "
+                       f"the last state published is {last * 1e-9:.6f} s")
+            return
+        if stamp_ns == answered:
+            self.counts.duplicate_commands += 1
+            return
+        if stamp_ns < answered or (self.lockstep and stamp_ns < last):
+            self.counts.stale_commands += 1
+            self._warn("stale stamp", f"ignored a stale pitch command (stamp "
+                       f"{stamp_ns * 1e-9:.6f} s, the rig is at {last * 1e-9:.6f} s)")
+            return
+        if not -self._pitch_limit <= theta <= self._pitch_limit:
+            self._reject("pitch command", self._pitch_refusal)
+            return
+        self._step.last_answered_ns = stamp_ns
+        published = self._step.published.get(stamp_ns)
+        if published is not None:
+            self._step.latency.append(self.wall() - published)
+        self._take_pitch(theta)
+        sec, nsec = _stamp(stamp_ns)
+        self._record(STAMPED_COMMAND_TOPIC, cdr.joint_state(sec, nsec, STAMPED_JOINTS, [theta],
+                                                            [], []))
+        if self.lockstep and self._step.awaiting:
+            self._step.awaiting = False  # answered: the next period runs at once
+            if not (self.paused or self.halted or self.finished):
+                self._lockstep_advance()
+
+    def command_pitch_joint_state(
+        self, names: Sequence[str], positions: Sequence[float], stamp_ns: int
+    ) -> None:
+        """A stamped command as it arrives (a JointState): θ_cmd is the ``theta_cmd`` joint."""
+        try:
+            theta = float(positions[list(names).index(STAMPED_JOINTS[0])])
+        except (ValueError, IndexError):
+            self._reject("stamped pitch command", f"expected the joint {STAMPED_JOINTS[0]!r} "
+                         f"with a position, got names {list(names)[:4]} and "
+                         f"{len(positions)} position(s)")
+            return
+        self.command_pitch_stamped(theta, stamp_ns)
+
+    def qos_incompatible(self, topic: str, policy: str) -> None:
+        """A peer's endpoint on ``topic`` cannot match the rig's (``policy`` is why)."""
+        self.counts.qos_incompatible += 1
+        self._last_qos_problem = f"{topic}: {policy}"
+        self._warn("qos", f"a peer's QoS on {topic} is incompatible with the rig's ({policy})")
+
+    def _take_pitch(self, theta: float) -> None:
         if not self.external:
             out = self.stepper.outputs()
             self.servo.reset(float(out[self._o["theta_con"]]),
@@ -497,14 +586,8 @@ class RigSession:
             self.external = True
         self.servo.set_command(theta)
         self.last_command_step = self.stepper.step_count
-        self._step.latency.append(self.wall() - self._step.last_publish_wall)
-        self._record("/pitch_command", cdr.float64(theta))
         self._step.ever_commanded = True
         self.counts.accepted += 1
-        if self.lockstep and self._step.awaiting:
-            self._step.awaiting = False  # answered: the next period runs at once
-            if not (self.paused or self.halted or self.finished):
-                self._lockstep_advance()
 
     def command_airspeed(self, airspeed_mps: float) -> None:
         try:
@@ -519,6 +602,8 @@ class RigSession:
     def reset(self) -> Outcome:
         """Back to the configured initial state, running the swashplate law."""
         before = self.stepper.time
+        self._step.published.clear()
+        self._step.last_answered_ns = -1  # stamps start again at 0
         self.stepper.reinit()
         self.external = False
         self._apply_law()
@@ -661,5 +746,11 @@ class RigSession:
             "lockstep_timeouts": str(c.lockstep_timeouts),
             "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
             "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
+            "stale_commands": str(c.stale_commands),
+            "duplicate_commands": str(c.duplicate_commands),
+            "future_commands": str(c.future_commands),
+            "unstamped_in_lockstep": str(c.unstamped_in_lockstep),
+            "qos_incompatible": str(c.qos_incompatible),
+            "qos_incompatible_last": self._last_qos_problem,
         })
 

@@ -1,6 +1,8 @@
 """``pitch_controller``: an example external controller closing the loop over topics.
 
-It reads the rig's ``/joint_states`` and publishes ``/pitch_command``:
+It reads the rig's ``/joint_states`` and answers each with a stamped command on
+``/pitch_command_stamped`` (the state's stamp, joint ``theta_cmd``), valid free-running and in
+lockstep:
 
     θ_cmd(t) = θ0 + θs sin Ωt − (k_p φ + k_d φ')      (clipped to ±limit, slew-limited)
 
@@ -24,12 +26,13 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, String
 
-from blade_rig_sim.bags.writer import CONFIG_TOPIC
+from blade_rig_sim.bags.writer import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
-from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED
+from blade_rig_sim.rig.session import STAMPED_JOINTS
+from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED, RELIABLE_STREAM
 from blade_rig_sim.ros.spinning import run_node
 
 DEFAULTS: dict[str, Any] = {k: s.default for k, s in CONTROLLER_PARAMETERS.items()}
@@ -44,7 +47,8 @@ class PitchController(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self.law = (0.0, 0.0, 0.0)  # θ0, θs, Ω
         self.last: tuple[float, float] | None = None  # (t, θ_cmd)
-        self.pub = self.create_publisher(Float64, "pitch_command", COMMANDS)
+        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE_STREAM)
+        self._answer = JointState(name=list(STAMPED_JOINTS), position=[0.0])
         self.create_subscription(JointState, "joint_states", self._on_state, ANY_STREAM)
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
@@ -94,7 +98,9 @@ class PitchController(Node):
         cmd = self.command(t, msg.position[1], msg.velocity[1])
         if self.gains["delay_s"] > 0:
             time.sleep(self.gains["delay_s"])
-        self.pub.publish(Float64(data=cmd))
+        self._answer.header.stamp = msg.header.stamp
+        self._answer.position = [cmd]
+        self.pub.publish(self._answer)
 
 
 def main(args: Sequence[str] | None = None) -> int:

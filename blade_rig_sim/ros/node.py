@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -41,7 +42,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim.bags.writer import CONFIG_TOPIC, EVENTS_TOPIC
+from blade_rig_sim.bags.writer import CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
@@ -110,22 +111,32 @@ class RigNode(Node):
         # --- topics
         stream_qos = (qos_profile_sensor_data if values["rig.qos"] == "sensor_data"
                       else RELIABLE_STREAM)
+        pub_events = self._qos_events(PublisherEventCallbacks)
+        sub_events = self._qos_events(SubscriptionEventCallbacks)
         self._joints = JointState(name=list(JOINTS))
         self._aero = JointState(name=list(self.session.aero_names))
         self._pitch = JointState(name=list(PITCH_JOINTS))
         self._clock_msg = Clock()
-        self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos)
-        self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos)
-        self.pub_pitch = self.create_publisher(JointState, "pitch/applied", stream_qos)
-        self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos)
+        self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos,
+                                                event_callbacks=pub_events("/joint_states"))
+        self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos,
+                                              event_callbacks=pub_events("/aero/coefficients"))
+        self.pub_pitch = self.create_publisher(JointState, "pitch/applied", stream_qos,
+                                               event_callbacks=pub_events("/pitch/applied"))
+        self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos,
+                                               event_callbacks=pub_events("/clock"))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_config = self.create_publisher(String, CONFIG_TOPIC, LATCHED)
         self.pub_events = self.create_publisher(String, EVENTS_TOPIC, COMMANDS)
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
-        self.create_subscription(Float64MultiArray, "swashplate", self._on_swashplate, COMMANDS)
-        self.create_subscription(Float64, "pitch_command", self._on_pitch_command, COMMANDS)
-        self.create_subscription(Float64, "airspeed", self._on_airspeed, COMMANDS)
+        for msg_type, topic, callback in (
+                (Float64MultiArray, "swashplate", self._on_swashplate),
+                (Float64, "pitch_command", self._on_pitch_command),
+                (JointState, STAMPED_COMMAND_TOPIC.lstrip("/"), self._on_stamped_command),
+                (Float64, "airspeed", self._on_airspeed)):
+            self.create_subscription(msg_type, topic, callback, COMMANDS,
+                                     event_callbacks=sub_events(f"/{topic}"))
 
         # --- services
         self.create_service(Trigger, "~/reset", lambda _q, r: self._answer(s.reset(), r))
@@ -189,6 +200,21 @@ class RigNode(Node):
 
     def _on_pitch_command(self, msg: Float64) -> None:
         self._guarded(self.session.command_pitch, float(msg.data))
+
+    def _on_stamped_command(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._guarded(self.session.command_pitch_joint_state, list(msg.name),
+                      list(msg.position), stamp)
+
+    def _qos_events(self, kind: Any) -> Any:
+        """Event callbacks for an endpoint on a topic: a peer whose QoS cannot match goes into
+        the session's diagnostics (rclpy's incompatible-QoS events)."""
+        def make(topic: str) -> Any:
+            def on_incompatible(info: Any) -> None:
+                policy = getattr(info.last_policy_kind, "name", str(info.last_policy_kind))
+                self._guarded(self.session.qos_incompatible, topic, policy)
+            return kind(incompatible_qos=on_incompatible)
+        return make
 
     def _on_airspeed(self, msg: Float64) -> None:
         self._guarded(self.session.command_airspeed, float(msg.data))

@@ -12,9 +12,11 @@ from blade_rig_sim.bags.metadata import QosDict
 #: Late joiners still get the last message: the run's configuration.
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Commands must not be lost: reliable, and deep enough for a second of 1 kHz commands to
-#: wait out a stall of the rig's loop.
-COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+#: Command subscriptions take every publisher: best effort matches reliable and best-effort
+#: publishers alike (a reliable subscription would refuse a best-effort controller), and the
+#: history is deep enough for a second of 1 kHz commands to wait out a stall of the rig's loop.
+#: On loopback nothing is lost in practice (counted in the tests).
+COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: Lossless streams for recorders and replay (a deep history for bursts).
 RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: Receive anything, whatever the publisher offers.
