@@ -177,6 +177,8 @@ class RigNode(Node):
         if self.live is not None:
             self.live.stop()
             self.live = None
+        if self.context.ok():  # the final report (a signal may have shut ROS down already)
+            self._guarded(lambda: self.diagnostics(self.session.diagnostics()))
         line = self.session.close()
         if line is not None:
             print(f"rig_node: {line}", file=sys.stderr)

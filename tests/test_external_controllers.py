@@ -1,0 +1,129 @@
+"""Controllers written by users, from the README alone: the standalone example
+(``examples/minimal_controller.py``, which imports nothing from blade_rig_sim) with the
+tutorials' QoS and with sensor-data QoS, free-running and in lockstep; a peer with QoS that
+cannot match; misbehaving controllers."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.bags.reader import read_bag
+from tests.rig_harness import REPO, rig
+from tests.test_controller import LCO_11, lockstep_run
+
+EXAMPLE = REPO / "examples" / "minimal_controller.py"
+
+
+def example(domain: int, *args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, str(EXAMPLE), *args],
+                            env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen[str]) -> dict[str, int]:
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=20)
+    assert "Traceback" not in err, err
+    return dict(json.loads(out.strip().splitlines()[-1]))
+
+
+def test_tutorial_and_sensor_data_controllers_connect_with_no_option_set() -> None:
+    """The rig with its defaults; each controller gets the states and is heard."""
+    with rig(*LCO_11) as (_, probe):
+        domain = probe.context.get_domain_id()
+        for args in (["--qos", "default", "--unstamped"], ["--qos", "sensor"]):
+            before = int(probe.latest_diag()["commands_accepted"])
+            ctl = example(domain, *args, "--start", "1e9")  # the law alone: no feedback
+            probe.spin_for(3.0)
+            tally = stop(ctl)
+            after = int(probe.latest_diag()["commands_accepted"])
+            assert tally["states"] > 500 and tally["answers"] > 500, (args, tally)
+            assert after - before >= 0.95 * tally["answers"], (args, tally, after - before)
+
+
+def test_the_example_controller_in_lockstep_is_the_packaged_one(tmp_path: Path) -> None:
+    """Same law, same gains: the standalone example gives the packaged pitch_controller's run
+    sample for sample, every period answered by its stamped command."""
+    params = (*LCO_11, "rig.lockstep:=true", "rig.record:=true", f"rig.bag_dir:={tmp_path}",
+              "rig.bag_name:=example", "rig.duration_s:=2.0")
+    with rig(*params) as (proc, probe):
+        ctl = example(probe.context.get_domain_id(), "--kd", "0.0025", "--start", "1.0")
+        try:
+            assert probe.spin_until(lambda: proc.poll() is not None, 120), "lockstep stalled"
+        finally:
+            tally = stop(ctl)
+    assert proc.returncode == 0
+    answers = [m for m in read_bag(tmp_path / "example").messages
+               if m.topic == "/pitch_command_stamped"]
+    assert len(answers) == 2000 and tally["answers"] >= 2000
+    packaged = lockstep_run(tmp_path, "packaged", 2.0, "kd:=0.0025", "start_time_s:=1.0",
+                            "slew_limit_radps:=1000.0", "limit_deg:=90.0")
+    np.testing.assert_array_equal(load_recording(tmp_path / "example").phi, packaged)
+
+
+def test_a_peer_whose_qos_cannot_match_is_in_the_diagnostics() -> None:
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with rig(*LCO_11) as (_, probe):
+        probe.node.create_subscription(JointState, "/joint_states", lambda _m: None, latched)
+        assert probe.spin_until(lambda: int(probe.latest_diag().get("qos_incompatible", 0)) > 0,
+                                20), "no incompatible-QoS report"
+        assert "/joint_states" in probe.diagnostics[-1]["qos_incompatible_last"]
+
+
+def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time(
+    tmp_path: Path,
+) -> None:
+    """Answers right for 30 periods, then with the previous state's stamp, then with a stamp
+    not yet published, then NaN, then nothing: every period still runs (the timeouts give it
+    to the swashplate law), each misdeed is counted, and the bag holds every state."""
+    params = (*LCO_11, "rig.lockstep:=true", "rig.publish_rate_hz:=100.0",
+              "rig.lockstep_timeout_s:=0.1", "rig.duration_s:=1.0", "rig.record:=true",
+              f"rig.bag_dir:={tmp_path}", "rig.bag_name:=bad")
+    with rig(*params) as (proc, probe):
+        pub = probe.publisher(JointState, "/pitch_command_stamped")
+        seen: list[int] = []
+
+        def answer(state: JointState) -> None:
+            stamp = state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
+            if seen and stamp == seen[-1]:
+                return  # the hello: the same state again
+            seen.append(stamp)
+            k = len(seen)
+            msg = JointState(name=["theta_cmd"], position=[0.0])
+            if k <= 30:
+                msg.header.stamp = state.header.stamp
+            elif k <= 40:  # stale: the state before
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(seen[-2], 10**9)
+            elif k <= 50:  # future: a state 10 ms on
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp + 10**7, 10**9)
+            elif k <= 60:
+                msg.header.stamp, msg.position = state.header.stamp, [float("nan")]
+            else:
+                return  # silent
+            pub.publish(msg)
+
+        probe.node.create_subscription(JointState, "/joint_states", answer,
+                                       QoSProfile(depth=100,
+                                                  reliability=ReliabilityPolicy.RELIABLE))
+        assert probe.spin_until(lambda: proc.poll() is not None, 60), "the rig lost its time"
+        probe.spin_for(0.5)
+        report = probe.diagnostics[-1]  # the final one, sent as the run ends
+    assert proc.returncode == 0
+    assert report["sim_time_s"] == "1.000000"
+    assert int(report["stale_commands"]) == 9 and int(report["duplicate_commands"]) == 1
+    assert int(report["future_commands"]) == 10
+    assert int(report["commands_rejected"]) >= 10  # the NaNs
+    assert int(report["lockstep_timeouts"]) >= 60  # stale, future, NaN and silent periods
+    rec = load_recording(tmp_path / "bad")
+    assert rec.t.size == 101 and np.all(np.diff(rec.t) > 0)  # every state, in order
