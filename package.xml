@@ -17,6 +17,15 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- the interface packages a recorded or replayed type may be (ros/interfaces.py) -->
+  <exec_depend>common_interfaces</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>service_msgs</exec_depend>
+  <exec_depend>type_description_interfaces</exec_depend>
+  <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -28,6 +37,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-control</exec_depend>
   <!-- on PyPI only (no rosdep key): rosbags, mcap; `pip install .` brings them -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>

@@ -26,7 +26,7 @@ setup(
     install_requires=[
         "ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "numpy", "scipy", "numba",
         "PyYAML", "matplotlib", "rosbags", "mcap", "zstandard", "lz4", "tqdm", "dask",
-        "distributed", "foxglove-sdk",
+        "distributed", "foxglove-sdk", "control",
     ],
     zip_safe=False,
     maintainer="blade_rig_sim developers",
@@ -39,6 +39,7 @@ setup(
             "blade-rig = blade_rig_sim.tools.cli:main",
             "rig_node = blade_rig_sim.ros.node:main",
             "pitch_controller = blade_rig_sim.ros.controller:main",
+            "flutter_suppressor = blade_rig_sim.ros.suppressor:main",
         ],
     },
 )

@@ -127,3 +127,25 @@ def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time
     assert int(report["lockstep_timeouts"]) >= 60  # stale, future, NaN and silent periods
     rec = load_recording(tmp_path / "bad")
     assert rec.t.size == 101 and np.all(np.diff(rec.t) > 0)  # every state, in order
+
+
+def test_the_suppressor_free_running_over_dds_suppresses_the_lco(tmp_path: Path) -> None:
+    """The model-based suppressor against the rig in real time, with 2 ms of injected delay:
+    the U = 14 m/s limit cycle (μ_pp 2.70) at least halved after switch-on (measured: to
+    below 1e-6), the latency in the index."""
+    sheet = tmp_path / "sheet.yaml"
+    sheet.write_text("""
+output: out
+defaults: {case: A, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0, initial: {phi_dot_radps: 0.0}}
+runs:
+  - {name: u14-d2, airspeed_mps: 14.0, dwell_s: 10.0, free_running: true,
+     controller: {type: suppressor, start_time_s: 4.0, extra_delay_ms: 2}}
+""")
+    res = subprocess.run([sys.executable, "-m", "blade_rig_sim", "runsheet", str(sheet)],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert res.returncode == 0, res.stdout + res.stderr
+    (entry,) = json.loads((tmp_path / "out" / "index.json").read_text())
+    s = entry["summary"]
+    assert s["mu_pp_before"] > 2.5 and s["mu_pp_after"] < s["mu_pp_before"] / 2, s
+    assert 2.0 <= s["latency_p50_ms"] < 20.0  # the 2 ms injected, and DDS
+    assert "u14-d2" in (tmp_path / "out" / "index.md").read_text()

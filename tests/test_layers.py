@@ -18,8 +18,10 @@ LAYERS: dict[str, set[str]] = {
     "analysis": {"model", "stepping", "bags"},
     "report": {"model", "stepping", "analysis"},
     "live": {"model", "stepping", "bags", "rig", "analysis"},
-    "ros": {"model", "stepping", "bags", "rig", "live"},
-    "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros"},
+    "control": {"model", "stepping", "rig"},
+    "ros": {"model", "stepping", "bags", "rig", "live", "control"},
+    "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
+              "control"},
 }
 BASE = {"errors", "resources", "files", "network"}  # below every layer; they import only each other
 #: Third-party packages that only some modules may import.

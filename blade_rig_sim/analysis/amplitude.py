@@ -50,6 +50,18 @@ def steady_window(n: int, fraction: float = DEFAULTS.window_fraction) -> slice:
     return slice(int(n * (1.0 - fraction)), n)
 
 
+def before_after(
+    t: FloatArray, phi: FloatArray, phi_ref: float, t_on: float, before_s: float = 2.0,
+    fraction: float = DEFAULTS.window_fraction,
+) -> tuple[float, float]:
+    """μ_pp over the ``before_s`` before a controller switches on at ``t_on``, and over the
+    run's steady window (its last ``fraction``) after it: a suppressor's effect."""
+    before = phi[(t >= t_on - before_s) & (t < t_on)]
+    window = steady_window(t.size, fraction)
+    after = phi[window][t[window] >= t_on]
+    return window_amplitude(before, phi_ref)[1], window_amplitude(after, phi_ref)[1]
+
+
 def window_amplitude(phi: FloatArray, phi_ref: float) -> tuple[float, float]:
     """(μ, μ_pp) of the samples ``phi`` (a window already chosen)."""
     if phi.size == 0:

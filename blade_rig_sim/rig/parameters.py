@@ -79,3 +79,22 @@ CONTROLLER_PARAMETERS: dict[str, ParamSpec] = {
                   lo=0.0, hi=1.0, runtime=True),
     )
 }
+
+#: The model-based flutter suppressor's parameters (``flutter_suppressor``, run sheets).
+SUPPRESSOR_PARAMETERS: dict[str, ParamSpec] = {
+    s.key: s
+    for s in (
+        ParamSpec("delay_steps", 1, "loop delay the design assumes besides the injected one "
+                  "(DDS and the controller: p50 0.8 ms, p99 1.2 ms measured)",
+                  unit="control periods", lo=0, hi=40),
+        ParamSpec("command_weight", 1.0, "LQR weight on θ_cmd² against φ² (larger: gentler)",
+                  lo=1e-6, hi=1e9),
+        ParamSpec("extra_delay_ms", 0, "injected extra delay: each answer is held this long "
+                  "(whole periods) before it is sent; the design adds it", unit="ms", lo=0,
+                  hi=40),
+        ParamSpec("start_time_s", 0.0, "sim time at which the suppressor switches on",
+                  unit="s", lo=0.0, hi=1e7),
+        ParamSpec("limit_deg", 10.0, "bound of the feedback |θ_cmd − law|", unit="deg",
+                  lo=0.0, hi=30.0),
+    )
+}

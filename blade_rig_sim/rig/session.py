@@ -179,12 +179,7 @@ class RigSession:
         self._s = {label: i for i, label in enumerate(self.stepper.state_labels)}
         n = self.config.model.n_strips
         self.aero_names = (*(f"strip_{i + 1}" for i in range(n)), "section")
-        self.servo = Servo(ServoSpec(
-            bandwidth_hz=self._float("rig.servo.bandwidth_hz"),
-            damping=self._float("rig.servo.damping"),
-            rate_limit_radps=self._float("rig.servo.rate_limit_radps"),
-            position_limit_rad=math.radians(self._float("rig.servo.position_limit_deg")),
-        ), self.dt)
+        self.servo = Servo(ServoSpec.from_values(self.values), self.dt)
         self._pitch_limit = self.servo.spec.position_limit_rad
         self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
         self.pacer = Pacer(dt=self.dt, real_time_factor=self._float("rig.real_time_factor"),
@@ -400,7 +395,7 @@ class RigSession:
             self._warn("stale", f"pitch command stale for {age:.3f} s: back to the "
                        "swashplate law")
             return
-        self.stepper.set_external(*self.servo.output())
+        self.stepper.set_external(*self.servo.over_step())
 
     def _fall_back(self) -> None:
         """Back to the swashplate law, counted as a fallback."""

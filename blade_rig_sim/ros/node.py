@@ -25,6 +25,7 @@ law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -177,8 +178,10 @@ class RigNode(Node):
         if self.live is not None:
             self.live.stop()
             self.live = None
-        if self.context.ok():  # the final report (a signal may have shut ROS down already)
-            self._guarded(lambda: self.diagnostics(self.session.diagnostics()))
+        report = self.session.diagnostics()  # the final report, on /diagnostics and stderr
+        if self.context.ok():  # (a signal may have shut ROS down already)
+            self._guarded(lambda: self.diagnostics(report))
+        print(f"rig_node: final diagnostics {json.dumps(report.values)}", file=sys.stderr)
         line = self.session.close()
         if line is not None:
             print(f"rig_node: {line}", file=sys.stderr)

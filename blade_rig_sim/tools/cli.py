@@ -147,6 +147,69 @@ def cmd_flutter(args: argparse.Namespace) -> int:
     return 0
 
 
+def _servo(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """The rig's servo from its parameters file (``--config``) and ``--set rig.servo.*``."""
+    from blade_rig_sim.model.params import read_parameter_file
+    from blade_rig_sim.resources import default_config_path
+    from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+    from blade_rig_sim.rig.servo import ServoSpec
+
+    values: dict[str, object] = {k: s.default for k, s in NODE_PARAMETERS.items()}
+    values.update({k: v for k, v in read_parameter_file(
+        args.config or default_config_path()).items() if k in NODE_PARAMETERS})
+    for key, value in _set_values(args.set).items():
+        if key.startswith("rig.servo."):
+            spec = NODE_PARAMETERS.get(key)
+            if spec is None:
+                raise InputError(f"unknown servo parameter {key!r}")
+            values[key] = spec.validate(value)
+    return ServoSpec.from_values(values)
+
+
+def _model_overrides(args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` without the ``--set rig.*`` items (they are the rig's, not the model's)."""
+    return argparse.Namespace(**{**vars(args), "set": [
+        s for s in args.set if not s.partition("=")[0].strip().startswith("rig.")]})
+
+
+def cmd_linearize(args: argparse.Namespace) -> int:
+    from blade_rig_sim.control.linear import linearize
+
+    lm = linearize(_load(_model_overrides(args)), servo=_servo(args), side=args.side)
+    summary: dict[str, object] = {
+        **lm.operating_point, "states": list(lm.states), "inputs": list(lm.inputs),
+        "outputs": list(lm.outputs),
+        "eigenvalues": [[round(z.real, 6), round(z.imag, 6)] for z in lm.eigenvalues()]}
+    if args.out is not None:
+        summary["out"] = str(lm.save(args.out))
+    print(json.dumps(summary))
+    return 0
+
+
+def cmd_suppressor_design(args: argparse.Namespace) -> int:
+    from blade_rig_sim.control.design import (
+        Weights,
+        delay_margin,
+        design,
+        spectral_radius,
+        write_design,
+    )
+
+    if not 0 <= args.delay_steps <= 40:
+        raise InputError(f"--delay-steps must be within 0–40, got {args.delay_steps}")
+    s = design(_load(_model_overrides(args)), delay_steps=args.delay_steps, servo=_servo(args),
+               weights=Weights(command=args.command_weight))
+    summary: dict[str, object] = {
+        **s.operating_point, "delay_steps": s.delay_steps, "K": s.K[0].round(8).tolist(),
+        "delay_margin_steps": delay_margin(s),
+        "spectral_radius_by_actual_delay": {str(a): round(spectral_radius(s, a), 5)
+                                            for a in range(0, 2 * s.delay_steps + 9)}}
+    if args.out is not None:
+        summary["out"] = str(write_design(s, args.out))
+    print(json.dumps(summary))
+    return 0
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     from blade_rig_sim.ros.recorder import RecordOptions
     from blade_rig_sim.ros.recorder import main as record_main
@@ -410,6 +473,23 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--joints", metavar="flap=NAME,pitch=NAME",
                       help="the flap and pitch joints' names (default flap, pitch)")
     cmp_.set_defaults(func=cmd_compare)
+
+    lin = sub.add_parser("linearize", help="the linearised rig with its servo: state space")
+    _add_run_options(lin)
+    lin.add_argument("--side", choices=("auto", "inside", "outside"), default="auto",
+                     help="freeplay: the side to linearise (default: where the equilibrium is)")
+    lin.add_argument("--out", type=Path, help="write the model (.json or .npz)")
+    lin.set_defaults(func=cmd_linearize)
+
+    sup = sub.add_parser("suppressor-design",
+                         help="the LQR + Kalman flutter suppressor: gains and delay margins")
+    _add_run_options(sup)
+    sup.add_argument("--delay-steps", type=int, default=1, metavar="N",
+                     help="loop delay in control periods the design assumes (default 1)")
+    sup.add_argument("--command-weight", type=float, default=1.0, metavar="R",
+                     help="LQR weight on θ_cmd² (default 1; larger: gentler)")
+    sup.add_argument("--out", type=Path, help="write the design (.json)")
+    sup.set_defaults(func=cmd_suppressor_design)
 
     bag = sub.add_parser("bag", help="inspect or repair a bag")
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
+from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS, SUPPRESSOR_PARAMETERS
 
 
 def mapping(value: object, what: str) -> dict[str, Any]:
@@ -41,18 +41,28 @@ def path(base: Path, value: object, what: str) -> Path:
     return base / text(value, what)
 
 
-def controller(value: object, what: str) -> dict[str, float | bool]:
-    """A controller's parameters, validated against the controller's own table."""
-    out: dict[str, float | bool] = {}
-    for key, v in mapping(value, what).items():
-        spec = CONTROLLER_PARAMETERS.get(key)
+#: The controllers a run sheet or bring-up can start, and their parameter tables.
+CONTROLLERS = {"pd": CONTROLLER_PARAMETERS, "suppressor": SUPPRESSOR_PARAMETERS}
+
+
+def controller(value: object, what: str) -> dict[str, float | bool | str]:
+    """A controller's parameters (``type``: pd, the default, or suppressor), validated
+    against that controller's own table."""
+    items = dict(mapping(value, what))
+    kind = items.pop("type", "pd")
+    table = CONTROLLERS.get(kind) if isinstance(kind, str) else None
+    if table is None:
+        raise InputError(f"{what}: type must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
+    out: dict[str, float | bool | str] = {"type": kind}
+    for key, v in items.items():
+        spec = table.get(key)
         if spec is None:
-            raise InputError(f"{what}: unknown key {key!r}; the keys are "
-                             f"{', '.join(CONTROLLER_PARAMETERS)}")
+            raise InputError(f"{what}: unknown key {key!r}; the keys of a {kind} controller "
+                             f"are type, {', '.join(table)}")
         try:
             checked = spec.validate(v)
         except ConfigError as exc:
             raise InputError(f"{what}: {exc}") from None
-        assert isinstance(checked, (float, bool))
+        assert isinstance(checked, (int, float, bool))
         out[key] = checked
     return out

@@ -44,7 +44,10 @@ def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
 
 
 def controller_command(params: Mapping[str, object]) -> list[str]:
-    return [sys.executable, "-m", "blade_rig_sim.ros.controller", *ros_args(None, params)]
+    """The command of a controller described by :func:`documents.controller`."""
+    module = {"pd": "controller", "suppressor": "suppressor"}[str(params.get("type", "pd"))]
+    rest = {k: v for k, v in params.items() if k != "type"}
+    return [sys.executable, "-m", f"blade_rig_sim.ros.{module}", *ros_args(None, rest)]
 
 
 def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:

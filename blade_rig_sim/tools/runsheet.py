@@ -8,9 +8,14 @@
       - {name: u10, airspeed_mps: 10.0, dwell_s: 10.0}
       - {name: u11-pd, airspeed_mps: 11.0, dwell_s: 12.0,
          controller: {kd: 0.0025, start_time_s: 4.0}}
+      - {name: u11-lqr, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
+         controller: {type: suppressor, start_time_s: 4.0, extra_delay_ms: 2}}
 
 Every run's parameters are validated before the first run starts. A run with a controller
-runs in lockstep, so that its result does not depend on the machine's speed.
+runs in lockstep, so that its result does not depend on the machine's speed, unless it is
+``free_running``: then the rig runs in real time and the controller keeps up over DDS as it
+can (the HIL case). For a run with a controller the index gives μ_pp before switch-on and
+after it, and the command-to-state latency from the rig's final diagnostics.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ class Run:
     dwell_s: float
     params: dict[str, Any]
     controller: dict[str, Any] | None = None
+    free_running: bool = False
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,10 @@ def load_sheet(path: Path) -> Sheet:
         ctl = item.pop("controller", None)
         if ctl is not None:
             ctl = documents.controller(ctl, f"{path}: run {name}: controller")
+        free = item.pop("free_running", False)
+        if not isinstance(free, bool) or (free and ctl is None):
+            raise InputError(f"{path}: run {name}: free_running is true or false, and needs a "
+                             "controller")
         params = {**defaults, **flatten(item)}
         try:
             checked = validate_values({**base_values, **params})
@@ -83,7 +93,7 @@ def load_sheet(path: Path) -> Sheet:
         params = {k: checked[k] for k in params}  # typed as the rig declares them
         if any(r.name == name for r in runs):
             raise InputError(f"{path}: run name {name!r} is used twice")
-        runs.append(Run(name, dwell, params, ctl))
+        runs.append(Run(name, dwell, params, ctl, free))
     output = documents.path(base, doc["output"], f"{path}: output")
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
@@ -102,7 +112,9 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
             **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
             "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
         }
-        if run.controller is not None:
+        if run.free_running:
+            rig_params["rig.real_time_factor"] = 1.0
+        elif run.controller is not None:
             rig_params["rig.lockstep"] = True
         else:
             rig_params["rig.real_time_factor"] = sheet.real_time_factor
@@ -116,10 +128,14 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
         processes.stop(children[1:])
         entry: dict[str, Any] = {"name": run.name, "bag": str(sheet.output / run.name),
                                  "parameters": run.params, "dwell_s": run.dwell_s,
-                                 "controller": run.controller, "exit_code": code}
+                                 "controller": run.controller,
+                                 "free_running": run.free_running, "exit_code": code}
         if code == 0:
-            s = summarize(load_recording(sheet.output / run.name)).as_dict()
+            rec = load_recording(sheet.output / run.name)
+            s = summarize(rec).as_dict()
             entry["summary"] = {k: s[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
+            if run.controller is not None:
+                entry["summary"].update(_switch_on(rec, run.controller, log))
         else:
             entry["summary"] = None
             entry["error"] = f"the rig exited with {code}; see {log}"
@@ -131,12 +147,38 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
     return index
 
 
+FINAL_DIAGNOSTICS = "rig_node: final diagnostics "
+
+
+def _switch_on(rec: Any, controller: dict[str, Any], log: Path) -> dict[str, Any]:
+    """μ_pp before and after the controller switched on, and the loop's latency."""
+    from blade_rig_sim.analysis.amplitude import before_after
+
+    t_on = float(controller.get("start_time_s", 0.0))
+    before, after = before_after(rec.t, rec.phi, rec.phi_a, t_on)
+    out: dict[str, Any] = {"mu_pp_before": round(before, 6), "mu_pp_after": round(after, 6),
+                           "reduction": round(before / after, 1) if after > 0 else None}
+    for line in log.read_text(errors="replace").splitlines():
+        if line.startswith(FINAL_DIAGNOSTICS):
+            final = json.loads(line.removeprefix(FINAL_DIAGNOSTICS))
+            out["latency_p50_ms"] = float(final["command_latency_p50_ms"])
+            out["latency_p99_ms"] = float(final["command_latency_p99_ms"])
+    return out
+
+
 def _markdown(index: list[dict[str, Any]]) -> str:
-    rows = ["| run | parameters | controller | μ | μ_pp | class |", "|---|---|---|---|---|---|"]
+    rows = ["| run | parameters | controller | μ | μ_pp | class | μ_pp before → after | "
+            "latency p50 / p99 |", "|---|---|---|---|---|---|---|---|"]
     for e in index:
         s = e["summary"] or {}
         params = ", ".join(f"{k}={v}" for k, v in e["parameters"].items())
         ctl = ", ".join(f"{k}={v}" for k, v in (e["controller"] or {}).items()) or "off"
+        if e.get("free_running"):
+            ctl += " (free-running)"
+        switch = (f"{s['mu_pp_before']:.3g} → {s['mu_pp_after']:.3g}" if "mu_pp_after" in s
+                  else "")
+        latency = (f"{s['latency_p50_ms']:.2f} / {s['latency_p99_ms']:.2f} ms"
+                   if "latency_p99_ms" in s else "")
         rows.append(f"| {e['name']} | {params} | {ctl} | {s.get('mu')} | {s.get('mu_pp')} | "
-                    f"{s.get('class', e.get('error'))} |")
+                    f"{s.get('class', e.get('error'))} | {switch} | {latency} |")
     return "\n".join(rows) + "\n"

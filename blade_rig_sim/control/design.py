@@ -1,0 +1,218 @@
+"""The model-based flutter suppressor: LQR with a Kalman filter on the linearised rig, servo and
+transport delay modelled (python-control).
+
+Plant: the rig linearised at the operating point with its pitch servo
+(:func:`~blade_rig_sim.control.linear.linearize`; for a freeplay case its stiff side, which
+also holds the motion inside the gap, see the README), discretised (zero-order hold) at the
+control period T. The command reaches the servo d periods after the state it answers (the
+loop's latency: DDS, the controller, an injected delay), so the design model carries the d
+commands in flight as states,
+
+    x_{k+1} = A x_k + B c_{k−d},   c_{k−d} … c_{k−1} known to the controller (it sent them),
+
+and the LQR gain K minimises Σ (q_φ φ² + q_φ' φ'² + q_β β² + r θ_cmd²) on that augmented
+system: the delay is in the design, not ignored. The ONERA aerodynamic states (cases B, C)
+are not measured; a steady-state Kalman filter on the measured β', β, φ', φ, θ_con, θ_con'
+estimates them (for case A every state is measured and the filter follows the measurement).
+The command is θ_cmd = law(t) + u with u = −K [x̂ − x_eq; commands in flight].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from blade_rig_sim.control.linear import SERVO_STATES, LinearModel, Side, linearize
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.files import write_text
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.rig.servo import ServoSpec
+
+FloatArray = npt.NDArray[np.float64]
+#: What the controller measures: /joint_states (β', β, φ', φ) and /pitch/applied (θ_con, θ_con').
+MEASURED = ("beta_dot", "beta", "phi_dot", "phi", *SERVO_STATES)
+DEFAULT_SERVO = ServoSpec()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Weights:
+    """LQR and Kalman weights (deviations in rad, rad/s)."""
+
+    phi: float = 1.0
+    phi_dot: float = 1e-4
+    beta: float = 0.1
+    command: float = 1.0
+    process_noise: float = 1e-6
+    measurement_noise: float = 1e-10
+
+
+DEFAULT_WEIGHTS = Weights()
+
+@dataclass(frozen=True, kw_only=True)
+class Suppressor:
+    """A discrete LQR + Kalman design: everything a controller node needs to run it."""
+
+    period_s: float
+    delay_steps: int
+    A: FloatArray  # the discrete plant (no delay states)
+    B: FloatArray
+    K: FloatArray  # (1, n + d): on [x − x_eq, c_{k−d} … c_{k−1}]
+    L: FloatArray  # (n, 6): the Kalman filter gain on the measured states (x̂ += L (y − C x̂⁻))
+    states: tuple[str, ...]
+    x_eq: FloatArray
+    measured: tuple[int, ...]  # indices of MEASURED in the state
+    operating_point: dict[str, Any]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"period_s": self.period_s, "delay_steps": self.delay_steps,
+                "A": self.A.tolist(), "B": self.B.tolist(), "K": self.K.tolist(),
+                "L": self.L.tolist(), "states": list(self.states), "x_eq": self.x_eq.tolist(),
+                "measured": list(self.measured), "operating_point": self.operating_point}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Suppressor:
+        return cls(period_s=float(d["period_s"]), delay_steps=int(d["delay_steps"]),
+                   A=np.array(d["A"]), B=np.array(d["B"]), K=np.array(d["K"]),
+                   L=np.array(d["L"]), states=tuple(d["states"]), x_eq=np.array(d["x_eq"]),
+                   measured=tuple(d["measured"]), operating_point=dict(d["operating_point"]))
+
+
+def _augmented(a: FloatArray, b: FloatArray, d: int) -> tuple[FloatArray, FloatArray]:
+    """The plant with its d commands in flight as states (the oldest applies now)."""
+    n = a.shape[0]
+    if d == 0:
+        return a, b
+    aa = np.zeros((n + d, n + d))
+    ba = np.zeros((n + d, 1))
+    aa[:n, :n] = a
+    aa[:n, n] = b[:, 0]
+    for i in range(d - 1):
+        aa[n + i, n + i + 1] = 1.0
+    ba[-1, 0] = 1.0
+    return aa, ba
+
+
+def design(
+    config: SimConfig, *, delay_steps: int, period_s: float | None = None,
+    servo: ServoSpec = DEFAULT_SERVO, weights: Weights = DEFAULT_WEIGHTS,
+) -> Suppressor:
+    """The suppressor for ``config``'s operating point and a loop delay of ``delay_steps``."""
+    import control
+
+    if not 0 <= delay_steps <= 50:
+        raise InputError(f"the delay must be 0–50 control periods, got {delay_steps}")
+    period = config.dt_s if period_s is None else period_s
+    side: Side = "outside" if config.model.has_freeplay else "auto"
+    lm: LinearModel = linearize(config, servo=servo, side=side)
+    plant = control.c2d(lm.to_statespace(), period, "zoh")
+    a, b = np.asarray(plant.A), np.asarray(plant.B)
+    aa, ba = _augmented(a, b, delay_steps)
+    idx = {s: i for i, s in enumerate(lm.states)}
+    q = np.zeros(aa.shape)
+    q[idx["phi"], idx["phi"]] = weights.phi
+    q[idx["phi_dot"], idx["phi_dot"]] = weights.phi_dot
+    q[idx["beta"], idx["beta"]] = weights.beta
+    k, _, _ = control.dlqr(aa, ba, q, np.array([[weights.command]]))
+    measured = tuple(idx[s] for s in MEASURED)
+    c = np.zeros((len(measured), a.shape[0]))
+    for row, i in enumerate(measured):
+        c[row, i] = 1.0
+    n = a.shape[0]
+    qn = weights.process_noise * np.eye(n)
+    rn = weights.measurement_noise * np.eye(len(measured))
+    _, prior, _ = control.dlqe(a, np.eye(n), c, qn, rn)
+    # the filter (current-estimate) gain M = P Cᵀ (C P Cᵀ + R)⁻¹ from the prior covariance P
+    lk = prior @ c.T @ np.linalg.inv(c @ prior @ c.T + rn)
+    return Suppressor(
+        period_s=period, delay_steps=delay_steps, A=a, B=b, K=np.asarray(k),
+        L=np.asarray(lk), states=lm.states, x_eq=lm.x_eq, measured=measured,
+        operating_point={**lm.operating_point, "weights": weights.__dict__,
+                         "design_model_side": side})
+
+
+class SuppressorLaw:
+    """The controller's arithmetic per state: a Kalman update, then c = law + u with
+    u = −K [x̂ − x_eq; commands in flight] (deviations from the operating point's θ0).
+
+    ``step(y, law)`` takes the measured (β', β, φ', φ, θ_con, θ_con') of one state and the
+    swashplate law's deviation from θ0 at its time, and returns the command's deviation from
+    θ0 [rad]; it remembers the commands it sent, which are the delay states of the design."""
+
+    def __init__(self, s: Suppressor, limit_rad: float = math.radians(10.0)) -> None:
+        self.s = s
+        self.limit = limit_rad
+        self.x = s.x_eq.copy()  # the estimate, starting at the equilibrium
+        self.in_flight = np.zeros(s.delay_steps)  # c_{k−d} … c_{k−1}
+        self._c = np.zeros((len(s.measured), s.x_eq.size))
+        for row, i in enumerate(s.measured):
+            self._c[row, i] = 1.0
+        self._applied: float | None = None  # the command the plant gets in this period
+
+    def step(self, y: npt.ArrayLike, law: float = 0.0, *, active: bool = True) -> float:
+        """The command for measurement ``y`` (``active``: law + feedback; else the law alone,
+        as the rig runs it before the controller switches on)."""
+        meas = np.asarray(y, dtype=np.float64)
+        if self._applied is None:  # the first state: take what is measured
+            self.x[list(self.s.measured)] = meas
+        else:  # predict with the command the plant had, then correct with the measurement
+            dx = self.s.A @ (self.x - self.s.x_eq) + self.s.B[:, 0] * self._applied
+            self.x = self.s.x_eq + dx
+            self.x += self.s.L @ (meas - self._c @ self.x)
+        z = np.concatenate([self.x - self.s.x_eq, self.in_flight])
+        u = float(np.clip(-(self.s.K @ z)[0], -self.limit, self.limit))
+        command = law + u if active else law
+        if self.s.delay_steps:
+            self._applied = float(self.in_flight[0])
+            self.in_flight = np.roll(self.in_flight, -1)
+            self.in_flight[-1] = command
+        else:
+            self._applied = command
+        return command
+
+
+def write_design(s: Suppressor, path: Path) -> Path:
+    write_text(path, json.dumps(s.as_dict(), indent=2))
+    return path
+
+
+def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
+    """The linear loop when the plant gets each command ``actual`` periods after its state
+    while the controller assumes ``s.delay_steps``: state [x; the last m commands]."""
+    n, d = s.A.shape[0], s.delay_steps
+    m = max(actual, d, 1)
+    row = np.zeros(n + m)  # the new command from the state and the believed commands in flight
+    row[:n] = -s.K[0, :n]
+    if d:
+        row[n + m - d:] = -s.K[0, n:]
+    a = np.zeros((n + m, n + m))
+    a[:n, :n] = s.A
+    if actual:
+        a[:n, n + m - actual] += s.B[:, 0]
+    else:
+        a[:n, :] += np.outer(s.B[:, 0], row)
+    for i in range(m - 1):
+        a[n + i, n + i + 1] = 1.0
+    a[n + m - 1, :] = row
+    return a
+
+
+def spectral_radius(s: Suppressor, actual: int) -> float:
+    """max |z| of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(s, actual)))))
+
+
+def delay_margin(s: Suppressor, max_steps: int = 60) -> int:
+    """The largest actual delay [periods], counting up from the design's, up to which the
+    loop stays stable with the design's gains; −1 if it is unstable at its own delay."""
+    last = -1
+    for actual in range(s.delay_steps, max_steps + 1):
+        if spectral_radius(s, actual) >= 1.0:
+            break
+        last = actual
+    return last

@@ -1,0 +1,126 @@
+"""``flutter_suppressor``: the model-based suppressor (LQR + Kalman, delay in the design) as a
+free-running ROS controller.
+
+It waits for the rig's latched ``/blade_rig/config``, designs on the rig's own parameters and
+servo (:func:`~blade_rig_sim.control.design.design`, with ``delay_steps`` + ``extra_delay_ms``
+periods of loop delay), then for every state (``/joint_states`` with ``/pitch/applied`` of the
+same stamp) updates its estimate and, from ``start_time_s`` of sim time on, answers on
+``/pitch_command_stamped`` with θ_cmd = swashplate law + feedback, stamped with the state it
+answers. ``extra_delay_ms`` holds each answer that many control periods before it is sent (an
+injected delay, for the delay table).
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from blade_rig_sim.bags.writer import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC
+from blade_rig_sim.control.design import SuppressorLaw, Weights, design
+from blade_rig_sim.errors import BladeRigError, ConfigError
+from blade_rig_sim.model.params import config_from_values
+from blade_rig_sim.rig.parameters import SUPPRESSOR_PARAMETERS
+from blade_rig_sim.rig.servo import ServoSpec
+from blade_rig_sim.rig.session import STAMPED_JOINTS
+from blade_rig_sim.ros.qos import LATCHED, RELIABLE_STREAM
+from blade_rig_sim.ros.spinning import run_node
+
+NODE_NAME = "flutter_suppressor"
+
+
+def _stamp_ns(msg: JointState) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+class FlutterSuppressor(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.opts: dict[str, Any] = {}
+        for name, spec in SUPPRESSOR_PARAMETERS.items():
+            self.declare_parameter(name, spec.default)
+            try:
+                self.opts[name] = spec.validate(self.get_parameter(name).value)
+            except ConfigError as exc:
+                raise BladeRigError(str(exc)) from None
+        self.law: SuppressorLaw | None = None
+        self.period_ns = 0
+        self.theta0 = self.theta_s = self.omega = 0.0
+        self.joints: dict[int, tuple[float, ...]] = {}
+        self.last_ns: int | None = None
+        self.held: collections.deque[JointState] = collections.deque()
+        self.answers = 0
+        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE_STREAM)
+        self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
+        self.create_subscription(JointState, "joint_states", self._on_joints, RELIABLE_STREAM)
+        self.create_subscription(JointState, "pitch/applied", self._on_pitch, RELIABLE_STREAM)
+
+    def _on_config(self, msg: String) -> None:
+        if self.law is not None:
+            return
+        values = json.loads(msg.data)
+        config = config_from_values(values)
+        period = config.dt_s * max(1, round(1.0 / (float(values["rig.publish_rate_hz"])
+                                                   * config.dt_s)))
+        delay = int(self.opts["delay_steps"]) + round(
+            self.opts["extra_delay_ms"] * 1e-3 / period)
+        design_ = design(config, delay_steps=delay, period_s=period,
+                         servo=ServoSpec.from_values(values),
+                         weights=Weights(command=float(self.opts["command_weight"])))
+        self.law = SuppressorLaw(design_, math.radians(self.opts["limit_deg"]))
+        self.period_ns = round(period * 1e9)
+        op = config.operating
+        self.theta0, self.theta_s, self.omega = op.theta0_rad, op.theta_s_rad, op.omega_radps
+        self.get_logger().info(
+            f"designed for case {config.model.case}, U = {op.airspeed_mps:g} m/s, a loop "
+            f"delay of {delay} periods of {period * 1e3:g} ms; on at t = "
+            f"{self.opts['start_time_s']:g} s")
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            i, j = msg.name.index("flap"), msg.name.index("pitch")
+            self.joints[_stamp_ns(msg)] = (msg.velocity[i], msg.position[i], msg.velocity[j],
+                                           msg.position[j])
+        except (ValueError, IndexError):
+            return
+        while len(self.joints) > 64:
+            self.joints.pop(next(iter(self.joints)))
+
+    def _on_pitch(self, msg: JointState) -> None:
+        stamp = _stamp_ns(msg)
+        state = self.joints.pop(stamp, None)
+        if self.law is None or state is None or len(msg.position) < 1 or len(msg.velocity) < 1:
+            return
+        if self.last_ns is not None and stamp <= self.last_ns:
+            return  # a repeated (held or lockstep hello) state
+        t = stamp * 1e-9
+        law = self.theta_s * math.sin(self.omega * t)  # the law's deviation from θ0
+        active = t >= self.opts["start_time_s"]  # before: estimating only, the law runs
+        command = self.law.step((*state, msg.position[0], msg.velocity[0]), law, active=active)
+        self.last_ns = stamp
+        if not active:
+            return
+        answer = JointState(name=list(STAMPED_JOINTS), position=[self.theta0 + command])
+        answer.header.stamp = msg.header.stamp
+        self.held.append(answer)
+        hold = round(self.opts["extra_delay_ms"] * 1e6 / self.period_ns)
+        while len(self.held) > hold:
+            self.pub.publish(self.held.popleft())
+            self.answers += 1
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(NODE_NAME, sys.argv if args is None else args, FlutterSuppressor,
+                    on_exit=lambda node: print(json.dumps({"answers": node.answers}),
+                                               flush=True))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""The linearised rig (blade-rig linearize) against the flutter analysis and the nonlinear
+stepper, and the model-based suppressor's design, offline (no ROS) and free-running over DDS."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from blade_rig_sim.control.design import SuppressorLaw, delay_margin, design
+from blade_rig_sim.control.linear import linearize
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model import flutter
+from blade_rig_sim.model.params import SimConfig, load_config
+from blade_rig_sim.rig.servo import Servo, ServoSpec
+from blade_rig_sim.stepping.stepper import Stepper
+
+UNFORCED = {"theta0_deg": 0.0, "theta_s_deg": 0.0, "freq_hz": 0.0, "initial.phi_dot_radps": 0.0}
+
+
+def case_a(u: float, **more: object) -> SimConfig:
+    return load_config(None, {"case": "A", "airspeed_mps": u, **UNFORCED, **more})
+
+
+def structural(lm_eigs: np.ndarray) -> np.ndarray:
+    """The eigenvalues without the (default) servo's pair."""
+    servo = ServoSpec()
+    wn = 2 * math.pi * servo.bandwidth_hz
+    pair = np.roots([1.0, 2 * servo.damping * wn, wn * wn])
+    keep = [z for z in lm_eigs if min(abs(z - p) for p in pair) > 1e-6 * wn]
+    return np.sort_complex(np.array(keep))
+
+
+@pytest.mark.parametrize("u", [11.0, 20.0, 26.0])
+def test_the_eigenvalues_are_the_flutter_analysis(u: float) -> None:
+    cfg = case_a(u)
+    k_phi = cfg.model.structure.K_phi
+    for side, k_eq in (("outside", k_phi), ("auto", 0.0)):
+        lm = linearize(cfg, side=side)  # type: ignore[arg-type]
+        ref = np.sort_complex(flutter.linear_system(cfg.model, u, k_eq).eigenvalues())
+        np.testing.assert_allclose(structural(lm.eigenvalues()), ref, rtol=1e-6, atol=1e-6)
+    assert linearize(cfg).operating_point["freeplay_side"] == "inside"
+    unstable = u > flutter.flutter_speed(cfg.model)
+    assert (np.max(linearize(cfg, side="outside").eigenvalues().real) > 0) == unstable
+
+
+def test_freeplay_cases_say_which_side_and_why() -> None:
+    inside = linearize(case_a(11.0)).operating_point
+    assert inside["freeplay_side"] == "inside" and "no pitch spring" in inside["why"]
+    biased = case_a(11.0, theta0_deg=4.0)  # the aerodynamic moment pushes φ* past φ_a
+    out = linearize(biased).operating_point
+    assert out["freeplay_side"] == "outside" and abs(out["phi_eq_deg"]) > 1.0
+    with pytest.raises(InputError, match="outside the freeplay"):
+        linearize(biased, side="inside")
+    with pytest.raises(InputError, match="no freeplay"):
+        linearize(load_config(None, {"case": "B"}), side="outside")
+
+
+def _nonlinear_step(cfg: SimConfig, x0: np.ndarray, theta: float, seconds: float) -> np.ndarray:
+    """φ(t) of the stepper driven through the rig's servo by a step of θ_cmd at t = 0."""
+    stepper, servo = Stepper(cfg), Servo(ServoSpec(), cfg.dt_s)
+    stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
+    stepper.set_state(x0[:-2])
+    servo.reset(float(x0[-2]))
+    servo.set_command(theta)
+    phi = [stepper.current_state()[3]]
+    for _ in range(round(seconds / cfg.dt_s)):
+        stepper.set_external(*servo.over_step())
+        assert stepper.step()
+        servo.step()
+        phi.append(stepper.current_state()[3])
+    return np.array(phi)
+
+
+@pytest.mark.parametrize(("overrides", "tolerance"), [
+    ({"case": "A", "airspeed_mps": 11.0, "freeplay.phi_a_deg": 0.0, **UNFORCED}, 1e-2),
+    ({"case": "B", "airspeed_mps": 15.0, **UNFORCED, "theta0_deg": 2.0}, 1e-2),
+])
+def test_a_small_step_of_the_nonlinear_rig_is_the_linear_models(
+    overrides: dict[str, object], tolerance: float
+) -> None:
+    """A step of 0.05° in θ_cmd about the equilibrium: the stepper's φ(t) over 0.5 s, driven as
+    the rig drives it, against the linear model's, within ``tolerance`` of the response's peak
+    (the servo's input polynomial over a 1 ms step: 0.7 %; ONERA's nonlinearity at 0.05°)."""
+    cfg = load_config(None, overrides)
+    lm = linearize(cfg)
+    step = math.radians(0.05)
+    phi = _nonlinear_step(cfg, lm.x_eq, lm.u_eq + step, 0.5) - lm.x_eq[3]
+    t = np.arange(phi.size) * cfg.dt_s
+    lin = control.forced_response(lm.to_statespace(), T=t, U=np.full(t.size, step))
+    ref = np.asarray(lin.outputs)[1]
+    assert np.max(np.abs(phi - ref)) < tolerance * np.max(np.abs(ref))
+
+
+def test_the_model_is_a_labelled_state_space_and_round_trips(tmp_path: Path) -> None:
+    lm = linearize(load_config(None, {}))  # the default case C: ONERA states per strip
+    ss = lm.to_statespace()
+    assert ss.input_labels == ["theta_cmd"] and ss.output_labels == list(lm.outputs)
+    assert ss.state_labels[-2:] == ["theta_con", "theta_con_dot"] and ss.nstates == 4 + 24 + 2
+    saved = json.loads(lm.save(tmp_path / "m.json").read_text())
+    np.testing.assert_array_equal(np.array(saved["A"]), lm.A)
+    with np.load(lm.save(tmp_path / "m.npz")) as z:
+        np.testing.assert_array_equal(z["B"], lm.B)
+        assert list(z["states"]) == list(lm.states)
+
+
+def _closed_loop(cfg: SimConfig, delay_steps: int, actual: int, on: float = 3.0,
+                 seconds: float = 8.0) -> tuple[float, float]:
+    """μ_pp before and after a suppressor designed for ``delay_steps`` switches on, the plant
+    getting each command ``actual`` periods late (offline: the stepper and the servo)."""
+    law = SuppressorLaw(design(cfg, delay_steps=delay_steps))
+    stepper, servo = Stepper(cfg), Servo(ServoSpec(), cfg.dt_s)
+    stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
+    queue: list[float] = [0.0] * actual
+    phi = []
+    for k in range(round(seconds / cfg.dt_s)):
+        x = stepper.current_state()
+        command = law.step([x[0], x[1], x[2], x[3], servo.theta, servo.theta_dot],
+                           active=k * cfg.dt_s >= on)
+        queue.append(command)
+        servo.set_command(queue.pop(0))
+        stepper.set_external(*servo.over_step())
+        assert stepper.step()
+        servo.step()
+        phi.append(x[3])
+    p = np.array(phi) / math.radians(1.0)
+    n_on = round(on / cfg.dt_s)
+    return 0.5 * np.ptp(p[n_on - 1000:n_on]), 0.5 * np.ptp(p[-2000:])
+
+
+def test_the_suppressor_design_survives_more_delay_than_it_assumes() -> None:
+    cfg = case_a(14.0)
+    s = design(cfg, delay_steps=1)
+    assert delay_margin(s) >= 4  # the linear loop stays stable up to 4 periods late
+    before, after = _closed_loop(cfg, delay_steps=1, actual=3)
+    assert before > 2.5 and after < before / 100
+
+
+def test_the_cli_linearizes_and_designs(tmp_path: Path) -> None:
+    def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args],
+                              capture_output=True, text=True, timeout=120, check=False)
+
+    res = blade_rig("linearize", "--case", "A", "--U", "14", "--theta0-deg", "0",
+                    "--theta-s-deg", "0", "--freq-hz", "0", "--side", "outside",
+                    "--out", str(tmp_path / "a.npz"))
+    assert res.returncode == 0 and json.loads(res.stdout)["freeplay_side"] == "outside"
+    res = blade_rig("suppressor-design", "--case", "A", "--U", "14", "--theta0-deg", "0",
+                    "--theta-s-deg", "0", "--freq-hz", "0", "--delay-steps", "2",
+                    "--set", "rig.servo.bandwidth_hz=30.0", "--out", str(tmp_path / "g.json"))
+    out = json.loads(res.stdout)
+    assert res.returncode == 0 and out["servo"]["bandwidth_hz"] == 30.0
+    assert out["delay_margin_steps"] >= 2
+    for bad, needle in ((("linearize", "--out", str(tmp_path / "m.txt")), ".json or .npz"),
+                        (("suppressor-design", "--delay-steps", "-1"), "--delay-steps"),
+                        (("linearize", "--case", "B", "--side", "inside"), "no freeplay"),
+                        (("suppressor-design", "--set", "rig.servo.bandwidth_hz=-1"),
+                         "bandwidth")):
+        res = blade_rig(*bad)
+        assert res.returncode == 2 and needle in res.stderr, res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
