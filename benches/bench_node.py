@@ -25,6 +25,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import psutil
 import rclpy
@@ -32,6 +33,8 @@ import websockets
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parent.parent
@@ -71,7 +74,8 @@ class LiveClient(threading.Thread):
 
 
 def run(seconds: float, *params: str, client_port: int | None = None,
-        flood_hz: float = 0.0, flood_value: float = math.nan) -> dict[str, float]:
+        flood_hz: float = 0.0, flood_value: float = math.nan,
+        joint_subscriber: Any = None) -> dict[str, float]:
     domain = 90 + os.getpid() % 10
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
@@ -88,6 +92,11 @@ def run(seconds: float, *params: str, client_port: int | None = None,
     node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: diags.append({kv.key: kv.value for kv in m.status[0].values}), 10)
+    received = [0]
+    if joint_subscriber is not None:  # a subscriber of that QoS on /joint_states
+        node.create_subscription(JointState, "/joint_states",
+                                 lambda _m: received.__setitem__(0, received[0] + 1),
+                                 joint_subscriber)
     client = LiveClient(client_port) if client_port is not None else None
     if client is not None:
         client.start()
@@ -135,6 +144,7 @@ def run(seconds: float, *params: str, client_port: int | None = None,
         "live_messages_per_s": client.received / (wall1 - wall0) if client else 0.0,
         "commands_rejected": float(last["commands_rejected"]),
         "commands_accepted": float(last["commands_accepted"]),
+        "joint_states_received_per_s": received[0] / (wall1 - wall0),
     }
 
 
@@ -142,6 +152,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--live", action="store_true", help="only the live-view runs")
+    ap.add_argument("--qos", action="store_true",
+                    help="only the stream QoS compared at 1 kHz: reliable with a tutorial-"
+                         "default subscriber, sensor_data with a sensor-data one")
     ap.add_argument("--flood", action="store_true",
                     help="only real time under a 20 kHz flood of NaN, then of valid commands")
     ns = ap.parse_args()
@@ -151,6 +164,19 @@ def main() -> None:
                       flood_value=value)
             print(f"20 kHz flood of {label} commands, {ns.seconds:g} s: " + ", ".join(
                 f"{k} {v:.3f}" for k, v in res.items() if not k.startswith("live")))
+        return
+    if ns.qos:
+        for qos, subscriber in (("reliable", 10), ("sensor_data", qos_profile_sensor_data)):
+            rt = run(ns.seconds, "rig.real_time_factor:=1.0", f"rig.qos:={qos}",
+                     joint_subscriber=subscriber)
+            fast = run(max(10.0, ns.seconds / 4), "rig.real_time_factor:=0.0",
+                       f"rig.qos:={qos}", joint_subscriber=subscriber)
+            per_step = 1e6 / (fast["sim_over_wall"] * 1000.0)
+            print(f"rig.qos {qos}: real time sim/wall {rt['sim_over_wall']:.4f}, CPU "
+                  f"{rt['cpu_percent']:.0f} %, lateness p99 {rt['lateness_p99_ms']:.2f} ms, "
+                  f"subscriber got {rt['joint_states_received_per_s']:.0f}/s; as fast as "
+                  f"possible: real-time factor {fast['sim_over_wall']:.1f} = {per_step:.0f} µs "
+                  f"a step (4 publishes)")
         return
     if ns.live:
         live = ("rig.real_time_factor:=1.0", "rig.live:=true", "rig.live_port:=18901",

@@ -49,7 +49,7 @@ def test_rate_feedback_in_lockstep_suppresses_the_limit_cycle(tmp_path: Path) ->
     before = 0.5 * np.ptp(phi[2000:4000]) / math.radians(1)
     after = 0.5 * np.ptp(phi[9000:]) / math.radians(1)
     assert before > 2.0
-    assert after < before / 2  # measured: 2.20 → 0.105
+    assert after < before / 2  # measured: 2.20 → 0.066
 
 
 def test_a_slow_controller_in_lockstep_gives_the_same_trajectory(tmp_path: Path) -> None:

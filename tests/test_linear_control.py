@@ -17,6 +17,7 @@ from blade_rig_sim.control.design import SuppressorLaw, delay_margin, design
 from blade_rig_sim.control.linear import linearize
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model import flutter
+from blade_rig_sim.model.freeplay import describing_function
 from blade_rig_sim.model.params import SimConfig, load_config
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper
@@ -41,7 +42,11 @@ def structural(lm_eigs: np.ndarray) -> np.ndarray:
 def test_the_eigenvalues_are_the_flutter_analysis(u: float) -> None:
     cfg = case_a(u)
     k_phi = cfg.model.structure.K_phi
-    for side, k_eq in (("outside", k_phi), ("auto", 0.0)):
+    sides = [("outside", k_phi), ("auto", 0.0)]
+    mu = flutter.lco_amplitude(cfg.model, u)
+    if math.isfinite(mu):  # the limit cycle's describing-function stiffness
+        sides.append(("equivalent", float(describing_function(mu)) * k_phi))
+    for side, k_eq in sides:
         lm = linearize(cfg, side=side)  # type: ignore[arg-type]
         ref = np.sort_complex(flutter.linear_system(cfg.model, u, k_eq).eigenvalues())
         np.testing.assert_allclose(structural(lm.eigenvalues()), ref, rtol=1e-6, atol=1e-6)
@@ -137,8 +142,9 @@ def _closed_loop(cfg: SimConfig, delay_steps: int, actual: int, on: float = 3.0,
 def test_the_suppressor_design_survives_more_delay_than_it_assumes() -> None:
     cfg = case_a(14.0)
     s = design(cfg, delay_steps=1)
-    assert delay_margin(s) >= 4  # the linear loop stays stable up to 4 periods late
-    before, after = _closed_loop(cfg, delay_steps=1, actual=3)
+    assert s.operating_point["freeplay_side"] == "equivalent"  # the cycle's own stiffness
+    assert delay_margin(s) >= 6  # the linear loop stays stable up to 6 periods late
+    before, after = _closed_loop(cfg, delay_steps=4, actual=6)
     assert before > 2.5 and after < before / 100
 
 

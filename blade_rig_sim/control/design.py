@@ -2,11 +2,12 @@
 transport delay modelled (python-control).
 
 Plant: the rig linearised at the operating point with its pitch servo
-(:func:`~blade_rig_sim.control.linear.linearize`; for a freeplay case its stiff side, which
-also holds the motion inside the gap, see the README), discretised (zero-order hold) at the
-control period T. The command reaches the servo d periods after the state it answers (the
-loop's latency: DDS, the controller, an injected delay), so the design model carries the d
-commands in flight as states,
+(:func:`~blade_rig_sim.control.linear.linearize`; for a freeplay case with a limit cycle the
+spring's describing-function stiffness at the cycle's predicted amplitude — the linear model
+of the motion to be suppressed, which crosses the gap — else its stiff side), discretised
+(zero-order hold) at the control period T. The command reaches the servo d periods after the
+state it answers (the loop's latency: DDS, the controller, an injected delay), so the design
+model carries the d commands in flight as states,
 
     x_{k+1} = A x_k + B c_{k−d},   c_{k−d} … c_{k−1} known to the controller (it sent them),
 
@@ -32,6 +33,7 @@ from blade_rig_sim.control.linear import SERVO_STATES, LinearModel, Side, linear
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import write_text
 from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.rig.parameters import SUPPRESSOR_PARAMETERS
 from blade_rig_sim.rig.servo import ServoSpec
 
 FloatArray = npt.NDArray[np.float64]
@@ -47,7 +49,7 @@ class Weights:
     phi: float = 1.0
     phi_dot: float = 1e-4
     beta: float = 0.1
-    command: float = 1.0
+    command: float = float(SUPPRESSOR_PARAMETERS["command_weight"].default)
     process_noise: float = 1e-6
     measurement_noise: float = 1e-10
 
@@ -108,8 +110,15 @@ def design(
     if not 0 <= delay_steps <= 50:
         raise InputError(f"the delay must be 0–50 control periods, got {delay_steps}")
     period = config.dt_s if period_s is None else period_s
-    side: Side = "outside" if config.model.has_freeplay else "auto"
-    lm: LinearModel = linearize(config, servo=servo, side=side)
+    side: Side = "auto"
+    if config.model.has_freeplay:  # the cycle's describing function, else the stiff side
+        try:
+            lm: LinearModel = linearize(config, servo=servo, side="equivalent")
+            side = "equivalent"
+        except InputError:
+            side = "outside"
+    if side != "equivalent":
+        lm = linearize(config, servo=servo, side=side)
     plant = control.c2d(lm.to_statespace(), period, "zoh")
     a, b = np.asarray(plant.A), np.asarray(plant.B)
     aa, ba = _augmented(a, b, delay_steps)

@@ -18,8 +18,11 @@ one side of a kink only. By default the side is where the equilibrium is: inside
 (|φ* − φ_c| < φ_a) the spring contributes nothing to small motions (K = 0); outside it, its
 slope K_φ. ``side="outside"`` gives the stiff model about an equilibrium inside the gap (the
 spring's slope K_φ about φ*: the linear system of the flutter analysis, U_F = 24.7 m/s for
-case A), which motion beyond φ_a follows; ``side="inside"`` is refused for an equilibrium
-outside the gap, where it describes nothing.
+case A), which motion beyond φ_a follows; ``side="equivalent"`` replaces the spring by its
+describing-function stiffness δ(μ) K_φ at the limit-cycle amplitude μ that the DF analysis
+predicts at this U (§5.3, §6.3: μ = 2.11, δ = 0.42 at 11 m/s): the linear model of the cycle,
+which crosses the gap. ``side="inside"`` is refused for an equilibrium outside the gap, where
+it describes nothing.
 """
 
 from __future__ import annotations
@@ -37,13 +40,14 @@ from scipy.optimize import root
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import atomic_output
-from blade_rig_sim.model import kernel
+from blade_rig_sim.model import flutter, kernel
+from blade_rig_sim.model.freeplay import describing_function
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.servo import ServoSpec
 from blade_rig_sim.stepping.stepper import packed_parameters
 
 FloatArray = npt.NDArray[np.float64]
-Side = Literal["auto", "inside", "outside"]
+Side = Literal["auto", "inside", "outside", "equivalent"]
 OUTPUTS = ("beta", "phi", "beta_dot", "phi_dot")
 SERVO_STATES = ("theta_con", "theta_con_dot")
 INPUTS = ("theta_cmd",)
@@ -174,6 +178,15 @@ def linearize(config: SimConfig, *, servo: ServoSpec = DEFAULT_SERVO, side: Side
         if side == "outside" and inside:  # the spring's slope K_φ about φ*
             p = p.copy()
             p[kernel.P_PHIA], p[kernel.P_PHIC] = 0.0, x_eq[3]
+        if side == "equivalent":  # its describing function at the predicted cycle (§5.3)
+            mu = flutter.lco_amplitude(model, config.operating.airspeed_mps)
+            if not math.isfinite(mu):
+                raise InputError(f"the describing function predicts no limit cycle at U = "
+                                 f"{config.operating.airspeed_mps} m/s: 'equivalent' does "
+                                 "not apply")
+            p = p.copy()
+            p[kernel.P_PHIA], p[kernel.P_PHIC] = 0.0, x_eq[3]
+            p[kernel.P_KPHI] *= float(describing_function(mu))
     elif side != "auto":
         raise InputError(f"case {model.case} has no freeplay: --side does not apply")
     f = _rhs(p, model.n_strips)
@@ -217,6 +230,10 @@ def linearize(config: SimConfig, *, servo: ServoSpec = DEFAULT_SERVO, side: Side
 
 
 def _why(used: str, natural: str) -> str:
+    if used == "equivalent":
+        return ("the spring's describing-function stiffness δ(μ)·K_φ at the limit cycle's "
+                "amplitude μ predicted by the DF analysis (§5.3, §6.3): the linear model of the "
+                "cycle that crosses the gap")
     if used == "none":
         return "no freeplay: the spring is linear"
     if used == natural == "inside":

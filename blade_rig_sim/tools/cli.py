@@ -197,8 +197,9 @@ def cmd_suppressor_design(args: argparse.Namespace) -> int:
 
     if not 0 <= args.delay_steps <= 40:
         raise InputError(f"--delay-steps must be within 0–40, got {args.delay_steps}")
+    weights = Weights() if args.command_weight is None else Weights(command=args.command_weight)
     s = design(_load(_model_overrides(args)), delay_steps=args.delay_steps, servo=_servo(args),
-               weights=Weights(command=args.command_weight))
+               weights=weights)
     summary: dict[str, object] = {
         **s.operating_point, "delay_steps": s.delay_steps, "K": s.K[0].round(8).tolist(),
         "delay_margin_steps": delay_margin(s),
@@ -476,8 +477,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     lin = sub.add_parser("linearize", help="the linearised rig with its servo: state space")
     _add_run_options(lin)
-    lin.add_argument("--side", choices=("auto", "inside", "outside"), default="auto",
-                     help="freeplay: the side to linearise (default: where the equilibrium is)")
+    lin.add_argument("--side", choices=("auto", "inside", "outside", "equivalent"),
+                     default="auto", help="freeplay: the side to linearise (default: where "
+                     "the equilibrium is), or the limit cycle's equivalent stiffness")
     lin.add_argument("--out", type=Path, help="write the model (.json or .npz)")
     lin.set_defaults(func=cmd_linearize)
 
@@ -486,7 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(sup)
     sup.add_argument("--delay-steps", type=int, default=1, metavar="N",
                      help="loop delay in control periods the design assumes (default 1)")
-    sup.add_argument("--command-weight", type=float, default=1.0, metavar="R",
+    sup.add_argument("--command-weight", type=float, metavar="R",
                      help="LQR weight on θ_cmd² (default 1; larger: gentler)")
     sup.add_argument("--out", type=Path, help="write the design (.json)")
     sup.set_defaults(func=cmd_suppressor_design)
