@@ -192,6 +192,8 @@ class RigNode(Node):
         That is the end of the run, not an error: anything else still raises."""
         try:
             yield
+        except KeyboardInterrupt:  # SIGINT inside a callback: the end of the run, quietly
+            self.context.try_shutdown()
         except Exception:
             if self.context.ok():
                 raise
