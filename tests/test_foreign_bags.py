@@ -243,3 +243,15 @@ def test_a_reset_starts_a_new_segment(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "an" / "summary.json").read_text())
     assert [s["segment"] for s in summary["segments"]] == [[1, 2], [2, 2]]
     assert (tmp_path / "an" / "segment-2" / "time_history.png").exists()
+
+
+def test_a_bag_split_by_size_lists_every_file(tmp_path: Path) -> None:
+    bag = tmp_path / "sized"
+    with BagWriter(bag, max_file_bytes=100_000, chunk_bytes=20_000, compression="none") as w:
+        w.add_topic("/x", cdr.FLOAT64)
+        for i in range(20_000):
+            w.write("/x", BASE_NS + i * 10**6, cdr.float64(i))
+    files = [f.path for f in bag_info(bag).files]
+    assert len(files) >= 3 and all(Path(f).stat().st_size < 200_000 for f in files)
+    with Reader(bag) as r:
+        assert r.message_count == 20_000 == sum(1 for _ in Bag(bag).messages())
