@@ -138,3 +138,44 @@ def test_a_type_name_from_a_bag_never_imports_anything(tmp_path: Path) -> None:
     out, err = replay.communicate(timeout=60)
     assert replay.returncode == 0, err
     assert json.loads(out)["published"] == 20 and "not replaying /evil" in err
+
+
+def test_replay_offers_a_recorded_latched_topic_latched_again(tmp_path: Path) -> None:
+    """A late subscriber gets a topic recorded as transient-local, seconds after the replay
+    published it (and the bag's next message is 30 s away)."""
+    from blade_rig_sim.bags import cdr
+    from blade_rig_sim.bags.metadata import qos_profile
+    from blade_rig_sim.bags.writer import BagWriter
+
+    bag = tmp_path / "latched"
+    with BagWriter(bag) as w:
+        w.add_topic("/map_info", cdr.STRING, qos=[qos_profile(
+            reliability="reliable", durability="transient_local", depth=1)])
+        w.add_topic("/x", cdr.FLOAT64)
+        w.write("/map_info", 10**18, cdr.string("the map"))
+        w.write("/x", 10**18, cdr.float64(0.0))
+        w.write("/x", 10**18 + 30 * 10**9, cdr.float64(1.0))
+    domain = next_domain()
+    replay = blade_rig(["replay", str(bag), "--wait-for-subscribers", "0"],
+                       dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node("late", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    got: list[str] = []
+    try:
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:  # the replay publishes /map_info meanwhile
+            executor.spin_once(timeout_sec=0.05)
+        node.create_subscription(String, "/map_info", lambda m: got.append(m.data), LATCHED)
+        end = time.monotonic() + 10.0
+        while not got and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        replay.send_signal(signal.SIGINT)
+        replay.communicate(timeout=20)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert got == ["the map"]
