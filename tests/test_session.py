@@ -193,6 +193,9 @@ def test_stamped_commands_free_running_give_the_command_to_state_latency() -> No
     rig.command_pitch_stamped(0.01, 7_000_000)  # out of order: stale
     assert float(rig.diagnostics().values["command_latency_p99_ms"]) == pytest.approx(2.3)
     rig.command_pitch(0.01)  # unstamped stays valid free-running
+    run = rig.diagnostics(whole_run=True).values  # the run's figures, not the last window's
+    assert float(run["command_latency_p99_ms"]) == pytest.approx(2.3, abs=0.011)
+    assert float(run["real_time_factor_achieved"]) == pytest.approx(1.0, abs=0.05)
     assert rig.external and rig.counts.stale_commands == 1 and rig.counts.accepted == 2
 
 

@@ -141,6 +141,27 @@ def _stamp(t_ns: int) -> tuple[int, int]:
     return sec, nsec
 
 
+class LatencyHistogram:
+    """Command latencies of a whole run in 10 µs bins up to 1 s (bounded memory, any length)."""
+
+    BIN_S = 1e-5
+    BINS = 100_000
+
+    def __init__(self) -> None:
+        self.counts = np.zeros(self.BINS, dtype=np.int64)
+
+    def add(self, seconds: float) -> None:
+        self.counts[min(max(int(seconds / self.BIN_S), 0), self.BINS - 1)] += 1
+
+    def percentile(self, q: float) -> float:
+        """The ``q``-th percentile [s] (the upper edge of its bin); 0 without samples."""
+        total = int(self.counts.sum())
+        if total == 0:
+            return 0.0
+        k = int(np.searchsorted(np.cumsum(self.counts), math.ceil(q / 100 * total)))
+        return (k + 1) * self.BIN_S
+
+
 @dataclass
 class _Lockstep:
     awaiting: bool = False  # a published sample awaits its command
@@ -198,6 +219,9 @@ class RigSession:
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
         self._phi_range = [math.inf, -math.inf]
         self._diag_last = (self.wall(), 0, 0.0)  # wall, steps, real time lost
+        self._run_wall0 = self.wall()
+        self._run_steps = 0  # steps taken in all (a reset does not undo them)
+        self._run_latency = LatencyHistogram()
         self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
         self.last_sample: RigSample | None = None
         self.bag: BagWriter | None = None
@@ -372,6 +396,7 @@ class RigSession:
         stepper = self.stepper
         end = stepper.step_count + steps
         while stepper.step_count < end:
+            before = stepper.step_count
             self._apply_command_source()
             if self.external:
                 ok = stepper.step()
@@ -379,6 +404,7 @@ class RigSession:
             else:
                 to_publish = self.publish_every - stepper.step_count % self.publish_every
                 ok = stepper.advance(min(to_publish, end - stepper.step_count))
+            self._run_steps += stepper.step_count - before
             if not ok:
                 self._on_diverged()
                 return
@@ -514,7 +540,7 @@ class RigSession:
         if not -self._pitch_limit <= theta <= self._pitch_limit:  # NaN fails this too
             self._reject("pitch command", self._pitch_refusal)
             return
-        self._step.latency.append(self.wall() - self._step.last_publish_wall)
+        self._latency(self.wall() - self._step.last_publish_wall)
         self._take_pitch(theta)
         self._record("/pitch_command", cdr.float64(theta))
 
@@ -543,7 +569,7 @@ class RigSession:
         self._step.last_answered_ns = stamp_ns
         published = self._step.published.get(stamp_ns)
         if published is not None:
-            self._step.latency.append(self.wall() - published)
+            self._latency(self.wall() - published)
         self._take_pitch(theta)
         sec, nsec = _stamp(stamp_ns)
         self._record(STAMPED_COMMAND_TOPIC, cdr.joint_state(sec, nsec, STAMPED_JOINTS, [theta],
@@ -565,6 +591,10 @@ class RigSession:
                          f"{len(positions)} position(s)")
             return
         self.command_pitch_stamped(theta, stamp_ns)
+
+    def _latency(self, seconds: float) -> None:
+        self._step.latency.append(seconds)
+        self._run_latency.add(seconds)
 
     def qos_incompatible(self, topic: str, policy: str) -> None:
         """A peer's endpoint on ``topic`` cannot match the rig's (``policy`` is why)."""
@@ -686,18 +716,23 @@ class RigSession:
             return "unknown"
         return "static" if hi - lo < MOTION_STATIC_PTP_RAD else "oscillating"
 
-    def diagnostics(self) -> Diagnostics:
-        """The state of the rig since the last call (timing, commands, motion)."""
+    def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
+        """The state of the rig since the last call (timing, commands, motion); with
+        ``whole_run`` the achieved real-time factor and the command latency are the run's."""
         now = self.wall()
         wall0, steps0, lost0 = self._diag_last
         steps = self.stepper.step_count
         achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
+        if whole_run:
+            achieved = self._run_steps * self.dt / max(now - self._run_wall0, 1e-9)
         self._diag_last = (now, steps, self.pacer.lost_s)
         running = not (self.paused or self.halted or self.finished or self.lockstep)
         rtf = self.pacer.real_time_factor
         p50, p99, worst = self.pacer.lateness_stats()
         lat = np.asarray(self._step.latency) if self._step.latency else np.zeros(1)
         lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+        if whole_run:
+            lat50, lat99 = self._run_latency.percentile(50), self._run_latency.percentile(99)
         self._step.latency.clear()
         motion = self.motion_state()
         self._phi_range = [math.inf, -math.inf]

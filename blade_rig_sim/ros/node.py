@@ -178,7 +178,7 @@ class RigNode(Node):
         if self.live is not None:
             self.live.stop()
             self.live = None
-        report = self.session.diagnostics()  # the final report, on /diagnostics and stderr
+        report = self.session.diagnostics(whole_run=True)  # the final one: the run's figures
         if self.context.ok():  # (a signal may have shut ROS down already)
             self._guarded(lambda: self.diagnostics(report))
         print(f"rig_node: final diagnostics {json.dumps(report.values)}", file=sys.stderr)

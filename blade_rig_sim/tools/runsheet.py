@@ -15,7 +15,7 @@ Every run's parameters are validated before the first run starts. A run with a c
 runs in lockstep, so that its result does not depend on the machine's speed, unless it is
 ``free_running``: then the rig runs in real time and the controller keeps up over DDS as it
 can (the HIL case). For a run with a controller the index gives μ_pp before switch-on and
-after it, and the command-to-state latency from the rig's final diagnostics.
+after it, and the run's command-to-state latency from the rig's final diagnostics.
 """
 
 from __future__ import annotations
