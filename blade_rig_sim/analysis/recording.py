@@ -137,7 +137,7 @@ def load_segments(path: str | Path, joints: JointNames = JointNames()) -> list[R
         except (KeyError, ValueError, OSError) as exc:
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
     bag = Bag(p)
-    topics = bag.topics()
+    topics = bag.topics
     joint = topics.get(JOINT_TOPIC)
     if joint is None or joint.count == 0:
         found = sorted(t.name for t in topics.values() if t.count)
@@ -160,15 +160,15 @@ class _Stream:
         self.filled = 0
         self.cols: dict[str, npt.NDArray[np.generic]] = {}
 
-    def add(self, log_ns: npt.NDArray[np.uint64], part: dict[str, FloatArray]) -> None:
-        part = {"log": log_ns.astype(np.int64), **part}
-        n = part["log"].size
+    def add(self, log_ns: npt.NDArray[np.int64], part: dict[str, FloatArray]) -> None:
+        columns: dict[str, npt.NDArray[np.generic]] = {"log": log_ns, **part}
+        n = log_ns.size
         if not self.cols:
             self.cols = {k: np.empty((self.count, *v.shape[1:]), v.dtype)
-                         for k, v in part.items()}
+                         for k, v in columns.items()}
         if self.filled + n > self.count:
             raise BagError("the bag holds more messages than its summary says")
-        for k, v in part.items():
+        for k, v in columns.items():
             self.cols[k][self.filled:self.filled + n] = v
         self.filled += n
 
@@ -200,7 +200,7 @@ def _read_streams(
 ) -> tuple[_Streams, list[str]]:
     """Decode the JointState topics chunk by chunk into preallocated columns; collect the
     Ω commands, pitch commands and reset events with their log times."""
-    topics = bag.topics()
+    topics = bag.topics
     n_strips = config.model.n_strips if config is not None else 4
     wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: [f"strip_{i + 1}" for i in range(n_strips)],
               PITCH_TOPIC: ["theta_con"]}
@@ -231,7 +231,7 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
         if topic in dropped:
             return
         try:
-            streams[topic].add(batch.log_time_ns, decode_joint_states(
+            streams[topic].add(log, decode_joint_states(
                 batch.rows, wanted[topic], need_velocity=topic == JOINT_TOPIC))
         except BagError as exc:
             if topic == JOINT_TOPIC:
@@ -268,9 +268,8 @@ def _segments(
         stamp_of_log = True
     else:
         stamp_of_log = False
-    starts = sorted({int(log[0]), *s.resets,
-                     *log[1:][np.diff(t) < -RESTART_S].tolist()} if not stamp_of_log
-                    else {int(log[0]), *s.resets})
+    restarts = [] if stamp_of_log else log[1:][np.diff(t) < -RESTART_S].tolist()
+    starts = sorted({int(log[0]), *s.resets, *restarts})
     bounds = [*starts[1:], np.iinfo(np.int64).max]
     pieces = []
     for k, (lo, hi) in enumerate(zip(starts, bounds, strict=True)):

@@ -11,6 +11,7 @@ index, so memory does not grow with the bag.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import re
@@ -262,6 +263,7 @@ class Bag:
     def message_count(self) -> int:
         return sum(f.message_count for f in self.files)
 
+    @functools.cached_property
     def topics(self) -> dict[str, TopicSummary]:
         """Every topic of every file (those without messages too), merged."""
         merged: dict[str, TopicSummary] = {}
@@ -333,7 +335,7 @@ class Bag:
             duration_s=(end - start) * 1e-9, message_count=self.message_count,
             has_config=CONFIG_METADATA in self.mcap_metadata(),
             topics=[TopicInfo(t.name, t.type, t.count, rate(t), list(t.qos))
-                    for t in sorted(self.topics().values(), key=lambda t: t.name)],
+                    for t in sorted(self.topics.values(), key=lambda t: t.name)],
             warnings=warnings)
 
 
@@ -364,5 +366,5 @@ class BagContents:
 def read_bag(path: str | Path) -> BagContents:
     """Read a whole bag into memory (tests and small bags; tools stream with :class:`Bag`)."""
     bag = Bag(path)
-    return BagContents(list(bag.messages()), {n: t.type for n, t in bag.topics().items()},
+    return BagContents(list(bag.messages()), {n: t.type for n, t in bag.topics.items()},
                        bag.mcap_metadata(), bag.config_values())

@@ -62,7 +62,7 @@ def _metadata_of(bag: Bag, into: Path) -> None:
     write_metadata_yaml(
         into, [FileMeta(f.path.name, f.start_ns, f.end_ns, f.message_count) for f in bag.files],
         [TopicMeta(t.name, t.type, t.count, t.qos, type_hash(t.type))
-         for t in bag.topics().values()])
+         for t in bag.topics.values()])
 
 
 def repair(path: str | Path) -> RepairReport:

@@ -280,10 +280,9 @@ class BagWriter:
         self._reserve.unlink(missing_ok=True)  # room for the summary and metadata.yaml
         kept = seal(self.file)
         t0, t1 = kept.time_range_ns()
-        lost = {t: n - kept_n for t, n in self._file.counts.items()
-                for kept_n in [kept.topic_counts().get(t, ("", 0))[1]]}
-        for t, n in lost.items():
-            self._counts[t] -= n
+        kept_counts = kept.topic_counts()
+        for t, n in self._file.counts.items():  # what the seal could not keep is not counted
+            self._counts[t] -= n - kept_counts.get(t, ("", 0))[1]
         self._done.append(FileMeta(self._file.name, t0, t1, kept.message_count))
         self._write_metadata_yaml()
         raise BagError(f"writing {self.file} failed ({exc.strerror}): the bag is closed "

@@ -77,13 +77,6 @@ class Suppressor:
                 "L": self.L.tolist(), "states": list(self.states), "x_eq": self.x_eq.tolist(),
                 "measured": list(self.measured), "operating_point": self.operating_point}
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Suppressor:
-        return cls(period_s=float(d["period_s"]), delay_steps=int(d["delay_steps"]),
-                   A=np.array(d["A"]), B=np.array(d["B"]), K=np.array(d["K"]),
-                   L=np.array(d["L"]), states=tuple(d["states"]), x_eq=np.array(d["x_eq"]),
-                   measured=tuple(d["measured"]), operating_point=dict(d["operating_point"]))
-
 
 def _augmented(a: FloatArray, b: FloatArray, d: int) -> tuple[FloatArray, FloatArray]:
     """The plant with its d commands in flight as states (the oldest applies now)."""

@@ -60,12 +60,14 @@ class Servo:
         self.theta = 0.0
         self.theta_dot = 0.0
         self.command = 0.0
+        self._pending: tuple[float, float] | None = None  # _next() as over_step found it
 
     def reset(self, theta: float, theta_dot: float = 0.0) -> None:
         """Start from (θ, θ') with the command held at θ (no jump when it takes over)."""
         self.theta = self._clip_pos(theta)
         self.theta_dot = self._clip_rate(theta_dot)
         self.command = self.theta
+        self._pending = None
 
     def _clip_pos(self, x: float) -> float:
         lim = self.spec.position_limit_rad
@@ -77,6 +79,7 @@ class Servo:
 
     def set_command(self, theta_cmd: float) -> None:
         self.command = self._clip_pos(theta_cmd)
+        self._pending = None
 
     def _next(self) -> tuple[float, float]:
         """(θ, θ') one step on, limits applied."""
@@ -91,8 +94,9 @@ class Servo:
         (θ'ₖ₊₁ − θ'ₖ)/dt, so that the plant's input polynomial θ + τθ' + ½τ²ā ends the step
         at the servo's own rate. (θ''ₖ held over the step instead is first order in dt: a
         φ step response 22 % off the linear model at 1 ms; this is 0.7 %.)"""
-        _, rate = self._next()
-        return self.theta, self.theta_dot, (rate - self.theta_dot) / self.dt
+        self._pending = self._next()  # the step below takes it: computed once a step
+        return self.theta, self.theta_dot, (self._pending[1] - self.theta_dot) / self.dt
 
     def step(self) -> None:
-        self.theta, self.theta_dot = self._next()
+        self.theta, self.theta_dot = self._pending or self._next()
+        self._pending = None

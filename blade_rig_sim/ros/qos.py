@@ -40,10 +40,27 @@ def as_metadata(qos: QoSProfile) -> QosDict:
     }
 
 
+def _every(profiles: Sequence[QosDict], key: str, value: str) -> bool:
+    return bool(profiles) and all(p.get(key) == value for p in profiles)
+
+
+def _durability(profiles: Sequence[QosDict]) -> DurabilityPolicy:
+    """Transient-local (latched) when every publisher offers it, as rosbag2 decides."""
+    return (DurabilityPolicy.TRANSIENT_LOCAL if _every(profiles, "durability", "transient_local")
+            else DurabilityPolicy.VOLATILE)
+
+
+def subscription_qos(offered: Sequence[QosDict], depth: int) -> QoSProfile:
+    """What a recorder subscribes with (rosbag2's adaptation): reliable if every publisher
+    offers reliable, best effort otherwise; latched as :func:`_durability`."""
+    reliable = _every(offered, "reliability", "reliable")
+    return QoSProfile(
+        depth=depth, durability=_durability(offered),
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+
+
 def from_metadata(profiles: Sequence[QosDict], depth: int) -> QoSProfile:
-    """What a player offers for a recorded topic: reliable, and transient-local (latched)
-    when every recorded publisher offered it, as ``ros2 bag play`` does."""
-    latched = bool(profiles) and all(p.get("durability") == "transient_local" for p in profiles)
+    """What a player offers for a recorded topic: reliable, latched as the recording's
+    publishers were, as ``ros2 bag play`` does."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                      else DurabilityPolicy.VOLATILE)
+                      durability=_durability(profiles))

@@ -23,7 +23,6 @@ import functools
 import json
 import re
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,7 +30,6 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from type_description_interfaces.srv import GetTypeDescription
 
@@ -39,7 +37,7 @@ from blade_rig_sim.bags.metadata import QosDict
 from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC, BagWriter, type_definition
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.ros.interfaces import message_class
-from blade_rig_sim.ros.qos import LATCHED, as_metadata
+from blade_rig_sim.ros.qos import LATCHED, as_metadata, subscription_qos
 from blade_rig_sim.ros.spinning import run_node
 
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
@@ -68,16 +66,6 @@ class RecordOptions:
             raise InputError(f"{option} {text!r} is not a regular expression: {exc}") from None
 
 
-def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
-    """rosbag2's adaptation: reliable if every publisher is, transient-local if every one is."""
-    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
-    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    return QoSProfile(
-        depth=DEPTH,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-
 def definition_from_sources(response: Any) -> str | None:
     """The ros2msg schema text (the type, then each referenced type after a line of ``=``
     and ``MSG: name``) from a type description's ``.msg`` sources, or None without them."""
@@ -103,7 +91,8 @@ class Recorder(Node):
         self.received: dict[str, int] = {}
         self.skipped: dict[str, str] = {}  # topic → why it is not recorded
         self._subs: dict[str, Any] = {}
-        self._describing: dict[str, tuple[Any, float, str]] = {}  # future, deadline, type
+        #: topic → (client, its future, deadline, type) of a pending type description
+        self._describing: dict[str, tuple[Any, Any, float, str]] = {}
         self._config_done = False
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self._discover()
@@ -155,17 +144,20 @@ class Recorder(Node):
                                              type_hash=str(publisher.topic_type_hash),
                                              include_type_sources=True)
         future = client.call_async(request)
-        self._describing[topic] = (future, time.monotonic() + DESCRIBE_TIMEOUT_S, msgtype)
+        self._describing[topic] = (client, future, time.monotonic() + DESCRIBE_TIMEOUT_S,
+                                   msgtype)
 
     def _check_descriptions(self) -> None:
-        for topic, (future, deadline, msgtype) in list(self._describing.items()):
+        for topic, (client, future, deadline, msgtype) in list(self._describing.items()):
             if not future.done():
                 if time.monotonic() > deadline:
                     del self._describing[topic]
+                    self.destroy_client(client)
                     self._skip(topic, msgtype, "not in the rosbags type store, and its "
                                "publisher did not describe it")
                 continue
             del self._describing[topic]
+            self.destroy_client(client)
             response = future.result()
             definition = (definition_from_sources(response)
                           if response is not None and response.successful else None)
@@ -176,8 +168,7 @@ class Recorder(Node):
             self._start(topic, msgtype, definition, self.get_publishers_info_by_topic(topic))
 
     def _start(self, topic: str, msgtype: str, definition: str, publishers: list[Any]) -> None:
-        offered = [p.qos_profile for p in publishers]
-        profiles: list[QosDict] = [as_metadata(q) for q in offered]
+        profiles: list[QosDict] = [as_metadata(p.qos_profile) for p in publishers]
         try:
             self.bag.add_topic(topic, msgtype, qos=profiles, definition=definition)
         except BladeRigError as exc:
@@ -186,7 +177,7 @@ class Recorder(Node):
         self.received[topic] = 0
         self._subs[topic] = self.create_subscription(
             message_class(msgtype), topic, functools.partial(self._on_message, topic),
-            subscription_qos(offered), raw=True)
+            subscription_qos(profiles, DEPTH), raw=True)
         self.get_logger().info(f"recording {topic} [{msgtype}]")
 
     def _on_config(self, msg: String) -> None:

@@ -78,7 +78,7 @@ class _Plan:
 def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
     """The topics with messages (those of ``opts.topics``; not ``/clock`` when the replay
     makes its own) and the start, from the summaries alone."""
-    chosen = {t.name: t for t in bag.topics().values() if t.count
+    chosen = {t.name: t for t in bag.topics.values() if t.count
               and (not opts.topics or t.name in opts.topics)
               and not (opts.clock and t.name == "/clock")}
     if not chosen:

@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import datetime as dt
+import math
 
 from blade_rig_sim.bags.metadata import QosDict
 from blade_rig_sim.bags.reader import BagInfo
 
 
 def _size(n: int) -> str:
-    size = float(n)
-    for unit in ("B", "KiB", "MiB", "GiB"):
-        if size < 1024 or unit == "GiB":
-            return f"{size:.1f} {unit}" if unit != "B" else f"{n} B"
-        size /= 1024
-    raise AssertionError("unreachable")
+    if n < 1024:
+        return f"{n} B"
+    exponent = min(3, int(math.log(n, 1024)))
+    return f"{n / 1024**exponent:.1f} {('KiB', 'MiB', 'GiB')[exponent - 1]}"
 
 
 def _time(ns: int) -> str:
