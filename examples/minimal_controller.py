@@ -23,8 +23,8 @@ import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
@@ -43,7 +43,7 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=0, help="stop after this many answers")
     args = ap.parse_args()
 
-    rclpy.init()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("minimal_controller")
     qos = 10 if args.qos == "default" else qos_profile_sensor_data
     law = {}  # theta0 [rad], theta_s [rad], Omega [rad/s], from the rig's configuration
@@ -77,20 +77,19 @@ def main() -> int:
             answer.header.stamp = msg.header.stamp
             pub.publish(answer)
         tally["answers"] += 1
-        if args.count and tally["answers"] >= args.count:
-            raise SystemExit(0)
 
     node.create_subscription(String, "/blade_rig/config", on_config, LATCHED)
     node.create_subscription(JointState, "/joint_states", on_state, qos)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
-        pass
-    finally:
-        print(json.dumps(tally), flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    # SIGINT and SIGTERM only ask the loop to stop: ROS is shut down after it, never under a
+    # running callback (rclpy's own handlers can interrupt one mid-way)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    while not stop and not (args.count and tally["answers"] >= args.count):
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(json.dumps(tally), flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
     return 0
 
 
