@@ -12,7 +12,8 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -42,8 +43,11 @@ from blade_rig_sim.files import atomic_output, output_dir, write_text
 from blade_rig_sim.model import flutter
 from blade_rig_sim.model.airfoil import static_curves
 from blade_rig_sim.model.freeplay import net_static_moment, static_equilibria
+from blade_rig_sim.model.onera_sets import ONERA_SETS
+from blade_rig_sim.model.onera_sets import onera_set as onera_set_named
 from blade_rig_sim.model.params import PARAMETERS, UNFORCED, Case, ParamValue, SimConfig, preset
 from blade_rig_sim.report import calibration
+from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
 from blade_rig_sim.stepping.simulate import simulate
 
@@ -53,13 +57,17 @@ if TYPE_CHECKING:
 DEG = 180 / math.pi
 
 
+VERDICTS = ("reproduced", "reproduced-at-offset", "differs", "not evaluated")
+
+
 @dataclass
 class Claim:
     id: str
     statement: str
     ours: dict[str, Any]
-    verdict: str  # reproduced | differs | not evaluated
+    verdict: str  # reproduced | reproduced-at-offset | differs | not evaluated
     detail: str = ""
+    nearest: dict[str, Any] | None = None  # where the behaviour appears, for a claim that differs
 
 
 @dataclass
@@ -69,6 +77,7 @@ class Report:
     client: Client | None = None
     sensitivity: bool = False
     overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
+    onera_set: str = "default"
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
     grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
@@ -77,9 +86,16 @@ class Report:
     _memo: dict[Any, Any] = field(default_factory=dict)
 
     def claim(self, cid: str, statement: str, ok: bool | None, detail: str = "",
-              **ours: Any) -> None:
+              search: Callable[[], Finding] | None = None, **ours: Any) -> None:
+        """Record a claim; one that differs and has a ``search`` gets the nearest setting where
+        the paper's behaviour appears (verdict ``reproduced-at-offset``), or "not found"."""
         verdict = "not evaluated" if ok is None else ("reproduced" if ok else "differs")
-        self.claims.append(Claim(cid, statement, _plain(ours), verdict, detail))
+        found = search() if search is not None and ok is False else None
+        if found is not None:
+            verdict = "reproduced-at-offset" if found.found else "differs"
+            detail = f"{detail}; {found.summary()}" if detail else found.summary()
+        self.claims.append(Claim(cid, statement, _plain(ours), verdict, detail,
+                                 None if found is None else _plain(found.as_dict())))
 
     def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
         path = self.out / f"{name}.png"
@@ -119,8 +135,137 @@ def _plain(d: dict[str, Any]) -> dict[str, Any]:
             return int(v)
         if isinstance(v, (list, tuple, np.ndarray)):
             return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return _plain(v)
         return v
     return {k: conv(v) for k, v in d.items()}
+
+
+# --- searches: where a claim that differs does hold (report/nearest.py) -------------------------
+def _product(**axes: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]:
+    """Every combination of the axes, flattened (the first axis slowest)."""
+    grids = np.meshgrid(*(np.atleast_1d(np.asarray(a, np.float64)) for a in axes.values()),
+                        indexing="ij")
+    return {k: g.ravel() for k, g in zip(axes, grids, strict=True)}
+
+
+def _around(centre: float, step: float, reach: float, lo: float = -math.inf,
+            hi: float = math.inf) -> npt.NDArray[np.float64]:
+    """centre, centre ± step, … up to ± reach, kept within [lo, hi]."""
+    k = np.arange(-round(reach / step), round(reach / step) + 1)
+    values = np.round(centre + k * step, 6)
+    return values[(values >= lo - 1e-9) & (values <= hi + 1e-9)]
+
+
+#: Units of distance between settings: 1 m/s of U weighs as 1° of θ0 and as half the paper's
+#: initial-condition window (window = 1 is the paper's, 0.5 its central half).
+UNITS = {"U": 1.0, "theta0_deg": 1.0, "window": 0.5, "phi0": 0.05, "phid0": 5.0}
+#: θ0 range of the paper's forced figures.
+THETA0_RANGE_DEG = (0.0, 16.0)
+
+
+def _forced_search(rep: Report, case: Case, paper: dict[str, float],
+                   ics: dict[str, npt.NDArray[np.float64]] | None, **cfg_kw: ParamValue
+                   ) -> tuple[Neighbourhood, SweepResult, list[str]]:
+    """Chaos of a forced run near the paper's (U, θ0) and, with ``ics``, initial conditions:
+    one sweep, each row classified by §7.3 (external clock, λ1)."""
+    full = not rep.quick
+    if ics is None:  # the whole θ0 range, U a few m/s each way
+        axes: dict[str, npt.ArrayLike] = {
+            "U": _around(paper["U"], 1.0 if full else 2.0, 3.0 if full else 2.0),
+            "theta0_deg": np.arange(0.0, 16.5, 1.0 if full else 4.0)}
+    else:  # initial conditions, and the operating point a little each way
+        axes = {"U": _around(paper["U"], 2.0, 2.0 if full else 0.0),
+                "theta0_deg": _around(paper["theta0_deg"], 4.0, 4.0 if full else 0.0,
+                                      *THETA0_RANGE_DEG), **ics}
+    grid = _product(**axes)
+    rows: dict[str, npt.ArrayLike] = {"airspeed_mps": grid["U"],
+                                      "theta0_rad": np.radians(grid["theta0_deg"])}
+    if ics is not None:
+        rows.update(phi=grid["phi0"], phi_dot=grid["phid0"])
+    cfg = rep.preset(case, **cfg_kw)
+    res = rep.sweep(cfg, duration_s=110.0 if full else 40.0, transient_s=10.0, lyapunov=True,
+                    **rows)
+    where = Neighbourhood(grid, {k: paper[k] for k in grid}, {k: UNITS[k] for k in grid},
+                          f"§7.3 chaotic (external clock, λ1 > 0.05/s), {110 if full else 40} "
+                          "s runs, 10 s transient")
+    return where, res, res.classify()
+
+
+def _kinds(classes: list[str]) -> npt.NDArray[np.int64]:
+    """Map colours: 0 periodic or static, 1 chaotic, 2 divergent, 3 anything else."""
+    return np.array([0 if c.startswith("periodic") or c == "static" else
+                     1 if c == "chaotic" else 2 if c == "divergent" else 3 for c in classes])
+
+
+def _map_stats(kind: npt.NDArray[np.int64], x: npt.NDArray[np.float64],
+               y: npt.NDArray[np.float64]) -> dict[str, float]:
+    """What the claims read from an initial-condition map (x, y: the two ICs)."""
+    first = (x > 0) & (y > 0)
+    return {"chaotic_fraction": float(np.mean(kind == 1)),
+            "divergent_fraction": float(np.mean(kind == 2)),
+            "chaotic_in_first_quadrant": float(np.sum((kind == 1) & first)),
+            "chaotic_total": float(np.sum(kind == 1)), "points": float(kind.size)}
+
+
+def _map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, str, float,
+                float]], appears: Callable[[dict[str, dict[str, float]]], bool],
+                **cfg_kw: ParamValue) -> Finding:
+    """A map claim near the paper's (U, θ0) and in the central half of its IC window: coarse
+    maps (8 × 8, or 4 × 4 quick) of 40 s runs with λ1, per setting and window judged by
+    ``appears`` on the same statistics as the claim."""
+    full = not rep.quick
+    n = 8 if full else 4
+    settings = _product(U=_around(paper["U"], 1.0 if full else 2.0, 2.0),
+                        theta0_deg=_around(paper["theta0_deg"], 4.0 if full else 8.0, 8.0,
+                                           *THETA0_RANGE_DEG))
+    count = settings["U"].size
+    g = np.linspace(-1.0, 1.0, n)
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g))  # in units of the window's half-widths
+    cfg = rep.preset("C", **cfg_kw)
+    jobs = []
+    for x, y, xr, yr in maps.values():
+        ics: dict[str, Any] = {k: 0.0 for k in ("beta", "beta_dot", "phi", "phi_dot")}
+        ics[x], ics[y] = np.tile(gx * xr, count), np.tile(gy * yr, count)
+        jobs.append(SweepJob.of(cfg, duration_s=40.0, transient_s=10.0, lyapunov=True,
+                                airspeed_mps=np.repeat(settings["U"], n * n),
+                                theta0_rad=np.radians(np.repeat(settings["theta0_deg"], n * n)),
+                                **ics))
+    kinds = {name: _kinds(res.classify()).reshape(count, n * n)
+             for name, res in zip(maps, rep.sweeps(jobs), strict=True)}
+    windows = (1.0, 0.5)
+    stats = [{name: _map_stats(k[i, inside], gx[inside], gy[inside])
+              for name, k in kinds.items()}
+             for w in windows for inside in [(np.abs(gx) <= w + 1e-9) & (np.abs(gy) <= w + 1e-9)]
+             for i in range(count)]
+    where = Neighbourhood(
+        {"U": np.tile(settings["U"], len(windows)),
+         "theta0_deg": np.tile(settings["theta0_deg"], len(windows)),
+         "window": np.repeat(windows, count)},
+        {**paper, "window": 1.0}, UNITS,
+        f"the claim's own test on {n} × {n} maps of 40 s runs (10 s transient, λ1 per cell), "
+        "over the whole IC window and its central half")
+    found = nearest(where, [appears(s) for s in stats])
+    return found if found.index is None else with_evidence(found, **stats[found.index])
+
+
+def _c4(maps: dict[str, dict[str, float]]) -> bool:
+    return maps["flap"]["chaotic_fraction"] > maps["pitch"]["chaotic_fraction"]
+
+
+def _c6(maps: dict[str, dict[str, float]]) -> bool:
+    pitch = maps["pitch"]
+    first = pitch["chaotic_in_first_quadrant"] / max(pitch["chaotic_total"], 1.0)
+    return pitch["chaotic_total"] > 0 and first > 0.5 and maps["flap"]["chaotic_total"] == 0
+
+
+def _c8(maps: dict[str, dict[str, float]]) -> bool:
+    return maps["pitch"]["chaotic_fraction"] > 0.5
+
+
+def _chaos_evidence(res: SweepResult, classes: list[str], i: int) -> dict[str, Any]:
+    return {"motion": classes[i], "lyapunov_per_s": float(res.lyapunov_per_s[i]),
+            "section_points": int(res.sec_n[i]), "mu": float(res.mu[i])}
 
 
 
@@ -270,6 +415,38 @@ def fig5(rep: Report) -> None:
               mu_theta3=a3.mu[band].tolist(), mu_theta0=a0.mu[band].tolist())
 
 
+def _search_a4(rep: Report) -> Finding:
+    """A4's chaos near the fold: 40 s runs from φ(0) = 0.1 over U, judged as A4 is."""
+    speeds = _around(9.5, 0.25 if rep.quick else 0.05, 1.5)
+    motions, mus = [], []
+    for u in speeds:
+        rec = rep.trajectory("A", 40.0, airspeed_mps=float(u), initial__phi_rad=0.1, **UNFORCED)
+        motions.append(classify(rec, lyapunov=False).motion)
+        mus.append(window_amplitude(rec.phi[rec.last(10.0)], rec.phi_a)[0])
+    found = nearest(Neighbourhood({"U": speeds}, {"U": 9.5}, UNITS, "§7.3 chaotic as in A4 "
+                                  "(40 s from φ(0) = 0.1, last 10 s)"),
+                    [m == "chaotic" for m in motions])
+    if found.index is None:
+        return found
+    return with_evidence(found, motion=motions[found.index], mu=mus[found.index],
+                         motions_seen=sorted(set(motions)))
+
+
+def _search_a2(rep: Report) -> Finding:
+    """A2's LCO with μ = 1.979 across the fold: 20 s runs from φ(0) = 0.1 over U."""
+    speeds = _around(10.0, 0.1 if rep.quick else 0.02, 1.0)
+    res = rep.sweep(rep.preset("A", **UNFORCED), duration_s=20.0, transient_s=14.0,
+                    airspeed_mps=speeds, phi=np.full(speeds.size, 0.1))
+    found = nearest(Neighbourhood({"U": speeds}, {"U": 10.0}, UNITS, "an LCO (bounded, "
+                                  "μ_pp > 0.5) with μ within 5 % of 1.979, 20 s runs, μ over "
+                                  "the last 6 s"),
+                    res.lco & (np.abs(res.mu / 1.979 - 1) < 0.05))
+    if found.index is None:
+        return found
+    return with_evidence(found, mu=float(res.mu[found.index]),
+                         mu_pp=float(res.mu_pp[found.index]))
+
+
 def fig4(rep: Report) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
     results = {}
@@ -284,7 +461,7 @@ def fig4(rep: Report) -> None:
     cls95, mu95 = results[9.5]
     rep.claim("A4", "U = 9.5, φ(0) = 0.1: bounded chaotic motion", cls95 == "chaotic",
               "MODEL.md §9.2 expects this to differ: the fold lies near 10.1 m/s here",
-              motion=cls95, mu=mu95)
+              search=lambda: _search_a4(rep), motion=cls95, mu=mu95)
     cls20, mu20 = results[20.0]
     rep.claim("A5", "U = 20, φ(0) = 0.1: bounded periodic LCO", cls20.startswith("periodic"),
               motion=cls20, mu=mu20)
@@ -300,7 +477,8 @@ def fig4(rep: Report) -> None:
     rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", abs(mu2[10.0] / 1.979 - 1) < 0.05,
               "here the fold lies near 10.1 m/s (MODEL.md §9.1): at U = 10 the run settles on "
               f"φ_p; at 10.3 m/s it is an LCO with μ = {mu2[10.3]:.3f} "
-              f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", mu=mu2[10.0], mu_at_10_3=mu2[10.3])
+              f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", search=lambda: _search_a2(rep),
+              mu=mu2[10.0], mu_at_10_3=mu2[10.3])
     div = rep.trajectory("A", 20.0, airspeed_mps=24.5, initial__phi_rad=0.1, **UNFORCED)
     rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged, t_diverged_s=div.t[-1])
 
@@ -407,9 +585,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=True,
                     beta=rows["beta"], beta_dot=rows["beta_dot"], phi=rows["phi"],
                     phi_dot=rows["phi_dot"])
-    classes = res.classify()
-    kind = np.array([0 if c.startswith("periodic") or c == "static" else
-                     1 if c == "chaotic" else 2 if c == "divergent" else 3 for c in classes])
+    kind = _kinds(res.classify())
     fig, ax = plt.subplots(figsize=(6.5, 5.5), layout="constrained")
     cmap = ListedColormap(list(_CLASS_COLOURS.values()))
     ax.pcolormesh(gx, gy, kind.reshape(n, n), cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
@@ -419,12 +595,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
               loc="upper right", fontsize=8)
     rep.figure(name, title, fig, f"{n} × {n} initial conditions, {duration:g} s each, 10 s "
                "transient; chaotic = not periodic and λ1 > 0.05/s (Benettin, every period)")
-    total = kind.size
-    first = (xx.ravel() > 0) & (yy.ravel() > 0)
-    return {"chaotic_fraction": float(np.mean(kind == 1)),
-            "divergent_fraction": float(np.mean(kind == 2)),
-            "chaotic_in_first_quadrant": float(np.sum((kind == 1) & first)),
-            "chaotic_total": float(np.sum(kind == 1)), "points": float(total)}
+    return _map_stats(kind, xx.ravel(), yy.ravel())
 
 
 def fig10_11(rep: Report) -> None:
@@ -434,8 +605,11 @@ def fig10_11(rep: Report) -> None:
     flap = _ic_map(rep, "fig11_ic_map_flap", "Fig. 11 — case C IC map, flap (U = 12)", cfg,
                    "beta", "beta_dot", 0.8, 80.0)
     rep.claim("C4", "U = 12, θ0 = 1°, θs = 1.5°, 11 Hz: chaos more sensitive to flap ICs",
-              flap["chaotic_fraction"] > pitch["chaotic_fraction"],
-              "λ1 per map cell (§7.3)", pitch=pitch, flap=flap)
+              _c4({"pitch": pitch, "flap": flap}), "λ1 per map cell (§7.3)",
+              search=lambda: _map_search(
+                  rep, {"U": 12.0, "theta0_deg": 1.0}, {"pitch": ("phi", "phi_dot", 0.8, 80.0),
+                                                        "flap": ("beta", "beta_dot", 0.8, 80.0)},
+                  _c4, theta_s_deg=1.5, freq_hz=11.0), pitch=pitch, flap=flap)
 
 
 def fig8(rep: Report) -> None:
@@ -446,8 +620,23 @@ def fig8(rep: Report) -> None:
     rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
                fig)
     alpha = rec.alpha[after_transient(rec), -1] * DEG
+
+    def search() -> Finding:
+        where, res, classes = _forced_search(rep, "B", {"U": 20.4, "theta0_deg": 7.8}, None,
+                                             theta_s_deg=3.0, freq_hz=11.0)
+        found = nearest(where, [c == "chaotic" for c in classes])
+        if found.index is None:
+            return found
+        at = rep.trajectory("B", 110.0 if not rep.quick else 40.0,
+                            airspeed_mps=found.setting["U"],
+                            theta0_deg=found.setting["theta0_deg"], theta_s_deg=3.0,
+                            freq_hz=11.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
+        tip = at.alpha[after_transient(at), -1] * DEG
+        return with_evidence(found, **_chaos_evidence(res, classes, found.index),
+                             tip_alpha_range_deg=[float(tip.min()), float(tip.max())])
+
     rep.claim("B2", "case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz: chaotic; tip α spans −5…28°",
-              summary.motion == "chaotic", motion=summary.motion,
+              summary.motion == "chaotic", search=search, motion=summary.motion,
               lyapunov_per_s=summary.evidence.lyapunov_per_s,
               tip_alpha_range_deg=[float(alpha.min()), float(alpha.max())])
 
@@ -458,14 +647,18 @@ def fig13_14(rep: Report) -> None:
                     "θ0 = 9°)", cfg, "phi", "phi_dot", 0.8, 80.0)
     flap = _ic_map(rep, "fig14_ic_map_flap", "Fig. 14 — case C IC map, flap (U = 16, θ0 = 9°)",
                    cfg, "beta", "beta_dot", 0.4, 40.0)
-    first = pitch["chaotic_in_first_quadrant"] / max(pitch["chaotic_total"], 1.0)
+    windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.4, 40.0)}
     rep.claim("C6", "U = 16, θ0 = 9°: pitch-map chaos mostly in the first quadrant; flap map "
-              "without chaos", pitch["chaotic_total"] > 0 and first > 0.5
-              and flap["chaotic_total"] == 0, pitch=pitch, flap=flap)
+              "without chaos", _c6({"pitch": pitch, "flap": flap}),
+              search=lambda: _map_search(rep, {"U": 16.0, "theta0_deg": 9.0}, windows, _c6,
+                                         theta_s_deg=3.0, freq_hz=11.0),
+              pitch=pitch, flap=flap)
     at18 = _ic_map(rep, "fig13b_ic_map_pitch_u18", "Case C IC map, pitch, U = 18 (claim C8)",
                    cfg.with_values(airspeed_mps=18.0), "phi", "phi_dot", 0.8, 80.0)
-    rep.claim("C8", "U = 18 in that configuration: chaos dominates", at18["chaotic_fraction"] > 0.5,
-              pitch=at18)
+    rep.claim("C8", "U = 18 in that configuration: chaos dominates", _c8({"pitch": at18}),
+              search=lambda: _map_search(rep, {"U": 18.0, "theta0_deg": 9.0},
+                                         {"pitch": windows["pitch"]}, _c8, theta_s_deg=3.0,
+                                         freq_hz=11.0), pitch=at18)
 
 
 def fig12_15(rep: Report) -> None:
@@ -485,7 +678,101 @@ def fig12_15(rep: Report) -> None:
         rep.figure(f"{fig_id}_internal_clock", f"Fig. {fig_id[3:]} — internal clock (β = 0), "
                    f"φ(0) = {phi0}, φ'(0) = {phid0}", fig)
         rep.claim(claim_id, f"internal clock: {expect} points in 100 s, chaotic",
-                  motion == "chaotic", points=int(sec.phi.size), motion=motion)
+                  motion == "chaotic", search=partial(_search_internal, rep, cfg_kw, phi0, phid0),
+                  points=int(sec.phi.size), motion=motion)
+
+
+def _search_internal(rep: Report, cfg_kw: dict[str, float], phi0: float,
+                     phid0: float) -> Finding:
+    """C5/C7: chaos near the run's initial condition (and a little off its U, θ0)."""
+    reach = (0.1, 10.0) if not rep.quick else (0.05, 5.0)
+    where, res, classes = _forced_search(
+        rep, "C", {"U": cfg_kw["airspeed_mps"], "theta0_deg": cfg_kw["theta0_deg"],
+                   "phi0": phi0, "phid0": phid0},
+        {"phi0": _around(phi0, 0.05, reach[0]), "phid0": _around(phid0, 5.0, reach[1])},
+        theta_s_deg=cfg_kw["theta_s_deg"], freq_hz=11.0)
+    found = nearest(where, [c == "chaotic" for c in classes])
+    if found.index is None:
+        return found
+    s = found.setting
+    at = rep.trajectory("C", 110.0, freq_hz=11.0, airspeed_mps=s["U"], theta0_deg=s["theta0_deg"],
+                        theta_s_deg=cfg_kw["theta_s_deg"], initial__phi_rad=s["phi0"],
+                        initial__phi_dot_radps=s["phid0"])
+    return with_evidence(found, **_chaos_evidence(res, classes, found.index),
+                         internal_clock_points=int(internal_section(at).phi.size))
+
+
+#: Stall-law variants of the limiting-mechanism study: (label, ONERA changes). The e and a laws
+#: are where the paper's hysteretic damping would come from (MODEL.md §4).
+STALL_VARIANTS: tuple[tuple[str, dict[str, float]], ...] = (
+    ("this set", {}),
+    ("e2 = 0", {"onera.e2": 0.0}),
+    ("e2 sign reversed", {"onera.e2": 0.6}),
+    ("a2 × 10", {"onera.a2": 1.0}),
+    ("r2 = 0", {"onera.r2": 0.0}),
+)
+
+
+def limiting(rep: Report) -> None:
+    """Does stall limit the amplitude above the case-B flutter boundary, or do runs diverge?
+
+    Case B unforced at three θ0 from a small and a large disturbance, over U across the
+    boundary, for the report's constants and for the stall-law variants of STALL_VARIANTS.
+    """
+    thetas = (0.0, 8.0, 12.0)
+    speeds = np.arange(14.0, 34.01, 2.0 if rep.quick else 0.5)
+    ics = (0.01, 0.1)
+    grid = _product(theta0_deg=thetas, U=speeds, phi0=ics)
+    jobs = [SweepJob.of(rep.preset("B", **{**UNFORCED, **changes}), duration_s=40.0,
+                        transient_s=30.0, airspeed_mps=grid["U"],
+                        theta0_rad=np.radians(grid["theta0_deg"]), phi=grid["phi0"])
+            for _, changes in STALL_VARIANTS]
+    shape = (len(thetas), speeds.size, len(ics))
+    fig, axes = plt.subplots(1, len(thetas), figsize=(15, 4.8), layout="constrained",
+                             sharey=True)
+    bands: dict[str, dict[str, list[float]]] = {}
+    for (label, _), res in zip(STALL_VARIANTS, rep.sweeps(jobs), strict=True):
+        diverged = res.diverged.reshape(shape)
+        osc = ((~res.diverged) & (res.mu_pp > 0.05)).reshape(shape)
+        amp = np.where(res.diverged, 0.0, res.mu).reshape(shape)  # 0: off the log axis
+        bands[label] = {}
+        for k, (ax, theta0) in enumerate(zip(axes, thetas, strict=True)):
+            unstable = (diverged[k] | osc[k]).any(axis=1)
+            bounded = osc[k].all(axis=1)  # an LCO from both disturbances
+            u_b = speeds[unstable].min(initial=np.inf)
+            lco_speeds = speeds[bounded & (speeds >= u_b)]
+            bands[label][f"theta0_{theta0:g}"] = [float(u_b), float(lco_speeds.max())
+                                                  if lco_speeds.size else math.nan]
+            line = ax.plot(speeds, amp[k].max(axis=1), "-", label=label)[0]
+            dead = diverged[k].any(axis=1)
+            ax.plot(speeds[dead], np.full(dead.sum(), 40.0), "x", color=line.get_color())
+            ax.set(title=f"θ0 = {theta0:g}°", xlabel="U [m/s]", yscale="log", ylim=(0.5, 50))
+    axes[0].set(ylabel="μ = max|φ|/φ_a over the last 10 s (× at top: diverged)")
+    axes[-1].legend(fontsize=8)
+    rep.figure("limiting_case_b", "Case B above its flutter boundary: bounded or divergent, by "
+               "stall law", fig, f"{speeds.size} speeds × {len(thetas)} θ0 × φ(0) = 0.01, 0.1; "
+               "40 s runs, the last 10 s judged; per variant")
+    ours = bands["this set"]
+    limited = {t: not math.isnan(b[1]) for t, b in ours.items()}
+    helps = [label for label, b in bands.items() if label != "this set" and any(
+        not math.isnan(x[1]) and not x[1] <= ours[t][1] for t, x in b.items())]
+    rep.claim("B3", "cases B, C: stall adds hysteretic damping, so LCOs exist near the flutter "
+              "boundary (case B, above it)", any(limited.values()),
+              "[U_boundary, last speed with a bounded LCO from both disturbances] per θ0; "
+              + ("stall variants that bound LCOs where this set does not, or further above "
+                 "the boundary: " + ", ".join(helps) if helps else
+                 "no stall variant bounds LCOs further above the boundary than this set"),
+              bands=bands)
+    rep.sections.append("\n".join([
+        "## The limiting mechanism (case B above its flutter boundary)", "",
+        "Per stall-law variant and θ0: the lowest unstable speed and the highest speed at or "
+        "above it where both disturbances (φ(0) = 0.01, 0.1) end in a bounded oscillation "
+        "(μ_pp > 0.05); — when every unstable run diverges.", "",
+        "| variant | " + " | ".join(f"θ0 = {t:g}°" for t in thetas) + " |",
+        "|---|" + "---|" * len(thetas),
+        *(f"| {label} | " + " | ".join(
+            f"{b[0]:g} → {'—' if math.isnan(b[1]) else f'{b[1]:g}'}" for b in band.values())
+          + " |" for label, band in bands.items()), ""]))
 
 
 def check_34hz(rep: Report) -> None:
@@ -514,10 +801,30 @@ def c1(rep: Report) -> None:
     of :mod:`blade_rig_sim.calibration` over MODEL.md's ranges, ranked by closeness to C1."""
     used = _current_calibration(rep).variants[0]
     (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS
+
+    def search() -> Finding:
+        speeds = _around(calibration.C1_AIRSPEED_MPS, 0.5 if rep.quick else 0.25, 3.0)
+        ics = np.array([phi for phi, _ in calibration.C1_POINTS])
+        res = rep.sweep(rep.preset("C", **UNFORCED), duration_s=calibration.DURATION_S,
+                        transient_s=calibration.TRANSIENT_S,
+                        airspeed_mps=np.repeat(speeds, ics.size), phi=np.tile(ics, speeds.size))
+        mu, lco = res.mu.reshape(speeds.size, ics.size), res.lco.reshape(speeds.size, ics.size)
+        errors = np.array([replace(used, mu_c1=tuple(m)).c1_error() for m in mu])
+        found = nearest(Neighbourhood({"U": speeds}, {"U": calibration.C1_AIRSPEED_MPS}, UNITS,
+                                      "both C1 runs LCOs with an RMS log error of μ below "
+                                      "ln 1.05, as C1 is judged"),
+                        lco.all(axis=1) & (errors < math.log(1.05)))
+        if found.index is None:
+            return found
+        return with_evidence(found, mu_from_0_035=float(mu[found.index, 0]),
+                             mu_from_0_05=float(mu[found.index, 1]),
+                             c1_rms_log_error=float(errors[found.index]))
+
     rep.claim("C1", f"case C, θ0 = 0, U = 12: μ = {ref1} from φ(0) = {phi1}, {ref2} from {phi2}",
               used.c1_error() < math.log(1.05),
               "a calibration target (MODEL.md §9.3): the paper's ONERA moment constants are "
-              "unknown; `--sensitivity` ranks σ_m, α_m, e2", mu_from_0_035=used.mu_c1[0],
+              "unknown; `--sensitivity` ranks σ_m, α_m, e2", search=search,
+              mu_from_0_035=used.mu_c1[0],
               mu_from_0_05=used.mu_c1[1], c1_rms_log_error=used.c1_error(),
               sigma_m=used.sigma_m, alpha_m=used.alpha_m, e2=used.e2)
     if not rep.sensitivity:
@@ -586,19 +893,22 @@ def _scalars(ours: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 #: The report's steps, in order; ``only`` selects some by name.
 FIGURES: dict[str, Callable[[Report], None]] = {
     f.__name__: f for f in (fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, fig10_11, fig12_15,
-                            fig13_14, c1, check_34hz)
+                            fig13_14, c1, limiting, check_34hz)
 }
 
 
 def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
-          only: list[str] | None = None,
-          overrides: dict[str, ParamValue] | None = None) -> Report:
+          only: list[str] | None = None, overrides: dict[str, ParamValue] | None = None,
+          onera_set: str | None = None) -> Report:
     """Run the steps (all, or ``only`` those named) and write the report into ``out``.
 
-    ``overrides`` (flat parameter keys, e.g. a calibrated ``onera.sigma_m``) apply to every
-    configuration of the report; each figure's own operating point still takes precedence.
+    ``onera_set`` names the ONERA constants (:data:`ONERA_SETS`, default ``default``);
+    ``overrides`` (flat parameter keys) apply on top of it to every configuration of the
+    report; each figure's own operating point still takes precedence.
     """
-    overrides = dict(overrides or {})
+    chosen = onera_set_named(onera_set or "default")
+    user = dict(overrides or {})
+    overrides = {**chosen.values(), **user}
     for case in ("A", "B", "C"):
         preset(case, **overrides)  # a bad key or value fails here, before any work
     steps = list(FIGURES) if only is None else list(only)
@@ -609,7 +919,8 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     if sensitivity and "c1" not in steps:
         steps.append("c1")
     output_dir(out)
-    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides)
+    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides,
+                 onera_set=chosen.name)
     t0 = time.perf_counter()
     for name in steps:
         t = time.perf_counter()
@@ -622,9 +933,18 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     where = "on this machine" if dask is None else f"on dask scheduler {dask.scheduler.address}"
     lines = [f"# Tang & Dowell, reproduced ({'quick' if quick else 'full'} grids, "
              f"{wall:.0f} s wall {where})", ""]
-    if overrides:
+    counts = {v: sum(c.verdict == v for c in rep.claims) for v in VERDICTS}
+    lines += [f"ONERA constants: set `{chosen.name}` — {chosen.source}. Confidence: "
+              f"{chosen.confidence}. With it, of {len(rep.claims)} claims: " + ", ".join(
+                  f"{n} {v}" for v, n in counts.items() if n) + ".", ""]
+    changed = {**chosen.changes, **user}
+    if changed:
         lines += ["Parameters changed from MODEL.md's defaults: " + ", ".join(
-            f"`{k} = {v}`" for k, v in overrides.items()) + ".", ""]
+            f"`{k} = {v}`" for k, v in changed.items()) + ".", ""]
+    lines += ["Other named sets (`--onera-set`): " + "; ".join(
+        f"`{s.name}`" + (" (" + ", ".join(f"{k} = {v:g}" for k, v in s.changes.items()) + ")"
+                         if s.changes else " (MODEL.md D6)")
+        for s in ONERA_SETS.values() if s.name != chosen.name) + ".", ""]
     lines += ["| claim | statement | verdict | ours |", "|---|---|---|---|"]
     for c in rep.claims:
         ours = ", ".join(f"{k}={v}" for k, v in _scalars(c.ours))

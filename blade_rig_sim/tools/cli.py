@@ -43,10 +43,18 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta0", type=float, metavar="RAD", help="initial β")
     p.add_argument("--betad0", type=float, metavar="RAD_PER_S", help="initial β'")
     p.add_argument("--dt", type=float, metavar="S", help="RK4 step")
+    _add_onera_set(p)
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
         help="any model parameter, e.g. --set onera.sigma_m=0 (repeatable)",
     )
+
+
+def _add_onera_set(p: argparse.ArgumentParser) -> None:
+    from blade_rig_sim.model.onera_sets import ONERA_SETS
+
+    p.add_argument("--onera-set", metavar="NAME", help="a named set of ONERA constants ("
+                   f"{', '.join(ONERA_SETS)}); replaces the file's onera.*, --set still wins")
 
 
 _OPTION_KEYS = {
@@ -92,7 +100,7 @@ def _scalar(text: str) -> int | float | str:
 def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from blade_rig_sim.model.params import load_config
 
-    return load_config(args.config, _overrides(args))
+    return load_config(args.config, _overrides(args), onera_set=args.onera_set)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -278,7 +286,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
                      tls=tls) if args.scheduler else None
     try:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
-                    only=only, overrides=_set_values(args.set))
+                    only=only, overrides=_set_values(args.set), onera_set=args.onera_set)
     finally:
         if client is not None:
             client.close()  # type: ignore[no-untyped-call]
@@ -290,18 +298,30 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_node(args: argparse.Namespace) -> int:
-    from blade_rig_sim.resources import default_config_path
     from blade_rig_sim.ros.node import main as node_main
+
+    return node_main(node_argv(args))
+
+
+def node_argv(args: argparse.Namespace) -> list[str]:
+    """The rig node's command line: the parameters file, the ONERA set's values, ``--live``,
+    then the user's ``-p`` items (rcl applies them in this order, so the user's win)."""
+    from blade_rig_sim.resources import default_config_path
 
     config = args.config if args.config is not None else default_config_path()
     if not config.exists():
         raise InputError(f"no such file: {config}")
     ros_args = ["--ros-args", "--params-file", str(config)]
+    if args.onera_set is not None:  # after the file, before the -p items that may override it
+        from blade_rig_sim.model.onera_sets import onera_set
+
+        for key, value in onera_set(args.onera_set).values().items():
+            ros_args += ["-p", f"{key}:={value!r}"]
     if args.live:
         ros_args += ["-p", "rig.live:=true"]
     for item in args.param:
         ros_args += ["-p", item]
-    return node_main(["rig_node", *ros_args, *args.ros_args])
+    return ["rig_node", *ros_args, *args.ros_args]
 
 
 def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -457,6 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="only these steps (fig2, fig3, …, c1, check_34hz)")
     pap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="a model parameter for every run, e.g. a calibrated onera.sigma_m")
+    _add_onera_set(pap)
     pap.set_defaults(func=cmd_paper)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")
@@ -505,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
     node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    _add_onera_set(node)
     node.add_argument("--live", action="store_true",
                       help="serve the live view: a browser dashboard and Foxglove WebSocket")
     node.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",

@@ -1,0 +1,97 @@
+"""Where a claim that differs does hold: the nearest setting in a searched neighbourhood.
+
+A search is a set of candidate settings (coordinates such as U, θ0, an initial condition or an
+initial-condition window), whether the paper's behaviour appears at each, and a unit per
+coordinate that makes the offsets comparable (1 m/s ≈ 1° ≈ a quarter window …). The nearest
+candidate where it appears, by Euclidean distance in those units, is the claim's
+``reproduced-at-offset`` setting; none gives "not found within" the searched box.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+
+@dataclass(frozen=True)
+class Neighbourhood:
+    """Candidates: per coordinate its values (one per candidate), the paper's value, and the
+    unit of distance."""
+
+    coords: Mapping[str, npt.NDArray[np.float64]]
+    paper: Mapping[str, float]
+    units: Mapping[str, float]
+    note: str = ""  # how the behaviour was judged, for the reader
+
+    def distances(self) -> npt.NDArray[np.float64]:
+        d2 = sum(((np.asarray(v) - self.paper[k]) / self.units[k]) ** 2
+                 for k, v in self.coords.items())
+        return np.sqrt(np.asarray(d2, dtype=np.float64))
+
+    def box(self) -> dict[str, list[float]]:
+        """The searched range of every coordinate."""
+        return {k: [float(np.min(v)), float(np.max(v))] for k, v in self.coords.items()}
+
+    def size(self) -> int:
+        return int(next(iter(self.coords.values())).size)
+
+
+@dataclass(frozen=True)
+class Finding:
+    """The result of a search: the nearest candidate where the behaviour appears, if any."""
+
+    searched: dict[str, list[float]]
+    candidates: int
+    note: str
+    index: int | None = None
+    setting: dict[str, float] = field(default_factory=dict)
+    offset: dict[str, float] = field(default_factory=dict)
+    distance: float = math.inf
+    evidence: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def found(self) -> bool:
+        return self.index is not None
+
+    def summary(self) -> str:
+        """One phrase for the report table."""
+        if not self.found:
+            box = ", ".join(f"{k} {lo:g}…{hi:g}" for k, (lo, hi) in self.searched.items())
+            return f"not found within {box} ({self.candidates} settings)"
+        offs = ", ".join(f"Δ{k} = {v:+.3g}" for k, v in self.offset.items() if v != 0.0)
+        return f"nearest at {offs or 'the paper’s setting'} ({self.candidates} settings searched)"
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"found": self.found, "searched": self.searched,
+                               "candidates": self.candidates, "judged_by": self.note}
+        if self.found:
+            out.update(setting=self.setting, offset=self.offset,
+                       distance=round(self.distance, 4), evidence=self.evidence)
+        return out
+
+
+def nearest(where: Neighbourhood, appears: npt.ArrayLike) -> Finding:
+    """The nearest candidate of ``where`` at which ``appears`` is true."""
+    ok = np.asarray(appears, dtype=bool)
+    if ok.shape != (where.size(),):
+        raise ValueError(f"need one verdict per candidate ({where.size()}), got {ok.shape}")
+    d = np.where(ok, where.distances(), np.inf)
+    base = Finding(where.box(), where.size(), where.note)
+    if not np.any(ok):
+        return base
+    i = int(np.argmin(d))
+    setting = {k: float(v[i]) for k, v in where.coords.items()}
+    return Finding(base.searched, base.candidates, base.note, index=i, setting=setting,
+                   offset={k: round(setting[k] - where.paper[k], 6) for k in setting},
+                   distance=float(d[i]))
+
+
+def with_evidence(finding: Finding, **evidence: Any) -> Finding:
+    """``finding`` with the found candidate's evidence (class, λ1, section points …)."""
+    return Finding(finding.searched, finding.candidates, finding.note, finding.index,
+                   finding.setting, finding.offset, finding.distance, dict(evidence))
