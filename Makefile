@@ -79,9 +79,12 @@ bench-map: $(STAMP)
 soak: $(STAMP)
 	$(PY) benches/soak.py --hours 1 --out bags/soak-$$(date -u +%Y%m%d-%H%M%S)
 
-# the full paper report with the C1 calibration (~30 min on two cores); see docs/paper-full
+# the full paper report with the C1 calibration, then the other named ONERA sets (~12 min
+# each on two cores); see docs/paper-full, docs/paper-calibrated, docs/paper-petot-e2
 paper: $(STAMP)
 	$(VENV)/bin/blade-rig paper --out docs/paper-full --sensitivity
+	$(VENV)/bin/blade-rig paper --out docs/paper-calibrated --onera-set calibrated
+	$(VENV)/bin/blade-rig paper --out docs/paper-petot-e2 --onera-set petot-e2
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -43,7 +43,12 @@ def test_robust_claims_are_reproduced(report: Path) -> None:
 def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> None:
     claims = json.loads((report / "claims.json").read_text())
     assert {c["id"] for c in claims} >= CHECKLIST
-    assert all(c["verdict"] in ("reproduced", "differs") and c["ours"] for c in claims)
+    assert all(c["verdict"] in ("reproduced", "reproduced-at-offset", "differs") and c["ours"]
+               for c in claims)
+    for c in claims:  # a claim that differs says where its behaviour was looked for
+        assert (c["nearest"] is None) == (c["verdict"] == "reproduced"), c
+        if c["verdict"] == "reproduced-at-offset":
+            assert c["nearest"]["found"] and c["nearest"]["evidence"], c
     text = (report / "report.md").read_text()
     pngs = sorted(report.glob("*.png"))
     assert {f"fig{i:02d}" for i in range(2, 16)} <= {p.name[:5] for p in pngs}

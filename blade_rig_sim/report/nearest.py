@@ -17,6 +17,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+#: How the report names a coordinate: symbol and unit.
+LABELS = {"U": ("U", " m/s"), "theta0_deg": ("θ0", "°"), "window": ("IC window", ""),
+          "phi0": ("φ(0)", " rad"), "phid0": ("φ'(0)", " rad/s")}
+
+
+def _label(name: str) -> tuple[str, str]:
+    return LABELS.get(name, (name, ""))
+
 
 @dataclass(frozen=True)
 class Neighbourhood:
@@ -61,9 +69,11 @@ class Finding:
     def summary(self) -> str:
         """One phrase for the report table."""
         if not self.found:
-            box = ", ".join(f"{k} {lo:g}…{hi:g}" for k, (lo, hi) in self.searched.items())
+            box = ", ".join(f"{_label(k)[0]} {lo:g}…{hi:g}{_label(k)[1]}"
+                            for k, (lo, hi) in self.searched.items())
             return f"not found within {box} ({self.candidates} settings)"
-        offs = ", ".join(f"Δ{k} = {v:+.3g}" for k, v in self.offset.items() if v != 0.0)
+        offs = ", ".join(f"Δ{_label(k)[0]} = {v:+.3g}{_label(k)[1]}"
+                         for k, v in self.offset.items() if v != 0.0)
         return f"nearest at {offs or 'the paper’s setting'} ({self.candidates} settings searched)"
 
     def as_dict(self) -> dict[str, Any]:

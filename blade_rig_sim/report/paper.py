@@ -164,6 +164,12 @@ UNITS = {"U": 1.0, "theta0_deg": 1.0, "window": 0.5, "phi0": 0.05, "phid0": 5.0}
 THETA0_RANGE_DEG = (0.0, 16.0)
 
 
+def _theta0_axis(paper_deg: float, step: float) -> npt.NDArray[np.float64]:
+    """The whole θ0 range of the paper's forced figures every ``step``, and the paper's θ0."""
+    return np.union1d(np.arange(THETA0_RANGE_DEG[0], THETA0_RANGE_DEG[1] + 1e-9, step),
+                      [paper_deg])
+
+
 def _forced_search(rep: Report, case: Case, paper: dict[str, float],
                    ics: dict[str, npt.NDArray[np.float64]] | None, **cfg_kw: ParamValue
                    ) -> tuple[Neighbourhood, SweepResult, list[str]]:
@@ -173,11 +179,11 @@ def _forced_search(rep: Report, case: Case, paper: dict[str, float],
     if ics is None:  # the whole θ0 range, U a few m/s each way
         axes: dict[str, npt.ArrayLike] = {
             "U": _around(paper["U"], 1.0 if full else 2.0, 3.0 if full else 2.0),
-            "theta0_deg": np.arange(0.0, 16.5, 1.0 if full else 4.0)}
-    else:  # initial conditions, and the operating point a little each way
+            "theta0_deg": _theta0_axis(paper["theta0_deg"], 1.0 if full else 4.0)}
+    else:  # initial conditions, with U each way and θ0 over the whole range, coarser
         axes = {"U": _around(paper["U"], 2.0, 2.0 if full else 0.0),
-                "theta0_deg": _around(paper["theta0_deg"], 4.0, 4.0 if full else 0.0,
-                                      *THETA0_RANGE_DEG), **ics}
+                "theta0_deg": _theta0_axis(paper["theta0_deg"], 4.0 if full else 16.0),
+                **ics}
     grid = _product(**axes)
     rows: dict[str, npt.ArrayLike] = {"airspeed_mps": grid["U"],
                                       "theta0_rad": np.radians(grid["theta0_deg"])}
@@ -208,17 +214,21 @@ def _map_stats(kind: npt.NDArray[np.int64], x: npt.NDArray[np.float64],
             "chaotic_total": float(np.sum(kind == 1)), "points": float(kind.size)}
 
 
+#: A coarse search map counts as showing chaos only with this many chaotic cells in its window.
+MIN_CHAOTIC_CELLS = 3
+
+
 def _map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, str, float,
                 float]], appears: Callable[[dict[str, dict[str, float]]], bool],
                 **cfg_kw: ParamValue) -> Finding:
     """A map claim near the paper's (U, θ0) and in the central half of its IC window: coarse
     maps (8 × 8, or 4 × 4 quick) of 40 s runs with λ1, per setting and window judged by
-    ``appears`` on the same statistics as the claim."""
+    ``appears`` on the same statistics as the claim, with at least MIN_CHAOTIC_CELLS chaotic
+    cells among its maps (one cell of a coarse map decides nothing)."""
     full = not rep.quick
     n = 8 if full else 4
     settings = _product(U=_around(paper["U"], 1.0 if full else 2.0, 2.0),
-                        theta0_deg=_around(paper["theta0_deg"], 4.0 if full else 8.0, 8.0,
-                                           *THETA0_RANGE_DEG))
+                        theta0_deg=_theta0_axis(paper["theta0_deg"], 4.0 if full else 16.0))
     count = settings["U"].size
     g = np.linspace(-1.0, 1.0, n)
     gx, gy = (a.ravel() for a in np.meshgrid(g, g))  # in units of the window's half-widths
@@ -244,8 +254,10 @@ def _map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str,
          "window": np.repeat(windows, count)},
         {**paper, "window": 1.0}, UNITS,
         f"the claim's own test on {n} × {n} maps of 40 s runs (10 s transient, λ1 per cell), "
-        "over the whole IC window and its central half")
-    found = nearest(where, [appears(s) for s in stats])
+        f"over the whole IC window and its central half, with ≥ {MIN_CHAOTIC_CELLS} chaotic "
+        "cells")
+    found = nearest(where, [appears(s) and sum(m["chaotic_total"] for m in s.values())
+                            >= MIN_CHAOTIC_CELLS for s in stats])
     return found if found.index is None else with_evidence(found, **stats[found.index])
 
 
@@ -623,7 +635,8 @@ def fig8(rep: Report) -> None:
 
     def search() -> Finding:
         where, res, classes = _forced_search(rep, "B", {"U": 20.4, "theta0_deg": 7.8}, None,
-                                             theta_s_deg=3.0, freq_hz=11.0)
+                                             theta_s_deg=3.0, freq_hz=11.0,
+                                             initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
         found = nearest(where, [c == "chaotic" for c in classes])
         if found.index is None:
             return found
@@ -702,15 +715,20 @@ def _search_internal(rep: Report, cfg_kw: dict[str, float], phi0: float,
                          internal_clock_points=int(internal_section(at).phi.size))
 
 
-#: Stall-law variants of the limiting-mechanism study: (label, ONERA changes). The e and a laws
-#: are where the paper's hysteretic damping would come from (MODEL.md §4).
+#: Variants of the limiting-mechanism study: (label, changes). The terms of the stall equations
+#: (7), where the paper's hysteretic damping would come from (MODEL.md §4), then what they act
+#: on: the moment's stall deficit (the C_ms cubic, D4) and its circulatory constants.
 STALL_VARIANTS: tuple[tuple[str, dict[str, float]], ...] = (
     ("this set", {}),
     ("e2 = 0", {"onera.e2": 0.0}),
     ("e2 sign reversed", {"onera.e2": 0.6}),
     ("a2 × 10", {"onera.a2": 1.0}),
     ("r2 = 0", {"onera.r2": 0.0}),
+    ("moment stall × 4 (b1, b2)", {"airfoil.b1": 4 * -0.0251474, "airfoil.b2": 4 * 0.00539308}),
+    ("σ_m, α_m calibrated", {"onera.sigma_m": -0.2945, "onera.alpha_m": 0.624}),
 )
+#: The tip strip's lift stalls beyond this |α| (eq. 23: the deficit starts at 10°).
+STALL_ONSET_DEG = 10.0
 
 
 def limiting(rep: Report) -> None:
@@ -754,15 +772,26 @@ def limiting(rep: Report) -> None:
                "40 s runs, the last 10 s judged; per variant")
     ours = bands["this set"]
     limited = {t: not math.isnan(b[1]) for t, b in ours.items()}
+    stalled = {}  # where every run diverges: how long the tip was stalled before it did
+    for theta0, (key, (u_b, _)) in zip(thetas, ours.items(), strict=True):
+        if limited[key] or not math.isfinite(u_b):
+            continue
+        rec = rep.trajectory("B", 40.0, airspeed_mps=u_b + 0.5, initial__phi_rad=0.01,
+                             **{**UNFORCED, "theta0_deg": theta0})
+        tip = np.abs(rec.alpha[:, -1]) * DEG
+        stalled[key] = {"airspeed_mps": u_b + 0.5, "diverged_at_s": float(rec.t[-1])
+                        if rec.diverged else math.nan, "tip_alpha_max_deg": float(tip.max()),
+                        "tip_stalled_s": float(np.sum(tip > STALL_ONSET_DEG)
+                                                * np.mean(np.diff(rec.t)))}
     helps = [label for label, b in bands.items() if label != "this set" and any(
         not math.isnan(x[1]) and not x[1] <= ours[t][1] for t, x in b.items())]
     rep.claim("B3", "cases B, C: stall adds hysteretic damping, so LCOs exist near the flutter "
               "boundary (case B, above it)", any(limited.values()),
               "[U_boundary, last speed with a bounded LCO from both disturbances] per θ0; "
-              + ("stall variants that bound LCOs where this set does not, or further above "
+              + ("variants that bound LCOs where this set does not, or further above "
                  "the boundary: " + ", ".join(helps) if helps else
-                 "no stall variant bounds LCOs further above the boundary than this set"),
-              bands=bands)
+                 "no variant bounds LCOs further above the boundary than this set"),
+              bands=bands, stalled_before_divergence=stalled)
     rep.sections.append("\n".join([
         "## The limiting mechanism (case B above its flutter boundary)", "",
         "Per stall-law variant and θ0: the lowest unstable speed and the highest speed at or "
@@ -772,7 +801,20 @@ def limiting(rep: Report) -> None:
         "|---|" + "---|" * len(thetas),
         *(f"| {label} | " + " | ".join(
             f"{b[0]:g} → {'—' if math.isnan(b[1]) else f'{b[1]:g}'}" for b in band.values())
-          + " |" for label, band in bands.items()), ""]))
+          + " |" for label, band in bands.items()), "",
+        *(f"At θ0 = {k.removeprefix('theta0_')}°, U = {s['airspeed_mps']:g} m/s from φ(0) = "
+          f"0.01 the tip is stalled (|α| > {STALL_ONSET_DEG:g}°) for {s['tip_stalled_s']:.2f} s "
+          f"before the run diverges at {s['diverged_at_s']:.1f} s (|α| up to "
+          f"{s['tip_alpha_max_deg']:.0f}°): stall acts there, and does not bound the motion."
+          for k, s in stalled.items()), "",
+        "Where every run diverges, the flutter grows from φ(0) = 0.01 to stall within about a "
+        "second and the pitch then runs away in a few cycles. None of the terms of the stall "
+        "equations (7) changes that (e2 off or reversed, a2 × 10, r2 = 0), nor a four times "
+        "steeper moment break or the calibrated moment constants. A limit there would need the "
+        "stalled aerodynamics to take energy out of the pitch motion at these amplitudes: a "
+        "moment-stall loop traversed with positive damping (the C_ms curve beyond 13° and its "
+        "lag, eq. 24 and eq. 7 for z = m). That is an inference from what does not work; our "
+        "Table-2 moment curve with the Petot e law does not give it.", ""]))
 
 
 def check_34hz(rep: Report) -> None:
