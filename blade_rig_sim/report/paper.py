@@ -752,7 +752,7 @@ def limiting(rep: Report) -> None:
     for (label, _), res in zip(STALL_VARIANTS, rep.sweeps(jobs), strict=True):
         diverged = res.diverged.reshape(shape)
         osc = ((~res.diverged) & (res.mu_pp > 0.05)).reshape(shape)
-        amp = np.where(res.diverged, 0.0, res.mu).reshape(shape)  # 0: off the log axis
+        amp = np.where(res.diverged, np.nan, res.mu).reshape(shape)
         bands[label] = {}
         for k, (ax, theta0) in enumerate(zip(axes, thetas, strict=True)):
             unstable = (diverged[k] | osc[k]).any(axis=1)
@@ -761,7 +761,7 @@ def limiting(rep: Report) -> None:
             lco_speeds = speeds[bounded & (speeds >= u_b)]
             bands[label][f"theta0_{theta0:g}"] = [float(u_b), float(lco_speeds.max())
                                                   if lco_speeds.size else math.nan]
-            line = ax.plot(speeds, amp[k].max(axis=1), "-", label=label)[0]
+            line = ax.plot(speeds, np.fmax.reduce(amp[k], axis=1), "-", label=label)[0]
             dead = diverged[k].any(axis=1)
             ax.plot(speeds[dead], np.full(dead.sum(), 40.0), "x", color=line.get_color())
             ax.set(title=f"θ0 = {theta0:g}°", xlabel="U [m/s]", yscale="log", ylim=(0.5, 50))
