@@ -28,12 +28,12 @@ from tests.rig_harness import rig
 def test_a_set_replaces_the_files_onera_values_and_yields_to_explicit_ones() -> None:
     # config/rig.yaml lists every onera.* key explicitly: the set must still win over it
     assert load_config().model.onera.e2 == -0.6
-    petot = load_config(onera_set="petot-e2")
+    petot = load_config(onera=onera_set("petot-e2").values())
     assert petot.model.onera.e2 == -0.07
     assert petot.model.onera.sigma_m == load_config().model.onera.sigma_m
-    mixed = load_config(overrides={"onera.e2": -0.3}, onera_set="petot-e2")
+    mixed = load_config(overrides={"onera.e2": -0.3}, onera=onera_set("petot-e2").values())
     assert mixed.model.onera.e2 == -0.3
-    cal = load_config(onera_set="calibrated").model.onera
+    cal = load_config(onera=onera_set("calibrated").values()).model.onera
     assert (cal.sigma_m, cal.alpha_m, cal.e2) == (-0.2945, 0.624, -0.6)
     for s in ONERA_SETS.values():
         assert set(s.values()) == set(ONERA_KEYS) and s.source and s.confidence

@@ -493,19 +493,17 @@ def read_parameter_file(path: str | Path, node_name: str = "rig_node") -> dict[s
 
 def load_config(
     path: str | Path | None = None, overrides: Mapping[str, object] | None = None, *,
-    onera_set: str | None = None,
+    onera: Mapping[str, float] | None = None,
 ) -> SimConfig:
     """Load and validate a parameters file (default: the packaged ``config/rig.yaml``).
 
-    Precedence: the file, then the named ONERA set (:mod:`~blade_rig_sim.model.onera_sets`,
-    all ``onera.*`` keys), then ``overrides``.
+    Precedence: the file, then ``onera`` (the values of a named ONERA set,
+    :meth:`~blade_rig_sim.model.onera_sets.OneraSet.values`), then ``overrides``.
     """
-    from blade_rig_sim.model.onera_sets import onera_set as named_set
     from blade_rig_sim.resources import default_config_path
 
     values = read_parameter_file(path if path is not None else default_config_path())
-    if onera_set is not None:
-        values.update(named_set(onera_set).values())
+    values.update(onera or {})
     values.update(overrides or {})
     return config_from_values(values)
 

@@ -100,7 +100,14 @@ def _scalar(text: str) -> int | float | str:
 def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from blade_rig_sim.model.params import load_config
 
-    return load_config(args.config, _overrides(args), onera_set=args.onera_set)
+    return load_config(args.config, _overrides(args), onera=_onera_values(args))
+
+
+def _onera_values(args: argparse.Namespace) -> dict[str, float] | None:
+    """The values of the set ``--onera-set`` names, if any."""
+    from blade_rig_sim.model.onera_sets import onera_set
+
+    return None if args.onera_set is None else onera_set(args.onera_set).values()
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -312,11 +319,8 @@ def node_argv(args: argparse.Namespace) -> list[str]:
     if not config.exists():
         raise InputError(f"no such file: {config}")
     ros_args = ["--ros-args", "--params-file", str(config)]
-    if args.onera_set is not None:  # after the file, before the -p items that may override it
-        from blade_rig_sim.model.onera_sets import onera_set
-
-        for key, value in onera_set(args.onera_set).values().items():
-            ros_args += ["-p", f"{key}:={value!r}"]
+    for key, value in (_onera_values(args) or {}).items():  # after the file, before the -p
+        ros_args += ["-p", f"{key}:={value!r}"]                # items that may override it
     if args.live:
         ros_args += ["-p", "rig.live:=true"]
     for item in args.param:
