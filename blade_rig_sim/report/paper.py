@@ -77,7 +77,6 @@ class Report:
     client: Client | None = None
     sensitivity: bool = False
     overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
-    onera_set: str = "default"
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
     grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
@@ -612,16 +611,15 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
 
 def fig10_11(rep: Report) -> None:
     cfg = rep.preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
+    windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.8, 80.0)}
     pitch = _ic_map(rep, "fig10_ic_map_pitch", "Fig. 10 — case C IC map, pitch (U = 12)", cfg,
-                    "phi", "phi_dot", 0.8, 80.0)
+                    *windows["pitch"])
     flap = _ic_map(rep, "fig11_ic_map_flap", "Fig. 11 — case C IC map, flap (U = 12)", cfg,
-                   "beta", "beta_dot", 0.8, 80.0)
+                   *windows["flap"])
     rep.claim("C4", "U = 12, θ0 = 1°, θs = 1.5°, 11 Hz: chaos more sensitive to flap ICs",
               _c4({"pitch": pitch, "flap": flap}), "λ1 per map cell (§7.3)",
-              search=lambda: _map_search(
-                  rep, {"U": 12.0, "theta0_deg": 1.0}, {"pitch": ("phi", "phi_dot", 0.8, 80.0),
-                                                        "flap": ("beta", "beta_dot", 0.8, 80.0)},
-                  _c4, theta_s_deg=1.5, freq_hz=11.0), pitch=pitch, flap=flap)
+              search=lambda: _map_search(rep, {"U": 12.0, "theta0_deg": 1.0}, windows, _c4,
+                                         theta_s_deg=1.5, freq_hz=11.0), pitch=pitch, flap=flap)
 
 
 def fig8(rep: Report) -> None:
@@ -656,18 +654,18 @@ def fig8(rep: Report) -> None:
 
 def fig13_14(rep: Report) -> None:
     cfg = rep.preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
-    pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
-                    "θ0 = 9°)", cfg, "phi", "phi_dot", 0.8, 80.0)
-    flap = _ic_map(rep, "fig14_ic_map_flap", "Fig. 14 — case C IC map, flap (U = 16, θ0 = 9°)",
-                   cfg, "beta", "beta_dot", 0.4, 40.0)
     windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.4, 40.0)}
+    pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
+                    "θ0 = 9°)", cfg, *windows["pitch"])
+    flap = _ic_map(rep, "fig14_ic_map_flap", "Fig. 14 — case C IC map, flap (U = 16, θ0 = 9°)",
+                   cfg, *windows["flap"])
     rep.claim("C6", "U = 16, θ0 = 9°: pitch-map chaos mostly in the first quadrant; flap map "
               "without chaos", _c6({"pitch": pitch, "flap": flap}),
               search=lambda: _map_search(rep, {"U": 16.0, "theta0_deg": 9.0}, windows, _c6,
                                          theta_s_deg=3.0, freq_hz=11.0),
               pitch=pitch, flap=flap)
     at18 = _ic_map(rep, "fig13b_ic_map_pitch_u18", "Case C IC map, pitch, U = 18 (claim C8)",
-                   cfg.with_values(airspeed_mps=18.0), "phi", "phi_dot", 0.8, 80.0)
+                   cfg.with_values(airspeed_mps=18.0), *windows["pitch"])
     rep.claim("C8", "U = 18 in that configuration: chaos dominates", _c8({"pitch": at18}),
               search=lambda: _map_search(rep, {"U": 18.0, "theta0_deg": 9.0},
                                          {"pitch": windows["pitch"]}, _c8, theta_s_deg=3.0,
@@ -724,8 +722,9 @@ STALL_VARIANTS: tuple[tuple[str, dict[str, float]], ...] = (
     ("e2 sign reversed", {"onera.e2": 0.6}),
     ("a2 × 10", {"onera.a2": 1.0}),
     ("r2 = 0", {"onera.r2": 0.0}),
-    ("moment stall × 4 (b1, b2)", {"airfoil.b1": 4 * -0.0251474, "airfoil.b2": 4 * 0.00539308}),
-    ("σ_m, α_m calibrated", {"onera.sigma_m": -0.2945, "onera.alpha_m": 0.624}),
+    ("moment stall × 4 (b1, b2)", {k: 4 * float(PARAMETERS[k].default)
+                                   for k in ("airfoil.b1", "airfoil.b2")}),
+    ("σ_m, α_m calibrated", dict(ONERA_SETS["calibrated"].changes)),
 )
 #: The tip strip's lift stalls beyond this |α| (eq. 23: the deficit starts at 10°).
 STALL_ONSET_DEG = 10.0
@@ -961,8 +960,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     if sensitivity and "c1" not in steps:
         steps.append("c1")
     output_dir(out)
-    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides,
-                 onera_set=chosen.name)
+    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides)
     t0 = time.perf_counter()
     for name in steps:
         t = time.perf_counter()
