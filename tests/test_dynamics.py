@@ -75,8 +75,7 @@ def held_alpha_aero(alpha_deg: float, airspeed: float) -> tuple[SimConfig, np.nd
 
 def aero_derivative(q: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     dq = np.empty_like(q)
-    w = np.empty(kernel.scratch_size(4))
-    kernel.eval_rhs(0.0, 0.0, q, p, u, dq, w, dq[:0], False)
+    kernel.compiled_for(p).eval_rhs(0.0, 0.0, q, p, u, dq, dq[:0], False)
     assert np.all(dq[[0, 2]] == 0.0)
     return dq
 

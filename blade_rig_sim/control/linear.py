@@ -1,8 +1,8 @@
 """The rig linearised at an operating point, servo included: a labelled state-space model.
 
-The plant is the one compiled RHS (:func:`~blade_rig_sim.model.kernel.eval_rhs`) driven as the
-rig drives it under an external command: the swashplate law off, θ_con, θ_con', θ_con'' from
-the pitch servo
+The plant is the one compiled RHS (``eval_rhs`` of :func:`~blade_rig_sim.model.kernel.compiled`)
+driven as the rig drives it under an external command: the swashplate law off, θ_con, θ_con',
+θ_con'' from the pitch servo
 
     θ_con'' = ω_n² (θ_cmd − θ_con) − 2 ζ ω_n θ_con'          (rig/servo.py, limits inactive)
 
@@ -118,11 +118,11 @@ def _inputs(airspeed: float, theta: float, theta_dot: float, theta_ddot: float) 
 
 
 def _rhs(p: FloatArray, n_strips: int) -> Callable[[FloatArray, FloatArray], FloatArray]:
-    w, out = np.empty(kernel.scratch_size(n_strips)), np.empty(0)
+    kern, out = kernel.compiled(n_strips, bool(p[kernel.P_ONERA] > 0.5)), np.empty(0)
 
     def f(q: FloatArray, u: FloatArray) -> FloatArray:
         dq = np.empty_like(q)
-        kernel.eval_rhs(0.0, 0.0, q, p, u, dq, w, out, False)
+        kern.eval_rhs(0.0, 0.0, q, p, u, dq, out, False)
         return dq
 
     return f

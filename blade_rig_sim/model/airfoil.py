@@ -14,6 +14,8 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from blade_rig_sim.model.elementary import exp_small
+
 DEG_PER_RAD = 180.0 / math.pi
 
 # Table 2, lift polynomial on 10° <= α < 15.6° in powers of (α − 10°).
@@ -38,7 +40,7 @@ def lift_deficit(alpha: float, a0l: float) -> tuple[float, float]:
         c = A0 + d * (A1 + d * (A2 + d * (A3 + d * (A4 + d * A5))))
         dc = A1 + d * (2.0 * A2 + d * (3.0 * A3 + d * (4.0 * A4 + d * 5.0 * A5)))
     else:
-        c = LIFT_EXP_SCALE * math.exp(-LIFT_EXP_RATE_PER_DEG * (x - LIFT_EXP_START_DEG))
+        c = LIFT_EXP_SCALE * exp_small(-LIFT_EXP_RATE_PER_DEG * (x - LIFT_EXP_START_DEG))
         dc = -LIFT_EXP_RATE_PER_DEG * c
     deficit = a0l * abs(alpha) - c
     return (deficit if alpha >= 0.0 else -deficit), a0l - dc * DEG_PER_RAD

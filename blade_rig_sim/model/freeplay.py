@@ -30,7 +30,8 @@ def aero_stiffness(model: Model, airspeed_mps: float) -> float:
 def _moment_curve(phi: FloatArray, p: FloatArray) -> FloatArray:
     out = np.empty_like(phi)
     for i in range(phi.size):
-        out[i] = kernel.restoring_moment(phi[i], p)
+        out[i] = kernel.restoring_moment(
+            phi[i], p[kernel.P_PHIC], p[kernel.P_PHIA], p[kernel.P_KPHI], p[kernel.P_M0])
     return out
 
 

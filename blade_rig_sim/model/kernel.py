@@ -1,7 +1,11 @@
-"""The compiled hot path: the right-hand side q' = f(t, q, u) of MODEL.md §1 and RK4 (D8).
+"""The compiled hot path: its data layout, its pieces, and the loader of its generated module.
 
-There is exactly one copy of the physics, :func:`eval_rhs`. The single-trajectory stepper, the
-batched stepper and the output evaluation all call it, so they agree bit for bit.
+The right-hand side q' = f(t, q, u) of MODEL.md §1 and RK4 (D8) are written once, in
+:mod:`~blade_rig_sim.model.rhs_source`, and rendered for a model's strip count and
+aerodynamics into a module that :func:`compiled` writes to the cache and imports (the
+:class:`Kernel` protocol lists its entry points). The single-trajectory stepper, the batched
+stepper, the output evaluation and the linearisation all run that module's ``_rhs``, so they
+agree bit for bit. The functions here are the pieces it is built from.
 
 Data layout
 -----------
@@ -16,13 +20,18 @@ Data layout
 
 from __future__ import annotations
 
-import math
+import functools
+import hashlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
+from typing import Protocol, cast
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.model.airfoil import lift_deficit, moment_deficit
 from blade_rig_sim.model.params import Model
 
 FloatArray = npt.NDArray[np.float64]
@@ -124,323 +133,136 @@ def pack(model: Model, *, phi_max_rad: float, beta_max_rad: float) -> FloatArray
     return p
 
 
-#: Scratch floats per strip that :func:`eval_rhs` keeps between its two strip loops.
-SCRATCH_PER_STRIP = 9
 
-
-def scratch_size(n_strips: int) -> int:
-    return SCRATCH_PER_STRIP * n_strips
-
-
-@numba.njit(cache=True, error_model="numpy")
-def restoring_moment(phi: float, p: FloatArray) -> float:
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def restoring_moment(phi: float, phi_c: float, phi_a: float, k_phi: float, m0: float) -> float:
     """M_s(φ)/I_β: the freeplay dead zone of §5.1 (a linear spring when φ_a = 0)."""
-    x = phi - p[P_PHIC]
-    phi_a = p[P_PHIA]
+    x = phi - phi_c
     if x > phi_a:
-        return float(p[P_KPHI] * (x - phi_a))
+        return k_phi * (x - phi_a)
     if x < -phi_a:
-        return float(p[P_KPHI] * (x + phi_a))
-    return float(p[P_M0])
+        return k_phi * (x + phi_a)
+    return m0
 
 
-@numba.njit(cache=True, error_model="numpy")
-def eval_rhs(
-    t: float, tau: float, q: FloatArray, p: FloatArray, u: FloatArray,
-    dq: FloatArray, w: FloatArray, out: FloatArray, want_out: bool,
-) -> None:
-    """q' = f(t, q, u) into ``dq`` (§1.4, §1.5); the per-step outputs into ``out`` on request.
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def circulatory_rate(
+    x: float, lam: float, alf: float, a0: float, sig: float, alpha: float, alpha_d: float,
+    theta_d: float, theta_dd: float, t_tau: float, inv_t_tau: float,
+) -> float:
+    """C_γ' of eq. (6) [1/s] for the lift (λ_l, α_l, a0l, σ_l) or the moment."""
+    return (-lam * x + lam * (a0 * alpha + t_tau * sig * theta_d)
+            + alf * (t_tau * a0 * alpha_d + t_tau * t_tau * sig * theta_dd)) * inv_t_tau
 
-    ``t`` is absolute sim time (for sin Ωt), ``tau`` the time since the step began (for the
-    external command polynomial). ``w`` is scratch of :func:`scratch_size` floats.
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def stall_rate(
+    x: float, x_d: float, dc: float, dc_a: float, alpha_d: float, c: tuple[float, ...],
+    inv_t_tau: float,
+) -> float:
+    """C_b'' of eq. (7) in Petot form: r = (√r0 + r2 ΔC²)², a = a0 + a2 ΔC², e_P = e2 ΔC²,
+    for the deficit ΔC, its slope ∂ΔC/∂α, and α' (``c`` is the packed parameters)."""
+    dc2 = dc * dc
+    sr = c[P_SQR0] + c[P_R2] * dc2
+    return (-(c[P_AST0] + c[P_AST2] * dc2) * x_d - sr * sr * (x + dc) * inv_t_tau
+            - c[P_E2] * dc2 * dc_a * alpha_d) * inv_t_tau
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def flush(x: float) -> float:
+    """x, or 0 below :data:`FLUSH_BELOW` (NaN passes, to be caught as divergence)."""
+    return 0.0 if abs(x) < FLUSH_BELOW else x
+
+
+class Kernel(Protocol):
+    """The entry points of a generated kernel module (one model's strip count and aero).
+
+    Arrays: ``q`` state (n,), ``p`` :func:`pack`, ``u`` inputs (:data:`N_INPUTS`,), ``out``
+    :func:`n_outputs`; the batch takes ``q`` (M, n) and ``u`` (M, N_INPUTS).
     """
-    n = int(p[P_NSTRIP])
-    onera = p[P_ONERA] > 0.5
-    big_u = u[U_AIRSPEED]
-    omega = u[U_OMEGA]
-    theta_s = u[U_THETA_S]
-    s_wt = math.sin(omega * t)
-    c_wt = math.cos(omega * t)
-    # eq. (10) plus the external command
-    th_c = u[U_THETA0] + theta_s * s_wt + u[U_EXT_P] + tau * (u[U_EXT_V] + 0.5 * tau * u[U_EXT_A])
-    th_c_d = theta_s * omega * c_wt + u[U_EXT_V] + tau * u[U_EXT_A]
-    th_c_dd = -theta_s * omega * omega * s_wt + u[U_EXT_A]
 
-    beta_d = q[0]
-    beta = q[1]
-    phi_d = q[2]
-    phi = q[3]
-    theta = th_c + phi
-    theta_d = th_c_d + phi_d
+    def eval_rhs(self, t: float, tau: float, q: FloatArray, p: FloatArray, u: FloatArray,
+                 dq: FloatArray, out: FloatArray, want_out: bool) -> None: ...
 
-    radius = p[P_R]
-    t_tau = p[P_B] / big_u
-    t_tau2 = t_tau * t_tau
-    inv_t_tau = big_u / p[P_B]
-    cf = p[P_CF]
-    cbar = p[P_CBAR]
-    yac = p[P_YAC]
-    a0l = p[P_A0L]
-    a0m = p[P_A0M]
-    s_l = p[P_SL]
-    kv_l = p[P_KVL]
-    s_m = p[P_SM]
-    kv_m = p[P_KVM]
-    iota = p[P_IOTA]
-    iy = p[P_IY]
-    if_ = p[P_IF]
-    b1 = p[P_B1]
-    b2 = p[P_B2]
+    def outputs(self, t: float, q: FloatArray, p: FloatArray, u: FloatArray, dq: FloatArray,
+                out: FloatArray) -> None: ...
 
-    m00 = 1.0
-    m01 = -iy
-    m10 = -iy
-    m11 = if_
-    r0 = -p[P_WB2] * beta + iy * iota * th_c_dd
-    r1 = (-restoring_moment(phi, p) + p[P_SPRING] * p[P_KPHI] * theta_s * s_wt
-          - if_ * iota * th_c_dd)
+    def rk4_step(self, t: float, h: float, q: FloatArray, p: FloatArray, u: FloatArray) -> int: ...
 
-    for i in range(n):
-        rbar = p[P_FIXED + i]
-        delta = p[P_FIXED + n + i]
-        r_i = radius * rbar
-        u_p = theta * big_u - r_i * beta_d                      # (11)
-        u_t = big_u + r_i * theta * beta_d                      # (12)
-        u2 = u_p * u_p + u_t * u_t
-        inv_u2 = 1.0 / u2
-        # (13): atan2 for reverse flow only; U_T > 0 in every bounded run, and atan is cheaper
-        alpha = math.atan(u_p / u_t) if u_t > 0.0 else math.atan2(u_p, u_t)
-        a_i = theta_d * (big_u * u_t - r_i * beta_d * u_p) * inv_u2  # (14): α' = A + B β''
-        b_i = -r_i * (u_t + theta * u_p) * inv_u2
-        if onera:
-            k = 4 + 6 * i
-            dcl, dcl_a = lift_deficit(alpha, a0l)
-            dcm, dcm_a = moment_deficit(alpha, a0m, b1, b2)
-            cl_gb = q[k] + q[k + 1]
-            cm_gb = q[k + 3] + q[k + 4]
-        else:  # D3: quasi-steady linear aerodynamics
-            dcl = dcl_a = dcm = dcm_a = 0.0
-            cl_gb = a0l * alpha
-            cm_gb = a0m * alpha
-        p_l = t_tau * s_l * a_i + t_tau2 * kv_l * th_c_dd + cl_gb   # (5) less the β'', φ'' part
-        p_m = t_tau * s_m * a_i + t_tau2 * kv_m * th_c_dd + cm_gb
-        w_f = cf * delta * rbar * u2
-        w_p = cf * cbar * delta * u2
-        m00 -= w_f * t_tau * s_l * b_i
-        m01 -= w_f * t_tau2 * kv_l
-        m10 -= w_p * t_tau * (s_m - yac * s_l) * b_i
-        m11 -= w_p * t_tau2 * (kv_m - yac * kv_l)
-        r0 += w_f * p_l
-        r1 += w_p * (p_m - yac * p_l)
-        j = SCRATCH_PER_STRIP * i
-        w[j] = alpha
-        w[j + 1] = a_i
-        w[j + 2] = b_i
-        w[j + 3] = dcl
-        w[j + 4] = dcl_a
-        w[j + 5] = dcm
-        w[j + 6] = dcm_a
-        w[j + 7] = p_l
-        w[j + 8] = p_m
+    def check_state(self, q: FloatArray, p: FloatArray) -> int: ...
 
-    det = m00 * m11 - m01 * m10
-    beta_dd = (r0 * m11 - m01 * r1) / det
-    phi_dd = (m00 * r1 - m10 * r0) / det
-    theta_dd = th_c_dd + phi_dd
-    dq[0] = beta_dd
-    dq[1] = beta_d
-    dq[2] = phi_dd
-    dq[3] = phi_d
+    def advance(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
+                u: FloatArray) -> int: ...
 
-    if onera:
-        lam_l = p[P_LAML]
-        alf_l = p[P_ALFL]
-        sig_l = p[P_SIGL]
-        lam_m = p[P_LAMM]
-        alf_m = p[P_ALFM]
-        sig_m = p[P_SIGM]
-        sqr0 = p[P_SQR0]
-        r2 = p[P_R2]
-        ast0 = p[P_AST0]
-        ast2 = p[P_AST2]
-        e2 = p[P_E2]
-        for i in range(n):
-            j = SCRATCH_PER_STRIP * i
-            k = 4 + 6 * i
-            alpha = w[j]
-            alpha_d = w[j + 1] + w[j + 2] * beta_dd
-            # (6), circulatory parts
-            dq[k] = (-lam_l * q[k] + lam_l * (a0l * alpha + t_tau * sig_l * theta_d)
-                     + alf_l * (t_tau * a0l * alpha_d + t_tau2 * sig_l * theta_dd)) * inv_t_tau
-            dq[k + 3] = (-lam_m * q[k + 3] + lam_m * (a0m * alpha + t_tau * sig_m * theta_d)
-                         + alf_m * (t_tau * a0m * alpha_d + t_tau2 * sig_m * theta_dd)) * inv_t_tau
-            # (7), stall parts in Petot form: r = (√r0 + r2 ΔC²)², a = a0 + a2 ΔC², e_P = e2 ΔC²
-            for z in range(2):
-                dc = w[j + 3 + 2 * z]
-                dc_a = w[j + 4 + 2 * z]
-                kz = k + 1 + 3 * z
-                dc2 = dc * dc
-                sr = sqr0 + r2 * dc2
-                dq[kz] = q[kz + 1]
-                dq[kz + 1] = (-(ast0 + ast2 * dc2) * q[kz + 1]
-                              - sr * sr * (q[kz] + dc) * inv_t_tau
-                              - e2 * dc2 * dc_a * alpha_d) * inv_t_tau
+    def run(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
+            u: FloatArray, states: FloatArray, derivs: FloatArray, outs: FloatArray) -> int: ...
 
-    if want_out:
-        cl_tot = 0.0
-        cm_tot = 0.0
-        flap = 0.0
-        pitch = 0.0
-        for i in range(n):
-            j = SCRATCH_PER_STRIP * i
-            rbar = p[P_FIXED + i]
-            delta = p[P_FIXED + n + i]
-            b_i = w[j + 2]
-            cl = w[j + 7] + t_tau * s_l * b_i * beta_dd + t_tau2 * kv_l * phi_dd
-            cm = w[j + 8] + t_tau * s_m * b_i * beta_dd + t_tau2 * kv_m * phi_dd
-            r_i = radius * rbar
-            u_p = theta * big_u - r_i * beta_d
-            u_t = big_u + r_i * theta * beta_d
-            u2 = u_p * u_p + u_t * u_t
-            out[i] = w[j]
-            out[n + i] = cl
-            out[2 * n + i] = cm
-            cl_tot += delta * cl
-            cm_tot += delta * cm
-            flap += cf * delta * rbar * u2 * cl
-            pitch += cf * cbar * delta * u2 * (cm - yac * cl)
-        o = 3 * n
-        out[o + O_CL] = cl_tot
-        out[o + O_CM] = cm_tot
-        out[o + O_FLAP_MOMENT] = flap
-        out[o + O_PITCH_MOMENT] = pitch
-        out[o + O_THETA_CON] = th_c
-        out[o + O_THETA_CON_D] = th_c_d
-        out[o + O_THETA_CON_DD] = th_c_dd
+    def advance_batch(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
+                      u: FloatArray, div_step: npt.NDArray[np.int64],
+                      columns: npt.NDArray[np.int64], x: FloatArray, dx: FloatArray) -> None: ...
 
 
-@numba.njit(cache=True, error_model="numpy")
-def check_state(q: FloatArray, p: FloatArray) -> int:
-    """§7.3: DIVERGED when a state is non-finite, |φ| > φ_max or |β| > β_max."""
-    for x in q:
-        if not math.isfinite(x):
-            return DIVERGED
-    if abs(q[3]) > p[P_PHIMAX] or abs(q[1]) > p[P_BETAMAX]:
-        return DIVERGED
-    return OK
+#: The modules the generated source imports: a change to any of them is a new kernel file (numba
+#: checks only a cached function's own file).
+_DEPENDENCIES = ("airfoil.py", "elementary.py", "kernel.py", "rhs_source.py")
 
 
-@numba.njit(cache=True, error_model="numpy")
-def rk4_step(
-    t: float, h: float, q: FloatArray, p: FloatArray, u: FloatArray,
-    k: FloatArray, w: FloatArray,
-) -> int:
-    """One classical RK4 step of length ``h`` from time ``t``, in place on ``q``.
+def cache_dir() -> Path:
+    """Where generated kernels and their numba caches live: ``$NUMBA_CACHE_DIR`` if set,
+    else ``$XDG_CACHE_HOME/blade_rig_sim`` (``~/.cache/blade_rig_sim``)."""
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if numba_dir:
+        return Path(numba_dir) / "blade_rig_sim"
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "blade_rig_sim"
 
-    ``k`` is scratch of shape (5, n). Returns :data:`OK` or :data:`DIVERGED` (§7.3).
+
+@functools.cache
+def _vector_width() -> int:
+    """The SIMD width in doubles the block loops are compiled for: 8 on AVX-512 (LLVM's
+    cost model picks 4 there, and 8 measured 1.5× faster), else LLVM's choice (0).
+
+    ``-force-vector-width`` is a process-wide LLVM option: loops numba compiles later in the
+    process get it too (a width choice only; their results are the same).
     """
-    n = q.shape[0]
-    no_out = k[0, :0]
-    k1, k2, k3, k4, y = k[0], k[1], k[2], k[3], k[4]
-    half = 0.5 * h
-    eval_rhs(t, 0.0, q, p, u, k1, w, no_out, False)
-    for j in range(n):
-        y[j] = q[j] + half * k1[j]
-    eval_rhs(t + half, half, y, p, u, k2, w, no_out, False)
-    for j in range(n):
-        y[j] = q[j] + half * k2[j]
-    eval_rhs(t + half, half, y, p, u, k3, w, no_out, False)
-    for j in range(n):
-        y[j] = q[j] + h * k3[j]
-    eval_rhs(t + h, h, y, p, u, k4, w, no_out, False)
-    sixth = h / 6.0
-    for j in range(n):
-        x = q[j] + sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
-        if abs(x) < FLUSH_BELOW:  # (NaN passes, to be caught as divergence)
-            x = 0.0
-        q[j] = x
-    return check_state(q, p)
+    import llvmlite.binding as llvm
+
+    if not llvm.get_host_cpu_features().get("avx512f", False):
+        return 0
+    llvm.set_option("", "-force-vector-width=8")
+    return 8
 
 
-@numba.njit(cache=True, error_model="numpy")
-def outputs(
-    t: float, q: FloatArray, p: FloatArray, u: FloatArray,
-    dq: FloatArray, w: FloatArray, out: FloatArray,
-) -> None:
-    """The per-step outputs at state ``q`` and time ``t`` (and q' into ``dq``)."""
-    eval_rhs(t, 0.0, q, p, u, dq, w, out, True)
+@functools.cache
+def compiled(n_strips: int, onera: bool) -> Kernel:
+    """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics: rendered,
+    written under :func:`cache_dir` once per source version, imported (numba then loads its
+    cache or compiles)."""
+    from blade_rig_sim.model import rhs_source
+
+    _vector_width()
+    source = rhs_source.render(n_strips, onera)
+    here = Path(__file__).parent
+    digest = hashlib.sha256(source.encode())
+    for name in _DEPENDENCIES:
+        digest.update((here / name).read_bytes())
+    name = f"rhs_{n_strips}_{'onera' if onera else 'linear'}_{digest.hexdigest()[:16]}"
+    path = cache_dir() / f"{name}.py"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        tmp.replace(path)
+    # registered before it runs: numba finds a cached function's module in sys.modules
+    module_name = f"_blade_rig_sim_{name}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    spec.loader.exec_module(module)
+    return cast(Kernel, module)
 
 
-@numba.njit(cache=True, error_model="numpy")
-def run(
-    step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
-    states: FloatArray, derivs: FloatArray, outs: FloatArray,
-) -> int:
-    """Integrate ``nsteps`` fixed steps with constant inputs, recording every step.
-
-    Row 0 of ``states``, ``derivs`` and ``outs`` is the start; row i is after step i. Returns
-    the number of steps taken (fewer than ``nsteps`` if the run diverged; the rows after the
-    last are left untouched).
-    """
-    n = q.shape[0]
-    k = np.empty((5, n))
-    w = np.empty(SCRATCH_PER_STRIP * int(p[P_NSTRIP]))
-    states[0] = q
-    outputs(step0 * dt, q, p, u, derivs[0], w, outs[0])
-    for i in range(nsteps):
-        status = rk4_step((step0 + i) * dt, dt, q, p, u, k, w)
-        if status != OK:
-            states[i + 1] = q
-            return i + 1
-        states[i + 1] = q
-        outputs((step0 + i + 1) * dt, q, p, u, derivs[i + 1], w, outs[i + 1])
-    return nsteps
-
-
-@numba.njit(cache=True, error_model="numpy")
-def advance(
-    step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
-    k: FloatArray, w: FloatArray,
-) -> int:
-    """Advance one trajectory ``nsteps`` steps without recording; returns the steps taken
-    (fewer if it diverged, the last one being the diverging step)."""
-    for i in range(nsteps):
-        if rk4_step((step0 + i) * dt, dt, q, p, u, k, w) != OK:
-            return i + 1
-    return nsteps
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def advance_batch(
-    step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
-    div_step: npt.NDArray[np.int64], columns: npt.NDArray[np.int64], x: FloatArray,
-    dx: FloatArray,
-) -> None:
-    """Advance every live row of ``q`` (M, n) by ``nsteps`` steps, each with its inputs ``u[m]``.
-
-    A row with ``div_step[m] >= 0`` has diverged and is left alone; a row that diverges now gets
-    the step number after which it did. With ``columns`` non-empty, the state columns
-    ``columns`` and their time derivatives at the start of step ``step0 + i`` go into
-    ``x[m, i]`` and ``dx[m, i]`` (shape (M, ≥ nsteps, len(columns))); the derivative is RK4's
-    first stage, so sampling costs no extra evaluation. A row that diverges in step ``i`` has
-    ``i`` valid samples.
-    """
-    m_rows, n = q.shape
-    nw = SCRATCH_PER_STRIP * int(p[P_NSTRIP])
-    n_cols = columns.size
-    for m in numba.prange(m_rows):
-        if div_step[m] >= 0:
-            continue
-        k = np.empty((5, n))
-        w = np.empty(nw)
-        qm = q[m]
-        um = u[m]
-        for i in range(nsteps):
-            for c in range(n_cols):
-                x[m, i, c] = qm[columns[c]]
-            status = rk4_step((step0 + i) * dt, dt, qm, p, um, k, w)
-            for c in range(n_cols):
-                dx[m, i, c] = k[0, columns[c]]
-            if status != OK:
-                div_step[m] = step0 + i + 1
-                break
+def compiled_for(p: FloatArray) -> Kernel:
+    """The kernel of a packed parameter vector."""
+    return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5))

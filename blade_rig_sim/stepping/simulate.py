@@ -36,11 +36,11 @@ def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
     """f(t, q) of the configured operating point (swashplate law, no external command) as a
     plain function, for scipy's integrators: cross-checks and benchmark baselines."""
     p, u = packed_parameters(config), operating_inputs(config)
-    w, out = np.empty(kernel.scratch_size(config.model.n_strips)), np.empty(0)
+    kern, out = kernel.compiled_for(p), np.empty(0)
 
     def f(t: float, q: FloatArray) -> FloatArray:
         dq = np.empty_like(q)
-        kernel.eval_rhs(t, 0.0, q, p, u, dq, w, out, False)
+        kern.eval_rhs(t, 0.0, q, p, u, dq, out, False)
         return dq
 
     return f
@@ -76,7 +76,8 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
     u = operating_inputs(config)
     taken = _run_verified(method, dt, nsteps, q, p, u, states, derivs, outs)
     end = taken + 1
-    diverged = taken < nsteps or kernel.check_state(states[taken], p) != kernel.OK
+    diverged = (taken < nsteps
+                or kernel.compiled_for(p).check_state(states[taken], p) != kernel.OK)
     return Trajectory(
         t=np.arange(end, dtype=np.float64) * dt,
         states=states[:end],
@@ -94,23 +95,22 @@ def _run_verified(
     method: Method, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
     states: FloatArray, derivs: FloatArray, outs: FloatArray,
 ) -> int:
-    k = np.empty((5, q.size))
-    w = np.empty(kernel.scratch_size(int(p[kernel.P_NSTRIP])))
+    kern = kernel.compiled_for(p)
     states[0] = q
-    kernel.outputs(0.0, q, p, u, derivs[0], w, outs[0])
+    kern.outputs(0.0, q, p, u, derivs[0], outs[0])
     for i in range(nsteps):
         t = i * dt
         if method == "fine":
             h = dt / FINE_SUBSTEPS
             status = kernel.OK
             for j in range(FINE_SUBSTEPS):
-                status = kernel.rk4_step(t + j * h, h, q, p, u, k, w)
+                status = kern.rk4_step(t + j * h, h, q, p, u)
         else:
-            status = _event_step(t, dt, q, p, u, k, w)
+            status = _event_step(kern, t, dt, q, p, u)
         states[i + 1] = q
         if status != kernel.OK:
             return i + 1
-        kernel.outputs((i + 1) * dt, q, p, u, derivs[i + 1], w, outs[i + 1])
+        kern.outputs((i + 1) * dt, q, p, u, derivs[i + 1], outs[i + 1])
     return nsteps
 
 
@@ -120,11 +120,11 @@ def _gap(q: FloatArray, p: FloatArray) -> float:
 
 
 def _event_step(
-    t: float, dt: float, q: FloatArray, p: FloatArray, u: FloatArray, k: FloatArray, w: FloatArray
+    kern: kernel.Kernel, t: float, dt: float, q: FloatArray, p: FloatArray, u: FloatArray
 ) -> int:
     """One dt step that lands exactly on a freeplay crossing inside it, then finishes the step."""
     q0 = q.copy()
-    status = kernel.rk4_step(t, dt, q, p, u, k, w)
+    status = kern.rk4_step(t, dt, q, p, u)
     g0 = _gap(q0, p)
     if status != kernel.OK or p[kernel.P_PHIA] == 0.0 or (g0 < 0) == (_gap(q, p) < 0):
         return status
@@ -133,17 +133,17 @@ def _event_step(
     for _ in range(EVENT_BISECTIONS):
         mid = 0.5 * (lo + hi)
         trial[:] = q0
-        kernel.rk4_step(t, mid, trial, p, u, k, w)
+        kern.rk4_step(t, mid, trial, p, u)
         if (_gap(trial, p) < 0) == (g0 < 0):
             lo = mid
         else:
             hi = mid
     q[:] = q0
-    kernel.rk4_step(t, hi, q, p, u, k, w)
+    kern.rk4_step(t, hi, q, p, u)
     # re-anchor the external command polynomial at the crossing for the rest of the step
     u2 = u.copy()
     u2[kernel.U_EXT_P] += hi * (u[kernel.U_EXT_V] + 0.5 * hi * u[kernel.U_EXT_A])
     u2[kernel.U_EXT_V] += hi * u[kernel.U_EXT_A]
-    return kernel.rk4_step(t + hi, dt - hi, q, p, u2, k, w)
+    return kern.rk4_step(t + hi, dt - hi, q, p, u2)
 
 

@@ -150,10 +150,8 @@ class Stepper(_Stepping):
         self.config = config
         self.dt = config.dt_s
         self.p = packed_parameters(config)
-        n = config.model.n_states
-        self._k = np.empty((5, n))
-        self._w = np.empty(kernel.scratch_size(config.model.n_strips))
-        self._dq = np.empty(n)
+        self._kernel = kernel.compiled_for(self.p)
+        self._dq = np.empty(config.model.n_states)
         self._out = np.empty(kernel.n_outputs(config.model.n_strips))
         self._u = operating_inputs(config)
         self._q = initial_state(config)
@@ -168,9 +166,9 @@ class Stepper(_Stepping):
 
     def _warm_up(self) -> None:
         q = self._q.copy()
-        kernel.rk4_step(0.0, self.dt, q, self.p, self._u, self._k, self._w)
-        kernel.advance(0, self.dt, 1, q, self.p, self._u, self._k, self._w)
-        kernel.outputs(0.0, self._q, self.p, self._u, self._dq, self._w, self._out)
+        self._kernel.rk4_step(0.0, self.dt, q, self.p, self._u)
+        self._kernel.advance(0, self.dt, 1, q, self.p, self._u)
+        self._kernel.outputs(0.0, self._q, self.p, self._u, self._dq, self._out)
 
     # --- time and state ---------------------------------------------------------------------
     @property
@@ -222,7 +220,7 @@ class Stepper(_Stepping):
         """Advance one step of dt. Returns False (and stays put) once the run has diverged."""
         if self.diverged_at is not None:
             return False
-        status = kernel.rk4_step(self.time, self.dt, self._q, self.p, self._u, self._k, self._w)
+        status = self._kernel.rk4_step(self.time, self.dt, self._q, self.p, self._u)
         self._step_count += 1
         if status != kernel.OK:
             self.diverged_at = self._step_count
@@ -233,10 +231,9 @@ class Stepper(_Stepping):
         """Advance ``nsteps`` steps in one compiled call (inputs held); False if it diverged."""
         if self.diverged_at is not None:
             return False
-        taken = kernel.advance(self._step_count, self.dt, nsteps, self._q, self.p, self._u,
-                               self._k, self._w)
+        taken = self._kernel.advance(self._step_count, self.dt, nsteps, self._q, self.p, self._u)
         self._step_count += taken
-        if taken < nsteps or kernel.check_state(self._q, self.p) != kernel.OK:
+        if taken < nsteps or self._kernel.check_state(self._q, self.p) != kernel.OK:
             self.diverged_at = self._step_count
             return False
         return True
@@ -250,10 +247,10 @@ class Stepper(_Stepping):
         states, derivs = np.zeros((nsteps + 1, n)), np.zeros((nsteps + 1, n))
         outs = np.zeros((nsteps + 1, self._out.size))
         step0 = self._step_count
-        taken = 0 if self.diverged_at is not None else kernel.run(
+        taken = 0 if self.diverged_at is not None else self._kernel.run(
             step0, self.dt, nsteps, self._q, self.p, self._u, states, derivs, outs)
         self._step_count += taken
-        diverged = taken < nsteps or kernel.check_state(self._q, self.p) != kernel.OK
+        diverged = taken < nsteps or self._kernel.check_state(self._q, self.p) != kernel.OK
         if diverged and self.diverged_at is None:
             self.diverged_at = self._step_count
         end = taken + 1
@@ -267,7 +264,7 @@ class Stepper(_Stepping):
         """The per-step outputs at the current state, labelled by :attr:`output_labels`
         (α_i, C_l,i, C_m,i, section C_l, C_m, aerodynamic flap and pitch moments [1/s²],
         θ_con, θ_con', θ_con''). A read-only view, overwritten by the next call."""
-        kernel.outputs(self.time, self._q, self.p, self._u, self._dq, self._w, self._out)
+        self._kernel.outputs(self.time, self._q, self.p, self._u, self._dq, self._out)
         return self._views[1]
 
 
@@ -308,6 +305,7 @@ class BatchStepper(_Stepping):
         self.config = config
         self.dt = config.dt_s
         self.p = packed_parameters(config)
+        self._kernel = kernel.compiled_for(self.p)
         self._q = np.tile(initial_state(config), (m, 1))
         self._u = np.tile(operating_inputs(config), (m, 1))
         self._div_step = np.full(m, -1, dtype=np.int64)
@@ -403,8 +401,8 @@ class BatchStepper(_Stepping):
                 raise InputError(f"{nsteps} steps exceed the sample buffer ({record.capacity})")
             columns, x, dx = record.columns, record.x, record.dx
             before = self._div_step.copy()
-        kernel.advance_batch(self._step_count, self.dt, nsteps, self._q, self.p, self._u,
-                             self._div_step, columns, x, dx)
+        self._kernel.advance_batch(self._step_count, self.dt, nsteps, self._q, self.p, self._u,
+                                   self._div_step, columns, x, dx)
         if record is not None:
             died = (before < 0) & (self._div_step >= 0)
             record.count[:] = np.where(before >= 0, 0, nsteps)
