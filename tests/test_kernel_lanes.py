@@ -1,0 +1,116 @@
+"""The vectorised kernel: its elementary functions against libm, and the batched stepper (lanes,
+compaction of diverged rows) against the single-trajectory stepper, bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from blade_rig_sim.model import elementary, kernel, rhs_source
+from blade_rig_sim.model.params import preset
+from blade_rig_sim.stepping.stepper import BatchStepper, Stepper
+
+
+@numba.njit(cache=True)
+def _apply(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    out = np.empty((5, x.size))
+    for i in range(x.size):
+        out[0, i] = elementary.atan(x[i])
+        out[1, i] = elementary.atan2(y[i], x[i])
+        out[2, i], out[3, i] = elementary.sincos(x[i])
+        out[4, i] = elementary.exp_small(min(max(x[i], -2.0), 2.0))
+    return out
+
+
+def _ulps(got: np.ndarray, want: np.ndarray, scale: np.ndarray | None = None) -> float:
+    ref = np.abs(want) if scale is None else scale
+    return float(np.max(np.abs(got - want) / np.spacing(ref)))
+
+
+def test_elementary_functions_are_within_their_documented_ulps_of_libm() -> None:
+    rng = np.random.default_rng(7)
+    x = np.concatenate([rng.uniform(-3.0, 3.0, 200_000),
+                        rng.choice([-1.0, 1.0], 200_000) * 10 ** rng.uniform(-8, 5, 200_000)])
+    y = rng.normal(size=x.size) * 10 ** rng.uniform(-3, 3, x.size)
+    got = _apply(x, y)
+    assert _ulps(got[0], np.arctan(x)) <= 2
+    assert _ulps(got[1], np.arctan2(y, x)) <= 2
+    scale = np.maximum(np.abs(x), 1.0)
+    assert _ulps(got[2], np.sin(x), scale) <= 2
+    assert _ulps(got[3], np.cos(x), scale) <= 2
+    e = np.clip(x, -2.0, 2.0)
+    assert _ulps(got[4], np.exp(e)) <= 5
+    assert elementary.atan2(0.0, -1.0) == pytest.approx(math.pi)
+    assert elementary.atan2(-1e-300, -1.0) == pytest.approx(-math.pi)
+
+
+def _rows(
+    case: str, m: int, duration_s: float, **inputs: np.ndarray
+) -> tuple[BatchStepper, list[Stepper]]:
+    """A batch of m rows and the m single steppers of the same initial states and inputs,
+    both advanced ``duration_s``."""
+    cfg = preset(case)
+    batch = BatchStepper(cfg, m)
+    phi = np.linspace(-0.3, 0.3, m)
+    batch.reinit(phi=phi, beta_dot=np.linspace(0.5, -0.5, m))
+    batch.set_inputs(**inputs)
+    singles = []
+    for i in range(m):
+        s = Stepper(cfg)
+        state = s.current_state().copy()
+        state[0], state[3] = batch.current_state()[i, 0], phi[i]
+        s.set_state(state)
+        s.set_inputs(**{name: float(v[i]) for name, v in inputs.items()})
+        singles.append(s)
+    nsteps = round(duration_s / cfg.dt_s)
+    buf = batch.sample_buffer(["phi", "beta_dot"], nsteps)
+    batch.advance(nsteps, record=buf)
+    traj = [s.record(nsteps) for s in singles]
+    for i, t in enumerate(traj):
+        n = int(buf.count[i])
+        assert np.array_equal(buf.x[i, :n, 0], t.states[:n, 3])
+        assert np.array_equal(buf.dx[i, :n, 1], t.derivs[:n, 0])
+    return batch, singles
+
+
+@pytest.mark.parametrize("case", ["A", "C"])
+def test_batched_rows_equal_single_trajectories_bit_for_bit(case: str) -> None:
+    m = rhs_source.LANES + 5  # a full block and a partial one
+    rng = np.random.default_rng(3)
+    airspeed = rng.uniform(9.0, 14.0, m)
+    theta_s = np.radians(rng.uniform(0.0, 3.0, m))
+    omega = rng.uniform(0.0, 20.0, m)
+    batch, singles = _rows(case, m, 2.0, airspeed_mps=airspeed, theta_s_rad=theta_s,
+                           omega_radps=omega)
+    for i, s in enumerate(singles):
+        assert np.array_equal(batch.current_state()[i], s.current_state())
+
+
+def test_diverged_rows_are_compacted_away_and_the_rest_are_unchanged() -> None:
+    # case B far above its flutter boundary from large pitch: many rows diverge, at different
+    # steps, while the others go on in the lanes they are moved to
+    m = rhs_source.LANES + 9
+    airspeed = np.where(np.arange(m) % 3 == 0, 30.0, 15.0)
+    batch, singles = _rows("B", m, 3.0, airspeed_mps=airspeed)
+    died = batch.div_step >= 0
+    assert 0 < died.sum() < m
+    for i, s in enumerate(singles):
+        assert np.array_equal(batch.current_state()[i], s.current_state())
+        if died[i]:
+            assert s.diverged_at == batch.div_step[i]
+        else:
+            assert s.diverged_at is None
+
+
+def test_the_one_rhs_serves_every_entry_point() -> None:
+    source = rhs_source.render(4, True)
+    # the rendered body appears in the single-trajectory _rhs and in the lane loop, nowhere
+    # else, and every entry point of the Kernel protocol is defined once
+    assert source.count("dcmb_d_3 = stall_rate(") == 2
+    for name in ("eval_rhs", "outputs", "rk4_step", "check_state", "advance", "run",
+                 "advance_batch"):
+        assert source.count(f"\ndef {name}(") == 1
+    assert kernel.compiled(4, True) is kernel.compiled(4, True)
