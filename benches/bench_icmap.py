@@ -6,9 +6,11 @@ a time, and ``scipy.integrate.solve_ivp`` (RK45 and DOP853 on the same compiled 
 loops are timed on a sample of map points over a short span and extrapolated to the
 trajectory-seconds the map actually integrates (diverged rows stop early in the batch, so the
 loops are charged only for the same live time). Not a test: the VM stalls; ratios are what
-to read.
+to read. The two batched maps are also run under the previous, scalar kernel (commit
+``baseline.BASELINE``, in a child) and printed as ratios.
 
     python benches/bench_icmap.py [--n 64] [--duration 110] [--sample 4] [--span 1.0]
+                                  [--baseline REF | --no-baseline]
 """
 
 from __future__ import annotations
@@ -18,6 +20,32 @@ import os
 import time
 
 import numpy as np
+from baseline import BASELINE, measure
+
+
+def _config_and_grid(n: int):  # type: ignore[no-untyped-def]
+    from blade_rig_sim.model.params import preset
+
+    cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
+    g = np.linspace(-1.0, 1.0, n)
+    xx, yy = np.meshgrid(0.8 * g, 80.0 * g)
+    return cfg, xx.ravel(), yy.ravel()
+
+
+def map_times(n: int, duration: float) -> dict[str, float]:
+    """Wall time [s] of the n × n map without and with the Lyapunov companions, under
+    whichever ``blade_rig_sim`` is imported (see ``baseline.measure``)."""
+    from blade_rig_sim.report.sweeps import sweep
+
+    cfg, phi, phid = _config_and_grid(n)
+    sweep(cfg, duration_s=0.2, transient_s=0.1, lyapunov=True, phi=phi[:8], phi_dot=phid[:8])
+    out = {}
+    for lyapunov in (False, True):
+        t0 = time.perf_counter()
+        sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=lyapunov, phi=phi,
+              phi_dot=phid)
+        out["map_lyapunov_s" if lyapunov else "map_s"] = time.perf_counter() - t0
+    return out
 
 
 def main() -> None:
@@ -26,27 +54,24 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=110.0, help="seconds per point")
     ap.add_argument("--sample", type=int, default=4, help="points timed for the loops")
     ap.add_argument("--span", type=float, default=1.0, help="seconds timed per sampled point")
+    ap.add_argument("--baseline", default=BASELINE, help="the commit to compare with")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the baseline maps")
     args = ap.parse_args()
 
     from scipy.integrate import solve_ivp
 
-    from blade_rig_sim.model.params import preset
     from blade_rig_sim.report.sweeps import sweep
     from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
     from blade_rig_sim.stepping.stepper import initial_state
 
-    cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
-    g = np.linspace(-1.0, 1.0, args.n)
-    xx, yy = np.meshgrid(0.8 * g, 80.0 * g)
-    phi, phid = xx.ravel(), yy.ravel()
-    sweep(cfg, duration_s=0.2, transient_s=0.1, lyapunov=True, phi=phi[:8], phi_dot=phid[:8])
-
-    timings = {}
-    for lyapunov in (False, True):
-        t0 = time.perf_counter()
-        res = sweep(cfg, duration_s=args.duration, transient_s=10.0, lyapunov=lyapunov,
-                    phi=phi, phi_dot=phid)
-        timings[lyapunov] = time.perf_counter() - t0
+    cfg, phi, phid = _config_and_grid(args.n)
+    now = measure(None, "bench_icmap", "map_times", n=args.n, duration=args.duration)
+    before = (None if args.no_baseline else
+              measure(args.baseline, "bench_icmap", "map_times", n=args.n,
+                      duration=args.duration))
+    timings = {False: now["map_s"], True: now["map_lyapunov_s"]}
+    res = sweep(cfg, duration_s=args.duration, transient_s=10.0, lyapunov=False, phi=phi,
+                phi_dot=phid)
     nsteps = round(args.duration / cfg.dt_s)
     live_s = float(np.sum(np.where(res.diverged, res.div_step, nsteps))) * cfg.dt_s
     classes = res.classify()
@@ -88,9 +113,14 @@ def main() -> None:
             ("batched sweep + Lyapunov companions (as the report)", timings[True], 1.0)]
     rows += [(f"{name} (extrapolated)", sec * live_s, sec * live_s / timings[False])
              for name, sec in loops.items()]
+    if before is not None:
+        rows += [(f"batched sweep, no Lyapunov, kernel of {args.baseline}", before["map_s"],
+                  before["map_s"] / timings[False]),
+                 (f"batched sweep + Lyapunov, kernel of {args.baseline}",
+                  before["map_lyapunov_s"], before["map_lyapunov_s"] / timings[True])]
     width = max(len(r[0]) for r in rows)
     for name, wall, ratio in rows:
-        rel = "" if ratio == 1.0 else f"{ratio:,.0f}× the batched map (like for like)"
+        rel = "" if ratio == 1.0 else f"{ratio:,.2f}× the same map now (like for like)"
         print(f"{name:<{width}}  {wall:>10.1f} s  {wall / 3600:>7.2f} h  {rel}")
 
 

@@ -1,10 +1,11 @@
 """Kernel speed: the rig's per-step path, whole runs, the batched stepper, and compile cost.
 
-Prints absolute numbers and ratios against baselines measured in the same run: the same RHS
-and RK4 executed as plain Python/numpy (numba's JIT disabled, in a child process) and scipy's
-``solve_ivp`` (DOP853). Not a test: the VM stalls, so read the best of several repeats.
+Prints absolute numbers and ratios against baselines measured in the same run: the previous,
+scalar kernel (commit ``baseline.BASELINE``, in a child, alternating with the current tree),
+the same RHS and RK4 executed as plain Python/numpy (numba's JIT disabled, in a child) and
+scipy's ``solve_ivp`` (DOP853). Not a test: the VM stalls, so read the best of several repeats.
 
-    python benches/bench_kernel.py [--batch 4096] [--repeats 5]
+    python benches/bench_kernel.py [--batch 4096] [--repeats 5] [--baseline REF]
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import tempfile
 import time
 
 import numpy as np
+from baseline import BASELINE, measure
 
 CHILD = "_BLADE_RIG_BENCH_CHILD"
 
@@ -45,6 +47,21 @@ def rig_step_us(steps: int, repeats: int) -> float:
     return best_of(repeats, loop) / steps * 1e6
 
 
+def speeds(batch: int, repeats: int) -> dict[str, float]:
+    """The rig step [µs] and the batched rate [trajectory-steps/s] of whichever
+    ``blade_rig_sim`` is imported (see ``baseline.measure``)."""
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.stepping.stepper import BatchStepper
+
+    stepper_us = rig_step_us(20000, repeats)
+    stepper = BatchStepper(preset("C"), batch)
+    stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
+    stepper.advance(1)
+    nsteps = 500
+    rate = batch * nsteps / best_of(repeats, lambda: stepper.advance(nsteps))
+    return {"step_us": stepper_us, "batch_per_s": rate}
+
+
 def child_numpy_step_us() -> None:
     """Run in a child with NUMBA_DISABLE_JIT=1: the same kernel as plain Python/numpy."""
     print(json.dumps({"numpy_step_us": rig_step_us(200, 1)}))
@@ -54,7 +71,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--baseline", default=BASELINE, help="the commit to compare with")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating child runs of each")
     args = ap.parse_args()
+
+    runs: dict[str | None, list[dict[str, float]]] = {args.baseline: [], None: []}
+    for _ in range(args.rounds):
+        for ref, results in runs.items():
+            results.append(measure(ref, "bench_kernel", "speeds", batch=args.batch,
+                                   repeats=args.repeats))
+    before = {"step_us": min(r["step_us"] for r in runs[args.baseline]),
+              "batch_per_s": max(r["batch_per_s"] for r in runs[args.baseline])}
+    now = {"step_us": min(r["step_us"] for r in runs[None]),
+           "batch_per_s": max(r["batch_per_s"] for r in runs[None])}
 
     # compile cost: a cold cache in a child, then this process loading the warm cache
     with tempfile.TemporaryDirectory() as cache:
@@ -73,17 +102,11 @@ def main() -> None:
 
     from blade_rig_sim.model.params import preset
     from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
-    from blade_rig_sim.stepping.stepper import BatchStepper, initial_state
+    from blade_rig_sim.stepping.stepper import initial_state
 
     cfg = preset("C")
-    step_us = rig_step_us(20000, args.repeats)
+    step_us, batch_rate = now["step_us"], now["batch_per_s"]
     run_us = best_of(args.repeats, lambda: simulate(cfg, 20.0)) / 20000 * 1e6
-
-    batch = BatchStepper(cfg, args.batch)
-    batch.reinit(phi=np.linspace(-0.5, 0.5, args.batch))
-    batch.advance(1)
-    nsteps = 500
-    batch_rate = args.batch * nsteps / best_of(args.repeats, lambda: batch.advance(nsteps))
 
     child = subprocess.run([sys.executable, __file__], env=dict(os.environ, NUMBA_DISABLE_JIT="1",
                            **{CHILD: "1"}), check=True, capture_output=True, text=True)
@@ -95,13 +118,18 @@ def main() -> None:
                                          rtol=1e-8, max_step=1e-3))
     ivp_ms = t_ivp / (span * 1000) * 1e3
 
+    ref = args.baseline
     rows = [
         ("rig path: Stepper.step(), case C", f"{step_us:.2f} µs/step",
          f"{numpy_us / step_us:,.0f}× numpy"),
+        (f"  the same, kernel of {ref}", f"{before['step_us']:.2f} µs/step",
+         f"now {before['step_us'] / step_us:.2f}× faster"),
         ("whole run: simulate() incl. outputs", f"{run_us:.2f} µs/step",
          f"{numpy_us / run_us:,.0f}× numpy"),
         (f"batched, M = {args.batch}, {os.cpu_count()} cores",
          f"{batch_rate:.3g} traj-steps/s", f"{batch_rate * numpy_us * 1e-6:,.0f}× numpy"),
+        (f"  the same, kernel of {ref}", f"{before['batch_per_s']:.3g} traj-steps/s",
+         f"now {batch_rate / before['batch_per_s']:.2f}× faster"),
         ("plain numpy RK4 (same RHS, JIT off)", f"{numpy_us:.0f} µs/step", "1×"),
         ("scipy solve_ivp DOP853, rtol 1e-8", f"{ivp_ms:.2f} ms per sim ms",
          f"{ivp_ms * 1e3 / run_us:,.0f}× slower than RK4"),
