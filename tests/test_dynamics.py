@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from blade_rig_sim.model import kernel
+from blade_rig_sim.model import codegen
 from blade_rig_sim.model.airfoil import static_curves
 from blade_rig_sim.model.flutter import natural_frequencies_hz
 from blade_rig_sim.model.freeplay import static_equilibria
@@ -75,7 +75,7 @@ def held_alpha_aero(alpha_deg: float, airspeed: float) -> tuple[SimConfig, np.nd
 
 def aero_derivative(q: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     dq = np.empty_like(q)
-    kernel.compiled_for(p).eval_rhs(0.0, 0.0, q, p, u, dq, dq[:0], False)
+    codegen.compiled_for(p).eval_rhs(0.0, 0.0, q, p, u, dq, dq[:0], False)
     assert np.all(dq[[0, 2]] == 0.0)
     return dq
 

@@ -9,7 +9,7 @@ import numba
 import numpy as np
 import pytest
 
-from blade_rig_sim.model import elementary, kernel, rhs_source
+from blade_rig_sim.model import codegen, elementary
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.stepping.stepper import BatchStepper, Stepper
 
@@ -78,7 +78,7 @@ def _rows(
 
 @pytest.mark.parametrize("case", ["A", "C"])
 def test_batched_rows_equal_single_trajectories_bit_for_bit(case: str) -> None:
-    m = rhs_source.LANES + 5  # a full block and a partial one
+    m = codegen.LANES + 5  # a full block and a partial one
     rng = np.random.default_rng(3)
     airspeed = rng.uniform(9.0, 14.0, m)
     theta_s = np.radians(rng.uniform(0.0, 3.0, m))
@@ -92,7 +92,7 @@ def test_batched_rows_equal_single_trajectories_bit_for_bit(case: str) -> None:
 def test_diverged_rows_are_compacted_away_and_the_rest_are_unchanged() -> None:
     # case B far above its flutter boundary from large pitch: many rows diverge, at different
     # steps, while the others go on in the lanes they are moved to
-    m = rhs_source.LANES + 9
+    m = codegen.LANES + 9
     airspeed = np.where(np.arange(m) % 3 == 0, 30.0, 15.0)
     batch, singles = _rows("B", m, 3.0, airspeed_mps=airspeed)
     died = batch.div_step >= 0
@@ -106,11 +106,11 @@ def test_diverged_rows_are_compacted_away_and_the_rest_are_unchanged() -> None:
 
 
 def test_the_one_rhs_serves_every_entry_point() -> None:
-    source = rhs_source.render(4, True)
+    source = codegen.render(4, True)
     # the rendered body appears in the single-trajectory _rhs and in the lane loop, nowhere
     # else, and every entry point of the Kernel protocol is defined once
     assert source.count("dcmb_d_3 = stall_rate(") == 2
     for name in ("eval_rhs", "outputs", "rk4_step", "check_state", "advance", "run",
                  "advance_batch"):
         assert source.count(f"\ndef {name}(") == 1
-    assert kernel.compiled(4, True) is kernel.compiled(4, True)
+    assert codegen.compiled(4, True) is codegen.compiled(4, True)

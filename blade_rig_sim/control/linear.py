@@ -1,6 +1,6 @@
 """The rig linearised at an operating point, servo included: a labelled state-space model.
 
-The plant is the one compiled RHS (``eval_rhs`` of :func:`~blade_rig_sim.model.kernel.compiled`)
+The plant is the one compiled RHS (``eval_rhs`` of :func:`~blade_rig_sim.model.codegen.compiled`)
 driven as the rig drives it under an external command: the swashplate law off, θ_con, θ_con',
 θ_con'' from the pitch servo
 
@@ -40,7 +40,7 @@ from scipy.optimize import root
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import atomic_output
-from blade_rig_sim.model import flutter, kernel
+from blade_rig_sim.model import codegen, flutter, kernel
 from blade_rig_sim.model.freeplay import describing_function
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.servo import ServoSpec
@@ -118,7 +118,7 @@ def _inputs(airspeed: float, theta: float, theta_dot: float, theta_ddot: float) 
 
 
 def _rhs(p: FloatArray, n_strips: int) -> Callable[[FloatArray, FloatArray], FloatArray]:
-    kern, out = kernel.compiled(n_strips, bool(p[kernel.P_ONERA] > 0.5)), np.empty(0)
+    kern, out = codegen.compiled(n_strips, bool(p[kernel.P_ONERA] > 0.5)), np.empty(0)
 
     def f(q: FloatArray, u: FloatArray) -> FloatArray:
         dq = np.empty_like(q)

@@ -1,11 +1,12 @@
-"""The compiled hot path: its data layout, its pieces, and the loader of its generated module.
+"""The compiled hot path: its data layout, the pieces its generated module is built from.
 
 The right-hand side q' = f(t, q, u) of MODEL.md §1 and RK4 (D8) are written once, in
-:mod:`~blade_rig_sim.model.rhs_source`, and rendered for a model's strip count and
-aerodynamics into a module that :func:`compiled` writes to the cache and imports (the
-:class:`Kernel` protocol lists its entry points). The single-trajectory stepper, the batched
-stepper, the output evaluation and the linearisation all run that module's ``_rhs``, so they
-agree bit for bit. The functions here are the pieces it is built from.
+:mod:`~blade_rig_sim.model.codegen`, and rendered for a model's strip count and aerodynamics
+into a module that :func:`~blade_rig_sim.model.codegen.compiled` writes to the cache and
+imports (the :class:`Kernel` protocol lists its entry points). The single-trajectory
+stepper, the batched stepper, the output evaluation and the linearisation all run that
+module's ``_rhs``, so they agree bit for bit. The functions here are the pieces it is built
+from.
 
 Data layout
 -----------
@@ -20,13 +21,7 @@ Data layout
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib.util
-import os
-import sys
-from pathlib import Path
-from typing import Protocol, cast
+from typing import Protocol
 
 import numba
 import numpy as np
@@ -200,69 +195,3 @@ class Kernel(Protocol):
     def advance_batch(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
                       u: FloatArray, div_step: npt.NDArray[np.int64],
                       columns: npt.NDArray[np.int64], x: FloatArray, dx: FloatArray) -> None: ...
-
-
-#: The modules the generated source imports: a change to any of them is a new kernel file (numba
-#: checks only a cached function's own file).
-_DEPENDENCIES = ("airfoil.py", "elementary.py", "kernel.py", "rhs_source.py")
-
-
-def cache_dir() -> Path:
-    """Where generated kernels and their numba caches live: ``$NUMBA_CACHE_DIR`` if set,
-    else ``$XDG_CACHE_HOME/blade_rig_sim`` (``~/.cache/blade_rig_sim``)."""
-    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
-    if numba_dir:
-        return Path(numba_dir) / "blade_rig_sim"
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "blade_rig_sim"
-
-
-@functools.cache
-def _vector_width() -> int:
-    """The SIMD width in doubles the block loops are compiled for: 8 on AVX-512 (LLVM's
-    cost model picks 4 there, and 8 measured 1.5× faster), else LLVM's choice (0).
-
-    ``-force-vector-width`` is a process-wide LLVM option: loops numba compiles later in the
-    process get it too (a width choice only; their results are the same).
-    """
-    import llvmlite.binding as llvm
-
-    if not llvm.get_host_cpu_features().get("avx512f", False):
-        return 0
-    llvm.set_option("", "-force-vector-width=8")
-    return 8
-
-
-@functools.cache
-def compiled(n_strips: int, onera: bool) -> Kernel:
-    """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics: rendered,
-    written under :func:`cache_dir` once per source version, imported (numba then loads its
-    cache or compiles)."""
-    from blade_rig_sim.model import rhs_source
-
-    _vector_width()
-    source = rhs_source.render(n_strips, onera)
-    here = Path(__file__).parent
-    digest = hashlib.sha256(source.encode())
-    for name in _DEPENDENCIES:
-        digest.update((here / name).read_bytes())
-    name = f"rhs_{n_strips}_{'onera' if onera else 'linear'}_{digest.hexdigest()[:16]}"
-    path = cache_dir() / f"{name}.py"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(source)
-        tmp.replace(path)
-    # registered before it runs: numba finds a cached function's module in sys.modules
-    module_name = f"_blade_rig_sim_{name}"
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    spec.loader.exec_module(module)
-    return cast(Kernel, module)
-
-
-def compiled_for(p: FloatArray) -> Kernel:
-    """The kernel of a packed parameter vector."""
-    return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5))

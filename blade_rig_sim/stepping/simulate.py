@@ -12,7 +12,7 @@ import numpy as np
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
-from blade_rig_sim.model import kernel
+from blade_rig_sim.model import codegen, kernel
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.stepping.protocol import FloatArray
 from blade_rig_sim.stepping.stepper import (
@@ -36,7 +36,7 @@ def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
     """f(t, q) of the configured operating point (swashplate law, no external command) as a
     plain function, for scipy's integrators: cross-checks and benchmark baselines."""
     p, u = packed_parameters(config), operating_inputs(config)
-    kern, out = kernel.compiled_for(p), np.empty(0)
+    kern, out = codegen.compiled_for(p), np.empty(0)
 
     def f(t: float, q: FloatArray) -> FloatArray:
         dq = np.empty_like(q)
@@ -77,7 +77,7 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
     taken = _run_verified(method, dt, nsteps, q, p, u, states, derivs, outs)
     end = taken + 1
     diverged = (taken < nsteps
-                or kernel.compiled_for(p).check_state(states[taken], p) != kernel.OK)
+                or codegen.compiled_for(p).check_state(states[taken], p) != kernel.OK)
     return Trajectory(
         t=np.arange(end, dtype=np.float64) * dt,
         states=states[:end],
@@ -95,7 +95,7 @@ def _run_verified(
     method: Method, dt: float, nsteps: int, q: FloatArray, p: FloatArray, u: FloatArray,
     states: FloatArray, derivs: FloatArray, outs: FloatArray,
 ) -> int:
-    kern = kernel.compiled_for(p)
+    kern = codegen.compiled_for(p)
     states[0] = q
     kern.outputs(0.0, q, p, u, derivs[0], outs[0])
     for i in range(nsteps):

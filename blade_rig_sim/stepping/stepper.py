@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
-from blade_rig_sim.model import kernel
+from blade_rig_sim.model import codegen, kernel
 from blade_rig_sim.model.params import (
     PARAMETERS,
     RUNTIME_KEYS,
@@ -150,7 +150,7 @@ class Stepper(_Stepping):
         self.config = config
         self.dt = config.dt_s
         self.p = packed_parameters(config)
-        self._kernel = kernel.compiled_for(self.p)
+        self._kernel = codegen.compiled_for(self.p)
         self._dq = np.empty(config.model.n_states)
         self._out = np.empty(kernel.n_outputs(config.model.n_strips))
         self._u = operating_inputs(config)
@@ -305,7 +305,7 @@ class BatchStepper(_Stepping):
         self.config = config
         self.dt = config.dt_s
         self.p = packed_parameters(config)
-        self._kernel = kernel.compiled_for(self.p)
+        self._kernel = codegen.compiled_for(self.p)
         self._q = np.tile(initial_state(config), (m, 1))
         self._u = np.tile(operating_inputs(config), (m, 1))
         self._div_step = np.full(m, -1, dtype=np.int64)
