@@ -43,7 +43,7 @@ def measure(ref: str | None, module: str, function: str, **kwargs: Any) -> dict[
                 f"where = blade_rig_sim.__file__\n"
                 f"assert {ref is None!r} or where.startswith({tmp!r}), where\n"
                 f"print(json.dumps({module}.{function}(**{kwargs!r})))")
-        done = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+        done = subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=tmp,
                               capture_output=True, text=True)
         result: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
         return result
