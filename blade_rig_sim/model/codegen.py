@@ -487,3 +487,38 @@ def compiled(n_strips: int, onera: bool) -> Kernel:
 def compiled_for(p: FloatArray) -> Kernel:
     """The kernel of a packed parameter vector."""
     return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5))
+
+
+def warm_up() -> None:
+    """Compile, or load from the cache, every entry point of the kernels the presets use (4
+    strips; ONERA and linear), so that the first run after an install does not wait for the
+    compiler (a cold compile takes about a minute on two cores)."""
+    import math
+
+    import numpy as np
+
+    from blade_rig_sim.model.kernel import N_INPUTS, U_AIRSPEED, n_outputs, pack
+    from blade_rig_sim.model.params import preset
+
+    for case in ("A", "C"):
+        model = preset(case).model
+        p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)
+        kern = compiled_for(p)
+        ns, no = model.n_states, n_outputs(model.n_strips)
+        q, dq, out = np.zeros(ns), np.zeros(ns), np.zeros(no)
+        u = np.zeros(N_INPUTS)
+        u[U_AIRSPEED] = 10.0
+        kern.eval_rhs(0.0, 0.0, q, p, u, dq, out, True)
+        kern.outputs(0.0, q, p, u, dq, out)
+        kern.rk4_step(0.0, 1e-3, q, p, u)
+        kern.check_state(q, p)
+        kern.advance(0, 1e-3, 1, q, p, u)
+        kern.run(0, 1e-3, 1, q, p, u, np.zeros((2, ns)), np.zeros((2, ns)), np.zeros((2, no)))
+        rows = np.tile(u, (2, 1))
+        samples = np.zeros((2, 1, 1))
+        kern.advance_batch(0, 1e-3, 1, np.zeros((2, ns)), p, rows, np.full(2, -1),
+                           np.zeros(1, dtype=np.int64), samples, samples.copy())
+
+
+if __name__ == "__main__":
+    warm_up()
