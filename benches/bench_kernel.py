@@ -62,6 +62,22 @@ def speeds(batch: int, repeats: int) -> dict[str, float]:
     return {"step_us": stepper_us, "batch_per_s": rate}
 
 
+def start_times() -> dict[str, float]:
+    """The first call's wall time [s] on a cold numba cache, then on the warm one, each in a
+    fresh child (of whichever ``blade_rig_sim`` is imported)."""
+    code = ("import time; t=time.perf_counter(); "
+            "from blade_rig_sim.model.params import preset; "
+            "from blade_rig_sim.stepping.stepper import Stepper, BatchStepper; "
+            "Stepper(preset('C')); b=BatchStepper(preset('C'), 2); b.advance(1); "
+            "print(time.perf_counter()-t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        times = [float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                      capture_output=True, text=True).stdout.split()[-1])
+                 for _ in range(2)]
+    return {"cold_s": times[0], "warm_s": times[1]}
+
+
 def child_numpy_step_us() -> None:
     """Run in a child with NUMBA_DISABLE_JIT=1: the same kernel as plain Python/numpy."""
     print(json.dumps({"numpy_step_us": rig_step_us(200, 1)}))
@@ -85,18 +101,8 @@ def main() -> None:
     now = {"step_us": min(r["step_us"] for r in runs[None]),
            "batch_per_s": max(r["batch_per_s"] for r in runs[None])}
 
-    # compile cost: a cold cache in a child, then this process loading the warm cache
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        code = ("import time; t=time.perf_counter(); "
-                "from blade_rig_sim.model.params import preset; "
-                "from blade_rig_sim.stepping.stepper import Stepper, BatchStepper; "
-                "Stepper(preset('C')); b=BatchStepper(preset('C'), 2); b.advance(1); "
-                "print(time.perf_counter()-t)")
-        cold = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                    capture_output=True, text=True).stdout)
-        warm = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                    capture_output=True, text=True).stdout)
+    start = {ref: measure(ref, "bench_kernel", "start_times") for ref in (args.baseline, None)}
+    cold, warm = start[None]["cold_s"], start[None]["warm_s"]
 
     from scipy.integrate import solve_ivp
 
@@ -133,8 +139,10 @@ def main() -> None:
         ("plain numpy RK4 (same RHS, JIT off)", f"{numpy_us:.0f} µs/step", "1×"),
         ("scipy solve_ivp DOP853, rtol 1e-8", f"{ivp_ms:.2f} ms per sim ms",
          f"{ivp_ms * 1e3 / run_us:,.0f}× slower than RK4"),
-        ("first call, cold numba cache", f"{cold:.1f} s", ""),
-        ("first call, warm cache (every later start)", f"{warm:.2f} s", ""),
+        ("first call, cold numba cache", f"{cold:.1f} s",
+         f"kernel of {ref}: {start[ref]['cold_s']:.1f} s"),
+        ("first call, warm cache (every later start)", f"{warm:.2f} s",
+         f"kernel of {ref}: {start[ref]['warm_s']:.2f} s"),
     ]
     width = max(len(r[0]) for r in rows)
     for name, value, ratio in rows:
