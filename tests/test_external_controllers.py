@@ -44,7 +44,12 @@ def test_tutorial_and_sensor_data_controllers_connect_with_no_option_set() -> No
         for args in (["--qos", "default", "--unstamped"], ["--qos", "sensor"]):
             before = int(probe.latest_diag()["commands_accepted"])
             ctl = example(domain, *args, "--start", "1e9")  # the law alone: no feedback
-            probe.spin_for(3.0)
+            # a count, not a wall-clock window: on a slow machine the rig publishes fewer
+            # states per wall second while it catches up (it keeps sim time, not wall rate)
+            def heard(enough: int = 600, since: int = before) -> bool:
+                return bool(probe.diagnostics) and (
+                    int(probe.diagnostics[-1]["commands_accepted"]) - since >= enough)
+            assert probe.spin_until(heard, 60.0), (args, probe.diagnostics[-1:])
             tally = stop(ctl)
             after = int(probe.latest_diag()["commands_accepted"])
             assert tally["states"] > 500 and tally["answers"] > 500, (args, tally)
