@@ -37,7 +37,9 @@ def test_robust_claims_are_reproduced(report: Path) -> None:
     assert claims["C2"]["ours"]["onset_C_mps"] > claims["C2"]["ours"]["onset_A_mps"]
     # A2 holds just above the fold, which lies near 10.1 m/s here (MODEL.md §9.1)
     assert claims["A2"]["ours"]["mu_at_10_3"] == pytest.approx(2.08, abs=0.02)
-    assert claims["A8"]["ours"]["lco_speeds"] == list(range(11, 23))
+    a8 = claims["A8"]["ours"]
+    away = [u for u in a8["lco_speeds"] if u not in a8["not_compared_at_the_fold"]]
+    assert away == list(range(11, 23)) and set(a8["not_compared_at_the_fold"]) <= {9.0, 10.0}
 
 
 def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> None:

@@ -304,6 +304,11 @@ def _speeds(rep: Report) -> npt.NDArray[np.float64]:
     return np.arange(9.0, 25.0, 1.0 if rep.quick else 0.5)
 
 
+#: μ below which a case-A run sits at the fold (Figs. 3, 5): the cycle barely outside the gap
+#: (μ = 1 at its edge); the LCOs of U ≥ 11 m/s have μ > 2.
+FOLD_MU = 1.25
+
+
 def _lco_points(rep: Report, theta0_deg: float) -> dict[str, SweepResult]:
     """Cases A and C from φ(0) = 0.1 rad at every speed of :func:`_speeds` (Figs. 3 and 5)."""
     def compute() -> dict[str, SweepResult]:
@@ -415,15 +420,20 @@ def fig5(rep: Report) -> None:
     df_error = np.abs(_df_curve(rep).stable_lco(speeds[band]) / a0.mu[band] - 1)
     worst3 = float(hb_error.max()) if hb_error.size else math.inf
     worst0 = float(df_error.max()) if df_error.size else math.inf
-    same_pattern = bool(np.array_equal(lco3, lco0)
+    # at the fold the cycle barely leaves the gap (μ below FOLD_MU) and whether a 20 s run
+    # ends on it turns on rounding (MODEL.md §9.2): those speeds are not compared
+    decided = (a3.mu >= FOLD_MU) & (a0.mu >= FOLD_MU)
+    same_pattern = bool(np.array_equal(lco3 & decided, lco0 & decided)
                         and np.array_equal(a3.diverged, a0.diverged))
     rep.claim("A8", "θ0 = 3°: the time-integration points are similar to Fig. 3's",
               same_pattern and worst3 < worst0 + 0.05,
-              "the same speeds give an LCO and divergence as at θ0 = 0, and over U = 12–22 the "
-              "biased harmonic balance is as close to time integration as the describing "
-              "function is in Fig. 3 (within 5 points)", lco_speeds=speeds[lco3].tolist(),
+              "the same speeds give an LCO and divergence as at θ0 = 0 (away from the fold, "
+              f"μ ≥ {FOLD_MU}), and over U = 12–22 the biased harmonic balance is as close to "
+              "time integration as the describing function is in Fig. 3 (within 5 points)",
+              lco_speeds=speeds[lco3].tolist(),
               max_hb_error_theta3=worst3, max_df_error_theta0=worst0,
-              mu_theta3=a3.mu[band].tolist(), mu_theta0=a0.mu[band].tolist())
+              mu_theta3=a3.mu[band].tolist(), mu_theta0=a0.mu[band].tolist(),
+              not_compared_at_the_fold=speeds[~decided].tolist())
 
 
 def _search_a4(rep: Report) -> Finding:
