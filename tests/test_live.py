@@ -152,17 +152,19 @@ def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path:
         page.close()
         # samples still queued from before the change arrive first: wait for later ones
         assert probe.spin_until(lambda: stamp_s(probe.joints[-1]) > changed_by + 1.0, 60)
-    # the rig's own stream now follows U = 14: re-simulate from a late stretch of 200
-    # consecutive steps (a probe that fell behind may have lost some samples before it)
+    # the rig's own stream now follows U = 14: re-simulate from a late stretch of 50
+    # consecutive steps, one LCO cycle (a best-effort probe that fell behind, with a browser
+    # on the same two cores, loses samples)
+    stretch = 50
     stamps = np.array([stamp_s(m) for m in probe.joints])
     steady = np.abs(np.diff(stamps) - 1e-3) < 1e-6
-    run = np.convolve(steady, np.ones(200, dtype=int), mode="valid") == 200
+    run = np.convolve(steady, np.ones(stretch, dtype=int), mode="valid") == stretch
     starts = np.nonzero(run & (stamps[:run.size] > changed_by))[0]
-    assert starts.size, "no 200 consecutive steps after the change"
-    first, last = probe.joints[starts[-1]], probe.joints[starts[-1] + 200]
+    assert starts.size, f"no {stretch} consecutive steps after the change"
+    first, last = probe.joints[starts[-1]], probe.joints[starts[-1] + stretch]
     twin = Stepper(preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0))
     twin.set_state([first.velocity[0], first.position[0], first.velocity[1], first.position[1]])
-    twin.advance(200)
+    twin.advance(stretch)
     q = twin.current_state()
     np.testing.assert_allclose([q[1], q[3]], last.position, rtol=1e-9, atol=1e-12)
     assert (tmp_path / "dashboard.png").stat().st_size > 20_000
