@@ -117,8 +117,8 @@ def _inputs(airspeed: float, theta: float, theta_dot: float, theta_ddot: float) 
     return u
 
 
-def _rhs(p: FloatArray, n_strips: int) -> Callable[[FloatArray, FloatArray], FloatArray]:
-    kern, out = codegen.compiled(n_strips, bool(p[kernel.P_ONERA] > 0.5)), np.empty(0)
+def _rhs(p: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    kern, out = codegen.compiled_for(p), np.empty(0)
 
     def f(q: FloatArray, u: FloatArray) -> FloatArray:
         dq = np.empty_like(q)
@@ -131,7 +131,7 @@ def _rhs(p: FloatArray, n_strips: int) -> Callable[[FloatArray, FloatArray], Flo
 def equilibrium(config: SimConfig, theta_cmd: float) -> FloatArray:
     """The state where the RHS vanishes with θ_con held at ``theta_cmd``."""
     p = packed_parameters(config)
-    f = _rhs(p, config.model.n_strips)
+    f = _rhs(p)
     u = _inputs(config.operating.airspeed_mps, theta_cmd, 0.0, 0.0)
     n = len(kernel.state_labels(config.model))
     fp = config.model.freeplay
@@ -189,7 +189,7 @@ def linearize(config: SimConfig, *, servo: ServoSpec = DEFAULT_SERVO, side: Side
             p[kernel.P_KPHI] *= float(describing_function(mu))
     elif side != "auto":
         raise InputError(f"case {model.case} has no freeplay: --side does not apply")
-    f = _rhs(p, model.n_strips)
+    f = _rhs(p)
     n = x_eq.size
     airspeed = config.operating.airspeed_mps
 

@@ -441,19 +441,17 @@ def cache_dir() -> Path:
 
 
 @functools.cache
-def _vector_width() -> int:
-    """The SIMD width in doubles the block loops are compiled for: 8 on AVX-512 (LLVM's
-    cost model picks 4 there, and 8 measured 1.5× faster), else LLVM's choice (0).
+def _force_avx512_width() -> None:
+    """On AVX-512, compile loops 8 doubles wide (LLVM's cost model picks 4 there, and 8
+    measured 1.5× faster); elsewhere leave the width to LLVM.
 
     ``-force-vector-width`` is a process-wide LLVM option: loops numba compiles later in the
     process get it too (a width choice only; their results are the same).
     """
     import llvmlite.binding as llvm
 
-    if not llvm.get_host_cpu_features().get("avx512f", False):
-        return 0
-    llvm.set_option("", "-force-vector-width=8")
-    return 8
+    if llvm.get_host_cpu_features().get("avx512f", False):
+        llvm.set_option("", "-force-vector-width=8")
 
 
 @functools.cache
@@ -461,7 +459,7 @@ def compiled(n_strips: int, onera: bool) -> Kernel:
     """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics: rendered,
     written under :func:`cache_dir` once per source version, imported (numba then loads its
     cache or compiles)."""
-    _vector_width()
+    _force_avx512_width()
     source = render(n_strips, onera)
     here = Path(__file__).parent
     digest = hashlib.sha256(source.encode())
