@@ -34,6 +34,17 @@ def test_linear_flutter_and_divergence_speeds() -> None:
     assert flutter.divergence_speed(MODEL_A) == pytest.approx(52.88, abs=0.01)
 
 
+def test_the_stacked_system_is_the_system_at_each_speed() -> None:
+    """The flutter scan's stacked eigenvalues over a speed grid equal the one-speed ones."""
+    speeds = np.array([0.05, 7.3, 12.0765, 24.7])
+    k = 0.4 * MODEL_A.structure.K_phi
+    stacked = flutter.linear_system(MODEL_A, speeds, k).eigenvalues()
+    assert stacked.shape == (4, 4)
+    for u, lam in zip(speeds, stacked, strict=True):
+        one = flutter.linear_system(MODEL_A, float(u), k).eigenvalues()
+        np.testing.assert_allclose(np.sort_complex(lam), np.sort_complex(one), rtol=1e-13)
+
+
 def test_eq20_reconstruction() -> None:
     f = flutter.eq20_coefficients(MODEL_A)
     np.testing.assert_allclose(f, (-0.065978, 9.10746, 131.389, -100.496, 3226.77, -35553.1),

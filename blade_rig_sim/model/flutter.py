@@ -27,25 +27,35 @@ FloatArray = npt.NDArray[np.float64]
 #: Airspeed scan for flutter onset (§6.1: 0.05 m/s steps, then bisection).
 SCAN_STEP_MPS = 0.05
 SCAN_MAX_MPS = 100.0
+_SCAN_CHUNK = 100  # speeds whose eigenvalues one LAPACK call takes (the scan stops early)
+_REFINE, _REFINE_ROUNDS = 32, 8  # 32⁸ = 2⁴⁰: the bracket to 0.05 m/s / 2⁴⁰ ≈ 5e-14 m/s
 _OSCILLATORY = 1e-6  # |Im λ| above which an eigenvalue is oscillatory [1/s]
 
 
 @dataclass(frozen=True, kw_only=True)
 class LinearSystem:
-    """M, C, K of the linearised quasi-steady system at one airspeed (§6.1)."""
+    """M, C, K of the linearised quasi-steady system (§6.1): each 2 × 2 at one airspeed, or
+    stacked (..., 2, 2) over an array of airspeeds."""
 
     M: FloatArray
     C: FloatArray
     K: FloatArray
 
     def state_matrix(self) -> FloatArray:
-        """A = [[0, I], [−M⁻¹K, −M⁻¹C]] for the state (β, φ, β', φ')."""
+        """A = [[0, I], [−M⁻¹K, −M⁻¹C]] for the state (β, φ, β', φ') (4 × 4, or stacked)."""
         minv = np.linalg.inv(self.M)
-        top = np.hstack([np.zeros((2, 2)), np.eye(2)])
-        return np.vstack([top, np.hstack([-minv @ self.K, -minv @ self.C])])
+        lower = np.concatenate([-minv @ self.K, -minv @ self.C], axis=-1)
+        top = np.broadcast_to(np.hstack([np.zeros((2, 2)), np.eye(2)]), lower.shape)
+        return np.concatenate([top, lower], axis=-2)
 
     def eigenvalues(self) -> npt.NDArray[np.complex128]:
         return np.linalg.eigvals(self.state_matrix()).astype(np.complex128)
+
+
+def _matrix(a11: object, a12: object, a21: object, a22: object) -> FloatArray:
+    """[[a11, a12], [a21, a22]] from scalars or same-shaped arrays: (..., 2, 2)."""
+    entries = np.broadcast_arrays(*(np.asarray(a, np.float64) for a in (a11, a12, a21, a22)))
+    return np.stack(entries, axis=-1).reshape(*entries[0].shape, 2, 2)
 
 
 def strip_sums(model: Model, *, exact: bool = False) -> tuple[float, float, float]:
@@ -58,29 +68,30 @@ def strip_sums(model: Model, *, exact: bool = False) -> tuple[float, float, floa
 
 
 def linear_system(
-    model: Model, airspeed_mps: float, k_eq: float, *, appendix_literal: bool = False,
-    exact_integrals: bool = False,
+    model: Model, airspeed_mps: float | FloatArray, k_eq: float, *,
+    appendix_literal: bool = False, exact_integrals: bool = False,
 ) -> LinearSystem:
-    """The §6.1 matrices. ``appendix_literal`` uses exact integrals and drops the −ȳ_ac s_l term
-    of M21, as the paper's appendix does (only for reproducing eq. 20)."""
+    """The §6.1 matrices at one airspeed, or stacked over an array of airspeeds.
+    ``appendix_literal`` uses exact integrals and drops the −ȳ_ac s_l term of M21, as the
+    paper's appendix does (only for reproducing eq. 20)."""
     s, o, a = model.structure, model.onera, model.airfoil
     s0, s1, s2 = strip_sums(model, exact=exact_integrals or appendix_literal)
     cf = s.lock_number / (2.0 * a.a0l * s.radius_m**2)
-    b, r, cbar, yac, u = s.semi_chord_m, s.radius_m, s.c_bar, s.y_ac_bar, airspeed_mps
+    b, r, cbar, yac = s.semi_chord_m, s.radius_m, s.c_bar, s.y_ac_bar
+    u = np.asarray(airspeed_mps, np.float64)
+    one = np.ones_like(u)
     sm_eff = o.s_m if appendix_literal else o.s_m - yac * o.s_l
-    m = np.array([
-        [1.0 + cf * o.s_l * b * r * s2, -s.Iy_bar - cf * b * b * o.kv_l * s1],
-        [-s.Iy_bar + cf * cbar * b * r * s1 * sm_eff,
-         s.If_bar - cf * cbar * b * b * (o.kv_m - yac * o.kv_l) * s0],
-    ])
-    c = np.array([
-        [cf * a.a0l * r * s2 * u, -cf * b * o.s_l * s1 * u],
-        [-cf * cbar * yac * a.a0l * r * s1 * u, -cf * cbar * b * (o.s_m - yac * o.s_l) * s0 * u],
-    ])
-    k = np.array([
-        [s.omega_beta**2, -cf * a.a0l * s1 * u * u],
-        [0.0, k_eq + cf * cbar * yac * a.a0l * s0 * u * u],
-    ])
+    m = _matrix(
+        (1.0 + cf * o.s_l * b * r * s2) * one, -s.Iy_bar - cf * b * b * o.kv_l * s1,
+        -s.Iy_bar + cf * cbar * b * r * s1 * sm_eff,
+        s.If_bar - cf * cbar * b * b * (o.kv_m - yac * o.kv_l) * s0,
+    )
+    c = _matrix(
+        cf * a.a0l * r * s2 * u, -cf * b * o.s_l * s1 * u,
+        -cf * cbar * yac * a.a0l * r * s1 * u, -cf * cbar * b * (o.s_m - yac * o.s_l) * s0 * u,
+    )
+    k = _matrix(s.omega_beta**2 * one, -cf * a.a0l * s1 * u * u,
+                0.0, k_eq + cf * cbar * yac * a.a0l * s0 * u * u)
     return LinearSystem(M=m, C=c, K=k)
 
 
@@ -93,10 +104,13 @@ def natural_frequencies_hz(
     return np.sort(np.abs(lam.imag[lam.imag > 0])) / (2 * math.pi)
 
 
-def _unstable(model: Model, u: float, k_eq: float, **kw: bool) -> bool:
+def _unstable(model: Model, u: float | FloatArray, k_eq: float,
+              **kw: bool) -> npt.NDArray[np.bool_]:
+    """Whether an oscillatory mode has Re λ ≥ 0, at each airspeed of ``u``."""
     lam = linear_system(model, u, k_eq, **kw).eigenvalues()
-    osc = np.abs(lam.imag) > _OSCILLATORY
-    return bool(np.any(lam.real[osc] >= 0.0))
+    unstable: npt.NDArray[np.bool_] = np.any(
+        (np.abs(lam.imag) > _OSCILLATORY) & (lam.real >= 0.0), axis=-1)
+    return unstable
 
 
 def flutter_speed(
@@ -108,17 +122,20 @@ def flutter_speed(
     """
     k = model.structure.K_phi if k_eq is None else k_eq
     grid = np.arange(SCAN_STEP_MPS, u_max + SCAN_STEP_MPS, SCAN_STEP_MPS)
-    prev = grid[0]
-    for u in grid:
-        if _unstable(model, float(u), k, **kw):
-            if u == grid[0]:
-                return float(u)
-            lo, hi = prev, float(u)
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (lo, mid) if _unstable(model, mid, k, **kw) else (mid, hi)
-            return hi
-        prev = float(u)
+    for start in range(0, grid.size, _SCAN_CHUNK):  # the scan, a chunk of speeds at a time
+        unstable = _unstable(model, grid[start:start + _SCAN_CHUNK], k, **kw)
+        if not unstable.any():
+            continue
+        i = start + int(np.argmax(unstable))
+        if i == 0:
+            return float(grid[0])
+        lo, hi = float(grid[i - 1]), float(grid[i])
+        for _ in range(_REFINE_ROUNDS):  # the bracket cut into _REFINE parts per round
+            edges = np.linspace(lo, hi, _REFINE + 1)
+            flags = np.append(_unstable(model, edges[1:-1], k, **kw), True)
+            j = int(np.argmax(flags))
+            lo, hi = float(edges[j]), float(edges[j + 1])
+        return hi
     return math.inf
 
 
