@@ -11,6 +11,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -105,3 +106,34 @@ def test_damaged_bags_are_read_or_refused_with_a_bag_error(data: st.DataObject) 
                 read(bag)
     finally:
         shutil.rmtree(tmp)
+
+
+def _reference_joint_state(sec: int, nanosec: int, names: list[str], position: list[float],
+                           velocity: list[float], effort: list[float]) -> bytes:
+    """The rosbags type store's serialisation, which the packed encoder must reproduce."""
+    t = cdr.TYPESTORE.types
+    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
+        sec=sec, nanosec=nanosec), frame_id="")
+    msg = t[cdr.JOINT_STATE](header=header, name=names, **{
+        k: np.asarray(v, dtype=np.float64)
+        for k, v in (("position", position), ("velocity", velocity), ("effort", effort))})
+    return bytes(cdr.TYPESTORE.serialize_cdr(msg, cdr.JOINT_STATE))
+
+
+_ARRAY = st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=7)
+
+
+@settings(max_examples=300, deadline=None)
+@given(sec=st.integers(-2**31, 2**31 - 1), nanosec=st.integers(0, 2**32 - 1),
+       names=st.lists(st.text(max_size=9), max_size=6), position=_ARRAY, velocity=_ARRAY,
+       effort=_ARRAY)
+def test_packed_joint_states_are_the_type_stores_bytes(
+    sec: int, nanosec: int, names: list[str], position: list[float], velocity: list[float],
+    effort: list[float],
+) -> None:
+    """Any names (any UTF-8, any length), any array lengths and values: the same bytes."""
+    assert cdr.joint_state(sec, nanosec, names, position, velocity, effort) == \
+        _reference_joint_state(sec, nanosec, names, position, velocity, effort)
+    assert cdr.clock(sec, nanosec) == bytes(cdr.TYPESTORE.serialize_cdr(
+        cdr.TYPESTORE.types[cdr.CLOCK](clock=cdr.TYPESTORE.types["builtin_interfaces/msg/Time"](
+            sec=sec, nanosec=nanosec)), cdr.CLOCK))

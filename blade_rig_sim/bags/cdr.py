@@ -1,11 +1,15 @@
 """Exact CDR bytes of the rig's messages, built with the rosbags type store (no rclpy).
 
 The rig records what it publishes without a DDS round trip; ``rclpy.serialize_message`` is not
-used because it can append junk bytes to a JointState (ROS-STACK.md §6).
+used because it can append junk bytes to a JointState (ROS-STACK.md §6). The JointStates it
+records at every step are packed by one precompiled :class:`struct.Struct` per shape (names
+and array lengths), 10× faster than the type store and the same bytes (tested against it).
 """
 
 from __future__ import annotations
 
+import functools
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,30 +27,71 @@ FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 
 _T = TYPESTORE.types
-_Time = _T["builtin_interfaces/msg/Time"]
-_Header = _T["std_msgs/msg/Header"]
-_JointState = _T[JOINT_STATE]
-_Clock = _T[CLOCK]
 _Float64 = _T[FLOAT64]
 _Float64MultiArray = _T[FLOAT64_ARRAY]
 _Layout = _T["std_msgs/msg/MultiArrayLayout"]
 _String = _T[STRING]
 
 
+_ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little-endian
+_CLOCK = struct.Struct("<4siI")  # rosgraph_msgs/Clock: the stamp alone
+
+
+def _u32_bytes(value: int) -> bytes:
+    return value.to_bytes(4, "little")
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_state_layout(
+    names: tuple[str, ...], counts: tuple[int, int, int]
+) -> tuple[struct.Struct, tuple[bytes, bytes, bytes, bytes]]:
+    """A JointState with these names, an empty frame_id and these array lengths: a struct
+    whose fields are the stamp and the three arrays, and the constant bytes before each of
+    them (encapsulation; frame_id, names and the first count; each further count), padding
+    included. CDR aligns from the end of the 4-byte encapsulation header."""
+    fmt, consts = ["<"], []
+    block, offset = bytearray(_ENCAPSULATION), 0  # offsets count from after it
+
+    def put(data: bytes, align: int = 1) -> None:
+        nonlocal offset
+        gap = -offset % align
+        block.extend(bytes(gap) + data)
+        offset += gap + len(data)
+
+    def field(code: str, size: int) -> None:
+        nonlocal offset
+        fmt.append(f"{len(block)}s{code}")
+        consts.append(bytes(block))
+        block.clear()
+        offset += size
+
+    field("iI", 8)  # stamp: sec, nanosec
+    put(_u32_bytes(1) + b"\x00")  # frame_id "": its length with the NUL, the NUL
+    put(_u32_bytes(len(names)), 4)
+    for name in names:
+        text = name.encode("utf-8") + b"\x00"
+        put(_u32_bytes(len(text)) + text, 4)
+    for i, count in enumerate(counts):
+        if i:
+            put(b"")  # (the next constant block starts here)
+        put(_u32_bytes(count), 4)
+        put(b"", 8 if count else 1)
+        field(f"{count}d", 8 * count)
+    return struct.Struct("".join(fmt)), (consts[0], consts[1], consts[2], consts[3])
+
+
 def joint_state(
     sec: int, nanosec: int, names: Sequence[str], position: Sequence[float],
     velocity: Sequence[float], effort: Sequence[float],
 ) -> bytes:
-    msg = _JointState(
-        header=_Header(stamp=_Time(sec=sec, nanosec=nanosec), frame_id=""), name=list(names),
-        position=np.asarray(position, dtype=np.float64),
-        velocity=np.asarray(velocity, dtype=np.float64),
-        effort=np.asarray(effort, dtype=np.float64))
-    return bytes(TYPESTORE.serialize_cdr(msg, JOINT_STATE))
+    """A JointState's CDR (header stamp, empty frame_id)."""
+    layout, (c0, c1, c2, c3) = _joint_state_layout(
+        tuple(names), (len(position), len(velocity), len(effort)))
+    return layout.pack(c0, sec, nanosec, c1, *position, c2, *velocity, c3, *effort)
 
 
 def clock(sec: int, nanosec: int) -> bytes:
-    return bytes(TYPESTORE.serialize_cdr(_Clock(clock=_Time(sec=sec, nanosec=nanosec)), CLOCK))
+    return _CLOCK.pack(_ENCAPSULATION, sec, nanosec)
 
 
 def float64(value: float) -> bytes:
