@@ -24,6 +24,10 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   "reliable and best-effort subscribers alike)",
                   choices=("sensor_data", "reliable")),
         ParamSpec("rig.start_paused", False, "start paused (for lockstep use)"),
+        ParamSpec("rig.wait_for_controller_s", 0.0,
+                  "free-running: hold sim time at 0 until a peer publishes pitch commands, at "
+                  "most this long (0 = start at once; lockstep always waits)", unit="s",
+                  lo=0.0, hi=3600.0),
         ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=100000,
                   runtime=True),
         ParamSpec("rig.servo.bandwidth_hz", 40.0, "pitch servo natural frequency", unit="Hz",

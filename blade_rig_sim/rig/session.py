@@ -209,6 +209,10 @@ class RigSession:
         self.duration_steps = round(self._float("rig.duration_s") / self.dt)
         self.paused = bool(self.values["rig.start_paused"])
         self.lockstep = bool(self.values["rig.lockstep"])
+        wait = self._float("rig.wait_for_controller_s")
+        #: While sim time is held at 0 for a controller: the wall time the wait ends.
+        self._controller_deadline = (self.wall() + wait if wait > 0 and not self.lockstep
+                                     else None)
         self.halted = False  # diverged and stopped or held
         self.finished = False  # rig.duration_s reached
         op = self.config.operating
@@ -349,7 +353,7 @@ class RigSession:
         if self.halted and self.values["rig.on_divergence"] == "hold":
             self._republish()  # consumers keep seeing the last finite sample
             return
-        if self.paused or self.halted or self.finished:
+        if self.paused or self.halted or self.finished or self.waiting_for_controller:
             return
         due = self.pacer.due(self.wall(), self.stepper.step_count)
         if self.duration_steps:
@@ -657,6 +661,29 @@ class RigSession:
         except BladeRigError as exc:
             self.recording_error = str(exc)
 
+    @property
+    def waiting_for_controller(self) -> bool:
+        """Sim time is held at 0 until a controller publishes (``rig.wait_for_controller_s``)."""
+        return self._controller_deadline is not None
+
+    def controller_present(self, present: bool) -> None:
+        """While waiting for a controller: whether a peer publishes pitch commands now. The
+        clock starts when one does, or when the wait is over (without one, said as a warning);
+        the bag's log times start then too."""
+        if self._controller_deadline is None:
+            return
+        if present:
+            self.outputs.log("info", "a controller publishes pitch commands: the clock starts")
+        elif self.wall() >= self._controller_deadline:
+            self.outputs.log("warn", "no controller after rig.wait_for_controller_s = "
+                             f"{self._float('rig.wait_for_controller_s'):g} s: the clock "
+                             "starts without one")
+        else:
+            return
+        self._controller_deadline = None
+        self.pacer.anchor(self.wall(), self.stepper.step_count)
+        self._log_base_ns = max(self.epoch_ns(), self._last_log_ns)
+
     def pause(self, paused: bool) -> Outcome:
         self.paused = paused
         if not paused:
@@ -726,7 +753,8 @@ class RigSession:
         if whole_run:
             achieved = self._run_steps * self.dt / max(now - self._run_wall0, 1e-9)
         self._diag_last = (now, steps, self.pacer.lost_s)
-        running = not (self.paused or self.halted or self.finished or self.lockstep)
+        running = not (self.paused or self.halted or self.finished or self.lockstep
+                       or self.waiting_for_controller)
         rtf = self.pacer.real_time_factor
         p50, p99, worst = self.pacer.lateness_stats()
         lat = np.asarray(self._step.latency) if self._step.latency else np.zeros(1)
@@ -748,6 +776,8 @@ class RigSession:
                                       f"stalls ({self.pacer.lost_s:.3f} s in all)")
         elif running and rtf > 0 and achieved < BEHIND_FRACTION * rtf:
             level, message = "warn", f"behind: real-time factor {achieved:.3f} of {rtf:g}"
+        elif self.waiting_for_controller:
+            level, message = "ok", "waiting for a controller"
         else:
             level, message = "ok", "paused" if self.paused else "running"
         c = self.counts

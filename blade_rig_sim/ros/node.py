@@ -21,6 +21,8 @@ Subscriptions: ``/swashplate`` (std_msgs/Float64MultiArray [θ0 rad, θs rad, Ω
 ``/pitch_command`` (std_msgs/Float64, θ_cmd rad, through the servo; overrides the swashplate
 law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (Trigger),
 ``~/pause`` (SetBool), ``~/step`` (Trigger: ``rig.step_count`` steps while paused).
+With ``rig.wait_for_controller_s`` a free-running rig holds sim time at 0 until a peer
+publishes on ``/pitch_command`` or ``/pitch_command_stamped`` (a controller that is ready).
 """
 
 from __future__ import annotations
@@ -171,6 +173,10 @@ class RigNode(Node):
     def _tick(self) -> None:
         if self.live is not None:
             self.live.serve()
+        if self.session.waiting_for_controller:
+            self.session.controller_present(any(
+                self.count_publishers(topic) for topic in ("/pitch_command",
+                                                           STAMPED_COMMAND_TOPIC)))
         self.session.tick()
 
     def close(self) -> None:

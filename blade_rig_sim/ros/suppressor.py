@@ -3,11 +3,12 @@ free-running ROS controller.
 
 It waits for the rig's latched ``/blade_rig/config``, designs on the rig's own parameters and
 servo (:func:`~blade_rig_sim.control.design.design`, with ``delay_steps`` + ``extra_delay_ms``
-periods of loop delay), then for every state (``/joint_states`` with ``/pitch/applied`` of the
-same stamp) updates its estimate and, from ``start_time_s`` of sim time on, answers on
-``/pitch_command_stamped`` with θ_cmd = swashplate law + feedback, stamped with the state it
-answers. ``extra_delay_ms`` holds each answer that many control periods before it is sent (an
-injected delay, for the delay table).
+periods of loop delay), and only then publishes: a rig started with
+``rig.wait_for_controller_s`` holds its clock until it sees the publisher. Then for every state
+(``/joint_states`` with ``/pitch/applied`` of the same stamp) updates its estimate and, from
+``start_time_s`` of sim time on, answers on ``/pitch_command_stamped`` with θ_cmd = swashplate
+law + feedback, stamped with the state it answers. ``extra_delay_ms`` holds each answer that
+many control periods before it is sent (an injected delay, for the delay table).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -57,7 +59,7 @@ class FlutterSuppressor(Node):
         self.last_ns: int | None = None
         self.held: collections.deque[JointState] = collections.deque()
         self.answers = 0
-        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE_STREAM)
+        self.pub: Publisher | None = None  # created once designed: the sign of being ready
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self.create_subscription(JointState, "joint_states", self._on_joints, RELIABLE_STREAM)
         self.create_subscription(JointState, "pitch/applied", self._on_pitch, RELIABLE_STREAM)
@@ -78,6 +80,7 @@ class FlutterSuppressor(Node):
         self.period_ns = round(period * 1e9)
         op = config.operating
         self.theta0, self.theta_s, self.omega = op.theta0_rad, op.theta_s_rad, op.omega_radps
+        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE_STREAM)
         self.get_logger().info(
             f"designed for case {config.model.case}, U = {op.airspeed_mps:g} m/s, a loop "
             f"delay of {delay} periods of {period * 1e3:g} ms; on at t = "
@@ -96,7 +99,8 @@ class FlutterSuppressor(Node):
     def _on_pitch(self, msg: JointState) -> None:
         stamp = _stamp_ns(msg)
         state = self.joints.pop(stamp, None)
-        if self.law is None or state is None or len(msg.position) < 1 or len(msg.velocity) < 1:
+        if (self.law is None or self.pub is None or state is None or len(msg.position) < 1
+                or len(msg.velocity) < 1):
             return
         if self.last_ns is not None and stamp <= self.last_ns:
             return  # a repeated (held or lockstep hello) state

@@ -11,11 +11,13 @@
       - {name: u11-lqr, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
          controller: {type: suppressor, start_time_s: 4.0, extra_delay_ms: 2}}
 
-Every run's parameters are validated before the first run starts. A run with a controller
-runs in lockstep, so that its result does not depend on the machine's speed, unless it is
-``free_running``: then the rig runs in real time and the controller keeps up over DDS as it
-can (the HIL case). For a run with a controller the index gives μ_pp before switch-on and
-after it, and the run's command-to-state latency from the rig's final diagnostics.
+Every run's parameters are validated before the first run starts. A run with a controller runs
+in lockstep, so that its result does not depend on the machine's speed, unless it is
+``free_running``: then the rig runs in real time and the controller keeps up over DDS as it can
+(the HIL case); its clock starts when the controller publishes (a suppressor designs first), so
+that ``start_time_s`` means the same on a slow machine. For a run with a controller the index
+gives μ_pp before switch-on and after it, and the run's command-to-state latency from the rig's
+final diagnostics.
 """
 
 from __future__ import annotations
@@ -100,6 +102,10 @@ def load_sheet(path: Path) -> Sheet:
     return Sheet(output, config, rtf, runs)
 
 
+#: How long a free-running run waits for its controller to be ready (a suppressor designs).
+CONTROLLER_WAIT_S = 120.0
+
+
 def execute(sheet: Sheet) -> list[dict[str, Any]]:
     """Run every line of the sheet; write and return the index."""
     from blade_rig_sim.analysis.recording import load_recording
@@ -112,8 +118,9 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
             **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
             "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
         }
-        if run.free_running:
+        if run.free_running:  # in real time, from when the controller is ready
             rig_params["rig.real_time_factor"] = 1.0
+            rig_params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
         elif run.controller is not None:
             rig_params["rig.lockstep"] = True
         else:
