@@ -230,6 +230,34 @@ def test_pause_step_and_reset() -> None:
     assert rig.reset().ok and rig.stepper.step_count == 0 and out.samples[-1].stamp_ns == 0
 
 
+def test_a_rig_waiting_for_its_controller_holds_t0_until_one_publishes_or_the_wait_ends(
+) -> None:
+    rig, out, wall = session(rig__wait_for_controller_s=5.0)
+    for present in (False, False, True):
+        wall.advance(1.0)
+        assert rig.diagnostics().message == "waiting for a controller"
+        rig.controller_present(present)
+        rig.tick()
+        assert rig.stepper.step_count == 0 and rig.waiting_for_controller != present
+    wall.advance(0.004)
+    rig.tick()
+    assert rig.stepper.step_count == 4  # the clock started when the controller appeared
+    assert out.logs[-1] == ("info", "a controller publishes pitch commands: the clock starts")
+
+    rig, out, wall = session(rig__wait_for_controller_s=2.0)
+    wall.advance(1.9)
+    rig.controller_present(False)
+    assert rig.waiting_for_controller
+    wall.advance(0.1)
+    rig.controller_present(False)  # nobody came: it runs without one, and says so
+    assert not rig.waiting_for_controller and out.logs[-1][0] == "warn"
+    wall.advance(0.002)
+    rig.tick()
+    assert rig.stepper.step_count == 2
+    rig, _, wall = session(rig__wait_for_controller_s=2.0, rig__lockstep=True)
+    assert not rig.waiting_for_controller  # lockstep waits for answers anyway
+
+
 def test_runtime_parameters_apply_and_read_only_ones_are_refused() -> None:
     rig, _, _ = session()
     assert rig.set_parameters({"airspeed_mps": 14.0, "use_sim_time": True}).ok
