@@ -82,14 +82,21 @@ class JointValues:
     effort: Values
 
 
+#: The topics a sample goes out on, in the order of :attr:`RigSample.messages`.
+SAMPLE_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied", "/clock")
+
+
 @dataclass(frozen=True, slots=True)
 class RigSample:
-    """One published step: its stamp and the three JointState streams' values."""
+    """One published step: its stamp, the three JointState streams' values, and the CDR
+    of each message it is (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which
+    the node publishes and the bag records, encoded once."""
 
     stamp_ns: int
     joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
     aero: JointValues  # strips + section: α; C_l; C_m
     pitch: JointValues  # θ_con, θ_con', θ_con''
+    messages: tuple[bytes, bytes, bytes, bytes]
 
 
 @dataclass(frozen=True)
@@ -303,13 +310,8 @@ class RigSession:
     def _record_sample(self, s: RigSample) -> None:
         if self.bag is None:
             return
-        sec, nsec = _stamp(s.stamp_ns)
-        for topic, names, v in (("/joint_states", JOINTS, s.joints),
-                                ("/aero/coefficients", self.aero_names, s.aero),
-                                ("/pitch/applied", PITCH_JOINTS, s.pitch)):
-            self._record(topic, cdr.joint_state(sec, nsec, names, v.position, v.velocity,
-                                                v.effort))
-        self._record("/clock", cdr.clock(sec, nsec))
+        for topic, data in zip(SAMPLE_TOPICS, s.messages, strict=True):
+            self._record(topic, data)
 
     @property
     def recording(self) -> bool:
@@ -440,23 +442,30 @@ class RigSession:
         self.stepper.set_inputs(theta0_rad=theta0, theta_s_rad=theta_s, omega_radps=omega)
 
     def _sample(self) -> RigSample | None:
-        out = self.stepper.outputs()
-        q = self.stepper.current_state()
-        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(q))):
+        # Python floats from the start: a handful of numbers per step, where numpy's per-call
+        # overhead was a quarter of the 1 kHz budget
+        out = self.stepper.outputs().tolist()
+        q = self.stepper.current_state().tolist()
+        if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
             return None  # never publish a non-finite value
         o, s = self._o, self._s
         alpha = out[o["alpha"]]
-        return RigSample(
-            stamp_ns=self.stepper.step_count * self._dt_ns,
-            joints=JointValues([float(q[s["beta"]]), float(q[s["phi"]])],
-                               [float(q[s["beta_dot"]]), float(q[s["phi_dot"]])],
-                               [float(out[o["flap_moment"]]), float(out[o["pitch_moment"]])]),
-            aero=JointValues([*map(float, alpha), float(alpha.mean())],
-                             [*map(float, out[o["cl"]]), float(out[o["cl_section"]])],
-                             [*map(float, out[o["cm"]]), float(out[o["cm_section"]])]),
-            pitch=JointValues([float(out[o["theta_con"]])], [float(out[o["theta_con_dot"]])],
-                              [float(out[o["theta_con_ddot"]])]),
-        )
+        stamp_ns = self.stepper.step_count * self._dt_ns
+        joints = JointValues([q[s["beta"]], q[s["phi"]]], [q[s["beta_dot"]], q[s["phi_dot"]]],
+                             [out[o["flap_moment"]], out[o["pitch_moment"]]])
+        aero = JointValues([*alpha, sum(alpha) / len(alpha)],
+                           [*out[o["cl"]], out[o["cl_section"]]],
+                           [*out[o["cm"]], out[o["cm_section"]]])
+        pitch = JointValues([out[o["theta_con"]]], [out[o["theta_con_dot"]]],
+                            [out[o["theta_con_ddot"]]])
+        sec, nsec = _stamp(stamp_ns)
+
+        def encoded(names: Sequence[str], v: JointValues) -> bytes:
+            return cdr.joint_state(sec, nsec, names, v.position, v.velocity, v.effort)
+
+        return RigSample(stamp_ns, joints, aero, pitch, (
+            encoded(JOINTS, joints), encoded(self.aero_names, aero),
+            encoded(PITCH_JOINTS, pitch), cdr.clock(sec, nsec)))
 
     def _publish(self) -> None:
         self._step.last_publish_wall = self.wall()

@@ -52,10 +52,7 @@ from blade_rig_sim.network import is_loopback
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
-    JOINTS,
-    PITCH_JOINTS,
     Diagnostics,
-    JointValues,
     Level,
     Outcome,
     RigSample,
@@ -81,12 +78,6 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return ParameterDescriptor(description=f"{spec.doc}{unit}{access}", dynamic_typing=True,
                                additional_constraints=f"{spec.kind.__name__}, "
                                                       f"{spec.range_text()}")
-
-
-def _fill(msg: Any, values: JointValues) -> None:
-    msg.position = values.position
-    msg.velocity = values.velocity
-    msg.effort = values.effort
 
 
 class RigNode(Node):
@@ -116,10 +107,6 @@ class RigNode(Node):
                       else RELIABLE_STREAM)
         pub_events = self._qos_events(PublisherEventCallbacks)
         sub_events = self._qos_events(SubscriptionEventCallbacks)
-        self._joints = JointState(name=list(JOINTS))
-        self._aero = JointState(name=list(self.session.aero_names))
-        self._pitch = JointState(name=list(PITCH_JOINTS))
-        self._clock_msg = Clock()
         self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos,
                                                 event_callbacks=pub_events("/joint_states"))
         self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos,
@@ -253,17 +240,12 @@ class RigNode(Node):
 
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
-        sec, nsec = divmod(sample.stamp_ns, 1_000_000_000)
-        for msg, values in ((self._joints, sample.joints), (self._aero, sample.aero),
-                            (self._pitch, sample.pitch)):
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-            _fill(msg, values)
-        self.pub_joints.publish(self._joints)
-        self.pub_aero.publish(self._aero)
-        self.pub_pitch.publish(self._pitch)
+        joints, aero, pitch, clock = sample.messages  # the session's CDR, as it records it
+        self.pub_joints.publish(joints)
+        self.pub_aero.publish(aero)
+        self.pub_pitch.publish(pitch)
         if fresh:
-            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nsec
-            self.pub_clock.publish(self._clock_msg)
+            self.pub_clock.publish(clock)
             if self.live is not None:
                 self.live.offer(sample)
 
