@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import websockets
 
+from blade_rig_sim.analysis.recording import load_recording
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.stepping.stepper import Stepper
 from tests.rig_harness import Probe, rig, stamp_s
@@ -126,7 +127,8 @@ def chromium() -> Iterator[Any]:
 
 
 def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path: Path) -> None:
-    with live_rig(*CASE_A) as (probe, _, http_port):
+    with live_rig(*CASE_A, "rig.record:=true", f"rig.bag_dir:={tmp_path}",
+                  "rig.bag_name:=live") as (probe, _, http_port):
         page = chromium.new_page(viewport={"width": 1200, "height": 760})
         page.goto(f"http://127.0.0.1:{http_port}/")
         page.wait_for_function("window.dashboard.samples > 50", timeout=20000)
@@ -152,19 +154,17 @@ def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path:
         page.close()
         # samples still queued from before the change arrive first: wait for later ones
         assert probe.spin_until(lambda: stamp_s(probe.joints[-1]) > changed_by + 1.0, 60)
-    # the rig's own stream now follows U = 14: re-simulate from a late stretch of 50
-    # consecutive steps, one LCO cycle (a best-effort probe that fell behind, with a browser
-    # on the same two cores, loses samples)
-    stretch = 50
-    stamps = np.array([stamp_s(m) for m in probe.joints])
-    steady = np.abs(np.diff(stamps) - 1e-3) < 1e-6
-    run = np.convolve(steady, np.ones(stretch, dtype=int), mode="valid") == stretch
-    starts = np.nonzero(run & (stamps[:run.size] > changed_by))[0]
-    assert starts.size, f"no {stretch} consecutive steps after the change"
-    first, last = probe.joints[starts[-1]], probe.joints[starts[-1] + stretch]
+    # the rig's own stream now follows U = 14: re-simulate 500 steps from its bag, which
+    # has every step (a probe that falls behind, with a browser on the same two cores, loses
+    # samples from its queue)
+    rec = load_recording(tmp_path / "live")
+    first = int(np.searchsorted(rec.t, changed_by + 0.25))
+    stretch = 500
+    assert first + stretch < rec.t.size
     twin = Stepper(preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0))
-    twin.set_state([first.velocity[0], first.position[0], first.velocity[1], first.position[1]])
+    twin.set_state([rec.beta_dot[first], rec.beta[first], rec.phi_dot[first], rec.phi[first]])
     twin.advance(stretch)
     q = twin.current_state()
-    np.testing.assert_allclose([q[1], q[3]], last.position, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose([q[1], q[3]], [rec.beta[first + stretch], rec.phi[first + stretch]],
+                               rtol=1e-9, atol=1e-12)
     assert (tmp_path / "dashboard.png").stat().st_size > 20_000
