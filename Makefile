@@ -50,7 +50,7 @@ typecheck: $(STAMP)
 	$(VENV)/bin/mypy blade_rig_sim
 
 pytest: $(STAMP)
-	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q tests
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q --durations=20 tests
 
 test: lint typecheck pytest check-install
 
