@@ -164,7 +164,7 @@ def main() -> None:
     print(f"analyze: {seconds:.1f} s wall (goal ≤ 30 s), peak RSS {rss / 1e3:.2f} GB "
           f"(goal ≤ 2 GB), {count / seconds:,.0f} messages/s")
 
-    # the rig's own recording cost per step: 3 JointStates + Clock serialised with rosbags
+    # the rig's own encoding cost per step: 3 JointStates + Clock, packed as the rig packs them
     t0 = time.perf_counter()
     for i in range(2000):
         messages.joint_state(0, i, ["flap", "pitch"], [0.1, 0.2], [0.0, 1.0], [2.0, 3.0])
@@ -173,7 +173,7 @@ def main() -> None:
         messages.joint_state(0, i, ["theta_con"], [0.1], [0.2], [0.3])
         messages.clock(0, i)
     per_step = (time.perf_counter() - t0) / 2000 * 1e6
-    print(f"rig recording: {per_step:.0f} µs of serialisation per 1 kHz step "
+    print(f"rig recording: {per_step:.1f} µs of encoding per 1 kHz step "
           f"({per_step / 10:.1f} % of a core at 1 kHz)")
     if args.keep and not args.reuse:
         shutil.move(str(bag), args.keep)
