@@ -139,6 +139,35 @@ def _closed_loop(cfg: SimConfig, delay_steps: int, actual: int, on: float = 3.0,
     return 0.5 * np.ptp(p[n_on - 1000:n_on]), 0.5 * np.ptp(p[-2000:])
 
 
+def test_the_law_is_the_kalman_predict_and_correct_then_the_lqr_on_the_commands_in_flight(
+) -> None:
+    """The law's fused update against the design's equations written out, step by step: the
+    same commands (to rounding) for measurements that are not the model's, with and without
+    loop delay."""
+    rng = np.random.default_rng(3)
+    for delay in (0, 3):
+        s = design(case_a(14.0), delay_steps=delay)
+        law = SuppressorLaw(s, math.radians(10.0))
+        c = np.eye(s.x_eq.size)[list(s.measured)]
+        x, in_flight, applied = s.x_eq.copy(), np.zeros(delay), None
+        for k in range(400):
+            y = rng.normal(scale=0.05, size=len(s.measured))
+            if applied is None:
+                x[list(s.measured)] = y
+            else:
+                x = s.x_eq + s.A @ (x - s.x_eq) + s.B[:, 0] * applied
+                x = x + s.L @ (y - c @ x)
+            u = float(np.clip(-(s.K @ np.concatenate([x - s.x_eq, in_flight]))[0],
+                              -math.radians(10.0), math.radians(10.0)))
+            command = 0.01 * k + u if k >= 100 else 0.01 * k
+            if delay:
+                applied, in_flight = in_flight[0], np.append(in_flight[1:], command)
+            else:
+                applied = command
+            assert law.step(y, 0.01 * k, active=k >= 100) == pytest.approx(command, abs=1e-12)
+        np.testing.assert_allclose(law.estimate, x, rtol=1e-9, atol=1e-12)
+
+
 def test_the_suppressor_design_survives_more_delay_than_it_assumes() -> None:
     cfg = case_a(14.0)
     s = design(cfg, delay_steps=1)

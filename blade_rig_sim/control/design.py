@@ -149,30 +149,45 @@ class SuppressorLaw:
     def __init__(self, s: Suppressor, limit_rad: float = math.radians(10.0)) -> None:
         self.s = s
         self.limit = limit_rad
-        self.x = s.x_eq.copy()  # the estimate, starting at the equilibrium
-        self.in_flight = np.zeros(s.delay_steps)  # c_{k−d} … c_{k−1}
-        self._c = np.zeros((len(s.measured), s.x_eq.size))
+        n, m = s.x_eq.size, len(s.measured)
+        c = np.zeros((m, n))
         for row, i in enumerate(s.measured):
-            self._c[row, i] = 1.0
+            c[row, i] = 1.0
+        # With ξ = x̂ − x_eq, predict then correct is one affine map of (ξ, c_applied, y):
+        # ξ⁺ = (I − LC)(A ξ + B c) + L (y − C x_eq): one matrix product a period, since
+        # the numpy calls, not the arithmetic, are what a 1 kHz controller pays for.
+        correct = np.eye(n) - s.L @ c
+        self._update = np.hstack([correct @ s.A, correct @ s.B, s.L,
+                                  -(s.L @ c @ s.x_eq)[:, None]])
+        self._v = np.zeros(n + 1 + m + 1)  # (ξ, c_applied, y, 1)
+        self._v[-1] = 1.0
+        self._z = np.zeros(n + s.delay_steps)  # (ξ, c_{k−d} … c_{k−1}): what K acts on
+        self._gain = -s.K[0]
         self._applied: float | None = None  # the command the plant gets in this period
+
+    @property
+    def estimate(self) -> FloatArray:
+        """x̂, the state estimate after the last step."""
+        return self.s.x_eq + self._z[:self.s.x_eq.size]
 
     def step(self, y: npt.ArrayLike, law: float = 0.0, *, active: bool = True) -> float:
         """The command for measurement ``y`` (``active``: law + feedback; else the law alone,
         as the rig runs it before the controller switches on)."""
-        meas = np.asarray(y, dtype=np.float64)
+        n, v, z = self.s.x_eq.size, self._v, self._z
         if self._applied is None:  # the first state: take what is measured
-            self.x[list(self.s.measured)] = meas
+            meas = np.asarray(y, dtype=np.float64)
+            z[list(self.s.measured)] = meas - self.s.x_eq[list(self.s.measured)]
         else:  # predict with the command the plant had, then correct with the measurement
-            dx = self.s.A @ (self.x - self.s.x_eq) + self.s.B[:, 0] * self._applied
-            self.x = self.s.x_eq + dx
-            self.x += self.s.L @ (meas - self._c @ self.x)
-        z = np.concatenate([self.x - self.s.x_eq, self.in_flight])
-        u = float(np.clip(-(self.s.K @ z)[0], -self.limit, self.limit))
+            v[:n] = z[:n]
+            v[n] = self._applied
+            v[n + 1:-1] = y
+            np.dot(self._update, v, out=z[:n])
+        u = min(max(float(self._gain @ z), -self.limit), self.limit)
         command = law + u if active else law
         if self.s.delay_steps:
-            self._applied = float(self.in_flight[0])
-            self.in_flight = np.roll(self.in_flight, -1)
-            self.in_flight[-1] = command
+            self._applied = float(z[n])  # the oldest command in flight reaches the plant
+            z[n:-1] = z[n + 1:]
+            z[-1] = command
         else:
             self._applied = command
         return command
