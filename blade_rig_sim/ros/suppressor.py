@@ -25,6 +25,7 @@ from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.writer import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.control.design import SuppressorLaw, Weights, design
 from blade_rig_sim.errors import BladeRigError, ConfigError
@@ -57,7 +58,7 @@ class FlutterSuppressor(Node):
         self.theta0 = self.theta_s = self.omega = 0.0
         self.joints: dict[int, tuple[float, ...]] = {}
         self.last_ns: int | None = None
-        self.held: collections.deque[JointState] = collections.deque()
+        self.held: collections.deque[bytes] = collections.deque()
         self.answers = 0
         self.pub: Publisher | None = None  # created once designed: the sign of being ready
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
@@ -111,9 +112,9 @@ class FlutterSuppressor(Node):
         self.last_ns = stamp
         if not active:
             return
-        answer = JointState(name=list(STAMPED_JOINTS), position=[self.theta0 + command])
-        answer.header.stamp = msg.header.stamp
-        self.held.append(answer)
+        self.held.append(cdr.joint_state(  # the answer's CDR, published as it is
+            msg.header.stamp.sec, msg.header.stamp.nanosec, STAMPED_JOINTS,
+            [self.theta0 + command], [], []))
         hold = round(self.opts["extra_delay_ms"] * 1e6 / self.period_ns)
         while len(self.held) > hold:
             self.pub.publish(self.held.popleft())
