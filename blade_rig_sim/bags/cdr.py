@@ -3,7 +3,8 @@
 The rig records what it publishes without a DDS round trip; ``rclpy.serialize_message`` is not
 used because it can append junk bytes to a JointState (ROS-STACK.md §6). The JointStates it
 records at every step are packed by one precompiled :class:`struct.Struct` per shape (names
-and array lengths), 10× faster than the type store and the same bytes (tested against it).
+and array lengths), some 30× faster than the type store and the same bytes (tested against
+it).
 """
 
 from __future__ import annotations
@@ -71,11 +72,10 @@ def _joint_state_layout(
     for name in names:
         text = name.encode("utf-8") + b"\x00"
         put(_u32_bytes(len(text)) + text, 4)
-    for i, count in enumerate(counts):
-        if i:
-            put(b"")  # (the next constant block starts here)
+    for count in counts:
         put(_u32_bytes(count), 4)
-        put(b"", 8 if count else 1)
+        if count:  # (an empty array is not aligned)
+            put(b"", 8)
         field(f"{count}d", 8 * count)
     return struct.Struct("".join(fmt)), (consts[0], consts[1], consts[2], consts[3])
 

@@ -34,8 +34,9 @@ _OSCILLATORY = 1e-6  # |Im λ| above which an eigenvalue is oscillatory [1/s]
 
 @dataclass(frozen=True, kw_only=True)
 class LinearSystem:
-    """M, C, K of the linearised quasi-steady system (§6.1): each 2 × 2 at one airspeed, or
-    stacked (..., 2, 2) over an array of airspeeds."""
+    """M, C, K of the linearised quasi-steady system (§6.1): 2 × 2 at one airspeed; over an
+    array of airspeeds C and K are stacked (..., 2, 2) and M, which does not depend on the
+    airspeed, stays 2 × 2."""
 
     M: FloatArray
     C: FloatArray
@@ -79,10 +80,9 @@ def linear_system(
     cf = s.lock_number / (2.0 * a.a0l * s.radius_m**2)
     b, r, cbar, yac = s.semi_chord_m, s.radius_m, s.c_bar, s.y_ac_bar
     u = np.asarray(airspeed_mps, np.float64)
-    one = np.ones_like(u)
     sm_eff = o.s_m if appendix_literal else o.s_m - yac * o.s_l
     m = _matrix(
-        (1.0 + cf * o.s_l * b * r * s2) * one, -s.Iy_bar - cf * b * b * o.kv_l * s1,
+        1.0 + cf * o.s_l * b * r * s2, -s.Iy_bar - cf * b * b * o.kv_l * s1,
         -s.Iy_bar + cf * cbar * b * r * s1 * sm_eff,
         s.If_bar - cf * cbar * b * b * (o.kv_m - yac * o.kv_l) * s0,
     )
@@ -90,7 +90,7 @@ def linear_system(
         cf * a.a0l * r * s2 * u, -cf * b * o.s_l * s1 * u,
         -cf * cbar * yac * a.a0l * r * s1 * u, -cf * cbar * b * (o.s_m - yac * o.s_l) * s0 * u,
     )
-    k = _matrix(s.omega_beta**2 * one, -cf * a.a0l * s1 * u * u,
+    k = _matrix(s.omega_beta**2, -cf * a.a0l * s1 * u * u,
                 0.0, k_eq + cf * cbar * yac * a.a0l * s0 * u * u)
     return LinearSystem(M=m, C=c, K=k)
 
