@@ -143,15 +143,24 @@ def test_the_law_is_the_kalman_predict_and_correct_then_the_lqr_on_the_commands_
 ) -> None:
     """The law's fused update against the design's equations written out, step by step: the
     same commands (to rounding) for measurements that are not the model's, with and without
-    loop delay."""
+    loop delay, and across states the controller never saw (predicted, the last command
+    held). Law and measurements are small, so that the feedback is not at its limit."""
     rng = np.random.default_rng(3)
+    unseen = {*range(150, 153), 200, *range(250, 262)}
     for delay in (0, 3):
         s = design(case_a(14.0), delay_steps=delay)
         law = SuppressorLaw(s, math.radians(10.0))
         c = np.eye(s.x_eq.size)[list(s.measured)]
-        x, in_flight, applied = s.x_eq.copy(), np.zeros(delay), None
+        x, in_flight, applied, elapsed = s.x_eq.copy(), np.zeros(delay), None, 1
         for k in range(400):
-            y = rng.normal(scale=0.05, size=len(s.measured))
+            y = rng.normal(scale=1e-3, size=len(s.measured))
+            swash = 1e-3 * math.sin(0.05 * k)
+            if k in unseen:
+                x = s.x_eq + s.A @ (x - s.x_eq) + s.B[:, 0] * applied
+                if delay:
+                    applied, in_flight = in_flight[0], np.append(in_flight[1:], in_flight[-1])
+                elapsed += 1
+                continue
             if applied is None:
                 x[list(s.measured)] = y
             else:
@@ -159,12 +168,15 @@ def test_the_law_is_the_kalman_predict_and_correct_then_the_lqr_on_the_commands_
                 x = x + s.L @ (y - c @ x)
             u = float(np.clip(-(s.K @ np.concatenate([x - s.x_eq, in_flight]))[0],
                               -math.radians(10.0), math.radians(10.0)))
-            command = 0.01 * k + u if k >= 100 else 0.01 * k
+            assert abs(u) < math.radians(10.0)
+            command = swash + u if k >= 100 else swash
             if delay:
                 applied, in_flight = in_flight[0], np.append(in_flight[1:], command)
             else:
                 applied = command
-            assert law.step(y, 0.01 * k, active=k >= 100) == pytest.approx(command, abs=1e-12)
+            assert law.step(y, swash, active=k >= 100, elapsed=elapsed) == pytest.approx(
+                command, rel=1e-9, abs=1e-12), (k, delay)
+            elapsed = 1
         np.testing.assert_allclose(law.estimate, x, rtol=1e-9, atol=1e-12)
 
 

@@ -144,7 +144,9 @@ class SuppressorLaw:
 
     ``step(y, law)`` takes the measured (β', β, φ', φ, θ_con, θ_con') of one state and the
     swashplate law's deviation from θ0 at its time, and returns the command's deviation from
-    θ0 [rad]; it remembers the commands it sent, which are the delay states of the design."""
+    θ0 [rad]; it remembers the commands it sent, which are the delay states of the design.
+    States it never saw (a controller that fell behind and was handed only the freshest) are
+    periods without a measurement and without a new command: ``elapsed`` > 1."""
 
     def __init__(self, s: Suppressor, limit_rad: float = math.radians(10.0)) -> None:
         self.s = s
@@ -170,10 +172,19 @@ class SuppressorLaw:
         """x̂, the state estimate after the last step."""
         return self.s.x_eq + self._z[:self.s.x_eq.size]
 
-    def step(self, y: npt.ArrayLike, law: float = 0.0, *, active: bool = True) -> float:
+    def step(
+        self, y: npt.ArrayLike, law: float = 0.0, *, active: bool = True, elapsed: int = 1
+    ) -> float:
         """The command for measurement ``y`` (``active``: law + feedback; else the law alone,
-        as the rig runs it before the controller switches on)."""
+        as the rig runs it before the controller switches on), ``elapsed`` periods after the
+        last state stepped: the ``elapsed − 1`` between are predicted with the plant holding
+        the last command (as the rig does when no answer comes); after more than
+        ``MAX_COAST`` the estimate starts again from the measurement."""
         n, v, z = self.s.x_eq.size, self._v, self._z
+        if elapsed > self.MAX_COAST:
+            self._applied = None
+        for _ in range(elapsed - 1 if self._applied is not None else 0):
+            self._coast()
         if self._applied is None:  # the first state: take what is measured
             meas = np.asarray(y, dtype=np.float64)
             z[list(self.s.measured)] = meas - self.s.x_eq[list(self.s.measured)]
@@ -191,6 +202,18 @@ class SuppressorLaw:
         else:
             self._applied = command
         return command
+
+    #: The most unmeasured periods predicted through (1 s at 1 kHz).
+    MAX_COAST = 1000
+
+    def _coast(self) -> None:
+        """One period without a state: x̂ predicted, no new command (the last is held)."""
+        n, z = self.s.x_eq.size, self._z
+        assert self._applied is not None
+        z[:n] = self.s.A @ z[:n] + self.s.B[:, 0] * self._applied
+        if self.s.delay_steps:
+            self._applied = float(z[n])
+            z[n:-1] = z[n + 1:]  # z[-1], the last command sent, enters again: held
 
 
 def write_design(s: Suppressor, path: Path) -> Path:
