@@ -19,6 +19,12 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: Lossless streams for recorders and replay (a deep history for bursts).
 RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+#: A free-running controller's view of the state, and its answers: the freshest few, best
+#: effort. A controller that falls behind is handed the newest states and its latency stays
+#: bounded; with a deep reliable queue it would answer ever older ones, a loop delay that grows
+#: until the loop is unstable (seen: p50 38 ms with one core busy). A lost answer is a period
+#: in which the rig holds the last command.
+FRESHEST = QoSProfile(depth=4, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: Receive anything, whatever the publisher offers.
 ANY_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 

@@ -33,7 +33,7 @@ from blade_rig_sim.model.params import config_from_values
 from blade_rig_sim.rig.parameters import SUPPRESSOR_PARAMETERS
 from blade_rig_sim.rig.servo import ServoSpec
 from blade_rig_sim.rig.session import STAMPED_JOINTS
-from blade_rig_sim.ros.qos import LATCHED, RELIABLE_STREAM
+from blade_rig_sim.ros.qos import FRESHEST, LATCHED
 from blade_rig_sim.ros.spinning import run_node
 
 NODE_NAME = "flutter_suppressor"
@@ -60,10 +60,11 @@ class FlutterSuppressor(Node):
         self.last_ns: int | None = None
         self.held: collections.deque[bytes] = collections.deque()
         self.answers = 0
+        self.skipped = 0  # states it was never handed (it fell behind; DDS kept the newest)
         self.pub: Publisher | None = None  # created once designed: the sign of being ready
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
-        self.create_subscription(JointState, "joint_states", self._on_joints, RELIABLE_STREAM)
-        self.create_subscription(JointState, "pitch/applied", self._on_pitch, RELIABLE_STREAM)
+        self.create_subscription(JointState, "joint_states", self._on_joints, FRESHEST)
+        self.create_subscription(JointState, "pitch/applied", self._on_pitch, FRESHEST)
 
     def _on_config(self, msg: String) -> None:
         if self.law is not None:
@@ -81,7 +82,7 @@ class FlutterSuppressor(Node):
         self.period_ns = round(period * 1e9)
         op = config.operating
         self.theta0, self.theta_s, self.omega = op.theta0_rad, op.theta_s_rad, op.omega_radps
-        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, RELIABLE_STREAM)
+        self.pub = self.create_publisher(JointState, STAMPED_COMMAND_TOPIC, FRESHEST)
         self.get_logger().info(
             f"designed for case {config.model.case}, U = {op.airspeed_mps:g} m/s, a loop "
             f"delay of {delay} periods of {period * 1e3:g} ms; on at t = "
@@ -108,7 +109,10 @@ class FlutterSuppressor(Node):
         t = stamp * 1e-9
         law = self.theta_s * math.sin(self.omega * t)  # the law's deviation from θ0
         active = t >= self.opts["start_time_s"]  # before: estimating only, the law runs
-        command = self.law.step((*state, msg.position[0], msg.velocity[0]), law, active=active)
+        elapsed = 1 if self.last_ns is None else round((stamp - self.last_ns) / self.period_ns)
+        self.skipped += elapsed - 1
+        command = self.law.step((*state, msg.position[0], msg.velocity[0]), law, active=active,
+                                elapsed=elapsed)
         self.last_ns = stamp
         if not active:
             return
@@ -123,8 +127,8 @@ class FlutterSuppressor(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     return run_node(NODE_NAME, sys.argv if args is None else args, FlutterSuppressor,
-                    on_exit=lambda node: print(json.dumps({"answers": node.answers}),
-                                               flush=True))
+                    on_exit=lambda node: print(json.dumps(
+                        {"answers": node.answers, "states_skipped": node.skipped}), flush=True))
 
 
 if __name__ == "__main__":
