@@ -199,9 +199,13 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
         assert probe.spin_until(lambda: len(probe.joints) > 10)
         assert max(abs(m.position[1]) for m in probe.joints) == 0.0  # at rest, unforced
         swash.publish(Float64MultiArray(data=[0.0, math.radians(1.5), 2 * math.pi * 7.0]))
-        start = len(probe.joints)
-        assert probe.spin_until(lambda: len(probe.joints) > start + 4096, 30)
-    phi = np.array([m.position[1] for m in probe.joints[-4096:]])
+        start = stamp_s(probe.joints[-1])
+        assert probe.spin_until(lambda: stamp_s(probe.joints[-1]) > start + 4.2, 30)
+    # the probe may lose samples while the machine is loaded: φ on the rig's 1 ms grid from the
+    # samples' stamps, not from their count
+    stamps = np.array([stamp_s(m) for m in probe.joints])
+    grid = stamps[-1] - 1e-3 * np.arange(4096)[::-1]
+    phi = np.interp(grid, stamps, [m.position[1] for m in probe.joints])
     spec = np.abs(np.fft.rfft((phi - phi.mean()) * np.hanning(phi.size)))
     peak_hz = np.fft.rfftfreq(phi.size, 1e-3)[int(np.argmax(spec))]
     assert peak_hz == pytest.approx(7.0, abs=0.3)

@@ -99,8 +99,13 @@ def test_replay_remaps_offsets_and_drives_a_sim_time_node() -> None:
                       "--start-offset", "6"], env)
         while replay.poll() is None:
             ex.spin_once(timeout_sec=0.01)
-        for _ in range(20):
+        # this process's executor may trail the replay on a loaded machine: take what is queued
+        # until nothing has come for a second
+        quiet_since, seen = time.monotonic(), len(got)
+        while len(got) < 4001 and time.monotonic() - quiet_since < 1.0:
             ex.spin_once(timeout_sec=0.01)
+            if len(got) != seen:
+                quiet_since, seen = time.monotonic(), len(got)
         assert replay.returncode == 0, replay.communicate()[1]
         stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got]
         assert len(got) >= 0.99 * 4001 and min(stamps) >= 6.0 - 1e-9  # the last 4 s only
