@@ -40,7 +40,7 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     report = json.loads(out)
     assert report["published"] == 20001 and report["bag_span_s"] == 20.0
     assert report["wall_s"] >= report["ideal_wall_s"] - 0.01  # never ahead of the bag's timing
-    time.sleep(0.5)
+    time.sleep(2.0)  # a trailing recorder takes what is queued for it
     recorder.send_signal(signal.SIGINT)
     rec_out, rec_err = recorder.communicate(timeout=20)
     assert recorder.returncode == 0 and "Traceback" not in rec_err

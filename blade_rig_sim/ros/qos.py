@@ -25,6 +25,10 @@ RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: until the loop is unstable (seen: p50 38 ms with one core busy). A lost answer is a period
 #: in which the rig holds the last command.
 FRESHEST = QoSProfile(depth=4, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: History of a recorder's subscriptions and a replay's publishers: 10 s of a 1 kHz topic,
+#: 2.5 s of one replayed at rate 4, for a recorder that stalls or trails (a depth of 1000 lost
+#: 1.8 % of a rate-4 replay on a loaded machine). Memory is taken as samples come, not up front.
+RECORDING_DEPTH = 10_000
 #: Receive anything, whatever the publisher offers.
 ANY_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 

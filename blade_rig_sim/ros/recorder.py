@@ -37,15 +37,13 @@ from blade_rig_sim.bags.metadata import QosDict
 from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC, BagWriter, type_definition
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.ros.interfaces import message_class
-from blade_rig_sim.ros.qos import LATCHED, as_metadata, subscription_qos
+from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, as_metadata, subscription_qos
 from blade_rig_sim.ros.spinning import run_node
 
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
 DISCOVERY_PERIOD_S = 0.5
 #: How long a publisher's type description may take before its topic is skipped [s].
 DESCRIBE_TIMEOUT_S = 3.0
-#: History kept for each recorded topic (bursts wait here while the bag is written).
-DEPTH = 1000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -177,7 +175,7 @@ class Recorder(Node):
         self.received[topic] = 0
         self._subs[topic] = self.create_subscription(
             message_class(msgtype), topic, functools.partial(self._on_message, topic),
-            subscription_qos(profiles, DEPTH), raw=True)
+            subscription_qos(profiles, RECORDING_DEPTH), raw=True)
         self.get_logger().info(f"recording {topic} [{msgtype}]")
 
     def _on_config(self, msg: String) -> None:

@@ -32,7 +32,7 @@ from blade_rig_sim.bags.reader import Bag, BagMessage
 from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.ros.interfaces import message_class
-from blade_rig_sim.ros.qos import LATCHED, RELIABLE_STREAM, from_metadata
+from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, from_metadata
 from blade_rig_sim.ros.spinning import run_node
 
 NODE_NAME = "blade_rig_replay"
@@ -109,7 +109,7 @@ class Replayer(Node):
             target = remap.get(topic, topic)
             try:
                 self.pubs[topic] = self.create_publisher(
-                    message_class(msgtype), target, from_metadata(qos, RELIABLE_STREAM.depth))
+                    message_class(msgtype), target, from_metadata(qos, RECORDING_DEPTH))
             except BladeRigError as exc:  # a type we cannot publish: the rest still plays
                 self.get_logger().warn(f"not replaying {topic}: {exc}")
             except (InvalidTopicNameException, InvalidNamespaceException) as exc:
