@@ -242,6 +242,8 @@ def test_a_rig_waiting_for_its_controller_holds_t0_until_one_publishes_or_the_wa
     wall.advance(0.004)
     rig.tick()
     assert rig.stepper.step_count == 4  # the clock started when the controller appeared
+    rtf = rig.diagnostics(whole_run=True).values["real_time_factor_achieved"]
+    assert float(rtf) == pytest.approx(1.0)  # the wait is not the run's
     assert out.logs[-1] == ("info", "a controller publishes pitch commands: the clock starts")
 
     rig, out, wall = session(rig__wait_for_controller_s=2.0)
@@ -256,6 +258,37 @@ def test_a_rig_waiting_for_its_controller_holds_t0_until_one_publishes_or_the_wa
     assert rig.stepper.step_count == 2
     rig, _, wall = session(rig__wait_for_controller_s=2.0, rig__lockstep=True)
     assert not rig.waiting_for_controller  # lockstep waits for answers anyway
+
+
+def test_a_command_delay_makes_every_answer_act_its_states_step_plus_the_delay() -> None:
+    """rig.command_delay_ms = 5: the answer to the 10 ms state, arriving at 10 ms, acts from
+    15 ms, exactly as one arriving at 15 ms acts without a delay (in the middle of a stretch
+    the law would take in one call); one arriving after its due step acts at once, counted."""
+    def run(delay_ms: float, lag_ms: int) -> tuple[RigSession, Collector]:
+        """Answers to the 10 and 60 ms states, ``lag_ms`` after them; a tick every 10 ms
+        and when an answer arrives."""
+        rig, out, wall = session(rig__command_delay_ms=delay_ms, rig__publish_rate_hz=100.0)
+        answers = {10 + lag_ms: (10, 0.02), 60 + lag_ms: (60, -0.01)}
+        for ms in range(1, 100):
+            wall.advance(1e-3)
+            if ms % 10 == 0 or ms in answers:
+                rig.tick()
+            if ms in answers:
+                stamp_ms, theta = answers[ms]
+                rig.command_pitch_stamped(theta, stamp_ms * 10**6)
+        rig.tick()
+        return rig, out
+
+    delayed, out_delayed = run(5.0, 0)
+    at_once, out_at_once = run(0.0, 5)
+    assert delayed.stepper.step_count == at_once.stepper.step_count == 99
+    np.testing.assert_array_equal(out_delayed.phi, out_at_once.phi)
+    assert np.ptp(out_delayed.phi) > 0  # the commands moved the blade
+    assert delayed.counts.late_commands == 0 and delayed.counts.accepted == 2
+
+    delayed.command_pitch_stamped(0.0, 90 * 10**6)  # the 90 ms state, answered at 99 ms
+    assert delayed.counts.late_commands == 1 and delayed.counts.accepted == 3
+    assert delayed.diagnostics().values["late_commands"] == "1"
 
 
 def test_runtime_parameters_apply_and_read_only_ones_are_refused() -> None:

@@ -28,6 +28,11 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   "free-running: hold sim time at 0 until a peer publishes pitch commands, at "
                   "most this long (0 = start at once; lockstep always waits)", unit="s",
                   lo=0.0, hi=3600.0),
+        ParamSpec("rig.command_delay_ms", 0.0,
+                  "free-running: a stamped command takes effect this long in sim time after "
+                  "the state it answers (a fixed loop delay; one arriving later takes effect "
+                  "at once, counted as late_commands); 0 = on arrival", unit="ms", lo=0.0,
+                  hi=1000.0),
         ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=100000,
                   runtime=True),
         ParamSpec("rig.servo.bandwidth_hz", 40.0, "pitch servo natural frequency", unit="Hz",

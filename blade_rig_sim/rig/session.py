@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,6 +118,7 @@ class Counters:
     duplicate_commands: int = 0  # stamped: a second answer to one state
     future_commands: int = 0  # stamped: a state not yet published
     unstamped_in_lockstep: int = 0  # Float64 commands cannot answer a lockstep state
+    late_commands: int = 0  # stamped, free-running: arrived after rig.command_delay_ms
     qos_incompatible: int = 0  # peers whose QoS cannot match the rig's endpoints
 
 
@@ -216,6 +217,10 @@ class RigSession:
         self.duration_steps = round(self._float("rig.duration_s") / self.dt)
         self.paused = bool(self.values["rig.start_paused"])
         self.lockstep = bool(self.values["rig.lockstep"])
+        #: rig.command_delay_ms in steps, and the stamped commands waiting for their step
+        #: (arrival order is stamp order, so the earliest due is first).
+        self._command_delay_steps = round(self._float("rig.command_delay_ms") * 1e-3 / self.dt)
+        self._due: deque[tuple[int, float]] = deque()
         wait = self._float("rig.wait_for_controller_s")
         #: While sim time is held at 0 for a controller: the wall time the wait ends.
         self._controller_deadline = (self.wall() + wait if wait > 0 and not self.lockstep
@@ -401,15 +406,20 @@ class RigSession:
         under the swashplate law the inputs are constant, so those steps go in one call."""
         stepper = self.stepper
         end = stepper.step_count + steps
+        due = self._due
         while stepper.step_count < end:
             before = stepper.step_count
+            while due and due[0][0] <= before:
+                self._take_pitch(due.popleft()[1])
             self._apply_command_source()
             if self.external:
                 ok = stepper.step()
                 self.servo.step()
             else:
-                to_publish = self.publish_every - stepper.step_count % self.publish_every
-                ok = stepper.advance(min(to_publish, end - stepper.step_count))
+                steps = min(self.publish_every - before % self.publish_every, end - before)
+                if due:  # stop where the first delayed command takes effect
+                    steps = min(steps, due[0][0] - before)
+                ok = stepper.advance(steps)
             self._run_steps += stepper.step_count - before
             if not ok:
                 self._on_diverged()
@@ -583,7 +593,7 @@ class RigSession:
         published = self._step.published.get(stamp_ns)
         if published is not None:
             self._latency(self.wall() - published)
-        self._take_pitch(theta)
+        self._take_stamped(theta, stamp_ns)
         sec, nsec = _stamp(stamp_ns)
         self._record(STAMPED_COMMAND_TOPIC, cdr.joint_state(sec, nsec, STAMPED_JOINTS, [theta],
                                                             [], []))
@@ -604,6 +614,19 @@ class RigSession:
                          f"{len(positions)} position(s)")
             return
         self.command_pitch_stamped(theta, stamp_ns)
+
+    def _take_stamped(self, theta: float, stamp_ns: int) -> None:
+        """Free-running with ``rig.command_delay_ms``: θ_cmd waits until its state's step +
+        the delay (late: at once, counted); else it acts now."""
+        if self.lockstep or not self._command_delay_steps:
+            self._take_pitch(theta)
+            return
+        step = stamp_ns // self._dt_ns + self._command_delay_steps
+        if step > self.stepper.step_count:
+            self._due.append((step, theta))
+            return
+        self.counts.late_commands += 1
+        self._take_pitch(theta)
 
     def _latency(self, seconds: float) -> None:
         self._step.latency.append(seconds)
@@ -642,6 +665,7 @@ class RigSession:
         before = self.stepper.time
         self._step.published.clear()
         self._step.last_answered_ns = -1  # stamps start again at 0
+        self._due.clear()
         self.stepper.reinit()
         self.external = False
         self._apply_law()
@@ -691,6 +715,7 @@ class RigSession:
             return
         self._controller_deadline = None
         self.pacer.anchor(self.wall(), self.stepper.step_count)
+        self._run_wall0 = self.wall()  # the run's real-time factor counts from here
         self._log_base_ns = max(self.epoch_ns(), self._last_log_ns)
 
     def pause(self, paused: bool) -> Outcome:
@@ -819,6 +844,7 @@ class RigSession:
             "duplicate_commands": str(c.duplicate_commands),
             "future_commands": str(c.future_commands),
             "unstamped_in_lockstep": str(c.unstamped_in_lockstep),
+            "late_commands": str(c.late_commands),
             "qos_incompatible": str(c.qos_incompatible),
             "qos_incompatible_last": self._last_qos_problem,
         })
