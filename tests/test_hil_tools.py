@@ -61,6 +61,12 @@ def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None
             "parameter 'kd': got 'abc'",
         "output: 5\nruns: [{name: a, dwell_s: 1.0}]\n": "output must be a non-empty string",
         "output: o\nruns: [{name: ../x, dwell_s: 1.0}]\n": "must be a plain name",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, rig: {command_delay: 5}}]\n":
+            "run a: parameter 'rig.command_delay': unknown rig parameter",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, rig: {command_delay_ms: -5}}]\n":
+            "parameter 'rig.command_delay_ms': -5 ms is outside",
+        "output: o\nruns: [{name: a, dwell_s: 1.0, rig: {duration_s: 5}}]\n":
+            "'rig.duration_s': the run sheet sets it",
     }
     for body, needle in cases.items():
         sheet = tmp_path / "s.yaml"

@@ -10,12 +10,18 @@
          controller: {kd: 0.0025, start_time_s: 4.0}}
       - {name: u11-lqr, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
          controller: {type: suppressor, start_time_s: 4.0, extra_delay_ms: 2}}
+      - {name: u11-lqr-half, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
+         rig: {real_time_factor: 0.5, command_delay_ms: 10.0},
+         controller: {type: suppressor, start_time_s: 4.0}}
 
 Every run's parameters are validated before the first run starts. A run with a controller runs
 in lockstep, so that its result does not depend on the machine's speed, unless it is
 ``free_running``: then the rig runs in real time and the controller keeps up over DDS as it can
 (the HIL case); its clock starts when the controller publishes (a suppressor designs first), so
-that ``start_time_s`` means the same on a slow machine. For a run with a controller the index
+that ``start_time_s`` means the same on a slow machine. A line's ``rig:`` mapping sets the
+rig's own parameters for it (all but those the sheet sets: the bag, the duration, the QoS,
+lockstep and the wait), e.g. a free-running run at half speed, where a loaded machine's latency
+is half as long in sim time. For a run with a controller the index
 gives μ_pp before switch-on and after it, and the run's command-to-state latency from the rig's
 final diagnostics.
 """
@@ -31,9 +37,13 @@ from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS
 from blade_rig_sim.tools import documents, processes
 
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
+#: The rig parameters a sheet sets itself for every run (a line's own would be overridden).
+SHEET_OWNED = {"rig.record", "rig.bag_dir", "rig.bag_name", "rig.duration_s", "rig.qos",
+               "rig.lockstep", "rig.wait_for_controller_s"}
 
 
 @dataclass(frozen=True)
@@ -90,6 +100,7 @@ def load_sheet(path: Path) -> Sheet:
         params = {**defaults, **flatten(item)}
         try:
             checked = validate_values({**base_values, **params})
+            checked.update(_rig_values(params))
         except ConfigError as exc:
             raise InputError(f"{path}: run {name}: {exc}") from None
         params = {k: checked[k] for k in params}  # typed as the rig declares them
@@ -100,6 +111,19 @@ def load_sheet(path: Path) -> Sheet:
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
     return Sheet(output, config, rtf, runs)
+
+
+def _rig_values(params: dict[str, Any]) -> dict[str, Any]:
+    """A line's ``rig.*`` parameters, validated as the rig declares them."""
+    out = {}
+    for key in (k for k in params if k.startswith("rig.")):
+        spec = NODE_PARAMETERS.get(key)
+        if spec is None:
+            raise ConfigError(key, "unknown rig parameter")
+        if key in SHEET_OWNED:
+            raise ConfigError(key, "the run sheet sets it (dwell_s, free_running, controller)")
+        out[key] = spec.validate(params[key])
+    return out
 
 
 #: How long a free-running run waits for its controller to be ready (a suppressor designs).
@@ -118,13 +142,13 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
             **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
             "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
         }
-        if run.free_running:  # in real time, from when the controller is ready
-            rig_params["rig.real_time_factor"] = 1.0
+        if run.free_running:  # in real time (or the line's), from when the controller is ready
+            rig_params.setdefault("rig.real_time_factor", 1.0)
             rig_params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
         elif run.controller is not None:
             rig_params["rig.lockstep"] = True
         else:
-            rig_params["rig.real_time_factor"] = sheet.real_time_factor
+            rig_params.setdefault("rig.real_time_factor", sheet.real_time_factor)
         log = sheet.output / f"{run.name}.log"
         rig = processes.start(processes.rig_command(sheet.config, rig_params), log)
         children = [rig]
