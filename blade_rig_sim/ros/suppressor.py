@@ -3,7 +3,8 @@ free-running ROS controller.
 
 It waits for the rig's latched ``/blade_rig/config``, designs on the rig's own parameters and
 servo (:func:`~blade_rig_sim.control.design.design`, with ``delay_steps`` + ``extra_delay_ms``
-periods of loop delay), and only then publishes: a rig started with
+periods of loop delay, or the rig's fixed ``rig.command_delay_ms`` if that is longer), and only
+then publishes: a rig started with
 ``rig.wait_for_controller_s`` holds its clock until it sees the publisher. Then for every state
 (``/joint_states`` with ``/pitch/applied`` of the same stamp) updates its estimate and, from
 ``start_time_s`` of sim time on, answers on ``/pitch_command_stamped`` with θ_cmd = swashplate
@@ -73,8 +74,11 @@ class FlutterSuppressor(Node):
         config = config_from_values(values)
         period = config.dt_s * max(1, round(1.0 / (float(values["rig.publish_rate_hz"])
                                                    * config.dt_s)))
-        delay = int(self.opts["delay_steps"]) + round(
-            self.opts["extra_delay_ms"] * 1e-3 / period)
+        # the loop's delay: the measured one and the injected one, or the rig's fixed one
+        # (rig.command_delay_ms: each answer acts that long after its state) if longer
+        delay = max(int(self.opts["delay_steps"]) + round(
+            self.opts["extra_delay_ms"] * 1e-3 / period),
+            round(float(values.get("rig.command_delay_ms", 0.0)) * 1e-3 / period))
         design_ = design(config, delay_steps=delay, period_s=period,
                          servo=ServoSpec.from_values(values),
                          weights=Weights(command=float(self.opts["command_weight"])))
