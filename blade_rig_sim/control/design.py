@@ -148,6 +148,9 @@ class SuppressorLaw:
     States it never saw (a controller that fell behind and was handed only the freshest) are
     periods without a measurement and without a new command: ``elapsed`` > 1."""
 
+    #: The most unmeasured periods predicted through (1 s at 1 kHz).
+    MAX_COAST = 1000
+
     def __init__(self, s: Suppressor, limit_rad: float = math.radians(10.0)) -> None:
         self.s = s
         self.limit = limit_rad
@@ -202,9 +205,6 @@ class SuppressorLaw:
         else:
             self._applied = command
         return command
-
-    #: The most unmeasured periods predicted through (1 s at 1 kHz).
-    MAX_COAST = 1000
 
     def _coast(self) -> None:
         """One period without a state: x̂ predicted, no new command (the last is held)."""

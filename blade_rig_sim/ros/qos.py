@@ -17,7 +17,8 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 #: history is deep enough for a second of 1 kHz commands to wait out a stall of the rig's loop.
 #: On loopback nothing is lost in practice (counted in the tests).
 COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
-#: Lossless streams for recorders and replay (a deep history for bursts).
+#: The rig's streams offered reliable, and the example controller's answers (a second of
+#: history at 1 kHz for bursts).
 RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 #: A free-running controller's view of the state, and its answers: the freshest few, best
 #: effort. A controller that falls behind is handed the newest states and its latency stays

@@ -56,6 +56,7 @@ class FlutterSuppressor(Node):
                 raise BladeRigError(str(exc)) from None
         self.law: SuppressorLaw | None = None
         self.period_ns = 0
+        self.hold = 0  # extra_delay_ms in control periods: answers held before they are sent
         self.theta0 = self.theta_s = self.omega = 0.0
         self.joints: dict[int, tuple[float, ...]] = {}
         self.last_ns: int | None = None
@@ -76,9 +77,9 @@ class FlutterSuppressor(Node):
                                                    * config.dt_s)))
         # the loop's delay: the measured one and the injected one, or the rig's fixed one
         # (rig.command_delay_ms: each answer acts that long after its state) if longer
-        delay = max(int(self.opts["delay_steps"]) + round(
-            self.opts["extra_delay_ms"] * 1e-3 / period),
-            round(float(values.get("rig.command_delay_ms", 0.0)) * 1e-3 / period))
+        self.hold = round(self.opts["extra_delay_ms"] * 1e-3 / period)
+        delay = max(int(self.opts["delay_steps"]) + self.hold,
+                    round(float(values.get("rig.command_delay_ms", 0.0)) * 1e-3 / period))
         design_ = design(config, delay_steps=delay, period_s=period,
                          servo=ServoSpec.from_values(values),
                          weights=Weights(command=float(self.opts["command_weight"])))
@@ -123,8 +124,7 @@ class FlutterSuppressor(Node):
         self.held.append(cdr.joint_state(  # the answer's CDR, published as it is
             msg.header.stamp.sec, msg.header.stamp.nanosec, STAMPED_JOINTS,
             [self.theta0 + command], [], []))
-        hold = round(self.opts["extra_delay_ms"] * 1e6 / self.period_ns)
-        while len(self.held) > hold:
+        while len(self.held) > self.hold:
             self.pub.publish(self.held.popleft())
             self.answers += 1
 
