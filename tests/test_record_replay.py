@@ -5,10 +5,16 @@ from __future__ import annotations
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
 
 from blade_rig_sim.analysis.recording import load_recording
 from blade_rig_sim.analysis.summary import summarize
@@ -40,8 +46,7 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     report = json.loads(out)
     assert report["published"] == 20001 and report["bag_span_s"] == 20.0
     assert report["wall_s"] >= report["ideal_wall_s"] - 0.01  # never ahead of the bag's timing
-    time.sleep(2.0)  # a trailing recorder takes what is queued for it
-    recorder.send_signal(signal.SIGINT)
+    recorder.send_signal(signal.SIGINT)  # a trailing recorder takes what is queued for it
     rec_out, rec_err = recorder.communicate(timeout=20)
     assert recorder.returncode == 0 and "Traceback" not in rec_err
     counts = json.loads(rec_out)["topics"]["/joint_states"]
@@ -54,6 +59,57 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     b = summarize(load_recording(again)).as_dict()
     for key in ("mu", "mu_pp", "class", "dominant_hz", "omega_radps"):
         assert a[key] == b[key], key
+
+
+def test_sigint_writes_what_was_sent_before_it_and_nothing_after(tmp_path: Path) -> None:
+    SENT = 200
+    """The recorder is frozen (SIGSTOP) while 200 messages are sent to it, so that all of them
+    are still queued when SIGINT comes: every one is in the bag. The publisher goes on at
+    ~500 Hz after the signal; the recorder ends within its drain and keeps none of that
+    stream beyond the moment it took the signal.
+
+    Over UDP only: a frozen process's datagrams wait in its socket buffer (about 300 of these
+    fit); over shared memory, or beyond the buffer, they come later by the reliable protocol's
+    repair, after the drain has ended."""
+    domain = next_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+    recorder = run(["record", "/burst", "-o", str(tmp_path / "burst")], env)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node("burst", context=context)
+    try:
+        pub = node.create_publisher(Float64, "/burst", QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        end = time.monotonic() + 30
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert pub.get_subscription_count() > 0, "the recorder never subscribed"
+        os.kill(recorder.pid, signal.SIGSTOP)
+        for i in range(SENT):
+            pub.publish(Float64(data=float(i)))
+        recorder.send_signal(signal.SIGINT)
+        os.kill(recorder.pid, signal.SIGCONT)
+        time.sleep(0.2)
+        after = 0
+        while after < 1500 and recorder.poll() is None:  # 3 s at most
+            pub.publish(Float64(data=1000.0 + after))
+            after += 1
+            time.sleep(0.002)
+        rec_out, rec_err = recorder.communicate(timeout=20)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert recorder.returncode == 0 and "Traceback" not in rec_err, rec_err
+    assert after < 1500, "the recorder went on recording after SIGINT"
+    values = [struct.unpack_from("<d", m.data, 4)[0]
+              for m in read_bag(tmp_path / "burst").messages if m.topic == "/burst"]
+    assert values[:SENT] == [float(i) for i in range(SENT)]
+    late = values[SENT:]  # sent between the signal and the recorder taking it, at most
+    assert late == [1000.0 + i for i in range(len(late))] and len(late) < after / 2
+    counts = json.loads(rec_out)["topics"]["/burst"]
+    assert counts["received"] == counts["written"] == len(values)
 
 
 def test_replay_and_record_refuse_bad_input(tmp_path: Path) -> None:

@@ -13,7 +13,9 @@ publishers offered go into the bag (per channel and in ``metadata.yaml``) for a 
 offer again. A type the rosbags store does not know is described by its publisher's
 ``~/get_type_description`` service (Jazzy) and recorded with that definition; a type that
 cannot be subscribed or described is skipped with one warning naming topic and type. A peer
-never ends the recording. The run's parameters, announced on the latched
+never ends the recording. SIGINT or SIGTERM ends it after what is queued for the recorder: every
+message sent or received before the signal is written (:meth:`Recorder.stop_at`), later ones
+are not. The run's parameters, announced on the latched
 ``/blade_rig/config`` by the rig (or by a replay), are stored as bag metadata.
 """
 
@@ -23,6 +25,7 @@ import functools
 import json
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,8 @@ SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config i
 DISCOVERY_PERIOD_S = 0.5
 #: How long a publisher's type description may take before its topic is skipped [s].
 DESCRIBE_TIMEOUT_S = 3.0
+#: Messages taken from one subscription per round of the drain after SIGINT.
+TAKE_BATCH = 10_000
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -92,11 +97,12 @@ class Recorder(Node):
         #: topic → (client, its future, deadline, type) of a pending type description
         self._describing: dict[str, tuple[Any, Any, float, str]] = {}
         self._config_done = False
+        self._stop_ns: int | None = None
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self._discover()
         # discovery runs on the steady clock: with use_sim_time, sim time may not move yet
-        self.create_timer(DISCOVERY_PERIOD_S, self._discover,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._discovery = self.create_timer(DISCOVERY_PERIOD_S, self._discover,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _selected(self, topic: str) -> bool:
         if topic in SKIP or (self.exclude is not None and self.exclude.search(topic)):
@@ -184,6 +190,32 @@ class Recorder(Node):
             self.bag.add_metadata(CONFIG_METADATA, {"values": msg.data})
             self.get_logger().info("stored the rig's parameters in the bag")
 
+    def stop_at(self, stop_ns: int) -> Callable[[], int]:
+        """End the recording at wall time ``stop_ns`` [ns]: no new topics; returns
+        :meth:`take_queued` for the drain after the signal."""
+        self._stop_ns = stop_ns
+        self._discovery.cancel()
+        return self.take_queued
+
+    def take_queued(self) -> int:
+        """Take what is queued on every subscription now (at most TAKE_BATCH each), writing
+        what was sent or received before the stop; how many were written."""
+        assert self._stop_ns is not None
+        kept = 0
+        for topic, sub in self._subs.items():
+            if sub is None:  # skipped
+                continue
+            for _ in range(TAKE_BATCH):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                data, info = taken
+                if min(info["source_timestamp"], info["received_timestamp"]) <= self._stop_ns:
+                    self._on_message(topic, data)
+                    kept += 1
+        return kept
+
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
         if not self.bag.closed:
@@ -212,6 +244,6 @@ def main(out: Path, opts: RecordOptions) -> int:
 
     try:
         return run_node("blade_rig_recorder", ["blade_rig_recorder"], lambda: Recorder(bag, opts),
-                        on_exit=finish)
+                        on_exit=finish, drain=Recorder.stop_at)
     finally:
         bag.close()  # also when the node could not be built (closing twice is harmless)

@@ -4,7 +4,9 @@ controller, recorder)."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -12,6 +14,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from blade_rig_sim.errors import BladeRigError
 
@@ -33,6 +36,44 @@ def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False)
             break
 
 
+#: After SIGINT or SIGTERM, a draining node (the recorder) takes what is queued for it until it
+#: has kept nothing for DRAIN_QUIET_S, for at most DRAIN_LIMIT_S [s]; a second signal ends it.
+DRAIN_QUIET_S = 0.5
+DRAIN_LIMIT_S = 3.0
+
+
+class _Signals:
+    """SIGINT and SIGTERM, counted, with the wall time [ns] of the first (in place of
+    rclpy's handlers, which shut the context down at once)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.first_ns = 0
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum: int, frame: object) -> None:
+        if self.count == 0:
+            self.first_ns = time.time_ns()
+        self.count += 1
+
+
+def _drain(signals: _Signals, take: Callable[[], int]) -> None:
+    """Call ``take()`` (take what is queued now; how many were kept) until it has kept nothing
+    for DRAIN_QUIET_S, at most DRAIN_LIMIT_S. Not through the executor: it takes from the
+    queues directly, because the EventsExecutor cannot hand a callback the message info (send
+    and receive times) that tells what came before the signal."""
+    start = kept_at = time.monotonic()
+    while signals.count < 2:
+        now = time.monotonic()
+        if now - kept_at >= DRAIN_QUIET_S or now - start >= DRAIN_LIMIT_S:
+            return
+        if take():
+            kept_at = time.monotonic()
+        else:
+            time.sleep(0.01)
+
+
 DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 
 
@@ -50,23 +91,34 @@ def run_node(
     name: str, args: Sequence[str], make: Callable[[], NodeT], *,
     done: Callable[[NodeT], bool] = lambda node: False,
     on_exit: Callable[[NodeT], None] = lambda node: None,
+    drain: Callable[[NodeT, int], Callable[[], int]] | None = None,
 ) -> int:
     """A ROS process: ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor``
     (the best 1 kHz executor here) until shutdown or ``done(node)``, then ``on_exit(node)``,
     destroy it and shut rclpy down. A :class:`BladeRigError` while building or running (a
     refused parameter, a bag that exists) is printed as one line, ``NAME: problem``, and gives
-    exit status 2."""
+    exit status 2.
+
+    With ``drain``, SIGINT and SIGTERM end the spin but not the process: ``drain(node, the
+    signal's wall time [ns])`` returns the node's way of taking what is queued for it, which
+    :func:`_drain` calls until nothing more comes, so that nothing sent before the signal is
+    lost."""
     from rclpy.experimental import EventsExecutor
 
     keep_discovery_local(name)
-    rclpy.init(args=list(args))
+    rclpy.init(args=list(args),
+               signal_handler_options=SignalHandlerOptions.NO if drain else None)
+    signals = _Signals() if drain else None
     node: NodeT | None = None
     try:
         node = make()
         executor = EventsExecutor()
         executor.add_node(node)
         built = node
-        spin_until_shutdown(executor, lambda: done(built))
+        spin_until_shutdown(
+            executor, lambda: done(built) or (signals is not None and signals.count > 0))
+        if drain is not None and signals is not None and signals.count:
+            _drain(signals, drain(built, signals.first_ns))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BladeRigError as exc:
