@@ -107,9 +107,11 @@ def test_diverged_rows_are_compacted_away_and_the_rest_are_unchanged() -> None:
 
 def test_the_one_rhs_serves_every_entry_point() -> None:
     source = codegen.render(4, True)
-    # the rendered body appears in the single-trajectory _rhs and in the lane loop, nowhere
-    # else, and every entry point of the Kernel protocol is defined once
-    assert source.count("dcmb_d_3 = stall_rate(") == 2
+    # the rendered rates appear in the single trajectory's _rates (RK4) and _rhs (with the
+    # outputs) and in the lane loop, the outputs only in _rhs, nowhere else; every entry point
+    # of the Kernel protocol is defined once
+    assert source.count("dcmb_d_3 = stall_rate(") == 3
+    assert source.count("cl_tot = 0.0 + ") == 1
     for name in ("eval_rhs", "outputs", "rk4_step", "check_state", "advance", "run",
                  "advance_batch"):
         assert source.count(f"\ndef {name}(") == 1

@@ -1,12 +1,14 @@
 """The source of the compiled kernel: q' = f(t, q, u) (MODEL.md §1.4, §1.5) and RK4 (D8), once.
 
-The right-hand side is written here once, as the template :data:`RHS`, with the strip loop
+The right-hand side is written here once, as the templates :data:`RHS` (the rates) and
+:data:`OUTPUTS` (the per-step outputs, from the rates' intermediates), with the strip loop
 unrolled by :func:`render` for a given strip count and aerodynamic model, so that every
 intermediate lives in a register and a loop over trajectories has nothing in it but
-arithmetic. The same rendered ``_rhs`` serves one trajectory (the rig, scalar outputs, scipy's
-integrators, linearisation) and a block of :data:`LANES` trajectories stored as lanes
-(structure of arrays, ``qs[j * LANES + l]``) whose loop LLVM turns into SIMD code: one
-definition, so the two agree bit for bit.
+arithmetic. The same rendered rates serve one trajectory (``_rates`` for RK4: the rig, whole
+runs; ``_rhs`` with the outputs: scalar outputs, scipy's integrators, linearisation) and a
+block of :data:`LANES` trajectories stored as lanes (structure of arrays,
+``qs[j * LANES + l]``) whose loop LLVM turns into SIMD code: one definition, so they all agree
+bit for bit.
 
 Template fields: ``{i}`` is the strip, ``{k}`` its first aerodynamic state, ``{rbar}`` and
 ``{delta}`` the indices of r̄_i and Δ_i in the parameter vector. :func:`compiled` renders,
@@ -46,8 +48,9 @@ LANES = {lanes}
 '''
 
 #: The right-hand side at state tuple ``x``, inputs ``u``, parameters ``c``, with
-#: ``s_wt``, ``c_wt`` = sin Ωt, cos Ωt: the rates ``(beta_dd, beta_d, phi_dd, phi_d, ...)``
-#: and the per-step outputs ``(alpha_i..., cl_i..., cm_i..., totals...)``.
+#: ``s_wt``, ``c_wt`` = sin Ωt, cos Ωt: the rates ``(beta_dd, beta_d, phi_dd, phi_d, ...)``;
+#: :data:`OUTPUTS` goes on from it to the per-step outputs ``(alpha_i..., cl_i..., cm_i...,
+#: totals...)``.
 RHS = '''\
 big_u = u[U_AIRSPEED]
 omega = u[U_OMEGA]
@@ -94,12 +97,14 @@ beta_dd = (r0 * m11 - m01 * r1) / det
 phi_dd = (m00 * r1 - m10 * r0) / det
 theta_dd = th_c_dd + phi_dd
 {strip_rates}
+rates = (beta_dd, beta_d, phi_dd, phi_d, {rates})
+'''
+OUTPUTS = '''\
 {strip_outputs}
 cl_tot = 0.0 + {cl_tot}
 cm_tot = 0.0 + {cm_tot}
 flap = 0.0 + {flap}
 pitch = 0.0 + {pitch}
-rates = (beta_dd, beta_d, phi_dd, phi_d, {rates})
 outs = ({alphas}, {cls}, {cms}, cl_tot, cm_tot, flap, pitch, th_c, th_c_d, th_c_dd)
 '''
 
@@ -190,9 +195,18 @@ def _alive(x, c):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _rates(tau, s_wt, c_wt, x, u, c):
+    """q' of one trajectory: what RK4 needs (the outputs are not computed: LLVM does not
+    inline a body this size, so they would be computed and dropped at every stage)."""
+{rates_1}
+    return rates
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _rhs(tau, s_wt, c_wt, x, u, c):
     """(q', outputs) of one trajectory."""
-{body_1}
+{rates_1}
+{outputs_1}
     return rates, outs
 
 
@@ -204,7 +218,7 @@ def _rhs_block(tau, sines, cosines, ys, us, c, nl, dqs):
         u = _inputs(us, LANES, l)
         s_wt = sines[l]
         c_wt = cosines[l]
-{body_2}
+{rates_2}
 {store_rates}
 '''
 
@@ -240,10 +254,10 @@ def rk4_step(t, h, q, p, u):
     s0, c0 = sincos(omega * t)
     s1, c1 = sincos(omega * (t + half))
     s2, c2 = sincos(omega * (t + h))
-    k1 = _rhs(0.0, s0, c0, x, v, c)[0]
-    k2 = _rhs(half, s1, c1, ({stage_1}), v, c)[0]
-    k3 = _rhs(half, s1, c1, ({stage_2}), v, c)[0]
-    k4 = _rhs(h, s2, c2, ({stage_3}), v, c)[0]
+    k1 = _rates(0.0, s0, c0, x, v, c)
+    k2 = _rates(half, s1, c1, ({stage_1}), v, c)
+    k3 = _rates(half, s1, c1, ({stage_2}), v, c)
+    k4 = _rates(h, s2, c2, ({stage_3}), v, c)
     sixth = h / 6.0
     new = ({combine})
     for j in range(NS):
@@ -400,19 +414,20 @@ def render(n_strips: int, onera: bool) -> str:
     ns = 4 + (6 * n if onera else 0)
     gamma_b = _ONERA_GAMMA_B if onera else _LINEAR_GAMMA_B
     strip_names = [", ".join(f"{name}_{i}" for i in range(n)) for name in ("alpha", "cl", "cm")]
-    body = RHS.format(
+    fields = dict(
         strip_loads="".join(_strips(_STRIP_LOADS.replace("{gamma_b}", gamma_b), n)).rstrip(),
         strip_rates="".join(_strips(_STRIP_RATES, n)).rstrip() if onera else "",
         strip_outputs="".join(_strips(_STRIP_OUTPUTS, n)).rstrip(),
         rates=", ".join(_strips(_STRIP_RATE_NAMES, n)) if onera else "",
         **{name: op.join(_strips(f"({term})", n)) for name, op, term in _STRIP_SUMS},
         alphas=strip_names[0], cls=strip_names[1], cms=strip_names[2])
+    rates, outputs = RHS.format(**fields), OUTPUTS.format(**fields)
     functions = _FUNCTIONS.format(
         constants=_join("p[{j}]", P_FIXED + 2 * n) + ",",
         state=_join("a[{j} * stride + l]", ns) + ",",
         inputs=_join("a[{j} * stride + l]", N_INPUTS) + ",",
         finite=_join("(abs(x[{j}]) < math.inf)", ns, " & "),
-        body_1=_indent(body, 4), body_2=_indent(body, 8),
+        rates_1=_indent(rates, 4), outputs_1=_indent(outputs, 4), rates_2=_indent(rates, 8),
         store_rates=_indent(_join("dqs[{j} * LANES + l] = rates[{j}]", ns, "\n"), 8))
     entries = _ENTRIES.format(
         stage_1=_join("x[{j}] + half * k1[{j}]", ns),

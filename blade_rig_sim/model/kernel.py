@@ -5,8 +5,8 @@ The right-hand side q' = f(t, q, u) of MODEL.md §1 and RK4 (D8) are written onc
 into a module that :func:`~blade_rig_sim.model.codegen.compiled` writes to the cache and
 imports (the :class:`Kernel` protocol lists its entry points). The single-trajectory
 stepper, the batched stepper, the output evaluation and the linearisation all run that
-module's ``_rhs``, so they agree bit for bit. The functions here are the pieces it is built
-from.
+module's one rendering of the rates, so they agree bit for bit. The functions here are the
+pieces it is built from.
 
 Data layout
 -----------
