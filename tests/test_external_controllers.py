@@ -91,9 +91,12 @@ def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time
 ) -> None:
     """Answers right for 30 periods, then with the previous state's stamp, then with a stamp
     not yet published, then NaN, then nothing: every period still runs (the timeouts give it
-    to the swashplate law), each misdeed is counted, and the bag holds every state."""
+    to the swashplate law), each misdeed is counted, and the bag holds every state.
+
+    The timeout (wall time) is above the VM's stalls (40-180 ms): with 0.1 s, a stall made
+    this probe answer a state late, after the rig had moved on, and the counts shifted."""
     params = (*LCO_11, "rig.lockstep:=true", "rig.publish_rate_hz:=100.0",
-              "rig.lockstep_timeout_s:=0.1", "rig.duration_s:=1.0", "rig.record:=true",
+              "rig.lockstep_timeout_s:=0.3", "rig.duration_s:=0.7", "rig.record:=true",
               f"rig.bag_dir:={tmp_path}", "rig.bag_name:=bad")
     with rig(*params) as (proc, probe):
         pub = probe.publisher(JointState, "/pitch_command_stamped")
@@ -125,13 +128,13 @@ def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time
         probe.spin_for(0.5)
         report = probe.diagnostics[-1]  # the final one, sent as the run ends
     assert proc.returncode == 0
-    assert report["sim_time_s"] == "1.000000"
+    assert report["sim_time_s"] == "0.700000"
     assert int(report["stale_commands"]) == 9 and int(report["duplicate_commands"]) == 1
     assert int(report["future_commands"]) == 10
     assert int(report["commands_rejected"]) >= 10  # the NaNs
-    assert int(report["lockstep_timeouts"]) >= 60  # stale, future, NaN and silent periods
+    assert int(report["lockstep_timeouts"]) >= 40  # stale, future, NaN and silent periods
     rec = load_recording(tmp_path / "bad")
-    assert rec.t.size == 101 and np.all(np.diff(rec.t) > 0)  # every state, in order
+    assert rec.t.size == 71 and np.all(np.diff(rec.t) > 0)  # every state, in order
 
 
 def test_the_suppressor_free_running_over_dds_suppresses_the_lco(tmp_path: Path) -> None:
