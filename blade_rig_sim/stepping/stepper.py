@@ -151,6 +151,7 @@ class Stepper(_Stepping):
         self.dt = config.dt_s
         self.p = packed_parameters(config)
         self._kernel = codegen.compiled_for(self.p)
+        self._rk4_step = self._kernel.rk4_step  # bound once: step() is the rig's 1 kHz call
         self._dq = np.empty(config.model.n_states)
         self._out = np.empty(kernel.n_outputs(config.model.n_strips))
         self._u = operating_inputs(config)
@@ -220,10 +221,11 @@ class Stepper(_Stepping):
         """Advance one step of dt. Returns False (and stays put) once the run has diverged."""
         if self.diverged_at is not None:
             return False
-        status = self._kernel.rk4_step(self.time, self.dt, self._q, self.p, self._u)
-        self._step_count += 1
+        n = self._step_count + 1
+        status = self._rk4_step((n - 1) * self.dt, self.dt, self._q, self.p, self._u)
+        self._step_count = n
         if status != kernel.OK:
-            self.diverged_at = self._step_count
+            self.diverged_at = n
             return False
         return True
 
