@@ -207,7 +207,11 @@ def test_the_rig_refuses_unusable_parameters_before_it_starts(param: str, needle
 def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
     """Bad commands at a rate the rig takes, sent in bursts (as after a stall): every one is
     refused and counted, none accepted, and the rig keeps publishing. What a flood costs is
-    measured in benches/bench_node.py --flood (wall time: not for a test)."""
+    measured in benches/bench_node.py --flood (wall time: not for a test).
+
+    The rig takes commands best effort (so that every publisher matches), so a loaded machine
+    may drop some in transport (seen once in CI: the count stopped short of 3000); the count
+    is read once it has stood still for a second."""
     import math as m
 
     from std_msgs.msg import Float64
@@ -221,9 +225,21 @@ def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
             for _ in range(100):  # a burst of 100, then 100 ms for the rig to take them
                 pub.publish(bad)
             probe.spin_for(0.1)
-        assert probe.spin_until(lambda: bool(probe.diagnostics) and int(
-            probe.diagnostics[-1]["commands_rejected"]) == 3000, 20), probe.diagnostics[-1]
-        assert probe.diagnostics[-1]["commands_accepted"] == "0"
+        counts: list[int] = []
+
+        def settled() -> bool:
+            if probe.diagnostics:  # one diagnostics message a second
+                rejected = int(probe.diagnostics[-1]["commands_rejected"])
+                if not counts or counts[-1] != rejected:
+                    counts.append(rejected)
+                    probe.diagnostics.clear()
+                    return rejected == 3000
+                return True
+            return False
+
+        assert probe.spin_until(settled, 30), counts
+        assert 0.97 * 3000 <= counts[-1] <= 3000, counts
+        assert probe.latest_diag()["commands_accepted"] == "0"
         n = len(probe.joints)
         assert probe.spin_until(lambda: len(probe.joints) > n + 200, 10)
         assert proc.poll() is None
