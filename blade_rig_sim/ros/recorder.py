@@ -97,7 +97,6 @@ class Recorder(Node):
         #: topic → (client, its future, deadline, type) of a pending type description
         self._describing: dict[str, tuple[Any, Any, float, str]] = {}
         self._config_done = False
-        self._stop_ns: int | None = None
         self.create_subscription(String, CONFIG_TOPIC, self._on_config, LATCHED)
         self._discover()
         # discovery runs on the steady clock: with use_sim_time, sim time may not move yet
@@ -192,15 +191,13 @@ class Recorder(Node):
 
     def stop_at(self, stop_ns: int) -> Callable[[], int]:
         """End the recording at wall time ``stop_ns`` [ns]: no new topics; returns
-        :meth:`take_queued` for the drain after the signal."""
-        self._stop_ns = stop_ns
+        :meth:`take_queued` at that time, for the drain after the signal."""
         self._discovery.cancel()
-        return self.take_queued
+        return functools.partial(self.take_queued, stop_ns)
 
-    def take_queued(self) -> int:
+    def take_queued(self, stop_ns: int) -> int:
         """Take what is queued on every subscription now (at most TAKE_BATCH each), writing
-        what was sent or received before the stop; how many were written."""
-        assert self._stop_ns is not None
+        what was sent or received before ``stop_ns``; how many were written."""
         kept = 0
         for topic, sub in self._subs.items():
             if sub is None:  # skipped
@@ -211,7 +208,7 @@ class Recorder(Node):
                 if taken is None:
                     break
                 data, info = taken
-                if min(info["source_timestamp"], info["received_timestamp"]) <= self._stop_ns:
+                if min(info["source_timestamp"], info["received_timestamp"]) <= stop_ns:
                     self._on_message(topic, data)
                     kept += 1
         return kept
