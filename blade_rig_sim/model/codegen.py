@@ -240,7 +240,8 @@ def eval_rhs(t, tau, q, p, u, dq, out, want_out):
 @numba.njit(cache=True, error_model="numpy")
 def outputs(t, q, p, u, dq, out):
     """The per-step outputs at state q and time t (and q' into dq)."""
-    eval_rhs(t, 0.0, q, p, u, dq, out, True)
+    # np.bool_, not the literal True: numba would compile eval_rhs a second time for it
+    eval_rhs(t, 0.0, q, p, u, dq, out, np.bool_(True))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -346,7 +347,9 @@ def advance_batch(step0, dt, nsteps, q, p, u, div_step, columns, x, dx):
     c = _constants(p)
     for b in numba.prange((m_rows + LANES - 1) // LANES):
         rows = np.empty(LANES, np.int64)
-        nl = 0
+        # int64, not the literal 0: numba types a call first with the literal and compiles
+        # the callee for it too (_step_block twice, ~9 s of a cold start)
+        nl = np.int64(0)
         for m in range(b * LANES, min(m_rows, (b + 1) * LANES)):
             if div_step[m] < 0:
                 rows[nl] = m
