@@ -47,8 +47,9 @@ NP = {np_}
 LANES = {lanes}
 '''
 
-#: The right-hand side at state tuple ``x``, inputs ``u``, parameters ``c``, with
-#: ``s_wt``, ``c_wt`` = sin Ωt, cos Ωt: the rates ``(beta_dd, beta_d, phi_dd, phi_d, ...)``;
+#: The right-hand side at state tuple ``x``, inputs ``u`` and parameters ``c`` (the arrays
+#: for one trajectory, tuples for a lane of a block), with ``s_wt``, ``c_wt`` = sin Ωt,
+#: cos Ωt: the rates ``(beta_dd, beta_d, phi_dd, phi_d, ...)``;
 #: :data:`OUTPUTS` goes on from it to the per-step outputs ``(alpha_i..., cl_i..., cm_i...,
 #: totals...)``.
 RHS = '''\
@@ -197,7 +198,9 @@ def _alive(x, c):
 @numba.njit(cache=True, error_model="numpy")
 def _rates(tau, s_wt, c_wt, x, u, c):
     """q' of one trajectory: what RK4 needs (the outputs are not computed: LLVM does not
-    inline a body this size, so they would be computed and dropped at every stage)."""
+    inline a body this size, so they would be computed and dropped at every stage). u and c
+    are the input and parameter arrays: passed as tuples, their 53 values would be copied
+    at each of the four calls (-10 % per step)."""
 {rates_1}
     return rates
 
@@ -229,7 +232,7 @@ def eval_rhs(t, tau, q, p, u, dq, out, want_out):
     """q' = f(t, q, u) into dq; the per-step outputs into out on request. t is absolute sim
     time (for sin Omega t), tau the time since the step began (for the command polynomial)."""
     s_wt, c_wt = sincos(u[U_OMEGA] * t)
-    rates, outs = _rhs(tau, s_wt, c_wt, _state(q, 1, 0), _inputs(u, 1, 0), _constants(p))
+    rates, outs = _rhs(tau, s_wt, c_wt, _state(q, 1, 0), u, p)
     for j in range(NS):
         dq[j] = rates[j]
     if want_out:
@@ -247,29 +250,27 @@ def outputs(t, q, p, u, dq, out):
 @numba.njit(cache=True, error_model="numpy")
 def rk4_step(t, h, q, p, u):
     """One classical RK4 step (D8) of h from t, in place on q; OK or DIVERGED."""
-    c = _constants(p)
     x = _state(q, 1, 0)
-    v = _inputs(u, 1, 0)
     half = 0.5 * h
     omega = u[U_OMEGA]
     s0, c0 = sincos(omega * t)
     s1, c1 = sincos(omega * (t + half))
     s2, c2 = sincos(omega * (t + h))
-    k1 = _rates(0.0, s0, c0, x, v, c)
-    k2 = _rates(half, s1, c1, ({stage_1}), v, c)
-    k3 = _rates(half, s1, c1, ({stage_2}), v, c)
-    k4 = _rates(h, s2, c2, ({stage_3}), v, c)
+    k1 = _rates(0.0, s0, c0, x, u, p)
+    k2 = _rates(half, s1, c1, ({stage_1}), u, p)
+    k3 = _rates(half, s1, c1, ({stage_2}), u, p)
+    k4 = _rates(h, s2, c2, ({stage_3}), u, p)
     sixth = h / 6.0
     new = ({combine})
     for j in range(NS):
         q[j] = new[j]
-    return OK if _alive(new, c) else DIVERGED
+    return OK if _alive(new, p) else DIVERGED
 
 
 @numba.njit(cache=True, error_model="numpy")
 def check_state(q, p):
     """OK, or DIVERGED when a state is non-finite, |phi| > phi_max or |beta| > beta_max."""
-    return OK if _alive(_state(q, 1, 0), _constants(p)) else DIVERGED
+    return OK if _alive(_state(q, 1, 0), p) else DIVERGED
 
 
 @numba.njit(cache=True, error_model="numpy")
