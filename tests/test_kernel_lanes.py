@@ -4,6 +4,7 @@ compaction of diverged rows) against the single-trajectory stepper, bit for bit.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -116,3 +117,16 @@ def test_the_one_rhs_serves_every_entry_point() -> None:
                  "advance_batch"):
         assert source.count(f"\ndef {name}(") == 1
     assert codegen.compiled(4, True) is codegen.compiled(4, True)
+
+
+def test_a_generated_module_is_written_once_and_never_rewritten(tmp_path: Path) -> None:
+    # a second process that found no module, rendered it and writes it after the first one
+    # must leave the first one's file (its mtime is the key of numba's cache) as it is
+    path = tmp_path / "kernels" / "rhs.py"
+    codegen.write_once(path, "first")
+    before = path.stat()
+    codegen.write_once(path, "second")
+    after = path.stat()
+    assert path.read_text() == "first"
+    assert (after.st_mtime_ns, after.st_ino) == (before.st_mtime_ns, before.st_ino)
+    assert [p.name for p in path.parent.iterdir()] == ["rhs.py"]

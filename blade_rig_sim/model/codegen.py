@@ -23,9 +23,12 @@ import importlib.util
 import os
 import sys
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 from blade_rig_sim.model.kernel import N_INPUTS, P_FIXED, P_NSTRIP, P_ONERA, FloatArray, Kernel
+
+if TYPE_CHECKING:
+    from blade_rig_sim.model.params import Case
 
 #: Trajectories per block of the batched stepper: the lane stride of its state arrays.
 LANES = 32
@@ -473,6 +476,22 @@ def _force_avx512_width() -> None:
         llvm.set_option("", "-force-vector-width=8")
 
 
+def write_once(path: Path, text: str) -> None:
+    """``text`` into a new file ``path``, whole or not at all, and never over an existing one:
+    numba's cache keys on the source file's mtime, so a process that rewrote the module
+    another had just compiled would make its cache stale (seen when two processes started
+    on a cold cache)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(text)
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        pass
+    finally:
+        tmp.unlink()
+
+
 @functools.cache
 def compiled(n_strips: int, onera: bool) -> Kernel:
     """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics: rendered,
@@ -487,10 +506,7 @@ def compiled(n_strips: int, onera: bool) -> Kernel:
     name = f"rhs_{n_strips}_{'onera' if onera else 'linear'}_{digest.hexdigest()[:16]}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(source)
-        tmp.replace(path)
+        write_once(path, source)
     # registered before it runs: numba finds a cached function's module in sys.modules
     module_name = f"_blade_rig_sim_{name}"
     spec = importlib.util.spec_from_file_location(module_name, path)
@@ -509,7 +525,19 @@ def compiled_for(p: FloatArray) -> Kernel:
 def warm_up() -> None:
     """Compile, or load from the cache, every entry point of the kernels the presets use (4
     strips; ONERA and linear), so that the first run after an install does not wait for the
-    compiler (a cold compile takes about a minute on two cores)."""
+    compiler. numba compiles on one core, so the single-trajectory entry points and the batch
+    (which share no compiled function) compile in processes of their own, on every core."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    cases: tuple[Case, ...] = ("C", "A")  # the big one first
+    jobs = [(case, batch) for case in cases for batch in (True, False)]
+    with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
+        list(pool.map(_warm_up_kernel, jobs))
+
+
+def _warm_up_kernel(job: tuple[Case, bool]) -> None:
+    """The batch entry point of a preset's kernel, or every other one, called once."""
+    case, batch = job
     import math
 
     import numpy as np
@@ -517,24 +545,25 @@ def warm_up() -> None:
     from blade_rig_sim.model.kernel import N_INPUTS, U_AIRSPEED, n_outputs, pack
     from blade_rig_sim.model.params import preset
 
-    for case in ("A", "C"):
-        model = preset(case).model
-        p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)
-        kern = compiled_for(p)
-        ns, no = model.n_states, n_outputs(model.n_strips)
-        q, dq, out = np.zeros(ns), np.zeros(ns), np.zeros(no)
-        u = np.zeros(N_INPUTS)
-        u[U_AIRSPEED] = 10.0
-        kern.eval_rhs(0.0, 0.0, q, p, u, dq, out, True)
-        kern.outputs(0.0, q, p, u, dq, out)
-        kern.rk4_step(0.0, 1e-3, q, p, u)
-        kern.check_state(q, p)
-        kern.advance(0, 1e-3, 1, q, p, u)
-        kern.run(0, 1e-3, 1, q, p, u, np.zeros((2, ns)), np.zeros((2, ns)), np.zeros((2, no)))
+    model = preset(case).model
+    p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)
+    kern = compiled_for(p)
+    ns, no = model.n_states, n_outputs(model.n_strips)
+    q, dq, out = np.zeros(ns), np.zeros(ns), np.zeros(no)
+    u = np.zeros(N_INPUTS)
+    u[U_AIRSPEED] = 10.0
+    if batch:
         rows = np.tile(u, (2, 1))
         samples = np.zeros((2, 1, 1))
         kern.advance_batch(0, 1e-3, 1, np.zeros((2, ns)), p, rows, np.full(2, -1),
                            np.zeros(1, dtype=np.int64), samples, samples.copy())
+        return
+    kern.eval_rhs(0.0, 0.0, q, p, u, dq, out, True)
+    kern.outputs(0.0, q, p, u, dq, out)
+    kern.rk4_step(0.0, 1e-3, q, p, u)
+    kern.check_state(q, p)
+    kern.advance(0, 1e-3, 1, q, p, u)
+    kern.run(0, 1e-3, 1, q, p, u, np.zeros((2, ns)), np.zeros((2, ns)), np.zeros((2, no)))
 
 
 if __name__ == "__main__":
