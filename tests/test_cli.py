@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,9 +12,23 @@ import numpy as np
 import pytest
 
 
-def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args],
+def blade_rig(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args], env=env,
                           capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_a_kernel_compiled_at_first_use_says_so_once(tmp_path: Path) -> None:
+    # a strip count no preset uses, on an empty cache: the wait for the compiler is announced
+    # on stderr (stdout stays the JSON summary), and the next start loads it without a word
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    args = ("simulate", "--case", "A", "--set", "n_strips=3", "--duration", "0.1")
+    first, second = blade_rig(*args, env=env), blade_rig(*args, env=env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stderr.splitlines() == [
+        "blade_rig_sim: compiling the kernel for 3 strips, linear aerodynamics (once for this "
+        "version; up to a minute)"]
+    assert second.stderr == ""
+    assert json.loads(first.stdout) == json.loads(second.stdout)
 
 
 def test_simulate_writes_the_trajectory_and_a_json_summary(tmp_path: Path) -> None:

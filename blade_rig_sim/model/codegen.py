@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.util
+import logging
 import os
 import sys
 from pathlib import Path
@@ -506,6 +507,10 @@ def compiled(n_strips: int, onera: bool) -> Kernel:
     name = f"rhs_{n_strips}_{'onera' if onera else 'linear'}_{digest.hexdigest()[:16]}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
+        # a warning, so that Python shows it with no logging set up: the wait is otherwise silent
+        logging.getLogger(__name__).warning(
+            "blade_rig_sim: compiling the kernel for %d strips, %s aerodynamics (once for this "
+            "version; up to a minute)", n_strips, "ONERA" if onera else "linear")
         write_once(path, source)
     # registered before it runs: numba finds a cached function's module in sys.modules
     module_name = f"_blade_rig_sim_{name}"
