@@ -534,7 +534,12 @@ def warm_up() -> None:
     (which share no compiled function) compile in processes of their own, on every core."""
     from concurrent.futures import ProcessPoolExecutor
 
+    from blade_rig_sim.model.params import preset
+
     cases: tuple[Case, ...] = ("C", "A")  # the big one first
+    for case in cases:  # written (and announced) here, once, not by each process
+        model = preset(case).model
+        compiled(model.n_strips, model.aero == "onera")
     jobs = [(case, batch) for case in cases for batch in (True, False)]
     with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
         list(pool.map(_warm_up_kernel, jobs))
