@@ -33,18 +33,24 @@ def _config_and_grid(n: int):  # type: ignore[no-untyped-def]
 
 
 def map_times(n: int, duration: float) -> dict[str, float]:
-    """Wall time [s] of the n × n map without and with the Lyapunov companions, under
+    """Wall time [s] of the n × n map without Lyapunov companions, with them on every row, and
+    (where the package has it) only on the rows their section leaves undecided, under
     whichever ``blade_rig_sim`` is imported (see ``baseline.measure``)."""
-    from blade_rig_sim.report.sweeps import sweep
+    from blade_rig_sim.report import sweeps
 
+    modes: dict[str, object] = {"map_s": "none", "map_lyapunov_s": "all",
+                                "map_lyapunov_undecided_s": "undecided"}
+    if not hasattr(sweeps, "LyapunovRows"):  # a baseline from before the choice: a bool
+        modes = {"map_s": False, "map_lyapunov_s": True}
     cfg, phi, phid = _config_and_grid(n)
-    sweep(cfg, duration_s=0.2, transient_s=0.1, lyapunov=True, phi=phi[:8], phi_dot=phid[:8])
+    sweeps.sweep(cfg, duration_s=0.2, transient_s=0.1, lyapunov=modes["map_lyapunov_s"],
+                 phi=phi[:8], phi_dot=phid[:8])
     out = {}
-    for lyapunov in (False, True):
+    for key, lyapunov in modes.items():
         t0 = time.perf_counter()
-        sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=lyapunov, phi=phi,
-              phi_dot=phid)
-        out["map_lyapunov_s" if lyapunov else "map_s"] = time.perf_counter() - t0
+        sweeps.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=lyapunov, phi=phi,
+                     phi_dot=phid)
+        out[key] = time.perf_counter() - t0
     return out
 
 
@@ -69,9 +75,7 @@ def main() -> None:
     before = (None if args.no_baseline else
               measure(args.baseline, "bench_icmap", "map_times", n=args.n,
                       duration=args.duration))
-    timings = {False: now["map_s"], True: now["map_lyapunov_s"]}
-    res = sweep(cfg, duration_s=args.duration, transient_s=10.0, lyapunov=False, phi=phi,
-                phi_dot=phid)
+    res = sweep(cfg, duration_s=args.duration, transient_s=10.0, phi=phi, phi_dot=phid)
     nsteps = round(args.duration / cfg.dt_s)
     live_s = float(np.sum(np.where(res.diverged, res.div_step, nsteps))) * cfg.dt_s
     classes = res.classify()
@@ -108,16 +112,19 @@ def main() -> None:
     m = phi.size
     print(f"{args.n} × {args.n} map, {args.duration:g} s per point, {os.cpu_count()} cores; "
           f"{live_s / (m * args.duration):.0%} of the trajectory-time is live; "
-          f"chaotic {classes.count('chaotic')}, divergent {classes.count('divergent')}")
-    rows = [("batched sweep, no Lyapunov", timings[False], 1.0),
-            ("batched sweep + Lyapunov companions (as the report)", timings[True], 1.0)]
-    rows += [(f"{name} (extrapolated)", sec * live_s, sec * live_s / timings[False])
+          f"chaotic {classes.count('chaotic')}, divergent {classes.count('divergent')}, "
+          f"left to λ1 by the section {int(res.undecided().sum())}")
+    rows = [("batched sweep, no Lyapunov", now["map_s"], 1.0),
+            ("batched sweep + Lyapunov companions on every row", now["map_lyapunov_s"], 1.0),
+            ("batched sweep + λ1 where the section does not decide (as the report)",
+             now["map_lyapunov_undecided_s"], 1.0)]
+    rows += [(f"{name} (extrapolated)", sec * live_s, sec * live_s / now["map_s"])
              for name, sec in loops.items()]
     if before is not None:
         rows += [(f"batched sweep, no Lyapunov, kernel of {args.baseline}", before["map_s"],
-                  before["map_s"] / timings[False]),
-                 (f"batched sweep + Lyapunov, kernel of {args.baseline}",
-                  before["map_lyapunov_s"], before["map_lyapunov_s"] / timings[True])]
+                  before["map_s"] / now["map_s"]),
+                 (f"batched sweep + Lyapunov on every row, kernel of {args.baseline}",
+                  before["map_lyapunov_s"], before["map_lyapunov_s"] / now["map_lyapunov_s"])]
     width = max(len(r[0]) for r in rows)
     for name, wall, ratio in rows:
         rel = "" if ratio == 1.0 else f"{ratio:,.2f}× the same map now (like for like)"

@@ -36,16 +36,39 @@ def assert_same(a: SweepResult, b: SweepResult) -> None:
 
 
 def test_sweep_lyapunov_equals_benettin_on_one_trajectory() -> None:
-    res = sweep(FORCED_A, duration_s=70.0, transient_s=10.0, lyapunov=True,
+    res = sweep(FORCED_A, duration_s=70.0, transient_s=10.0, lyapunov="all",
                 airspeed_mps=np.array([8.0, 22.0]))
     assert res.lyapunov_per_s[0] == largest_lyapunov(FORCED_A, periods=500)  # 600 periods in all
     assert res.lyapunov_per_s[0] > 1.0 and res.lyapunov_per_s[1] < 0.0  # F1 chaos, F2 periodic
     assert res.classify() == ["chaotic", "periodic-5"]
 
 
+def test_lambda_where_the_section_does_not_decide_is_the_same_lambda() -> None:
+    # a periodic row, a chaotic one, one that diverges, a static one, in a shuffled batch: only
+    # the chaotic row is left to λ1 by its section, and it gets the one-pass value bit for bit
+    kw = {"duration_s": 70.0, "transient_s": 10.0,
+          "airspeed_mps": np.array([22.0, 8.0, 30.0, 8.0]),
+          "theta_s_rad": np.array([0.026, 0.026, 0.026, 0.0])}
+    every = sweep(FORCED_A, lyapunov="all", **kw)
+    undecided = sweep(FORCED_A, lyapunov="undecided", **kw)
+    assert every.classify() == undecided.classify() == [
+        "periodic-5", "chaotic", "divergent", "static"]
+    assert undecided.undecided().tolist() == [False, True, False, False]
+    assert undecided.lyapunov_per_s[1] == every.lyapunov_per_s[1] > 1.0
+    assert np.isnan(undecided.lyapunov_per_s[[0, 2, 3]]).all()
+    assert np.isfinite(every.lyapunov_per_s[[0, 3]]).all()
+    for name in ("div_step", "sec_phi", "sec_n", "std_phi", "max_abs_phi"):
+        np.testing.assert_array_equal(getattr(every, name), getattr(undecided, name))
+
+
+def test_a_lyapunov_choice_that_is_not_one_is_refused() -> None:
+    with pytest.raises(InputError, match="lyapunov must be one of none, all, undecided"):
+        sweep(FORCED_A, duration_s=1.0, transient_s=0.5, lyapunov=True)  # type: ignore[arg-type]
+
+
 def test_companions_do_not_change_the_trajectories() -> None:
     kw = {"duration_s": 15.0, "transient_s": 5.0, "phi": np.linspace(-0.8, 0.8, 9)}
-    with_l, without = sweep(FORCED_C, lyapunov=True, **kw), sweep(FORCED_C, **kw)
+    with_l, without = sweep(FORCED_C, lyapunov="all", **kw), sweep(FORCED_C, **kw)
     np.testing.assert_array_equal(with_l.sec_phi, without.sec_phi)
     np.testing.assert_array_equal(with_l.div_step, without.div_step)
     assert np.all(np.isnan(without.lyapunov_per_s))
@@ -54,7 +77,7 @@ def test_companions_do_not_change_the_trajectories() -> None:
 
 
 def test_a_dask_cluster_gives_the_local_numbers_row_for_row(cluster: LocalCluster) -> None:
-    kw = {"duration_s": 12.0, "transient_s": 2.0, "lyapunov": True,
+    kw = {"duration_s": 12.0, "transient_s": 2.0, "lyapunov": "all",
           "phi": np.linspace(-0.8, 0.8, 23), "phi_dot": np.linspace(-80, 80, 23)}
     with Client(cluster) as client:
         remote = sweep(FORCED_C, client=client, **kw)

@@ -189,8 +189,8 @@ def _forced_search(rep: Report, case: Case, paper: dict[str, float],
     if ics is not None:
         rows.update(phi=grid["phi0"], phi_dot=grid["phid0"])
     cfg = rep.preset(case, **cfg_kw)
-    res = rep.sweep(cfg, duration_s=110.0 if full else 40.0, transient_s=10.0, lyapunov=True,
-                    **rows)
+    res = rep.sweep(cfg, duration_s=110.0 if full else 40.0, transient_s=10.0,
+                    lyapunov="undecided", **rows)
     where = Neighbourhood(grid, {k: paper[k] for k in grid}, {k: UNITS[k] for k in grid},
                           f"§7.3 chaotic (external clock, λ1 > 0.05/s), {110 if full else 40} "
                           "s runs, 10 s transient")
@@ -236,7 +236,7 @@ def _map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str,
     for x, y, xr, yr in maps.values():
         ics: dict[str, Any] = {k: 0.0 for k in ("beta", "beta_dot", "phi", "phi_dot")}
         ics[x], ics[y] = np.tile(gx * xr, count), np.tile(gy * yr, count)
-        jobs.append(SweepJob.of(cfg, duration_s=40.0, transient_s=10.0, lyapunov=True,
+        jobs.append(SweepJob.of(cfg, duration_s=40.0, transient_s=10.0, lyapunov="undecided",
                                 airspeed_mps=np.repeat(settings["U"], n * n),
                                 theta0_rad=np.radians(np.repeat(settings["theta0_deg"], n * n)),
                                 **ics))
@@ -603,7 +603,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     rows: dict[str, npt.ArrayLike] = {k: 0.0 for k in ("beta", "beta_dot", "phi", "phi_dot")}
     rows[x], rows[y] = xx.ravel(), yy.ravel()
     duration = 40.0 if rep.quick else 110.0
-    res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov=True,
+    res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov="undecided",
                     beta=rows["beta"], beta_dot=rows["beta_dot"], phi=rows["phi"],
                     phi_dot=rows["phi_dot"])
     kind = _kinds(res.classify())

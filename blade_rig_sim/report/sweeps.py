@@ -4,8 +4,12 @@ Each row of a sweep is one trajectory with its own initial state and operating p
 by the :class:`~blade_rig_sim.stepping.stepper.BatchStepper`; a
 :class:`~blade_rig_sim.analysis.sections.SectionStream` keeps the amplitude extremes and the
 external-clock Poincaré section of every row, so that thousands of trajectories are classified
-(MODEL.md §7.3, the one classifier) without storing their histories. With ``lyapunov=True``
-every row also carries a Benettin companion, giving its largest Lyapunov exponent.
+(MODEL.md §7.3, the one classifier) without storing their histories. With ``lyapunov="all"``
+every row also carries a Benettin companion from the end of the transient, giving its largest
+Lyapunov exponent; with ``"undecided"`` only the rows whose section leaves their class to λ1
+do (the classifier asks for λ1 only when a row is bounded, moving and not periodic): they are
+stepped a second time from the end of the transient with their companions, to the same λ1 bit
+for bit, and a map of mostly periodic or divergent cells costs little more than none.
 
 Rows never interact, so a sweep can be cut into blocks anywhere: :func:`run` integrates the
 jobs on this machine's cores, or, given a ``dask.distributed`` client, as blocks on its workers,
@@ -14,11 +18,13 @@ with the same numbers either way.
 
 from __future__ import annotations
 
+import functools
 import itertools
+import math
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +52,8 @@ BLOCKS_PER_THREAD = 2
 LCO_MU_PP = 0.5
 INITIAL_KEYS = ("beta", "beta_dot", "phi", "phi_dot")
 INPUT_KEYS = ("airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps")
+#: Which rows of a sweep get λ1: none, every row, or those whose section does not decide.
+LyapunovRows = Literal["none", "all", "undecided"]
 
 
 @dataclass(frozen=True)
@@ -81,15 +89,27 @@ class SweepResult(StreamedSections):
     def classify(self) -> list[str]:
         """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`)
         from the external-clock section and, where computed, λ1."""
-        return [self._classify_row(m) for m in range(self.div_step.size)]
+        return [self._classify_row(m, functools.partial(float, self.lyapunov_per_s[m]))
+                for m in range(self.div_step.size)]
 
-    def _classify_row(self, m: int) -> str:
+    def undecided(self) -> npt.NDArray[np.bool_]:
+        """Per row, whether the classifier asks for λ1 (its section does not decide)."""
+        asked = np.zeros(self.div_step.size, dtype=np.bool_)
+
+        def ask(m: int) -> float:
+            asked[m] = True
+            return math.nan
+
+        for m in range(asked.size):
+            self._classify_row(m, functools.partial(ask, m))
+        return asked
+
+    def _classify_row(self, m: int, lyapunov: Callable[[], float]) -> str:
         n = int(self.sec_n[m])
-        lam = float(self.lyapunov_per_s[m])
         return classify_motion(
             diverged=bool(self.diverged[m]), phi_std_rad=float(self.std_phi[m]),
             clock="external" if n else "none", section_phi=self.sec_phi[m, :n],
-            section_phi_dot=self.sec_phi_dot[m, :n], lyapunov=lambda: lam).motion
+            section_phi_dot=self.sec_phi_dot[m, :n], lyapunov=lyapunov).motion
 
     def select(self, index: slice | npt.NDArray[np.intp]) -> SweepResult:
         """The rows ``index`` of this result."""
@@ -117,12 +137,15 @@ class SweepJob:
     transient_s: float
     rows: dict[str, FloatArray]
     max_sections: int = 1200
-    lyapunov: bool = False
+    lyapunov: LyapunovRows = "none"
 
     @classmethod
     def of(cls, config: SimConfig, *, duration_s: float, transient_s: float,
-           max_sections: int = 1200, lyapunov: bool = False,
+           max_sections: int = 1200, lyapunov: LyapunovRows = "none",
            **rows: npt.ArrayLike) -> SweepJob:
+        if lyapunov not in get_args(LyapunovRows):
+            raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
+                             f"got {lyapunov!r}")
         unknown = set(rows) - set(INITIAL_KEYS) - set(INPUT_KEYS)
         if unknown:
             raise InputError(f"unknown sweep rows {sorted(unknown)}; "
@@ -138,7 +161,10 @@ class SweepJob:
         if len(shape) != 1:
             raise InputError(f"sweep rows must be one-dimensional, got shape {shape}")
         arrays = {k: np.ascontiguousarray(np.broadcast_to(a, shape)) for k, a in arrays.items()}
-        per_row = (2 * max_sections + config.model.n_states * (2 if lyapunov else 1)
+        # state copies: the batch; its companions; or a copy at the transient's end, then the
+        # undecided rows and their companions
+        copies = {"none": 1, "all": 2, "undecided": 4}[lyapunov]
+        per_row = (2 * max_sections + config.model.n_states * copies
                    + 4 * SAMPLE_CHUNK_STEPS + 16) * 8
         check_memory(shape[0] * per_row, f"a sweep of {shape[0]} rows")
         return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov)
@@ -158,7 +184,7 @@ class SweepJob:
 
 def sweep(
     config: SimConfig, *, duration_s: float, transient_s: float, max_sections: int = 1200,
-    lyapunov: bool = False, progress: bool = False, client: Client | None = None,
+    lyapunov: LyapunovRows = "none", progress: bool = False, client: Client | None = None,
     **rows: npt.ArrayLike,
 ) -> SweepResult:
     """Integrate one row per element of the broadcast ``rows`` arrays (see :class:`SweepJob`)."""
@@ -282,10 +308,11 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
     nsteps = round(job.duration_s / dt)
     window = round(job.transient_s / dt)
     omega = rows.get("omega_radps", np.full(m, config.operating.omega_radps))
-    interval = renorm_steps(config) if job.lyapunov else None
+    interval = renorm_steps(config) if job.lyapunov != "none" else None
     stream = SectionStream(batch, omega, window=window, max_sections=job.max_sections,
                            chunk_steps=max(SAMPLE_CHUNK_STEPS, interval or 0))
     companions: Benettin | None = None
+    at_transient_end: BatchStepper | None = None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -294,7 +321,11 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
                    leave=False)
     for start, stop in _chunks(nsteps, window, interval):
         if interval is not None and start == window:  # the end of the transient
-            companions = Benettin(batch, interval=interval, total=(nsteps - window) // interval)
+            if job.lyapunov == "all":
+                companions = Benettin(batch, interval=interval,
+                                      total=(nsteps - window) // interval)
+            else:
+                at_transient_end = batch.select(np.arange(m))
         if start < window - 1:
             batch.advance(stop - start)
         else:
@@ -305,13 +336,30 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
             bar.update(round(stop * dt) - bar.n)
     if bar is not None:
         bar.close()
-    lam = companions.exponents() if companions is not None else np.full(m, np.nan)
     sec = stream.result()
-    back = np.argsort(order)
-    streamed: dict[str, Any] = {f.name: getattr(sec, f.name)[back]
-                                for f in fields(StreamedSections)}
-    return SweepResult(**streamed, div_step=batch.div_step[back], lyapunov_per_s=lam[back],
-                       phi_a=reference_phi(config))
+    streamed: dict[str, Any] = {f.name: getattr(sec, f.name) for f in fields(StreamedSections)}
+    lam = companions.exponents() if companions is not None else np.full(m, np.nan)
+    result = SweepResult(**streamed, div_step=batch.div_step.copy(), lyapunov_per_s=lam,
+                         phi_a=reference_phi(config))
+    if at_transient_end is not None and interval is not None:
+        undecided = np.flatnonzero(result.undecided())
+        if undecided.size:
+            lam = lam.copy()
+            lam[undecided] = _exponents(at_transient_end.select(undecided), nsteps, window,
+                                        interval)
+            result = replace(result, lyapunov_per_s=lam)
+    return result.select(np.argsort(order))
+
+
+def _exponents(batch: BatchStepper, nsteps: int, window: int, interval: int) -> FloatArray:
+    """λ1 of the rows of ``batch``, taken at the end of the transient (step ``window``) and
+    stepped to ``nsteps`` with their companions in the ranges of the one-pass sweep."""
+    companions = Benettin(batch, interval=interval, total=(nsteps - window) // interval)
+    for start, stop in _chunks(nsteps, window, interval):
+        if start >= window:
+            batch.advance(stop - start)
+            companions.follow()
+    return companions.exponents()
 
 
 def _chunks(nsteps: int, window: int, interval: int | None) -> Iterator[tuple[int, int]]:

@@ -363,14 +363,21 @@ class BatchStepper(_Stepping):
 
     def fork(self, state: npt.ArrayLike) -> BatchStepper:
         """A batch with these inputs, time and dead rows, its live rows at ``state``."""
-        twin = BatchStepper(self.config, self.size)
-        twin.p[:] = self.p
-        twin._u[:] = self._u
-        twin._div_step[:] = self._div_step
-        twin._step_count = self._step_count
-        twin._q[:] = self._q
+        twin = self.select(np.arange(self.size))
         twin.set_state(state)
         return twin
+
+    def select(self, rows: npt.ArrayLike) -> BatchStepper:
+        """A new batch of the ``rows`` (indices) of this one, as they are now: their states,
+        inputs and divergence, at this time."""
+        index = np.asarray(rows, dtype=np.intp)
+        part = BatchStepper(self.config, index.size)
+        part.p[:] = self.p
+        part._u[:] = self._u[index]
+        part._div_step[:] = self._div_step[index]
+        part._step_count = self._step_count
+        part._q[:] = self._q[index]
+        return part
 
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
         """Set the operating point per row (scalars broadcast); takes effect at the next step."""
