@@ -252,7 +252,8 @@ def _map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str,
          "theta0_deg": np.tile(settings["theta0_deg"], len(windows)),
          "window": np.repeat(windows, count)},
         {**paper, "window": 1.0}, UNITS,
-        f"the claim's own test on {n} × {n} maps of 40 s runs (10 s transient, λ1 per cell), "
+        f"the claim's own test on {n} × {n} maps of 40 s runs (10 s transient, λ1 where a "
+        "cell's section does not decide), "
         f"over the whole IC window and its central half, with ≥ {MIN_CHAOTIC_CELLS} chaotic "
         "cells")
     found = nearest(where, [appears(s) and sum(m["chaotic_total"] for m in s.values())
@@ -627,7 +628,7 @@ def fig10_11(rep: Report) -> None:
     flap = _ic_map(rep, "fig11_ic_map_flap", "Fig. 11 — case C IC map, flap (U = 12)", cfg,
                    *windows["flap"])
     rep.claim("C4", "U = 12, θ0 = 1°, θs = 1.5°, 11 Hz: chaos more sensitive to flap ICs",
-              _c4({"pitch": pitch, "flap": flap}), "λ1 per map cell (§7.3)",
+              _c4({"pitch": pitch, "flap": flap}), "the §7.3 class per map cell",
               search=lambda: _map_search(rep, {"U": 12.0, "theta0_deg": 1.0}, windows, _c4,
                                          theta_s_deg=1.5, freq_hz=11.0), pitch=pitch, flap=flap)
 
