@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, cast
 from blade_rig_sim.model.kernel import N_INPUTS, P_FIXED, P_NSTRIP, P_ONERA, FloatArray, Kernel
 
 if TYPE_CHECKING:
-    from blade_rig_sim.model.params import Case
+    from blade_rig_sim.model.params import Case, Model
 
 #: Trajectories per block of the batched stepper: the lane stride of its state arrays.
 LANES = 32
@@ -534,30 +534,34 @@ def warm_up() -> None:
     (which share no compiled function) compile in processes of their own, on every core."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from blade_rig_sim.model.params import preset
-
     cases: tuple[Case, ...] = ("C", "A")  # the big one first
     for case in cases:  # written (and announced) here, once, not by each process
-        model = preset(case).model
-        compiled(model.n_strips, model.aero == "onera")
+        _preset_kernel(case)
     jobs = [(case, batch) for case in cases for batch in (True, False)]
     with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
         list(pool.map(_warm_up_kernel, jobs))
 
 
-def _warm_up_kernel(job: tuple[Case, bool]) -> None:
-    """The batch entry point of a preset's kernel, or every other one, called once."""
-    case, batch = job
+def _preset_kernel(case: Case) -> tuple[Model, FloatArray, Kernel]:
+    """A preset's model, its packed parameters and its kernel (imported, not yet compiled)."""
     import math
 
-    import numpy as np
-
-    from blade_rig_sim.model.kernel import N_INPUTS, U_AIRSPEED, n_outputs, pack
+    from blade_rig_sim.model.kernel import pack
     from blade_rig_sim.model.params import preset
 
     model = preset(case).model
     p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)
-    kern = compiled_for(p)
+    return model, p, compiled_for(p)
+
+
+def _warm_up_kernel(job: tuple[Case, bool]) -> None:
+    """The batch entry point of a preset's kernel, or every other one, called once."""
+    case, batch = job
+    import numpy as np
+
+    from blade_rig_sim.model.kernel import N_INPUTS, U_AIRSPEED, n_outputs
+
+    model, p, kern = _preset_kernel(case)
     ns, no = model.n_states, n_outputs(model.n_strips)
     q, dq, out = np.zeros(ns), np.zeros(ns), np.zeros(no)
     u = np.zeros(N_INPUTS)

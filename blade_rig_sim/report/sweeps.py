@@ -322,8 +322,7 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
     for start, stop in _chunks(nsteps, window, interval):
         if interval is not None and start == window:  # the end of the transient
             if job.lyapunov == "all":
-                companions = Benettin(batch, interval=interval,
-                                      total=(nsteps - window) // interval)
+                companions = _companions(batch, nsteps, window, interval)
             else:
                 at_transient_end = batch.select(np.arange(m))
         if start < window - 1:
@@ -354,12 +353,18 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
 def _exponents(batch: BatchStepper, nsteps: int, window: int, interval: int) -> FloatArray:
     """λ1 of the rows of ``batch``, taken at the end of the transient (step ``window``) and
     stepped to ``nsteps`` with their companions in the ranges of the one-pass sweep."""
-    companions = Benettin(batch, interval=interval, total=(nsteps - window) // interval)
+    companions = _companions(batch, nsteps, window, interval)
     for start, stop in _chunks(nsteps, window, interval):
         if start >= window:
             batch.advance(stop - start)
             companions.follow()
     return companions.exponents()
+
+
+def _companions(batch: BatchStepper, nsteps: int, window: int, interval: int) -> Benettin:
+    """Companions of the rows of ``batch``, placed at the end of the transient (step
+    ``window``), for the renormalisations up to ``nsteps``."""
+    return Benettin(batch, interval=interval, total=(nsteps - window) // interval)
 
 
 def _chunks(nsteps: int, window: int, interval: int | None) -> Iterator[tuple[int, int]]:

@@ -221,11 +221,11 @@ class Stepper(_Stepping):
         """Advance one step of dt. Returns False (and stays put) once the run has diverged."""
         if self.diverged_at is not None:
             return False
-        n = self._step_count + 1
-        status = self._rk4_step((n - 1) * self.dt, self.dt, self._q, self.p, self._u)
-        self._step_count = n
+        n = self._step_count
+        status = self._rk4_step(n * self.dt, self.dt, self._q, self.p, self._u)
+        self._step_count = n + 1
         if status != kernel.OK:
-            self.diverged_at = n
+            self.diverged_at = n + 1
             return False
         return True
 
