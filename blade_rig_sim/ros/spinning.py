@@ -44,7 +44,7 @@ DRAIN_LIMIT_S = 3.0
 
 class _Signals:
     """SIGINT and SIGTERM, counted, with the wall time [ns] of the first (in place of
-    rclpy's handlers, which shut the context down at once)."""
+    rclpy's handlers, which shut the context down at once and raise KeyboardInterrupt)."""
 
     def __init__(self) -> None:
         self.count = 0
@@ -99,25 +99,25 @@ def run_node(
     refused parameter, a bag that exists) is printed as one line, ``NAME: problem``, and gives
     exit status 2.
 
-    With ``drain``, SIGINT and SIGTERM end the spin but not the process: ``drain(node, the
-    signal's wall time [ns])`` returns the node's way of taking what is queued for it, which
-    :func:`_drain` calls until nothing more comes, so that nothing sent before the signal is
-    lost."""
+    SIGINT and SIGTERM end the spin between two callbacks, never inside one: rclpy's own
+    handlers raise KeyboardInterrupt wherever Python is, and in the rig that was once inside
+    the bag writer's chunk flush, which left the recording's last second an empty chunk. With
+    ``drain``, ``drain(node, the signal's wall time [ns])`` returns the node's way of taking
+    what is queued for it, which :func:`_drain` calls until nothing more comes, so that nothing
+    sent before the signal is lost."""
     from rclpy.experimental import EventsExecutor
 
     keep_discovery_local(name)
-    rclpy.init(args=list(args),
-               signal_handler_options=SignalHandlerOptions.NO if drain else None)
-    signals = _Signals() if drain else None
+    rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+    signals = _Signals()
     node: NodeT | None = None
     try:
         node = make()
         executor = EventsExecutor()
         executor.add_node(node)
         built = node
-        spin_until_shutdown(
-            executor, lambda: done(built) or (signals is not None and signals.count > 0))
-        if drain is not None and signals is not None and signals.count:
+        spin_until_shutdown(executor, lambda: done(built) or signals.count > 0)
+        if drain is not None and signals.count:
             _drain(signals, drain(built, signals.first_ns))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
