@@ -21,6 +21,8 @@ from mcap.exceptions import McapError
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
+from blade_rig_sim.errors import BagError
+
 OP_MESSAGE = 0x05
 _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 
@@ -92,22 +94,75 @@ def find_records(
     return n
 
 
-#: A chunk claiming to hold more than this is damaged (writers use 1–8 MiB) [bytes].
+#: The most a chunk may hold uncompressed [bytes]: writers use 1–8 MiB, and one message larger
+#: than their chunk size gets a chunk of its own. Decompression never produces more than a
+#: chunk's claim, and never more than this: a chunk claiming more, or whose data decompresses
+#: past its claim (a compression bomb, whatever its frame says), is refused after at most this
+#: much output.
 MAX_CHUNK_BYTES = 256 << 20
+#: Output taken from a decompressor at one time [bytes].
+_PIECE = 1 << 20
 
 
-def decompress(chunk: Chunk) -> bytes:
-    """A chunk's records, uncompressed; a chunk claiming an implausible size is refused."""
-    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
-        raise McapError(f"a chunk claims {chunk.uncompressed_size} bytes uncompressed")
-    if chunk.compression == "zstd":
-        return zstandard.ZstdDecompressor().decompress(
-            chunk.data, max_output_size=chunk.uncompressed_size)
-    if chunk.compression == "lz4":
-        return bytes(lz4.frame.decompress(chunk.data))
+def _bounded_zstd(data: bytes, out: memoryview) -> int:
+    """Decompress the zstd frames of ``data`` into ``out``, at most its size; the frames' own
+    content-size claims are not trusted: the output is taken piece by piece."""
+    reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+    n = 0
+    while n < len(out):
+        got = reader.readinto(out[n:n + _PIECE])
+        if not got:
+            break
+        n += got
+    return n
+
+
+def _bounded_lz4(data: bytes, out: memoryview) -> int:
+    """Decompress the lz4 frames of ``data`` into ``out``, at most its size."""
+    n = 0
+    rest = data
+    while rest and n < len(out):
+        d = lz4.frame.LZ4FrameDecompressor()
+        piece = d.decompress(rest, max_length=min(_PIECE, len(out) - n))
+        while True:
+            out[n:n + len(piece)] = piece
+            n += len(piece)
+            if d.eof or n == len(out) or d.needs_input:
+                break
+            piece = d.decompress(b"", max_length=min(_PIECE, len(out) - n))
+        if not d.eof:
+            break
+        rest = d.unused_data
+    return n
+
+
+class OversizedChunk(BagError):
+    """A chunk that claims, or decompresses to, more than it may hold: a compression bomb."""
+
+
+def decompress(chunk: Chunk) -> bytes | bytearray:
+    """A chunk's records, uncompressed, producing at most its claimed size (and at most
+    :data:`MAX_CHUNK_BYTES`): a chunk that claims more, or decompresses to more than it
+    claims, is refused with :class:`OversizedChunk` (a damaged stream, with the codec's own
+    error)."""
+    claimed = chunk.uncompressed_size
+    if claimed > MAX_CHUNK_BYTES:
+        raise OversizedChunk(f"a chunk claims {claimed} bytes uncompressed, more than the "
+                        f"{MAX_CHUNK_BYTES >> 20} MiB a chunk may hold")
     if chunk.compression == "":
-        return chunk.data
-    raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+        out: bytes | bytearray = chunk.data
+    elif chunk.compression in ("zstd", "lz4"):
+        out = bytearray(claimed + 1)  # one byte more than claimed tells a bomb
+        view = memoryview(out)
+        n = (_bounded_zstd if chunk.compression == "zstd" else _bounded_lz4)(chunk.data, view)
+        view.release()
+        del out[n:]
+    else:
+        raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+    if len(out) > claimed:
+        raise OversizedChunk(f"a {chunk.compression or 'plain'} chunk decompresses to more than "
+                        f"the {claimed} bytes it claims (a compression bomb, or damaged)")
+    return out
 
 
 def iter_batches(
@@ -120,7 +175,10 @@ def iter_batches(
         for record in StreamReader(f, emit_chunks=True).records:
             if not isinstance(record, Chunk) or not wanted:
                 continue
-            buf = np.frombuffer(decompress(record), dtype=np.uint8)
+            try:
+                buf = np.frombuffer(decompress(record), dtype=np.uint8)
+            except OversizedChunk as exc:
+                raise OversizedChunk(f"{file}: {exc}") from None
             cap = buf.size // (9 + _MESSAGE_HEADER) + 1
             channel = np.empty(cap, np.int64)
             log_time = np.empty(cap, np.uint64)

@@ -12,9 +12,11 @@ index, so memory does not grow with the bag.
 from __future__ import annotations
 
 import functools
+import heapq
 import io
 import json
 import re
+import stat
 import struct
 from collections.abc import Collection, Iterator
 from dataclasses import asdict, dataclass, field
@@ -23,11 +25,15 @@ from typing import Any
 
 import numpy as np
 import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, ChunkIndex
+from mcap.records import Channel, Chunk, ChunkIndex, Message
+from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
+from blade_rig_sim.bags.chunkscan import OversizedChunk, decompress, scan_chunk
 from blade_rig_sim.bags.metadata import BagMetadata, QosDict, parse_qos, read_metadata_yaml
 from blade_rig_sim.bags.seal import scan
 from blade_rig_sim.bags.writer import CONFIG_METADATA
@@ -50,31 +56,48 @@ def _split_order(file: Path) -> tuple[int, str]:
     return (int(match.group(1)) if match else -1, file.name)
 
 
+def _regular(file: Path, bag: Path) -> Path:
+    """``file``, a regular file inside ``bag`` once its links are resolved (a FIFO or a device
+    would block or never end a read; a link may not lead out of the bag)."""
+    try:
+        info = file.stat()
+    except OSError as exc:
+        raise BagError(f"{bag}: cannot read {file.name}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise BagError(f"{bag}: {file.name} is not a regular file")
+    if file.is_symlink() and not file.resolve().is_relative_to(bag.resolve()):
+        raise BagError(f"{bag}: {file.name} is a link to {file.resolve()}, outside the bag")
+    return file
+
+
 def bag_files(path: str | Path) -> tuple[tuple[Path, ...], BagMetadata | None]:
     """The MCAP files of a bag, in ``metadata.yaml`` order (or by split index without one),
-    and its checked metadata."""
+    and its checked metadata. Each is a regular file inside the bag, listed once."""
     p = Path(path)
     if not p.exists():
         raise BagError(f"no such bag: {p}")
-    if p.is_file():
+    if not p.is_dir():
         if p.suffix != ".mcap":
             raise BagError(f"{p} is not a rosbag2 directory or an .mcap file")
-        return (p,), None
+        return (_regular(p, p.parent),), None
     meta = read_metadata_yaml(p)
     if meta is None:
         files = tuple(sorted(p.glob("*.mcap"), key=_split_order))
         if not files:
             raise BagError(f"{p} holds no .mcap file: not an MCAP bag")
-        return files, None
+        return tuple(_regular(f, p) for f in files), None
     if not meta.files:
         raise BagError(f"{p}/metadata.yaml lists no file")
+    if len(set(meta.files)) != len(meta.files):
+        twice = next(name for name in meta.files if meta.files.count(name) > 1)
+        raise BagError(f"{p}/metadata.yaml lists {twice} more than once")
     for name in meta.files:
         if not name.endswith(".mcap"):
             raise BagError(f"{p}: {name} is not an MCAP file (file-compressed bags are not "
                            "supported; decompress it first)")
-        if not (p / name).is_file():
+        if not (p / name).exists():
             raise BagError(f"{p}: metadata.yaml lists {name}, which is missing")
-    return tuple(p / name for name in meta.files), meta
+    return tuple(_regular(p / name, p) for name in meta.files), meta
 
 
 @dataclass(frozen=True)
@@ -105,6 +128,17 @@ class TopicSummary:
         self.qos = self.qos or other.qos
 
 
+@dataclass(frozen=True)
+class ChunkSpan:
+    """Where a chunk record lies in its file, its messages' time range and channels."""
+
+    offset: int
+    length: int  # the whole record, opcode and length field included [bytes]
+    start_ns: int
+    end_ns: int
+    channels: frozenset[int]
+
+
 @dataclass
 class FileSummary:
     path: Path
@@ -116,6 +150,7 @@ class FileSummary:
     channels: dict[int, tuple[str, str]]  # channel id → (topic, type)
     topics: dict[str, TopicSummary]
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    chunks: tuple[ChunkSpan, ...] = ()
 
 
 def _message_index_times(f: io.BufferedReader, offset: int) -> np.ndarray:
@@ -165,7 +200,10 @@ def _from_summary(f: io.BufferedReader, file: Path, size: int, summary: Summary,
     ends = [t.last_ns for t in topics.values() if t.last_ns is not None]
     start = stats.message_start_time if stats is not None and count else min(starts, default=0)
     end = stats.message_end_time if stats is not None and count else max(ends, default=0)
-    return FileSummary(file, size, count, start, end, True, channels, topics, metadata)
+    spans = tuple(ChunkSpan(c.chunk_start_offset, c.chunk_length, c.message_start_time,
+                            c.message_end_time, frozenset(c.message_index_offsets))
+                  for c in chunks)
+    return FileSummary(file, size, count, start, end, True, channels, topics, metadata, spans)
 
 
 def _from_scan(f: io.BufferedReader, file: Path, size: int) -> FileSummary:
@@ -181,8 +219,10 @@ def _from_scan(f: io.BufferedReader, file: Path, size: int) -> FileSummary:
                 topics[channels[cid][0]].merge(TopicSummary(
                     channels[cid][0], channels[cid][1], n, chunk.start_ns, chunk.end_ns))
     start, end = kept.time_range_ns()
+    spans = tuple(ChunkSpan(c.offset, c.length, c.start_ns, c.end_ns, frozenset(c.counts))
+                  for c in kept.chunks if c.counts)
     return FileSummary(file, size, kept.message_count, start, end, False, channels, topics,
-                       {m.name: dict(m.metadata) for _, _, m in kept.metadata})
+                       {m.name: dict(m.metadata) for _, _, m in kept.metadata}, spans)
 
 
 def file_summary(file: Path, bag: Path) -> FileSummary:
@@ -196,6 +236,8 @@ def file_summary(file: Path, bag: Path) -> FileSummary:
                 return _from_scan(f, file, size)
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             return _from_summary(f, file, size, summary, metadata)
+    except OversizedChunk as exc:
+        raise OversizedChunk(f"{file}: {exc}") from None
     except BagError:
         raise
     except READ_ERRORS as exc:
@@ -303,17 +345,20 @@ class Bag:
         self, topics: Collection[str] | None = None, start_ns: int | None = None
     ) -> Iterator[BagMessage]:
         """The messages (of ``topics``), file by file, in log-time order within each, from
-        ``start_ns`` on (files and chunks that end before it are not read)."""
+        ``start_ns`` on (files and chunks that end before it are not read). Every chunk is
+        decompressed within its claimed size (:func:`~.chunkscan.decompress`)."""
         for summary in self.files:
             if start_ns is not None and summary.message_count and summary.end_ns < start_ns:
                 continue
+            wanted = {cid: tc for cid, tc in summary.channels.items()
+                      if topics is None or tc[0] in topics}
             try:
                 with summary.path.open("rb") as f:
-                    for schema, channel, msg in make_reader(f).iter_messages(
-                            topics=list(topics) if topics is not None else None,
-                            starting_at=start_ns, log_time_order=True):
-                        yield BagMessage(channel.topic, schema.name if schema else "",
-                                         msg.log_time, msg.data)
+                    source = (_merged(f, summary, wanted, start_ns or 0) if summary.chunks
+                              else _streamed(f, wanted, start_ns or 0))
+                    yield from source
+            except OversizedChunk as exc:
+                raise OversizedChunk(f"{summary.path}: {exc}") from None
             except READ_ERRORS as exc:
                 raise _damaged(summary.path, self.path, exc) from None
 
@@ -337,6 +382,66 @@ class Bag:
             topics=[TopicInfo(t.name, t.type, t.count, rate(t), list(t.qos))
                     for t in sorted(self.topics.values(), key=lambda t: t.name)],
             warnings=warnings)
+
+
+def _chunk_at(f: io.BufferedReader, span: ChunkSpan, size: int) -> Chunk:
+    """The chunk record at ``span`` (its length checked against the file's)."""
+    f.seek(span.offset)
+    op, length = struct.unpack("<BQ", f.read(9))
+    if op != Opcode.CHUNK or span.offset + 9 + length > size:
+        raise McapError(f"no chunk record at offset {span.offset}")
+    chunk: Chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
+    return chunk
+
+
+def _chunk_messages(chunk: Chunk, wanted: dict[int, tuple[str, str]],
+                    start_ns: int) -> list[tuple[int, int, BagMessage]]:
+    """(log time, position, message) of a chunk's messages on the wanted channels."""
+    buf = np.frombuffer(decompress(chunk), dtype=np.uint8)
+    cap = buf.size // 31 + 1
+    channel, log_time = np.empty(cap, np.int64), np.empty(cap, np.uint64)
+    offset, length = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    n = scan_chunk(buf, channel, log_time, offset, length)
+    out = []
+    for k in range(n):
+        tc = wanted.get(int(channel[k]))
+        t = int(log_time[k])
+        if tc is not None and t >= start_ns:
+            o = int(offset[k])
+            out.append((t, k, BagMessage(tc[0], tc[1], t, buf[o:o + int(length[k])].tobytes())))
+    return out
+
+
+def _merged(f: io.BufferedReader, summary: FileSummary, wanted: dict[int, tuple[str, str]],
+            start_ns: int) -> Iterator[BagMessage]:
+    """A file's messages in log-time order, through its chunk index: a chunk is read when the
+    next message could be in it, so overlapping chunks merge and others are read one by one."""
+    spans = sorted((c for c in summary.chunks if c.end_ns >= start_ns
+                    and not c.channels.isdisjoint(wanted)), key=lambda c: c.start_ns)
+    heap: list[tuple[int, int, int, BagMessage]] = []
+    i = 0
+    while i < len(spans) or heap:
+        while i < len(spans) and (not heap or spans[i].start_ns <= heap[0][0]):
+            for t, k, msg in _chunk_messages(_chunk_at(f, spans[i], summary.size), wanted,
+                                             start_ns):
+                heapq.heappush(heap, (t, i, k, msg))
+            i += 1
+        if heap:
+            yield heapq.heappop(heap)[3]
+
+
+def _streamed(f: io.BufferedReader, wanted: dict[int, tuple[str, str]],
+              start_ns: int) -> Iterator[BagMessage]:
+    """A file's messages in file order (a file without a chunk index: unchunked messages)."""
+    for record in StreamReader(f, emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            for _, _, msg in sorted(_chunk_messages(record, wanted, start_ns),
+                                    key=lambda m: m[:2]):
+                yield msg
+        elif isinstance(record, Message) and record.channel_id in wanted \
+                and record.log_time >= start_ns:
+            topic, msgtype = wanted[record.channel_id]
+            yield BagMessage(topic, msgtype, record.log_time, record.data)
 
 
 def bag_info(path: str | Path) -> BagInfo:

@@ -83,8 +83,12 @@ def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
               and not (opts.clock and t.name == "/clock")}
     if not chosen:
         raise BagError("nothing to replay: no message on the selected topics")
-    first = min(t.first_ns for t in chosen.values() if t.first_ns is not None)
-    last = max(t.last_ns for t in chosen.values() if t.last_ns is not None)
+    firsts = [t.first_ns for t in chosen.values() if t.first_ns is not None]
+    lasts = [t.last_ns for t in chosen.values() if t.last_ns is not None]
+    if not firsts or not lasts:
+        raise BagError("nothing to replay: the summary gives the selected topics no log "
+                       f"times (damaged indexes; try 'blade-rig bag repair {bag.path}')")
+    first, last = min(firsts), max(lasts)
     start = first + int(opts.start_offset_s * 1e9)
     if start > last:
         raise BagError(f"--start-offset {opts.start_offset_s} s is past the end of the bag "
