@@ -166,6 +166,8 @@ def test_a_device_as_config_is_refused_not_read() -> None:
     (["simulate", "--duration", "0.01", "--out", "/etc/passwd/x.npz"], "is a file"),
     (["simulate", "--duration", "0.01", "--plot", "/etc/passwd"], "is a file"),
     (["record", "-o", "/tmp/never-made", "--flush-interval", "inf"], "--flush-interval must be"),
+    (["suppressor-design", "--command-weight", "nan"], "'command_weight': got nan"),
+    (["suppressor-design", "--command-weight", "-1"], "'command_weight': -1 is outside"),
 ])
 def test_impossible_requests_are_one_line(args: list[str], needle: str) -> None:
     code, err = run_cli(*args)
@@ -193,6 +195,7 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path: Path) -> None:
     ("airspeed:=12.0", "did you mean 'airspeed_mps'"),
     ("airspeed_mps:=12", "write 12.0"),
     ("rig.bag_name:=../../escape", "must be a plain name"),
+    ("rig.duration_s:=0.0004", "rig.duration_s = 0.0004 s is shorter than one step"),
 ])
 def test_the_rig_refuses_unusable_parameters_before_it_starts(param: str, needle: str,
                                                               tmp_path: Path) -> None:

@@ -27,7 +27,7 @@ def test_a_run_sheet_of_three_runs(tmp_path: Path) -> None:
 output: out
 defaults: {CASE_A}
 runs:
-  - {{name: slow, airspeed_mps: 9.0, dwell_s: 12.0}}
+  - {{name: 7, airspeed_mps: 9.0, dwell_s: 12.0}}
   - {{name: lco, airspeed_mps: 14.0, dwell_s: 3.0}}
   - {{name: lco-pd, airspeed_mps: 11.0, dwell_s: 3.0,
      controller: {{kd: 0.0025, start_time_s: 1.0}}}}
@@ -35,7 +35,7 @@ runs:
     res = blade_rig("runsheet", str(sheet))
     assert res.returncode == 0, res.stderr
     index = json.loads((tmp_path / "out/index.json").read_text())
-    assert [e["name"] for e in index] == ["slow", "lco", "lco-pd"]
+    assert [e["name"] for e in index] == ["7", "lco", "lco-pd"]  # 7 stays a name, not an int
     for e in index:
         assert bag_info(e["bag"]).topics[0].count >= 3001
         assert e["summary"]["class"] and e["summary"]["mu"] is not None
@@ -67,6 +67,10 @@ def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None
             "parameter 'rig.command_delay_ms': -5 ms is outside",
         "output: o\nruns: [{name: a, dwell_s: 1.0, rig: {duration_s: 5}}]\n":
             "'rig.duration_s': the run sheet sets it",
+        "output: o\nruns: [{name: a, dwell_s: 1.0}, {name: b, dwell_s: 0.0004}]\n":
+            "run b: rig.duration_s = 0.0004 s is shorter than one step (dt = 0.001 s)",
+        "output: o\nruns: [{name: a, dwell_s: 1.0}, {name: b, dwell_s: 2.0e+7}]\n":
+            "run b: parameter 'rig.duration_s': 2e+07 s is outside",
     }
     for body, needle in cases.items():
         sheet = tmp_path / "s.yaml"
@@ -77,7 +81,10 @@ def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None
     for body, needle in {"rig: {params: [1, 2]}\n": "rig.params must be a mapping",
                          "rig: {}\nrecord: {topics: []}\n": "record needs an output",
                          "rig: {}\ncontrollers: [5]\n": "controller 1 must be a mapping",
-                         "rig: {}\ncontrollers: [{kd: abc}]\n": "parameter 'kd'"}.items():
+                         "rig: {}\ncontrollers: [{kd: abc}]\n": "parameter 'kd'",
+                         "rig: {params: {rig.duration_s: 0.0004}}\n": "shorter than one step",
+                         "rig: {params: {airspeed_mps: -1.0}}\n":
+                             "rig.params: parameter 'airspeed_mps'"}.items():
         sheet = tmp_path / "u.yaml"
         sheet.write_text(body)
         res = blade_rig("up", str(sheet))

@@ -94,8 +94,9 @@ def run_child(*args: str) -> tuple[int, str, float]:
               "code = main(sys.argv[1:])\n"
               "print('peak_rss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,"
               " file=sys.stderr)\nsys.exit(code)\n")
-    done = subprocess.run([sys.executable, "-c", script, *args], capture_output=True,
-                          text=True, timeout=300, env={**os.environ, "ROS_DOMAIN_ID": "77"})
+    done = subprocess.run([sys.executable, "-c", script, *args], check=False, capture_output=True,
+                          text=True, timeout=300,
+                          env={**os.environ, "ROS_DOMAIN_ID": "77"})
     lines = done.stderr.strip().splitlines()
     rss = float(lines[-1].split()[1]) / 1024 if lines and lines[-1].startswith("peak") else -1
     return done.returncode, "\n".join(lines[:-1]), rss

@@ -136,19 +136,19 @@ def _bounded_lz4(data: bytes, out: memoryview) -> int:
     return n
 
 
-class OversizedChunk(BagError):
+class OversizedChunkError(BagError):
     """A chunk that claims, or decompresses to, more than it may hold: a compression bomb."""
 
 
 def decompress(chunk: Chunk) -> bytes | bytearray:
     """A chunk's records, uncompressed, producing at most its claimed size (and at most
     :data:`MAX_CHUNK_BYTES`): a chunk that claims more, or decompresses to more than it
-    claims, is refused with :class:`OversizedChunk` (a damaged stream, with the codec's own
+    claims, is refused with :class:`OversizedChunkError` (a damaged stream, with the codec's own
     error)."""
     claimed = chunk.uncompressed_size
     if claimed > MAX_CHUNK_BYTES:
-        raise OversizedChunk(f"a chunk claims {claimed} bytes uncompressed, more than the "
-                        f"{MAX_CHUNK_BYTES >> 20} MiB a chunk may hold")
+        raise OversizedChunkError(f"a chunk claims {claimed} bytes uncompressed, more than "
+                                  f"the {MAX_CHUNK_BYTES >> 20} MiB a chunk may hold")
     if chunk.compression == "":
         out: bytes | bytearray = chunk.data
     elif chunk.compression in ("zstd", "lz4"):
@@ -160,8 +160,9 @@ def decompress(chunk: Chunk) -> bytes | bytearray:
     else:
         raise McapError(f"unsupported chunk compression {chunk.compression!r}")
     if len(out) > claimed:
-        raise OversizedChunk(f"a {chunk.compression or 'plain'} chunk decompresses to more than "
-                        f"the {claimed} bytes it claims (a compression bomb, or damaged)")
+        raise OversizedChunkError(
+            f"a {chunk.compression or 'plain'} chunk decompresses to more than the {claimed} "
+            "bytes it claims (a compression bomb, or damaged)")
     return out
 
 
@@ -177,8 +178,8 @@ def iter_batches(
                 continue
             try:
                 buf = np.frombuffer(decompress(record), dtype=np.uint8)
-            except OversizedChunk as exc:
-                raise OversizedChunk(f"{file}: {exc}") from None
+            except OversizedChunkError as exc:
+                raise OversizedChunkError(f"{file}: {exc}") from None
             cap = buf.size // (9 + _MESSAGE_HEADER) + 1
             channel = np.empty(cap, np.int64)
             log_time = np.empty(cap, np.uint64)

@@ -33,7 +33,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
-from blade_rig_sim.bags.chunkscan import OversizedChunk, decompress, scan_chunk
+from blade_rig_sim.bags.chunkscan import OversizedChunkError, decompress, scan_chunk
 from blade_rig_sim.bags.metadata import BagMetadata, QosDict, parse_qos, read_metadata_yaml
 from blade_rig_sim.bags.seal import scan
 from blade_rig_sim.bags.writer import CONFIG_METADATA
@@ -236,8 +236,8 @@ def file_summary(file: Path, bag: Path) -> FileSummary:
                 return _from_scan(f, file, size)
             metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             return _from_summary(f, file, size, summary, metadata)
-    except OversizedChunk as exc:
-        raise OversizedChunk(f"{file}: {exc}") from None
+    except OversizedChunkError as exc:
+        raise OversizedChunkError(f"{file}: {exc}") from None
     except BagError:
         raise
     except READ_ERRORS as exc:
@@ -357,8 +357,8 @@ class Bag:
                     source = (_merged(f, summary, wanted, start_ns or 0) if summary.chunks
                               else _streamed(f, wanted, start_ns or 0))
                     yield from source
-            except OversizedChunk as exc:
-                raise OversizedChunk(f"{summary.path}: {exc}") from None
+            except OversizedChunkError as exc:
+                raise OversizedChunkError(f"{summary.path}: {exc}") from None
             except READ_ERRORS as exc:
                 raise _damaged(summary.path, self.path, exc) from None
 

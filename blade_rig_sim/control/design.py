@@ -53,6 +53,15 @@ class Weights:
     process_noise: float = 1e-6
     measurement_noise: float = 1e-10
 
+    def __post_init__(self) -> None:
+        """Each weight finite and positive (a NaN or negative one has no LQR or Kalman
+        solution); the command's within the suppressor's declared range."""
+        SUPPRESSOR_PARAMETERS["command_weight"].validate(self.command)
+        for name in ("phi", "phi_dot", "beta", "process_noise", "measurement_noise"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InputError(f"the {name} weight must be finite and positive, got {value}")
+
 
 DEFAULT_WEIGHTS = Weights()
 

@@ -356,6 +356,17 @@ def validate_values(values: Mapping[str, object]) -> dict[str, ParamValue]:
     return out
 
 
+def whole_steps(duration_s: float, dt_s: float, what: str) -> int:
+    """The number of ``dt_s`` steps in ``duration_s`` (rounded): the one rule for every
+    duration (a run, the rig's ``rig.duration_s``, a run sheet's dwell). A positive duration
+    that rounds to no step is refused: it would otherwise read as "no limit"."""
+    steps = round(duration_s / dt_s)
+    if duration_s > 0 and steps < 1:
+        raise InputError(f"{what} = {duration_s:g} s is shorter than one step "
+                         f"(dt = {dt_s:g} s)")
+    return steps
+
+
 def _did_you_mean(key: str) -> str:
     import difflib
 

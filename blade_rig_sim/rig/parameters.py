@@ -3,7 +3,9 @@ by the session, declared by the ROS node with the same ranges and documentation.
 
 from __future__ import annotations
 
-from blade_rig_sim.model.params import PARAMETERS, ParamSpec
+from collections.abc import Mapping
+
+from blade_rig_sim.model.params import PARAMETERS, ParamSpec, ParamValue, whole_steps
 
 #: The node's own parameters (the model's are :data:`blade_rig_sim.model.params.PARAMETERS`).
 NODE_PARAMETERS: dict[str, ParamSpec] = {
@@ -68,6 +70,18 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
     )
 }
 ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
+
+
+def check_rig_values(values: Mapping[str, ParamValue]) -> None:
+    """The rig's rules for a full set of values, before a rig starts on them: each declared key
+    in its range, and the durations at least one step of ``dt_s``."""
+    for key, value in values.items():
+        spec = ALL_PARAMETERS.get(key)
+        if spec is not None:
+            spec.validate(value)
+    dt = float(values.get("dt_s", PARAMETERS["dt_s"].default))
+    whole_steps(float(values.get("rig.duration_s", 0.0)), dt, "rig.duration_s")
+
 
 #: The example pitch controller's parameters (``pitch_controller``, run sheets, bring-up).
 CONTROLLER_PARAMETERS: dict[str, ParamSpec] = {

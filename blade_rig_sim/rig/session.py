@@ -33,9 +33,9 @@ from blade_rig_sim.bags.writer import (
 )
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.files import plain_name
-from blade_rig_sim.model.params import ParamValue, config_from_values
+from blade_rig_sim.model.params import ParamValue, config_from_values, whole_steps
 from blade_rig_sim.rig.pacing import Pacer
-from blade_rig_sim.rig.parameters import ALL_PARAMETERS
+from blade_rig_sim.rig.parameters import ALL_PARAMETERS, check_rig_values
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
@@ -187,10 +187,7 @@ class RigSession:
     def __init__(self, values: Mapping[str, ParamValue], outputs: RigOutputs, *,
                  wall: Callable[[], float] = time.monotonic,
                  epoch_ns: Callable[[], int] = time.time_ns) -> None:
-        for key, value in values.items():
-            spec = ALL_PARAMETERS.get(key)
-            if spec is not None:
-                spec.validate(value)
+        check_rig_values(values)
         self.values = dict(values)
         self.config = config_from_values(self.values)
         self.outputs = outputs
@@ -214,7 +211,8 @@ class RigSession:
         self.pacer = Pacer(dt=self.dt, real_time_factor=self._float("rig.real_time_factor"),
                            max_catchup_steps=int(self.values["rig.max_catchup_steps"]))
         self.publish_every = self._publish_every(self._float("rig.publish_rate_hz"))
-        self.duration_steps = round(self._float("rig.duration_s") / self.dt)
+        self.duration_steps = whole_steps(self._float("rig.duration_s"), self.dt,
+                                          "rig.duration_s")
         self.paused = bool(self.values["rig.start_paused"])
         self.lockstep = bool(self.values["rig.lockstep"])
         #: rig.command_delay_ms in steps, and the stamped commands waiting for their step

@@ -13,7 +13,7 @@ import numpy as np
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
 from blade_rig_sim.model import codegen, kernel
-from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.model.params import SimConfig, whole_steps
 from blade_rig_sim.stepping.protocol import FloatArray
 from blade_rig_sim.stepping.stepper import (
     Stepper,
@@ -57,9 +57,7 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
     if duration <= 0:
         raise InputError(f"duration must be positive, got {duration:g} s")
     dt = config.dt_s
-    nsteps = round(duration / dt)
-    if nsteps < 1:
-        raise InputError(f"duration {duration:g} s is shorter than one step (dt = {dt:g} s)")
+    nsteps = whole_steps(duration, dt, "duration")
     if method == "rk4":
         return Stepper(config).record(nsteps)
     if method not in ("fine", "event"):

@@ -19,9 +19,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from blade_rig_sim.errors import InputError
-from blade_rig_sim.model.params import read_yaml
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.model.params import read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
+from blade_rig_sim.rig.parameters import check_rig_values
 from blade_rig_sim.tools import documents, processes
 
 KEYS = {"rig", "record", "controllers"}
@@ -45,6 +46,11 @@ def up(path: Path) -> int:
     if not config.exists():
         raise InputError(f"no such file: {config}")
     params = documents.mapping(rig.get("params") or {}, f"{path}: rig.params")
+    try:  # by the rig's own rules, before anything starts
+        check_rig_values({**validate_values({**read_parameter_file(config), **params}),
+                          **params})
+    except (ConfigError, InputError) as exc:
+        raise InputError(f"{path}: rig.params: {exc}") from None
     commands = [processes.rig_command(config, params)]
     record = doc.get("record")
     if record is not None:

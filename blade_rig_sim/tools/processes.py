@@ -20,13 +20,16 @@ STOP_TIMEOUT_S = 10.0
 
 
 def ros_value(value: object) -> str:
-    """A parameter value as ``-p name:=value`` wants it (floats keep their decimal point)."""
+    """A parameter value as ``-p name:=value`` wants it, read back by ROS's YAML parser as
+    the same value and type (floats keep their decimal point, ``"7"`` stays a string)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
-    if isinstance(value, (int, str)):
+    if isinstance(value, int):
         return str(value)
+    if isinstance(value, str):  # quoted: ROS would read 7, 1e3 or true as another type
+        return "'" + value.replace("'", "''") + "'"
     raise InputError(f"parameter value {value!r} must be a number, a string or a boolean")
 
 

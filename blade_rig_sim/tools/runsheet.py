@@ -37,7 +37,7 @@ from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
 from blade_rig_sim.resources import default_config_path
-from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
 
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
@@ -110,7 +110,13 @@ def load_sheet(path: Path) -> Sheet:
     output = documents.path(base, doc["output"], f"{path}: output")
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
-    return Sheet(output, config, rtf, runs)
+    sheet = Sheet(output, config, rtf, runs)
+    for run in runs:  # what each rig will be started with, by the rig's own rules
+        try:
+            check_rig_values({**validate_values(base_values), **rig_parameters(sheet, run)})
+        except (ConfigError, InputError) as exc:
+            raise InputError(f"{path}: run {run.name}: {exc}") from None
+    return sheet
 
 
 def _rig_values(params: dict[str, Any]) -> dict[str, Any]:
@@ -130,6 +136,22 @@ def _rig_values(params: dict[str, Any]) -> dict[str, Any]:
 CONTROLLER_WAIT_S = 120.0
 
 
+def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
+    """The parameters a run's rig is started with: the line's, and what the sheet sets."""
+    params: dict[str, Any] = {
+        **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
+        "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
+    }
+    if run.free_running:  # in real time (or the line's), from when the controller is ready
+        params.setdefault("rig.real_time_factor", 1.0)
+        params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
+    elif run.controller is not None:
+        params["rig.lockstep"] = True
+    else:
+        params.setdefault("rig.real_time_factor", sheet.real_time_factor)
+    return params
+
+
 def execute(sheet: Sheet) -> list[dict[str, Any]]:
     """Run every line of the sheet; write and return the index."""
     from blade_rig_sim.analysis.recording import load_recording
@@ -138,19 +160,9 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
     sheet.output.mkdir(parents=True)
     index: list[dict[str, Any]] = []
     for run in sheet.runs:
-        rig_params: dict[str, Any] = {
-            **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
-            "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
-        }
-        if run.free_running:  # in real time (or the line's), from when the controller is ready
-            rig_params.setdefault("rig.real_time_factor", 1.0)
-            rig_params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
-        elif run.controller is not None:
-            rig_params["rig.lockstep"] = True
-        else:
-            rig_params.setdefault("rig.real_time_factor", sheet.real_time_factor)
         log = sheet.output / f"{run.name}.log"
-        rig = processes.start(processes.rig_command(sheet.config, rig_params), log)
+        rig = processes.start(processes.rig_command(sheet.config, rig_parameters(sheet, run)),
+                              log)
         children = [rig]
         if run.controller is not None:
             children.append(processes.start(processes.controller_command(run.controller),
