@@ -26,7 +26,7 @@ LAYERS: dict[str, set[str]] = {
 BASE = {"errors", "resources", "files", "network"}  # below every layer; they import only each other
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report."),
-              "foxglove": ("live.",)}
+              "websockets": ("live.",)}
 
 
 def modules() -> dict[str, Path]:

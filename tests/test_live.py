@@ -4,9 +4,12 @@ a real headless Chromium, both against a real rig_node."""
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import json
 import socket
 import struct
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -168,3 +171,130 @@ def test_the_dashboard_shows_the_rig_live_and_steers_it(chromium: Any, tmp_path:
     np.testing.assert_allclose([q[1], q[3]], [rec.beta[first + stretch], rec.phi[first + stretch]],
                                rtol=1e-9, atol=1e-12)
     assert (tmp_path / "dashboard.png").stat().st_size > 20_000
+
+
+def run_async(coro: Any) -> Any:
+    """``asyncio.run`` in a thread of its own (playwright's sync API holds this thread's loop)."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
+
+
+def _handshake(port: int, **headers: str) -> int:
+    """The HTTP status of a WebSocket handshake with these headers (101: accepted)."""
+    async def go() -> int:
+        try:
+            async with websockets.connect(f"ws://127.0.0.1:{port}", additional_headers=headers,
+                                          subprotocols=["foxglove.websocket.v1"],
+                                          origin=headers.pop("Origin", None)):  # type: ignore[arg-type]
+                return 101
+        except websockets.InvalidStatus as exc:
+            return int(exc.response.status_code)
+    return int(run_async(go()))
+
+
+def _raw_handshake(port: int, host: str) -> int:
+    """The status of a WebSocket handshake naming ``host`` (as a rebound DNS name sends it)."""
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
+        s.sendall(f"GET / HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\n"
+                  "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                  "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n"
+                  "\r\n".encode())
+        return int(s.recv(64).split()[1])
+
+
+def _http_status(port: int, host: str) -> int:
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
+        s.sendall(f"GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n".encode())
+        return int(s.recv(64).split()[1])
+
+
+def test_only_the_dashboard_and_native_clients_reach_the_live_view() -> None:
+    with live_rig("rig.live_allowed_origins:=http://localhost:9") as (probe, ws, http):
+        assert _handshake(ws) == 101  # a native client sends no Origin
+        assert _handshake(ws, Origin=f"http://127.0.0.1:{http}") == 101  # the dashboard's own
+        assert _handshake(ws, Origin="http://localhost:9") == 101  # allowed by the user
+        assert _handshake(ws, Origin="http://evil.example") == 403
+        assert _handshake(ws, Origin=f"http://127.0.0.1:{http + 1}") == 403
+        assert _raw_handshake(ws, "evil.example") == 403  # DNS rebinding
+        assert _raw_handshake(ws, f"evil.example:{ws}") == 403
+        assert _raw_handshake(ws, f"localhost:{ws}") == 101
+        assert _http_status(http, f"127.0.0.1:{http}") == 200
+        assert _http_status(http, f"localhost:{http}") == 200
+        for host in ("evil.example", f"127.0.0.1.evil.example:{http}", f"evil.example:{http}"):
+            assert _http_status(http, host) == 403, host
+
+        async def too_much() -> tuple[int, int]:
+            clients = [await websockets.connect(f"ws://127.0.0.1:{ws}") for _ in range(16)]
+            try:
+                status = 101
+                try:
+                    async with websockets.connect(f"ws://127.0.0.1:{ws}"):
+                        pass
+                except websockets.InvalidStatus as exc:
+                    status = int(exc.response.status_code)
+                await clients[0].send("x" * (100 << 10))  # over the 64 KiB frame bound
+                try:
+                    while True:
+                        await asyncio.wait_for(clients[0].recv(), 10)
+                except websockets.ConnectionClosed as exc:
+                    code = exc.rcvd.code if exc.rcvd else -1
+                return status, code
+            finally:
+                for c in clients:
+                    await c.close()
+        assert run_async(too_much()) == (503, 1009)
+
+        idle = [socket.create_connection(("127.0.0.1", http)) for _ in range(40)]
+        for s in idle:
+            s.sendall(b"GET / HTTP/1.1\r\n")  # half a request, then nothing
+        refused = socket.create_connection(("127.0.0.1", http), timeout=10)
+        assert refused.recv(16) == b""  # over the cap: closed unanswered
+        for s in idle:  # each idle one is closed by the server within its timeout
+            s.settimeout(30)
+            assert s.recv(16) == b""
+        for s in (*idle, refused):
+            s.close()
+        assert _http_status(http, f"127.0.0.1:{http}") == 200
+        assert probe.spin_until(lambda: len(probe.joints) > 100, 10)  # the rig ran on
+
+
+def test_a_page_from_another_site_cannot_steer_the_rig(chromium: Any, tmp_path: Path) -> None:
+    page_port = free_port()
+    with live_rig(f"rig.live_allowed_origins:=http://localhost:{page_port}") as (_, ws, http):
+        (tmp_path / "index.html").write_text(
+            "<script>const ws = new WebSocket('ws://127.0.0.1:" + str(ws) + "', "
+            "['foxglove.sdk.v1']); ws.onopen = () => { window.result = 'open'; };"
+            "ws.onclose = () => { window.result = window.result || 'refused'; };</script>")
+        server = subprocess.Popen([sys.executable, "-m", "http.server", str(page_port),
+                                   "--bind", "127.0.0.1", "--directory", str(tmp_path)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            assert wait_for_port(page_port)
+            results = {}
+            for origin in (f"http://127.0.0.1:{page_port}", f"http://localhost:{page_port}",
+                           f"http://127.0.0.1:{http}"):
+                page = chromium.new_page()
+                page.goto(origin + "/")
+                if origin.endswith(str(page_port)):
+                    page.wait_for_function("window.result !== undefined", timeout=15000)
+                    results[origin] = page.evaluate("window.result")
+                else:  # the dashboard itself connects
+                    page.wait_for_function("window.dashboard.connected", timeout=15000)
+                    results[origin] = "open"
+                page.close()
+        finally:
+            server.terminate()
+            server.wait()
+    assert results == {f"http://127.0.0.1:{page_port}": "refused",
+                       f"http://localhost:{page_port}": "open",
+                       f"http://127.0.0.1:{http}": "open"}
+
+
+def wait_for_port(port: int, timeout_s: float = 15.0) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.05)
+    return False

@@ -1,6 +1,11 @@
 """A static file server for the dashboard: GET of the files in ``dashboard/`` and
 ``/config.json`` (where the Foxglove WebSocket server is), nothing else, on loopback unless
-configured otherwise."""
+configured otherwise.
+
+It answers only requests whose ``Host`` is a name it is reached by (a DNS-rebinding page sends
+its own), holds at most :data:`MAX_CONNECTIONS` connections, and drops one idle for
+:data:`IDLE_TIMEOUT_S`.
+"""
 
 from __future__ import annotations
 
@@ -9,23 +14,62 @@ import mimetypes
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+from typing import Any
 
 DASHBOARD = Path(__file__).resolve().parent / "dashboard"
 FILES = {"/": "index.html", "/index.html": "index.html", "/dashboard.js": "dashboard.js",
          "/dashboard.css": "dashboard.css"}
+#: Connections served at once; one more is closed unanswered.
+MAX_CONNECTIONS = 32
+#: A connection that sends nothing for this long is closed [s].
+IDLE_TIMEOUT_S = 5.0
+
+
+class _BoundedServer(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def __init__(self, address: tuple[str, int], handler: Any) -> None:
+        super().__init__(address, handler)
+        self._slots = threading.BoundedSemaphore(MAX_CONNECTIONS)
+
+    def process_request(self, request: Any, client_address: Any) -> None:
+        if not self._slots.acquire(blocking=False):
+            self.shutdown_request(request)
+            return
+        try:
+            super().process_request(request, client_address)
+        except BaseException:
+            self._slots.release()
+            raise
+
+    def process_request_thread(self, request: Any, client_address: Any) -> None:
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self._slots.release()
 
 
 class DashboardServer:
-    """Serves the dashboard from a daemon thread until :meth:`stop`."""
+    """Serves the dashboard from a daemon thread until :meth:`stop`; ``hosts`` are the names
+    (without port) it answers to."""
 
-    def __init__(self, host: str, port: int, ws_port: int) -> None:
-        config = json.dumps({"ws_port": ws_port}).encode()
+    def __init__(self, host: str, port: int, ws_port: int,
+                 hosts: frozenset[str] = frozenset()) -> None:
+        self.ws_port = ws_port
+        self.hosts = hosts
+        server = self
 
         class Handler(BaseHTTPRequestHandler):
+            timeout = IDLE_TIMEOUT_S
+
             def do_GET(self) -> None:
+                if not server.host_ok(self.headers.get("Host")):
+                    self._send(403, "text/plain", b"this server is not reached by that name\n")
+                    return
                 path = self.path.split("?", 1)[0]
                 if path == "/config.json":
-                    self._send(200, "application/json", config)
+                    self._send(200, "application/json",
+                               json.dumps({"ws_port": server.ws_port}).encode())
                 elif path == "/favicon.ico":
                     self._send(204, "image/x-icon", b"")
                 elif path in FILES:
@@ -46,13 +90,16 @@ class DashboardServer:
             def log_message(self, format: str, *args: object) -> None:
                 """Quiet: the rig's log is for the rig."""
 
-        self.httpd = ThreadingHTTPServer((host, port), Handler)
-        self.httpd.daemon_threads = True
+        self.httpd = _BoundedServer((host, port), Handler)
         self.port = int(self.httpd.server_address[1])
         self._thread = threading.Thread(target=self.httpd.serve_forever, name="dashboard",
                                         daemon=True)
         self._thread.start()
 
+    def host_ok(self, host: str | None) -> bool:
+        return host is not None and any(host == f"{h}:{self.port}" for h in self.hosts)
+
     def stop(self) -> None:
         self.httpd.shutdown()
         self.httpd.server_close()
+

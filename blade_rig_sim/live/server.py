@@ -1,5 +1,5 @@
-"""The running rig on the Foxglove WebSocket protocol (foxglove-sdk), for the Foxglove app and
-the package's browser dashboard alike.
+"""The running rig on the Foxglove WebSocket protocol (:mod:`.wsserver`), for the Foxglove app
+and the package's browser dashboard alike.
 
 Channels (JSON, with JSON schemas, so that Foxglove and a browser decode them without CDR):
 ``/joint_states``, ``/aero/coefficients``, ``/pitch/applied`` (JointState layout),
@@ -12,30 +12,28 @@ and costs nothing beyond one comparison per sample while no client is subscribed
 the rig through the rig's own runtime parameters (``setParameters``) and services (``reset``,
 ``pause``, ``step``, ``record``): each request is queued and carried out by the rig's own loop
 (:meth:`LiveView.serve`), with the session's validation; a refused value comes back unchanged
-with a warning status naming the reason.
+with a warning status naming the reason. Only the dashboard's own origin, those of
+``rig.live_allowed_origins`` and native clients (no ``Origin``) may connect (:class:`Access`).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import queue
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future
-from concurrent.futures import TimeoutError as FutureTimeout
 from typing import Any
+from urllib.parse import urlsplit
 
-import foxglove
 import numpy as np
-from foxglove import Capability, MessageSchema, Parameter, Schema, Service, ServiceSchema
-from foxglove.websocket import Client, ServerListener, ServiceRequest, StatusLevel
 
 from blade_rig_sim.analysis.classify import classify_motion
 from blade_rig_sim.analysis.sections import hermite
 from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.live.http import DashboardServer
+from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, ServiceSpec
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
     JOINTS,
@@ -47,8 +45,35 @@ from blade_rig_sim.rig.session import (
     RigSession,
 )
 
-#: How long a client's request may wait for the rig's loop to carry it out [s].
-REQUEST_TIMEOUT_S = 2.0
+#: Names by which a browser on this machine reaches a loopback server.
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
+#: Named choices for ``rig.live_allowed_origins`` (the Foxglove web app).
+NAMED_ORIGINS = {"foxglove": "https://app.foxglove.dev"}
+
+
+def allowed_origins(setting: str) -> frozenset[str]:
+    """The origins of ``rig.live_allowed_origins``: comma-separated ``scheme://host[:port]``
+    (http or https, nothing after the authority), or a name of :data:`NAMED_ORIGINS`."""
+    out = set()
+    for item in (part.strip() for part in setting.split(",")):
+        if not item:
+            continue
+        origin = NAMED_ORIGINS.get(item, item)
+        parts = urlsplit(origin)
+        if parts.scheme not in ("http", "https") or not parts.netloc or parts.path \
+                or parts.query or parts.fragment or "@" in parts.netloc:
+            raise ConfigError("rig.live_allowed_origins",
+                              f"{item!r} is not an origin (scheme://host[:port]) or one of "
+                              f"{', '.join(NAMED_ORIGINS)}")
+        out.add(origin.lower())
+    return frozenset(out)
+
+
+def host_names(host: str) -> frozenset[str]:
+    """The ``Host`` names (without port) by which the live view is reached on ``host``."""
+    return frozenset({*LOOPBACK_NAMES, f"[{host}]" if ":" in host else host})
+
+
 #: Section points kept for the live class, and how often it is published [s of wall time].
 SECTION_HISTORY = 400
 MOTION_PERIOD_S = 1.0
@@ -83,15 +108,19 @@ MOTION_SCHEMA = {
 }
 CONFIG_SCHEMA = {"type": "object", "title": "the rig's parameters",
                  "additionalProperties": True}
+CHANNELS: dict[str, tuple[str, dict[str, Any]]] = {
+    "/joint_states": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    "/aero/coefficients": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    "/pitch/applied": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    "/diagnostics": ("blade_rig/Diagnostics", DIAGNOSTICS_SCHEMA),
+    "/blade_rig/config": ("blade_rig/Config", CONFIG_SCHEMA),
+    "/blade_rig/poincare": ("blade_rig/PoincarePoint", POINCARE_SCHEMA),
+    "/blade_rig/motion": ("blade_rig/Motion", MOTION_SCHEMA),
+}
 _BOOL_REQUEST = {"type": "object", "properties": {"data": {"type": "boolean"}}}
 _EMPTY_REQUEST = {"type": "object", "properties": {}}
 _RESPONSE = {"type": "object", "properties": {"success": {"type": "boolean"},
                                               "message": {"type": "string"}}}
-
-
-def _json_schema(name: str, schema: dict[str, Any]) -> MessageSchema:
-    return MessageSchema(encoding="json", schema=Schema(
-        name=name, encoding="jsonschema", data=json.dumps(schema).encode()))
 
 
 def _joint_message(stamp_ns: int, names: tuple[str, ...], v: JointValues) -> dict[str, Any]:
@@ -101,68 +130,45 @@ def _joint_message(stamp_ns: int, names: tuple[str, ...], v: JointValues) -> dic
             "effort": v.effort}
 
 
-class _Listener(ServerListener):
-    def __init__(self, view: LiveView) -> None:
-        self.view = view
-
-    def on_subscribe(self, client: Client, channel: Any) -> None:
-        self.view.subscribed(channel.topic, +1)
-
-    def on_unsubscribe(self, client: Client, channel: Any) -> None:
-        self.view.subscribed(channel.topic, -1)
-
-    def on_get_parameters(self, client: Client, param_names: list[str],
-                          request_id: str | None = None) -> list[Parameter]:
-        return self.view.parameters(param_names)
-
-    def on_set_parameters(self, client: Client, parameters: list[Parameter],
-                          request_id: str | None = None) -> list[Parameter]:
-        return self.view.set_parameters(parameters)
-
-
 class LiveView:
     """The Foxglove server and the dashboard's file server of one rig session."""
 
     def __init__(self, session: RigSession, *, host: str, port: int, http_port: int,
-                 rate_hz: float, wall: Callable[[], float] = time.monotonic) -> None:
+                 rate_hz: float, allowed: str = "",
+                 wall: Callable[[], float] = time.monotonic) -> None:
         self.session = session
         self.host = host
         self.wall = wall
         self.min_interval_s = 1.0 / rate_hz
-        self._requests: queue.SimpleQueue[tuple[Callable[[], object], Future[object]]] = (
+        self._requests: queue.SimpleQueue[tuple[Callable[[], object], Future[Any]]] = (
             queue.SimpleQueue())
-        self._subscribers: dict[str, int] = {}
         self._last_sent = -math.inf
         self._previous: tuple[float, float, float] | None = None  # t, φ, φ' of the last sample
         self._next_k = -1.0
         self._section: deque[tuple[float, float]] = deque(maxlen=SECTION_HISTORY)
         self._phi: deque[float] = deque(maxlen=PHI_HISTORY)
         self._last_motion = -math.inf
+        extra = allowed_origins(allowed)  # a bad setting is refused before anything binds
+        names = host_names(host)
         try:
-            self.server = foxglove.start_server(
-                name="blade_rig_sim", host=host, port=port, server_listener=_Listener(self),
-                capabilities=[Capability.Parameters, Capability.Services],
-                supported_encodings=["json"], services=self._services())
-        except RuntimeError as exc:  # foxglove's own error type derives from it
-            raise ConfigError("rig.live_port", f"cannot serve on {host}:{port}: {exc}") from None
-        self.port = int(self.server.port)
-        self.channels = {
-            "/joint_states": foxglove.Channel("/joint_states", schema=JOINT_STATE_SCHEMA),
-            "/aero/coefficients": foxglove.Channel("/aero/coefficients",
-                                                   schema=JOINT_STATE_SCHEMA),
-            "/pitch/applied": foxglove.Channel("/pitch/applied", schema=JOINT_STATE_SCHEMA),
-            "/diagnostics": foxglove.Channel("/diagnostics", schema=DIAGNOSTICS_SCHEMA),
-            "/blade_rig/config": foxglove.Channel("/blade_rig/config", schema=CONFIG_SCHEMA),
-            "/blade_rig/poincare": foxglove.Channel("/blade_rig/poincare",
-                                                    schema=POINCARE_SCHEMA),
-            "/blade_rig/motion": foxglove.Channel("/blade_rig/motion", schema=MOTION_SCHEMA),
-        }
-        try:
-            self.http = DashboardServer(host, http_port, self.port)
+            self.http = DashboardServer(host, http_port, port, names)
         except OSError as exc:
-            self.server.stop()
             raise ConfigError("rig.live_http_port",
                               f"cannot serve on {host}:{http_port}: {exc.strerror}") from None
+        try:
+            self.server = FoxgloveServer(
+                name="blade_rig_sim", host=host, port=port,
+                access=Access(hosts=names, origins=extra | frozenset(
+                    f"http://{h}:{self.http.port}" for h in names)),  # the dashboard's own
+                handlers=self,
+                channels=CHANNELS, services=self._services())
+        except OSError as exc:
+            self.http.stop()
+            raise ConfigError("rig.live_port", f"cannot serve on {host}:{port}: "
+                              f"{exc.strerror or exc}") from None
+        self.port = self.server.port
+        self.http.ws_port = self.port
+        self.channels = {topic: self.server.channel(topic) for topic in CHANNELS}
 
     @property
     def urls(self) -> tuple[str, str]:
@@ -175,13 +181,13 @@ class LiveView:
 
     # --- feeding the view (the rig's loop) -------------------------------------------------------
     def subscribed(self, topic: str, delta: int) -> None:
-        self._subscribers[topic] = max(0, self._subscribers.get(topic, 0) + delta)
+        """A channel's first subscriber came, or its last left (the server's thread)."""
         if topic == "/blade_rig/config" and delta > 0:  # Foxglove channels are not latched
             self.channels[topic].log(dict(self.session.values))
 
     @property
     def watched(self) -> bool:
-        return any(self._subscribers.values())
+        return bool(self.server.watched)
 
     def offer(self, sample: RigSample) -> None:
         """A fresh sample of the rig (every publish): sections always, channels decimated."""
@@ -253,44 +259,35 @@ class LiveView:
             except Exception as exc:  # the client gets the error; the rig keeps running
                 done.set_exception(exc)
 
-    def _submit(self, call: Callable[[], object]) -> object:
-        done: Future[object] = Future()
+    def _submit(self, call: Callable[[], object]) -> Future[Any]:
+        """``call`` carried out by the rig's loop; its result or error, later."""
+        done: Future[Any] = Future()
         self._requests.put((call, done))
-        try:
-            return done.result(timeout=REQUEST_TIMEOUT_S)
-        except FutureTimeout:
-            raise TimeoutError("the rig did not answer in time") from None
+        return done
 
-    def parameters(self, names: list[str] | None = None) -> list[Parameter]:
+    def get_parameters(self, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
         values = self.session.values
         keys = [k for k in (names or ALL_PARAMETERS) if k in ALL_PARAMETERS]
-        return [Parameter(k, value=values[k]) for k in keys]
+        return [{"name": k, "value": values[k]} for k in keys]
 
-    def set_parameters(self, parameters: list[Parameter]) -> list[Parameter]:
-        changes = {p.name: p.get_value() for p in parameters}
-        try:
-            outcome = self._submit(lambda: self.session.set_parameters(changes))
-        except TimeoutError as exc:
-            outcome = Outcome(False, str(exc))
-        if isinstance(outcome, Outcome) and not outcome.ok:
-            self.server.publish_status(f"refused: {outcome.message}", StatusLevel.Warning)
-        return self.parameters(list(changes))
+    def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
+        def apply() -> list[dict[str, Any]]:
+            outcome = self.session.set_parameters(changes)
+            if not outcome.ok:
+                self.server.publish_status(f"refused: {outcome.message}", WARNING)
+            return self.get_parameters(list(changes))
 
-    def _services(self) -> list[Service]:
+        return self._submit(apply)
+
+    def _services(self) -> list[ServiceSpec]:
         def service(name: str, request: dict[str, Any],
-                    action: Callable[[dict[str, Any]], Outcome]) -> Service:
-            def handle(req: ServiceRequest) -> bytes:
-                body = json.loads(req.payload or b"{}")
-                if not isinstance(body, dict):
-                    raise ValueError("the request must be a JSON object")
-                outcome = self._submit(lambda: action(body))
-                assert isinstance(outcome, Outcome)
-                return json.dumps({"success": outcome.ok, "message": outcome.message}).encode()
+                    action: Callable[[dict[str, Any]], Outcome]) -> ServiceSpec:
+            def answer(body: dict[str, Any]) -> dict[str, Any]:
+                outcome = action(body)
+                return {"success": outcome.ok, "message": outcome.message}
 
-            schema = ServiceSchema(name=f"blade_rig/{name}",
-                                   request=_json_schema(f"{name}_request", request),
-                                   response=_json_schema(f"{name}_response", _RESPONSE))
-            return Service(name=f"/rig_node/{name}", schema=schema, handler=handle)
+            return ServiceSpec(f"/rig_node/{name}", request, _RESPONSE,
+                               lambda body: self._submit(lambda: answer(body)))
 
         s = self.session
         return [

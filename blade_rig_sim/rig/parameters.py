@@ -62,6 +62,10 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   lo=0, hi=65535),
         ParamSpec("rig.live_http_port", 8780, "dashboard HTTP port (0 = any free port)",
                   lo=0, hi=65535),
+        ParamSpec("rig.live_allowed_origins", "",
+                  "browser origins besides the dashboard's own that may connect to the live "
+                  "view, comma-separated scheme://host[:port] ('foxglove' names the Foxglove "
+                  "web app's, https://app.foxglove.dev); native clients send none and may"),
         ParamSpec("rig.live_rate_hz", 100.0, "live view messages per wall second, at most",
                   unit="Hz", lo=1.0, hi=200.0),
         ParamSpec("rig.duration_s", 0.0,

@@ -152,7 +152,8 @@ class RigNode(Node):
                                    "who can reach it can steer the rig")
         live = LiveView(self.session, host=host, port=int(values["rig.live_port"]),
                         http_port=int(values["rig.live_http_port"]),
-                        rate_hz=float(values["rig.live_rate_hz"]))
+                        rate_hz=float(values["rig.live_rate_hz"]),
+                        allowed=str(values["rig.live_allowed_origins"]))
         page, ws = live.urls
         print(f"rig_node: live view at {page} (Foxglove: {ws})", file=sys.stderr, flush=True)
         return live
