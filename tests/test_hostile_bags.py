@@ -90,10 +90,12 @@ def write_bomb(path: Path, compression: str, claimed: int, *, summary: bool) -> 
 
 def run_child(*args: str) -> tuple[int, str, float]:
     """``blade-rig ARGS`` in a child: (exit status, stderr, the child's peak RSS in MB)."""
-    script = ("import resource, sys\nfrom blade_rig_sim.tools.cli import main\n"
+    # VmHWM is this process image's own peak; getrusage's ru_maxrss would include the parent's
+    # at the fork (Linux carries it across exec)
+    script = ("import re, sys\nfrom blade_rig_sim.tools.cli import main\n"
               "code = main(sys.argv[1:])\n"
-              "print('peak_rss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,"
-              " file=sys.stderr)\nsys.exit(code)\n")
+              "hwm = re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read())[1]\n"
+              "print('peak_rss_kb', hwm, file=sys.stderr)\nsys.exit(code)\n")
     done = subprocess.run([sys.executable, "-c", script, *args], check=False, capture_output=True,
                           text=True, timeout=300,
                           env={**os.environ, "ROS_DOMAIN_ID": "77"})
@@ -174,3 +176,20 @@ def test_peak_rss_is_read_from_the_child_not_this_process() -> None:
     code, _, rss = run_child("bag", "info", str(SAMPLE))
     assert code == 0 and rss > 50
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss == before
+
+
+def test_a_joint_state_of_ten_million_names_is_refused_before_it_is_decoded(
+        tmp_path: Path) -> None:
+    bag = tmp_path / "huge"
+    script = ("import sys\nfrom blade_rig_sim.bags import cdr\n"
+              "from blade_rig_sim.bags.writer import BagWriter\n"
+              "names = [f'j{i}' for i in range(10_000_000)]\n"
+              "huge = cdr.joint_state(0, 0, names, [0.0] * len(names), [], [])\n"
+              "with BagWriter(sys.argv[1]) as w:\n"
+              "    w.add_topic('/joint_states', cdr.JOINT_STATE)\n"
+              "    for k in range(2):\n"
+              "        w.write('/joint_states', k * 1_000_000, huge)\n")
+    subprocess.run([sys.executable, "-c", script, str(bag)], check=True, timeout=300)
+    code, err, rss = run_child("analyze", str(bag))
+    assert code == 2 and "more than the 1048576 read here" in err, err
+    assert 0 < rss < RSS_BOUND_MB + 250, rss  # the 236 MB chunk, never the decoded names

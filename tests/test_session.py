@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.params import defaults
@@ -181,6 +182,25 @@ def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
     report = rig.diagnostics().values
     assert (report["stale_commands"], report["duplicate_commands"], report["future_commands"],
             report["unstamped_in_lockstep"]) == ("1", "1", "1", "1")
+
+
+def test_a_state_is_answered_once_whatever_stamps_a_peer_invents() -> None:
+    rig, _, wall = session()
+    for _ in range(10):
+        wall.advance(1e-3)
+        rig.tick()
+    for offset_ns in range(1, 50):  # distinct stamps inside one step: the stamp of no state
+        rig.command_pitch_stamped(0.01, 8_000_000 + offset_ns)
+    assert rig.counts.accepted == 0 and rig.counts.rejected == 49
+    rig.command_pitch_joint_state(["theta_cmd"], [0.01], 0, 2_008_000_000)  # nanosec ≥ 10⁹
+    assert rig.counts.accepted == 0 and rig.counts.rejected == 50
+    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, [f"j{i}" for i in range(100_000)],
+                                          [0.0] * 100_000, [], []))  # refused by size alone
+    rig.command_pitch_cdr(b"\x00\x01\x00\x00garbage")
+    assert rig.counts.accepted == 0 and rig.counts.rejected == 52
+    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
+    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
+    assert rig.counts.accepted == 1 and rig.counts.duplicate_commands == 1
 
 
 def test_stamped_commands_free_running_give_the_command_to_state_latency() -> None:

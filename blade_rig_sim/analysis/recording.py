@@ -34,6 +34,9 @@ from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.stepping.trajectory import Trajectory
 
 FloatArray = npt.NDArray[np.float64]
+#: The longest message of an analysed topic (a JointState of a hundred joints is 5 KB; one of
+#: ten million names, 80 MB, would take gigabytes to decode) [bytes].
+MAX_MESSAGE_BYTES = 1 << 20
 
 
 @dataclass
@@ -212,7 +215,7 @@ def _read_streams(
     for summary in bag.files:
         try:
             for batch in iter_batches(summary.path, summary.channels,
-                                      (*streams, *_OTHER_TOPICS)):
+                                      (*streams, *_OTHER_TOPICS), MAX_MESSAGE_BYTES):
                 _take(batch, streams, wanted, out, dropped, warnings)
         except READ_ERRORS as exc:
             raise BagError(f"{summary.path} is damaged or truncated ({type(exc).__name__}: "

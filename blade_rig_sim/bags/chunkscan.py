@@ -167,10 +167,13 @@ def decompress(chunk: Chunk) -> bytes | bytearray:
 
 
 def iter_batches(
-    file: Path, channels: Mapping[int, tuple[str, str]], topics: Collection[str]
+    file: Path, channels: Mapping[int, tuple[str, str]], topics: Collection[str],
+    max_message_bytes: int = MAX_CHUNK_BYTES,
 ) -> Iterator[MessageBatch]:
     """Batches of the given topics, chunk by chunk, in file order; ``channels`` maps the
-    file's channel ids to (topic, type), as its summary (or a scan) gives them."""
+    file's channel ids to (topic, type), as its summary (or a scan) gives them. A message
+    of a given topic longer than ``max_message_bytes`` is a :class:`BagError`, before it is
+    copied or decoded."""
     wanted = {cid: tc for cid, tc in channels.items() if tc[0] in topics}
     with file.open("rb") as f:
         for record in StreamReader(f, emit_chunks=True).records:
@@ -191,6 +194,9 @@ def iter_batches(
                 if sel.size == 0:
                     continue
                 lens = length[sel]
+                if int(lens.max()) > max_message_bytes:
+                    raise BagError(f"{file}: a {topic} message of {int(lens.max())} bytes, more "
+                                   f"than the {max_message_bytes} read here")
                 rows: npt.NDArray[np.uint8] | list[bytes]
                 if np.all(lens == lens[0]):
                     rows = buf[offset[sel][:, None] + np.arange(lens[0])]

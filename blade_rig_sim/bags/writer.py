@@ -215,6 +215,11 @@ class BagWriter:
             return
         if definition is None:
             definition = type_definition(msgtype)
+        other = next((t for t in self._topics.values()
+                      if t.msgtype == msgtype and t.definition != definition), None)
+        if other is not None:  # one schema per type in a file: the first may not win silently
+            raise BagError(f"its {msgtype} is described otherwise than on {other.name}, "
+                           "which is recorded with the first description")
         entry = _Topic(topic, msgtype, tuple(qos), definition)
         try:
             self._register(self._file, entry)

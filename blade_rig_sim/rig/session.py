@@ -18,7 +18,7 @@ from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from blade_rig_sim.bags.writer import (
     STAMPED_COMMAND_TOPIC,
     BagWriter,
 )
-from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import ParamValue, config_from_values, whole_steps
 from blade_rig_sim.rig.pacing import Pacer
@@ -48,6 +48,8 @@ RECORDED_TOPICS = {
 }
 #: The recorded topics that are commands taken, not streams published.
 COMMAND_TOPICS = frozenset({"/swashplate", "/pitch_command", "/airspeed", STAMPED_COMMAND_TOPIC})
+#: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
+MAX_COMMAND_BYTES = 4096
 #: The joint name of a stamped command.
 STAMPED_JOINTS = ("theta_cmd",)
 #: Stamped commands remembered for their latency (4 s at 1 kHz).
@@ -571,6 +573,10 @@ class RigSession:
         last one answered. Stale, duplicate and future stamps are counted and ignored."""
         last = self.last_sample.stamp_ns if self.last_sample is not None else 0
         answered = self._step.last_answered_ns
+        if stamp_ns % self._dt_ns:  # between two steps: the stamp of no state
+            self._reject("stamped pitch command", f"stamp {stamp_ns} ns is the stamp of no "
+                         f"state (they are multiples of dt = {self._dt_ns} ns)")
+            return
         if stamp_ns > last:
             self.counts.future_commands += 1
             self._warn("future", f"ignored a pitch command stamped {stamp_ns * 1e-9:.6f} s: "
@@ -600,10 +606,30 @@ class RigSession:
             if not (self.paused or self.halted or self.finished):
                 self._lockstep_advance()
 
+    def command_pitch_cdr(self, data: bytes) -> None:
+        """A stamped command as it arrives on the wire (a JointState's CDR), bounded in size
+        before it is decoded: a 100 000-name message is refused, not unpacked."""
+        if len(data) > MAX_COMMAND_BYTES:
+            self._reject("stamped pitch command", f"{len(data)} bytes, more than the "
+                         f"{MAX_COMMAND_BYTES} a command may have")
+            return
+        try:
+            msg: Any = cdr.decode(data, cdr.JOINT_STATE)
+        except BagError as exc:
+            self._reject("stamped pitch command", str(exc))
+            return
+        stamp = msg.header.stamp
+        self.command_pitch_joint_state(msg.name, msg.position, stamp.sec, stamp.nanosec)
+
     def command_pitch_joint_state(
-        self, names: Sequence[str], positions: Sequence[float], stamp_ns: int
+        self, names: Sequence[str], positions: Sequence[float], sec: int, nanosec: int
     ) -> None:
-        """A stamped command as it arrives (a JointState): θ_cmd is the ``theta_cmd`` joint."""
+        """A stamped command (a JointState): θ_cmd is the ``theta_cmd`` joint, the stamp a
+        ``builtin_interfaces/Time`` (``nanosec`` below 10⁹, as ROS defines it)."""
+        if not 0 <= nanosec < 1_000_000_000:
+            self._reject("stamped pitch command", f"stamp nanosec {nanosec} is not below 10⁹")
+            return
+        stamp_ns = sec * 1_000_000_000 + nanosec
         try:
             theta = float(positions[list(names).index(STAMPED_JOINTS[0])])
         except (ValueError, IndexError):

@@ -120,12 +120,12 @@ class RigNode(Node):
         self.pub_events = self.create_publisher(String, EVENTS_TOPIC, COMMANDS)
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
-        for msg_type, topic, callback in (
-                (Float64MultiArray, "swashplate", self._on_swashplate),
-                (Float64, "pitch_command", self._on_pitch_command),
-                (JointState, STAMPED_COMMAND_TOPIC.lstrip("/"), self._on_stamped_command),
-                (Float64, "airspeed", self._on_airspeed)):
-            self.create_subscription(msg_type, topic, callback, COMMANDS,
+        for msg_type, topic, callback, raw in (
+                (Float64MultiArray, "swashplate", self._on_swashplate, False),
+                (Float64, "pitch_command", self._on_pitch_command, False),
+                (JointState, STAMPED_COMMAND_TOPIC.lstrip("/"), self._on_stamped_command, True),
+                (Float64, "airspeed", self._on_airspeed, False)):
+            self.create_subscription(msg_type, topic, callback, COMMANDS, raw=raw,
                                      event_callbacks=sub_events(f"/{topic}"))
 
         # --- services
@@ -202,10 +202,8 @@ class RigNode(Node):
     def _on_pitch_command(self, msg: Float64) -> None:
         self._guarded(self.session.command_pitch, float(msg.data))
 
-    def _on_stamped_command(self, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self._guarded(self.session.command_pitch_joint_state, list(msg.name),
-                      list(msg.position), stamp)
+    def _on_stamped_command(self, data: bytes) -> None:
+        self._guarded(self.session.command_pitch_cdr, data)
 
     def _qos_events(self, kind: Any) -> Any:
         """Event callbacks for an endpoint on a topic: a peer whose QoS cannot match goes into

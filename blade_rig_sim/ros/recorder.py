@@ -69,18 +69,39 @@ class RecordOptions:
             raise InputError(f"{option} {text!r} is not a regular expression: {exc}") from None
 
 
-def definition_from_sources(response: Any) -> str | None:
+#: The largest type description kept as a schema (JointState's is 2 KB) [bytes].
+MAX_DEFINITION_BYTES = 64 << 10
+#: A ROS message type name: ``package/msg/Type``.
+TYPE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*/msg/[A-Za-z][A-Za-z0-9_]*")
+#: Lines that separate the types of a ros2msg schema: a peer's text may not forge them.
+_SEPARATOR = re.compile(r"^(={80}|MSG:)", re.MULTILINE)
+
+
+def definition_from_sources(response: Any, msgtype: str) -> str | None:
     """The ros2msg schema text (the type, then each referenced type after a line of ``=``
-    and ``MSG: name``) from a type description's ``.msg`` sources, or None without them."""
+    and ``MSG: name``) from a type description's ``.msg`` sources, or None without them; a
+    description of another type, with a name that is not a ROS type name, a forged separator
+    or over :data:`MAX_DEFINITION_BYTES` is refused with :class:`InputError`."""
     sources = {s.type_name: s.raw_file_contents for s in response.type_sources
                if s.encoding == "msg"}
     main = response.type_description.type_description.type_name
     refs = [d.type_name for d in response.type_description.referenced_type_descriptions]
+    if main != msgtype:
+        raise InputError(f"it describes {main!r}, not {msgtype}")
+    bad = next((n for n in (main, *refs) if not TYPE_NAME.fullmatch(n)), None)
+    if bad is not None:
+        raise InputError(f"{bad[:80]!r} is not a ROS message type name")
     if main not in sources or any(r not in sources for r in refs):
         return None
+    if any(_SEPARATOR.search(sources[n]) for n in (main, *refs)):
+        raise InputError("a source holds a line that separates types (MSG: or ====)")
     parts = [sources[main].rstrip("\n")]
     parts += [f"{'=' * 80}\nMSG: {r}\n{sources[r].rstrip()}" for r in refs]
-    return "\n".join(parts) + "\n"
+    text = "\n".join(parts) + "\n"
+    if len(text.encode()) > MAX_DEFINITION_BYTES:
+        raise InputError(f"its {len(text.encode())} bytes exceed the "
+                         f"{MAX_DEFINITION_BYTES >> 10} KiB a schema may have")
+    return text
 
 
 class Recorder(Node):
@@ -162,8 +183,12 @@ class Recorder(Node):
             del self._describing[topic]
             self.destroy_client(client)
             response = future.result()
-            definition = (definition_from_sources(response)
-                          if response is not None and response.successful else None)
+            try:
+                definition = (definition_from_sources(response, msgtype)
+                              if response is not None and response.successful else None)
+            except InputError as exc:
+                self._skip(topic, msgtype, f"its publisher's type description is refused: {exc}")
+                continue
             if definition is None:
                 why = response.failure_reason if response is not None else "no answer"
                 self._skip(topic, msgtype, f"its publisher's type description failed ({why})")
@@ -175,7 +200,9 @@ class Recorder(Node):
         try:
             self.bag.add_topic(topic, msgtype, qos=profiles, definition=definition)
         except BladeRigError as exc:
-            self._skip(topic, msgtype, str(exc))
+            peers = ", ".join(f"{p.node_namespace.rstrip('/')}/{p.node_name}"
+                              for p in publishers)
+            self._skip(topic, msgtype, f"{exc} (published by {peers or 'no one now'})")
             return
         self.received[topic] = 0
         self._subs[topic] = self.create_subscription(
