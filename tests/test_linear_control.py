@@ -67,6 +67,32 @@ def test_freeplay_cases_say_which_side_and_why() -> None:
         linearize(load_config(None, {"case": "B"}), side="outside")
 
 
+def _max_real(model: object) -> float:
+    return float(max(np.linalg.eigvals(model.A).real))  # type: ignore[attr-defined]
+
+
+def test_on_the_freeplay_edge_the_side_must_be_chosen_and_the_label_is_the_models() -> None:
+    """θ0 = φ_a = 1° puts φ* on the kink, where central differences mix both slopes (+18.7
+    before: a model of neither side); 1e-3° either side is an honest inside or outside."""
+    edge = case_a(20.0, theta0_deg=1.0)
+    with pytest.raises(InputError, match="on the freeplay's edge.*--side inside, outside"):
+        linearize(edge)
+    near_in = linearize(case_a(20.0, theta0_deg=0.999))
+    near_out = linearize(case_a(20.0, theta0_deg=0.999), side="outside")
+    assert near_in.operating_point["freeplay_side"] == "inside"
+    assert _max_real(near_in) == pytest.approx(68.0, abs=0.1)  # no spring: divergent drift
+    assert _max_real(near_out) == pytest.approx(-5.1, abs=0.05)  # the spring's slope: stable
+    inside, outside = linearize(edge, side="inside"), linearize(edge, side="outside")
+    assert inside.operating_point["freeplay_side"] == "inside"
+    assert outside.operating_point["freeplay_side"] == "outside"
+    assert _max_real(inside) == pytest.approx(_max_real(near_in), abs=0.05)
+    assert _max_real(outside) == pytest.approx(_max_real(near_out), abs=0.05)
+    assert linearize(case_a(20.0, theta0_deg=1.001)).operating_point["freeplay_side"] == "outside"
+    equivalent = linearize(edge, side="equivalent")
+    assert equivalent.operating_point["freeplay_side"] == "equivalent"
+    assert _max_real(equivalent) < _max_real(inside)
+
+
 def _nonlinear_step(cfg: SimConfig, x0: np.ndarray, theta: float, seconds: float) -> np.ndarray:
     """φ(t) of the stepper driven through the rig's servo by a step of θ_cmd at t = 0."""
     stepper, servo = Stepper(cfg), Servo(ServoSpec(), cfg.dt_s)
@@ -104,7 +130,8 @@ def test_a_small_step_of_the_nonlinear_rig_is_the_linear_models(
 
 
 def test_the_model_is_a_labelled_state_space_and_round_trips(tmp_path: Path) -> None:
-    lm = linearize(load_config(None, {}))  # the default case C: ONERA states per strip
+    # the default case C (ONERA states per strip), whose θ0 = φ_a puts φ* on the kink
+    lm = linearize(load_config(None, {}), side="outside")
     ss = lm.to_statespace()
     assert ss.input_labels == ["theta_cmd"] and ss.output_labels == list(lm.outputs)
     assert ss.state_labels[-2:] == ["theta_con", "theta_con_dot"] and ss.nstates == 4 + 24 + 2
@@ -204,7 +231,10 @@ def test_the_cli_linearizes_and_designs(tmp_path: Path) -> None:
     out = json.loads(res.stdout)
     assert res.returncode == 0 and out["servo"]["bandwidth_hz"] == 30.0
     assert out["delay_margin_steps"] >= 2
-    for bad, needle in ((("linearize", "--out", str(tmp_path / "m.txt")), ".json or .npz"),
+    for bad, needle in ((("linearize", "--side", "outside", "--out", str(tmp_path / "m.txt")),
+                         ".json or .npz"),
+                        (("linearize", "--case", "A", "--U", "20"),  # θ0 = φ_a: on the kink
+                         "on the freeplay's edge (|φ − φ_c| = φ_a = 1°)"),
                         (("suppressor-design", "--delay-steps", "-1"), "--delay-steps"),
                         (("linearize", "--case", "B", "--side", "inside"), "no freeplay"),
                         (("suppressor-design", "--set", "rig.servo.bandwidth_hz=-1"),

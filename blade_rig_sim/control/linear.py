@@ -55,6 +55,10 @@ INPUTS = ("theta_cmd",)
 STEP = 1e-7
 #: The largest RHS component at an accepted equilibrium.
 RESIDUAL = 1e-9
+#: An equilibrium this near the freeplay's edge (|φ* − φ_c| = φ_a) is on the kink: the
+#: Jacobian's central differences would mix the slopes of both sides, a model of neither; ten
+#: times the difference step [rad].
+KINK_TOL_RAD = 10 * STEP
 DEFAULT_SERVO = ServoSpec()
 
 
@@ -170,12 +174,24 @@ def linearize(config: SimConfig, *, servo: ServoSpec = DEFAULT_SERVO, side: Side
     p = packed_parameters(config)
     natural = "none"
     if model.has_freeplay:
-        inside = abs(x_eq[3] - p[kernel.P_PHIC]) < p[kernel.P_PHIA]
-        natural = "inside" if inside else "outside"
-        if side == "inside" and not inside:
+        offset = abs(x_eq[3] - p[kernel.P_PHIC])
+        edge = p[kernel.P_PHIA] > 0 and (  # no gap: a linear spring, no kink
+            abs(offset - p[kernel.P_PHIA]) <= KINK_TOL_RAD * max(1.0, abs(x_eq[3])))
+        inside = offset < p[kernel.P_PHIA] and not edge
+        natural = "edge" if edge else "inside" if inside else "outside"
+        if edge and side == "auto":
+            raise InputError(
+                f"the equilibrium φ* = {math.degrees(x_eq[3]):.4f}° is on the freeplay's edge "
+                f"(|φ − φ_c| = φ_a = {math.degrees(p[kernel.P_PHIA]):g}°), where the spring's "
+                "slope is 0 on one side and K_φ on the other: choose --side inside, outside or "
+                "equivalent (side= in Python)")
+        if side == "inside" and not (inside or edge):
             raise InputError(f"the equilibrium φ* = {math.degrees(x_eq[3]):.4f}° is outside "
                              "the freeplay: 'inside' does not apply")
-        if side == "outside" and inside:  # the spring's slope K_φ about φ*
+        if side == "inside" and edge:  # no spring force for small motions into the gap
+            p = p.copy()
+            p[kernel.P_KPHI] = 0.0
+        if side == "outside" and natural != "outside":  # the spring's slope K_φ about φ*
             p = p.copy()
             p[kernel.P_PHIA], p[kernel.P_PHIC] = 0.0, x_eq[3]
         if side == "equivalent":  # its describing function at the predicted cycle (§5.3)
@@ -236,6 +252,9 @@ def _why(used: str, natural: str) -> str:
                 "cycle that crosses the gap")
     if used == "none":
         return "no freeplay: the spring is linear"
+    if used == "inside" and natural == "edge":
+        return ("asked for the inside of the freeplay at its edge: small motions into the gap "
+                "feel no pitch spring (K = 0)")
     if used == natural == "inside":
         return ("the equilibrium is inside the freeplay: small motions about it feel no pitch "
                 "spring (K = 0)")
