@@ -75,7 +75,7 @@ def test_on_the_freeplay_edge_the_side_must_be_chosen_and_the_label_is_the_model
     """θ0 = φ_a = 1° puts φ* on the kink, where central differences mix both slopes (+18.7
     before: a model of neither side); 1e-3° either side is an honest inside or outside."""
     edge = case_a(20.0, theta0_deg=1.0)
-    with pytest.raises(InputError, match="on the freeplay's edge.*--side inside, outside"):
+    with pytest.raises(InputError, match=r"on the freeplay's edge.*--side inside, outside"):
         linearize(edge)
     near_in = linearize(case_a(20.0, theta0_deg=0.999))
     near_out = linearize(case_a(20.0, theta0_deg=0.999), side="outside")
