@@ -30,7 +30,8 @@ def controller(domain: int, *params: str) -> subprocess.Popen[str]:
 
 
 def lockstep_run(tmp: Path, name: str, duration: float, *ctl: str) -> np.ndarray:
-    params = (*LCO_11, "rig.lockstep:=true", "rig.qos:=reliable", "rig.record:=true",
+    params = (*LCO_11, "rig.lockstep:=true", "rig.real_time_factor:=0.0", "rig.qos:=reliable",
+              "rig.record:=true",
               f"rig.bag_dir:={tmp}", f"rig.bag_name:={name}", f"rig.duration_s:={duration}")
     with rig(*params) as (proc, probe):
         ctl_proc = controller(probe.context.get_domain_id(), *ctl)

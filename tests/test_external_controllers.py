@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 
 from blade_rig_sim.analysis.recording import load_recording
 from blade_rig_sim.bags.reader import read_bag
+from blade_rig_sim.tools.runsheet import FINAL_DIAGNOSTICS
 from tests.rig_harness import REPO, rig
 from tests.test_controller import LCO_11, lockstep_run
 
@@ -59,8 +60,8 @@ def test_tutorial_and_sensor_data_controllers_connect_with_no_option_set() -> No
 def test_the_example_controller_in_lockstep_is_the_packaged_one(tmp_path: Path) -> None:
     """Same law, same gains: the standalone example gives the packaged pitch_controller's run
     sample for sample, every period answered by its stamped command."""
-    params = (*LCO_11, "rig.lockstep:=true", "rig.record:=true", f"rig.bag_dir:={tmp_path}",
-              "rig.bag_name:=example", "rig.duration_s:=2.0")
+    params = (*LCO_11, "rig.lockstep:=true", "rig.real_time_factor:=0.0", "rig.record:=true",
+              f"rig.bag_dir:={tmp_path}", "rig.bag_name:=example", "rig.duration_s:=2.0")
     with rig(*params) as (proc, probe):
         ctl = example(probe.context.get_domain_id(), "--kd", "0.0025", "--start", "1.0")
         try:
@@ -162,3 +163,22 @@ runs:
     assert s["mu_pp_before"] > 2.5 and s["mu_pp_after"] < s["mu_pp_before"] / 2, (s, controller)
     assert s["latency_p50_ms"] >= 2.0  # the 2 ms injected (4 ms of wall time), and DDS
     assert "u14-d2" in (tmp_path / "out" / "index.md").read_text()
+
+
+def test_lockstep_at_real_time_never_outruns_the_clock() -> None:
+    """rig.real_time_factor bounds lockstep: a controller answering in well under a period
+    drove sim time 1.27-1.65x the wall clock before. A VM stall can only slow the run, so the
+    bound is one-sided: the run's achieved factor, from the rig's final diagnostics, ≤ 1."""
+    params = (*LCO_11, "rig.lockstep:=true", "rig.real_time_factor:=1.0",
+              "rig.duration_s:=2.0")
+    with rig(*params) as (proc, probe):
+        ctl = example(probe.context.get_domain_id(), "--kd", "0.0025", "--start", "1.0")
+        try:
+            assert probe.spin_until(lambda: proc.poll() is not None, 120), "lockstep stalled"
+        finally:
+            tally = stop(ctl)
+        _, err = proc.communicate(timeout=20)
+    final = json.loads(next(line for line in err.splitlines()
+                            if line.startswith(FINAL_DIAGNOSTICS)).removeprefix(FINAL_DIAGNOSTICS))
+    assert proc.returncode == 0 and tally["answers"] >= 1900
+    assert 0.2 < float(final["real_time_factor_achieved"]) <= 1.0 + 1e-3, final

@@ -154,7 +154,7 @@ def test_a_swashplate_command_during_an_external_command_waits_for_it_to_go_stal
 
 def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
     rig, out, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
-                             rig__lockstep_timeout_s=0.5)
+                             rig__lockstep_timeout_s=0.5, rig__real_time_factor=0.0)
     for _ in range(5):
         wall.advance(0.2)
         rig.tick()
@@ -201,6 +201,33 @@ def test_a_state_is_answered_once_whatever_stamps_a_peer_invents() -> None:
     rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
     rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
     assert rig.counts.accepted == 1 and rig.counts.duplicate_commands == 1
+
+
+@pytest.mark.parametrize("factor", [1.0, 0.5])
+def test_lockstep_never_runs_ahead_of_the_scaled_clock(factor: float) -> None:
+    """A controller answering at once: at rig.real_time_factor = R sim time stays within one
+    period of R × the wall time since the first answer, never ahead of it."""
+    rig, _, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                           rig__real_time_factor=factor)
+    rig.command_pitch_stamped(0.0, 0)  # the first answer starts the clock
+    for _ in range(1600):  # 0.4 s of wall time, in 0.25 ms ticks, every state answered at once
+        wall.advance(2.5e-4)
+        rig.tick()
+        while rig.last_sample is not None and rig._step.awaiting:
+            before = rig.stepper.step_count
+            rig.command_pitch_stamped(0.0, rig.last_sample.stamp_ns)
+            if rig.stepper.step_count == before:
+                break
+        assert rig.stepper.step_count * 1e-3 <= factor * wall() + 1e-9
+    assert rig.stepper.step_count * 1e-3 >= factor * 0.4 - 0.01
+
+
+def test_lockstep_at_factor_zero_runs_as_fast_as_the_answers() -> None:
+    rig, _, _ = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                           rig__real_time_factor=0.0)
+    for k in range(50):  # no wall time passes at all
+        rig.command_pitch_stamped(0.0, k * 10_000_000)
+    assert rig.stepper.step_count == 500
 
 
 def test_stamped_commands_free_running_give_the_command_to_state_latency() -> None:

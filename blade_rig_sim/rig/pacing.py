@@ -71,6 +71,17 @@ class Pacer:
             self.catchup_steps += backlog - 1
         return backlog
 
+    def ahead(self, now: float, steps: int) -> bool:
+        """Whether having taken ``steps`` by ``now`` puts sim time ahead of the scaled wall
+        clock (never, as fast as possible): lockstep waits for it as well as for answers."""
+        if self.real_time_factor == 0:
+            return False
+        if self._anchor_wall is None:
+            self.anchor(now, 0)
+        assert self._anchor_wall is not None
+        return steps > self._anchor_steps + math.floor(
+            (now - self._anchor_wall) / self.wall_per_step + 1e-9)
+
     def lateness_stats(self) -> tuple[float, float, float]:
         """(p50, p99, max) lateness [s] since the last call, then forget the samples."""
         if not self._lateness:

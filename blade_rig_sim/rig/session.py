@@ -381,7 +381,7 @@ class RigSession:
         if self.paused or self.halted or self.finished:
             return
         if not self._step.awaiting:
-            self._lockstep_advance()
+            self._lockstep_advance()  # an answered period, held until the clock allows it
             return
         waited = self.wall() - self._step.last_publish_wall
         if not self._step.ever_commanded:
@@ -397,6 +397,10 @@ class RigSession:
             self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
+        """The next period, once answered and once ``rig.real_time_factor`` allows it: sim
+        time never runs ahead of the scaled wall clock (0: as fast as the answers come)."""
+        if self.pacer.ahead(self.wall(), self.stepper.step_count + self.publish_every):
+            return
         self._step.awaiting = True
         self._advance(self.publish_every)
         self._check_finished()
@@ -671,6 +675,8 @@ class RigSession:
             self.external = True
         self.servo.set_command(theta)
         self.last_command_step = self.stepper.step_count
+        if self.lockstep and not self._step.ever_commanded:  # the clock starts at the answer
+            self.pacer.anchor(self.wall(), self.stepper.step_count)
         self._step.ever_commanded = True
         self.counts.accepted += 1
 

@@ -145,9 +145,8 @@ def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
     if run.free_running:  # in real time (or the line's), from when the controller is ready
         params.setdefault("rig.real_time_factor", 1.0)
         params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
-    elif run.controller is not None:
-        params["rig.lockstep"] = True
-    else:
+    else:  # lockstep with a controller: as fast as it answers, at most the sheet's factor
+        params["rig.lockstep"] = run.controller is not None
         params.setdefault("rig.real_time_factor", sheet.real_time_factor)
     return params
 
