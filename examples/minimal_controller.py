@@ -1,7 +1,9 @@
 """A minimal external controller for the blade rig, written from the README's protocol alone.
 
-It imports nothing from blade_rig_sim: only rclpy and standard messages. It waits for the rig's
-configuration (latched on /blade_rig/config), then answers every /joint_states message with
+It imports nothing from blade_rig_sim: only rclpy and standard messages, every topic with the
+rclpy tutorials' QoS (depth 10). It waits for the rig's configuration (/blade_rig/config: sent
+again to every new subscriber and after every parameter change), then answers every
+/joint_states message with
 
     theta_cmd = theta0 + theta_s * sin(Omega * t)  -  (kp * phi + kd * phi_dot)
 
@@ -23,13 +25,10 @@ import signal
 import sys
 
 import rclpy
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
-
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def main() -> int:
@@ -78,7 +77,7 @@ def main() -> int:
             pub.publish(answer)
         tally["answers"] += 1
 
-    node.create_subscription(String, "/blade_rig/config", on_config, LATCHED)
+    node.create_subscription(String, "/blade_rig/config", on_config, 10)
     node.create_subscription(JointState, "/joint_states", on_state, qos)
     # SIGINT and SIGTERM only ask the loop to stop: ROS is shut down after it, never under a
     # running callback (rclpy's own handlers can interrupt one mid-way)

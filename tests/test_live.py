@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import contextlib
 import json
 import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -19,8 +21,12 @@ from typing import Any
 import numpy as np
 import pytest
 import websockets
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
 
 from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.summary import summarize
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.stepping.stepper import Stepper
 from tests.rig_harness import Probe, rig, stamp_s
@@ -298,3 +304,80 @@ def wait_for_port(port: int, timeout_s: float = 15.0) -> bool:
                 return True
         time.sleep(0.05)
     return False
+
+
+class LiveClient:
+    """A Foxglove-protocol client in a thread of its own: it keeps every text message, and
+    sends when asked (while the test drives ROS in this thread)."""
+
+    def __init__(self, port: int) -> None:
+        self.texts: list[dict[str, Any]] = []
+        self._loop = asyncio.new_event_loop()
+        self._ws: Any = None
+        self._ready = concurrent.futures.Future[None]()
+        self._thread = threading.Thread(target=self._loop.run_until_complete,
+                                        args=(self._run(port),), daemon=True)
+        self._thread.start()
+        self._ready.result(timeout=20)
+
+    async def _run(self, port: int) -> None:
+        async with websockets.connect(f"ws://127.0.0.1:{port}",
+                                      subprotocols=["foxglove.sdk.v1"]) as ws:
+            self._ws = ws
+            self._ready.set_result(None)
+            with contextlib.suppress(websockets.ConnectionClosed):
+                async for frame in ws:
+                    if isinstance(frame, str):
+                        self.texts.append(json.loads(frame))
+
+    def send(self, message: dict[str, Any]) -> None:
+        asyncio.run_coroutine_threadsafe(self._ws.send(json.dumps(message)), self._loop).result(10)
+
+    def values(self, name: str) -> list[object]:
+        """Every value of ``name`` the server has sent, asked for or not, in order."""
+        return [p["value"] for m in self.texts if m.get("op") == "parameterValues"
+                for p in m["parameters"] if p["name"] == name]
+
+    def close(self) -> None:
+        """Close, and wait for the thread: its loop ends with the connection (before the
+        close coroutine's own future would be resolved)."""
+        asyncio.run_coroutine_threadsafe(self._ws.close(), self._loop)
+        self._thread.join(timeout=20)
+        assert not self._thread.is_alive()
+
+
+def test_every_door_answers_with_the_same_parameters_and_announces_each_change(
+        tmp_path: Path) -> None:
+    """U set from the live view is what ROS GetParameters says; θ0 set over ROS reaches the
+    live view unasked; a volatile depth-10 subscriber (the tutorials' QoS) gets the config on
+    subscribing and after each change; the bag says where each change took effect."""
+    with live_rig("rig.record:=true", f"rig.bag_dir:={tmp_path}", "rig.bag_name:=doors",
+                  "rig.duration_s:=60.0") as (probe, ws, _):
+        configs: list[dict[str, Any]] = []
+        probe.node.create_subscription(String, "/blade_rig/config",
+                                       lambda m: configs.append(json.loads(m.data)), 10)
+        assert probe.spin_until(lambda: bool(configs), 10), "a volatile subscriber got nothing"
+        assert configs[0]["airspeed_mps"] == 12.0
+        client = LiveClient(ws)
+        try:
+            client.send({"op": "setParameters", "id": "u", "parameters": [
+                {"name": "airspeed_mps", "value": 13.5}]})
+            assert probe.spin_until(lambda: 13.5 in client.values("airspeed_mps"), 10)
+            got = probe.call(GetParameters, "/rig_node/get_parameters",
+                             GetParameters.Request(names=["airspeed_mps"]))
+            assert got.values[0].double_value == 13.5  # rclpy's store: the one path
+            assert probe.spin_until(lambda: configs[-1]["airspeed_mps"] == 13.5, 10)
+            done = probe.call(SetParameters, "/rig_node/set_parameters", SetParameters.Request(
+                parameters=[Parameter("theta0_deg", value=0.5).to_parameter_msg()]))
+            assert done.results[0].successful
+            assert probe.spin_until(lambda: 0.5 in client.values("theta0_deg"), 10)
+            assert probe.spin_until(lambda: configs[-1]["theta0_deg"] == 0.5, 10)
+        finally:
+            client.close()
+        assert probe.spin_until(lambda: probe.latest_diag().get("airspeed_mps") == "13.5", 10)
+    summary = summarize(load_recording(tmp_path / "doors"), lyapunov=False)
+    changes = [c for _, c in summary.parameter_changes]
+    assert changes == [{"airspeed_mps": 13.5}, {"theta0_deg": 0.5}]
+    times = [t for t, _ in summary.parameter_changes]
+    assert 0 < times[0] <= times[1] < 60.0
+    assert any("parameters changed during the run" in w for w in summary.warnings)

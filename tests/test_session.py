@@ -43,6 +43,7 @@ class Collector:
     reports: list[Diagnostics] = field(default_factory=list)
     logs: list[tuple[Level, str]] = field(default_factory=list)
     events: list[str] = field(default_factory=list)
+    configs: list[str] = field(default_factory=list)
 
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
         if fresh:
@@ -58,6 +59,9 @@ class Collector:
 
     def event(self, text: str) -> None:
         self.events.append(text)
+
+    def config(self, text: str) -> None:
+        self.configs.append(text)
 
     @property
     def phi(self) -> np.ndarray:

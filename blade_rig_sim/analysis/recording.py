@@ -20,6 +20,7 @@ import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -59,6 +60,9 @@ class Recording:
     source: str = ""
     warnings: tuple[str, ...] = ()
     segment: tuple[int, int] = (1, 1)  # this one, of how many
+    #: (sim time [s], the parameters changed and their new values) of each change during the
+    #: run, from the rig's ``parameters`` events: where the law (U, θ0, θs, Ω, …) changed
+    parameter_changes: tuple[tuple[float, dict[str, Any]], ...] = ()
 
     @property
     def phi_a(self) -> float:
@@ -192,6 +196,8 @@ class _Streams:
     omega: list[tuple[int, float]] = field(default_factory=list)  # (log ns, Ω)
     commands: list[int] = field(default_factory=list)  # log ns of each pitch command
     resets: list[int] = field(default_factory=list)  # log ns of each reset event
+    #: (log ns, sim time [s], changes) of each parameters event
+    changes: list[tuple[int, float, dict[str, Any]]] = field(default_factory=list)
 
 
 def _rows(batch: MessageBatch) -> list[bytes]:
@@ -255,8 +261,13 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
                 event = json.loads(decode(row, STRING).data)  # type: ignore[attr-defined]
             except json.JSONDecodeError:
                 continue
-            if isinstance(event, dict) and event.get("event") == "reset":
+            if not isinstance(event, dict):
+                continue
+            if event.get("event") == "reset":
                 out.resets.append(t)
+            elif event.get("event") == "parameters" and isinstance(event.get("changes"), dict) \
+                    and isinstance(event.get("t_s"), (int, float)):
+                out.changes.append((t, float(event["t_s"]), event["changes"]))
 
 
 def _segments(
@@ -351,7 +362,8 @@ def _segment(
         theta_con=floats(theta), config=config, omega_radps=omega,
         diverged=hi == np.iinfo(np.int64).max
         and "diverged_at_s" in metadata.get("blade_rig_events", {}),
-        commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path))
+        commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path),
+        parameter_changes=tuple((t_s, c) for when, t_s, c in s.changes if lo <= when < hi))
 
 
 def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:

@@ -79,6 +79,7 @@ class Summary:
     parameters: dict[str, Any] | None
     warnings: tuple[str, ...] = ()
     segment: tuple[int, int] = (1, 1)
+    parameter_changes: tuple[tuple[float, dict[str, Any]], ...] = ()
 
     @property
     def motion(self) -> str:
@@ -92,6 +93,7 @@ class Summary:
             "dominant_hz": self.dominant_hz, "class": self.motion,
             "evidence": self.classification.evidence.as_dict(), "parameters": self.parameters,
             "warnings": list(self.warnings), "segment": list(self.segment),
+            "parameter_changes": [{"t_s": t, "changes": c} for t, c in self.parameter_changes],
         }
 
 
@@ -116,9 +118,20 @@ def summarize(
                      "beta": dominant_frequencies(rec.t[last], rec.beta[last])},
         classification=result,
         parameters=dict(rec.config.values) if rec.config else None,
-        warnings=(*rec.warnings, *_length_warning(rec, result, transient_s)),
-        segment=rec.segment,
+        warnings=(*rec.warnings, *_length_warning(rec, result, transient_s),
+                  *_change_warning(rec)),
+        segment=rec.segment, parameter_changes=rec.parameter_changes,
     )
+
+
+def _change_warning(rec: Recording) -> list[str]:
+    """Parameters changed during the run: its class and amplitude are of the last setting."""
+    if not rec.parameter_changes:
+        return []
+    when = ", ".join(f"{t:g} s ({', '.join(c)})" for t, c in rec.parameter_changes[:5])
+    more = len(rec.parameter_changes) - 5
+    return [f"parameters changed during the run at {when}{f' and {more} more' if more > 0 else ''}"
+            ": the figures describe the run's end; see parameter_changes"]
 
 
 def _length_warning(rec: Recording, result: Classification, transient_s: float) -> list[str]:

@@ -133,10 +133,12 @@ def _joint_message(stamp_ns: int, names: tuple[str, ...], v: JointValues) -> dic
 class LiveView:
     """The Foxglove server and the dashboard's file server of one rig session."""
 
-    def __init__(self, session: RigSession, *, host: str, port: int, http_port: int,
-                 rate_hz: float, allowed: str = "",
+    def __init__(self, session: RigSession, apply: Callable[[dict[str, Any]], Outcome], *,
+                 host: str, port: int, http_port: int, rate_hz: float, allowed: str = "",
                  wall: Callable[[], float] = time.monotonic) -> None:
         self.session = session
+        #: The rig's one path for parameter changes (the node's: rclpy's store, the session)
+        self.apply = apply
         self.host = host
         self.wall = wall
         self.min_interval_s = 1.0 / rate_hz
@@ -180,6 +182,12 @@ class LiveView:
         self.server.stop()
 
     # --- feeding the view (the rig's loop) -------------------------------------------------------
+    def config_changed(self) -> None:
+        """A parameter changed (from any door): the config channel and every client's
+        parameters follow (the rig's loop)."""
+        self.channels["/blade_rig/config"].log(dict(self.session.values))
+        self.server.publish_parameters(self.get_parameters())
+
     def subscribed(self, topic: str, delta: int) -> None:
         """A channel's first subscriber came, or its last left (the server's thread)."""
         if topic == "/blade_rig/config" and delta > 0:  # Foxglove channels are not latched
@@ -272,7 +280,7 @@ class LiveView:
 
     def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
         def apply() -> list[dict[str, Any]]:
-            outcome = self.session.set_parameters(changes)
+            outcome = self.apply(changes)
             if not outcome.ok:
                 self.server.publish_status(f"refused: {outcome.message}", WARNING)
             return self.get_parameters(list(changes))

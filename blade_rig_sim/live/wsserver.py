@@ -316,6 +316,13 @@ class FoxgloveServer:
                     client.put(struct.pack("<BIQ", OP_MESSAGE_DATA, sid, log_time_ns) + payload,
                                data=True)
 
+    def publish_parameters(self, values: list[dict[str, Any]]) -> None:
+        """Parameter values sent to every client unasked (after a change from elsewhere)."""
+        def send() -> None:
+            for client in self._clients:
+                self._parameters(client, values, None)
+        self.call_soon(send)
+
     def publish_status(self, message: str, level: int = WARNING) -> None:
         def send() -> None:
             for client in self._clients:

@@ -137,6 +137,10 @@ class RigOutputs(Protocol):
     def event(self, text: str) -> None:
         """An event of the run (JSON), for :data:`~blade_rig_sim.bags.writer.EVENTS_TOPIC`."""
 
+    def config(self, text: str) -> None:
+        """The run's parameters (JSON) after a change, for
+        :data:`~blade_rig_sim.bags.writer.CONFIG_TOPIC`: every door announces through it."""
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -795,8 +799,20 @@ class RigSession:
                                             self.stepper.step_count)
         if "rig.publish_rate_hz" in updates:
             self.publish_every = self._publish_every(float(merged["rig.publish_rate_hz"]))
+        changed = {k: v for k, v in updates.items() if self.values.get(k) != v}
         self.values = merged
+        if changed:
+            self._announce(changed)
         return Outcome(True, "")
+
+    def _announce(self, changes: Mapping[str, ParamValue]) -> None:
+        """A parameter change, from any door, in the step it takes effect: the configuration
+        (the law with it) re-published, and a ``parameters`` event, recorded where it acts."""
+        self.outputs.config(self.config_json)
+        event = json.dumps({"event": "parameters", "t_s": round(self.stepper.time, 9),
+                            "changes": dict(changes)})
+        self.outputs.event(event)
+        self._record(EVENTS_TOPIC, cdr.string(event))
 
     # --- diagnostics -------------------------------------------------------------------------
     def motion_state(self) -> str:

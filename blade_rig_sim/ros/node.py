@@ -116,7 +116,11 @@ class RigNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos,
                                                event_callbacks=pub_events("/clock"))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_config = self.create_publisher(String, CONFIG_TOPIC, LATCHED)
+        # latched, and again for every new subscriber: one with the tutorials' volatile QoS
+        # gets it too (it would wait forever for a latched message it cannot see)
+        self.pub_config = self.create_publisher(
+            String, CONFIG_TOPIC, LATCHED,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_config_matched))
         self.pub_events = self.create_publisher(String, EVENTS_TOPIC, COMMANDS)
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
@@ -150,7 +154,8 @@ class RigNode(Node):
         if not is_loopback(host):
             self.get_logger().warn(f"the live view listens on {host}, not on loopback: anyone "
                                    "who can reach it can steer the rig")
-        live = LiveView(self.session, host=host, port=int(values["rig.live_port"]),
+        live = LiveView(self.session, self.apply_parameters, host=host,
+                        port=int(values["rig.live_port"]),
                         http_port=int(values["rig.live_http_port"]),
                         rate_hz=float(values["rig.live_rate_hz"]),
                         allowed=str(values["rig.live_allowed_origins"]))
@@ -260,6 +265,32 @@ class RigNode(Node):
 
     def event(self, text: str) -> None:
         self.pub_events.publish(String(data=text))
+
+    def config(self, text: str) -> None:
+        self.pub_config.publish(String(data=text))
+        if self.live is not None:
+            self.live.config_changed()
+
+    def _on_config_matched(self, info: Any) -> None:
+        if info.current_count_change > 0:
+            self._guarded(self.config, self.session.config_json)
+
+    def apply_parameters(self, changes: dict[str, object]) -> Outcome:
+        """The one path of a parameter change from any door (ROS, the live view): through
+        rclpy's store, so that GetParameters says what the rig runs, into the session, which
+        validates and announces it, and the timer's period. A value is typed as its parameter
+        is declared first (a JSON 14 is the float 14.0 for a float parameter)."""
+        params = []
+        for key, value in changes.items():
+            spec = ALL_PARAMETERS.get(key)
+            if spec is None:
+                return Outcome(False, f"parameter '{key}': unknown parameter")
+            try:
+                params.append(Parameter(key, value=spec.validate(value)))
+            except BladeRigError:
+                return self.session.set_parameters({key: value})  # refused and counted there
+        result = self.set_parameters_atomically(params)
+        return Outcome(result.successful, result.reason)
 
     def log(self, level: Level, text: str) -> None:
         logger = self.get_logger()
