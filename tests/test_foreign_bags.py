@@ -27,9 +27,10 @@ from blade_rig_sim.analysis.recording import (
 from blade_rig_sim.analysis.summary import classify, summarize
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag, bag_info, read_bag
-from blade_rig_sim.bags.writer import CONFIG_METADATA, TYPESTORE, BagWriter
+from blade_rig_sim.bags.writer import TYPESTORE, BagWriter
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.model.params import load_config
+from blade_rig_sim.protocol import CONFIG_METADATA
 from blade_rig_sim.stepping.simulate import simulate
 from blade_rig_sim.stepping.trajectory import Trajectory
 

@@ -23,7 +23,8 @@ LAYERS: dict[str, set[str]] = {
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
               "control"},
 }
-BASE = {"errors", "resources", "files", "network"}  # below every layer; they import only each other
+#: Below every layer; they import only each other.
+BASE = {"errors", "resources", "files", "network", "protocol"}
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report."),
               "websockets": ("live.",)}

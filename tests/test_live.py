@@ -96,6 +96,8 @@ async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
             seen["first"].setdefault(topic, body)
             if topic == "/diagnostics":
                 seen["sim_times"].append(float(body["values"]["sim_time_s"]))
+            if topic == "/blade_rig/samples":
+                seen.setdefault("t", []).extend(body["t"])
     return seen
 
 
@@ -106,9 +108,13 @@ def test_a_foxglove_client_gets_decodable_channels_and_clear_refusals() -> None:
         assert probe.diagnostics[-1]["airspeed_mps"] == "12"  # the refused value did not apply
     counts = seen["counts"]
     for topic in ("/joint_states", "/aero/coefficients", "/pitch/applied", "/diagnostics",
-                  "/blade_rig/config", "/blade_rig/poincare", "/blade_rig/motion"):
+                  "/blade_rig/config", "/blade_rig/samples", "/blade_rig/poincare",
+                  "/blade_rig/motion"):
         assert counts.get(topic, 0) > 0, topic
     assert 100 < counts["/joint_states"] <= 110 * 6  # decimated: ≤ 100 Hz of wall time
+    assert counts["/blade_rig/samples"] <= 110 * 6  # batches: as few messages
+    t = np.array(seen["t"])  # and in them every step, none missing, none twice
+    assert t.size > 1000 and np.allclose(np.diff(t), 1e-3, rtol=0, atol=1e-9)
     joints = seen["first"]["/joint_states"]
     assert joints["name"] == ["flap", "pitch"] and all(np.isfinite(joints["position"]))
     assert seen["first"]["/blade_rig/config"]["case"] == "C"

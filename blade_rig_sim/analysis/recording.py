@@ -25,13 +25,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from blade_rig_sim import protocol
 from blade_rig_sim.analysis.amplitude import reference_phi
 from blade_rig_sim.bags.cdr import FLOAT64_ARRAY, JOINT_STATE, STRING, decode, decode_joint_states
 from blade_rig_sim.bags.chunkscan import MessageBatch, iter_batches
 from blade_rig_sim.bags.reader import READ_ERRORS, Bag
-from blade_rig_sim.bags.writer import EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.model.params import SimConfig, config_from_values
+from blade_rig_sim.protocol import EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.stepping.trajectory import Trajectory
 
 FloatArray = npt.NDArray[np.float64]
@@ -88,11 +89,10 @@ class Recording:
         )
 
 
-JOINT_TOPIC = "/joint_states"
-AERO_TOPIC = "/aero/coefficients"
-PITCH_TOPIC = "/pitch/applied"
-_COMMAND_TOPICS = ("/pitch_command", STAMPED_COMMAND_TOPIC)
-_OTHER_TOPICS = ("/swashplate", *_COMMAND_TOPICS, EVENTS_TOPIC)
+JOINT_TOPIC, AERO_TOPIC, PITCH_TOPIC = (protocol.JOINT_STATES.name, protocol.AERO.name,
+                                        protocol.PITCH_APPLIED.name)
+_COMMAND_TOPICS = (protocol.PITCH_COMMAND.name, STAMPED_COMMAND_TOPIC)
+_OTHER_TOPICS = (protocol.SWASHPLATE.name, *_COMMAND_TOPICS, EVENTS_TOPIC)
 #: Stamps going back by more than this (in log-time order) start a new segment [s].
 RESTART_S = 1.0
 #: A segment with fewer samples than this cannot be analysed.
@@ -211,8 +211,8 @@ def _read_streams(
     Ω commands, pitch commands and reset events with their log times."""
     topics = bag.topics
     n_strips = config.model.n_strips if config is not None else 4
-    wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: [f"strip_{i + 1}" for i in range(n_strips)],
-              PITCH_TOPIC: ["theta_con"]}
+    wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: list(protocol.strip_joints(n_strips)),
+              PITCH_TOPIC: list(protocol.PITCH_JOINTS)}
     streams = {t: _Stream(topics[t].count) for t in wanted if t in topics
                and topics[t].type == JOINT_STATE}
     warnings: list[str] = []
@@ -248,7 +248,7 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
                                "--joints flap=NAME,pitch=NAME") from None
             dropped.add(topic)  # the rig's extras, in another shape: the analysis does without
             warnings.append(f"{topic} is not the rig's ({exc}): not used")
-    elif topic == "/swashplate" and batch.msgtype == FLOAT64_ARRAY:
+    elif topic == protocol.SWASHPLATE.name and batch.msgtype == FLOAT64_ARRAY:
         for t, row in zip(log.tolist(), _rows(batch), strict=True):
             data = decode(row, FLOAT64_ARRAY).data  # type: ignore[attr-defined]
             if len(data) == 3 and np.isfinite(data[2]):

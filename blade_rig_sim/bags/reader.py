@@ -36,8 +36,8 @@ from mcap.summary import Summary
 from blade_rig_sim.bags.chunkscan import OversizedChunkError, decompress, scan_chunk
 from blade_rig_sim.bags.metadata import BagMetadata, QosDict, parse_qos, read_metadata_yaml
 from blade_rig_sim.bags.seal import scan
-from blade_rig_sim.bags.writer import CONFIG_METADATA
 from blade_rig_sim.errors import BagError
+from blade_rig_sim.protocol import CONFIG_METADATA
 
 #: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
 #: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).

@@ -18,8 +18,9 @@ from typing import Any
 from blade_rig_sim.bags.metadata import METADATA_FILE, FileMeta, TopicMeta, write_metadata_yaml
 from blade_rig_sim.bags.reader import Bag, bag_files
 from blade_rig_sim.bags.seal import Scan, seal
-from blade_rig_sim.bags.writer import DEFAULT_FLUSH_INTERVAL_S, RECORDING_METADATA, type_hash
+from blade_rig_sim.bags.writer import DEFAULT_FLUSH_INTERVAL_S, type_hash
 from blade_rig_sim.errors import BagError
+from blade_rig_sim.protocol import RECORDING_METADATA
 
 
 @dataclass(frozen=True)

@@ -27,19 +27,8 @@ from rosbags.typesys import Stores, get_typestore
 from blade_rig_sim.bags.metadata import FileMeta, QosDict, TopicMeta, qos_yaml, write_metadata_yaml
 from blade_rig_sim.bags.seal import seal
 from blade_rig_sim.errors import BagError
+from blade_rig_sim.protocol import RECORDING_METADATA
 
-CONFIG_METADATA = "blade_rig_config"
-#: The latched topic on which the rig (and a replay) announce the run's parameters as JSON.
-CONFIG_TOPIC = "/blade_rig/config"
-#: The rig's events (a reset: ``{"event": "reset", ...}`` as JSON in a std_msgs/String); the
-#: log time of a reset event starts a new segment of the recording.
-EVENTS_TOPIC = "/blade_rig/events"
-#: Stamped pitch commands: a sensor_msgs/JointState with the joint ``theta_cmd`` (position θ_cmd
-#: [rad]) whose header stamp is the stamp of the state it answers.
-STAMPED_COMMAND_TOPIC = "/pitch_command_stamped"
-#: MCAP metadata of one reset (its log time and the segment it begins).
-RESET_METADATA = "blade_rig_reset"
-RECORDING_METADATA = "blade_rig_recording"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEFAULT_FLUSH_INTERVAL_S = 1.0
 DEFAULT_CHUNK_BYTES = 4 * 1024 * 1024

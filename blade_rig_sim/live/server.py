@@ -29,15 +29,15 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
+from blade_rig_sim import protocol
 from blade_rig_sim.analysis.classify import classify_motion
 from blade_rig_sim.analysis.sections import hermite
 from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.live.http import DashboardServer
 from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, ServiceSpec
+from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
-    JOINTS,
-    PITCH_JOINTS,
     Diagnostics,
     JointValues,
     Outcome,
@@ -102,25 +102,56 @@ POINCARE_SCHEMA = {
     "properties": {"t": {"type": "number"}, "phi": {"type": "number"},
                    "phi_dot": {"type": "number"}},
 }
+SAMPLES_SCHEMA = {
+    "type": "object", "title": "every step of the rig, a batch",
+    "properties": {**{k: _NUMBERS for k in ("t", "beta", "phi", "beta_dot", "phi_dot",
+                                             "theta_con")},
+                   "alpha": {"type": "array", "items": _NUMBERS},
+                   "cl": {"type": "array", "items": _NUMBERS}},
+}
 MOTION_SCHEMA = {
     "type": "object", "title": "live motion class (§7.3, recent section points)",
     "properties": {"class": {"type": "string"}, "section_points": {"type": "integer"}},
 }
 CONFIG_SCHEMA = {"type": "object", "title": "the rig's parameters",
                  "additionalProperties": True}
-CHANNELS: dict[str, tuple[str, dict[str, Any]]] = {
-    "/joint_states": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
-    "/aero/coefficients": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
-    "/pitch/applied": ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
-    "/diagnostics": ("blade_rig/Diagnostics", DIAGNOSTICS_SCHEMA),
-    "/blade_rig/config": ("blade_rig/Config", CONFIG_SCHEMA),
+_SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
+    protocol.JOINT_STATES.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    protocol.AERO.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    protocol.PITCH_APPLIED.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    protocol.DIAGNOSTICS.name: ("blade_rig/Diagnostics", DIAGNOSTICS_SCHEMA),
+    protocol.CONFIG.name: ("blade_rig/Config", CONFIG_SCHEMA),
+    "/blade_rig/samples": ("blade_rig/Samples", SAMPLES_SCHEMA),
     "/blade_rig/poincare": ("blade_rig/PoincarePoint", POINCARE_SCHEMA),
     "/blade_rig/motion": ("blade_rig/Motion", MOTION_SCHEMA),
 }
+#: The channels of :data:`~blade_rig_sim.protocol.LIVE_CHANNELS`, with their JSON schemas.
+CHANNELS = {topic: _SCHEMAS[topic] for topic in LIVE_CHANNELS}
 _BOOL_REQUEST = {"type": "object", "properties": {"data": {"type": "boolean"}}}
 _EMPTY_REQUEST = {"type": "object", "properties": {}}
 _RESPONSE = {"type": "object", "properties": {"success": {"type": "boolean"},
                                               "message": {"type": "string"}}}
+
+
+SAMPLES = "/blade_rig/samples"
+
+
+def _empty_batch() -> dict[str, list[Any]]:
+    return {k: [] for k in ("t", "beta", "phi", "beta_dot", "phi_dot", "theta_con", "alpha",
+                            "cl")}
+
+
+def _add(batch: dict[str, list[Any]], sample: RigSample) -> None:
+    """One sample into a batch of :data:`SAMPLES` (strips without the section's mean)."""
+    j, a = sample.joints, sample.aero
+    batch["t"].append(sample.stamp_ns * 1e-9)
+    batch["beta"].append(j.position[0])
+    batch["phi"].append(j.position[1])
+    batch["beta_dot"].append(j.velocity[0])
+    batch["phi_dot"].append(j.velocity[1])
+    batch["theta_con"].append(sample.pitch.position[0])
+    batch["alpha"].append(a.position[:-1])
+    batch["cl"].append(a.velocity[:-1])
 
 
 def _joint_message(stamp_ns: int, names: tuple[str, ...], v: JointValues) -> dict[str, Any]:
@@ -150,6 +181,7 @@ class LiveView:
         self._section: deque[tuple[float, float]] = deque(maxlen=SECTION_HISTORY)
         self._phi: deque[float] = deque(maxlen=PHI_HISTORY)
         self._last_motion = -math.inf
+        self._batch: dict[str, list[Any]] = _empty_batch()
         extra = allowed_origins(allowed)  # a bad setting is refused before anything binds
         names = host_names(host)
         try:
@@ -185,12 +217,12 @@ class LiveView:
     def config_changed(self) -> None:
         """A parameter changed (from any door): the config channel and every client's
         parameters follow (the rig's loop)."""
-        self.channels["/blade_rig/config"].log(dict(self.session.values))
+        self.channels[protocol.CONFIG.name].log(dict(self.session.values))
         self.server.publish_parameters(self.get_parameters())
 
     def subscribed(self, topic: str, delta: int) -> None:
         """A channel's first subscriber came, or its last left (the server's thread)."""
-        if topic == "/blade_rig/config" and delta > 0:  # Foxglove channels are not latched
+        if topic == protocol.CONFIG.name and delta > 0:  # Foxglove channels are not latched
             self.channels[topic].log(dict(self.session.values))
 
     @property
@@ -198,20 +230,28 @@ class LiveView:
         return bool(self.server.watched)
 
     def offer(self, sample: RigSample) -> None:
-        """A fresh sample of the rig (every publish): sections always, channels decimated."""
+        """A fresh sample of the rig (every publish): sections always, every sample into the
+        batch, the batch and the JointState channels at most ``rate_hz`` times a second."""
         if not self.watched:
             self._previous = None
             return
         self._track(sample)
+        samples = self.channels[SAMPLES]
+        if samples.watched:
+            _add(self._batch, sample)
         now = self.wall()
         if now - self._last_sent < self.min_interval_s:
             return
         self._last_sent = now
+        if self._batch["t"]:
+            samples.log(self._batch, sample.stamp_ns)
+            self._batch = _empty_batch()
         t = sample.stamp_ns
-        self.channels["/joint_states"].log(_joint_message(t, JOINTS, sample.joints))
-        self.channels["/aero/coefficients"].log(
+        self.channels[protocol.JOINT_STATES.name].log(_joint_message(t, JOINTS, sample.joints))
+        self.channels[protocol.AERO.name].log(
             _joint_message(t, self.session.aero_names, sample.aero))
-        self.channels["/pitch/applied"].log(_joint_message(t, PITCH_JOINTS, sample.pitch))
+        self.channels[protocol.PITCH_APPLIED.name].log(
+            _joint_message(t, PITCH_JOINTS, sample.pitch))
         if now - self._last_motion >= MOTION_PERIOD_S:
             self._last_motion = now
             self._publish_motion()
@@ -251,7 +291,7 @@ class LiveView:
             {"class": result.motion, "section_points": int(points.shape[0])})
 
     def diagnostics(self, report: Diagnostics) -> None:
-        self.channels["/diagnostics"].log(
+        self.channels[protocol.DIAGNOSTICS.name].log(
             {"level": report.level, "message": report.message, "values": report.values})
 
     # --- steering the rig (requests from clients, carried out by the rig's loop) ------------------

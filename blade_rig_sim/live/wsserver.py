@@ -37,7 +37,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 from websockets.typing import Origin, Subprotocol
 
-SUBPROTOCOLS = (Subprotocol("foxglove.sdk.v1"), Subprotocol("foxglove.websocket.v1"))
+from blade_rig_sim import protocol
+
+SUBPROTOCOLS = tuple(Subprotocol(p) for p in protocol.SUBPROTOCOLS)
 #: Clients connected at once, at most.
 MAX_CLIENTS = 16
 #: The largest frame a client may send (parameters and service calls are a few hundred

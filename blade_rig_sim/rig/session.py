@@ -24,39 +24,39 @@ import numpy as np
 
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.metadata import QosDict, qos_profile
-from blade_rig_sim.bags.writer import (
-    CONFIG_METADATA,
-    EVENTS_TOPIC,
-    RESET_METADATA,
-    STAMPED_COMMAND_TOPIC,
-    BagWriter,
-)
+from blade_rig_sim.bags.writer import BagWriter
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import ParamValue, config_from_values, whole_steps
+from blade_rig_sim.protocol import (
+    AIRSPEED,
+    BY_NAME,
+    COMMAND_TOPICS,
+    CONFIG_METADATA,
+    EVENTS_TOPIC,
+    JOINTS,
+    PITCH_COMMAND,
+    PITCH_JOINTS,
+    RESET_METADATA,
+    SAMPLE_TOPICS,
+    SECTION_JOINT,
+    STAMPED_COMMAND_TOPIC,
+    STAMPED_JOINTS,
+    SWASHPLATE,
+    TOPICS,
+    strip_joints,
+)
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS, check_rig_values
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
 #: What the rig records of itself (published streams and accepted commands).
-RECORDED_TOPICS = {
-    "/joint_states": cdr.JOINT_STATE, "/aero/coefficients": cdr.JOINT_STATE,
-    "/pitch/applied": cdr.JOINT_STATE, "/clock": cdr.CLOCK,
-    "/swashplate": cdr.FLOAT64_ARRAY, "/pitch_command": cdr.FLOAT64,
-    "/airspeed": cdr.FLOAT64, EVENTS_TOPIC: cdr.STRING, STAMPED_COMMAND_TOPIC: cdr.JOINT_STATE,
-}
-#: The recorded topics that are commands taken, not streams published.
-COMMAND_TOPICS = frozenset({"/swashplate", "/pitch_command", "/airspeed", STAMPED_COMMAND_TOPIC})
+RECORDED_TOPICS = {t.name: t.type for t in TOPICS if t.recorded}
 #: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
 MAX_COMMAND_BYTES = 4096
-#: The joint name of a stamped command.
-STAMPED_JOINTS = ("theta_cmd",)
 #: Stamped commands remembered for their latency (4 s at 1 kHz).
 RECENT_PUBLISHES = 4096
-#: The joint names of the three JointState streams.
-JOINTS = ("flap", "pitch")
-PITCH_JOINTS = ("theta_con",)
 #: φ moving less than this peak to peak between two diagnostics is "static" [rad].
 MOTION_STATIC_PTP_RAD = 1e-6
 #: Until a lockstep controller first answers, the last sample is re-published this often [s].
@@ -82,10 +82,6 @@ class JointValues:
     position: Values
     velocity: Values
     effort: Values
-
-
-#: The topics a sample goes out on, in the order of :attr:`RigSample.messages`.
-SAMPLE_TOPICS = ("/joint_states", "/aero/coefficients", "/pitch/applied", "/clock")
 
 
 @dataclass(frozen=True, slots=True)
@@ -210,7 +206,7 @@ class RigSession:
         self._o = self.stepper.output_index
         self._s = {label: i for i, label in enumerate(self.stepper.state_labels)}
         n = self.config.model.n_strips
-        self.aero_names = (*(f"strip_{i + 1}" for i in range(n)), "section")
+        self.aero_names = (*strip_joints(n), SECTION_JOINT)
         self.servo = Servo(ServoSpec.from_values(self.values), self.dt)
         self._pitch_limit = self.servo.spec.position_limit_rad
         self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
@@ -298,11 +294,8 @@ class RigSession:
         """The QoS the node offers on a topic it publishes (none for the commands it takes)."""
         if topic in COMMAND_TOPICS:
             return ()
-        if topic == EVENTS_TOPIC:
-            return (qos_profile(reliability="reliable", durability="volatile", depth=1000),)
-        if self.values["rig.qos"] == "sensor_data":
-            return (qos_profile(reliability="best_effort", durability="volatile", depth=5),)
-        return (qos_profile(reliability="reliable", durability="volatile", depth=1000),)
+        q = BY_NAME[topic].qos_for(str(self.values["rig.qos"]))
+        return (qos_profile(reliability=q.reliability, durability=q.durability, depth=q.depth),)
 
     def _record(self, topic: str, data: bytes) -> None:
         if self.bag is None or self.bag.closed:
@@ -557,7 +550,7 @@ class RigSession:
         self.swashplate = (values[0], values[1], values[2])
         if not self.external:  # else the law applies again when the command goes stale
             self._apply_law()
-        self._record("/swashplate", cdr.float64_array(values))
+        self._record(SWASHPLATE.name, cdr.float64_array(values))
         self.counts.accepted += 1
 
     def command_pitch(self, theta: float) -> None:
@@ -573,7 +566,7 @@ class RigSession:
             return
         self._latency(self.wall() - self._step.last_publish_wall)
         self._take_pitch(theta)
-        self._record("/pitch_command", cdr.float64(theta))
+        self._record(PITCH_COMMAND.name, cdr.float64(theta))
 
     def command_pitch_stamped(self, theta: float, stamp_ns: int) -> None:
         """θ_cmd [rad] answering the state stamped ``stamp_ns``: in lockstep only the state
@@ -690,7 +683,7 @@ class RigSession:
         except InputError as exc:
             self._reject("airspeed", str(exc))
             return
-        self._record("/airspeed", cdr.float64(airspeed_mps))
+        self._record(AIRSPEED.name, cdr.float64(airspeed_mps))
         self.counts.accepted += 1
 
     # --- requests ----------------------------------------------------------------------------

@@ -28,10 +28,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from blade_rig_sim.bags.writer import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.protocol import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC, STAMPED_JOINTS
 from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
-from blade_rig_sim.rig.session import STAMPED_JOINTS
 from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED, RELIABLE_STREAM
 from blade_rig_sim.ros.spinning import run_node
 

@@ -1,28 +1,14 @@
 """``rig_node``: the wind-tunnel rig on ROS 2 — the model stepped in real-time-scaled sim time.
 
-Topics (all stamped with the same sim time = step count × dt):
-
-=====================  ==========================  =============================================
-``/joint_states``      sensor_msgs/JointState      joints ``flap``, ``pitch``: position β, φ [rad],
-                                                   velocity β', φ' [rad/s], effort: aerodynamic
-                                                   flap and pitch moments over I_β [1/s²]
-``/aero/coefficients`` sensor_msgs/JointState      names ``strip_1..N``, ``section``: position α
-                                                   [rad] (section: span mean), velocity C_l,
-                                                   effort C_m (about ¼ chord)
-``/pitch/applied``     sensor_msgs/JointState      name ``theta_con``: θ_con [rad], θ_con'
-                                                   [rad/s], θ_con'' [rad/s²] as applied
-``/clock``             rosgraph_msgs/Clock         sim time, for ``use_sim_time`` nodes
-``/diagnostics``       diagnostic_msgs/Diagnostic  ~1 Hz wall: timing, commands, motion state
-``/blade_rig/events``  std_msgs/String             JSON events: ``{"event": "reset", ...}`` when
-                                                   sim time starts again at 0
-=====================  ==========================  =============================================
-
-Subscriptions: ``/swashplate`` (std_msgs/Float64MultiArray [θ0 rad, θs rad, Ω rad/s]),
-``/pitch_command`` (std_msgs/Float64, θ_cmd rad, through the servo; overrides the swashplate
-law while fresh), ``/airspeed`` (std_msgs/Float64, m/s). Services: ``~/reset`` (Trigger),
-``~/pause`` (SetBool), ``~/step`` (Trigger: ``rig.step_count`` steps while paused).
+Its topics, services, QoS, joints and diagnostics are :mod:`blade_rig_sim.protocol` (the
+README's generated tables): the three JointState streams and ``/clock`` stamped with the same
+sim time (step count × dt), ``/diagnostics``, ``/blade_rig/config`` (latched, again to each new
+subscriber and after every change) and ``/blade_rig/events``; it takes ``/swashplate``,
+``/pitch_command``, ``/pitch_command_stamped`` (raw, bounded before it is decoded) and
+``/airspeed``; services ``~/reset``, ``~/pause``, ``~/step`` and ``~/record``. Every parameter
+change, from ROS or the live view, goes through :meth:`RigNode.apply_parameters`'s one path.
 With ``rig.wait_for_controller_s`` a free-running rig holds sim time at 0 until a peer
-publishes on ``/pitch_command`` or ``/pitch_command_stamped`` (a controller that is ready).
+publishes pitch commands (a controller that is ready).
 """
 
 from __future__ import annotations
@@ -39,16 +25,16 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim.bags.writer import CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
+from blade_rig_sim import protocol
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
+from blade_rig_sim.protocol import CONFIG_TOPIC, EVENTS_TOPIC
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.session import (
@@ -58,7 +44,7 @@ from blade_rig_sim.rig.session import (
     RigSample,
     RigSession,
 )
-from blade_rig_sim.ros.qos import COMMANDS, LATCHED, RELIABLE_STREAM
+from blade_rig_sim.ros.qos import COMMANDS, LATCHED, profile
 from blade_rig_sim.ros.spinning import run_node
 
 if TYPE_CHECKING:
@@ -103,34 +89,31 @@ class RigNode(Node):
                 raise
 
         # --- topics
-        stream_qos = (qos_profile_sensor_data if values["rig.qos"] == "sensor_data"
-                      else RELIABLE_STREAM)
+        stream_qos = profile(protocol.STREAM_QOS[str(values["rig.qos"])])
         pub_events = self._qos_events(PublisherEventCallbacks)
         sub_events = self._qos_events(SubscriptionEventCallbacks)
-        self.pub_joints = self.create_publisher(JointState, "joint_states", stream_qos,
-                                                event_callbacks=pub_events("/joint_states"))
-        self.pub_aero = self.create_publisher(JointState, "aero/coefficients", stream_qos,
-                                              event_callbacks=pub_events("/aero/coefficients"))
-        self.pub_pitch = self.create_publisher(JointState, "pitch/applied", stream_qos,
-                                               event_callbacks=pub_events("/pitch/applied"))
-        self.pub_clock = self.create_publisher(Clock, "/clock", stream_qos,
-                                               event_callbacks=pub_events("/clock"))
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_joints, self.pub_aero, self.pub_pitch, self.pub_clock = (
+            self.create_publisher(msg_type, topic, stream_qos, event_callbacks=pub_events(topic))
+            for msg_type, topic in zip((JointState, JointState, JointState, Clock),
+                                       protocol.SAMPLE_TOPICS, strict=True))
+        self.pub_diag = self.create_publisher(DiagnosticArray, protocol.DIAGNOSTICS.name,
+                                              profile(protocol.DIAGNOSTICS_QOS))
         # latched, and again for every new subscriber: one with the tutorials' volatile QoS
         # gets it too (it would wait forever for a latched message it cannot see)
         self.pub_config = self.create_publisher(
             String, CONFIG_TOPIC, LATCHED,
             event_callbacks=PublisherEventCallbacks(matched=self._on_config_matched))
-        self.pub_events = self.create_publisher(String, EVENTS_TOPIC, COMMANDS)
+        self.pub_events = self.create_publisher(String, EVENTS_TOPIC,
+                                                profile(protocol.EVENT_QOS))
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
         for msg_type, topic, callback, raw in (
-                (Float64MultiArray, "swashplate", self._on_swashplate, False),
-                (Float64, "pitch_command", self._on_pitch_command, False),
-                (JointState, STAMPED_COMMAND_TOPIC.lstrip("/"), self._on_stamped_command, True),
-                (Float64, "airspeed", self._on_airspeed, False)):
-            self.create_subscription(msg_type, topic, callback, COMMANDS, raw=raw,
-                                     event_callbacks=sub_events(f"/{topic}"))
+                (Float64MultiArray, protocol.SWASHPLATE, self._on_swashplate, False),
+                (Float64, protocol.PITCH_COMMAND, self._on_pitch_command, False),
+                (JointState, protocol.STAMPED_COMMAND, self._on_stamped_command, True),
+                (Float64, protocol.AIRSPEED, self._on_airspeed, False)):
+            self.create_subscription(msg_type, topic.name, callback, COMMANDS, raw=raw,
+                                     event_callbacks=sub_events(topic.name))
 
         # --- services
         self.create_service(Trigger, "~/reset", lambda _q, r: self._answer(s.reset(), r))
@@ -168,8 +151,8 @@ class RigNode(Node):
             self.live.serve()
         if self.session.waiting_for_controller:
             self.session.controller_present(any(
-                self.count_publishers(topic) for topic in ("/pitch_command",
-                                                           STAMPED_COMMAND_TOPIC)))
+                self.count_publishers(topic.name) for topic in (protocol.PITCH_COMMAND,
+                                                                protocol.STAMPED_COMMAND)))
         self.session.tick()
 
     def close(self) -> None:
@@ -254,7 +237,7 @@ class RigNode(Node):
                 self.live.offer(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
-        status = DiagnosticStatus(name="blade_rig: physics", hardware_id="blade_rig_sim",
+        status = DiagnosticStatus(name=protocol.STATUS_NAME, hardware_id=protocol.HARDWARE_ID,
                                   level=_LEVELS[report.level], message=report.message)
         status.values = [KeyValue(key=k, value=v) for k, v in report.values.items()]
         arr = DiagnosticArray(status=[status])

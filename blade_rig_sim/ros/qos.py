@@ -7,19 +7,25 @@ from typing import Any
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from blade_rig_sim import protocol
 from blade_rig_sim.bags.metadata import QosDict
 
+
+def profile(qos: protocol.Qos) -> QoSProfile:
+    """The rclpy profile of a protocol QoS."""
+    return QoSProfile(depth=qos.depth, reliability=ReliabilityPolicy[qos.reliability.upper()],
+                      durability=DurabilityPolicy[qos.durability.upper()])
+
+
 #: Late joiners still get the last message: the run's configuration.
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = profile(protocol.LATCHED_QOS)
 #: Command subscriptions take every publisher: best effort matches reliable and best-effort
 #: publishers alike (a reliable subscription would refuse a best-effort controller), and the
 #: history is deep enough for a second of 1 kHz commands to wait out a stall of the rig's loop.
 #: On loopback nothing is lost in practice (counted in the tests).
-COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
-#: The rig's streams offered reliable, and the example controller's answers (a second of
-#: history at 1 kHz for bursts).
-RELIABLE_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+COMMANDS = profile(protocol.COMMAND_QOS)
+#: The rig's events, and the example controller's answers (a second of history at 1 kHz).
+RELIABLE_STREAM = profile(protocol.EVENT_QOS)
 #: A free-running controller's view of the state, and its answers: the freshest few, best
 #: effort. A controller that falls behind is handed the newest states and its latency stays
 #: bounded; with a deep reliable queue it would answer ever older ones, a loop delay that grows

@@ -37,8 +37,9 @@ from std_msgs.msg import String
 from type_description_interfaces.srv import GetTypeDescription
 
 from blade_rig_sim.bags.metadata import QosDict
-from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC, BagWriter, type_definition
+from blade_rig_sim.bags.writer import BagWriter, type_definition
 from blade_rig_sim.errors import BladeRigError, InputError
+from blade_rig_sim.protocol import CONFIG_METADATA, CONFIG_TOPIC
 from blade_rig_sim.ros.interfaces import message_class
 from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, as_metadata, subscription_qos
 from blade_rig_sim.ros.spinning import run_node

@@ -27,10 +27,11 @@ from rclpy.validate_topic_name import validate_topic_name
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from blade_rig_sim import protocol
 from blade_rig_sim.bags.metadata import QosDict
 from blade_rig_sim.bags.reader import Bag, BagMessage
-from blade_rig_sim.bags.writer import CONFIG_METADATA, CONFIG_TOPIC
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
+from blade_rig_sim.protocol import CONFIG_METADATA, CONFIG_TOPIC
 from blade_rig_sim.ros.interfaces import message_class
 from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, from_metadata
 from blade_rig_sim.ros.spinning import run_node
@@ -80,7 +81,7 @@ def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
     makes its own) and the start, from the summaries alone."""
     chosen = {t.name: t for t in bag.topics.values() if t.count
               and (not opts.topics or t.name in opts.topics)
-              and not (opts.clock and t.name == "/clock")}
+              and not (opts.clock and t.name == protocol.CLOCK.name)}
     if not chosen:
         raise BagError("nothing to replay: no message on the selected topics")
     firsts = [t.first_ns for t in chosen.values() if t.first_ns is not None]
@@ -121,7 +122,8 @@ class Replayer(Node):
                 raise InputError(f"cannot publish on {target!r}: {why}") from None
         if not self.pubs:
             raise BagError("nothing to replay: no topic of the bag has a type that is installed")
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if opts.clock else None
+        self.clock_pub = (self.create_publisher(Clock, protocol.CLOCK.name, 10) if opts.clock
+                          else None)
         self.start_deadline = time.monotonic() + opts.wait_for_subscribers_s
         self.wall_start: float | None = None
         self.wall_end = 0.0

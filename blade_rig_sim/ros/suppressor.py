@@ -27,13 +27,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from blade_rig_sim.bags import cdr
-from blade_rig_sim.bags.writer import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.control.design import SuppressorLaw, Weights, design
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import config_from_values
+from blade_rig_sim.protocol import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC, STAMPED_JOINTS
 from blade_rig_sim.rig.parameters import SUPPRESSOR_PARAMETERS
 from blade_rig_sim.rig.servo import ServoSpec
-from blade_rig_sim.rig.session import STAMPED_JOINTS
 from blade_rig_sim.ros.qos import FRESHEST, LATCHED
 from blade_rig_sim.ros.spinning import run_node
 

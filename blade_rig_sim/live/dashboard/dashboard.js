@@ -7,8 +7,8 @@ const DEG = 180 / Math.PI;
 const HISTORY_S = 10;
 const ORBIT_S = 2;
 const POINCARE_MAX = 300;
-const TOPICS = ["/joint_states", "/aero/coefficients", "/diagnostics", "/blade_rig/poincare",
-  "/blade_rig/motion"];
+// every step arrives, in batches (/blade_rig/samples): the phase plane is the orbit itself
+const TOPICS = ["/blade_rig/samples", "/diagnostics", "/blade_rig/poincare", "/blade_rig/motion"];
 
 // Everything the page knows, also for tests (window.dashboard).
 const state = {
@@ -23,8 +23,6 @@ const pendingParams = new Map(); // request id → the values asked for
 const pendingCalls = new Map(); // call id → service name
 let ws = null;
 let nextId = 1;
-
-function stampS(header) { return header.stamp.sec + header.stamp.nanosec * 1e-9; }
 
 function say(text) {
   state.lastMessage = text;
@@ -97,14 +95,13 @@ function onBinary(view) {
 }
 
 function onMessage(topic, msg) {
-  if (topic === "/joint_states") {
-    state.samples += 1;
-    state.joints.push({ t: stampS(msg.header), beta: msg.position[0], phi: msg.position[1],
-      phiDot: msg.velocity[1] });
+  if (topic === "/blade_rig/samples") {
+    for (let i = 0; i < msg.t.length; i++) {
+      state.joints.push({ t: msg.t[i], beta: msg.beta[i], phi: msg.phi[i], phiDot: msg.phi_dot[i] });
+      state.aero.push({ t: msg.t[i], alpha: msg.alpha[i], cl: msg.cl[i] });
+    }
+    state.samples += msg.t.length;
     trim(state.joints, HISTORY_S);
-  } else if (topic === "/aero/coefficients") {
-    state.aero.push({ t: stampS(msg.header), alpha: msg.position.slice(0, -1),
-      cl: msg.velocity.slice(0, -1) });
     trim(state.aero, ORBIT_S);
   } else if (topic === "/blade_rig/poincare") {
     state.poincare.push(msg);
@@ -117,9 +114,14 @@ function onMessage(topic, msg) {
 }
 
 function trim(list, seconds) {
+  if (!list.length) return;
   const last = list[list.length - 1].t;
-  while (list.length && list[0].t < last - seconds) list.shift();
-  if (list.length && list[0].t > last) list.length = 0; // a reset: time went back
+  let reset = -1; // a reset: time went back; keep what came after it
+  for (let i = list.length - 1; i > 0; i--) if (list[i].t < list[i - 1].t) { reset = i; break; }
+  if (reset > 0) list.splice(0, reset);
+  let cut = 0;
+  while (cut < list.length && list[cut].t < last - seconds) cut++;
+  if (cut) list.splice(0, cut);
 }
 
 // --- controls -------------------------------------------------------------------------------------
@@ -184,7 +186,19 @@ function wireControls() {
 }
 
 // --- drawing --------------------------------------------------------------------------------------
-function frame(canvas, xs, ys, pad = 34) {
+// ticks at 1, 2 or 5 × 10^k, about n of them across [lo, hi]
+function ticks(lo, hi, n = 5) {
+  const raw = (hi - lo) / n;
+  const mag = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw);
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(v);
+  return { values: out, digits: Math.max(0, -Math.floor(Math.log10(step))) };
+}
+
+// axes with ticks, tick labels and each axis's name and unit
+function frame(canvas, xs, ys, xLabel, yLabel) {
+  const left = 52, bottom = 34, top = 8, right = 10;
   const ctx = canvas.getContext("2d");
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   const finite = (a) => a.filter(Number.isFinite);
@@ -192,15 +206,37 @@ function frame(canvas, xs, ys, pad = 34) {
   let [y0, y1] = [Math.min(...finite(ys)), Math.max(...finite(ys))];
   if (!(x1 > x0)) { x0 -= 1; x1 += 1; }
   if (!(y1 > y0)) { y0 -= 1e-3; y1 += 1e-3; }
-  const w = canvas.width - pad - 8;
-  const h = canvas.height - pad - 8;
-  const map = (x, y) => [pad + ((x - x0) / (x1 - x0)) * w, 8 + (1 - (y - y0) / (y1 - y0)) * h];
-  ctx.strokeStyle = "#999"; ctx.strokeRect(pad, 8, w, h);
+  const w = canvas.width - left - right;
+  const h = canvas.height - top - bottom;
+  const map = (x, y) => [left + ((x - x0) / (x1 - x0)) * w, top + (1 - (y - y0) / (y1 - y0)) * h];
+  ctx.strokeStyle = "#999"; ctx.lineWidth = 1; ctx.strokeRect(left, top, w, h);
   ctx.fillStyle = "#555"; ctx.font = "11px sans-serif";
-  ctx.fillText(y1.toPrecision(3), 2, 16); ctx.fillText(y0.toPrecision(3), 2, 8 + h);
-  ctx.fillText(x0.toPrecision(4), pad, canvas.height - 12);
-  ctx.fillText(x1.toPrecision(4), pad + w - 40, canvas.height - 12);
+  const tx = ticks(x0, x1), ty = ticks(y0, y1);
+  ctx.textAlign = "center";
+  for (const v of tx.values) {
+    const [u] = map(v, y0);
+    ctx.beginPath(); ctx.moveTo(u, top + h); ctx.lineTo(u, top + h + 4); ctx.stroke();
+    ctx.fillText(v.toFixed(tx.digits), u, top + h + 15);
+  }
+  ctx.fillText(xLabel, left + w / 2, canvas.height - 3);
+  ctx.textAlign = "right";
+  for (const v of ty.values) {
+    const [, y] = map(x0, v);
+    ctx.beginPath(); ctx.moveTo(left - 4, y); ctx.lineTo(left, y); ctx.stroke();
+    ctx.fillText(v.toFixed(ty.digits), left - 6, y + 4);
+  }
+  ctx.save(); ctx.translate(11, top + h / 2); ctx.rotate(-Math.PI / 2);
+  ctx.textAlign = "center"; ctx.fillText(yLabel, 0, 0); ctx.restore();
+  ctx.textAlign = "left";
   return { ctx, map };
+}
+
+function legend(ctx, entries, x, y) {
+  ctx.font = "11px sans-serif";
+  entries.forEach(([label, colour], i) => {
+    ctx.fillStyle = colour; ctx.fillRect(x, y + i * 14 - 8, 12, 3);
+    ctx.fillStyle = "#333"; ctx.fillText(label, x + 16, y + i * 14 - 4);
+  });
 }
 
 function line(ctx, map, xs, ys, colour) {
@@ -215,15 +251,18 @@ function draw() {
     const t = j.map((s) => s.t);
     const phi = j.map((s) => s.phi * DEG);
     const beta = j.map((s) => s.beta * DEG);
-    const hist = frame(document.getElementById("history"), t, phi.concat(beta));
+    const hist = frame(document.getElementById("history"), t, phi.concat(beta), "sim time [s]",
+      "angle [deg]");
     line(hist.ctx, hist.map, t, phi, "#1f77b4");
     line(hist.ctx, hist.map, t, beta, "#ff7f0e");
+    legend(hist.ctx, [["φ", "#1f77b4"], ["β", "#ff7f0e"]], hist.ctx.canvas.width - 60, 24);
     const recent = j.filter((s) => s.t >= t[t.length - 1] - ORBIT_S);
     const px = recent.map((s) => s.phi * DEG);
     const py = recent.map((s) => s.phiDot);
     const sx = state.poincare.map((p) => p.phi * DEG);
     const sy = state.poincare.map((p) => p.phi_dot);
-    const ph = frame(document.getElementById("phase"), px.concat(sx), py.concat(sy));
+    const ph = frame(document.getElementById("phase"), px.concat(sx), py.concat(sy), "φ [deg]",
+      "φ' [rad/s]");
     line(ph.ctx, ph.map, px, py, "#1f77b4");
     ph.ctx.fillStyle = "#d62728";
     sx.forEach((x, i) => { const [u, v] = ph.map(x, sy[i]); ph.ctx.fillRect(u - 1.5, v - 1.5, 3, 3); });
@@ -234,10 +273,14 @@ function draw() {
     const colours = ["#1f77b4", "#2ca02c", "#9467bd", "#d62728", "#8c564b", "#e377c2"];
     const xs = a.flatMap((s) => s.alpha.map((x) => x * DEG));
     const ys = a.flatMap((s) => s.cl);
-    const lp = frame(document.getElementById("loops"), xs, ys);
+    const lp = frame(document.getElementById("loops"), xs, ys, "α [deg]", "C_l");
+    const entries = [];
     for (let i = 0; i < strips; i++) {
-      line(lp.ctx, lp.map, a.map((s) => s.alpha[i] * DEG), a.map((s) => s.cl[i]), colours[i % colours.length]);
+      const colour = colours[i % colours.length];
+      line(lp.ctx, lp.map, a.map((s) => s.alpha[i] * DEG), a.map((s) => s.cl[i]), colour);
+      entries.push([`strip ${i + 1}${i === strips - 1 ? " (tip)" : ""}`, colour]);
     }
+    legend(lp.ctx, entries, lp.ctx.canvas.width - 90, 24);
   }
   const d = state.diagnostics;
   if (d) {

@@ -1,0 +1,249 @@
+"""The rig's protocol as data: what a peer can rely on, in one place.
+
+Every topic the rig publishes or takes (its type, direction, QoS, the joints and fields with
+their units), the services, the MCAP metadata keys of its bags, the diagnostics (status name,
+keys, meanings: every value is a string), and the live view's channels and subprotocols. The
+session, the node, the recorder, the replay, the live view, the analysis and the controllers
+read their names from here; :mod:`blade_rig_sim.ros.qos` turns the QoS into rclpy profiles;
+the README's tables are generated from it (:func:`markdown_tables`), and a test fails when
+they differ.
+
+No ROS and no third-party import here: it is below every layer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+Reliability = Literal["reliable", "best_effort"]
+Durability = Literal["volatile", "transient_local"]
+
+
+@dataclass(frozen=True)
+class Qos:
+    """A QoS profile as plain data (keep-last history of ``depth``)."""
+
+    reliability: Reliability
+    durability: Durability = "volatile"
+    depth: int = 10
+
+    def text(self) -> str:
+        latched = ", latched" if self.durability == "transient_local" else ""
+        return f"{self.reliability.replace('_', ' ')}{latched}, depth {self.depth}"
+
+
+#: The high-rate streams, by ``rig.qos``: reliable (it matches reliable and best-effort
+#: subscribers alike) or the sensor-data profile.
+STREAM_QOS: dict[str, Qos] = {"reliable": Qos("reliable", depth=1000),
+                              "sensor_data": Qos("best_effort", depth=5)}
+#: The run's configuration: kept for late joiners, and sent again to each new subscriber.
+LATCHED_QOS = Qos("reliable", "transient_local", 1)
+#: Commands are taken best effort (from any publisher, reliable or not), a second deep at 1 kHz.
+COMMAND_QOS = Qos("best_effort", depth=1000)
+#: The rig's events and diagnostics: every one delivered.
+EVENT_QOS = Qos("reliable", depth=1000)
+DIAGNOSTICS_QOS = Qos("reliable", depth=10)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the rig: ``out`` (the rig publishes) or ``in`` (it takes)."""
+
+    name: str
+    type: str  # pkg/msg/Type
+    direction: Literal["out", "in"]
+    qos: Qos | Literal["stream"]  # a stream's is STREAM_QOS[rig.qos]
+    content: str  # what it carries, with units
+    recorded: bool = True  # in the rig's own bag
+
+    def qos_for(self, rig_qos: str) -> Qos:
+        return STREAM_QOS[rig_qos] if self.qos == "stream" else self.qos
+
+
+#: The joints of the three JointState streams and of a stamped command.
+JOINTS = ("flap", "pitch")
+PITCH_JOINTS = ("theta_con",)
+STAMPED_JOINTS = ("theta_cmd",)
+#: The per-strip names of /aero/coefficients, and the span mean's.
+SECTION_JOINT = "section"
+
+
+def strip_joints(n_strips: int) -> tuple[str, ...]:
+    return tuple(f"strip_{i + 1}" for i in range(n_strips))
+
+
+JOINT_STATES = Topic(
+    "/joint_states", "sensor_msgs/msg/JointState", "out", "stream",
+    "joints `flap`, `pitch`: position β, φ [rad]; velocity β', φ' [rad/s]; effort: the "
+    "aerodynamic flap and pitch moments over I_β [1/s²]")
+AERO = Topic(
+    "/aero/coefficients", "sensor_msgs/msg/JointState", "out", "stream",
+    "joints `strip_1`…`strip_N`, `section`: position α [rad] (section: span mean); velocity "
+    "C_l; effort C_m (about ¼ chord)")
+PITCH_APPLIED = Topic(
+    "/pitch/applied", "sensor_msgs/msg/JointState", "out", "stream",
+    "joint `theta_con`: position θ_con [rad], velocity θ_con' [rad/s], effort θ_con'' "
+    "[rad/s²], as the servo applies them")
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "out", "stream",
+              "sim time, for `use_sim_time` nodes")
+DIAGNOSTICS = Topic(
+    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "out", DIAGNOSTICS_QOS,
+    "one status, `blade_rig: physics`, about once a wall second: the keys of the diagnostics "
+    "table, every value a string", recorded=False)
+CONFIG = Topic(
+    "/blade_rig/config", "std_msgs/msg/String", "out", LATCHED_QOS,
+    "the run's parameters as one JSON object (keys as in `config/rig.yaml`, flattened): "
+    "latched, sent again to every new subscriber and after every change",
+    recorded=False)
+EVENTS = Topic(
+    "/blade_rig/events", "std_msgs/msg/String", "out", EVENT_QOS,
+    "JSON events: `{\"event\": \"reset\", \"t_before_s\": …}` when sim time starts again at 0; "
+    "`{\"event\": \"parameters\", \"t_s\": …, \"changes\": {…}}` where a change takes effect")
+SWASHPLATE = Topic("/swashplate", "std_msgs/msg/Float64MultiArray", "in", COMMAND_QOS,
+                   "[θ0 rad, θs rad, Ω rad/s]: the swashplate law from now on")
+PITCH_COMMAND = Topic(
+    "/pitch_command", "std_msgs/msg/Float64", "in", COMMAND_QOS,
+    "θ_cmd [rad], free-running only: replaces the law while fresh (`rig.command_timeout_s`), "
+    "through the servo")
+STAMPED_COMMAND = Topic(
+    "/pitch_command_stamped", "sensor_msgs/msg/JointState", "in", COMMAND_QOS,
+    "joint `theta_cmd`, position θ_cmd [rad]; header stamp = the stamp of the state it "
+    "answers (free-running and lockstep; at most 4 KiB)")
+AIRSPEED = Topic("/airspeed", "std_msgs/msg/Float64", "in", COMMAND_QOS, "U [m/s]")
+
+TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, DIAGNOSTICS, CONFIG,
+                             EVENTS, SWASHPLATE, PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
+BY_NAME = {t.name: t for t in TOPICS}
+#: The three JointState streams, in the order of a sample's messages, and /clock.
+SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
+COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
+CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC = CONFIG.name, EVENTS.name, STAMPED_COMMAND.name
+
+#: The node's services (``~/`` is ``/rig_node/``): name, type, what it does.
+SERVICES = (
+    ("~/reset", "std_srvs/srv/Trigger", "back to the configured initial state, sim time 0"),
+    ("~/pause", "std_srvs/srv/SetBool", "pause (true) or resume (false)"),
+    ("~/step", "std_srvs/srv/Trigger", "while paused: take `rig.step_count` steps"),
+    ("~/record", "std_srvs/srv/SetBool",
+     "start recording into a new bag (true), or close the current one (false)"),
+)
+
+#: MCAP metadata records of a bag the rig writes.
+CONFIG_METADATA = "blade_rig_config"  # {"values": the parameters as JSON}
+RESET_METADATA = "blade_rig_reset"  # one per reset: its log time and the segment it begins
+RECORDING_METADATA = "blade_rig_recording"  # the writer's settings (flush interval, …)
+EVENTS_METADATA = "blade_rig_events"  # e.g. diverged_at_s
+
+#: The diagnostics: one DiagnosticStatus with this name and hardware id; level OK, WARN
+#: (behind, not stepping, real time lost) or ERROR (diverged, recording stopped).
+STATUS_NAME = "blade_rig: physics"
+HARDWARE_ID = "blade_rig_sim"
+DIAGNOSTIC_KEYS: dict[str, str] = {
+    "sim_time_s": "sim time [s]",
+    "real_time_factor_set": "`rig.real_time_factor`",
+    "real_time_factor_achieved": "sim time over wall time since the last report",
+    "lateness_p50_ms": "how late a due step ran, median since the last report [ms]",
+    "lateness_p99_ms": "the same, 99th percentile [ms]",
+    "lateness_max_ms": "the same, largest [ms]",
+    "catchup_steps": "steps taken late to catch up after a stall, in all",
+    "reanchors": "stalls longer than `rig.max_catchup_steps`, in all",
+    "real_time_lost_s": "wall time given up to such stalls, in all [s]",
+    "commands_accepted": "commands acted on, in all",
+    "commands_rejected": "commands refused (NaN, out of range, malformed, too large), in all",
+    "command_fallbacks": "returns to the swashplate law (a stale command, a lockstep timeout)",
+    "parameter_refusals": "parameter changes refused, in all",
+    "command_source": "`external` (a pitch command) or `swashplate` (the law)",
+    "motion": "`static`, `oscillating`, `diverged` or `unknown`, since the last report",
+    "paused": "`true` or `false`",
+    "airspeed_mps": "U [m/s]",
+    "recording": "`true` or `false`",
+    "recorded_messages": "messages in the current bag",
+    "lockstep": "`true` or `false`",
+    "lockstep_timeouts": "lockstep periods the law took for want of an answer",
+    "command_latency_p50_ms": "a state's publication to its stamped answer, median [ms]",
+    "command_latency_p99_ms": "the same, 99th percentile [ms]",
+    "stale_commands": "stamped answers to a state older than the last answered",
+    "duplicate_commands": "second answers to one state",
+    "future_commands": "answers to a state not yet published",
+    "unstamped_in_lockstep": "Float64 commands in lockstep, which cannot answer a state",
+    "late_commands": "stamped answers that came after `rig.command_delay_ms`",
+    "qos_incompatible": "peers whose QoS cannot match one of the rig's endpoints",
+    "qos_incompatible_last": "the last of them: topic and policy",
+}
+
+#: The live view: Foxglove WebSocket subprotocols it speaks, and its channels (JSON with JSON
+#: schemas): the three JointState streams decimated to ``rig.live_rate_hz`` (one message per
+#: sample, as Foxglove's panels plot them), the same at full rate in batches, and the rest.
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+LIVE_CHANNELS: dict[str, str] = {
+    JOINT_STATES.name: "the JointState layout above, as JSON, at most `rig.live_rate_hz` "
+                       "samples a wall second",
+    AERO.name: "the same",
+    PITCH_APPLIED.name: "the same",
+    DIAGNOSTICS.name: "`{level, message, values}`, the diagnostics table",
+    CONFIG.name: "the parameters object, on subscribing and after every change",
+    "/blade_rig/samples": "every step, in batches of a few ms (at most `rig.live_rate_hz` "
+                          "messages a wall second): `{t, beta, phi, beta_dot, phi_dot, "
+                          "theta_con}` arrays [s, rad, rad/s] and `alpha`, `cl` [rad, –] as one "
+                          "array per step of one value per strip",
+    "/blade_rig/poincare": "`{t, phi, phi_dot}`: each external-clock section point "
+                           "(sin Ωt = 0, cos Ωt > 0) as it happens",
+    "/blade_rig/motion": "`{class, section_points}`: the §7.3 class of the recent section "
+                         "points, once a second",
+}
+
+
+def _table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def topics_table() -> str:
+    def qos(t: Topic) -> str:
+        return ("`rig.qos`: " + " / ".join(f"{k}: {q.text()}" for k, q in STREAM_QOS.items())
+                if t.qos == "stream" else t.qos.text())
+
+    rows = [(f"`{t.name}`", "rig → you" if t.direction == "out" else "you → rig",
+             t.type.replace("/msg/", "/"), qos(t), t.content) for t in TOPICS]
+    rows += [(f"`{name}`", "service", kind.replace("/srv/", "/"), "–", doc)
+             for name, kind, doc in SERVICES]
+    return _table(("topic", "direction", "type", "QoS", "content (units)"), rows)
+
+
+def diagnostics_table() -> str:
+    return _table(("key", "meaning"), [(f"`{k}`", v) for k, v in DIAGNOSTIC_KEYS.items()])
+
+
+def live_table() -> str:
+    return _table(("channel", "content"), [(f"`{k}`", v) for k, v in LIVE_CHANNELS.items()])
+
+
+#: The README's generated tables, between ``<!-- protocol:NAME -->`` and
+#: ``<!-- /protocol:NAME -->``.
+TABLES = {"topics": topics_table, "diagnostics": diagnostics_table, "live": live_table}
+
+
+def markdown_tables(text: str) -> str:
+    """``text`` with every generated table replaced by the protocol's current one."""
+    for name, table in TABLES.items():
+        start, end = f"<!-- protocol:{name} -->", f"<!-- /protocol:{name} -->"
+        head, found, rest = text.partition(start)
+        if not found:
+            continue
+        _, found_end, tail = rest.partition(end)
+        if not found_end:
+            raise ValueError(f"{start} has no {end}")
+        text = f"{head}{start}\n{table()}\n{end}{tail}"
+    return text
+
+
+if __name__ == "__main__":  # python -m blade_rig_sim.protocol README.md: regenerate the tables
+    import sys
+    from pathlib import Path
+
+    for name in sys.argv[1:]:
+        path = Path(name)
+        path.write_text(markdown_tables(path.read_text()))
