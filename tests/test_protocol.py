@@ -52,7 +52,7 @@ def test_what_a_bag_says_was_offered_is_what_the_node_offers(rig_qos: str) -> No
 def test_the_recorded_topics_and_types_are_the_protocols() -> None:
     from blade_rig_sim.rig.session import RECORDED_TOPICS
 
-    assert RECORDED_TOPICS == {t.name: t.type for t in protocol.TOPICS if t.recorded}
+    assert {t.name: t.type for t in protocol.TOPICS if t.recorded} == RECORDED_TOPICS
     assert protocol.JOINT_STATES.type == cdr.JOINT_STATE and protocol.CLOCK.type == cdr.CLOCK
 
 
