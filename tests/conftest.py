@@ -26,3 +26,33 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 @pytest.fixture
 def repo() -> Path:
     return REPO
+
+
+# --- the two kinds of test --------------------------------------------------------------------
+# A unit test starts no process, no ROS context and no browser, needs no root and waits on no
+# wall clock; everything else is marked ``integration``. Unmarked tests are held to it: a
+# unit test that starts a process or ROS fails, naming the rule (`make test-unit` runs them).
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "integration: real processes, ROS, browser, root or "
+                            "wall-clock waits (`make test-unit` leaves these out)")
+
+
+def _refuse(what: str) -> object:
+    def refused(*_args: object, **_kwargs: object) -> object:
+        raise AssertionError(f"a unit test started {what}: mark it @pytest.mark.integration")
+    return refused
+
+
+@pytest.fixture(autouse=True)
+def _unit_tests_stay_in_process(request: pytest.FixtureRequest,
+                                monkeypatch: pytest.MonkeyPatch) -> None:
+    if request.node.get_closest_marker("integration") is not None:
+        return
+    import multiprocessing.process
+    import subprocess
+
+    import rclpy
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", _refuse("a process"))
+    monkeypatch.setattr(multiprocessing.process.BaseProcess, "start", _refuse("a process"))
+    monkeypatch.setattr(rclpy, "init", _refuse("ROS (rclpy.init)"))

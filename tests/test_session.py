@@ -102,6 +102,26 @@ def test_a_stall_is_caught_up_within_bounds_then_lost_and_reported() -> None:
     assert report.level == "warn" and "lost" in report.message
 
 
+def test_reading_the_diagnostics_changes_nothing_and_roll_starts_a_window() -> None:
+    rig, _, wall = session()
+    for _ in range(10):
+        wall.advance(1e-3)
+        rig.tick()
+    wall.advance(3e-4)
+    rig.command_pitch_stamped(0.01, 8_000_000)  # a latency of 2.3 ms in this window
+    first = rig.diagnostics().values
+    assert rig.diagnostics().values == first  # an error path may read it: nothing is lost
+    assert float(first["command_latency_p99_ms"]) == pytest.approx(2.3)
+    assert first["motion"] == "oscillating" or first["motion"] == "static"
+    rig.roll()
+    wall.advance(1e-3)
+    rig.tick()
+    after = rig.diagnostics().values
+    assert after["command_latency_p99_ms"] == "0.000" and after["motion"] != "unknown"
+    assert float(rig.diagnostics(whole_run=True).values["command_latency_p99_ms"]) \
+        == pytest.approx(2.3, abs=0.011)  # the run's figures stay
+
+
 def test_a_fresh_command_acts_through_the_servo_and_a_stale_one_falls_back() -> None:
     rig, out, wall = session(rig__command_timeout_s=0.05)
     rig.command_pitch(0.02)

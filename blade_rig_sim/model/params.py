@@ -307,6 +307,22 @@ class OperatingPoint:
     theta_s_rad: float = 0.0
     omega_radps: float = 0.0
 
+    @classmethod
+    def from_values(cls, values: Mapping[str, object]) -> OperatingPoint:
+        """The operating point of the flat parameters (``airspeed_mps``, ``theta0_deg``,
+        ``theta_s_deg``, ``freq_hz``): the one conversion of degrees and Hz to rad, rad/s."""
+        def f(key: str) -> float:
+            return float(values[key])  # type: ignore[arg-type]
+
+        return cls(airspeed_mps=f("airspeed_mps"), theta0_rad=math.radians(f("theta0_deg")),
+                   theta_s_rad=math.radians(f("theta_s_deg")),
+                   omega_radps=2 * math.pi * f("freq_hz"))
+
+    @property
+    def law(self) -> tuple[float, float, float]:
+        """(θ0 [rad], θs [rad], Ω [rad/s]) of the swashplate law θ0 + θs sin Ωt."""
+        return self.theta0_rad, self.theta_s_rad, self.omega_radps
+
 
 @dataclass(frozen=True, kw_only=True)
 class InitialState:
@@ -414,12 +430,7 @@ def config_from_values(values: Mapping[str, object]) -> SimConfig:
     )
     return SimConfig(
         model=model,
-        operating=OperatingPoint(
-            airspeed_mps=f("airspeed_mps"),
-            theta0_rad=deg(f("theta0_deg")),
-            theta_s_rad=deg(f("theta_s_deg")),
-            omega_radps=2 * math.pi * f("freq_hz"),
-        ),
+        operating=OperatingPoint.from_values(v),
         initial=InitialState(
             beta=f("initial.beta_rad"),
             beta_dot=f("initial.beta_dot_radps"),

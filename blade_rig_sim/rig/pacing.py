@@ -83,9 +83,13 @@ class Pacer:
             (now - self._anchor_wall) / self.wall_per_step + 1e-9)
 
     def lateness_stats(self) -> tuple[float, float, float]:
-        """(p50, p99, max) lateness [s] since the last call, then forget the samples."""
+        """(p50, p99, max) lateness [s] since :meth:`forget_lateness` (reading changes
+        nothing)."""
         if not self._lateness:
             return 0.0, 0.0, 0.0
         arr = np.asarray(self._lateness)
-        self._lateness.clear()
         return float(np.percentile(arr, 50)), float(np.percentile(arr, 99)), float(arr.max())
+
+    def forget_lateness(self) -> None:
+        """Start a new window of lateness samples."""
+        self._lateness.clear()

@@ -27,7 +27,12 @@ from blade_rig_sim.bags.metadata import QosDict, qos_profile
 from blade_rig_sim.bags.writer import BagWriter
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.files import plain_name
-from blade_rig_sim.model.params import ParamValue, config_from_values, whole_steps
+from blade_rig_sim.model.params import (
+    OperatingPoint,
+    ParamValue,
+    config_from_values,
+    whole_steps,
+)
 from blade_rig_sim.protocol import (
     AIRSPEED,
     BY_NAME,
@@ -227,8 +232,7 @@ class RigSession:
                                      else None)
         self.halted = False  # diverged and stopped or held
         self.finished = False  # rig.duration_s reached
-        op = self.config.operating
-        self.swashplate = (op.theta0_rad, op.theta_s_rad, op.omega_radps)
+        self.swashplate = self.config.operating.law
         self.external = False  # an external command acts, through the servo
         self.last_command_step = -1
         self.counts = Counters()
@@ -782,9 +786,7 @@ class RigSession:
         if "airspeed_mps" in updates:
             self.stepper.set_inputs(airspeed_mps=float(merged["airspeed_mps"]))
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
-            self.swashplate = (math.radians(float(merged["theta0_deg"])),
-                               math.radians(float(merged["theta_s_deg"])),
-                               2 * math.pi * float(merged["freq_hz"]))
+            self.swashplate = OperatingPoint.from_values(merged).law
             if not self.external:
                 self._apply_law()
         if "rig.real_time_factor" in updates:
@@ -816,16 +818,25 @@ class RigSession:
             return "unknown"
         return "static" if hi - lo < MOTION_STATIC_PTP_RAD else "oscillating"
 
+    def roll(self) -> None:
+        """Start a new diagnostics window: the node's report does this once a second, after
+        reading :meth:`diagnostics` (which itself changes nothing)."""
+        self._diag_last = (self.wall(), self.stepper.step_count, self.pacer.lost_s)
+        self.pacer.forget_lateness()
+        self._step.latency.clear()
+        self._phi_range = [math.inf, -math.inf]
+
     def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
-        """The state of the rig since the last call (timing, commands, motion); with
-        ``whole_run`` the achieved real-time factor and the command latency are the run's."""
+        """The state of the rig over the current window, since the last :meth:`roll`
+        (timing, commands, motion); with ``whole_run`` the achieved real-time factor and the
+        command latency are the run's. Reading it changes nothing: an error path may report
+        without shortening the next report's window."""
         now = self.wall()
         wall0, steps0, lost0 = self._diag_last
         steps = self.stepper.step_count
         achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
         if whole_run:
             achieved = self._run_steps * self.dt / max(now - self._run_wall0, 1e-9)
-        self._diag_last = (now, steps, self.pacer.lost_s)
         running = not (self.paused or self.halted or self.finished or self.lockstep
                        or self.waiting_for_controller)
         rtf = self.pacer.real_time_factor
@@ -834,9 +845,7 @@ class RigSession:
         lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
         if whole_run:
             lat50, lat99 = self._run_latency.percentile(50), self._run_latency.percentile(99)
-        self._step.latency.clear()
         motion = self.motion_state()
-        self._phi_range = [math.inf, -math.inf]
         level: Literal["ok", "warn", "error"]
         if motion == "diverged":
             level, message = "error", "run diverged"

@@ -29,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from blade_rig_sim.errors import ConfigError
+from blade_rig_sim.model.params import OperatingPoint
 from blade_rig_sim.protocol import CONFIG_TOPIC, STAMPED_COMMAND_TOPIC, STAMPED_JOINTS
 from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
 from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED, RELIABLE_STREAM
@@ -67,8 +68,7 @@ class PitchController(Node):
 
     def _on_config(self, msg: String) -> None:
         values = json.loads(msg.data)
-        self.law = (math.radians(values["theta0_deg"]), math.radians(values["theta_s_deg"]),
-                    2 * math.pi * values["freq_hz"])
+        self.law = OperatingPoint.from_values(values).law
 
     def _on_swashplate(self, msg: Float64MultiArray) -> None:
         if len(msg.data) == 3 and all(math.isfinite(x) for x in msg.data):

@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -122,9 +121,14 @@ class RigNode(Node):
         self.create_service(Trigger, "~/step", lambda _q, r: self._answer(s.step_paused(), r))
 
         # --- the loop
-        self.timer = self.create_timer(s.tick_period_s, lambda: self._guarded(self._tick))
-        self.create_timer(1.0, lambda: self._guarded(lambda: self.diagnostics(s.diagnostics())))
+        self.timer = self.create_timer(s.tick_period_s, self._tick)
+        self.create_timer(1.0, self._report)
         s.start()
+
+    def _report(self) -> None:
+        """The once-a-second diagnostics: the window's report, then a new window."""
+        self.diagnostics(self.session.diagnostics())
+        self.session.roll()
 
     @property
     def finished(self) -> bool:
@@ -161,37 +165,21 @@ class RigNode(Node):
             self.live.stop()
             self.live = None
         report = self.session.diagnostics(whole_run=True)  # the final one: the run's figures
-        if self.context.ok():  # (a signal may have shut ROS down already)
-            self._guarded(lambda: self.diagnostics(report))
+        if self.context.ok():
+            self.diagnostics(report)
         print(f"rig_node: final diagnostics {json.dumps(report.values)}", file=sys.stderr)
         line = self.session.close()
         if line is not None:
             print(f"rig_node: {line}", file=sys.stderr)
 
-    @contextmanager
-    def _unless_shutting_down(self) -> Iterator[None]:
-        """A signal shuts the context down under a running callback; its publishes then fail.
-        That is the end of the run, not an error: anything else still raises."""
-        try:
-            yield
-        except KeyboardInterrupt:  # SIGINT inside a callback: the end of the run, quietly
-            self.context.try_shutdown()
-        except Exception:
-            if self.context.ok():
-                raise
-
-    def _guarded(self, call: Any, *args: Any) -> None:
-        with self._unless_shutting_down():
-            call(*args)
-
     def _on_swashplate(self, msg: Float64MultiArray) -> None:
-        self._guarded(self.session.command_swashplate, list(msg.data))
+        self.session.command_swashplate(list(msg.data))
 
     def _on_pitch_command(self, msg: Float64) -> None:
-        self._guarded(self.session.command_pitch, float(msg.data))
+        self.session.command_pitch(float(msg.data))
 
     def _on_stamped_command(self, data: bytes) -> None:
-        self._guarded(self.session.command_pitch_cdr, data)
+        self.session.command_pitch_cdr(data)
 
     def _qos_events(self, kind: Any) -> Any:
         """Event callbacks for an endpoint on a topic: a peer whose QoS cannot match goes into
@@ -199,12 +187,12 @@ class RigNode(Node):
         def make(topic: str) -> Any:
             def on_incompatible(info: Any) -> None:
                 policy = getattr(info.last_policy_kind, "name", str(info.last_policy_kind))
-                self._guarded(self.session.qos_incompatible, topic, policy)
+                self.session.qos_incompatible(topic, policy)
             return kind(incompatible_qos=on_incompatible)
         return make
 
     def _on_airspeed(self, msg: Float64) -> None:
-        self._guarded(self.session.command_airspeed, float(msg.data))
+        self.session.command_airspeed(float(msg.data))
 
     def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
         return self._answer(self.session.pause(bool(req.data)), res)
@@ -256,7 +244,7 @@ class RigNode(Node):
 
     def _on_config_matched(self, info: Any) -> None:
         if info.current_count_change > 0:
-            self._guarded(self.config, self.session.config_json)
+            self.config(self.session.config_json)
 
     def apply_parameters(self, changes: dict[str, object]) -> Outcome:
         """The one path of a parameter change from any door (ROS, the live view): through
