@@ -46,6 +46,10 @@ class AnalysisDefaults:
     lyapunov_settle_fraction: int = 5
     #: Renormalisation interval when there is no forcing period [s].
     unforced_renorm_s: float = 0.1
+    #: A run oscillates (is "unstable" on a stability map) when its μ_pp exceeds this.
+    moving_mu_pp: float = 0.05
+    #: A bounded oscillation counts as a limit cycle (in sweeps and searches) above this μ_pp.
+    lco_mu_pp: float = 0.5
     #: Bisections that locate a crossing on the Hermite interpolant (to ~1e-15 of a step).
     root_bisections: int = 50
 

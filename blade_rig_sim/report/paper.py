@@ -158,6 +158,8 @@ def _around(centre: float, step: float, reach: float, lo: float = -math.inf,
 
 #: Units of distance between settings: 1 m/s of U weighs as 1° of θ0 and as half the paper's
 #: initial-condition window (window = 1 is the paper's, 0.5 its central half).
+#: The analysis thresholds the report states (from DEFAULTS, never typed again).
+MOVING, LAMBDA_MIN = DEFAULTS.moving_mu_pp, DEFAULTS.lyapunov_threshold_per_s
 UNITS = {"U": 1.0, "theta0_deg": 1.0, "window": 0.5, "phi0": 0.05, "phid0": 5.0}
 #: θ0 range of the paper's forced figures.
 THETA0_RANGE_DEG = (0.0, 16.0)
@@ -192,8 +194,8 @@ def _forced_search(rep: Report, case: Case, paper: dict[str, float],
     res = rep.sweep(cfg, duration_s=110.0 if full else 40.0, transient_s=10.0,
                     lyapunov="undecided", **rows)
     where = Neighbourhood(grid, {k: paper[k] for k in grid}, {k: UNITS[k] for k in grid},
-                          f"§7.3 chaotic (external clock, λ1 > 0.05/s), {110 if full else 40} "
-                          "s runs, 10 s transient")
+                          f"§7.3 chaotic (external clock, λ1 > {LAMBDA_MIN:g}/s), "
+                          f"{110 if full else 40} s runs, 10 s transient")
     return where, res, res.classify()
 
 
@@ -547,7 +549,7 @@ def fig7(rep: Report) -> None:
                      initial__phi_dot_radps=0.0)
     res = rep.sweep(cfg, duration_s=20.0, transient_s=15.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
-    unstable = (res.diverged | (res.mu_pp > 0.05)).reshape(tt.shape)
+    unstable = (res.diverged | (res.mu_pp > MOVING)).reshape(tt.shape)
     boundary = np.array([speeds[row].min() if row.any() else np.nan for row in unstable])
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
     ax.plot(thetas, boundary, "o-", label="time integration (this rig)")
@@ -558,7 +560,7 @@ def fig7(rep: Report) -> None:
     ax.legend()
     rep.figure("fig07_case_b_boundary", "Fig. 7 — case B instability boundary vs θ0", fig,
                f"{thetas.size} θ0 × {speeds.size} speeds ({speeds[1] - speeds[0]:g} m/s), 20 s "
-               "runs from φ(0) = 0.01; unstable if divergent or μ_pp > 0.05 after 15 s")
+               f"runs from φ(0) = 0.01; unstable if divergent or μ_pp > {MOVING:g} after 15 s")
     ok = bool(np.isfinite(boundary[0]) and np.nanmin(boundary[thetas >= 12]) < boundary[0])
     rep.claim("B1", "case B flutter boundary falls as θ0 rises", ok,
               theta0_deg=thetas.tolist(), boundary_mps=boundary.tolist())
@@ -573,7 +575,7 @@ def fig9(rep: Report) -> None:
     res = rep.sweep(cfg, duration_s=20.0, transient_s=14.0, airspeed_mps=uu.ravel(),
                 theta0_rad=np.radians(tt.ravel()))
     mu = res.mu.reshape(tt.shape)
-    osc = (res.mu_pp > 0.05).reshape(tt.shape)
+    osc = (res.mu_pp > MOVING).reshape(tt.shape)
     fig, ax = plt.subplots(figsize=(8, 5), layout="constrained")
     for j, u in enumerate(speeds):
         line = ax.plot(thetas, np.where(np.isfinite(mu[:, j]), mu[:, j], np.nan), "-",
@@ -616,7 +618,8 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
     ax.legend(handles, ["periodic/static", "chaotic", "divergent", "quasi-periodic/other"],
               loc="upper right", fontsize=8)
     rep.figure(name, title, fig, f"{n} × {n} initial conditions, {duration:g} s each, 10 s "
-               "transient; chaotic = not periodic and λ1 > 0.05/s (Benettin, every period)")
+               f"transient; chaotic = not periodic and λ1 > {LAMBDA_MIN:g}/s (Benettin, every "
+               "period)")
     return _map_stats(kind, xx.ravel(), yy.ravel())
 
 
@@ -761,7 +764,7 @@ def limiting(rep: Report) -> None:
     bands: dict[str, dict[str, list[float]]] = {}
     for (label, _), res in zip(STALL_VARIANTS, rep.sweeps(jobs), strict=True):
         diverged = res.diverged.reshape(shape)
-        osc = ((~res.diverged) & (res.mu_pp > 0.05)).reshape(shape)
+        osc = ((~res.diverged) & (res.mu_pp > MOVING)).reshape(shape)
         amp = np.where(res.diverged, np.nan, res.mu).reshape(shape)
         bands[label] = {}
         for k, (ax, theta0) in enumerate(zip(axes, thetas, strict=True)):
@@ -806,7 +809,7 @@ def limiting(rep: Report) -> None:
         "## The limiting mechanism (case B above its flutter boundary)", "",
         "Per stall-law variant and θ0: the lowest unstable speed and the highest speed at or "
         "above it where both disturbances (φ(0) = 0.01, 0.1) end in a bounded oscillation "
-        "(μ_pp > 0.05); — when every unstable run diverges.", "",
+        f"(μ_pp > {MOVING:g}); — when every unstable run diverges.", "",
         "| variant | " + " | ".join(f"θ0 = {t:g}°" for t in thetas) + " |",
         "|---|" + "---|" * len(thetas),
         *(f"| {label} | " + " | ".join(

@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from blade_rig_sim.analysis.amplitude import Amplitude, amplitudes, reference_phi
 from blade_rig_sim.analysis.classify import classify_motion
+from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
 from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
@@ -49,7 +50,6 @@ SAMPLE_CHUNK_STEPS = 250
 #: Blocks per worker thread when a sweep is spread over a dask cluster (load balance).
 BLOCKS_PER_THREAD = 2
 #: An unforced oscillation counts as an LCO when half its peak-to-peak exceeds this many φ_a.
-LCO_MU_PP = 0.5
 INITIAL_KEYS = ("beta", "beta_dot", "phi", "phi_dot")
 INPUT_KEYS = ("airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps")
 #: Which rows of a sweep get λ1: none, every row, or those whose section does not decide.
@@ -83,8 +83,8 @@ class SweepResult(StreamedSections):
 
     @property
     def lco(self) -> npt.NDArray[np.bool_]:
-        """Rows that oscillate with μ_pp > LCO_MU_PP and stay bounded."""
-        return (~self.diverged) & (self.mu_pp > LCO_MU_PP)
+        """Rows that oscillate with μ_pp > ``DEFAULTS.lco_mu_pp`` and stay bounded."""
+        return (~self.diverged) & (self.mu_pp > DEFAULTS.lco_mu_pp)
 
     def classify(self) -> list[str]:
         """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`)
