@@ -12,7 +12,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo live test lint typecheck pytest check-install bench bench-bags bench-map soak \
+.PHONY: all venv demo live test test-unit lint typecheck pytest check-install bench bench-bags bench-map soak \
 	paper clean
 
 all: test
@@ -51,6 +51,11 @@ typecheck: $(STAMP)
 
 pytest: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q --durations=20 tests
+
+# the unit tests alone: no processes, no ROS, no browser, no root (tests/conftest.py holds
+# every unmarked test to that); the integration tests are marked `integration`
+test-unit: $(STAMP)
+	$(PY) -m pytest -q --durations=10 -m "not integration" tests
 
 test: lint typecheck pytest check-install
 

@@ -34,6 +34,7 @@ def test_forced_case_a_is_chaotic_with_a_diffuse_section() -> None:
     assert summary["evidence"]["lyapunov_per_s"] > 0.05
 
 
+@pytest.mark.integration
 def test_a_clean_lco_is_periodic_and_mu_matches_simulate(tmp_path: Path) -> None:
     cfg = preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0,
                  initial__phi_rad=0.001, initial__phi_dot_radps=0.0)
@@ -72,6 +73,7 @@ def write_empty(path: Path) -> None:
         pass
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("make", "needle"),
     [

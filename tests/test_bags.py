@@ -101,6 +101,7 @@ def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=300, check=False)
 
 
+@pytest.mark.integration
 def test_bag_cli_info_and_repair(tmp_path: Path) -> None:
     bag = tmp_path / "s"
     shutil.copytree(SAMPLE, bag)

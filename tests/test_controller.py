@@ -11,9 +11,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from blade_rig_sim.analysis.recording import load_recording
 from tests.rig_harness import rig
+
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
 
 # case A at U = 11 m/s, unforced: an LCO of μ_pp ≈ 2.2 from φ(0) = 0.1 rad
 LCO_11 = ("case:=A", "airspeed_mps:=11.0", "theta0_deg:=0.0", "theta_s_deg:=0.0", "freq_hz:=0.0",

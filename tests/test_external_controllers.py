@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
@@ -21,6 +22,8 @@ from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.tools.runsheet import FINAL_DIAGNOSTICS
 from tests.rig_harness import REPO, rig
 from tests.test_controller import LCO_11, lockstep_run
+
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
 
 EXAMPLE = REPO / "examples" / "minimal_controller.py"
 

@@ -41,6 +41,7 @@ def test_a_set_replaces_the_files_onera_values_and_yields_to_explicit_ones() -> 
         onera_set("petot")
 
 
+@pytest.mark.integration
 def test_simulate_runs_with_the_set(repo: Path) -> None:
     """The calibrated set turns the case C run of claim C1 from static into an LCO."""
     out = {}
@@ -54,6 +55,7 @@ def test_simulate_runs_with_the_set(repo: Path) -> None:
     assert out["default"]["mu_pp"] < 0.05 < out["calibrated"]["mu_pp"]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("command", [["simulate"], ["paper", "--quick"], ["node"],
                                      ["flutter"]])
 def test_an_unknown_set_is_one_line_and_exit_2(command: list[str], repo: Path,
@@ -72,6 +74,7 @@ def _node_parameters(probe, names: list[str]) -> list[float]:  # type: ignore[no
     return [v.double_value for v in answer.values]
 
 
+@pytest.mark.integration
 def test_the_node_takes_the_set_and_a_later_p_still_wins() -> None:
     """`blade-rig node --onera-set petot-e2 -p onera.a2:=0.2`: the running rig reports the
     set's e2 over the file's, the user's a2 over the set's, the rest as the file has them."""
@@ -131,6 +134,7 @@ def test_a_behaviour_not_found_says_where_it_was_looked_for(fold) -> None:  # ty
     assert fold["A1"]["nearest"] is None  # reproduced claims are not searched
 
 
+@pytest.mark.integration  # a report step, end to end
 def test_the_limiting_study_reports_bands_per_stall_law(tmp_path: Path) -> None:
     rep = build(tmp_path, quick=True, only=["limiting"])
     (b3,) = [c for c in rep.claims if c.id == "B3"]
@@ -144,6 +148,7 @@ def test_the_limiting_study_reports_bands_per_stall_law(tmp_path: Path) -> None:
     assert "## The limiting mechanism" in text and "limiting_case_b.png" in text
 
 
+@pytest.mark.integration  # a report step, end to end
 def test_a_forced_case_c_finding_is_chaotic_when_run_on_its_own(tmp_path: Path) -> None:
     """C5's nearest chaotic setting, run again as one trajectory and judged by the single-run
     classifier, is chaotic: the search's sweep rows and a plain run agree."""

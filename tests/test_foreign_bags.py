@@ -149,6 +149,7 @@ def test_a_file_without_a_summary_is_scanned(tmp_path: Path) -> None:
     assert len(read_bag(path).messages) == 500
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(("kind", "needle"), [
     ("position_only", "no velocity"),
     ("two", "2 message(s); at least 16"),
@@ -214,6 +215,7 @@ def test_the_class_does_not_depend_on_the_bags_length() -> None:
     assert any("needs the 10 s transient and 66 forcing periods (6.0 s)" in w for w in s.warnings)
 
 
+@pytest.mark.integration
 def test_a_reset_starts_a_new_segment(tmp_path: Path) -> None:
     from tests.test_session import session
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import shutil
 import subprocess
 import sys
@@ -47,6 +48,7 @@ def offsets() -> list[int]:
     return sorted({*range(0, 200), *range(200, size, 97_003), size - 1})
 
 
+@pytest.mark.integration  # every tool on 230 cut files: a long end-to-end sweep
 def test_every_truncation_is_repaired_or_one_clear_line(tmp_path: Path) -> None:
     outcomes: dict[str, int] = {}
     for size in offsets():
@@ -89,6 +91,10 @@ def test_a_stale_repairing_folder_does_not_wedge_the_bag(tmp_path: Path) -> None
 
 @contextlib.contextmanager
 def small_disk(tmp: Path, size: str) -> Iterator[Path]:
+    """A tmpfs of ``size``: a real full disk (mounting needs root; elsewhere the test is
+    skipped, saying why)."""
+    if os.geteuid() != 0:
+        pytest.skip("a full disk is a tmpfs mounted for the test: root only")
     mount = tmp / "disk"
     mount.mkdir()
     subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mount)],
@@ -99,6 +105,7 @@ def small_disk(tmp: Path, size: str) -> Iterator[Path]:
         subprocess.run(["umount", str(mount)], check=True)
 
 
+@pytest.mark.integration
 def test_a_full_disk_seals_the_bag_with_what_was_written(tmp_path: Path) -> None:
     with small_disk(tmp_path, "2m") as disk:
         writer = BagWriter(disk / "full", flush_interval_s=0.05, chunk_bytes=64 * 1024,
@@ -118,6 +125,7 @@ def test_a_full_disk_seals_the_bag_with_what_was_written(tmp_path: Path) -> None
         assert not repair(disk / "full").repaired
 
 
+@pytest.mark.integration
 def test_the_rig_reports_a_full_disk_and_keeps_running(tmp_path: Path) -> None:
     from tests.rig_harness import rig
 
@@ -174,6 +182,7 @@ def test_impossible_requests_are_one_line(args: list[str], needle: str) -> None:
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
 
+@pytest.mark.integration
 def test_recording_onto_a_read_only_disk_is_one_line(tmp_path: Path) -> None:
     with small_disk(tmp_path, "64k") as disk:
         subprocess.run(["mount", "-o", "remount,ro", str(disk)], check=True)
@@ -181,6 +190,7 @@ def test_recording_onto_a_read_only_disk_is_one_line(tmp_path: Path) -> None:
         assert code == 2 and "Read-only file system" in err and list(disk.iterdir()) == []
 
 
+@pytest.mark.integration
 def test_a_failed_write_leaves_no_partial_file(tmp_path: Path) -> None:
     with small_disk(tmp_path, "64k") as disk:
         code, err = run_cli("simulate", "--duration", "2", "--out", str(disk / "run.npz"))
@@ -188,6 +198,7 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path: Path) -> None:
         assert list(disk.iterdir()) == []
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(("param", "needle"), [
     ("airspeed_mps:=abc", "expected a number"),
     ("rig.real_time_factor:=1e-300", "outside 0 or [0.01, 100]"),
@@ -207,6 +218,7 @@ def test_the_rig_refuses_unusable_parameters_before_it_starts(param: str, needle
     assert "Traceback" not in res.stderr and not any(tmp_path.iterdir())
 
 
+@pytest.mark.integration
 def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
     """Bad commands at a rate the rig takes, sent in bursts (as after a stall): every one is
     refused and counted, none accepted, and the rig keeps publishing. What a flood costs is

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from blade_rig_sim.bags.reader import bag_info, read_bag
 from tests.rig_harness import next_domain
 
@@ -21,6 +23,7 @@ def blade_rig(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[s
                           capture_output=True, text=True, timeout=timeout, check=False)
 
 
+@pytest.mark.integration
 def test_a_run_sheet_of_three_runs(tmp_path: Path) -> None:
     sheet = tmp_path / "sheet.yaml"
     sheet.write_text(f"""
@@ -46,6 +49,7 @@ runs:
     assert "| lco-pd |" in (tmp_path / "out/index.md").read_text()
 
 
+@pytest.mark.integration
 def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None:
     cases = {
         "unknown: 1\noutput: o\nruns: [{name: a, dwell_s: 1.0}]\n": "unknown key(s) unknown",
@@ -92,6 +96,7 @@ def test_bad_run_sheets_are_refused_before_anything_runs(tmp_path: Path) -> None
         assert "Traceback" not in res.stderr
 
 
+@pytest.mark.integration
 def test_up_brings_rig_recorder_and_controller_up_and_down_together(tmp_path: Path) -> None:
     conf = tmp_path / "up.yaml"
     conf.write_text("""

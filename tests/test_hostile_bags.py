@@ -115,6 +115,7 @@ def bombs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[list[Path]]:
                       summary=s) for c, claim, s in BOMBS]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("tool", ["info", "analyze", "replay", "repair"])
 def test_a_compression_bomb_is_one_line_within_the_memory_bound(
         bombs: list[Path], tool: str) -> None:
@@ -171,6 +172,7 @@ def test_a_file_listed_twice_is_refused(tmp_path: Path) -> None:
     assert code == 2 and "more than once" in err, err
 
 
+@pytest.mark.integration
 def test_peak_rss_is_read_from_the_child_not_this_process() -> None:
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     code, _, rss = run_child("bag", "info", str(SAMPLE))
@@ -178,6 +180,7 @@ def test_peak_rss_is_read_from_the_child_not_this_process() -> None:
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss == before
 
 
+@pytest.mark.integration
 def test_a_joint_state_of_ten_million_names_is_refused_before_it_is_decoded(
         tmp_path: Path) -> None:
     bag = tmp_path / "huge"

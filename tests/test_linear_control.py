@@ -216,6 +216,7 @@ def test_the_suppressor_design_survives_more_delay_than_it_assumes() -> None:
     assert before > 2.5 and after < before / 100
 
 
+@pytest.mark.integration
 def test_the_cli_linearizes_and_designs(tmp_path: Path) -> None:
     def blade_rig(*args: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run([sys.executable, "-m", "blade_rig_sim", *args],

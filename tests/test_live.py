@@ -31,6 +31,8 @@ from blade_rig_sim.model.params import preset
 from blade_rig_sim.stepping.stepper import Stepper
 from tests.rig_harness import Probe, rig, stamp_s
 
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
+
 CHROMIUM = Path("/usr/bin/chromium")
 #: Case A, unforced: the four published joint values are the whole state, so the stream can be
 #: re-simulated exactly from any one sample.

@@ -17,6 +17,8 @@ from blade_rig_sim.model.params import load_config
 from blade_rig_sim.stepping.simulate import simulate
 from tests.rig_harness import rig, stamp_s
 
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
+
 RELIABLE = "rig.qos:=reliable"
 DIVERGING = ("case:=A", "airspeed_mps:=26.0", "theta_s_deg:=0.0")  # above U_F: unbounded
 

@@ -29,6 +29,7 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.integration  # the whole quick report, end to end
 def test_robust_claims_are_reproduced(report: Path) -> None:
     claims = {c["id"]: c for c in json.loads((report / "claims.json").read_text())}
     for cid in ROBUST:
@@ -42,6 +43,7 @@ def test_robust_claims_are_reproduced(report: Path) -> None:
     assert away == list(range(11, 23)) and set(a8["not_compared_at_the_fold"]) <= {9.0, 10.0}
 
 
+@pytest.mark.integration  # the whole quick report, end to end
 def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> None:
     claims = json.loads((report / "claims.json").read_text())
     assert {c["id"] for c in claims} >= CHECKLIST
@@ -71,6 +73,7 @@ def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
     np.testing.assert_array_equal(res.sec_phi[0], res.sec_phi[1])  # rows are independent
 
 
+@pytest.mark.integration  # the whole quick report, end to end
 def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     sens = json.loads((report / "sensitivity.json").read_text())
     variants = sens["variants"]
@@ -80,6 +83,7 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     assert "Closest to C1" in (report / "report.md").read_text()
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(("args", "message"), [
     (["--only", "fig3,fig99"], "fig99"),
     (["--only", ""], "none given"),
@@ -96,6 +100,7 @@ def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
     assert message in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.integration  # the whole quick report, end to end
 def test_calibrated_constants_reach_every_run_of_the_report(tmp_path: Path) -> None:
     """The best --sensitivity variant of the full grid, applied with overrides, makes the
     forced case C of Fig. 12 chaotic (C5), where the default constants give periodic-11."""

@@ -27,6 +27,8 @@ from std_msgs.msg import String
 from blade_rig_sim.bags.reader import Bag, bag_info
 from tests.rig_harness import next_domain
 
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
+
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -20,6 +21,8 @@ from blade_rig_sim.analysis.recording import load_recording
 from blade_rig_sim.analysis.summary import summarize
 from blade_rig_sim.bags.reader import bag_info, read_bag
 from tests.rig_harness import REPO, next_domain
+
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
 
 
 def run(args: list[str], env: dict[str, str], **kw: object) -> subprocess.Popen[str]:

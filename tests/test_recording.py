@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
 
@@ -13,6 +14,8 @@ from blade_rig_sim.bags import cdr as messages
 from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.bags.repair import repair
 from tests.rig_harness import rig, stamp_s
+
+pytestmark = pytest.mark.integration  # real processes, ROS or a browser
 
 
 def test_twenty_seconds_at_1_khz_round_trip(tmp_path: Path) -> None:

@@ -86,6 +86,7 @@ def test_a_dask_cluster_gives_the_local_numbers_row_for_row(cluster: LocalCluste
     assert_same(remote, local)
 
 
+@pytest.mark.integration
 def test_paper_with_scheduler_writes_the_local_claims(cluster: LocalCluster,
                                                       tmp_path: Path) -> None:
     def paper(out: Path, *extra: str) -> dict[str, object]:
@@ -101,6 +102,7 @@ def test_paper_with_scheduler_writes_the_local_claims(cluster: LocalCluster,
     assert cluster.scheduler_address in (tmp_path / "remote/report.md").read_text()
 
 
+@pytest.mark.integration
 def test_an_unreachable_scheduler_is_one_clear_error(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="cannot use the dask scheduler"):
         connect("tcp://127.0.0.1:9", timeout_s=1.0)
