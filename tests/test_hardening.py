@@ -8,7 +8,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -152,14 +151,14 @@ BOMB = "\n".join(
     ("x" * (1 << 21), "larger than 1 MiB"),
     ("/**:\n  ros__parameters:\n    airspeed_mps: [1, 2]\n", "expected a number"),
 ])
-def test_hostile_configs_are_one_line_fast(tmp_path: Path, content: str | bytes,
-                                           needle: str) -> None:
+def test_hostile_configs_are_refused_by_their_bound(tmp_path: Path, content: str | bytes,
+                                                    needle: str) -> None:
+    """Each is one line naming the bound that refused it (aliases counted, bytes read at most
+    1 MiB + 1), so an alias bomb is never expanded and a huge file never read whole."""
     path = tmp_path / "config.yaml"
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
-    t0 = time.perf_counter()
     code, err = run_cli("simulate", "--config", str(path), "--duration", "0.01")
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
-    assert time.perf_counter() - t0 < 5.0
 
 
 def test_a_device_as_config_is_refused_not_read() -> None:

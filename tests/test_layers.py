@@ -59,13 +59,19 @@ def internal(path: Path) -> set[str]:
     return {n for n in names if n in known or n in LAYERS or n in BASE}
 
 
+def upward_imports(module: str, path: Path) -> set[str]:
+    """The package modules that ``module`` (at ``path``) imports from above or beside its
+    layer: the rule itself."""
+    layer = layer_of(module)
+    allowed = ({layer} | LAYERS[layer] | BASE) if layer in LAYERS else BASE
+    return {m for m in internal(path) if layer_of(m) not in allowed}
+
+
 @pytest.mark.parametrize("module", sorted(modules()))
 def test_imports_go_down_the_layers_only(module: str) -> None:
-    layer = layer_of(module)
     if module in ("__init__", "__main__"):
         return
-    allowed = ({layer} | LAYERS[layer] | BASE) if layer in LAYERS else BASE
-    upward = {m for m in internal(modules()[module]) if layer_of(m) not in allowed}
+    upward = upward_imports(module, modules()[module])
     assert not upward, f"{module} imports {sorted(upward)} from a layer above or beside it"
 
 
@@ -106,4 +112,5 @@ def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
     """The test above can fail: a model module importing the ROS layer is caught."""
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from blade_rig_sim.ros.node import RigNode\n")
-    assert "ros.node" in {m.removeprefix("blade_rig_sim.") for m in imports(bad)}
+    assert upward_imports("model.bad", bad) == {"ros.node"}  # the rule, not just the parser
+    assert upward_imports("tools.bad", bad) == set()  # the tools may use the ROS layer

@@ -42,8 +42,9 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
     assert rig.returncode == 0, rig.stderr
 
     recorder = run(["record", "/joint_states", "-o", str(tmp_path / "again")], env)
-    time.sleep(1.0)
-    replay = run(["replay", str(original), "--rate", "4", "--topics", "/joint_states"], env)
+    # the replay starts once the recorder's subscription matches (a condition, not a sleep)
+    replay = run(["replay", str(original), "--rate", "4", "--topics", "/joint_states",
+                  "--wait-for-subscribers", "60"], env)
     out, err = replay.communicate(timeout=60)
     assert replay.returncode == 0, err
     report = json.loads(out)

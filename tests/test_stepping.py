@@ -2,24 +2,50 @@
 
 from __future__ import annotations
 
-import inspect
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.params import SimConfig, preset
 from blade_rig_sim.stepping.protocol import SteppedSystem
 from blade_rig_sim.stepping.simulate import simulate
-from blade_rig_sim.stepping.stepper import BatchStepper, Stepper
+from blade_rig_sim.stepping.stepper import STEPPERS, BatchStepper, Stepper
 
 CFG = preset("C")
 
 
-@pytest.mark.parametrize("cls", [Stepper, BatchStepper])
-def test_both_steppers_have_every_verb_of_the_protocol(cls: type) -> None:
-    verbs = {n for n, _ in inspect.getmembers(SteppedSystem) if not n.startswith("_")}
-    assert verbs <= set(dir(cls)), verbs - set(dir(cls))
+MAKERS: dict[str, Callable[[SimConfig], SteppedSystem]] = {
+    "Stepper": Stepper, "BatchStepper": lambda config: BatchStepper(config, 1)}
+
+
+def test_every_stepper_is_tested_through_the_protocol() -> None:
+    assert set(MAKERS) == {cls.__name__ for cls in STEPPERS}
+
+
+@pytest.mark.parametrize("cls", MAKERS.values(), ids=MAKERS.keys())
+def test_every_verb_of_the_protocol_does_the_same_on_both_steppers(
+        cls: Callable[[SimConfig], SteppedSystem]) -> None:
+    """Their signatures are mypy's (stepper.STEPPERS); here the verbs act alike: one row of a
+    batch steps as the single stepper does, through the protocol alone."""
+    system = cls(CFG)
+    ref = simulate(CFG, 0.05)
+    assert system.step_count == 0 and system.time == 0.0
+    system.step()
+    system.advance(49)
+    assert system.step_count == 50 and system.time == pytest.approx(0.05)
+    np.testing.assert_array_equal(np.reshape(system.current_state(), -1), ref.states[-1])
+    system.set_state(np.reshape(ref.states[10], np.shape(system.current_state())))
+    np.testing.assert_array_equal(np.reshape(system.current_state(), -1), ref.states[10])
+    system.reinit()
+    assert system.step_count == 0
+    np.testing.assert_array_equal(np.reshape(system.current_state(), -1), ref.states[0])
+    system.set_inputs(airspeed_mps=13.0)
+    system.set_parameter("theta0_deg", 2.0)
+    system.advance(50)
+    other = simulate(preset("C", airspeed_mps=13.0, theta0_deg=2.0), 0.05)
+    np.testing.assert_array_equal(np.reshape(system.current_state(), -1), other.states[-1])
 
 
 def test_batch_samples_are_the_states_and_derivatives_at_step_starts() -> None:

@@ -27,7 +27,7 @@ from blade_rig_sim.model.params import (
     SimConfig,
     config_from_values,
 )
-from blade_rig_sim.stepping.protocol import INPUT_NAMES, FloatArray
+from blade_rig_sim.stepping.protocol import INPUT_NAMES, FloatArray, SteppedSystem
 from blade_rig_sim.stepping.trajectory import Trajectory
 
 _INPUT_COLUMNS = {
@@ -419,3 +419,8 @@ class BatchStepper(_Stepping):
             record.step0 = self._step_count
             record.steps = nsteps
         self._step_count += nsteps
+
+
+#: The two steppers, each a :class:`~blade_rig_sim.stepping.protocol.SteppedSystem`: mypy checks
+#: their signatures against the protocol here (the tests step both through it).
+STEPPERS: tuple[type[SteppedSystem], ...] = (Stepper, BatchStepper)
