@@ -12,6 +12,7 @@ from blade_rig_sim import protocol
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.live.server import CHANNELS
 from blade_rig_sim.live.wsserver import SUBPROTOCOLS
+from blade_rig_sim.rig.recording import RECORDED_TOPICS, offered
 from blade_rig_sim.ros.qos import as_metadata, profile
 from tests.test_session import session
 
@@ -36,22 +37,19 @@ def test_the_diagnostics_are_the_documented_keys_all_strings() -> None:
 
 @pytest.mark.parametrize("rig_qos", ["reliable", "sensor_data"])
 def test_what_a_bag_says_was_offered_is_what_the_node_offers(rig_qos: str) -> None:
-    rig, _, _ = session(rig__qos=rig_qos)
     for topic in protocol.TOPICS:
         if not topic.recorded:
             continue
-        recorded = rig._offered(topic.name)
+        recorded = offered(topic.name, rig_qos)
         if topic.direction == "in":
             assert recorded == ()
             continue
-        offered = as_metadata(profile(topic.qos_for(rig_qos)))  # the node's profile
+        node = as_metadata(profile(topic.qos_for(rig_qos)))  # the node's profile
         assert [{k: p[k] for k in ("reliability", "durability", "depth")} for p in recorded] \
-            == [{k: offered[k] for k in ("reliability", "durability", "depth")}], topic.name
+            == [{k: node[k] for k in ("reliability", "durability", "depth")}], topic.name
 
 
 def test_the_recorded_topics_and_types_are_the_protocols() -> None:
-    from blade_rig_sim.rig.session import RECORDED_TOPICS
-
     assert {t.name: t.type for t in protocol.TOPICS if t.recorded} == RECORDED_TOPICS
     assert protocol.JOINT_STATES.type == cdr.JOINT_STATE and protocol.CLOCK.type == cdr.CLOCK
 

@@ -14,10 +14,11 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.params import defaults
+from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS
 from blade_rig_sim.rig.servo import Servo, ServoSpec
-from blade_rig_sim.rig.session import Diagnostics, Level, RigSample, RigSession
+from blade_rig_sim.rig.session import Level, RigSample, RigSession
 from blade_rig_sim.stepping.simulate import simulate
 
 
@@ -424,15 +425,15 @@ def test_servo_tracks_a_step_within_its_limits() -> None:
 def test_recording_starts_and_stops_on_request_into_new_bags(tmp_path: Path) -> None:
     rig, _, wall = session(rig__bag_dir=str(tmp_path), rig__bag_name="first")
     assert not rig.recording and not rig.set_recording(False).ok
-    assert rig.set_recording(True).ok and rig.bag is not None
-    assert rig.bag.path == tmp_path / "first"
+    assert rig.set_recording(True).ok and rig.recorder.bag is not None
+    assert rig.recorder.bag.path == tmp_path / "first"
     for _ in range(50):
         wall.advance(1e-3)
         rig.tick()
     stopped = rig.set_recording(False)
     assert stopped.ok and "closed" in stopped.message and not rig.recording
     assert rig.set_recording(True).ok  # a second bag, named by the time: never overwritten
-    assert rig.bag is not None and rig.bag.path.name.startswith("rig-")
+    assert rig.recorder.bag is not None and rig.recorder.bag.path.name.startswith("rig-")
     rig.close()
     first = read_bag(tmp_path / "first")
     assert sum(1 for m in first.messages if m.topic == "/joint_states") == 50

@@ -36,14 +36,9 @@ from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.live.http import DashboardServer
 from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, ServiceSpec
 from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS
+from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
-from blade_rig_sim.rig.session import (
-    Diagnostics,
-    JointValues,
-    Outcome,
-    RigSample,
-    RigSession,
-)
+from blade_rig_sim.rig.session import JointValues, Outcome, RigSample, RigSession
 
 #: Names by which a browser on this machine reaches a loopback server.
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")

@@ -17,16 +17,10 @@ import time
 from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal, Protocol
 
-import numpy as np
-
 from blade_rig_sim.bags import cdr
-from blade_rig_sim.bags.metadata import QosDict, qos_profile
-from blade_rig_sim.bags.writer import BagWriter
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
-from blade_rig_sim.files import plain_name
 from blade_rig_sim.model.params import (
     OperatingPoint,
     ParamValue,
@@ -35,35 +29,34 @@ from blade_rig_sim.model.params import (
 )
 from blade_rig_sim.protocol import (
     AIRSPEED,
-    BY_NAME,
-    COMMAND_TOPICS,
-    CONFIG_METADATA,
     EVENTS_TOPIC,
     JOINTS,
     PITCH_COMMAND,
     PITCH_JOINTS,
-    RESET_METADATA,
-    SAMPLE_TOPICS,
     SECTION_JOINT,
     STAMPED_COMMAND_TOPIC,
     STAMPED_JOINTS,
     SWASHPLATE,
-    TOPICS,
     strip_joints,
+)
+from blade_rig_sim.rig.diagnostics import (
+    BEHIND_FRACTION,
+    Counters,
+    Diagnostics,
+    Status,
+    Window,
 )
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS, check_rig_values
+from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
 #: What the rig records of itself (published streams and accepted commands).
-RECORDED_TOPICS = {t.name: t.type for t in TOPICS if t.recorded}
 #: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
 MAX_COMMAND_BYTES = 4096
 #: Stamped commands remembered for their latency (4 s at 1 kHz).
 RECENT_PUBLISHES = 4096
-#: φ moving less than this peak to peak between two diagnostics is "static" [rad].
-MOTION_STATIC_PTP_RAD = 1e-6
 #: Until a lockstep controller first answers, the last sample is re-published this often [s].
 LOCKSTEP_HELLO_S = 0.1
 #: Tick period when running as fast as possible, the shortest one otherwise, and the longest,
@@ -73,8 +66,6 @@ MIN_TICK_S = 1e-3
 MAX_TICK_S = 0.02
 #: A warning of one kind at most this often; the ones in between are counted [s of wall time].
 WARN_EVERY_S = 1.0
-#: Achieved below this share of the set real-time factor is "behind".
-BEHIND_FRACTION = 0.9
 
 Level = Literal["info", "warn", "error"]
 Values = list[float]
@@ -100,29 +91,6 @@ class RigSample:
     aero: JointValues  # strips + section: α; C_l; C_m
     pitch: JointValues  # θ_con, θ_con', θ_con''
     messages: tuple[bytes, bytes, bytes, bytes]
-
-
-@dataclass(frozen=True)
-class Diagnostics:
-    level: Literal["ok", "warn", "error"]
-    message: str
-    values: dict[str, str]
-
-
-@dataclass
-class Counters:
-    accepted: int = 0
-    rejected: int = 0
-    fallbacks: int = 0
-    divergences: int = 0
-    lockstep_timeouts: int = 0
-    parameter_refusals: int = 0
-    stale_commands: int = 0  # stamped: older than the state the rig waits for or last took
-    duplicate_commands: int = 0  # stamped: a second answer to one state
-    future_commands: int = 0  # stamped: a state not yet published
-    unstamped_in_lockstep: int = 0  # Float64 commands cannot answer a lockstep state
-    late_commands: int = 0  # stamped, free-running: arrived after rig.command_delay_ms
-    qos_incompatible: int = 0  # peers whose QoS cannot match the rig's endpoints
 
 
 class RigOutputs(Protocol):
@@ -156,33 +124,11 @@ def _stamp(t_ns: int) -> tuple[int, int]:
     return sec, nsec
 
 
-class LatencyHistogram:
-    """Command latencies of a whole run in 10 µs bins up to 1 s (bounded memory, any length)."""
-
-    BIN_S = 1e-5
-    BINS = 100_000
-
-    def __init__(self) -> None:
-        self.counts = np.zeros(self.BINS, dtype=np.int64)
-
-    def add(self, seconds: float) -> None:
-        self.counts[min(max(int(seconds / self.BIN_S), 0), self.BINS - 1)] += 1
-
-    def percentile(self, q: float) -> float:
-        """The ``q``-th percentile [s] (the upper edge of its bin); 0 without samples."""
-        total = int(self.counts.sum())
-        if total == 0:
-            return 0.0
-        k = int(np.searchsorted(np.cumsum(self.counts), math.ceil(q / 100 * total)))
-        return (k + 1) * self.BIN_S
-
-
 @dataclass
 class _Lockstep:
     awaiting: bool = False  # a published sample awaits its command
     ever_commanded: bool = False
     last_publish_wall: float = 0.0
-    latency: list[float] = field(default_factory=list)
     #: Wall time of each recent publish by stamp: a stamped command's command-to-state latency.
     published: OrderedDict[int, float] = field(default_factory=OrderedDict)
     last_answered_ns: int = -1  # the stamp of the last stamped command taken
@@ -200,11 +146,6 @@ class RigSession:
         self.outputs = outputs
         self.wall = wall
         self.epoch_ns = epoch_ns
-        #: Log time of sim time 0 in the bag [ns since the epoch]: a bag's log times are real
-        #: (the moment each sample was due), its header stamps sim time.
-        self._log_base_ns = 0
-        self._last_log_ns = -1
-        self._segments = 1
         self.dt = self.config.dt_s
         self._dt_ns = round(self.dt * 1e9)
         self.stepper = Stepper(self.config)
@@ -237,18 +178,16 @@ class RigSession:
         self.last_command_step = -1
         self.counts = Counters()
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
-        self._phi_range = [math.inf, -math.inf]
-        self._diag_last = (self.wall(), 0, 0.0)  # wall, steps, real time lost
+        self.window = Window(self.wall())
         self._run_wall0 = self.wall()
         self._run_steps = 0  # steps taken in all (a reset does not undo them)
-        self._run_latency = LatencyHistogram()
         self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
         self.last_sample: RigSample | None = None
-        self.bag: BagWriter | None = None
-        self.recording_error = ""  # why the last recording stopped by itself
         self._last_qos_problem = ""
+        self.recorder = SelfRecording(self.values, self._dt_ns,
+                                      lambda text: self.outputs.log("info", text), epoch_ns)
         if self.values["rig.record"]:
-            self.bag = self._open_bag()
+            self.recorder.start(0, self.config_json)
 
     def _float(self, key: str) -> float:
         return float(self.values[key])
@@ -267,61 +206,23 @@ class RigSession:
         """The run's parameters, as announced on the latched config topic and recorded."""
         return json.dumps(self.values, sort_keys=True)
 
-    # --- recording ---------------------------------------------------------------------------
-    def _bag_path(self) -> Path:
-        """``rig.bag_name`` the first time, then (or without one) rig-<UTC time>[-n]."""
-        folder = Path(str(self.values["rig.bag_dir"]))
-        name = str(self.values["rig.bag_name"])
-        if name:
-            plain_name(name, "rig.bag_name")
-        if name and self.bag is None:
-            return folder / name
-        stem = time.strftime("rig-%Y%m%d-%H%M%S", time.gmtime())
-        path, n = folder / stem, 1
-        while path.exists():
-            n += 1
-            path = folder / f"{stem}-{n}"
-        return path
-
-    def _open_bag(self) -> BagWriter:
-        path = self._bag_path()
-        bag = BagWriter(path, flush_interval_s=self._float("rig.flush_interval_s"))
-        for topic, msgtype in RECORDED_TOPICS.items():
-            bag.add_topic(topic, msgtype, qos=self._offered(topic))
-        bag.add_metadata(CONFIG_METADATA, {"values": self.config_json})
-        self._log_base_ns = self.epoch_ns() - self.stepper.step_count * self._dt_ns
-        self._last_log_ns, self._segments = -1, 1
-        self.outputs.log("info", f"recording to {path}")
-        return bag
-
-    def _offered(self, topic: str) -> tuple[QosDict, ...]:
-        """The QoS the node offers on a topic it publishes (none for the commands it takes)."""
-        if topic in COMMAND_TOPICS:
-            return ()
-        q = BY_NAME[topic].qos_for(str(self.values["rig.qos"]))
-        return (qos_profile(reliability=q.reliability, durability=q.durability, depth=q.depth),)
-
+    # --- recording (the room: :class:`~blade_rig_sim.rig.recording.SelfRecording`) ---------
     def _record(self, topic: str, data: bytes) -> None:
-        if self.bag is None or self.bag.closed:
-            return
-        log_ns = self._log_base_ns + self.stepper.step_count * self._dt_ns
-        self._last_log_ns = log_ns
-        try:
-            self.bag.write(topic, log_ns, data)
-        except BladeRigError as exc:  # a full disk: the bag is sealed, the rig runs on
-            self.recording_error = str(exc)
-            self.outputs.log("error", f"recording stopped: {exc}; the rig keeps running")
-            self.outputs.diagnostics(self.diagnostics())
+        if not self.recorder.write(topic, self.stepper.step_count, data):
+            self._recording_stopped()
 
     def _record_sample(self, s: RigSample) -> None:
-        if self.bag is None:
-            return
-        for topic, data in zip(SAMPLE_TOPICS, s.messages, strict=True):
-            self._record(topic, data)
+        if not self.recorder.write_sample(self.stepper.step_count, s.messages):
+            self._recording_stopped()
+
+    def _recording_stopped(self) -> None:
+        self.outputs.log("error", f"recording stopped: {self.recorder.error}; the rig keeps "
+                         "running")
+        self.outputs.diagnostics(self.diagnostics())
 
     @property
     def recording(self) -> bool:
-        return self.bag is not None and not self.bag.closed
+        return self.recorder.active
 
     def set_recording(self, on: bool) -> Outcome:
         """Start recording into a new bag, or close the current one."""
@@ -330,23 +231,15 @@ class RigSession:
         if not on:
             return Outcome(True, self.close() or "")
         try:
-            self.bag = self._open_bag()
+            path = self.recorder.start(self.stepper.step_count, self.config_json)
         except BladeRigError as exc:
             return Outcome(False, str(exc))
-        self.recording_error = ""
-        return Outcome(True, f"recording to {self.bag.path}")
+        return Outcome(True, f"recording to {path}")
 
     def close(self) -> str | None:
         """Finalise the bag (file and metadata.yaml); a line saying what it holds, or None
         without a bag. Safe to call twice."""
-        if self.bag is None or self.bag.closed:
-            return None
-        try:
-            self.bag.close()
-        except BladeRigError as exc:
-            return str(exc)
-        counts = ", ".join(f"{k} {v}" for k, v in self.bag.counts.items())
-        return f"bag {self.bag.path} closed: {counts}"
+        return self.recorder.close()
 
     # --- the loop ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -494,9 +387,7 @@ class RigSession:
             published.popitem(last=False)
         self.outputs.publish(sample, fresh=True)
         self._record_sample(sample)
-        phi = sample.joints.position[1]
-        self._phi_range[0] = min(self._phi_range[0], phi)
-        self._phi_range[1] = max(self._phi_range[1], phi)
+        self.window.note_phi(sample.joints.position[1])
 
     def _republish(self) -> None:
         if self.last_sample is not None:
@@ -507,13 +398,7 @@ class RigSession:
         policy = self.values["rig.on_divergence"]
         self.outputs.log("error", f"run diverged at t = {self.stepper.time:.3f} s (|φ| or |β| "
                          f"beyond its limit); on_divergence = {policy}")
-        if self.recording:
-            assert self.bag is not None
-            try:
-                self.bag.add_metadata("blade_rig_events",
-                                      {"diverged_at_s": f"{self.stepper.time:.6f}"})
-            except BladeRigError as exc:
-                self.recording_error = str(exc)
+        self.recorder.diverged(self.stepper.time)
         if policy == "reset":
             self.reset()
         else:
@@ -658,8 +543,7 @@ class RigSession:
         self._take_pitch(theta)
 
     def _latency(self, seconds: float) -> None:
-        self._step.latency.append(seconds)
-        self._run_latency.add(seconds)
+        self.window.note_latency(seconds)
 
     def qos_incompatible(self, topic: str, policy: str) -> None:
         """A peer's endpoint on ``topic`` cannot match the rig's (``policy`` is why)."""
@@ -713,17 +597,7 @@ class RigSession:
         where the new segment's log times begin."""
         event = json.dumps({"event": "reset", "t_before_s": round(t_before, 9)})
         self.outputs.event(event)
-        if not self.recording or self.bag is None:
-            return
-        self._segments += 1
-        self._log_base_ns = max(self.epoch_ns(), self._last_log_ns + self._dt_ns)
-        self._record(EVENTS_TOPIC, cdr.string(event))
-        try:
-            self.bag.add_metadata(f"{RESET_METADATA}_{self._segments - 1}", {
-                "log_time_ns": str(self._log_base_ns), "segment": str(self._segments),
-                "t_before_s": f"{t_before:.9f}"})
-        except BladeRigError as exc:
-            self.recording_error = str(exc)
+        self.recorder.new_segment(event, t_before)
 
     @property
     def waiting_for_controller(self) -> bool:
@@ -747,7 +621,7 @@ class RigSession:
         self._controller_deadline = None
         self.pacer.anchor(self.wall(), self.stepper.step_count)
         self._run_wall0 = self.wall()  # the run's real-time factor counts from here
-        self._log_base_ns = max(self.epoch_ns(), self._last_log_ns)
+        self.recorder.clock_starts()
 
     def pause(self, paused: bool) -> Outcome:
         self.paused = paused
@@ -811,20 +685,13 @@ class RigSession:
 
     # --- diagnostics -------------------------------------------------------------------------
     def motion_state(self) -> str:
-        if self.halted or self.stepper.diverged:
-            return "diverged"
-        lo, hi = self._phi_range
-        if not math.isfinite(lo):
-            return "unknown"
-        return "static" if hi - lo < MOTION_STATIC_PTP_RAD else "oscillating"
+        return self.window.motion(self.halted or self.stepper.diverged)
 
     def roll(self) -> None:
         """Start a new diagnostics window: the node's report does this once a second, after
         reading :meth:`diagnostics` (which itself changes nothing)."""
-        self._diag_last = (self.wall(), self.stepper.step_count, self.pacer.lost_s)
+        self.window.roll(self.wall(), self.stepper.step_count, self.pacer.lost_s)
         self.pacer.forget_lateness()
-        self._step.latency.clear()
-        self._phi_range = [math.inf, -math.inf]
 
     def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
         """The state of the rig over the current window, since the last :meth:`roll`
@@ -832,7 +699,7 @@ class RigSession:
         command latency are the run's. Reading it changes nothing: an error path may report
         without shortening the next report's window."""
         now = self.wall()
-        wall0, steps0, lost0 = self._diag_last
+        wall0, steps0, lost0 = self.window.wall0, self.window.steps0, self.window.lost0
         steps = self.stepper.step_count
         achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
         if whole_run:
@@ -841,16 +708,13 @@ class RigSession:
                        or self.waiting_for_controller)
         rtf = self.pacer.real_time_factor
         p50, p99, worst = self.pacer.lateness_stats()
-        lat = np.asarray(self._step.latency) if self._step.latency else np.zeros(1)
-        lat50, lat99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
-        if whole_run:
-            lat50, lat99 = self._run_latency.percentile(50), self._run_latency.percentile(99)
+        lat50, lat99 = self.window.latency_percentiles(whole_run)
         motion = self.motion_state()
-        level: Literal["ok", "warn", "error"]
+        level: Status
         if motion == "diverged":
             level, message = "error", "run diverged"
-        elif self.recording_error:
-            level, message = "error", f"recording stopped: {self.recording_error}"
+        elif self.recorder.error:
+            level, message = "error", f"recording stopped: {self.recorder.error}"
         elif running and steps == steps0:
             level, message = "warn", "not stepping although running"
         elif self.pacer.lost_s > lost0:
@@ -883,7 +747,7 @@ class RigSession:
             "paused": str(self.paused).lower(),
             "airspeed_mps": f"{airspeed:g}",
             "recording": str(self.recording).lower(),
-            "recorded_messages": str(sum(self.bag.counts.values())) if self.bag else "0",
+            "recorded_messages": str(self.recorder.messages),
             "lockstep": str(self.lockstep).lower(),
             "lockstep_timeouts": str(c.lockstep_timeouts),
             "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",

@@ -1,0 +1,75 @@
+"""The rig's recording room on its own: names, log times, segments, offered QoS, errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.reader import Bag, read_bag
+from blade_rig_sim.errors import BagError, InputError
+from blade_rig_sim.protocol import EVENTS_TOPIC, RESET_METADATA
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.rig.recording import SelfRecording
+
+T0_NS = 1_800_000_000 * 10**9
+DT_NS = 1_000_000
+
+
+def recorder(tmp: Path, **values: object) -> tuple[SelfRecording, list[str]]:
+    flat = {k: s.default for k, s in NODE_PARAMETERS.items()}
+    flat.update({"rig.bag_dir": str(tmp), "rig.bag_name": "run"})
+    flat.update({k.replace("__", "."): v for k, v in values.items()})
+    said: list[str] = []
+    clock = iter(range(T0_NS, T0_NS + 10**12, 10**9))  # each call: one wall second later
+    return SelfRecording(flat, DT_NS, said.append, lambda: next(clock)), said  # type: ignore[arg-type]
+
+
+def test_log_times_are_the_steps_wall_times_and_a_reset_begins_a_segment(tmp_path: Path) -> None:
+    rec, said = recorder(tmp_path)
+    assert not rec.active and rec.close() is None
+    path = rec.start(5, '{"case": "A"}')  # sim time 0 was 5 steps before now
+    assert path == tmp_path / "run" and said == [f"recording to {path}"]
+    clock = cdr.clock(0, 0)
+    for step in (5, 6, 7):
+        assert rec.write("/clock", step, clock)
+    rec.new_segment('{"event": "reset"}', 0.007)
+    assert rec.write("/clock", 0, clock) and rec.messages == 5
+    line = rec.close()
+    assert line is not None and "/clock 4" in line and not rec.active
+    bag = Bag(tmp_path / "run")
+    times = [m.log_time_ns for m in bag.messages(["/clock"])]
+    assert times[:3] == [T0_NS, T0_NS + DT_NS, T0_NS + 2 * DT_NS]
+    events = [m.log_time_ns for m in bag.messages([EVENTS_TOPIC])]
+    assert events == [T0_NS + 10**9] == times[3:]  # the new segment starts at its own now
+    meta = bag.mcap_metadata()
+    assert meta[f"{RESET_METADATA}_1"] == {"log_time_ns": str(T0_NS + 10**9), "segment": "2",
+                                           "t_before_s": "0.007000000"}
+    assert read_bag(tmp_path / "run").config_values() == {"case": "A"}
+
+
+def test_a_second_bag_is_named_by_the_time_and_never_overwrites(tmp_path: Path) -> None:
+    rec, _ = recorder(tmp_path)
+    rec.start(0, "{}")
+    rec.close()
+    second = rec.start(0, "{}")
+    assert second.name.startswith("rig-") and second != tmp_path / "run"
+    rec.close()
+    again, _ = recorder(tmp_path)
+    with pytest.raises(BagError, match="exists already"):
+        again.start(0, "{}")
+
+
+def test_a_name_that_leaves_the_folder_is_refused_at_once(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="plain name"):
+        recorder(tmp_path, rig__bag_name="../escape")
+
+
+def test_writes_after_the_bag_is_closed_go_nowhere_and_are_no_error(tmp_path: Path) -> None:
+    """(A write error itself, a full disk, is the integration tests' tmpfs.)"""
+    rec, _ = recorder(tmp_path)
+    rec.start(0, "{}")
+    assert rec.close() is not None
+    assert rec.write("/clock", 1, cdr.clock(0, 0)) and rec.error == "" and not rec.active
+    assert read_bag(tmp_path / "run").messages == []
