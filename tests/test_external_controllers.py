@@ -60,17 +60,24 @@ def test_tutorial_and_sensor_data_controllers_connect_with_no_option_set() -> No
             assert after - before >= 0.95 * tally["answers"], (args, tally, after - before)
 
 
-def test_the_example_controller_in_lockstep_is_the_packaged_one(tmp_path: Path) -> None:
-    """Same law, same gains: the standalone example gives the packaged pitch_controller's run
-    sample for sample, every period answered by its stamped command."""
-    params = (*LCO_11, "rig.lockstep:=true", "rig.real_time_factor:=0.0", "rig.record:=true",
-              f"rig.bag_dir:={tmp_path}", "rig.bag_name:=example", "rig.duration_s:=2.0")
-    with rig(*params) as (proc, probe):
+def example_in_lockstep(*params: str) -> tuple[subprocess.Popen[str], dict[str, int], str]:
+    """A 2 s lockstep run of case A at U = 11 answered by the example controller (PD from
+    1 s): the rig's process, the controller's tally and the rig's stderr."""
+    with rig(*LCO_11, "rig.lockstep:=true", "rig.duration_s:=2.0", *params) as (proc, probe):
         ctl = example(probe.context.get_domain_id(), "--kd", "0.0025", "--start", "1.0")
         try:
             assert probe.spin_until(lambda: proc.poll() is not None, 120), "lockstep stalled"
         finally:
             tally = stop(ctl)
+        _, err = proc.communicate(timeout=20)
+    return proc, tally, err
+
+
+def test_the_example_controller_in_lockstep_is_the_packaged_one(tmp_path: Path) -> None:
+    """Same law, same gains: the standalone example gives the packaged pitch_controller's run
+    sample for sample, every period answered by its stamped command."""
+    proc, tally, _ = example_in_lockstep("rig.real_time_factor:=0.0", "rig.record:=true",
+                                         f"rig.bag_dir:={tmp_path}", "rig.bag_name:=example")
     assert proc.returncode == 0
     answers = [m for m in read_bag(tmp_path / "example").messages
                if m.topic == "/pitch_command_stamped"]
@@ -172,15 +179,7 @@ def test_lockstep_at_real_time_never_outruns_the_clock() -> None:
     """rig.real_time_factor bounds lockstep: a controller answering in well under a period
     drove sim time 1.27-1.65x the wall clock before. A VM stall can only slow the run, so the
     bound is one-sided: the run's achieved factor, from the rig's final diagnostics, ≤ 1."""
-    params = (*LCO_11, "rig.lockstep:=true", "rig.real_time_factor:=1.0",
-              "rig.duration_s:=2.0")
-    with rig(*params) as (proc, probe):
-        ctl = example(probe.context.get_domain_id(), "--kd", "0.0025", "--start", "1.0")
-        try:
-            assert probe.spin_until(lambda: proc.poll() is not None, 120), "lockstep stalled"
-        finally:
-            tally = stop(ctl)
-        _, err = proc.communicate(timeout=20)
+    proc, tally, err = example_in_lockstep("rig.real_time_factor:=1.0")
     final = json.loads(next(line for line in err.splitlines()
                             if line.startswith(FINAL_DIAGNOSTICS)).removeprefix(FINAL_DIAGNOSTICS))
     assert proc.returncode == 0 and tally["answers"] >= 1900
