@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from blade_rig_sim.model.elementary import exp_small
+from blade_rig_sim.model.params import PARAMETERS, Airfoil
 
 DEG_PER_RAD = 180.0 / math.pi
 
@@ -95,18 +96,19 @@ def _curves(
         out[5, i] = dma
 
 
-def static_curves(
-    alpha_rad: npt.ArrayLike,
-    *,
-    a0l: float = 5.73,
-    a0m: float = 0.0,
-    b1: float = -0.0251474,
-    b2: float = 0.00539308,
-) -> StaticCurves:
-    """C_ls, C_ms, ΔC_l, ΔC_l,α, ΔC_m, ΔC_m,α at ``alpha_rad`` (any shape)."""
+def table_airfoil() -> Airfoil:
+    """Table 2's constants as the parameter table gives them (``airfoil.*`` defaults)."""
+    return Airfoil(**{k.removeprefix("airfoil."): float(s.default)
+                      for k, s in PARAMETERS.items() if k.startswith("airfoil.")})
+
+
+def static_curves(alpha_rad: npt.ArrayLike, airfoil: Airfoil | None = None) -> StaticCurves:
+    """C_ls, C_ms, ΔC_l, ΔC_l,α, ΔC_m, ΔC_m,α at ``alpha_rad`` (any shape), for ``airfoil``
+    (default: Table 2, :func:`table_airfoil`)."""
+    a = airfoil if airfoil is not None else table_airfoil()
     alpha = np.asarray(alpha_rad, dtype=np.float64)
     flat = np.ascontiguousarray(alpha.ravel())
     out = np.empty((6, flat.size))
-    _curves(flat, a0l, a0m, b1, b2, out)
+    _curves(flat, a.a0l, a.a0m, a.b1, a.b2, out)
     rows = [r.reshape(alpha.shape) for r in out]
     return StaticCurves(alpha, *rows)

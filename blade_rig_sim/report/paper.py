@@ -158,6 +158,8 @@ def _around(centre: float, step: float, reach: float, lo: float = -math.inf,
 
 #: Units of distance between settings: 1 m/s of U weighs as 1° of θ0 and as half the paper's
 #: initial-condition window (window = 1 is the paper's, 0.5 its central half).
+#: Claim A2's limit-cycle amplitude at U = 10 m/s (the paper, MODEL.md §7).
+A2_MU = 1.979
 #: The analysis thresholds the report states (from DEFAULTS, never typed again).
 MOVING, LAMBDA_MIN = DEFAULTS.moving_mu_pp, DEFAULTS.lyapunov_threshold_per_s
 UNITS = {"U": 1.0, "theta0_deg": 1.0, "window": 0.5, "phi0": 0.05, "phid0": 5.0}
@@ -363,7 +365,7 @@ def fig3(rep: Report) -> None:
               bool(np.all(curve.flutter_mps < lin)), fold_mu=fold_mu, fold_u=fold_u,
               linear_flutter_mps=lin)
     df10 = flutter.lco_amplitude(model, 10.0)
-    rep.claim("A2-DF", "describing function at U = 10: μ = 1.979", abs(df10 - 1.979) < 0.02,
+    rep.claim("A2-DF", f"describing function at U = 10: μ = {A2_MU:g}", abs(df10 - A2_MU) < 0.02,
               mu=df10)
     current = _current_calibration(rep)
     onset_a, onset_c = current.onset_a_mps, current.variants[0].onset_mps
@@ -457,14 +459,14 @@ def _search_a4(rep: Report) -> Finding:
 
 
 def _search_a2(rep: Report) -> Finding:
-    """A2's LCO with μ = 1.979 across the fold: 20 s runs from φ(0) = 0.1 over U."""
+    """A2's LCO with μ = A2_MU across the fold: 20 s runs from φ(0) = 0.1 over U."""
     speeds = _around(10.0, 0.1 if rep.quick else 0.02, 1.0)
     res = rep.sweep(rep.preset("A", **UNFORCED), duration_s=20.0, transient_s=14.0,
                     airspeed_mps=speeds, phi=np.full(speeds.size, 0.1))
     found = nearest(Neighbourhood({"U": speeds}, {"U": 10.0}, UNITS, "an LCO (bounded, "
-                                  "μ_pp > 0.5) with μ within 5 % of 1.979, 20 s runs, μ over "
-                                  "the last 6 s"),
-                    res.lco & (np.abs(res.mu / 1.979 - 1) < 0.05))
+                                  f"μ_pp > {DEFAULTS.lco_mu_pp:g}) with μ within 5 % of "
+                                  f"{A2_MU:g}, 20 s runs, μ over the last 6 s"),
+                    res.lco & (np.abs(res.mu / A2_MU - 1) < 0.05))
     if found.index is None:
         return found
     return with_evidence(found, mu=float(res.mu[found.index]),
@@ -498,10 +500,11 @@ def fig4(rep: Report) -> None:
     for u in (10.0, 10.3):
         a2 = rep.trajectory("A", 20.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
         mu2[u] = run_amplitude(a2.phi, a2.phi_a)[0]
-    rep.claim("A2", "U = 10, φ(0) > 0.045: LCO with μ = 1.979", abs(mu2[10.0] / 1.979 - 1) < 0.05,
+    rep.claim("A2", f"U = 10, φ(0) > 0.045: LCO with μ = {A2_MU:g}",
+              abs(mu2[10.0] / A2_MU - 1) < 0.05,
               "here the fold lies near 10.1 m/s (MODEL.md §9.1): at U = 10 the run settles on "
               f"φ_p; at 10.3 m/s it is an LCO with μ = {mu2[10.3]:.3f} "
-              f"({100 * (mu2[10.3] / 1.979 - 1):+.1f} %)", search=lambda: _search_a2(rep),
+              f"({100 * (mu2[10.3] / A2_MU - 1):+.1f} %)", search=lambda: _search_a2(rep),
               mu=mu2[10.0], mu_at_10_3=mu2[10.3])
     div = rep.trajectory("A", 20.0, airspeed_mps=24.5, initial__phi_rad=0.1, **UNFORCED)
     rep.claim("A6", "U ≥ 24.5: no bounded motion", div.diverged, t_diverged_s=div.t[-1])
