@@ -111,3 +111,17 @@ def test_calibrated_constants_reach_every_run_of_the_report(tmp_path: Path) -> N
     assert claims["C1"]["ours"]["sigma_m"] == -0.2945
     assert claims["C1"]["ours"]["mu_from_0_05"] == pytest.approx(2.13, abs=0.02)
     assert "`onera.sigma_m = -0.2945`" in (tmp_path / "report.md").read_text()
+
+
+def test_the_34_hz_check_follows_the_reports_constants(tmp_path: Path) -> None:
+    """The check is computed from the report's ONERA set and chord, so it can fail: a stall
+    law with √r0 = 0.3 is not the paper's 34 Hz."""
+    def verdict(out: Path, **overrides: float) -> tuple[str, float]:
+        build(out, quick=True, only=["check_34hz"], overrides=overrides)
+        claim = next(c for c in json.loads((out / "claims.json").read_text())
+                     if c["id"] == "34Hz")
+        return claim["verdict"], claim["ours"]["frequency_hz"]
+
+    assert verdict(tmp_path / "paper") == ("reproduced", pytest.approx(34.02, abs=0.01))
+    differs, f = verdict(tmp_path / "other", **{"onera.sqrt_r0": 0.3})
+    assert differs != "reproduced" and f > 40.0

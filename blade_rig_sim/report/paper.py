@@ -834,8 +834,13 @@ def limiting(rep: Report) -> None:
 
 
 def check_34hz(rep: Report) -> None:
-    dcl = float(static_curves(math.radians(28.0)).dcl)
-    f = (0.2 + 0.1 * dcl**2) * 20.4 / (2 * math.pi * 0.05)
+    """§4.2: the stall model's undamped frequency √r·U/(2πb), √r = √r0 + r2·ΔC_l², at the
+    paper's α = 28° and U = 20.4 m/s, from the report's own configuration (its ONERA set, its
+    airfoil and chord): a change of any of them can move the verdict."""
+    model = rep.preset("B").model
+    dcl = float(static_curves(math.radians(28.0), model.airfoil).dcl)
+    f = ((model.onera.sqrt_r0 + model.onera.r2 * dcl**2) * 20.4
+         / (2 * math.pi * model.structure.semi_chord_m))
     rep.claim("34Hz", "stall-model natural frequency at 28°, U = 20.4 m/s: 34 Hz",
               abs(f - 34.0) < 0.1, frequency_hz=f)
 
