@@ -125,3 +125,14 @@ def test_the_34_hz_check_follows_the_reports_constants(tmp_path: Path) -> None:
     assert verdict(tmp_path / "paper") == ("reproduced", pytest.approx(34.02, abs=0.01))
     differs, f = verdict(tmp_path / "other", **{"onera.sqrt_r0": 0.3})
     assert differs != "reproduced" and f > 40.0
+
+
+def test_thelimiting_conclusion_says_what_the_bands_show() -> None:
+    from blade_rig_sim.report.paper import limiting_conclusion
+
+    runaway = limiting_conclusion({"theta0_0": True, "theta0_8": False}, [])
+    assert "θ0 = 8°" in runaway[0] and "None of the stall-law variants" in runaway[0]
+    assert "e2 = 0" in runaway[0]  # the variants are the table's, by name
+    helped = limiting_conclusion({"theta0_8": False}, ["a2 × 10"])
+    assert "a2 × 10 bound the motion" in helped[0] and "None of" not in helped[0]
+    assert "bounded oscillation" in limiting_conclusion({"theta0_8": True}, [])[0]

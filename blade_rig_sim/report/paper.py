@@ -823,14 +823,30 @@ def limiting(rep: Report) -> None:
           f"before the run diverges at {s['diverged_at_s']:.1f} s (|α| up to "
           f"{s['tip_alpha_max_deg']:.0f}°): stall acts there, and does not bound the motion."
           for k, s in stalled.items()), "",
-        "Where every run diverges, the flutter grows from φ(0) = 0.01 to stall within about a "
-        "second and the pitch then runs away in a few cycles. None of the terms of the stall "
-        "equations (7) changes that (e2 off or reversed, a2 × 10, r2 = 0), nor a four times "
-        "steeper moment break or the calibrated moment constants. A limit there would need the "
-        "stalled aerodynamics to take energy out of the pitch motion at these amplitudes: a "
-        "moment-stall loop traversed with positive damping (the C_ms curve beyond 13° and its "
-        "lag, eq. 24 and eq. 7 for z = m). That is an inference from what does not work; our "
-        "Table-2 moment curve with the Petot e law does not give it.", ""]))
+        *limiting_conclusion(limited, helps)]))
+
+
+def limiting_conclusion(limited: dict[str, bool], helps: list[str]) -> list[str]:
+    """The section's conclusion, from what its bands show: a model change that bounds the
+    motion changes the sentence too, never leaving fixed text to contradict the table."""
+    unbounded = [key.removeprefix("theta0_") + "°" for key, ok in limited.items() if not ok]
+    if not unbounded:
+        return ["With this set every θ0 of the table has a bounded oscillation above its "
+                "flutter boundary.", ""]
+    where = ", ".join(unbounded)
+    if helps:
+        return [f"At θ0 = {where} every unstable run of this set diverges; "
+                f"{', '.join(helps)} bound the motion where this set does not, or further above "
+                "the boundary (the table).", ""]
+    others = "; ".join(label for label, _ in STALL_VARIANTS if label != "this set")
+    return [f"Where every run diverges (θ0 = {where}), the flutter grows from φ(0) = 0.01 to "
+            "stall within about a second and the pitch then runs away in a few cycles. None of "
+            f"the stall-law variants of the table ({others}) changes that. A limit there would "
+            "need the stalled aerodynamics to take energy out of the pitch motion at these "
+            "amplitudes: a moment-stall loop traversed with positive damping (the C_ms curve "
+            "beyond 13° and its lag, eq. 24 and eq. 7 for z = m). That is an inference from "
+            "what does not work; our Table-2 moment curve with the Petot e law does not give "
+            "it.", ""]
 
 
 def check_34hz(rep: Report) -> None:
