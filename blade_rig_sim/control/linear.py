@@ -44,7 +44,7 @@ from blade_rig_sim.model import codegen, flutter, kernel
 from blade_rig_sim.model.freeplay import describing_function
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.servo import ServoSpec
-from blade_rig_sim.stepping.stepper import packed_parameters
+from blade_rig_sim.stepping.stepper import kernel_inputs, packed_parameters
 
 FloatArray = npt.NDArray[np.float64]
 Side = Literal["auto", "inside", "outside", "equivalent"]
@@ -115,10 +115,7 @@ class LinearModel:
 
 def _inputs(airspeed: float, theta: float, theta_dot: float, theta_ddot: float) -> FloatArray:
     """The kernel inputs under an external command: the swashplate law off."""
-    u = np.zeros(kernel.N_INPUTS)
-    u[kernel.U_AIRSPEED] = airspeed
-    u[kernel.U_EXT_P], u[kernel.U_EXT_V], u[kernel.U_EXT_A] = theta, theta_dot, theta_ddot
-    return u
+    return kernel_inputs(airspeed, external=(theta, theta_dot, theta_ddot))
 
 
 def _rhs(p: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:

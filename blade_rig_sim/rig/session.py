@@ -22,6 +22,7 @@ from typing import Any, Literal, Protocol
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.errors import BagError, BladeRigError, InputError
 from blade_rig_sim.model.params import (
+    PARAMETERS,
     OperatingPoint,
     ParamValue,
     config_from_values,
@@ -657,12 +658,12 @@ class RigSession:
                 self.counts.parameter_refusals += 1
                 return Outcome(False, f"{key} is read-only")
         merged = {**self.values, **updates}
-        if "airspeed_mps" in updates:
-            self.stepper.set_inputs(airspeed_mps=float(merged["airspeed_mps"]))
+        for key in updates.keys() & PARAMETERS.keys():  # the model's: the stepper's one path
+            self.stepper.set_parameter(key, updates[key])
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
             self.swashplate = OperatingPoint.from_values(merged).law
-            if not self.external:
-                self._apply_law()
+            if self.external:  # an external command replaces the law, which waits
+                self.stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
         if "rig.real_time_factor" in updates:
             self.pacer.set_real_time_factor(float(merged["rig.real_time_factor"]), self.wall(),
                                             self.stepper.step_count)

@@ -52,15 +52,20 @@ def initial_state(config: SimConfig) -> FloatArray:
     return q
 
 
+def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                  external: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> FloatArray:
+    """The kernel's input vector: U [m/s], the swashplate law (θ0, θs [rad], Ω [rad/s]) and an
+    external pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to it."""
+    u = np.zeros(kernel.N_INPUTS)
+    u[kernel.U_AIRSPEED] = airspeed_mps
+    u[kernel.U_THETA0], u[kernel.U_THETA_S], u[kernel.U_OMEGA] = law
+    u[kernel.U_EXT_P], u[kernel.U_EXT_V], u[kernel.U_EXT_A] = external
+    return u
+
+
 def operating_inputs(config: SimConfig) -> FloatArray:
     """The kernel input vector for the configured operating point (no external command)."""
-    u = np.zeros(kernel.N_INPUTS)
-    op = config.operating
-    u[kernel.U_AIRSPEED] = op.airspeed_mps
-    u[kernel.U_THETA0] = op.theta0_rad
-    u[kernel.U_THETA_S] = op.theta_s_rad
-    u[kernel.U_OMEGA] = op.omega_radps
-    return u
+    return kernel_inputs(config.operating.airspeed_mps, law=config.operating.law)
 
 
 def packed_parameters(config: SimConfig) -> FloatArray:
