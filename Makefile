@@ -22,7 +22,7 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml |
 	$(PY) -m pip install --quiet --upgrade pip==26.3
 	$(PY) -m pip install --quiet -r requirements-dev.txt
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
-	$(PY) -m blade_rig_sim.model.codegen  # compile the presets' kernels once, here
+	$(PY) -m blade_rig_sim.model.warmup  # compile the presets' kernels once, here
 	touch $@
 
 venv: $(STAMP)

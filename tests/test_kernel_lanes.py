@@ -130,3 +130,31 @@ def test_a_generated_module_is_written_once_and_never_rewritten(tmp_path: Path) 
     assert path.read_text() == "first"
     assert (after.st_mtime_ns, after.st_ino) == (before.st_mtime_ns, before.st_ino)
     assert [p.name for p in path.parent.iterdir()] == ["rhs.py"]
+
+
+VARIANTS = [(n, onera) for n in range(1, 9) for onera in (True, False)]
+
+
+@pytest.mark.parametrize(("n_strips", "onera"), VARIANTS)
+def test_every_kernel_variant_renders_to_valid_python(n_strips: int, onera: bool) -> None:
+    source = codegen.render(n_strips, onera)
+    compile(source, f"rhs_{n_strips}_{onera}.py", "exec")  # a SyntaxError fails here
+    assert "import *" not in source and "noqa" not in source
+
+
+@pytest.mark.integration  # ruff is a process of its own
+def test_every_kernel_variant_lints_clean(tmp_path: Path) -> None:
+    """The physics lives in templates that ruff cannot read as written; the rendered modules
+    it can: no undefined or unused name in any variant (pyflakes' rules)."""
+    import subprocess
+    import sys
+
+    files = []
+    for n, onera in VARIANTS:
+        path = tmp_path / f"rhs_{n}_{'onera' if onera else 'linear'}.py"
+        path.write_text(codegen.render(n, onera))
+        files.append(str(path))
+    ruff = Path(sys.executable).with_name("ruff")
+    done = subprocess.run([str(ruff), "check", "--isolated", "--select", "F,E9", *files],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stdout[-3000:]
