@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections import OrderedDict, deque
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
@@ -40,6 +40,7 @@ from blade_rig_sim.protocol import (
     SWASHPLATE,
     strip_joints,
 )
+from blade_rig_sim.rig.commands import DelayLine, StampRules
 from blade_rig_sim.rig.diagnostics import (
     BEHIND_FRACTION,
     Counters,
@@ -132,7 +133,6 @@ class _Lockstep:
     last_publish_wall: float = 0.0
     #: Wall time of each recent publish by stamp: a stamped command's command-to-state latency.
     published: OrderedDict[int, float] = field(default_factory=OrderedDict)
-    last_answered_ns: int = -1  # the stamp of the last stamped command taken
 
 
 class RigSession:
@@ -164,10 +164,10 @@ class RigSession:
                                           "rig.duration_s")
         self.paused = bool(self.values["rig.start_paused"])
         self.lockstep = bool(self.values["rig.lockstep"])
-        #: rig.command_delay_ms in steps, and the stamped commands waiting for their step
-        #: (arrival order is stamp order, so the earliest due is first).
-        self._command_delay_steps = round(self._float("rig.command_delay_ms") * 1e-3 / self.dt)
-        self._due: deque[tuple[int, float]] = deque()
+        #: The stamp rules, and the answers waiting for their step (rig.command_delay_ms).
+        self.stamps = StampRules(self._dt_ns, self.lockstep)
+        self.delay = DelayLine(round(self._float("rig.command_delay_ms") * 1e-3 / self.dt),
+                               self._dt_ns)
         wait = self._float("rig.wait_for_controller_s")
         #: While sim time is held at 0 for a controller: the wall time the wait ends.
         self._controller_deadline = (self.wall() + wait if wait > 0 and not self.lockstep
@@ -305,19 +305,20 @@ class RigSession:
         under the swashplate law the inputs are constant, so those steps go in one call."""
         stepper = self.stepper
         end = stepper.step_count + steps
-        due = self._due
+        delay = self.delay
         while stepper.step_count < end:
             before = stepper.step_count
-            while due and due[0][0] <= before:
-                self._take_pitch(due.popleft()[1])
+            for theta in delay.release(before):
+                self._take_pitch(theta)
             self._apply_command_source()
             if self.external:
                 ok = stepper.step()
                 self.servo.step()
             else:
                 steps = min(self.publish_every - before % self.publish_every, end - before)
-                if due:  # stop where the first delayed command takes effect
-                    steps = min(steps, due[0][0] - before)
+                due = delay.next_step()
+                if due is not None:  # stop where the first delayed command takes effect
+                    steps = min(steps, due - before)
                 ok = stepper.advance(steps)
             self._run_steps += stepper.step_count - before
             if not ok:
@@ -463,20 +464,20 @@ class RigSession:
         the rig waits for (the last published); free-running any state not older than the
         last one answered. Stale, duplicate and future stamps are counted and ignored."""
         last = self.last_sample.stamp_ns if self.last_sample is not None else 0
-        answered = self._step.last_answered_ns
-        if stamp_ns % self._dt_ns:  # between two steps: the stamp of no state
+        verdict = self.stamps.judge(stamp_ns, last)
+        if verdict == "off_grid":
             self._reject("stamped pitch command", f"stamp {stamp_ns} ns is the stamp of no "
                          f"state (they are multiples of dt = {self._dt_ns} ns)")
             return
-        if stamp_ns > last:
+        if verdict == "future":
             self.counts.future_commands += 1
             self._warn("future", f"ignored a pitch command stamped {stamp_ns * 1e-9:.6f} s: "
                        f"the last state published is {last * 1e-9:.6f} s")
             return
-        if stamp_ns == answered:
+        if verdict == "duplicate":
             self.counts.duplicate_commands += 1
             return
-        if stamp_ns < answered or (self.lockstep and stamp_ns < last):
+        if verdict == "stale":
             self.counts.stale_commands += 1
             self._warn("stale stamp", f"ignored a stale pitch command (stamp "
                        f"{stamp_ns * 1e-9:.6f} s, the rig is at {last * 1e-9:.6f} s)")
@@ -484,7 +485,7 @@ class RigSession:
         if not -self._pitch_limit <= theta <= self._pitch_limit:
             self._reject("pitch command", self._pitch_refusal)
             return
-        self._step.last_answered_ns = stamp_ns
+        self.stamps.taken(stamp_ns)
         published = self._step.published.get(stamp_ns)
         if published is not None:
             self._latency(self.wall() - published)
@@ -533,12 +534,12 @@ class RigSession:
     def _take_stamped(self, theta: float, stamp_ns: int) -> None:
         """Free-running with ``rig.command_delay_ms``: θ_cmd waits until its state's step +
         the delay (late: at once, counted); else it acts now."""
-        if self.lockstep or not self._command_delay_steps:
+        if self.lockstep or not self.delay.delay_steps:
             self._take_pitch(theta)
             return
-        step = stamp_ns // self._dt_ns + self._command_delay_steps
+        step = self.delay.due_step(stamp_ns)
         if step > self.stepper.step_count:
-            self._due.append((step, theta))
+            self.delay.hold(step, theta)
             return
         self.counts.late_commands += 1
         self._take_pitch(theta)
@@ -580,8 +581,8 @@ class RigSession:
         """Back to the configured initial state, running the swashplate law."""
         before = self.stepper.time
         self._step.published.clear()
-        self._step.last_answered_ns = -1  # stamps start again at 0
-        self._due.clear()
+        self.stamps.restart()
+        self.delay.clear()
         self.stepper.reinit()
         self.external = False
         self._apply_law()
