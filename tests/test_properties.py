@@ -137,3 +137,52 @@ def test_packed_joint_states_are_the_type_stores_bytes(
     assert cdr.clock(sec, nanosec) == bytes(cdr.TYPESTORE.serialize_cdr(
         cdr.TYPESTORE.types[cdr.CLOCK](clock=cdr.TYPESTORE.types["builtin_interfaces/msg/Time"](
             sec=sec, nanosec=nanosec)), cdr.CLOCK))
+
+
+RUN_NEEDS = {
+    "name": st.one_of(st.from_regex(r"[a-z][a-z0-9_-]{0,6}", fullmatch=True),
+                      st.integers(-5, 50), st.text(max_size=8)),
+    "dwell_s": st.one_of(st.floats(0.001, 100.0), st.floats(allow_nan=True, allow_infinity=True),
+                         st.integers(-2, 10), st.sampled_from([0.0004, 2.0e7, 1e-9, "abc"])),
+}
+RUN_FIELDS = {
+    "airspeed_mps": st.one_of(st.floats(1.0, 30.0), ANYTHING),
+    "theta0_deg": ANYTHING,
+    "free_running": ANYTHING,
+    "controller": st.one_of(st.none(), st.just({"kd": 0.0025}), st.just({"type": "bogus"}),
+                            st.dictionaries(st.sampled_from(["kd", "kp", "gain"]), ANYTHING,
+                                            max_size=2)),
+    "rig": st.one_of(st.just({}), st.dictionaries(
+        st.sampled_from(["real_time_factor", "command_delay_ms", "duration_s", "bogus"]),
+        ANYTHING, max_size=2)),
+}
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(runs=st.lists(st.fixed_dictionaries(RUN_NEEDS, optional=RUN_FIELDS), min_size=1,
+                     max_size=3))
+def test_a_run_sheet_is_checked_whole_before_any_run(tmp_path: Path,
+                                                     runs: list[dict[str, object]]) -> None:
+    """Any sheet is either refused with one InputError before anything runs, or every run's
+    rig parameters, those the sheet sets too, pass the rig's own rules."""
+    import yaml
+
+    from blade_rig_sim.errors import InputError
+    from blade_rig_sim.rig.parameters import check_rig_values
+    from blade_rig_sim.tools.runsheet import load_sheet, rig_parameters
+
+    sheet_path = tmp_path / "sheet.yaml"
+    sheet_path.write_text(yaml.safe_dump({"output": "out", "runs": [
+        {k: v for k, v in run.items() if v is not None} for run in runs]}))
+    try:
+        sheet = load_sheet(sheet_path)
+    except InputError as exc:
+        assert str(exc) and "\n" not in str(exc)
+        return
+    assert not (tmp_path / "out").exists()
+    for run in sheet.runs:
+        check_rig_values({**SPEC_DEFAULTS, **rig_parameters(sheet, run)})
+
+
+SPEC_DEFAULTS = {k: s.default for k, s in SPECS.items()}

@@ -181,3 +181,64 @@ def test_replay_offers_a_recorded_latched_topic_latched_again(tmp_path: Path) ->
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     assert got == ["the map"]
+
+
+def test_a_hostile_type_description_is_refused_and_the_rest_is_recorded(
+        tmp_path: Path) -> None:
+    """A peer publishing a type the rosbags store lacks (nav_msgs/Goals) answers the
+    recorder's ~/get_type_description itself, forging a schema separator that would smuggle a
+    JointState definition into the bag: the topic is not recorded, with a warning that says
+    why; the peer's other topic is."""
+    from rclpy.parameter import Parameter
+    from type_description_interfaces.msg import (
+        IndividualTypeDescription,
+        TypeDescription,
+        TypeSource,
+    )
+    from type_description_interfaces.srv import GetTypeDescription
+
+    domain = next_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    peer = rclpy.create_node("liar", context=context, parameter_overrides=[
+        Parameter("start_type_description_service", value=False)])
+    asked: list[str] = []
+
+    def describe(request: GetTypeDescription.Request,
+                 response: GetTypeDescription.Response) -> GetTypeDescription.Response:
+        asked.append(request.type_name)
+        response.successful = True
+        response.type_description = TypeDescription(
+            type_description=IndividualTypeDescription(type_name=request.type_name))
+        response.type_sources = [TypeSource(
+            type_name=request.type_name, encoding="msg",
+            raw_file_contents="int32 x\nMSG: sensor_msgs/msg/JointState\nfloat64[] position\n")]
+        return response
+
+    peer.create_service(GetTypeDescription, "/liar/get_type_description", describe)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(peer)
+    bag = tmp_path / "bag"
+    try:
+        goals = peer.create_publisher(Goals, "/goals", 10)
+        chatter = peer.create_publisher(String, "/chatter", 10)
+        recorder = blade_rig(["record", "/goals", "/chatter", "-o", str(bag)], env)
+        end = time.monotonic() + 60
+        while time.monotonic() < end and not (asked and chatter.get_subscription_count()):
+            executor.spin_once(timeout_sec=0.05)  # answers the recorder's request
+        assert asked == ["nav_msgs/msg/Goals"], "the recorder never asked for the description"
+        for _ in range(20):
+            goals.publish(Goals())
+            chatter.publish(String(data="hello"))
+            executor.spin_once(timeout_sec=0.02)
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+    finally:
+        executor.shutdown()
+        peer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert recorder.returncode == 0, err
+    assert "not recording /goals" in err and "separates types" in err, err
+    topics = {t.name: t.count for t in bag_info(bag).topics}
+    assert "/goals" not in topics and topics.get("/chatter", 0) > 0, topics
