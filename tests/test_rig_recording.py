@@ -10,7 +10,7 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag, read_bag
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.protocol import EVENTS_TOPIC, RESET_METADATA
-from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.rig.parameters import NODE_PARAMETERS, RigSettings
 from blade_rig_sim.rig.recording import SelfRecording
 
 T0_NS = 1_800_000_000 * 10**9
@@ -23,7 +23,8 @@ def recorder(tmp: Path, **values: object) -> tuple[SelfRecording, list[str]]:
     flat.update({k.replace("__", "."): v for k, v in values.items()})
     said: list[str] = []
     clock = iter(range(T0_NS, T0_NS + 10**12, 10**9))  # each call: one wall second later
-    return SelfRecording(flat, DT_NS, said.append, lambda: next(clock)), said  # type: ignore[arg-type]
+    settings = RigSettings.from_values(flat)  # type: ignore[arg-type]
+    return SelfRecording(settings, DT_NS, said.append, lambda: next(clock)), said
 
 
 def test_log_times_are_the_steps_wall_times_and_a_reset_begins_a_segment(tmp_path: Path) -> None:
@@ -73,3 +74,11 @@ def test_writes_after_the_bag_is_closed_go_nowhere_and_are_no_error(tmp_path: Pa
     assert rec.close() is not None
     assert rec.write("/clock", 1, cdr.clock(0, 0)) and rec.error == "" and not rec.active
     assert read_bag(tmp_path / "run").messages == []
+
+
+def test_the_settings_are_every_rig_parameter_but_the_servos_typed() -> None:
+    flat = {k: s.default for k, s in NODE_PARAMETERS.items()}
+    settings = RigSettings.from_values(flat)  # type: ignore[arg-type]
+    names = {f"rig.{name}" for name in vars(settings)}
+    assert names == {k for k in NODE_PARAMETERS if not k.startswith(("rig.servo.", "rig.live"))}
+    assert isinstance(settings.max_catchup_steps, int) and settings.real_time_factor == 1.0

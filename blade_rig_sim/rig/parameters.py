@@ -4,6 +4,7 @@ by the session, declared by the ROS node with the same ranges and documentation.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass, fields
 
 from blade_rig_sim.model.params import PARAMETERS, ParamSpec, ParamValue, whole_steps
 
@@ -85,6 +86,40 @@ def check_rig_values(values: Mapping[str, ParamValue]) -> None:
             spec.validate(value)
     dt = float(values.get("dt_s", PARAMETERS["dt_s"].default))
     whole_steps(float(values.get("rig.duration_s", 0.0)), dt, "rig.duration_s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RigSettings:
+    """The rig's own parameters (``rig.*``; the servo's are :class:`~.servo.ServoSpec`), typed
+    and read once: the rooms read attributes, not keys."""
+
+    real_time_factor: float
+    publish_rate_hz: float
+    max_catchup_steps: int
+    on_divergence: str
+    command_timeout_s: float
+    qos: str
+    start_paused: bool
+    wait_for_controller_s: float
+    command_delay_ms: float
+    step_count: int
+    lockstep: bool
+    lockstep_timeout_s: float
+    record: bool
+    bag_dir: str
+    bag_name: str
+    flush_interval_s: float
+    duration_s: float
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, ParamValue]) -> RigSettings:
+        """From validated values (each as its parameter declares it)."""
+        def typed(name: str) -> ParamValue:
+            spec = NODE_PARAMETERS[f"rig.{name}"]
+            value: ParamValue = spec.kind(values[spec.key])
+            return value
+
+        return cls(**{f.name: typed(f.name) for f in fields(cls)})  # type: ignore[arg-type]
 
 
 #: The example pitch controller's parameters (``pitch_controller``, run sheets, bring-up).

@@ -11,7 +11,7 @@ rig runs on without recording.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 
 from blade_rig_sim.bags import cdr
@@ -19,7 +19,6 @@ from blade_rig_sim.bags.metadata import QosDict, qos_profile
 from blade_rig_sim.bags.writer import BagWriter
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.files import plain_name
-from blade_rig_sim.model.params import ParamValue
 from blade_rig_sim.protocol import (
     BY_NAME,
     COMMAND_TOPICS,
@@ -30,6 +29,7 @@ from blade_rig_sim.protocol import (
     SAMPLE_TOPICS,
     TOPICS,
 )
+from blade_rig_sim.rig.parameters import RigSettings
 
 #: What the rig records of itself (published streams and accepted commands).
 RECORDED_TOPICS = {t.name: t.type for t in TOPICS if t.recorded}
@@ -47,15 +47,14 @@ def offered(topic: str, rig_qos: str) -> tuple[QosDict, ...]:
 class SelfRecording:
     """The current bag of a rig (or none), written at the log times of the rig's steps."""
 
-    def __init__(self, values: Mapping[str, ParamValue], dt_ns: int,
-                 log: Callable[[str], None],
+    def __init__(self, settings: RigSettings, dt_ns: int, log: Callable[[str], None],
                  epoch_ns: Callable[[], int] = time.time_ns) -> None:
-        self.folder = Path(str(values["rig.bag_dir"]))
-        self.name = str(values["rig.bag_name"])
+        self.folder = Path(settings.bag_dir)
+        self.name = settings.bag_name
         if self.name:
             plain_name(self.name, "rig.bag_name")
-        self.flush_interval_s = float(values["rig.flush_interval_s"])
-        self.rig_qos = str(values["rig.qos"])
+        self.flush_interval_s = settings.flush_interval_s
+        self.rig_qos = settings.qos
         self.dt_ns = dt_ns
         self.log = log
         self.epoch_ns = epoch_ns

@@ -49,7 +49,7 @@ from blade_rig_sim.rig.diagnostics import (
     Window,
 )
 from blade_rig_sim.rig.pacing import Pacer
-from blade_rig_sim.rig.parameters import ALL_PARAMETERS, check_rig_values
+from blade_rig_sim.rig.parameters import ALL_PARAMETERS, RigSettings, check_rig_values
 from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
@@ -157,18 +157,19 @@ class RigSession:
         self.servo = Servo(ServoSpec.from_values(self.values), self.dt)
         self._pitch_limit = self.servo.spec.position_limit_rad
         self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
-        self.pacer = Pacer(dt=self.dt, real_time_factor=self._float("rig.real_time_factor"),
-                           max_catchup_steps=int(self.values["rig.max_catchup_steps"]))
-        self.publish_every = self._publish_every(self._float("rig.publish_rate_hz"))
-        self.duration_steps = whole_steps(self._float("rig.duration_s"), self.dt,
+        self.settings = s = RigSettings.from_values(self.values)
+        self.pacer = Pacer(dt=self.dt, real_time_factor=s.real_time_factor,
+                           max_catchup_steps=s.max_catchup_steps)
+        self.publish_every = self._publish_every(s.publish_rate_hz)
+        self.duration_steps = whole_steps(s.duration_s, self.dt,
                                           "rig.duration_s")
-        self.paused = bool(self.values["rig.start_paused"])
-        self.lockstep = bool(self.values["rig.lockstep"])
+        self.paused = s.start_paused
+        self.lockstep = s.lockstep
         #: The stamp rules, and the answers waiting for their step (rig.command_delay_ms).
         self.stamps = StampRules(self._dt_ns, self.lockstep)
-        self.delay = DelayLine(round(self._float("rig.command_delay_ms") * 1e-3 / self.dt),
+        self.delay = DelayLine(round(s.command_delay_ms * 1e-3 / self.dt),
                                self._dt_ns)
-        wait = self._float("rig.wait_for_controller_s")
+        wait = s.wait_for_controller_s
         #: While sim time is held at 0 for a controller: the wall time the wait ends.
         self._controller_deadline = (self.wall() + wait if wait > 0 and not self.lockstep
                                      else None)
@@ -185,13 +186,10 @@ class RigSession:
         self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
         self.last_sample: RigSample | None = None
         self._last_qos_problem = ""
-        self.recorder = SelfRecording(self.values, self._dt_ns,
+        self.recorder = SelfRecording(s, self._dt_ns,
                                       lambda text: self.outputs.log("info", text), epoch_ns)
-        if self.values["rig.record"]:
+        if s.record:
             self.recorder.start(0, self.config_json)
-
-    def _float(self, key: str) -> float:
-        return float(self.values[key])
 
     def _publish_every(self, rate_hz: float) -> int:
         return max(1, round(1.0 / (rate_hz * self.dt)))
@@ -252,7 +250,7 @@ class RigSession:
         if self.lockstep:
             self._lockstep_tick()
             return
-        if self.halted and self.values["rig.on_divergence"] == "hold":
+        if self.halted and self.settings.on_divergence == "hold":
             self._republish()  # consumers keep seeing the last finite sample
             return
         if self.paused or self.halted or self.finished or self.waiting_for_controller:
@@ -284,7 +282,7 @@ class RigSession:
                 self._republish()
                 self._step.last_publish_wall = self.wall()
             return
-        if waited > self._float("rig.lockstep_timeout_s"):
+        if waited > self.settings.lockstep_timeout_s:
             self.counts.lockstep_timeouts += 1
             self._warn("lockstep", f"lockstep: no command for {waited:.3f} s; the "
                        "swashplate law takes this period")
@@ -332,7 +330,7 @@ class RigSession:
         if not self.external:
             return
         age = (self.stepper.step_count - self.last_command_step) * self.dt
-        if age > self._float("rig.command_timeout_s") and not self.lockstep:
+        if age > self.settings.command_timeout_s and not self.lockstep:
             self._fall_back()
             self._warn("stale", f"pitch command stale for {age:.3f} s: back to the "
                        "swashplate law")
@@ -397,7 +395,7 @@ class RigSession:
 
     def _on_diverged(self) -> None:
         self.counts.divergences += 1
-        policy = self.values["rig.on_divergence"]
+        policy = self.settings.on_divergence
         self.outputs.log("error", f"run diverged at t = {self.stepper.time:.3f} s (|φ| or |β| "
                          f"beyond its limit); on_divergence = {policy}")
         self.recorder.diverged(self.stepper.time)
@@ -616,7 +614,7 @@ class RigSession:
             self.outputs.log("info", "a controller publishes pitch commands: the clock starts")
         elif self.wall() >= self._controller_deadline:
             self.outputs.log("warn", "no controller after rig.wait_for_controller_s = "
-                             f"{self._float('rig.wait_for_controller_s'):g} s: the clock "
+                             f"{self.settings.wait_for_controller_s:g} s: the clock "
                              "starts without one")
         else:
             return
@@ -638,7 +636,7 @@ class RigSession:
         if self.halted:
             return Outcome(False, "the run diverged; reset first")
         before = self.stepper.step_count
-        self._advance(int(self.values["rig.step_count"]))
+        self._advance(self.settings.step_count)
         return Outcome(True, f"stepped {self.stepper.step_count - before}, "
                        f"t = {self.stepper.time:.6f} s")
 
@@ -659,6 +657,7 @@ class RigSession:
                 self.counts.parameter_refusals += 1
                 return Outcome(False, f"{key} is read-only")
         merged = {**self.values, **updates}
+        settings = RigSettings.from_values(merged)
         for key in updates.keys() & PARAMETERS.keys():  # the model's: the stepper's one path
             self.stepper.set_parameter(key, updates[key])
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
@@ -666,12 +665,12 @@ class RigSession:
             if self.external:  # an external command replaces the law, which waits
                 self.stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
         if "rig.real_time_factor" in updates:
-            self.pacer.set_real_time_factor(float(merged["rig.real_time_factor"]), self.wall(),
+            self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)
         if "rig.publish_rate_hz" in updates:
-            self.publish_every = self._publish_every(float(merged["rig.publish_rate_hz"]))
+            self.publish_every = self._publish_every(settings.publish_rate_hz)
         changed = {k: v for k, v in updates.items() if self.values.get(k) != v}
-        self.values = merged
+        self.values, self.settings = merged, settings
         if changed:
             self._announce(changed)
         return Outcome(True, "")
