@@ -82,3 +82,23 @@ def test_the_settings_are_every_rig_parameter_but_the_servos_typed() -> None:
     names = {f"rig.{name}" for name in vars(settings)}
     assert names == {k for k in NODE_PARAMETERS if not k.startswith(("rig.servo.", "rig.live"))}
     assert isinstance(settings.max_catchup_steps, int) and settings.real_time_factor == 1.0
+
+
+def test_a_sample_is_the_steppers_state_by_name_encoded_once_and_never_non_finite() -> None:
+    from blade_rig_sim.bags.cdr import decode
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.rig.samples import SampleEncoder
+    from blade_rig_sim.stepping.stepper import Stepper
+
+    stepper = Stepper(preset("C"))
+    stepper.advance(7)
+    encoder = SampleEncoder(stepper.output_index, stepper.state_labels,
+                            ("strip_1", "strip_2", "strip_3", "strip_4", "section"), DT_NS)
+    q, out = stepper.current_state().tolist(), stepper.outputs().tolist()
+    sample = encoder.sample(7, q, out)
+    assert sample is not None and sample.stamp_ns == 7 * DT_NS
+    assert sample.joints.position == [q[1], q[3]]  # β, φ by label
+    msg = decode(sample.messages[0], cdr.JOINT_STATE)
+    assert list(msg.name) == ["flap", "pitch"] and list(msg.position) == [q[1], q[3]]  # type: ignore[attr-defined]
+    assert msg.header.stamp.nanosec == 7 * DT_NS  # type: ignore[attr-defined]
+    assert encoder.sample(7, [*q[:-1], float("nan")], out) is None

@@ -17,8 +17,9 @@ from blade_rig_sim.model.params import defaults
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS
+from blade_rig_sim.rig.samples import RigSample
 from blade_rig_sim.rig.servo import Servo, ServoSpec
-from blade_rig_sim.rig.session import Level, RigSample, RigSession
+from blade_rig_sim.rig.session import Level, RigSession
 from blade_rig_sim.stepping.simulate import simulate
 
 

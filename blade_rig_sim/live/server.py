@@ -38,7 +38,8 @@ from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, Service
 from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
-from blade_rig_sim.rig.session import JointValues, Outcome, RigSample, RigSession
+from blade_rig_sim.rig.samples import JointValues, RigSample
+from blade_rig_sim.rig.session import Outcome, RigSession
 
 #: Names by which a browser on this machine reaches a loopback server.
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")

@@ -31,9 +31,7 @@ from blade_rig_sim.model.params import (
 from blade_rig_sim.protocol import (
     AIRSPEED,
     EVENTS_TOPIC,
-    JOINTS,
     PITCH_COMMAND,
-    PITCH_JOINTS,
     SECTION_JOINT,
     STAMPED_COMMAND_TOPIC,
     STAMPED_JOINTS,
@@ -51,6 +49,7 @@ from blade_rig_sim.rig.diagnostics import (
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS, RigSettings, check_rig_values
 from blade_rig_sim.rig.recording import SelfRecording
+from blade_rig_sim.rig.samples import RigSample, SampleEncoder
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
@@ -70,31 +69,6 @@ MAX_TICK_S = 0.02
 WARN_EVERY_S = 1.0
 
 Level = Literal["info", "warn", "error"]
-Values = list[float]
-
-
-@dataclass(frozen=True, slots=True)
-class JointValues:
-    """The three parallel arrays of one JointState."""
-
-    position: Values
-    velocity: Values
-    effort: Values
-
-
-@dataclass(frozen=True, slots=True)
-class RigSample:
-    """One published step: its stamp, the three JointState streams' values, and the CDR
-    of each message it is (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which
-    the node publishes and the bag records, encoded once."""
-
-    stamp_ns: int
-    joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
-    aero: JointValues  # strips + section: α; C_l; C_m
-    pitch: JointValues  # θ_con, θ_con', θ_con''
-    messages: tuple[bytes, bytes, bytes, bytes]
-
-
 class RigOutputs(Protocol):
     """Where a session's results go (the ROS node, or a test's collector)."""
 
@@ -152,8 +126,9 @@ class RigSession:
         self.stepper = Stepper(self.config)
         self._o = self.stepper.output_index
         self._s = {label: i for i, label in enumerate(self.stepper.state_labels)}
-        n = self.config.model.n_strips
-        self.aero_names = (*strip_joints(n), SECTION_JOINT)
+        self.aero_names = (*strip_joints(self.config.model.n_strips), SECTION_JOINT)
+        self.encoder = SampleEncoder(self.stepper.output_index, self.stepper.state_labels,
+                                     self.aero_names, self._dt_ns)
         self.servo = Servo(ServoSpec.from_values(self.values), self.dt)
         self._pitch_limit = self.servo.spec.position_limit_rad
         self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
@@ -350,30 +325,8 @@ class RigSession:
         self.stepper.set_inputs(theta0_rad=theta0, theta_s_rad=theta_s, omega_radps=omega)
 
     def _sample(self) -> RigSample | None:
-        # Python floats from the start: a handful of numbers per step, where numpy's per-call
-        # overhead was a quarter of the 1 kHz budget
-        out = self.stepper.outputs().tolist()
-        q = self.stepper.current_state().tolist()
-        if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
-            return None  # never publish a non-finite value
-        o, s = self._o, self._s
-        alpha = out[o["alpha"]]
-        stamp_ns = self.stepper.step_count * self._dt_ns
-        joints = JointValues([q[s["beta"]], q[s["phi"]]], [q[s["beta_dot"]], q[s["phi_dot"]]],
-                             [out[o["flap_moment"]], out[o["pitch_moment"]]])
-        aero = JointValues([*alpha, sum(alpha) / len(alpha)],
-                           [*out[o["cl"]], out[o["cl_section"]]],
-                           [*out[o["cm"]], out[o["cm_section"]]])
-        pitch = JointValues([out[o["theta_con"]]], [out[o["theta_con_dot"]]],
-                            [out[o["theta_con_ddot"]]])
-        sec, nsec = _stamp(stamp_ns)
-
-        def encoded(names: Sequence[str], v: JointValues) -> bytes:
-            return cdr.joint_state(sec, nsec, names, v.position, v.velocity, v.effort)
-
-        return RigSample(stamp_ns, joints, aero, pitch, (
-            encoded(JOINTS, joints), encoded(self.aero_names, aero),
-            encoded(PITCH_JOINTS, pitch), cdr.clock(sec, nsec)))
+        return self.encoder.sample(self.stepper.step_count, self.stepper.current_state().tolist(),
+                                   self.stepper.outputs().tolist())
 
     def _publish(self) -> None:
         self._step.last_publish_wall = self.wall()

@@ -37,7 +37,8 @@ from blade_rig_sim.protocol import CONFIG_TOPIC, EVENTS_TOPIC
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
-from blade_rig_sim.rig.session import Level, Outcome, RigSample, RigSession
+from blade_rig_sim.rig.samples import RigSample
+from blade_rig_sim.rig.session import Level, Outcome, RigSession
 from blade_rig_sim.ros.qos import COMMANDS, LATCHED, profile
 from blade_rig_sim.ros.spinning import run_node
 

@@ -1,0 +1,77 @@
+"""The rig's samples, one room: what one published step holds, and its encoding.
+
+A :class:`RigSample` is a step's three JointState streams (:data:`~blade_rig_sim.protocol.
+SAMPLE_TOPICS`) as values and as the CDR the node publishes and the bag records, encoded once
+by :class:`SampleEncoder` (Python floats from the start: a handful of numbers a step, where
+numpy's per-call overhead was a quarter of the 1 kHz budget). A step with any non-finite value
+is never a sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.protocol import JOINTS, PITCH_JOINTS
+
+Values = list[float]
+
+
+@dataclass(frozen=True, slots=True)
+class JointValues:
+    """The three parallel arrays of one JointState."""
+
+    position: Values
+    velocity: Values
+    effort: Values
+
+
+@dataclass(frozen=True, slots=True)
+class RigSample:
+    """One published step: its stamp, the three JointState streams' values, and the CDR
+    of each message it is (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which
+    the node publishes and the bag records, encoded once."""
+
+    stamp_ns: int
+    joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
+    aero: JointValues  # strips + section: α; C_l; C_m
+    pitch: JointValues  # θ_con, θ_con', θ_con''
+    messages: tuple[bytes, bytes, bytes, bytes]
+
+
+class SampleEncoder:
+    """Samples from a stepper's state and outputs (by their labels), stamped with sim time."""
+
+    def __init__(self, output_index: Mapping[str, int | slice], state_labels: Sequence[str],
+                 aero_names: Sequence[str], dt_ns: int) -> None:
+        self._o: Mapping[str, Any] = output_index  # an index or a strip slice
+        self._s = {label: i for i, label in enumerate(state_labels)}
+        self.aero_names = tuple(aero_names)
+        self.dt_ns = dt_ns
+
+    def sample(self, step_count: int, q: list[float], out: list[Any]) -> RigSample | None:
+        """The sample of step ``step_count`` from its state ``q`` and outputs ``out`` (indexed
+        by :attr:`output_index`: a value or a strip's list), or None if any is not finite."""
+        if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
+            return None
+        o, s = self._o, self._s
+        alpha = out[o["alpha"]]
+        stamp_ns = step_count * self.dt_ns
+        joints = JointValues([q[s["beta"]], q[s["phi"]]], [q[s["beta_dot"]], q[s["phi_dot"]]],
+                             [out[o["flap_moment"]], out[o["pitch_moment"]]])
+        aero = JointValues([*alpha, sum(alpha) / len(alpha)],
+                           [*out[o["cl"]], out[o["cl_section"]]],
+                           [*out[o["cm"]], out[o["cm_section"]]])
+        pitch = JointValues([out[o["theta_con"]]], [out[o["theta_con_dot"]]],
+                            [out[o["theta_con_ddot"]]])
+        sec, nsec = divmod(stamp_ns, 1_000_000_000)
+
+        def encoded(names: Sequence[str], v: JointValues) -> bytes:
+            return cdr.joint_state(sec, nsec, names, v.position, v.velocity, v.effort)
+
+        return RigSample(stamp_ns, joints, aero, pitch, (
+            encoded(JOINTS, joints), encoded(self.aero_names, aero),
+            encoded(PITCH_JOINTS, pitch), cdr.clock(sec, nsec)))
