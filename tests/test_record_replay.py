@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
@@ -88,6 +89,11 @@ def test_sigint_writes_what_was_sent_before_it_and_nothing_after(tmp_path: Path)
         while pub.get_subscription_count() == 0 and time.monotonic() < end:
             time.sleep(0.05)
         assert pub.get_subscription_count() > 0, "the recorder never subscribed"
+        # the writer matching the reader is half the handshake (a reader that has not matched
+        # the writer yet drops what comes from it); a message the recorder has acknowledged
+        # shows both halves are done before it is frozen
+        pub.publish(Float64(data=-1.0))
+        assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder never acknowledged"
         os.kill(recorder.pid, signal.SIGSTOP)
         for i in range(SENT):
             pub.publish(Float64(data=float(i)))
@@ -109,11 +115,13 @@ def test_sigint_writes_what_was_sent_before_it_and_nothing_after(tmp_path: Path)
     assert after < 1500, "the recorder went on recording after SIGINT"
     values = [struct.unpack_from("<d", m.data, 4)[0]
               for m in read_bag(tmp_path / "burst").messages if m.topic == "/burst"]
-    assert values[:SENT] == [float(i) for i in range(SENT)]
+    assert values[0] == -1.0  # the handshake's message
+    values = values[1:]
+    counts = json.loads(rec_out)["topics"]["/burst"]
+    assert values[:SENT] == [float(i) for i in range(SENT)], (len(values), counts, rec_err[-1500:])
     late = values[SENT:]  # sent between the signal and the recorder taking it, at most
     assert late == [1000.0 + i for i in range(len(late))] and len(late) < after / 2
-    counts = json.loads(rec_out)["topics"]["/burst"]
-    assert counts["received"] == counts["written"] == len(values)
+    assert counts["received"] == counts["written"] == len(values) + 1
 
 
 def test_replay_and_record_refuse_bad_input(tmp_path: Path) -> None:
