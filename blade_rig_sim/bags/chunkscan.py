@@ -94,6 +94,26 @@ def find_records(
     return n
 
 
+@dataclass(frozen=True)
+class MessageRecords:
+    """The message records of a decompressed chunk, in file order: channel ids, log times,
+    and where each one's payload lies in the chunk."""
+
+    channel: npt.NDArray[np.int64]
+    log_time: npt.NDArray[np.uint64]
+    offset: npt.NDArray[np.int64]
+    length: npt.NDArray[np.int64]
+
+
+def message_records(buf: npt.NDArray[np.uint8]) -> MessageRecords:
+    """Every message record of ``buf`` (a decompressed chunk), found by :func:`scan_chunk`."""
+    cap = buf.size // (9 + _MESSAGE_HEADER) + 1
+    channel, log_time = np.empty(cap, np.int64), np.empty(cap, np.uint64)
+    offset, length = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    n = scan_chunk(buf, channel, log_time, offset, length)
+    return MessageRecords(channel[:n], log_time[:n], offset[:n], length[:n])
+
+
 #: The most a chunk may hold uncompressed [bytes]: writers use 1–8 MiB, and one message larger
 #: than their chunk size gets a chunk of its own. Decompression never produces more than a
 #: chunk's claim, and never more than this: a chunk claiming more, or whose data decompresses
@@ -183,14 +203,10 @@ def iter_batches(
                 buf = np.frombuffer(decompress(record), dtype=np.uint8)
             except OversizedChunkError as exc:
                 raise OversizedChunkError(f"{file}: {exc}") from None
-            cap = buf.size // (9 + _MESSAGE_HEADER) + 1
-            channel = np.empty(cap, np.int64)
-            log_time = np.empty(cap, np.uint64)
-            offset = np.empty(cap, np.int64)
-            length = np.empty(cap, np.int64)
-            n = scan_chunk(buf, channel, log_time, offset, length)
+            found = message_records(buf)
+            offset, length = found.offset, found.length
             for cid, (topic, msgtype) in wanted.items():
-                sel = np.nonzero(channel[:n] == cid)[0]
+                sel = np.nonzero(found.channel == cid)[0]
                 if sel.size == 0:
                     continue
                 lens = length[sel]
@@ -203,4 +219,4 @@ def iter_batches(
                 else:
                     rows = [buf[o:o + ln].tobytes() for o, ln in
                             zip(offset[sel], lens, strict=True)]
-                yield MessageBatch(topic, msgtype, log_time[sel], rows)
+                yield MessageBatch(topic, msgtype, found.log_time[sel], rows)

@@ -33,7 +33,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
-from blade_rig_sim.bags.chunkscan import OversizedChunkError, decompress, scan_chunk
+from blade_rig_sim.bags.chunkscan import OversizedChunkError, decompress, message_records
 from blade_rig_sim.bags.metadata import BagMetadata, QosDict, parse_qos, read_metadata_yaml
 from blade_rig_sim.bags.seal import scan
 from blade_rig_sim.errors import BagError
@@ -398,17 +398,14 @@ def _chunk_messages(chunk: Chunk, wanted: dict[int, tuple[str, str]],
                     start_ns: int) -> list[tuple[int, int, BagMessage]]:
     """(log time, position, message) of a chunk's messages on the wanted channels."""
     buf = np.frombuffer(decompress(chunk), dtype=np.uint8)
-    cap = buf.size // 31 + 1
-    channel, log_time = np.empty(cap, np.int64), np.empty(cap, np.uint64)
-    offset, length = np.empty(cap, np.int64), np.empty(cap, np.int64)
-    n = scan_chunk(buf, channel, log_time, offset, length)
+    found = message_records(buf)
     out = []
-    for k in range(n):
-        tc = wanted.get(int(channel[k]))
-        t = int(log_time[k])
+    for k, (cid, t, o, n) in enumerate(zip(found.channel.tolist(), found.log_time.tolist(),
+                                           found.offset.tolist(), found.length.tolist(),
+                                           strict=True)):
+        tc = wanted.get(cid)
         if tc is not None and t >= start_ns:
-            o = int(offset[k])
-            out.append((t, k, BagMessage(tc[0], tc[1], t, buf[o:o + int(length[k])].tobytes())))
+            out.append((t, k, BagMessage(tc[0], tc[1], t, buf[o:o + n].tobytes())))
     return out
 
 

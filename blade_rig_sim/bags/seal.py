@@ -38,7 +38,7 @@ from mcap.records import (
     SummaryOffset,
 )
 
-from blade_rig_sim.bags.chunkscan import decompress, find_records, scan_chunk
+from blade_rig_sim.bags.chunkscan import decompress, find_records, message_records
 from blade_rig_sim.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -105,14 +105,11 @@ def _chunk_contents(result: Scan, chunk: Chunk) -> tuple[dict[int, int], int, in
                 result.schemas[record.id] = record
             else:
                 result.channels[record.id] = record
-    cap = buf.size // 31 + 1
-    channel, log_time = np.empty(cap, np.int64), np.empty(cap, np.uint64)
-    offset, length = np.empty(cap, np.int64), np.empty(cap, np.int64)
-    n = scan_chunk(buf, channel, log_time, offset, length)
-    ids, counts = np.unique(channel[:n], return_counts=True)
-    if n == 0:
+    found = message_records(buf)
+    ids, counts = np.unique(found.channel, return_counts=True)
+    if found.channel.size == 0:
         return {}, 0, 0
-    times = log_time[:n]
+    times = found.log_time
     return dict(zip(ids.tolist(), counts.tolist(), strict=True)), int(times.min()), int(times.max())
 
 

@@ -120,7 +120,6 @@ class RigSession:
         self.config = config_from_values(self.values)
         self.outputs = outputs
         self.wall = wall
-        self.epoch_ns = epoch_ns
         self.dt = self.config.dt_s
         self._dt_ns = round(self.dt * 1e9)
         self.stepper = Stepper(self.config)
