@@ -18,8 +18,9 @@ from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.onera_sets import ONERA_KEYS, ONERA_SETS, onera_set
 from blade_rig_sim.model.params import UNFORCED, load_config, preset
+from blade_rig_sim.report.limiting import STALL_VARIANTS
 from blade_rig_sim.report.nearest import Neighbourhood, nearest, with_evidence
-from blade_rig_sim.report.paper import STALL_VARIANTS, build
+from blade_rig_sim.report.paper import build
 from blade_rig_sim.stepping.simulate import simulate
 from blade_rig_sim.tools.cli import build_parser, node_argv
 from tests.rig_harness import rig

@@ -128,7 +128,7 @@ def test_the_34_hz_check_follows_the_reports_constants(tmp_path: Path) -> None:
 
 
 def test_thelimiting_conclusion_says_what_the_bands_show() -> None:
-    from blade_rig_sim.report.paper import limiting_conclusion
+    from blade_rig_sim.report.limiting import limiting_conclusion
 
     runaway = limiting_conclusion({"theta0_0": True, "theta0_8": False}, [])
     assert "θ0 = 8°" in runaway[0] and "None of the stall-law variants" in runaway[0]

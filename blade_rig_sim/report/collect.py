@@ -1,0 +1,141 @@
+"""What a report collects as it runs: its claims (with verdicts), its figures, its grid notes
+and the results two of its steps share."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.figure import Figure
+
+from blade_rig_sim.analysis.defaults import DEFAULTS
+from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.files import atomic_output
+from blade_rig_sim.model.params import Case, ParamValue, SimConfig, preset
+from blade_rig_sim.report import calibration
+from blade_rig_sim.report.nearest import Finding
+from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
+from blade_rig_sim.stepping.simulate import simulate
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+#: Degrees per radian, for the figures' axes.
+DEG = 180 / math.pi
+VERDICTS = ("reproduced", "reproduced-at-offset", "differs", "not evaluated")
+
+
+@dataclass
+class Claim:
+    id: str
+    statement: str
+    ours: dict[str, Any]
+    verdict: str  # reproduced | reproduced-at-offset | differs | not evaluated
+    detail: str = ""
+    nearest: dict[str, Any] | None = None  # where the behaviour appears, for a claim that differs
+
+
+@dataclass
+class Report:
+    out: Path
+    quick: bool
+    client: Client | None = None
+    sensitivity: bool = False
+    overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
+    claims: list[Claim] = field(default_factory=list)
+    figures: list[tuple[str, Path]] = field(default_factory=list)
+    grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
+    timings: list[tuple[str, float]] = field(default_factory=list)
+    sections: list[str] = field(default_factory=list)  # Markdown after the claims table
+    _memo: dict[Any, Any] = field(default_factory=dict)
+
+    def claim(self, cid: str, statement: str, ok: bool | None, detail: str = "",
+              search: Callable[[], Finding] | None = None, **ours: Any) -> None:
+        """Record a claim; one that differs and has a ``search`` gets the nearest setting where
+        the paper's behaviour appears (verdict ``reproduced-at-offset``), or "not found"."""
+        verdict = "not evaluated" if ok is None else ("reproduced" if ok else "differs")
+        found = search() if search is not None and ok is False else None
+        if found is not None:
+            verdict = "reproduced-at-offset" if found.found else "differs"
+            detail = f"{detail}; {found.summary()}" if detail else found.summary()
+        self.claims.append(Claim(cid, statement, plain(ours), verdict, detail,
+                                 None if found is None else plain(found.as_dict())))
+
+    def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
+        path = self.out / f"{name}.png"
+        fig.suptitle(title)
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, dpi=100)
+        self.figures.append((title, path))
+        if grid:
+            self.grids.setdefault(name, []).append(grid)
+
+    def preset(self, case: Case, **kw: ParamValue) -> SimConfig:
+        """The case with the report's overrides, then the figure's own settings."""
+        return preset(case, **{**self.overrides, **kw})
+
+    def trajectory(self, case: Case, duration: float, **kw: ParamValue) -> Recording:
+        return Recording.from_trajectory(simulate(self.preset(case, **kw), duration))
+
+    def sweep(self, config: SimConfig, **kw: Any) -> SweepResult:
+        return self.sweeps([SweepJob.of(config, **kw)])[0]
+
+    def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
+        return run(jobs, client=self.client, progress=not self.quick)
+
+    def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per report (results that two figures share)."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]
+
+
+def subplots(*grid: int, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
+    """A figure of its own (no pyplot state, so no backend to choose and nothing shared with
+    dask's threads) in constrained layout, and ``Figure.subplots(*grid, **kw)``."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.subplots(*grid, **kw)
+
+
+def plain(d: dict[str, Any]) -> dict[str, Any]:
+    """``d`` as JSON takes it: numbers rounded to 5 decimals, non-finite ones ``None``, arrays
+    as lists."""
+    def conv(v: Any) -> Any:
+        if isinstance(v, (np.floating, float)):
+            return None if not math.isfinite(float(v)) else round(float(v), 5)
+        if isinstance(v, (np.integer,)):
+            return int(v)
+        if isinstance(v, (list, tuple, np.ndarray)):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return plain(v)
+        return v
+    return {k: conv(v) for k, v in d.items()}
+
+
+#: The analysis thresholds the report states (from DEFAULTS, never typed again).
+MOVING, LAMBDA_MIN = DEFAULTS.moving_mu_pp, DEFAULTS.lyapunov_threshold_per_s
+
+
+def current_calibration(rep: Report) -> calibration.Calibration:
+    """C1 amplitudes and LCO onsets (C2) with the report's own ONERA constants, computed once
+    for Fig. 3's C2 and for C1."""
+    values = rep.preset("C").values
+    sigma_m, alpha_m, e2 = (float(values[k]) for k in calibration.KEYS)
+
+    def compute() -> calibration.Calibration:
+        return calibration.calibrate([(sigma_m, alpha_m, e2)], lco_speeds(rep), base=rep.overrides,
+                                     client=rep.client, progress=not rep.quick)
+
+    current: calibration.Calibration = rep.memo("calibration", compute)
+    return current
+
+
+def lco_speeds(rep: Report) -> npt.NDArray[np.float64]:
+    """The airspeeds [m/s] of the LCO figures (3, 5) and of the calibration's onsets."""
+    return np.arange(9.0, 25.0, 1.0 if rep.quick else 0.5)
