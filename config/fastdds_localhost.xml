@@ -16,4 +16,13 @@
       </builtin>
     </rtps>
   </participant>
+  <!-- A reliable writer heartbeats every 100 ms instead of 3 s: a sample lost on loopback (a
+       stalled reader's full socket buffer) is repaired within about that, inside the
+       recorder's drain after SIGINT (0.5 s of quiet), and a new reader's first
+       acknowledgement comes as soon. -->
+  <data_writer profile_name="blade_rig_fast_repair" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -67,15 +67,18 @@ def test_replay_at_rate_4_and_re_record(tmp_path: Path) -> None:
 
 
 def test_sigint_writes_what_was_sent_before_it_and_nothing_after(tmp_path: Path) -> None:
-    SENT = 200
     """The recorder is frozen (SIGSTOP) while 200 messages are sent to it, so that all of them
     are still queued when SIGINT comes: every one is in the bag. The publisher goes on at
     ~500 Hz after the signal; the recorder ends within its drain and keeps none of that
     stream beyond the moment it took the signal.
 
-    Over UDP only: a frozen process's datagrams wait in its socket buffer (about 300 of these
-    fit); over shared memory, or beyond the buffer, they come later by the reliable protocol's
-    repair, after the drain has ended."""
+    Over UDP only: a frozen process's datagrams wait in its socket buffer; those that do not
+    fit (a loaded machine sends them one by one) are lost and come again by the reliable
+    protocol's repair, within the writer's heartbeat period. With Fast DDS's default of 3 s
+    that came after the drain's 0.5 s of quiet, and the bag had none of the 200 (1 run in 5
+    with two cores busy); the package's profile (config/fastdds_localhost.xml) heartbeats
+    every 100 ms."""
+    SENT = 200
     domain = next_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
     recorder = run(["record", "/burst", "-o", str(tmp_path / "burst")], env)

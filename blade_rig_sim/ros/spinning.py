@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from blade_rig_sim.errors import BladeRigError
+from blade_rig_sim.resources import share_file
 
 NodeT = TypeVar("NodeT", bound=Node)
 
@@ -75,6 +76,11 @@ def _drain(signals: _Signals, take: Callable[[], int]) -> None:
 
 
 DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+#: Fast DDS reads its default profiles from the file these name (the newer name first).
+PROFILE_VARIABLES = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
+#: The package's Fast DDS profile: quick discovery, and reliable writers that heartbeat every
+#: 100 ms so that a lost sample is repaired within the recorder's drain.
+TRANSPORT_PROFILE = "config/fastdds_localhost.xml"
 
 
 def keep_discovery_local(name: str) -> None:
@@ -85,6 +91,13 @@ def keep_discovery_local(name: str) -> None:
         os.environ[DISCOVERY_RANGE] = "LOCALHOST"
         print(f"{name}: ROS discovery kept on this machine ({DISCOVERY_RANGE}=LOCALHOST); "
               f"set {DISCOVERY_RANGE}=SUBNET to open it to the network", file=sys.stderr)
+
+
+def use_package_profile() -> None:
+    """Unless the user names a Fast DDS profile file of their own, this process uses the
+    package's (:data:`TRANSPORT_PROFILE`), as ``make`` and the tests do."""
+    if not any(os.environ.get(v) for v in PROFILE_VARIABLES):
+        os.environ[PROFILE_VARIABLES[1]] = str(share_file(TRANSPORT_PROFILE))
 
 
 def run_node(
@@ -108,6 +121,7 @@ def run_node(
     from rclpy.experimental import EventsExecutor
 
     keep_discovery_local(name)
+    use_package_profile()
     rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
     signals = _Signals()
     node: NodeT | None = None
