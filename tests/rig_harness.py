@@ -24,13 +24,16 @@ from sensor_msgs.msg import JointState
 from blade_rig_sim.tools import processes
 
 REPO = Path(__file__).resolve().parent.parent
-_domains = itertools.count((os.getpid() * 7) % 60)
+#: ROS domain ids the tests take, one per test (Fast DDS's ports allow 0–232; 0 and the demo's
+#: 17 stay free). A run takes fewer than the range holds, so no two tests of a run share one.
+DOMAINS = range(20, 233)
+_domains = itertools.count((os.getpid() * 7) % len(DOMAINS))
 RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def next_domain() -> int:
-    return 20 + next(_domains) % 80
+    return DOMAINS[next(_domains) % len(DOMAINS)]
 
 
 @dataclass

@@ -32,6 +32,7 @@ from mcap.records import (
 )
 
 from blade_rig_sim.bags.chunkscan import MAX_CHUNK_BYTES
+from tests.rig_harness import next_domain
 from tests.test_hardening import SAMPLE, run_cli
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -98,7 +99,7 @@ def run_child(*args: str) -> tuple[int, str, float]:
               "print('peak_rss_kb', hwm, file=sys.stderr)\nsys.exit(code)\n")
     done = subprocess.run([sys.executable, "-c", script, *args], check=False, capture_output=True,
                           text=True, timeout=300,
-                          env={**os.environ, "ROS_DOMAIN_ID": "77"})
+                          env={**os.environ, "ROS_DOMAIN_ID": str(next_domain())})
     lines = done.stderr.strip().splitlines()
     rss = float(lines[-1].split()[1]) / 1024 if lines and lines[-1].startswith("peak") else -1
     return done.returncode, "\n".join(lines[:-1]), rss

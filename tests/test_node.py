@@ -192,6 +192,10 @@ def test_rclpy_is_not_imported_by_the_core() -> None:
     assert out.stdout.strip() == "False"
 
 
+#: How long after a swashplate command took effect its spectrum is measured [s] (sim time).
+SETTLE_S = 2.0
+
+
 def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
     params = ("case:=A", "airspeed_mps:=8.0", "theta0_deg:=0.0", "theta_s_deg:=0.0",
               "initial.phi_rad:=0.0", "initial.phi_dot_radps:=0.0", RELIABLE,
@@ -201,12 +205,21 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
         assert probe.spin_until(lambda: len(probe.joints) > 10)
         assert max(abs(m.position[1]) for m in probe.joints) == 0.0  # at rest, unforced
         swash.publish(Float64MultiArray(data=[0.0, math.radians(1.5), 2 * math.pi * 7.0]))
-        start = stamp_s(probe.joints[-1])
-        assert probe.spin_until(lambda: stamp_s(probe.joints[-1]) > start + 4.2, 30)
+
+        def onset() -> float | None:  # the first sample the command moved (φ was exactly 0)
+            return next((stamp_s(m) for m in probe.joints if m.position[1] != 0.0), None)
+
+        # the spectrum of the forced response from 2 s after the command took effect (not from
+        # when it was sent: a stall is ~0.7 s of sim time at 4x), on one rig's stream in order
+        assert probe.spin_until(lambda: (t0 := onset()) is not None
+                                and stamp_s(probe.joints[-1]) > t0 + SETTLE_S + 4.2, 60)
     # the probe may lose samples while the machine is loaded: φ on the rig's 1 ms grid from the
     # samples' stamps, not from their count
     stamps = np.array([stamp_s(m) for m in probe.joints])
-    grid = stamps[-1] - 1e-3 * np.arange(4096)[::-1]
+    assert np.all(np.diff(stamps) > 0), "the probe's samples are not one rig's stream in order"
+    start = onset()
+    assert start is not None
+    grid = start + SETTLE_S + 1e-3 * np.arange(4096)
     phi = np.interp(grid, stamps, [m.position[1] for m in probe.joints])
     spec = np.abs(np.fft.rfft((phi - phi.mean()) * np.hanning(phi.size)))
     peak_hz = np.fft.rfftfreq(phi.size, 1e-3)[int(np.argmax(spec))]
