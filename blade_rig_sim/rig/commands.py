@@ -13,8 +13,16 @@ verdicts (counts, warnings, the servo).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.errors import BagError, InputError
+from blade_rig_sim.protocol import STAMPED_JOINTS
+
+#: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
+MAX_COMMAND_BYTES = 4096
 
 Verdict = Literal["take", "off_grid", "future", "duplicate", "stale"]
 
@@ -78,3 +86,34 @@ class DelayLine:
 
     def clear(self) -> None:
         self.waiting.clear()
+
+
+def stamped_from_cdr(data: bytes) -> tuple[float, int]:
+    """(θ_cmd [rad], stamp [ns]) of a stamped command as it arrives on the wire (a JointState's
+    CDR), bounded in size before it is decoded: a 100 000-name message is refused, not
+    unpacked. Raises :class:`InputError` (or :class:`BagError`) saying why not."""
+    if len(data) > MAX_COMMAND_BYTES:
+        raise InputError(f"{len(data)} bytes, more than the {MAX_COMMAND_BYTES} a command may "
+                         "have")
+    msg: Any = cdr.decode(data, cdr.JOINT_STATE)
+    stamp = msg.header.stamp
+    return stamped_from_joint_state(msg.name, msg.position, stamp.sec, stamp.nanosec)
+
+
+def stamped_from_joint_state(names: Sequence[str], positions: Sequence[float], sec: int,
+                             nanosec: int) -> tuple[float, int]:
+    """(θ_cmd [rad], stamp [ns]) of a stamped command (a JointState): θ_cmd is the
+    ``theta_cmd`` joint, the stamp a ``builtin_interfaces/Time`` (``nanosec`` below 10⁹, as ROS
+    defines it). Raises :class:`InputError` saying why not."""
+    if not 0 <= nanosec < 1_000_000_000:
+        raise InputError(f"stamp nanosec {nanosec} is not below 10⁹")
+    try:
+        theta = float(positions[list(names).index(STAMPED_JOINTS[0])])
+    except (ValueError, IndexError):
+        raise InputError(f"expected the joint {STAMPED_JOINTS[0]!r} with a position, got names "
+                         f"{list(names)[:4]} and {len(positions)} position(s)") from None
+    return theta, sec * 1_000_000_000 + nanosec
+
+
+#: What :func:`stamped_from_cdr` raises for a command it refuses.
+REFUSALS = (InputError, BagError)

@@ -9,16 +9,21 @@ can report without shortening the next report's window. The keys and meanings of
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+
+from blade_rig_sim.rig.pacing import Pacer
 
 Status = Literal["ok", "warn", "error"]
 #: φ moving less than this peak to peak within a window is "static" [rad].
 MOTION_STATIC_PTP_RAD = 1e-6
 #: A running rig is "behind" below this share of its real-time factor.
 BEHIND_FRACTION = 0.9
+#: A warning of one kind at most this often; the ones in between are counted [s of wall time].
+WARN_EVERY_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -108,3 +113,114 @@ class Window:
             return self.run_latency.percentile(50), self.run_latency.percentile(99)
         lat = np.asarray(self.latency) if self.latency else np.zeros(1)
         return float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+
+
+class Warnings:
+    """Warnings by kind, each logged at most every :data:`WARN_EVERY_S` and the rest counted,
+    so that a flood of bad input costs a dictionary look-up a message (nothing is formatted
+    unless it is logged)."""
+
+    def __init__(self, wall: Callable[[], float], log: Callable[[str], None]) -> None:
+        self._wall, self._log = wall, log
+        self._last: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
+
+    def warn(self, kind: str, text: str, detail: str = "") -> None:
+        """Log ``text`` + ``detail`` unless a ``kind`` warning was logged within the period."""
+        now = self._wall()
+        last, suppressed = self._last.get(kind, (-math.inf, 0))
+        if now - last < WARN_EVERY_S:
+            self._last[kind] = (last, suppressed + 1)
+            return
+        self._last[kind] = (now, 0)
+        more = f" (and {suppressed} more like it)" if suppressed else ""
+        self._log(f"{text}{detail}{more}")
+
+
+@dataclass(frozen=True)
+class RunState:
+    """What a report reads of the session at one moment, besides its pacer, window and
+    counters."""
+
+    now: float  # wall time [s]
+    dt: float  # step [s]
+    steps: int  # the stepper's step count (since the last reset)
+    sim_time_s: float
+    run_steps: int  # steps taken in all, across resets
+    run_wall0: float  # wall time the run's clock started [s]
+    airspeed_mps: float
+    paused: bool
+    halted: bool
+    finished: bool
+    lockstep: bool
+    waiting_for_controller: bool
+    external: bool  # an external command acts
+    motion: str  # :meth:`Window.motion`
+    recording: bool
+    recorded_messages: int
+    recording_error: str
+    last_qos_problem: str
+
+
+def _status(s: RunState, pacer: Pacer, window: Window, achieved: float) -> tuple[Status, str]:
+    """The report's level and one-line message, the worst condition first."""
+    running = not (s.paused or s.halted or s.finished or s.lockstep or s.waiting_for_controller)
+    rtf = pacer.real_time_factor
+    if s.motion == "diverged":
+        return "error", "run diverged"
+    if s.recording_error:
+        return "error", f"recording stopped: {s.recording_error}"
+    if running and s.steps == window.steps0:
+        return "warn", "not stepping although running"
+    if pacer.lost_s > window.lost0:
+        return "warn", (f"lost {pacer.lost_s - window.lost0:.3f} s of real time to stalls "
+                        f"({pacer.lost_s:.3f} s in all)")
+    if running and rtf > 0 and achieved < BEHIND_FRACTION * rtf:
+        return "warn", f"behind: real-time factor {achieved:.3f} of {rtf:g}"
+    if s.waiting_for_controller:
+        return "ok", "waiting for a controller"
+    return "ok", "paused" if s.paused else "running"
+
+
+def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
+           whole_run: bool = False) -> Diagnostics:
+    """The state of the rig over the current window (timing, commands, motion); with
+    ``whole_run`` the achieved real-time factor and the command latency are the run's.
+    Pure: reading changes nothing."""
+    achieved = (s.steps - window.steps0) * s.dt / max(s.now - window.wall0, 1e-9)
+    if whole_run:
+        achieved = s.run_steps * s.dt / max(s.now - s.run_wall0, 1e-9)
+    level, message = _status(s, pacer, window, achieved)
+    p50, p99, worst = pacer.lateness_stats()
+    lat50, lat99 = window.latency_percentiles(whole_run)
+    return Diagnostics(level, message, {
+        "sim_time_s": f"{s.sim_time_s:.6f}",
+        "real_time_factor_set": f"{pacer.real_time_factor:g}",
+        "real_time_factor_achieved": f"{achieved:.4f}",
+        "lateness_p50_ms": f"{p50 * 1e3:.3f}",
+        "lateness_p99_ms": f"{p99 * 1e3:.3f}",
+        "lateness_max_ms": f"{worst * 1e3:.3f}",
+        "catchup_steps": str(pacer.catchup_steps),
+        "reanchors": str(pacer.reanchors),
+        "real_time_lost_s": f"{pacer.lost_s:.6f}",
+        "commands_accepted": str(c.accepted),
+        "commands_rejected": str(c.rejected),
+        "command_fallbacks": str(c.fallbacks),
+        "parameter_refusals": str(c.parameter_refusals),
+        "command_source": "external" if s.external else "swashplate",
+        "motion": s.motion,
+        "paused": str(s.paused).lower(),
+        "airspeed_mps": f"{s.airspeed_mps:g}",
+        "recording": str(s.recording).lower(),
+        "recorded_messages": str(s.recorded_messages),
+        "lockstep": str(s.lockstep).lower(),
+        "lockstep_timeouts": str(c.lockstep_timeouts),
+        "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
+        "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
+        "stale_commands": str(c.stale_commands),
+        "duplicate_commands": str(c.duplicate_commands),
+        "future_commands": str(c.future_commands),
+        "unstamped_in_lockstep": str(c.unstamped_in_lockstep),
+        "late_commands": str(c.late_commands),
+        "qos_incompatible": str(c.qos_incompatible),
+        "qos_incompatible_last": s.last_qos_problem,
+    })

@@ -12,7 +12,6 @@ topics. Tests drive a session with a fake wall clock and fake outputs.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
@@ -20,7 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 from blade_rig_sim.bags import cdr
-from blade_rig_sim.errors import BagError, BladeRigError, InputError
+from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.model.params import (
     PARAMETERS,
     OperatingPoint,
@@ -38,14 +37,14 @@ from blade_rig_sim.protocol import (
     SWASHPLATE,
     strip_joints,
 )
-from blade_rig_sim.rig.commands import DelayLine, StampRules
-from blade_rig_sim.rig.diagnostics import (
-    BEHIND_FRACTION,
-    Counters,
-    Diagnostics,
-    Status,
-    Window,
+from blade_rig_sim.rig.commands import (
+    REFUSALS,
+    DelayLine,
+    StampRules,
+    stamped_from_cdr,
+    stamped_from_joint_state,
 )
+from blade_rig_sim.rig.diagnostics import Counters, Diagnostics, RunState, Warnings, Window, report
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS, RigSettings, check_rig_values
 from blade_rig_sim.rig.recording import SelfRecording
@@ -54,8 +53,6 @@ from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
 #: What the rig records of itself (published streams and accepted commands).
-#: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
-MAX_COMMAND_BYTES = 4096
 #: Stamped commands remembered for their latency (4 s at 1 kHz).
 RECENT_PUBLISHES = 4096
 #: Until a lockstep controller first answers, the last sample is re-published this often [s].
@@ -65,8 +62,6 @@ LOCKSTEP_HELLO_S = 0.1
 FAST_TICK_S = 5e-4
 MIN_TICK_S = 1e-3
 MAX_TICK_S = 0.02
-#: A warning of one kind at most this often; the ones in between are counted [s of wall time].
-WARN_EVERY_S = 1.0
 
 Level = Literal["info", "warn", "error"]
 class RigOutputs(Protocol):
@@ -157,7 +152,7 @@ class RigSession:
         self.window = Window(self.wall())
         self._run_wall0 = self.wall()
         self._run_steps = 0  # steps taken in all (a reset does not undo them)
-        self._warned: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
+        self._warn = Warnings(self.wall, lambda text: self.outputs.log("warn", text)).warn
         self.last_sample: RigSample | None = None
         self._last_qos_problem = ""
         self.recorder = SelfRecording(s, self._dt_ns,
@@ -358,19 +353,6 @@ class RigSession:
         self.outputs.diagnostics(self.diagnostics())
 
     # --- commands ----------------------------------------------------------------------------
-    def _warn(self, kind: str, text: str, detail: str = "") -> None:
-        """Log ``text`` + ``detail`` at most every ``WARN_EVERY_S`` per ``kind``; count the
-        rest, so that a flood of bad input costs a dictionary look-up a message (nothing is
-        formatted unless it is logged)."""
-        now = self.wall()
-        last, suppressed = self._warned.get(kind, (-math.inf, 0))
-        if now - last < WARN_EVERY_S:
-            self._warned[kind] = (last, suppressed + 1)
-            return
-        self._warned[kind] = (now, 0)
-        more = f" (and {suppressed} more like it)" if suppressed else ""
-        self.outputs.log("warn", f"{text}{detail}{more}")
-
     def _reject(self, what: str, why: str) -> None:
         self.counts.rejected += 1
         self._warn(what, f"rejected {what}: ", why)
@@ -449,35 +431,19 @@ class RigSession:
                 self._lockstep_advance()
 
     def command_pitch_cdr(self, data: bytes) -> None:
-        """A stamped command as it arrives on the wire (a JointState's CDR), bounded in size
-        before it is decoded: a 100 000-name message is refused, not unpacked."""
-        if len(data) > MAX_COMMAND_BYTES:
-            self._reject("stamped pitch command", f"{len(data)} bytes, more than the "
-                         f"{MAX_COMMAND_BYTES} a command may have")
-            return
-        try:
-            msg: Any = cdr.decode(data, cdr.JOINT_STATE)
-        except BagError as exc:
-            self._reject("stamped pitch command", str(exc))
-            return
-        stamp = msg.header.stamp
-        self.command_pitch_joint_state(msg.name, msg.position, stamp.sec, stamp.nanosec)
+        """A stamped command as it arrives on the wire: :func:`stamped_from_cdr`."""
+        self._command_stamped(stamped_from_cdr, data)
 
-    def command_pitch_joint_state(
-        self, names: Sequence[str], positions: Sequence[float], sec: int, nanosec: int
-    ) -> None:
-        """A stamped command (a JointState): θ_cmd is the ``theta_cmd`` joint, the stamp a
-        ``builtin_interfaces/Time`` (``nanosec`` below 10⁹, as ROS defines it)."""
-        if not 0 <= nanosec < 1_000_000_000:
-            self._reject("stamped pitch command", f"stamp nanosec {nanosec} is not below 10⁹")
-            return
-        stamp_ns = sec * 1_000_000_000 + nanosec
+    def command_pitch_joint_state(self, names: Sequence[str], positions: Sequence[float],
+                                  sec: int, nanosec: int) -> None:
+        """A stamped command as a JointState's fields: :func:`stamped_from_joint_state`."""
+        self._command_stamped(stamped_from_joint_state, names, positions, sec, nanosec)
+
+    def _command_stamped(self, decode: Callable[..., tuple[float, int]], *args: Any) -> None:
         try:
-            theta = float(positions[list(names).index(STAMPED_JOINTS[0])])
-        except (ValueError, IndexError):
-            self._reject("stamped pitch command", f"expected the joint {STAMPED_JOINTS[0]!r} "
-                         f"with a position, got names {list(names)[:4]} and "
-                         f"{len(positions)} position(s)")
+            theta, stamp_ns = decode(*args)
+        except REFUSALS as exc:
+            self._reject("stamped pitch command", str(exc))
             return
         self.command_pitch_stamped(theta, stamp_ns)
 
@@ -647,70 +613,17 @@ class RigSession:
         self.pacer.forget_lateness()
 
     def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
-        """The state of the rig over the current window, since the last :meth:`roll`
-        (timing, commands, motion); with ``whole_run`` the achieved real-time factor and the
-        command latency are the run's. Reading it changes nothing: an error path may report
-        without shortening the next report's window."""
-        now = self.wall()
-        wall0, steps0, lost0 = self.window.wall0, self.window.steps0, self.window.lost0
-        steps = self.stepper.step_count
-        achieved = (steps - steps0) * self.dt / max(now - wall0, 1e-9)
-        if whole_run:
-            achieved = self._run_steps * self.dt / max(now - self._run_wall0, 1e-9)
-        running = not (self.paused or self.halted or self.finished or self.lockstep
-                       or self.waiting_for_controller)
-        rtf = self.pacer.real_time_factor
-        p50, p99, worst = self.pacer.lateness_stats()
-        lat50, lat99 = self.window.latency_percentiles(whole_run)
-        motion = self.motion_state()
-        level: Status
-        if motion == "diverged":
-            level, message = "error", "run diverged"
-        elif self.recorder.error:
-            level, message = "error", f"recording stopped: {self.recorder.error}"
-        elif running and steps == steps0:
-            level, message = "warn", "not stepping although running"
-        elif self.pacer.lost_s > lost0:
-            level, message = "warn", (f"lost {self.pacer.lost_s - lost0:.3f} s of real time to "
-                                      f"stalls ({self.pacer.lost_s:.3f} s in all)")
-        elif running and rtf > 0 and achieved < BEHIND_FRACTION * rtf:
-            level, message = "warn", f"behind: real-time factor {achieved:.3f} of {rtf:g}"
-        elif self.waiting_for_controller:
-            level, message = "ok", "waiting for a controller"
-        else:
-            level, message = "ok", "paused" if self.paused else "running"
-        c = self.counts
-        airspeed = self.stepper.input("airspeed_mps")
-        return Diagnostics(level, message, {
-            "sim_time_s": f"{self.stepper.time:.6f}",
-            "real_time_factor_set": f"{self.pacer.real_time_factor:g}",
-            "real_time_factor_achieved": f"{achieved:.4f}",
-            "lateness_p50_ms": f"{p50 * 1e3:.3f}",
-            "lateness_p99_ms": f"{p99 * 1e3:.3f}",
-            "lateness_max_ms": f"{worst * 1e3:.3f}",
-            "catchup_steps": str(self.pacer.catchup_steps),
-            "reanchors": str(self.pacer.reanchors),
-            "real_time_lost_s": f"{self.pacer.lost_s:.6f}",
-            "commands_accepted": str(c.accepted),
-            "commands_rejected": str(c.rejected),
-            "command_fallbacks": str(c.fallbacks),
-            "parameter_refusals": str(c.parameter_refusals),
-            "command_source": "external" if self.external else "swashplate",
-            "motion": motion,
-            "paused": str(self.paused).lower(),
-            "airspeed_mps": f"{airspeed:g}",
-            "recording": str(self.recording).lower(),
-            "recorded_messages": str(self.recorder.messages),
-            "lockstep": str(self.lockstep).lower(),
-            "lockstep_timeouts": str(c.lockstep_timeouts),
-            "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
-            "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
-            "stale_commands": str(c.stale_commands),
-            "duplicate_commands": str(c.duplicate_commands),
-            "future_commands": str(c.future_commands),
-            "unstamped_in_lockstep": str(c.unstamped_in_lockstep),
-            "late_commands": str(c.late_commands),
-            "qos_incompatible": str(c.qos_incompatible),
-            "qos_incompatible_last": self._last_qos_problem,
-        })
-
+        """The report over the current window, since the last :meth:`roll` (with
+        ``whole_run``, the run's real-time factor and latency): :func:`report`, which reads
+        and changes nothing, so an error path may report without shortening the next
+        report's window."""
+        state = RunState(
+            now=self.wall(), dt=self.dt, steps=self.stepper.step_count,
+            sim_time_s=self.stepper.time, run_steps=self._run_steps, run_wall0=self._run_wall0,
+            airspeed_mps=self.stepper.input("airspeed_mps"), paused=self.paused,
+            halted=self.halted, finished=self.finished, lockstep=self.lockstep,
+            waiting_for_controller=self.waiting_for_controller, external=self.external,
+            motion=self.motion_state(), recording=self.recording,
+            recorded_messages=self.recorder.messages, recording_error=self.recorder.error,
+            last_qos_problem=self._last_qos_problem)
+        return report(state, self.pacer, self.window, self.counts, whole_run=whole_run)
