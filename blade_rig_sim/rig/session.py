@@ -47,6 +47,7 @@ from blade_rig_sim.rig.commands import (
 from blade_rig_sim.rig.diagnostics import Counters, Diagnostics, RunState, Warnings, Window, report
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS, RigSettings, check_rig_values
+from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.samples import RigSample, SampleEncoder
 from blade_rig_sim.rig.servo import Servo, ServoSpec
@@ -118,8 +119,6 @@ class RigSession:
         self.dt = self.config.dt_s
         self._dt_ns = round(self.dt * 1e9)
         self.stepper = Stepper(self.config)
-        self._o = self.stepper.output_index
-        self._s = {label: i for i, label in enumerate(self.stepper.state_labels)}
         self.aero_names = (*strip_joints(self.config.model.n_strips), SECTION_JOINT)
         self.encoder = SampleEncoder(self.stepper.output_index, self.stepper.state_labels,
                                      self.aero_names, self._dt_ns)
@@ -144,9 +143,7 @@ class RigSession:
                                      else None)
         self.halted = False  # diverged and stopped or held
         self.finished = False  # rig.duration_s reached
-        self.swashplate = self.config.operating.law
-        self.external = False  # an external command acts, through the servo
-        self.last_command_step = -1
+        self.pitch = PitchSource(self.stepper, self.servo, self.config.operating.law)
         self.counts = Counters()
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
         self.window = Window(self.wall())
@@ -278,9 +275,8 @@ class RigSession:
             for theta in delay.release(before):
                 self._take_pitch(theta)
             self._apply_command_source()
-            if self.external:
-                ok = stepper.step()
-                self.servo.step()
+            if self.pitch.external:
+                ok = self.pitch.step()
             else:
                 steps = min(self.publish_every - before % self.publish_every, end - before)
                 due = delay.next_step()
@@ -296,27 +292,30 @@ class RigSession:
 
     def _apply_command_source(self) -> None:
         """External command while fresh (through the servo); else the swashplate law."""
-        if not self.external:
+        if not self.pitch.external:
             return
-        age = (self.stepper.step_count - self.last_command_step) * self.dt
+        age = self.pitch.age_s()
         if age > self.settings.command_timeout_s and not self.lockstep:
             self._fall_back()
             self._warn("stale", f"pitch command stale for {age:.3f} s: back to the "
                        "swashplate law")
             return
-        self.stepper.set_external(*self.servo.over_step())
+        self.pitch.drive()
 
     def _fall_back(self) -> None:
         """Back to the swashplate law, counted as a fallback."""
-        if self.external:
+        if self.pitch.fall_back():
             self.counts.fallbacks += 1
-        self.external = False
-        self._apply_law()
-        self.stepper.set_external(0.0)
 
-    def _apply_law(self) -> None:
-        theta0, theta_s, omega = self.swashplate
-        self.stepper.set_inputs(theta0_rad=theta0, theta_s_rad=theta_s, omega_radps=omega)
+    @property
+    def external(self) -> bool:
+        """An external command acts (through the servo), not the swashplate law."""
+        return self.pitch.external
+
+    @property
+    def swashplate(self) -> tuple[float, float, float]:
+        """The swashplate law (θ0 [rad], θs [rad], Ω [rad/s]), acting or waiting."""
+        return self.pitch.law
 
     def _sample(self) -> RigSample | None:
         return self.encoder.sample(self.stepper.step_count, self.stepper.current_state().tolist(),
@@ -370,9 +369,7 @@ class RigSession:
         except InputError as exc:
             self._reject("swashplate command", str(exc))
             return
-        self.swashplate = (values[0], values[1], values[2])
-        if not self.external:  # else the law applies again when the command goes stale
-            self._apply_law()
+        self.pitch.set_law((values[0], values[1], values[2]))
         self._record(SWASHPLATE.name, cdr.float64_array(values))
         self.counts.accepted += 1
 
@@ -470,14 +467,7 @@ class RigSession:
         self._warn("qos", f"a peer's QoS on {topic} is incompatible with the rig's ({policy})")
 
     def _take_pitch(self, theta: float) -> None:
-        if not self.external:
-            out = self.stepper.outputs()
-            self.servo.reset(float(out[self._o["theta_con"]]),
-                             float(out[self._o["theta_con_dot"]]))
-            self.stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
-            self.external = True
-        self.servo.set_command(theta)
-        self.last_command_step = self.stepper.step_count
+        self.pitch.take(theta)
         if self.lockstep and not self._step.ever_commanded:  # the clock starts at the answer
             self.pacer.anchor(self.wall(), self.stepper.step_count)
         self._step.ever_commanded = True
@@ -500,9 +490,7 @@ class RigSession:
         self.stamps.restart()
         self.delay.clear()
         self.stepper.reinit()
-        self.external = False
-        self._apply_law()
-        self.stepper.set_external(0.0)
+        self.pitch.fall_back()
         self.halted = False
         self.pacer.anchor(self.wall(), 0)
         self._mark_reset(before)
@@ -579,9 +567,7 @@ class RigSession:
         for key in updates.keys() & PARAMETERS.keys():  # the model's: the stepper's one path
             self.stepper.set_parameter(key, updates[key])
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
-            self.swashplate = OperatingPoint.from_values(merged).law
-            if self.external:  # an external command replaces the law, which waits
-                self.stepper.set_inputs(theta0_rad=0.0, theta_s_rad=0.0, omega_radps=0.0)
+            self.pitch.set_law(OperatingPoint.from_values(merged).law)
         if "rig.real_time_factor" in updates:
             self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)
