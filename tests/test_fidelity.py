@@ -22,7 +22,8 @@ from blade_rig_sim.report.limiting import STALL_VARIANTS
 from blade_rig_sim.report.nearest import Neighbourhood, nearest, with_evidence
 from blade_rig_sim.report.paper import build
 from blade_rig_sim.stepping.simulate import simulate
-from blade_rig_sim.tools.cli import build_parser, node_argv
+from blade_rig_sim.tools.cli import build_parser
+from blade_rig_sim.tools.verbs import node_argv
 from tests.rig_harness import rig
 
 

@@ -1,0 +1,91 @@
+"""The options that several ``blade-rig`` verbs share (a run's operating point, ``--set``,
+``--onera-set``), and how they become the model's parameters."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from blade_rig_sim.errors import InputError
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
+    p.add_argument("--case", choices=("A", "B", "C"))
+    p.add_argument("--U", dest="airspeed_mps", type=float, metavar="M_PER_S", help="airspeed")
+    p.add_argument("--theta0-deg", type=float)
+    p.add_argument("--theta-s-deg", type=float)
+    p.add_argument("--freq-hz", type=float)
+    p.add_argument("--phi0", type=float, metavar="RAD", help="initial φ")
+    p.add_argument("--phid0", type=float, metavar="RAD_PER_S", help="initial φ'")
+    p.add_argument("--beta0", type=float, metavar="RAD", help="initial β")
+    p.add_argument("--betad0", type=float, metavar="RAD_PER_S", help="initial β'")
+    p.add_argument("--dt", type=float, metavar="S", help="RK4 step")
+    add_onera_set(p)
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="any model parameter, e.g. --set onera.sigma_m=0 (repeatable)",
+    )
+
+
+def add_onera_set(p: argparse.ArgumentParser) -> None:
+    from blade_rig_sim.model.onera_sets import ONERA_SETS
+
+    p.add_argument("--onera-set", metavar="NAME", help="a named set of ONERA constants ("
+                   f"{', '.join(ONERA_SETS)}); replaces the file's onera.*, --set still wins")
+
+
+_OPTION_KEYS = {
+    "case": "case", "airspeed_mps": "airspeed_mps", "theta0_deg": "theta0_deg",
+    "theta_s_deg": "theta_s_deg", "freq_hz": "freq_hz", "phi0": "initial.phi_rad",
+    "phid0": "initial.phi_dot_radps", "beta0": "initial.beta_rad",
+    "betad0": "initial.beta_dot_radps", "dt": "dt_s",
+}
+
+
+def overrides(args: argparse.Namespace) -> dict[str, object]:
+    out: dict[str, object] = {
+        key: getattr(args, attr)
+        for attr, key in _OPTION_KEYS.items()
+        if getattr(args, attr, None) is not None
+    }
+    out.update(set_values(args.set))
+    return out
+
+
+def set_values(items: Sequence[str]) -> dict[str, int | float | str]:
+    """``--set KEY=VALUE`` options as a flat mapping (values typed as int, float or str)."""
+    out: dict[str, int | float | str] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise InputError(f"--set expects KEY=VALUE, got {item!r}")
+        out[key.strip()] = scalar(text.strip())
+    return out
+
+
+def scalar(text: str) -> int | float | str:
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from blade_rig_sim.model.params import load_config
+
+    return load_config(args.config, overrides(args), onera=onera_values(args))
+
+
+def onera_values(args: argparse.Namespace) -> dict[str, float] | None:
+    """The values of the set ``--onera-set`` names, if any."""
+    from blade_rig_sim.model.onera_sets import onera_set
+
+    return None if args.onera_set is None else onera_set(args.onera_set).values()
+
+
