@@ -35,7 +35,8 @@ from typing import Any
 
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
-from blade_rig_sim.model.params import flatten, read_parameter_file, read_yaml, validate_values
+from blade_rig_sim.model.parameter_files import flatten, read_parameter_file, read_yaml
+from blade_rig_sim.model.params import validate_values
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
