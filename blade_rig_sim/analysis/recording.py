@@ -29,7 +29,8 @@ from blade_rig_sim import protocol
 from blade_rig_sim.analysis.amplitude import reference_phi
 from blade_rig_sim.bags.cdr import FLOAT64_ARRAY, JOINT_STATE, STRING, decode, decode_joint_states
 from blade_rig_sim.bags.chunkscan import MessageBatch, iter_batches
-from blade_rig_sim.bags.reader import READ_ERRORS, Bag
+from blade_rig_sim.bags.filesummary import READ_ERRORS
+from blade_rig_sim.bags.reader import Bag
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.protocol import EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
