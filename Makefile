@@ -12,12 +12,12 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
-.PHONY: all venv demo live test test-unit lint typecheck pytest check-install bench bench-bags bench-map soak \
-	paper clean
+.PHONY: all venv demo live test test-unit lint typecheck pytest docs check-install bench bench-bags \
+	bench-map soak paper clean
 
 all: test
 
-$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml | $(CHROMIUM)
+$(STAMP): requirements.txt requirements-dev.txt requirements-docs.txt setup.py setup.cfg package.xml | $(CHROMIUM)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==26.3
 	$(PY) -m pip install --quiet -r requirements-dev.txt
@@ -57,7 +57,14 @@ pytest: $(STAMP)
 test-unit: $(STAMP)
 	$(PY) -m pytest -q --durations=10 -m "not integration" tests
 
-test: lint typecheck pytest check-install
+test: lint typecheck pytest docs check-install
+
+# the docs site into docs/_build/html, warnings as errors (a broken reference, a page outside
+# the toctree, a docstring that does not parse), and every example on its pages run as a doctest
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q -p no:cacheprovider --doctest-glob='*.md' docs/guide
+	@echo "docs: open docs/_build/html/index.html"
 
 # `pip install .` (not -e) into a fresh venv gives a working blade-rig that finds its config:
 # install_requires alone decides what is installed; requirements.txt only pins the versions
@@ -93,4 +100,4 @@ paper: $(STAMP)
 	$(VENV)/bin/blade-rig paper --out docs/paper-petot-e2 --onera-set petot-e2
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info docs/_build docs/_generated

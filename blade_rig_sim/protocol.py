@@ -5,7 +5,7 @@ their units), the services, the MCAP metadata keys of its bags, the diagnostics 
 keys, meanings: every value is a string), and the live view's channels and subprotocols. The
 session, the node, the recorder, the replay, the live view, the analysis and the controllers
 read their names from here; :mod:`blade_rig_sim.ros.qos` turns the QoS into rclpy profiles;
-the README's tables are generated from it (:func:`markdown_tables`), and a test fails when
+the user guide's tables are generated from it (:func:`markdown_tables`), and a test fails when
 they differ.
 
 No ROS and no third-party import here: it is below every layer.
@@ -221,7 +221,7 @@ def live_table() -> str:
     return _table(("channel", "content"), [(f"`{k}`", v) for k, v in LIVE_CHANNELS.items()])
 
 
-#: The README's generated tables, between ``<!-- protocol:NAME -->`` and
+#: The user guide's generated tables (``docs/guide/``), between ``<!-- protocol:NAME -->`` and
 #: ``<!-- /protocol:NAME -->``.
 TABLES = {"topics": topics_table, "diagnostics": diagnostics_table, "live": live_table}
 
@@ -240,7 +240,7 @@ def markdown_tables(text: str) -> str:
     return text
 
 
-if __name__ == "__main__":  # python -m blade_rig_sim.protocol README.md: regenerate the tables
+if __name__ == "__main__":  # python -m blade_rig_sim.protocol docs/guide/*.md: new tables
     import sys
     from pathlib import Path
 

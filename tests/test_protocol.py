@@ -1,4 +1,4 @@
-"""The protocol as data is what every door says: the README's tables, the session's diagnostics
+"""The protocol as data is what every door says: the user guide's tables, the session's diagnostics
 and recorded topics, the QoS offered and recorded, the live view's channels, the controllers'
 joint names."""
 
@@ -16,16 +16,17 @@ from blade_rig_sim.rig.recording import RECORDED_TOPICS, offered
 from blade_rig_sim.ros.qos import as_metadata, profile
 from tests.test_session import session
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+GUIDE = Path(__file__).resolve().parent.parent / "docs/guide"
 
 
-def test_the_readme_tables_are_the_protocols() -> None:
-    text = README.read_text()
+def test_the_guides_tables_are_the_protocols() -> None:
+    pages = {p: p.read_text() for p in sorted(GUIDE.glob("*.md"))}
     for name in protocol.TABLES:
-        assert f"<!-- protocol:{name} -->" in text, name
-    assert protocol.markdown_tables(text) == text, (
-        "the README's generated tables differ from blade_rig_sim/protocol.py: run "
-        "'python -m blade_rig_sim.protocol README.md'")
+        assert any(f"<!-- protocol:{name} -->" in t for t in pages.values()), name
+    for path, text in pages.items():
+        assert protocol.markdown_tables(text) == text, (
+            f"{path.name}'s generated tables differ from blade_rig_sim/protocol.py: run "
+            "'python -m blade_rig_sim.protocol docs/guide/*.md'")
 
 
 def test_the_diagnostics_are_the_documented_keys_all_strings() -> None:

@@ -252,7 +252,7 @@ def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
 
 
 def spectral_radius(s: Suppressor, actual: int) -> float:
-    """max |z| of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
+    """max ``|z|`` of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(s, actual)))))
 
 

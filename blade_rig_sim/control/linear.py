@@ -15,7 +15,7 @@ MODEL.md §6 takes it). The Jacobians are central differences of the RHS (steps 
 
 **Freeplay.** The pitch spring is piecewise linear (MODEL.md §5.1), so a linear model holds on
 one side of a kink only. By default the side is where the equilibrium is: inside the freeplay
-(|φ* − φ_c| < φ_a) the spring contributes nothing to small motions (K = 0); outside it, its
+(``|φ* − φ_c|`` < φ_a) the spring contributes nothing to small motions (K = 0); outside it, its
 slope K_φ. ``side="outside"`` gives the stiff model about an equilibrium inside the gap (the
 spring's slope K_φ about φ*: the linear system of the flutter analysis, U_F = 24.7 m/s for
 case A), which motion beyond φ_a follows; ``side="equivalent"`` replaces the spring by its
@@ -55,7 +55,7 @@ INPUTS = ("theta_cmd",)
 STEP = 1e-7
 #: The largest RHS component at an accepted equilibrium.
 RESIDUAL = 1e-9
-#: An equilibrium this near the freeplay's edge (|φ* − φ_c| = φ_a) is on the kink: the
+#: An equilibrium this near the freeplay's edge (``|φ* − φ_c|`` = φ_a) is on the kink: the
 #: Jacobian's central differences would mix the slopes of both sides, a model of neither; ten
 #: times the difference step [rad].
 KINK_TOL_RAD = 10 * STEP

@@ -9,8 +9,8 @@ become selects), and every path of the kernel calls them, so the single-trajecto
 batched steppers agree bit for bit.
 
 Accuracy against libm (``tests/test_kernel_lanes.py``): atan and atan2 within 2 ulp, sin and
-cos within 2 ulp of max(|x|, 1) over |x| ≤ 1e5, :func:`exp_small` within 5 ulp on its domain
-|x| ≤ 2.
+cos within 2 ulp of max(``|x|``, 1) over ``|x|`` ≤ 1e5, :func:`exp_small` within 5 ulp on its domain
+``|x|`` ≤ 2.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ _PIO2_1, _PIO2_2, _PIO2_3 = (
 _SIN_COEFFS = np.array([(-1.0) ** k / math.factorial(2 * k + 1) for k in range(8, -1, -1)])
 _COS_COEFFS = np.array([(-1.0) ** k / math.factorial(2 * k) for k in range(9, -1, -1)])
 
-#: |x| for which :func:`exp_small` is accurate: the lift curve's argument stays within
+#: ``|x|`` for which :func:`exp_small` is accurate: the lift curve's argument stays within
 #: −0.01 (180 − 15.6) ≥ −1.65 and, where it is evaluated but not used, ≤ 0.156.
 EXP_SMALL_DOMAIN = 2.0
 #: 1/k! for k = 18 … 0: the Taylor series of e^y on |y| ≤ 1 to a remainder below 1e-17 e^−1
@@ -79,7 +79,7 @@ def atan2(y: float, x: float) -> float:
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def exp_small(x: float) -> float:
-    """e^x for |x| ≤ :data:`EXP_SMALL_DOMAIN`: (e^(x/2))², the inner by its Taylor series."""
+    """e^x for ``|x|`` ≤ :data:`EXP_SMALL_DOMAIN`: (e^(x/2))², the inner by its Taylor series."""
     y = 0.5 * x
     s = 0.0
     for i in range(_EXP_COEFFS.size):

@@ -98,7 +98,7 @@ def linear_system(
 def natural_frequencies_hz(
     model: Model, airspeed_mps: float, k_eq: float | None = None
 ) -> FloatArray:
-    """The damped natural frequencies |Im λ|/2π [Hz], ascending, of the linear system."""
+    """The damped natural frequencies ``|Im λ|``/2π [Hz], ascending, of the linear system."""
     k = model.structure.K_phi if k_eq is None else k_eq
     lam = linear_system(model, airspeed_mps, k).eigenvalues()
     return np.sort(np.abs(lam.imag[lam.imag > 0])) / (2 * math.pi)
@@ -233,7 +233,7 @@ def lco_amplitude(model: Model, airspeed_mps: float, *, mu_max: float = 50.0) ->
 class BiasedBalance:
     """Fig. 5: harmonic balance with bias θ0 (§6.4). Each solution is an oscillation
     φ0 + A sin ψ whose mean balances (N0 = Q(θ0 + φ0)) and whose equivalent stiffness N1 puts
-    the flutter boundary exactly at U: U_F(N1) = U. μ = (|φ0| + A)/φ_a."""
+    the flutter boundary exactly at U: U_F(N1) = U. μ = (``|φ0|`` + A)/φ_a."""
 
     theta0_rad: float
     airspeed_mps: FloatArray

@@ -8,15 +8,19 @@ stepper, the batched stepper, the output evaluation and the linearisation all ru
 module's one rendering of the rates, so they agree bit for bit. The functions here are the
 pieces it is built from.
 
-Data layout
------------
-``P``  packed model parameters (:func:`pack`, indices ``P_*``), then the strip centres r̄_i and
-       widths Δ_i.
-``u``  per-trajectory inputs (indices ``U_*``): airspeed U, the swashplate law θ0 + θs sin Ωt
-       and an external pitch command held as a quadratic over the step,
-       θ_ext(t_n + τ) = p + v τ + a τ²/2, so that θ_con, θ_con', θ_con'' are all defined (§1.4).
-``q``  the state of eq. (21): [β', β, φ', φ, (C_lγ, C_lb, C_lb', C_mγ, C_mb, C_mb')_i].
-``out`` per-step outputs (indices ``O_*``): α_i, C_l,i, C_m,i, then section totals.
+The data layout:
+
+``P``
+    packed model parameters (:func:`pack`, indices ``P_*``), then the strip centres r̄_i and
+    widths Δ_i.
+``u``
+    per-trajectory inputs (indices ``U_*``): airspeed U, the swashplate law θ0 + θs sin Ωt
+    and an external pitch command held as a quadratic over the step,
+    θ_ext(t_n + τ) = p + v τ + a τ²/2, so that θ_con, θ_con', θ_con'' are all defined (§1.4).
+``q``
+    the state of eq. (21): [β', β, φ', φ, (C_lγ, C_lb, C_lb', C_mγ, C_mb, C_mb')_i].
+``out``
+    per-step outputs (indices ``O_*``): α_i, C_l,i, C_m,i, then section totals.
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ STALL_VARIANTS: tuple[tuple[str, dict[str, float]], ...] = (
                                    for k in ("airfoil.b1", "airfoil.b2")}),
     ("σ_m, α_m calibrated", dict(ONERA_SETS["calibrated"].changes)),
 )
-#: The tip strip's lift stalls beyond this |α| (eq. 23: the deficit starts at 10°).
+#: The tip strip's lift stalls beyond this ``|α|`` (eq. 23: the deficit starts at 10°).
 STALL_ONSET_DEG = 10.0
 
 

@@ -3,7 +3,7 @@
 A stepwise command cannot be differentiated twice, but the model needs θ_con' and θ_con''
 (eqs. 5, 6, D1). As on a real rig, commands go through a second-order servo
 
-    θ'' = ω_n² (θ_cmd − θ) − 2 ζ ω_n θ',   |θ'| ≤ rate limit,   |θ| ≤ position limit,
+    θ'' = ω_n² (θ_cmd − θ) − 2 ζ ω_n θ',   ``|θ'|`` ≤ rate limit,   ``|θ|`` ≤ position limit,
 
 stepped exactly (zero-order-hold discretisation of the linear part) at the physics dt. Its
 state gives θ_con, θ_con', θ_con'' smoothly.

@@ -1,4 +1,4 @@
-"""``blade-rig up CONFIG.yaml``: the rig, a recorder and controllers as one unit.
+"""``blade-rig up CONFIG.yaml``: the rig, a recorder and controllers as one unit::
 
     rig:                        # required
       config: config/rig.yaml   # parameters file (default: the packaged one)

@@ -1,4 +1,4 @@
-"""``blade-rig runsheet SHEET.yaml``: a wind-tunnel test matrix, one recorded bag per run.
+"""``blade-rig runsheet SHEET.yaml``: a wind-tunnel test matrix, one recorded bag per run::
 
     output: bags/sweep-1            # created; holds one bag per run, index.json and index.md
     config: config/rig.yaml         # optional base parameters file

@@ -1,0 +1,109 @@
+"""Pages written from the project's own data when the docs build: the architecture (from the
+layer table ``tests/test_layers.py`` enforces and each module's docstring) and the results
+(from the reports' ``claims.json``). Nothing on them is typed by hand, so they cannot drift."""
+
+from __future__ import annotations
+
+import ast
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+DOCS = Path(__file__).resolve().parent.parent
+REPO = DOCS.parent
+OUT = DOCS / "_generated"
+#: The committed reports: directory → what they are.
+REPORTS = {
+    "paper-full": "full grids, ONERA set `default`",
+    "paper-calibrated": "full grids, ONERA set `calibrated`",
+    "paper-petot-e2": "full grids, ONERA set `petot-e2`",
+    "paper-quick": "quick grids (what the tests run), ONERA set `default`",
+}
+
+
+def _summary(path: Path) -> str:
+    """The first sentence of a module's docstring, on one line."""
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    text = " ".join(doc.split("\n\n")[0].split())
+    return text.replace("|", "\\|")
+
+
+def architecture() -> str:
+    sys.path.insert(0, str(REPO))
+    from tests.test_layers import BASE, LAYERS, PACKAGE, RESTRICTED
+
+    lines = ["# Architecture", "",
+             "The package is layered by folder along one data flow: parameters → model → "
+             "stepper → rig node or sweep → bags → analysis → plots → report. A layer imports "
+             "only the layers it lists here (and the base modules); `tests/test_layers.py` "
+             "reads every module's imports and fails on any other, on a cycle, and on the "
+             "third-party packages only some modules may use. This page is written from that "
+             "test's table and from each module's docstring when the docs build.", "",
+             "## Layers", "", "| layer | may import |", "|---|---|"]
+    for layer, allowed in LAYERS.items():
+        lines.append(f"| `{layer}/` | {', '.join(f'`{a}`' for a in sorted(allowed)) or '—'} |")
+    lines += ["", "Base modules, below every layer: "
+              + ", ".join(f"`{b}.py`" for b in sorted(BASE)) + ".", "",
+              "Third-party packages only some modules may import: " + "; ".join(
+                  f"`{pkg}` in {', '.join(f'`{o}`' for o in owners)}"
+                  for pkg, owners in RESTRICTED.items()) + ".", "", "## Modules", ""]
+    groups = [("base", sorted(p for p in PACKAGE.glob("*.py") if p.stem in BASE))]
+    groups += [(layer, sorted((PACKAGE / layer).glob("*.py"))) for layer in LAYERS]
+    for name, paths in groups:
+        lines += [f"### `{name}`" if name == "base" else f"### `{name}/`", "",
+                  "| module | what it is |", "|---|---|"]
+        for p in paths:
+            if p.stem == "__init__":
+                continue
+            module = ".".join(p.relative_to(REPO).with_suffix("").parts)
+            lines.append(f"| {{py:mod}}`{module}` | {_summary(p)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def results() -> str:
+    lines = ["# Results", "",
+             "Each claim of the paper (the [specification](../MODEL.md), §7) with the verdict "
+             "`blade-rig paper` gave it, read from the committed reports' `claims.json` when "
+             "the docs build. A claim that *differs* carries, where the report searched, the "
+             "nearest setting at which the paper's behaviour appears.", ""]
+    for folder, what in REPORTS.items():
+        claims = json.loads((DOCS / folder / "claims.json").read_text())
+        counts: dict[str, int] = {}
+        for c in claims:
+            counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+        lines += [f"## `docs/{folder}`: {what}", "",
+                  f"{len(claims)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items())
+                  + ".", "", "| claim | statement | verdict | ours |", "|---|---|---|---|"]
+        for c in claims:
+            ours = ", ".join(f"{k} = {_value(v)}" for k, v in c["ours"].items()
+                             if not isinstance(v, (list, dict)))
+            detail = f" — {c['detail']}" if c.get("detail") else ""
+            cell = f"**{c['verdict']}**{detail}".replace("|", "\\|")
+            lines.append(f"| {c['id']} | {c['statement'].replace('|', chr(92) + '|')} | {cell} "
+                         f"| {ours.replace('|', chr(92) + '|')} |")
+        lines.append("")
+    lines += ["## The figures (full grids, set `default`)", ""]
+    for png in sorted((DOCS / "paper-full").glob("*.png")):
+        lines += [f"### {png.stem}", "", f"![{png.stem}](../paper-full/{png.name})", ""]
+    return "\n".join(lines)
+
+
+def write(_app: Any = None) -> None:
+    OUT.mkdir(exist_ok=True)
+    for name, text in (("architecture", architecture()), ("results", results())):
+        path = OUT / f"{name}.md"
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+
+
+def setup(app: Any) -> dict[str, Any]:
+    app.connect("builder-inited", write)
+    return {"parallel_read_safe": True}
