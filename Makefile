@@ -60,10 +60,12 @@ test-unit: $(STAMP)
 test: lint typecheck pytest docs check-install
 
 # the docs site into docs/_build/html, warnings as errors (a broken reference, a page outside
-# the toctree, a docstring that does not parse), and every example on its pages run as a doctest
+# the toctree, a docstring that does not parse), and every example on its pages and in the
+# package's docstrings run as a doctest
 docs: $(STAMP)
 	$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
-	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q -p no:cacheprovider --doctest-glob='*.md' docs/guide
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q -p no:cacheprovider --doctest-modules blade_rig_sim \
+	  --doctest-glob="*.md" docs/guide
 	@echo "docs: open docs/_build/html/index.html"
 
 # `pip install .` (not -e) into a fresh venv gives a working blade-rig that finds its config:

@@ -30,6 +30,7 @@ class Qos:
     depth: int = 10
 
     def text(self) -> str:
+        """The profile in words, as the docs' tables state it."""
         latched = ", latched" if self.durability == "transient_local" else ""
         return f"{self.reliability.replace('_', ' ')}{latched}, depth {self.depth}"
 
@@ -59,6 +60,7 @@ class Topic:
     recorded: bool = True  # in the rig's own bag
 
     def qos_for(self, rig_qos: str) -> Qos:
+        """The topic's QoS when the rig runs with ``rig.qos`` = ``rig_qos``."""
         return STREAM_QOS[rig_qos] if self.qos == "stream" else self.qos
 
 
@@ -71,6 +73,7 @@ SECTION_JOINT = "section"
 
 
 def strip_joints(n_strips: int) -> tuple[str, ...]:
+    """The joint names of the strips on the aerodynamics topic: ``strip_1`` … ``strip_N``."""
     return tuple(f"strip_{i + 1}" for i in range(n_strips))
 
 
@@ -202,6 +205,7 @@ def _table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
 
 
 def topics_table() -> str:
+    """The topics as a Markdown table (the user guide's)."""
     def qos(t: Topic) -> str:
         return ("`rig.qos`: " + " / ".join(f"{k}: {q.text()}" for k, q in STREAM_QOS.items())
                 if t.qos == "stream" else t.qos.text())
@@ -214,10 +218,12 @@ def topics_table() -> str:
 
 
 def diagnostics_table() -> str:
+    """The diagnostics' keys and meanings as a Markdown table."""
     return _table(("key", "meaning"), [(f"`{k}`", v) for k, v in DIAGNOSTIC_KEYS.items()])
 
 
 def live_table() -> str:
+    """The live view's channels as a Markdown table."""
     return _table(("channel", "content"), [(f"`{k}`", v) for k, v in LIVE_CHANNELS.items()])
 
 

@@ -54,8 +54,11 @@ def before_after(
     t: FloatArray, phi: FloatArray, phi_ref: float, t_on: float, before_s: float = 2.0,
     fraction: float = DEFAULTS.window_fraction,
 ) -> tuple[float, float]:
-    """μ_pp over the ``before_s`` before a controller switches on at ``t_on``, and over the
-    run's steady window (its last ``fraction``) after it: a suppressor's effect."""
+    """μ_pp before a controller switches on and in the run's steady window: its effect.
+
+    The first is over the ``before_s`` [s] before ``t_on`` [s], the second over the run's
+    last ``fraction``.
+    """
     before = phi[(t >= t_on - before_s) & (t < t_on)]
     window = steady_window(t.size, fraction)
     after = phi[window][t[window] >= t_on]

@@ -43,9 +43,12 @@ def _diverged(rec: Recording) -> bool:
 def classify(
     rec: Recording, *, transient_s: float = DEFAULTS.transient_s, lyapunov: bool = True
 ) -> Classification:
-    """The §7.3 class of a recorded run: its external-clock section when forced, its φ-maxima
-    section when autonomous, and λ1 re-simulated from the recorded parameters when periodicity
-    does not decide (not for externally commanded runs, which the parameters cannot repeat)."""
+    """The §7.3 class of a recorded run.
+
+    Its external-clock section decides when it is forced, its φ-maxima section when it is
+    autonomous, and λ1 re-simulated from the recorded parameters when periodicity does not
+    decide (not for externally commanded runs, which the parameters cannot repeat).
+    """
     phi = rec.phi[after_transient(rec, transient_s)]
     forced = rec.omega_radps > 0
     if phi.size < 2:  # nothing after the transient
@@ -68,6 +71,8 @@ def classify(
 
 @dataclass(frozen=True, kw_only=True)
 class Summary:
+    """What :func:`summarize` finds in a recorded run: amplitudes, spectra, the class."""
+
     source: str
     duration_s: float
     samples: int
@@ -83,6 +88,7 @@ class Summary:
 
     @property
     def motion(self) -> str:
+        """The §7.3 class: ``static``, ``periodic-m``, ``chaotic``, ``divergent``, …."""
         return self.classification.motion
 
     def as_dict(self) -> dict[str, Any]:

@@ -52,8 +52,10 @@ def _split_order(file: Path) -> tuple[int, str]:
 
 
 def _regular(file: Path, bag: Path) -> Path:
-    """``file``, a regular file inside ``bag`` once its links are resolved (a FIFO or a device
-    would block or never end a read; a link may not lead out of the bag)."""
+    """``file``, checked to be a regular file inside ``bag`` once its links are resolved.
+
+    A FIFO or a device would block or never end a read; a link may not lead out of the bag.
+    """
     try:
         info = file.stat()
     except OSError as exc:
@@ -66,8 +68,11 @@ def _regular(file: Path, bag: Path) -> Path:
 
 
 def bag_files(path: str | Path) -> tuple[tuple[Path, ...], BagMetadata | None]:
-    """The MCAP files of a bag, in ``metadata.yaml`` order (or by split index without one),
-    and its checked metadata. Each is a regular file inside the bag, listed once."""
+    """The MCAP files of a bag and its checked metadata.
+
+    The files come in ``metadata.yaml`` order (or by split index without one); each is a
+    regular file inside the bag, listed once.
+    """
     p = Path(path)
     if not p.exists():
         raise BagError(f"no such bag: {p}")
@@ -97,6 +102,8 @@ def bag_files(path: str | Path) -> tuple[tuple[Path, ...], BagMetadata | None]:
 
 @dataclass(frozen=True)
 class BagMessage:
+    """One recorded message: its topic, type, log time [ns] and serialized CDR."""
+
     topic: str
     msgtype: str
     log_time_ns: int
@@ -105,6 +112,8 @@ class BagMessage:
 
 @dataclass(frozen=True)
 class TopicInfo:
+    """One topic of a bag: type, count, times [ns], rate [Hz] and the offered QoS."""
+
     name: str
     type: str
     count: int
@@ -114,6 +123,8 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class FileInfo:
+    """One MCAP file of a bag: its size, messages, times, and whether it had a summary."""
+
     path: str
     size_bytes: int
     message_count: int
@@ -138,6 +149,7 @@ class BagInfo:
     warnings: list[str]
 
     def as_dict(self) -> dict[str, Any]:
+        """The summary as JSON takes it (what ``blade-rig bag info`` prints)."""
         return asdict(self)
 
 
@@ -154,14 +166,17 @@ class Bag:
 
     @property
     def start_ns(self) -> int:
+        """The first message's log time [ns] (0 for an empty bag)."""
         return min((f.start_ns for f in self.files if f.message_count), default=0)
 
     @property
     def end_ns(self) -> int:
+        """The last message's log time [ns] (0 for an empty bag)."""
         return max((f.end_ns for f in self.files if f.message_count), default=0)
 
     @property
     def message_count(self) -> int:
+        """The messages of every file."""
         return sum(f.message_count for f in self.files)
 
     @functools.cached_property
@@ -203,9 +218,12 @@ class Bag:
     def messages(
         self, topics: Collection[str] | None = None, start_ns: int | None = None
     ) -> Iterator[BagMessage]:
-        """The messages (of ``topics``), file by file, in log-time order within each, from
-        ``start_ns`` on (files and chunks that end before it are not read). Every chunk is
-        decompressed within its claimed size (:func:`~.chunkscan.decompress`)."""
+        """Stream the messages (of ``topics``) from ``start_ns`` [ns] on.
+
+        They come file by file, in log-time order within each; files and chunks that end
+        before ``start_ns`` are not read. Every chunk is decompressed within its claimed size
+        (:func:`~.chunkscan.decompress`).
+        """
         for summary in self.files:
             if start_ns is not None and summary.message_count and summary.end_ns < start_ns:
                 continue
@@ -222,6 +240,7 @@ class Bag:
                 raise damaged(summary.path, self.path, exc) from None
 
     def info(self) -> BagInfo:
+        """The bag's summary, from the files' summary sections (or scans of files without)."""
         warnings = [f"{f.path.name} has no summary section: its counts come from a scan of "
                     "its records" for f in self.files if not f.indexed]
         start, end = self.start_ns, self.end_ns
@@ -270,8 +289,11 @@ def _chunk_messages(chunk: Chunk, wanted: dict[int, tuple[str, str]],
 
 def _merged(f: io.BufferedReader, summary: FileSummary, wanted: dict[int, tuple[str, str]],
             start_ns: int) -> Iterator[BagMessage]:
-    """A file's messages in log-time order, through its chunk index: a chunk is read when the
-    next message could be in it, so overlapping chunks merge and others are read one by one."""
+    """A file's messages in log-time order, through its chunk index.
+
+    A chunk is read when the next message could be in it, so overlapping chunks merge and
+    others are read one by one.
+    """
     spans = sorted((c for c in summary.chunks if c.end_ns >= start_ns
                     and not c.channels.isdisjoint(wanted)), key=lambda c: c.start_ns)
     heap: list[tuple[int, int, int, BagMessage]] = []
@@ -301,8 +323,23 @@ def _streamed(f: io.BufferedReader, wanted: dict[int, tuple[str, str]],
 
 
 def bag_info(path: str | Path) -> BagInfo:
-    """Files, size, times, and per topic type, count, rate and offered QoS: from the summary
-    sections only."""
+    """Summarize a bag from its summary sections only.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory (with or without ``metadata.yaml``) or one ``.mcap`` file.
+
+    Returns
+    -------
+    BagInfo
+        Files, size, times, and per topic the type, count, rate and offered QoS.
+
+    Raises
+    ------
+    BagError
+        For a missing, damaged or hostile bag, in one line.
+    """
     return Bag(path).info()
 
 
@@ -321,6 +358,7 @@ class BagContents:
     config: dict[str, Any] | None
 
     def config_values(self) -> dict[str, Any] | None:
+        """The rig's parameters recorded with the run, if the bag has them."""
         return self.config
 
 

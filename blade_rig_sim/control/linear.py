@@ -78,6 +78,7 @@ class LinearModel:
     operating_point: dict[str, Any] = field(default_factory=dict)
 
     def eigenvalues(self) -> npt.NDArray[np.complex128]:
+        """The poles of the open loop, eigenvalues of A [1/s]."""
         return np.linalg.eigvals(self.A).astype(np.complex128)
 
     def to_statespace(self) -> Any:
@@ -89,6 +90,7 @@ class LinearModel:
                           name=f"blade_rig_{self.operating_point.get('case', '')}")
 
     def as_dict(self) -> dict[str, Any]:
+        """The model as JSON takes it: what ``blade-rig linearize --out`` writes."""
         return {
             "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(),
             "D": self.D.tolist(), "states": list(self.states), "inputs": list(self.inputs),

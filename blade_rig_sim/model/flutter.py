@@ -34,9 +34,11 @@ _OSCILLATORY = 1e-6  # |Im λ| above which an eigenvalue is oscillatory [1/s]
 
 @dataclass(frozen=True, kw_only=True)
 class LinearSystem:
-    """M, C, K of the linearised quasi-steady system (§6.1): 2 × 2 at one airspeed; over an
-    array of airspeeds C and K are stacked (..., 2, 2) and M, which does not depend on the
-    airspeed, stays 2 × 2."""
+    """M, C, K of the linearised quasi-steady system (§6.1), M x'' + C x' + K x = 0.
+
+    They are 2 × 2 at one airspeed; over an array of airspeeds C and K are stacked
+    (..., 2, 2) and M, which does not depend on the airspeed, stays 2 × 2.
+    """
 
     M: FloatArray
     C: FloatArray
@@ -50,6 +52,7 @@ class LinearSystem:
         return np.concatenate([top, lower], axis=-2)
 
     def eigenvalues(self) -> npt.NDArray[np.complex128]:
+        """The four eigenvalues λ [1/s] of the state matrix (stacked like C and K)."""
         return np.linalg.eigvals(self.state_matrix()).astype(np.complex128)
 
 
@@ -72,9 +75,11 @@ def linear_system(
     model: Model, airspeed_mps: float | FloatArray, k_eq: float, *,
     appendix_literal: bool = False, exact_integrals: bool = False,
 ) -> LinearSystem:
-    """The §6.1 matrices at one airspeed, or stacked over an array of airspeeds.
+    """Build the §6.1 matrices at one airspeed, or stacked over an array of airspeeds.
+
     ``appendix_literal`` uses exact integrals and drops the −ȳ_ac s_l term of M21, as the
-    paper's appendix does (only for reproducing eq. 20)."""
+    paper's appendix does (only for reproducing eq. 20).
+    """
     s, o, a = model.structure, model.onera, model.airfoil
     s0, s1, s2 = strip_sums(model, exact=exact_integrals or appendix_literal)
     cf = s.lock_number / (2.0 * a.a0l * s.radius_m**2)
@@ -118,7 +123,30 @@ def flutter_speed(
 ) -> float:
     """U_F(K_eq): the first airspeed at which an oscillatory mode loses stability (§6.1).
 
-    Returns inf when there is none below ``u_max``.
+    A scan in 0.05 m/s steps, then bisection.
+
+    Parameters
+    ----------
+    model : Model
+        The blade (its structure, airfoil and ONERA constants).
+    k_eq : float, optional
+        The pitch stiffness K_eq over I_β [1/s²]; default the spring's K_φ.
+    u_max : float
+        The highest airspeed scanned [m/s].
+    **kw : bool
+        ``exact_integrals``, ``appendix_literal``: the variants of :func:`linear_system`.
+
+    Returns
+    -------
+    float
+        U_F [m/s]; inf when there is none below ``u_max``.
+
+    Examples
+    --------
+    >>> from blade_rig_sim.model.params import preset
+    >>> model = preset("A").model
+    >>> round(flutter_speed(model), 2), round(flutter_speed(model, appendix_literal=True), 2)
+    (24.72, 24.52)
     """
     k = model.structure.K_phi if k_eq is None else k_eq
     grid = np.arange(SCAN_STEP_MPS, u_max + SCAN_STEP_MPS, SCAN_STEP_MPS)
@@ -169,8 +197,11 @@ def eq20_coefficients(model: Model) -> tuple[float, float, float, float, float, 
 
 
 def eq20_flutter_speed(model: Model, k_eq: float | None = None) -> float:
-    """The smallest positive root U of eq. (20) for K_eq (a candidate; cross-check with
-    :func:`flutter_speed`, since H3 = 0 is necessary, not sufficient)."""
+    """Solve eq. (20) for its smallest positive root U [m/s] at K_eq [1/s²].
+
+    The root is a candidate: cross-check it with :func:`flutter_speed`, since H3 = 0 is
+    necessary, not sufficient.
+    """
     k = model.structure.K_phi if k_eq is None else k_eq
     f1, f2, f3, f4, f5, f6 = eq20_coefficients(model)
     roots = np.roots([f1, f2 * k + f3, f4 * k * k + f5 * k + f6])
@@ -193,14 +224,17 @@ class DescribingFunctionCurve:
         return float(self.mu[i]), float(self.flutter_mps[i])
 
     def stable_lco(self, airspeed_mps: npt.ArrayLike) -> FloatArray:
-        """μ of the stable LCO (the branch beyond the fold, dU_F/dμ > 0) at each airspeed,
-        interpolated on the curve's μ grid; nan outside the branch."""
+        """μ of the stable LCO (the branch beyond the fold, dU_F/dμ > 0) at each airspeed.
+
+        Interpolated on the curve's μ grid; nan outside the branch.
+        """
         i = int(np.argmin(self.flutter_mps))
         u, mu = self.flutter_mps[i:], self.mu[i:]
         return np.interp(np.asarray(airspeed_mps, np.float64), u, mu, left=np.nan, right=np.nan)
 
 
 def describing_function_curve(model: Model, mu: npt.ArrayLike) -> DescribingFunctionCurve:
+    """Fig. 3's curves: U_F and U_D [m/s] at each amplitude ratio μ, K_eq = δ(μ) K_φ (§6.3)."""
     mu = np.asarray(mu, dtype=np.float64)
     k = describing_function(mu) * model.structure.K_phi
     return DescribingFunctionCurve(
@@ -231,9 +265,12 @@ def lco_amplitude(model: Model, airspeed_mps: float, *, mu_max: float = 50.0) ->
 
 @dataclass(frozen=True, kw_only=True)
 class BiasedBalance:
-    """Fig. 5: harmonic balance with bias θ0 (§6.4). Each solution is an oscillation
-    φ0 + A sin ψ whose mean balances (N0 = Q(θ0 + φ0)) and whose equivalent stiffness N1 puts
-    the flutter boundary exactly at U: U_F(N1) = U. μ = (``|φ0|`` + A)/φ_a."""
+    """Fig. 5: harmonic balance with bias θ0 (§6.4).
+
+    Each solution is an oscillation φ0 + A sin ψ whose mean balances (N0 = Q(θ0 + φ0)) and
+    whose equivalent stiffness N1 puts the flutter boundary exactly at U: U_F(N1) = U.
+    μ = (``|φ0|`` + A)/φ_a.
+    """
 
     theta0_rad: float
     airspeed_mps: FloatArray
@@ -246,8 +283,10 @@ def biased_balance(
     model: Model, theta0_rad: float, amplitudes_rad: npt.ArrayLike, speeds_mps: npt.ArrayLike,
     *, stiffness_points: int = 121,
 ) -> BiasedBalance:
-    """Solve §6.4 (i) and (ii) for every amplitude: the airspeeds at which U_F(N1) − U changes
-    sign on ``speeds_mps``, refined linearly between grid points.
+    """Solve §6.4 (i) and (ii) for every amplitude.
+
+    The solutions are the airspeeds at which U_F(N1) − U changes sign on ``speeds_mps``,
+    refined linearly between grid points.
 
     U_F(K_eq) depends on K_eq alone, so it is tabulated once on ``stiffness_points`` values
     of K_eq ∈ [0, K_φ], denser at small K_eq where it varies fastest, and interpolated.

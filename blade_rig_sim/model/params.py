@@ -48,6 +48,7 @@ class Structure:
 
     @property
     def semi_chord_m(self) -> float:
+        """b, the semi-chord [m]."""
         return self.chord_m / 2
 
     @property
@@ -62,10 +63,12 @@ class Structure:
 
     @property
     def Iy_bar(self) -> float:  # noqa: N802 - the paper's symbol
+        """Ī_y = I_y/I_β, the flap–pitch inertial coupling [-]."""
         return self.I_y / self.I_beta
 
     @property
     def If_bar(self) -> float:  # noqa: N802
+        """Ī_f = I_f/I_β, the pitch inertia [-]."""
         return self.I_f / self.I_beta
 
     @property
@@ -75,10 +78,12 @@ class Structure:
 
     @property
     def c_bar(self) -> float:
+        """c̄ = c/R, the chord over the radius [-]."""
         return self.chord_m / self.radius_m
 
     @property
     def y_ac_bar(self) -> float:
+        """ȳ_ac = y_ac/c, the aerodynamic centre aft of the pitch axis in chords [-]."""
         return self.y_ac_m / self.chord_m
 
 
@@ -161,8 +166,19 @@ class OperatingPoint:
 
     @classmethod
     def from_values(cls, values: Mapping[str, object]) -> OperatingPoint:
-        """The operating point of the flat parameters (``airspeed_mps``, ``theta0_deg``,
-        ``theta_s_deg``, ``freq_hz``): the one conversion of degrees and Hz to rad, rad/s."""
+        """Build the operating point from flat parameters: the one conversion to rad, rad/s.
+
+        Parameters
+        ----------
+        values : Mapping[str, object]
+            Validated flat parameters with ``airspeed_mps`` [m/s], ``theta0_deg`` and
+            ``theta_s_deg`` [deg] and ``freq_hz`` [Hz].
+
+        Returns
+        -------
+        OperatingPoint
+            U [m/s], θ0 and θs [rad], Ω [rad/s].
+        """
         def f(key: str) -> float:
             return float(values[key])  # type: ignore[arg-type]
 
@@ -225,9 +241,39 @@ def validate_values(values: Mapping[str, object]) -> dict[str, ParamValue]:
 
 
 def whole_steps(duration_s: float, dt_s: float, what: str) -> int:
-    """The number of ``dt_s`` steps in ``duration_s`` (rounded): the one rule for every
-    duration (a run, the rig's ``rig.duration_s``, a run sheet's dwell). A positive duration
-    that rounds to no step is refused: it would otherwise read as "no limit"."""
+    """Count the steps of a duration: the one rule for every duration of the package.
+
+    A run, the rig's ``rig.duration_s`` and a run sheet's dwell all go through it. A positive
+    duration that rounds to no step is refused: it would otherwise read as "no limit".
+
+    Parameters
+    ----------
+    duration_s : float
+        The duration [s]; 0 means no limit.
+    dt_s : float
+        The step [s].
+    what : str
+        The parameter's name, for the error.
+
+    Returns
+    -------
+    int
+        ``round(duration_s / dt_s)``.
+
+    Raises
+    ------
+    InputError
+        When a positive duration is shorter than half a step.
+
+    Examples
+    --------
+    >>> whole_steps(20.0, 1e-3, "rig.duration_s")
+    20000
+    >>> whole_steps(0.0004, 1e-3, "rig.duration_s")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    blade_rig_sim.errors.InputError: rig.duration_s = 0.0004 s is shorter than one step ...
+    """
     steps = round(duration_s / dt_s)
     if duration_s > 0 and steps < 1:
         raise InputError(f"{what} = {duration_s:g} s is shorter than one step "
@@ -302,8 +348,25 @@ def load_config(
 ) -> SimConfig:
     """Load and validate a parameters file (default: the packaged ``config/rig.yaml``).
 
-    Precedence: the file, then ``onera`` (the values of a named ONERA set,
-    :meth:`~blade_rig_sim.model.onera_sets.OneraSet.values`), then ``overrides``.
+    Parameters
+    ----------
+    path : str or Path, optional
+        A ROS 2 parameters file; its ``/**`` and ``rig_node`` sections are read.
+    overrides : Mapping[str, object], optional
+        Flat parameter keys (``onera.sigma_m``) and values, applied last.
+    onera : Mapping[str, float], optional
+        The values of a named ONERA set
+        (:meth:`~blade_rig_sim.model.onera_sets.OneraSet.values`), applied after the file.
+
+    Returns
+    -------
+    SimConfig
+        The validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        For a missing or malformed file, an unknown key or a value out of its range.
     """
     from blade_rig_sim.resources import default_config_path
 
@@ -319,7 +382,32 @@ UNFORCED: dict[str, ParamValue] = {
 
 
 def preset(case: Case, **overrides: ParamValue) -> SimConfig:
-    """The paper's defaults for one case, with flat-key overrides (dots written as ``__``)."""
+    """Build the paper's defaults for one case, with flat-key overrides.
+
+    Parameters
+    ----------
+    case : {"A", "B", "C"}
+        A: freeplay and linear aerodynamics; B: a linear spring and ONERA stall; C: both.
+    **overrides
+        Parameters of the table by flat key, a nested key's dots written as ``__``
+        (``initial__phi_rad=0.1``), in the table's units.
+
+    Returns
+    -------
+    SimConfig
+        The validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key or a value out of its range.
+
+    Examples
+    --------
+    >>> cfg = preset("A", airspeed_mps=10.0, initial__phi_rad=0.1)
+    >>> cfg.operating.airspeed_mps, cfg.initial.phi
+    (10.0, 0.1)
+    """
     flat: dict[str, object] = dict(defaults())
     flat["case"] = case
     flat.update({k.replace("__", "."): v for k, v in overrides.items()})

@@ -1,7 +1,10 @@
-"""Whole runs: :func:`simulate` integrates one configuration for a duration and returns a
+"""Whole runs of one configuration.
+
+:func:`simulate` integrates a configuration for a duration and returns a
 :class:`~blade_rig_sim.stepping.trajectory.Trajectory`, with the production RK4 (a
 :class:`~blade_rig_sim.stepping.stepper.Stepper` recording every step) or one of the two
-verification methods of MODEL.md §8."""
+verification methods of MODEL.md §8.
+"""
 
 from __future__ import annotations
 
@@ -33,8 +36,11 @@ EVENT_BISECTIONS = 50
 
 
 def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
-    """f(t, q) of the configured operating point (swashplate law, no external command) as a
-    plain function, for scipy's integrators: cross-checks and benchmark baselines."""
+    """f(t, q) of the configured operating point as a plain function, for scipy's integrators.
+
+    The swashplate law acts, with no external command: for cross-checks and benchmark
+    baselines.
+    """
     p, u = packed_parameters(config), operating_inputs(config)
     kern, out = codegen.compiled_for(p), np.empty(0)
 
@@ -49,9 +55,30 @@ def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
 def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") -> Trajectory:
     """Run ``config`` for ``duration_s`` with the swashplate law, recording every dt step.
 
-    ``method``: ``"rk4"`` (the production integrator), ``"fine"`` (RK4 with dt/4 sub-steps) or
-    ``"event"`` (RK4 with freeplay crossings located by bisection and stepped to exactly),
-    the two verification modes of MODEL.md §8.
+    Parameters
+    ----------
+    config : SimConfig
+        The run (:func:`~blade_rig_sim.model.params.preset`,
+        :func:`~blade_rig_sim.model.params.load_config`).
+    duration_s : float
+        Sim time to run [s]; it is a whole number of steps (``config.dt_s``).
+    method : {"rk4", "fine", "event"}
+        ``"rk4"`` is the production integrator; ``"fine"`` (RK4 with dt/4 sub-steps) and
+        ``"event"`` (RK4 with freeplay crossings located by bisection and stepped to
+        exactly) are the verification modes of MODEL.md §8.
+
+    Returns
+    -------
+    Trajectory
+        Every step's time [s], states, derivatives and outputs, labelled; it ends early,
+        with ``diverged_at`` set, when the run diverges (MODEL.md §7.3).
+
+    Examples
+    --------
+    >>> from blade_rig_sim.model.params import preset
+    >>> run = simulate(preset("A", airspeed_mps=14.0, initial__phi_rad=0.1), 1.0)
+    >>> float(run.t[-1]), run.states.shape
+    (1.0, (1001, 4))
     """
     duration = finite("duration", duration_s)
     if duration <= 0:

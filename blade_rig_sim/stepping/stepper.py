@@ -54,8 +54,11 @@ def initial_state(config: SimConfig) -> FloatArray:
 
 def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0, 0.0, 0.0),
                   external: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> FloatArray:
-    """The kernel's input vector: U [m/s], the swashplate law (θ0, θs [rad], Ω [rad/s]) and an
-    external pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to it."""
+    """Build the kernel's input vector.
+
+    Its entries are U [m/s], the swashplate law (θ0, θs [rad], Ω [rad/s]) and an external
+    pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to the law.
+    """
     u = np.zeros(kernel.N_INPUTS)
     u[kernel.U_AIRSPEED] = airspeed_mps
     u[kernel.U_THETA0], u[kernel.U_THETA_S], u[kernel.U_OMEGA] = law
@@ -69,6 +72,7 @@ def operating_inputs(config: SimConfig) -> FloatArray:
 
 
 def packed_parameters(config: SimConfig) -> FloatArray:
+    """The model's constants as the kernel reads them (:func:`~blade_rig_sim.model.kernel.pack`)."""
     return kernel.pack(
         config.model, phi_max_rad=config.phi_max_rad, beta_max_rad=config.beta_max_rad
     )
@@ -111,8 +115,10 @@ def _read_only(a: ArrayT) -> ArrayT:
 
 
 class _Stepping(ABC):
-    """What both steppers share: time from the step count, and ``set_parameter`` (a new
-    validated configuration, re-packed)."""
+    """What both steppers share: time from the step count, and ``set_parameter``.
+
+    A parameter change makes a new validated configuration, re-packed for the kernel.
+    """
 
     config: SimConfig
     dt: float
@@ -179,9 +185,11 @@ class Stepper(_Stepping):
     # --- time and state ---------------------------------------------------------------------
     @property
     def diverged(self) -> bool:
+        """Whether the trajectory has left its bounds (MODEL.md §7.3) and stopped."""
         return self.diverged_at is not None
 
     def current_state(self) -> FloatArray:
+        """The state now, read-only (``state_labels``; a batch: one row per trajectory)."""
         return self._views[0]
 
     def input(self, label: str) -> float:
@@ -189,9 +197,11 @@ class Stepper(_Stepping):
         return float(self._u[kernel.INPUT_LABELS.index(label)])
 
     def set_state(self, state: npt.ArrayLike) -> None:
+        """Replace the state (``state_labels``, finite), keeping time and inputs."""
         self._q[:] = self._checked_state(state)
 
     def reinit(self, state: npt.ArrayLike | None = None) -> None:
+        """Back to t = 0, at ``state`` or at the configured initial state."""
         q = initial_state(self.config) if state is None else self._checked_state(state)
         self._q[:] = q
         self._step_count = 0
@@ -207,16 +217,22 @@ class Stepper(_Stepping):
 
     # --- inputs ------------------------------------------------------------------------------
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
-        """The operating point (:data:`INPUT_NAMES`), from the next step on; each value is
-        validated against its parameter's range (``theta0_rad`` against ``theta0_deg`` …)."""
+        """Set the operating point (:data:`INPUT_NAMES`) from the next step on.
+
+        Each value is validated against its parameter's range (``theta0_rad`` against
+        ``theta0_deg`` …).
+        """
         for col, value in checked_inputs(inputs).items():
             if value.ndim:
                 raise InputError("a single stepper takes scalar inputs")
             self._u[col] = float(value)
 
     def set_external(self, theta: float, theta_dot: float = 0.0, theta_ddot: float = 0.0) -> None:
-        """An external pitch command, added to the swashplate law and extrapolated over the
-        next step as θ + θ'τ + θ''τ²/2 (so that θ_con' and θ_con'' exist, §1.4)."""
+        """Set an external pitch command, added to the swashplate law, for the next step.
+
+        It is extrapolated over the step as θ + θ'τ + θ''τ²/2 [rad], so that θ_con' and
+        θ_con'' exist (§1.4).
+        """
         self._u[kernel.U_EXT_P] = finite("theta", theta)
         self._u[kernel.U_EXT_V] = finite("theta_dot", theta_dot)
         self._u[kernel.U_EXT_A] = finite("theta_ddot", theta_ddot)
@@ -246,8 +262,11 @@ class Stepper(_Stepping):
         return True
 
     def record(self, nsteps: int) -> Trajectory:
-        """Advance ``nsteps`` steps (inputs held) recording every one: the current state
-        first, then each step's; a run that diverges ends at the step that did."""
+        """Advance ``nsteps`` steps (inputs held), recording every one.
+
+        The trajectory holds the current state first, then each step's; a run that diverges
+        ends at the step that did.
+        """
         n = self._q.size
         check_memory((nsteps + 1) * (2 * n + self._out.size) * 8,
                      f"recording {nsteps * self.dt:g} s")
@@ -268,17 +287,23 @@ class Stepper(_Stepping):
             diverged_at=self.time if diverged else None, meta={"method": "rk4"})
 
     def outputs(self) -> FloatArray:
-        """The per-step outputs at the current state, labelled by :attr:`output_labels`
-        (α_i, C_l,i, C_m,i, section C_l, C_m, aerodynamic flap and pitch moments [1/s²],
-        θ_con, θ_con', θ_con''). A read-only view, overwritten by the next call."""
+        """The per-step outputs at the current state, labelled by :attr:`output_labels`.
+
+        They are α_i [rad], C_l,i, C_m,i, the section's C_l, C_m, the aerodynamic flap and
+        pitch moments [1/s²] and θ_con [rad], θ_con' [rad/s], θ_con'' [rad/s²]. A read-only
+        view, overwritten by the next call.
+        """
         self._kernel.outputs(self.time, self._q, self.p, self._u, self._dq, self._out)
         return self._views[1]
 
 
 class SampleBuffer:
-    """State columns and their time derivatives at the start of every step of one
-    :meth:`BatchStepper.advance`: ``x[m, i]``, ``dx[m, i]`` at step ``step0 + i``, valid for
-    ``i < count[m]`` (a row that diverges keeps the samples of the steps it completed)."""
+    """State columns and their time derivatives at every step of one batch advance.
+
+    ``x[m, i]``, ``dx[m, i]`` are at the start of step ``step0 + i`` of
+    :meth:`BatchStepper.advance`, valid for ``i < count[m]`` (a row that diverges keeps the
+    samples of the steps it completed).
+    """
 
     def __init__(self, labels: Sequence[str], columns: Sequence[int], rows: int,
                  capacity: int) -> None:
@@ -292,6 +317,7 @@ class SampleBuffer:
 
     @property
     def capacity(self) -> int:
+        """The steps the buffer holds."""
         return int(self.x.shape[1])
 
 
@@ -322,6 +348,7 @@ class BatchStepper(_Stepping):
 
     @property
     def size(self) -> int:
+        """M, the number of rows (trajectories)."""
         return int(self._q.shape[0])
 
     @property
@@ -331,9 +358,11 @@ class BatchStepper(_Stepping):
 
     @property
     def alive(self) -> npt.NDArray[np.bool_]:
+        """Per row, whether it has not diverged."""
         return self._div_step < 0
 
     def current_state(self) -> FloatArray:
+        """The state now, read-only (``state_labels``; a batch: one row per trajectory)."""
         return self._views[0]
 
     def set_state(self, state: npt.ArrayLike) -> None:
@@ -351,8 +380,11 @@ class BatchStepper(_Stepping):
         beta_dot: npt.ArrayLike | None = None, phi: npt.ArrayLike | None = None,
         phi_dot: npt.ArrayLike | None = None,
     ) -> None:
-        """Back to t = 0 with every row alive: at ``state`` (M, n), or at the configured initial
-        state with the structural columns given per row (scalars broadcast)."""
+        """Back to t = 0 with every row alive.
+
+        The rows start at ``state`` (M, n), or at the configured initial state with the
+        structural columns given per row (scalars broadcast).
+        """
         if state is not None:
             q = np.asarray(state, dtype=np.float64)
             if q.shape != self._q.shape or not np.all(np.isfinite(q)):
@@ -373,8 +405,10 @@ class BatchStepper(_Stepping):
         return twin
 
     def select(self, rows: npt.ArrayLike) -> BatchStepper:
-        """A new batch of the ``rows`` (indices) of this one, as they are now: their states,
-        inputs and divergence, at this time."""
+        """A new batch of the ``rows`` (indices) of this one, as they are now.
+
+        It has their states, inputs and divergence, at this time.
+        """
         index = np.asarray(rows, dtype=np.intp)
         part = BatchStepper(self.config, index.size)
         part.p[:] = self.p
@@ -404,6 +438,7 @@ class BatchStepper(_Stepping):
         return SampleBuffer(labels, columns, self.size, capacity)
 
     def step(self) -> None:
+        """One step of every live row."""
         self.advance(1)
 
     def advance(self, nsteps: int, *, record: SampleBuffer | None = None) -> None:

@@ -1,5 +1,7 @@
-"""A recorded run: time, states, their derivatives and the per-step outputs, all labelled,
-saved to and loaded from npz."""
+"""A recorded run: time, states, their derivatives and the per-step outputs, all labelled.
+
+A :class:`Trajectory` is saved to and loaded from npz.
+"""
 
 from __future__ import annotations
 
@@ -30,21 +32,26 @@ class Trajectory:
     meta: dict[str, object] = field(default_factory=dict)
 
     def state(self, label: str) -> FloatArray:
+        """One state over time, by label (``state_labels``; rad, rad/s, or dimensionless)."""
         return self.states[:, self.state_labels.index(label)]
 
     @property
     def beta(self) -> FloatArray:
+        """β, the flap angle [rad], at every step."""
         return self.state("beta")
 
     @property
     def phi(self) -> FloatArray:
+        """φ, the elastic pitch [rad], at every step."""
         return self.state("phi")
 
     @property
     def phi_dot(self) -> FloatArray:
+        """φ', the pitch rate [rad/s], at every step."""
         return self.state("phi_dot")
 
     def output(self, label: str) -> FloatArray:
+        """One output over time, by label (``output_labels``: α_i [rad], C_l,i, C_m,i, …)."""
         return self.outputs[:, self.output_labels.index(label)]
 
     def save_npz(self, path: str | Path) -> Path:
@@ -71,6 +78,7 @@ class Trajectory:
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:
+        """A trajectory saved by :meth:`save_npz`, its configuration rebuilt and validated."""
         with np.load(path, allow_pickle=False) as z:
             config = config_from_values(json.loads(str(z["parameters"])))
             div = float(z["diverged_at"])
