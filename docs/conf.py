@@ -16,8 +16,9 @@ release = re.search(r"<version>([^<]+)</version>",
                     (DOCS.parent / "package.xml").read_text()).group(1)  # type: ignore[union-attr]
 version = release
 
+#: MathJax is served from the built site itself (sphinx-mathjax-offline): the docs work offline.
 extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax",
-              "generated"]
+              "sphinx-mathjax-offline", "generated"]
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
 source_suffix = {".md": "markdown"}
