@@ -1,12 +1,9 @@
 """blade_rig_sim: the Tang & Dowell helicopter blade section as a ROS 2 wind-tunnel rig.
 
-The layers, each a folder, import only from those before them (``tests/test_layers.py``):
-
-``model`` → ``stepping`` → ``rig`` | ``bags`` → ``analysis`` → ``report`` | ``ros`` → ``tools``
-
-``model``, ``stepping``, ``bags``, ``analysis``, ``rig`` and ``report`` are pure Python on
-numpy, scipy and numba; rclpy appears only in ``ros``, matplotlib only in ``analysis.plots``
-and ``report``.
+The package is layered by folder; which layer may import which is the one table of
+``tests/test_layers.py``, which fails on any other import, and the docs' *Architecture* page
+is written from it. The pure core (``model``, ``stepping``, ``bags``, ``rig``, ``analysis``,
+``report``, ``control``) imports no rclpy; rclpy appears only in ``ros``.
 """
 
 from importlib.metadata import PackageNotFoundError, version
