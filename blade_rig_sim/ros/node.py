@@ -1,7 +1,7 @@
 """``rig_node``: the wind-tunnel rig on ROS 2 — the model stepped in real-time-scaled sim time.
 
 Its topics, services, QoS, joints and diagnostics are :mod:`blade_rig_sim.protocol` (the
-README's generated tables): the three JointState streams and ``/clock`` stamped with the same
+user guide's generated tables): the three JointState streams and ``/clock`` stamped with the same
 sim time (step count × dt), ``/diagnostics``, ``/blade_rig/config`` (latched, again to each new
 subscriber and after every change) and ``/blade_rig/events``; it takes ``/swashplate``,
 ``/pitch_command``, ``/pitch_command_stamped`` (raw, bounded before it is decoded) and
