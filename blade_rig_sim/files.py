@@ -106,7 +106,10 @@ def check_memory(nbytes: float, what: str) -> None:
 
 
 def plain_name(name: str, what: str) -> str:
-    """``name`` if it names something inside a folder: one path component, not . or .."""
-    if not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
-        raise InputError(f"{what} {name!r} must be a plain name (no path, not . or ..)")
+    """``name`` if it names something inside a folder: one path component, not . or .., and
+    no control character (a newline in a bag's name would break every line that names it)."""
+    if (not name or name in (".", "..") or "/" in name or "\\" in name
+            or any(ord(c) < 32 or ord(c) == 127 for c in name)):
+        raise InputError(f"{what} {name!r} must be a plain name (no path, not . or .., no "
+                         "control characters)")
     return name

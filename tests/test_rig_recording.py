@@ -65,6 +65,10 @@ def test_a_second_bag_is_named_by_the_time_and_never_overwrites(tmp_path: Path) 
 def test_a_name_that_leaves_the_folder_is_refused_at_once(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="plain name"):
         recorder(tmp_path, rig__bag_name="../escape")
+    for name in ("run\n2", "\x1b[2Jrun", "\x7f"):  # control characters: one line, always
+        with pytest.raises(InputError, match="plain name") as refused:
+            recorder(tmp_path, rig__bag_name=name)
+        assert "\n" not in str(refused.value)
 
 
 def test_writes_after_the_bag_is_closed_go_nowhere_and_are_no_error(tmp_path: Path) -> None:
