@@ -41,11 +41,14 @@ class Evidence:
     note: str | None = None
 
     def as_dict(self) -> dict[str, object]:
+        """The evidence that was gathered, as JSON takes it (what was not is left out)."""
         return {k: v for k, v in asdict(self).items() if v is not None}
 
 
 @dataclass(frozen=True)
 class Classification:
+    """A run's §7.3 class (``motion``) and the evidence it was decided on."""
+
     motion: str
     evidence: Evidence
 
@@ -55,8 +58,11 @@ def classify_motion(
     section_phi_dot: FloatArray, lyapunov: Callable[[], float] | None = None,
     note: str | None = None,
 ) -> Classification:
-    """The class of one run from its evidence; ``lyapunov`` is called only when periodicity
-    does not decide (it may re-simulate), and may return nan when λ1 cannot be had."""
+    """The class of one run from its evidence (MODEL.md §7.3).
+
+    ``lyapunov`` is called only when periodicity does not decide (it may re-simulate), and
+    may return nan when λ1 cannot be had.
+    """
     if diverged:
         return Classification("divergent", Evidence())
     ev = Evidence(phi_std_rad=None if math.isnan(phi_std_rad) else float(phi_std_rad),

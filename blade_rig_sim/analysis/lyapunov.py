@@ -1,5 +1,6 @@
-"""The largest Lyapunov exponent by Benettin's method (MODEL.md §7.3), one estimator for every
-use: a row of a sweep or map, or one run (a batch of one).
+"""The largest Lyapunov exponent by Benettin's method (MODEL.md §7.3).
+
+It is one estimator for every use: a row of a sweep or map, or one run (a batch of one).
 
 A companion of each row starts at the end of the transient, offset by
 ``DEFAULTS.lyapunov_offset`` along a fixed direction, and is stepped beside it. After every
@@ -43,8 +44,11 @@ def _renormalise(
     companion_alive: npt.NDArray[np.bool_], offset: float, log_growth: FloatArray,
     accumulate: bool,
 ) -> None:
-    """For every row alive in both: add ln(|companion − q|/offset) to ``log_growth`` (if
-    ``accumulate``) and pull the companion back to distance ``offset``, in place."""
+    """Renormalise every row alive in both, in place.
+
+    Adds ln(``|companion − q|``/offset) to ``log_growth`` (if ``accumulate``) and pulls the
+    companion back to distance ``offset``.
+    """
     m_rows, n = q.shape
     for m in numba.prange(m_rows):
         if not (alive[m] and companion_alive[m]):
@@ -105,8 +109,10 @@ def largest_lyapunov(
     config: SimConfig, *, transient_s: float = DEFAULTS.transient_s,
     periods: int = DEFAULTS.lyapunov_periods,
 ) -> float:
-    """λ1 [1/s] of one run of ``config`` (a batch of one): ``periods`` averaged
-    renormalisations after the transient and the settling ones; nan if the run diverges."""
+    """λ1 [1/s] of one run of ``config`` (a batch of one); nan if the run diverges.
+
+    It averages ``periods`` renormalisations after the transient and the settling ones.
+    """
     batch = BatchStepper(config, 1)
     batch.advance(round(transient_s / config.dt_s))
     if not batch.alive[0]:

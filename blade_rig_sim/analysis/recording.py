@@ -77,6 +77,7 @@ class Recording:
 
     @classmethod
     def from_trajectory(cls, traj: Trajectory, source: str = "") -> Recording:
+        """A simulated run on the same time base and columns as a recorded one."""
         def strips(name: str) -> FloatArray:
             n = traj.config.model.n_strips
             return np.stack([traj.output(f"{name}_{i + 1}") for i in range(n)], axis=1)
@@ -124,12 +125,15 @@ class JointNames:
         return joints
 
     def __iter__(self) -> Iterator[str]:
+        """The flap joint's name, then the pitch joint's."""
         return iter((self.flap, self.pitch))
 
 
 def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recording:
-    """A bag's (last) segment or a ``blade-rig simulate`` npz; several segments are said in
-    its warnings."""
+    """A bag's (last) segment or a ``blade-rig simulate`` npz.
+
+    When the bag has several segments (the rig was reset), its warnings say so.
+    """
     segments = load_segments(path, joints)
     return segments[-1]
 
@@ -208,8 +212,10 @@ def _rows(batch: MessageBatch) -> list[bytes]:
 def _read_streams(
     bag: Bag, joints: JointNames, config: SimConfig | None
 ) -> tuple[_Streams, list[str]]:
-    """Decode the JointState topics chunk by chunk into preallocated columns; collect the
-    Ω commands, pitch commands and reset events with their log times."""
+    """Decode the JointState topics chunk by chunk into preallocated columns.
+
+    The Ω commands, pitch commands and reset events are collected with their log times.
+    """
     topics = bag.topics
     n_strips = config.model.n_strips if config is not None else 4
     wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: list(protocol.strip_joints(n_strips)),

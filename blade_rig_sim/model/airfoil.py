@@ -103,8 +103,11 @@ def table_airfoil() -> Airfoil:
 
 
 def static_curves(alpha_rad: npt.ArrayLike, airfoil: Airfoil | None = None) -> StaticCurves:
-    """C_ls, C_ms, ΔC_l, ΔC_l,α, ΔC_m, ΔC_m,α at ``alpha_rad`` (any shape), for ``airfoil``
-    (default: Table 2, :func:`table_airfoil`)."""
+    """C_ls, C_ms, ΔC_l, ΔC_l,α, ΔC_m, ΔC_m,α at ``alpha_rad`` [rad] (any shape).
+
+    The curves are ``airfoil``'s (default: Table 2, :func:`table_airfoil`); the slopes are
+    per rad.
+    """
     a = airfoil if airfoil is not None else table_airfoil()
     alpha = np.asarray(alpha_rad, dtype=np.float64)
     flat = np.ascontiguousarray(alpha.ravel())

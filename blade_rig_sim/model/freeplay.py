@@ -36,8 +36,10 @@ def _moment_curve(phi: FloatArray, p: FloatArray) -> FloatArray:
 
 
 def restoring_moment(model: Model, phi: npt.ArrayLike) -> FloatArray:
-    """M_s(φ)/I_β of the model's structure (freeplay for cases A, C; linear for B), evaluated
-    by the kernel's own :func:`~blade_rig_sim.model.kernel.restoring_moment`."""
+    """M_s(φ)/I_β [1/s²] of the model's structure (freeplay for cases A, C; linear for B).
+
+    It is evaluated by the kernel's own :func:`~blade_rig_sim.model.kernel.restoring_moment`.
+    """
     p = kernel.pack(model, phi_max_rad=math.inf, beta_max_rad=math.inf)
     arr = np.asarray(phi, dtype=np.float64)
     return _moment_curve(np.ascontiguousarray(arr.ravel()), p).reshape(arr.shape)
@@ -87,8 +89,11 @@ def describing_function(mu: npt.ArrayLike) -> FloatArray:
 def biased_describing_function(
     model: Model, phi0: npt.ArrayLike, amplitude: npt.ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """(N0, N1) of φ = φ0 + A sin ψ by quadrature (§5.3): the mean moment and the equivalent
-    stiffness, both over I_β. ``phi0`` and ``amplitude`` broadcast; N1 is 0 where A = 0."""
+    """(N0, N1) of φ = φ0 + A sin ψ by quadrature (§5.3).
+
+    They are the mean moment and the equivalent stiffness, both over I_β [1/s²]. ``phi0`` and
+    ``amplitude`` [rad] broadcast; N1 is 0 where A = 0.
+    """
     phi0, amp = np.broadcast_arrays(np.asarray(phi0, np.float64), np.asarray(amplitude, np.float64))
     psi = np.linspace(0.0, 2.0 * np.pi, _QUADRATURE_POINTS, endpoint=False)
     m = restoring_moment(model, phi0[..., None] + amp[..., None] * np.sin(psi))

@@ -18,6 +18,8 @@ ONERA_KEYS = tuple(k for k in PARAMETERS if k.startswith("onera."))
 
 @dataclass(frozen=True)
 class OneraSet:
+    """A named set of ONERA constants: what it changes, where it comes from, how sure it is."""
+
     name: str
     source: str
     confidence: str
