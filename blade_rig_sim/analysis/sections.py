@@ -1,5 +1,6 @@
-"""Poincaré sections (MODEL.md §7.3), located on cubic Hermite interpolants, never by picking
-the nearest sample.
+"""Poincaré sections (MODEL.md §7.3), located on cubic Hermite interpolants.
+
+A section point is never the nearest sample.
 
 Two sources, one interpolant (:func:`hermite`):
 
@@ -33,8 +34,11 @@ STREAM_LABELS = ("phi", "phi_dot")
 @numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"],  # type: ignore[untyped-decorator, no-untyped-call]
                  cache=True)
 def hermite(x0: float, d0: float, x1: float, d1: float, s: float, h: float) -> float:
-    """The cubic Hermite interpolant of (x0, x0') and (x1, x1') a step ``h`` apart, at the
-    fraction ``s`` of the step (a ufunc: arrays in numpy code, scalars in compiled code)."""
+    """The cubic Hermite interpolant of (x0, x0') and (x1, x1') a step ``h`` [s] apart.
+
+    It is evaluated at the fraction ``s`` of the step (a ufunc: arrays in numpy code, scalars
+    in compiled code).
+    """
     s2 = s * s
     s3 = s2 * s
     return ((2 * s3 - 3 * s2 + 1) * x0 + (s3 - 2 * s2 + s) * h * d0
@@ -44,8 +48,11 @@ def hermite(x0: float, d0: float, x1: float, d1: float, s: float, h: float) -> f
 # --- sections of a sampled run ---------------------------------------------------------------
 @dataclass(frozen=True)
 class Section:
-    """The points of a Poincaré section: when, and φ, φ' there. The external clock also
-    gives β, β' and the tip strip's α and C_l (empty arrays otherwise)."""
+    """The points of a Poincaré section: when [s], and φ [rad], φ' [rad/s] there.
+
+    The external clock also gives β, β' and the tip strip's α and C_l (empty arrays
+    otherwise).
+    """
 
     t: FloatArray
     phi: FloatArray
@@ -57,6 +64,7 @@ class Section:
 
     @property
     def size(self) -> int:
+        """The number of section points."""
         return int(self.phi.size)
 
 
@@ -110,8 +118,11 @@ def external_section(
 def internal_section(
     rec: Recording, transient_s: float = DEFAULTS.transient_s, *, upward_only: bool = False
 ) -> Section:
-    """States at the β = 0 crossings (both directions unless ``upward_only``), located on the
-    Hermite interpolant of (β, β')."""
+    """States at the β = 0 crossings: the internal clock.
+
+    Both directions count unless ``upward_only``; each crossing is located on the Hermite
+    interpolant of (β, β').
+    """
     w = after_transient(rec, transient_s)
     t = rec.t[w]
     if t.size < 3:
@@ -133,8 +144,10 @@ def internal_section(
 def _roots(
     t: FloatArray, x: FloatArray, dxdt: FloatArray, idx: npt.NDArray[np.intp]
 ) -> FloatArray:
-    """Zeros of the Hermite interpolant inside the intervals [t_i, t_i+1] (i in ``idx``) where
-    x changes sign, all at once by bisection."""
+    """Zeros of the Hermite interpolant, all at once by bisection.
+
+    They are searched inside the intervals [t_i, t_i+1] (i in ``idx``) where x changes sign.
+    """
     lo, hi = t[idx].copy(), t[idx + 1].copy()
     f_lo = x[idx]
     for _ in range(DEFAULTS.root_bisections):
@@ -151,8 +164,10 @@ def _roots(
 def maxima_section(
     rec: Recording, transient_s: float = DEFAULTS.transient_s
 ) -> Section:
-    """φ and φ' at the maxima of φ (φ' = 0 crossings downward): the autonomous section of §7.3
-    that works when β barely moves."""
+    """φ and φ' at the maxima of φ (φ' = 0 crossings downward).
+
+    This is the autonomous section of §7.3 that works when β barely moves.
+    """
     w = after_transient(rec, transient_s)
     t, phi, phi_d = rec.t[w], rec.phi[w], rec.phi_dot[w]
     if t.size < 3:
@@ -175,8 +190,11 @@ def distinct_points(
 
 
 def period_order(x: FloatArray, max_m: int = DEFAULTS.max_period) -> int | None:
-    """The least m ≤ max_m with max|x_{k+m} − x_k| below ``period_tolerance`` of
-    max(ptp, 1°), or None (§7.3)."""
+    """The least period m ≤ max_m of a section, or None (§7.3).
+
+    The period is the least m with max ``|x_{k+m} − x_k|`` below ``period_tolerance`` of
+    max(ptp, 1°).
+    """
     if x.size < 2 * max_m + 2:
         max_m = max(1, x.size // 2 - 1)
     if x.size < 4:
@@ -191,8 +209,10 @@ def period_order(x: FloatArray, max_m: int = DEFAULTS.max_period) -> int | None:
 # --- sections of a batch as it is stepped ------------------------------------------------------
 @dataclass(frozen=True)
 class StreamedSections:
-    """Per row: the extremes and the standard deviation of φ after the transient, and the
-    external-clock section."""
+    """Per row: the extremes and the standard deviation of φ after the transient.
+
+    It also holds each row's external-clock section.
+    """
 
     max_abs_phi: FloatArray
     min_phi: FloatArray
@@ -209,11 +229,13 @@ def _scan(
     omega: FloatArray, window: int, stats: FloatArray, sec_phi: FloatArray,
     sec_phid: FloatArray, sec_n: npt.NDArray[np.int64], carry: FloatArray, next_k: FloatArray,
 ) -> None:
-    """Fold one chunk of samples (φ, φ' and their derivatives at step starts) into the rows'
-    statistics and sections. ``stats[m]`` = (max|φ|, min φ, max φ, n, φ_ref, Σ(φ − φ_ref),
-    Σ(φ − φ_ref)²), shifted by the first φ so that the variance does not cancel.
-    ``carry[m]`` is the last sample seen (its step first, −1 if none), so that the step across
-    two chunks is not lost; ``next_k[m]`` the next section's k."""
+    """Fold one chunk of samples into the rows' statistics and sections.
+
+    The samples are φ, φ' and their derivatives at step starts. ``stats[m]`` = (max ``|φ|``,
+    min φ, max φ, n, φ_ref, Σ(φ − φ_ref), Σ(φ − φ_ref)²), shifted by the first φ so that the
+    variance does not cancel. ``carry[m]`` is the last sample seen (its step first, −1 if
+    none), so that the step across two chunks is not lost; ``next_k[m]`` the next section's k.
+    """
     max_sec = sec_phi.shape[1]
     for m in numba.prange(x.shape[0]):
         n = count[m]
@@ -277,6 +299,7 @@ class SectionStream:
 
     @property
     def chunk_steps(self) -> int:
+        """The steps one advance of the batch samples at most."""
         return self.buffer.capacity
 
     def advance(self, nsteps: int) -> None:

@@ -38,9 +38,12 @@ RESERVE_BYTES = 1 << 20
 
 
 class _WholeWrites:
-    """An unbuffered file whose ``write`` writes everything or raises: what the MCAP writer
-    hands over is on disk when the call returns, and a full disk is an error at once (a
-    buffered or raw file may hold or drop part of it, and the writer would not notice)."""
+    """An unbuffered file whose ``write`` writes everything or raises.
+
+    What the MCAP writer hands over is on disk when the call returns, and a full disk is an
+    error at once (a buffered or raw file may hold or drop part of it, and the writer would
+    not notice).
+    """
 
     def __init__(self, path: Path) -> None:
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
@@ -175,12 +178,14 @@ class BagWriter:
         return file
 
     def __enter__(self) -> BagWriter:
+        """The writer; leaving the block closes it."""
         return self
 
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
+        """Close the bag, whether the block ended or raised."""
         self.close()
 
     @staticmethod
@@ -197,9 +202,11 @@ class BagWriter:
         self, topic: str, msgtype: str, *, qos: Sequence[QosDict] = (),
         definition: str | None = None,
     ) -> None:
-        """Declare a topic of type ``pkg/msg/Type`` with the QoS profiles its publishers
-        offered. Its schema is the type store's definition, or ``definition`` (ros2msg text,
-        e.g. from the publisher's type description) for a type the store does not know."""
+        """Declare a topic of type ``pkg/msg/Type`` with the QoS profiles its publishers offered.
+
+        Its schema is the type store's definition, or ``definition`` (ros2msg text, e.g. from
+        the publisher's type description) for a type the store does not know.
+        """
         if topic in self._topics:
             return
         if definition is None:
@@ -218,8 +225,10 @@ class BagWriter:
         self._counts[topic] = 0
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
-        """An MCAP metadata record, written (and flushed) at once, and again in every later
-        file of a split bag."""
+        """Write an MCAP metadata record (and flush it) at once.
+
+        It is written again in every later file of a split bag.
+        """
         self._metadata.append((name, dict(data)))
         try:
             self._file.writer.add_metadata(name, dict(data))
@@ -236,8 +245,11 @@ class BagWriter:
         return bool(too_big or too_long)
 
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
-        """Add a message. A write error (a full disk) ends the bag: it is sealed with every
-        chunk written completely, its metadata.yaml written, and :class:`BagError` says so."""
+        """Add a message.
+
+        A write error (a full disk) ends the bag: it is sealed with every chunk written
+        completely, its metadata.yaml written, and :class:`BagError` says so.
+        """
         if self.closed:
             raise BagError(f"{self.path} is closed")
         if topic not in self._topics:
@@ -285,6 +297,7 @@ class BagWriter:
 
     @property
     def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
         return dict(self._counts)
 
     def _write_metadata_yaml(self) -> None:
@@ -316,8 +329,10 @@ def type_definition(msgtype: str) -> str:
 
 
 def type_hash(msgtype: str) -> str:
-    """The RIHS01 hash of a type the store knows; empty for one it does not (a foreign or a
-    damaged bag's type)."""
+    """The RIHS01 hash of a type the store knows.
+
+    It is empty for a type the store does not know (a foreign or a damaged bag's).
+    """
     try:
         return str(TYPESTORE.hash_rihs01(msgtype))
     except (KeyError, ValueError):
