@@ -66,19 +66,23 @@ class SweepResult(StreamedSections):
 
     @property
     def diverged(self) -> npt.NDArray[np.bool_]:
+        """Per row, whether it diverged (MODEL.md §7.3)."""
         return self.div_step >= 0
 
     @property
     def amplitude(self) -> Amplitude:
+        """Per row, μ and μ_pp over the steady window (§5.4), nan where the row diverged."""
         return amplitudes(self.max_abs_phi, self.min_phi, self.max_phi, self.phi_a,
                           self.diverged)
 
     @property
     def mu(self) -> FloatArray:
+        """Per row, μ = max ``|φ|``/φ_a (§5.4)."""
         return self.amplitude.mu
 
     @property
     def mu_pp(self) -> FloatArray:
+        """Per row, μ_pp = ½ (max φ − min φ)/φ_a (§5.4)."""
         return self.amplitude.mu_pp
 
     @property
@@ -87,8 +91,10 @@ class SweepResult(StreamedSections):
         return (~self.diverged) & (self.mu_pp > DEFAULTS.lco_mu_pp)
 
     def classify(self) -> list[str]:
-        """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`)
-        from the external-clock section and, where computed, λ1."""
+        """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`).
+
+        It is decided from the external-clock section and, where computed, λ1.
+        """
         return [self._classify_row(m, functools.partial(float, self.lyapunov_per_s[m]))
                 for m in range(self.div_step.size)]
 
@@ -118,6 +124,7 @@ class SweepResult(StreamedSections):
 
     @classmethod
     def concatenate(cls, parts: Sequence[SweepResult]) -> SweepResult:
+        """The results of a job's blocks as one, rows in order."""
         arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts])
                   for f in fields(cls) if f.name != "phi_a"}
         return cls(**arrays, phi_a=parts[0].phi_a)
@@ -143,6 +150,12 @@ class SweepJob:
     def of(cls, config: SimConfig, *, duration_s: float, transient_s: float,
            max_sections: int = 1200, lyapunov: LyapunovRows = "none",
            **rows: npt.ArrayLike) -> SweepJob:
+        """A sweep of ``config`` over ``rows`` (inputs or initial states, one value a row).
+
+        ``duration_s`` and ``transient_s`` [s] are each run's length and the part before its
+        window; ``lyapunov`` says which rows get λ1 (``"undecided"``: those whose section does
+        not decide).
+        """
         if lyapunov not in get_args(LyapunovRows):
             raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
                              f"got {lyapunov!r}")
@@ -171,13 +184,16 @@ class SweepJob:
 
     @property
     def size(self) -> int:
+        """The number of rows."""
         return next(iter(self.rows.values())).size if self.rows else 1
 
     def block(self, lo: int, hi: int) -> SweepJob:
+        """The same job over rows ``lo`` to ``hi`` (exclusive)."""
         rows = self.rows or {"phi": np.full(1, self.config.initial.phi)}
         return replace(self, rows={k: v[lo:hi] for k, v in rows.items()})
 
     def blocks(self, count: int) -> list[SweepJob]:
+        """The job cut into at most ``count`` blocks of consecutive rows."""
         edges = np.linspace(0, self.size, min(count, self.size) + 1).round().astype(int)
         return [self.block(lo, hi) for lo, hi in itertools.pairwise(edges)]
 
@@ -195,8 +211,11 @@ def sweep(
 
 def run(jobs: Sequence[SweepJob], *, client: Client | None = None,
         progress: bool = False) -> list[SweepResult]:
-    """Integrate every job: here, one after another on all cores, or all at once as blocks on
-    the workers of ``client``. The results are the same either way, row for row."""
+    """Integrate every job, here or on the workers of ``client``.
+
+    Here the jobs run one after another on all cores; with a client, all at once as blocks on
+    its workers. The results are the same either way, row for row.
+    """
     if client is None:
         return [integrate(job, progress=progress) for job in jobs]
     dask: Any = client  # distributed's API carries no type hints
@@ -226,13 +245,16 @@ class SchedulerTLS:
 
 def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False,
             tls: SchedulerTLS | None = None) -> Client:
-    """A client of the dask.distributed scheduler at ``address`` (``tcp://HOST:PORT``, or
-    ``tls://`` with ``tls``), once its workers are known to run this version of the package.
+    """A client of the dask.distributed scheduler at ``address``.
+
+    The address is ``tcp://HOST:PORT``, or ``tls://`` with ``tls``; the client is returned
+    once the workers are known to run this version of the package.
 
     dask's protocol unpickles what the scheduler and workers send: a scheduler can run code in
     this process. Only a trusted one may be used, so an address off this machine is refused
     unless ``allow_remote``. ``timeout_s`` holds whatever answers at the address (dask's own
-    timeout does not cover a server that accepts the connection and never speaks dask)."""
+    timeout does not cover a server that accepts the connection and never speaks dask).
+    """
     import distributed
 
     scheme, sep, rest = address.partition("://")
@@ -267,8 +289,10 @@ def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False
 
 
 def _client_within(dist: Any, address: str, timeout_s: float, security: Any) -> Any:
-    """``distributed.Client(address)``, given up on after ``timeout_s`` whatever the server
-    does (it runs in a daemon thread, so a server that never answers cannot hold the exit)."""
+    """``distributed.Client(address)``, given up on after ``timeout_s`` whatever the server does.
+
+    It runs in a daemon thread, so a server that never answers cannot hold the exit.
+    """
     result: dict[str, Any] = {}
 
     def attempt() -> None:
@@ -351,8 +375,11 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
 
 
 def _exponents(batch: BatchStepper, nsteps: int, window: int, interval: int) -> FloatArray:
-    """λ1 of the rows of ``batch``, taken at the end of the transient (step ``window``) and
-    stepped to ``nsteps`` with their companions in the ranges of the one-pass sweep."""
+    """λ1 of the rows of ``batch``, from the end of the transient (step ``window``).
+
+    The rows are stepped to ``nsteps`` with their companions in the ranges of the one-pass
+    sweep.
+    """
     companions = _companions(batch, nsteps, window, interval)
     for start, stop in _chunks(nsteps, window, interval):
         if start >= window:
@@ -362,15 +389,20 @@ def _exponents(batch: BatchStepper, nsteps: int, window: int, interval: int) -> 
 
 
 def _companions(batch: BatchStepper, nsteps: int, window: int, interval: int) -> Benettin:
-    """Companions of the rows of ``batch``, placed at the end of the transient (step
-    ``window``), for the renormalisations up to ``nsteps``."""
+    """Companions of the rows of ``batch``, placed at the end of the transient.
+
+    The transient ends at step ``window``; they serve the renormalisations up to ``nsteps``.
+    """
     return Benettin(batch, interval=interval, total=(nsteps - window) // interval)
 
 
 def _chunks(nsteps: int, window: int, interval: int | None) -> Iterator[tuple[int, int]]:
-    """Step ranges: unsampled ones of ``CHUNK_STEPS`` up to the step before the window, then
+    """The step ranges of a one-pass sweep.
+
+    They are unsampled ranges of ``CHUNK_STEPS`` up to the step before the window, then
     sampled ones of ``SAMPLE_CHUNK_STEPS``; with Lyapunov companions every range from the
-    window on is one renormalisation interval."""
+    window on is one renormalisation interval.
+    """
     edges = [0, *range(CHUNK_STEPS, max(window - 1, 0), CHUNK_STEPS)]
     if window >= 1:
         edges += [window - 1, window]
