@@ -26,7 +26,8 @@ LAYERS: dict[str, set[str]] = {
 #: Below every layer; they import only each other.
 BASE = {"errors", "resources", "files", "network", "protocol"}
 #: Third-party packages that only some modules may import.
-RESTRICTED = {"rclpy": ("ros.",), "matplotlib": ("analysis.plots", "report."),
+RESTRICTED = {"rclpy": ("ros.",),
+              "matplotlib": ("analysis.plots", "report.figures", "report.collect"),
               "websockets": ("live.",)}
 
 

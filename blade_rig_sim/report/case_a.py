@@ -4,11 +4,9 @@ A1–A8, F1, F2, C2."""
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.figure import Figure
 
 from blade_rig_sim.analysis.amplitude import run_amplitude, steady_window, window_amplitude
 from blade_rig_sim.analysis.classify import Classification
@@ -19,8 +17,8 @@ from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.model import flutter
 from blade_rig_sim.model.freeplay import net_static_moment, static_equilibria
 from blade_rig_sim.model.params import UNFORCED, Case, ParamValue
-from blade_rig_sim.report import calibration
-from blade_rig_sim.report.collect import DEG, Report, current_calibration, lco_speeds, subplots
+from blade_rig_sim.report import calibration, figures
+from blade_rig_sim.report.collect import DEG, Report, current_calibration, lco_speeds
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
 from blade_rig_sim.report.searches import UNITS, around
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
@@ -32,15 +30,10 @@ A2_MU = 1.979
 def fig2(rep: Report) -> None:
     model = rep.preset("A").model
     phi = np.radians(np.linspace(-4, 4, 801))
-    fig, axes = subplots(1, 2, figsize=(11, 4.5))
-    for ax, theta0 in zip(axes, (0.0, 3.0), strict=True):
-        for u in (0.0, 10.0, 15.0, 20.0):
-            ax.plot(phi * DEG, net_static_moment(model, phi, u, math.radians(theta0)),
-                    label=f"U = {u:g} m/s")
-        ax.axhline(0, color="k", lw=0.5)
-        ax.set(xlabel="φ [deg]", ylabel="M_s − Q(θ0 + φ) [1/s²]", title=f"θ0 = {theta0:g}°")
-        ax.legend()
-    rep.figure("fig02_static_moment", "Fig. 2 — net static moment with freeplay", fig)
+    panels = {theta0: {u: net_static_moment(model, phi, u, math.radians(theta0))
+                       for u in (0.0, 10.0, 15.0, 20.0)} for theta0 in (0.0, 3.0)}
+    rep.figure("fig02_static_moment", "Fig. 2 — net static moment with freeplay",
+               figures.static_moment(phi * DEG, panels))
     eq = static_equilibria(model, 10.0, 0.0)
     rep.claim("eq-5.2", "static equilibria φ_p± = ±1.037 φ_a at U = 10, θ0 = 0 (eq. 16)",
               abs(max(eq) / model.freeplay.phi_a_rad - 1.0372) < 1e-3,
@@ -64,11 +57,10 @@ def _lco_points(rep: Report, theta0_deg: float) -> dict[str, SweepResult]:
     return points
 
 
-def _plot_lco_points(ax: Any, speeds: npt.NDArray[np.float64],
-                     points: dict[str, SweepResult]) -> None:
-    for (case, res), marker in zip(points.items(), ("o", "s"), strict=True):
-        ax.plot(speeds[res.lco], res.mu[res.lco], marker, mfc="none",
-                label=f"time integration, case {case}")
+def _lco_plotted(speeds: npt.NDArray[np.float64],
+                 points: dict[str, SweepResult]) -> figures.LcoPoints:
+    """The LCO points of :func:`_lco_points` as the figures take them: (U, μ) per case."""
+    return {case: (speeds[res.lco], res.mu[res.lco]) for case, res in points.items()}
 
 
 def _df_curve(rep: Report) -> flutter.DescribingFunctionCurve:
@@ -86,14 +78,9 @@ def fig3(rep: Report) -> None:
     mu = curve.mu
     speeds = lco_speeds(rep)
     points = _lco_points(rep, 0.0)
-    fig, ax = subplots(figsize=(8, 5.5))
-    ax.plot(curve.flutter_mps, mu, label="U_F (describing function)")
-    ax.plot(curve.divergence_mps, mu, label="U_D (describing function)")
-    _plot_lco_points(ax, speeds, points)
     lin = flutter.flutter_speed(model)
-    ax.axvline(lin, ls="--", color="gray", label=f"linear U_F = {lin:.2f} m/s")
-    ax.set(xlabel="U [m/s]", ylabel="μ = φ_L/φ_a", yscale="log", xlim=(0, 55), ylim=(1, 30))
-    ax.legend(fontsize=8)
+    fig = figures.flutter_vs_mu(mu, curve.flutter_mps, curve.divergence_mps,
+                                _lco_plotted(speeds, points), lin)
     rep.figure("fig03_flutter_vs_mu", "Fig. 3 — flutter and divergence speed vs μ (θ0 = 0)", fig,
                f"DF: {mu.size} values of μ; time integration: U = {speeds[0]:g}…{speeds[-1]:g} "
                f"m/s every {speeds[1] - speeds[0]:g}, 20 s runs from φ(0) = 0.1, μ over the last "
@@ -141,18 +128,9 @@ def fig5(rep: Report) -> None:
     u_branch, mu_branch = _stable_branch(hb, lin)
     speeds = lco_speeds(rep)
     points = _lco_points(rep, 3.0)
-    fig, ax = subplots(figsize=(8, 5.5))
-    ax.plot(hb.airspeed_mps, hb.mu, ".", ms=3, color="tab:blue",
-            label="harmonic balance with bias: U_F(N1) = U")
-    ax.plot(u_branch, mu_branch, "-", color="tab:blue", lw=1, label="its stable branch")
-    _plot_lco_points(ax, speeds, points)
-    ax.axvline(lin, ls="--", color="gray", label=f"linear U_F = {lin:.2f} m/s")
-    u_d = flutter.divergence_speed(model)
-    ax.axvline(u_d, ls=":", color="tab:orange",
-               label=f"U_D = {u_d:.2f} m/s: with bias the mean deflection φ0 → ∞ there")
-    ax.set(xlabel="U [m/s]", ylabel="μ = (|φ0| + A)/φ_a", yscale="log", xlim=(0, 55),
-           ylim=(1, 30))
-    ax.legend(fontsize=8)
+    fig = figures.biased_balance(hb.airspeed_mps, hb.mu, u_branch, mu_branch,
+                                 _lco_plotted(speeds, points), lin,
+                                 flutter.divergence_speed(model))
     rep.figure("fig05_flutter_vs_mu_theta3", "Fig. 5 — instability boundary, case A, θ0 = 3°",
                fig, f"harmonic balance: {amps.size} amplitudes × {hb_speeds.size} speeds; time "
                "integration as Fig. 3")
@@ -212,16 +190,15 @@ def _search_a2(rep: Report) -> Finding:
 
 
 def fig4(rep: Report) -> None:
-    fig, axes = subplots(1, 2, figsize=(11, 5))
-    results = {}
-    for ax, u in zip(axes, (9.5, 20.0), strict=True):
+    results, panels = {}, []
+    for u in (9.5, 20.0):
         rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
         w = rec.last(10.0)
-        ax.plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.5)
-        ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"U = {u:g} m/s, φ(0) = 0.1")
+        panels.append((f"U = {u:g} m/s, φ(0) = 0.1", rec.phi[w] * DEG, rec.phi_dot[w]))
         results[u] = (classify(rec, lyapunov=False).motion,
                       window_amplitude(rec.phi[w], rec.phi_a)[0])
-    rep.figure("fig04_phase_planes", "Fig. 4 — case A phase planes, last 10 s", fig)
+    rep.figure("fig04_phase_planes", "Fig. 4 — case A phase planes, last 10 s",
+               figures.phase_planes(panels))
     cls95, mu95 = results[9.5]
     rep.claim("A4", "U = 9.5, φ(0) = 0.1: bounded chaotic motion", cls95 == "chaotic",
               "MODEL.md §9.2 expects this to differ: the fold lies near 10.1 m/s here",
@@ -249,26 +226,25 @@ def fig4(rep: Report) -> None:
 
 
 def forced_run(rep: Report, case: Case, **kw: ParamValue) -> tuple[
-        Recording, Section, Classification, Figure, Any]:
+        Recording, Section, Classification]:
     """110 s of a forced run from rest (Figs. 6 and 8): the recording, its external-clock
-    section, its §7.3 class, and a figure whose left panel is the pitch phase plane of the
-    last 5 s; the right panel, returned, is the caller's to draw the section on."""
+    section and its §7.3 class."""
     rec = rep.trajectory(case, 110.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0, **kw)
-    sec = external_section(rec)
-    fig, axes = subplots(1, 2, figsize=(11, 5))
+    return rec, external_section(rec), classify(rec)
+
+
+def last_phase_plane(rec: Recording) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """φ [deg] and φ' [rad/s] over a forced run's last 5 s (the left panel of Figs. 6, 8)."""
     w = rec.last(5.0)
-    axes[0].plot(rec.phi[w] * DEG, rec.phi_dot[w], lw=0.4)
-    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
-    axes[1].set(title=f"Poincaré, external clock, {sec.phi.size} points")
-    return rec, sec, classify(rec), fig, axes[1]
+    return rec.phi[w] * DEG, rec.phi_dot[w]
 
 
 def fig6(rep: Report) -> None:
-    _, sec, summary, fig, ax = forced_run(rep, "A", airspeed_mps=8.0, theta0_deg=0.0,
-                                           theta_s_deg=1.5, freq_hz=10.0)
-    ax.plot(sec.phi * DEG, sec.phi_dot, ".", ms=2)
-    ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]")
-    rep.figure("fig06_forced_case_a", "Fig. 6 — case A forced, U = 8, θs = 1.5°, 10 Hz", fig)
+    rec, sec, summary = forced_run(rep, "A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5,
+                                   freq_hz=10.0)
+    rep.figure("fig06_forced_case_a", "Fig. 6 — case A forced, U = 8, θs = 1.5°, 10 Hz",
+               figures.forced_run(*last_phase_plane(rec), (sec.phi * DEG, sec.phi_dot),
+                                  ("φ [deg]", "φ' [rad/s]")))
     ev = summary.evidence
     rep.claim("F1", "case A, U = 8, θs = 1.5°, 10 Hz: chaotic, diffuse 1000-point section",
               summary.motion == "chaotic" and (ev.distinct_points or 0) >= 500,

@@ -9,10 +9,15 @@ import numpy as np
 
 from blade_rig_sim.analysis.sections import after_transient
 from blade_rig_sim.model.airfoil import static_curves
-from blade_rig_sim.report.case_a import forced_run
-from blade_rig_sim.report.collect import DEG, MOVING, Report, subplots
+from blade_rig_sim.report import figures
+from blade_rig_sim.report.case_a import forced_run, last_phase_plane
+from blade_rig_sim.report.collect import DEG, MOVING, Report
 from blade_rig_sim.report.nearest import Finding, nearest, with_evidence
 from blade_rig_sim.report.searches import chaos_evidence, forced_search
+
+#: Case B's linearised flutter boundary, (θ0 [deg], U_F [m/s]) (MODEL.md §9.1).
+LINEARISED_BOUNDARY = ((0, 4, 8, 10, 11, 12, 13, 14, 16),
+                       (29.1, 28.8, 29.3, 25.0, 22.4, 19.4, 17.7, 17.1, 18.2))
 
 
 def fig7(rep: Report) -> None:
@@ -26,13 +31,7 @@ def fig7(rep: Report) -> None:
                 theta0_rad=np.radians(tt.ravel()))
     unstable = (res.diverged | (res.mu_pp > MOVING)).reshape(tt.shape)
     boundary = np.array([speeds[row].min() if row.any() else np.nan for row in unstable])
-    fig, ax = subplots(figsize=(7, 5))
-    ax.plot(thetas, boundary, "o-", label="time integration (this rig)")
-    ref_t = [0, 4, 8, 10, 11, 12, 13, 14, 16]
-    ref_u = [29.1, 28.8, 29.3, 25.0, 22.4, 19.4, 17.7, 17.1, 18.2]
-    ax.plot(ref_t, ref_u, "s--", mfc="none", label="linearised boundary (MODEL.md §9.1)")
-    ax.set(xlabel="θ0 [deg]", ylabel="U_F [m/s]")
-    ax.legend()
+    fig = figures.boundary_vs_theta0(thetas, boundary, LINEARISED_BOUNDARY)
     rep.figure("fig07_case_b_boundary", "Fig. 7 — case B instability boundary vs θ0", fig,
                f"{thetas.size} θ0 × {speeds.size} speeds ({speeds[1] - speeds[0]:g} m/s), 20 s "
                f"runs from φ(0) = 0.01; unstable if divergent or μ_pp > {MOVING:g} after 15 s")
@@ -42,12 +41,11 @@ def fig7(rep: Report) -> None:
 
 
 def fig8(rep: Report) -> None:
-    rec, sec, summary, fig, ax = forced_run(rep, "B", airspeed_mps=20.4, theta0_deg=7.8,
-                                             theta_s_deg=3.0, freq_hz=11.0)
-    ax.plot(sec.alpha_tip * DEG, sec.cl_tip, ".", ms=2, color="tab:red")
-    ax.set(xlabel="α at r̄ = 0.875 [deg]", ylabel="C_l [-]")
+    rec, sec, summary = forced_run(rep, "B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0,
+                                   freq_hz=11.0)
     rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
-               fig)
+               figures.forced_run(*last_phase_plane(rec), (sec.alpha_tip * DEG, sec.cl_tip),
+                                  ("α at r̄ = 0.875 [deg]", "C_l [-]"), colour="tab:red"))
     alpha = rec.alpha[after_transient(rec), -1] * DEG
 
     def search() -> Finding:

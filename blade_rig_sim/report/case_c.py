@@ -10,14 +10,12 @@ from functools import partial
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.colors import ListedColormap
-from matplotlib.patches import Rectangle
 
 from blade_rig_sim.analysis.sections import internal_section
 from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.files import write_text
 from blade_rig_sim.model.params import PARAMETERS, UNFORCED, SimConfig
-from blade_rig_sim.report import calibration
+from blade_rig_sim.report import calibration, figures
 from blade_rig_sim.report.collect import (
     DEG,
     LAMBDA_MIN,
@@ -26,7 +24,6 @@ from blade_rig_sim.report.collect import (
     current_calibration,
     lco_speeds,
     plain,
-    subplots,
 )
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
 from blade_rig_sim.report.searches import (
@@ -50,14 +47,8 @@ def fig9(rep: Report) -> None:
                 theta0_rad=np.radians(tt.ravel()))
     mu = res.mu.reshape(tt.shape)
     osc = (res.mu_pp > MOVING).reshape(tt.shape)
-    fig, ax = subplots(figsize=(8, 5))
-    for j, u in enumerate(speeds):
-        line = ax.plot(thetas, np.where(np.isfinite(mu[:, j]), mu[:, j], np.nan), "-",
-                       label=f"U = {u:g} m/s")[0]
-        ax.plot(thetas[osc[:, j]], mu[osc[:, j], j], "o", color=line.get_color())
-    ax.set(xlabel="θ0 [deg]", ylabel="μ", yscale="log")
-    ax.legend(title="markers: LCO")
-    rep.figure("fig09_mu_vs_theta0", "Fig. 9 — case C: μ vs θ0, φ(0) = 0.05 rad", fig,
+    rep.figure("fig09_mu_vs_theta0", "Fig. 9 — case C: μ vs θ0, φ(0) = 0.05 rad",
+               figures.mu_vs_theta0(thetas, speeds, mu, osc),
                f"{thetas.size} θ0 × {speeds.size} speeds, 20 s runs, μ over the last 6 s")
     grows = bool(np.all(np.diff(mu[:4, 0]) > -1e-6))
     div22 = bool(np.all(~np.isfinite(mu[thetas > 11, -1])))
@@ -68,8 +59,6 @@ def fig9(rep: Report) -> None:
 
 _IC_LABELS = {"phi": "φ(0) [rad]", "phi_dot": "φ'(0) [rad/s]", "beta": "β(0) [rad]",
               "beta_dot": "β'(0) [rad/s]"}
-_CLASS_COLOURS = {"periodic": "#4c72b0", "chaotic": "#dd8452", "divergent": "#222222",
-                  "other": "#bbbbbb"}
 
 
 def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
@@ -84,13 +73,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
                     beta=rows["beta"], beta_dot=rows["beta_dot"], phi=rows["phi"],
                     phi_dot=rows["phi_dot"])
     kind = map_kinds(res.classify())
-    fig, ax = subplots(figsize=(6.5, 5.5))
-    cmap = ListedColormap(list(_CLASS_COLOURS.values()))
-    ax.pcolormesh(gx, gy, kind.reshape(n, n), cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
-    ax.set(xlabel=_IC_LABELS[x], ylabel=_IC_LABELS[y])
-    handles = [Rectangle((0, 0), 1, 1, color=c) for c in _CLASS_COLOURS.values()]
-    ax.legend(handles, ["periodic/static", "chaotic", "divergent", "quasi-periodic/other"],
-              loc="upper right", fontsize=8)
+    fig = figures.ic_map(gx, gy, kind, (_IC_LABELS[x], _IC_LABELS[y]))
     rep.figure(name, title, fig, f"{n} × {n} initial conditions, {duration:g} s each, 10 s "
                f"transient; chaotic = not periodic and λ1 > {LAMBDA_MIN:g}/s (Benettin, every "
                "period)")
@@ -155,11 +138,8 @@ def fig12_15(rep: Report) -> None:
                              initial__phi_dot_radps=phid0, **cfg_kw)
         sec = internal_section(rec)
         motion = classify(rec).motion
-        fig, ax = subplots(figsize=(6.5, 5))
-        ax.plot(sec.phi * DEG, sec.phi_dot, ".", ms=2)
-        ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"{sec.phi.size} points")
         rep.figure(f"{fig_id}_internal_clock", f"Fig. {fig_id[3:]} — internal clock (β = 0), "
-                   f"φ(0) = {phi0}, φ'(0) = {phid0}", fig)
+                   f"φ(0) = {phi0}, φ'(0) = {phid0}", figures.section(sec.phi * DEG, sec.phi_dot))
         rep.claim(claim_id, f"internal clock: {expect} points in 100 s, chaotic",
                   motion == "chaotic", search=partial(_search_internal, rep, cfg_kw, phi0, phid0),
                   points=int(sec.phi.size), motion=motion)
@@ -231,24 +211,15 @@ def c1(rep: Report) -> None:
                               "keeps_C2": v.keeps_c2(cal.onset_a_mps)}) for v in ranked]},
         indent=2))
     sig, alp, e2s = (np.asarray(g, np.float64) for g in grids)
-    fig, axes = subplots(1, e2s.size, figsize=(4.5 * e2s.size, 4.2), squeeze=False)
     lookup = {(v.sigma_m, v.alpha_m, v.e2): v for v in cal.variants}
-    for ax, e2 in zip(axes[0], e2s, strict=True):
-        err = np.array([[lookup[(s_, a, e2)].c1_error() for s_ in sig] for a in alp])
-        im = ax.imshow(err, origin="lower", aspect="auto", cmap="viridis_r", vmin=0, vmax=1,
-                       extent=(sig[0], sig[-1], alp[0], alp[-1]) if sig.size > 1 and alp.size > 1
-                       else None)
-        for a in alp:
-            for s_ in sig:
-                v = lookup[(s_, a, e2)]
-                mark = "" if v.keeps_c2(cal.onset_a_mps) else " ✗C2"
-                ax.text(s_, a, f"{v.mu_c1[1]:.2f}{mark}", ha="center", va="center", fontsize=6,
-                        color="w")
-        ax.set(xlabel="σ_m", ylabel="α_m", title=f"e2 = {e2:g}")
-    fig.colorbar(im, ax=axes[0].tolist(), label="C1 RMS log error (text: μ from φ(0) = 0.05)")
+    cells = [[[lookup[(s_, a, e2)] for s_ in sig] for a in alp] for e2 in e2s]
+    error = np.array([[[v.c1_error() for v in row] for row in panel] for panel in cells])
+    notes = [[[f"{v.mu_c1[1]:.2f}" + ("" if v.keeps_c2(cal.onset_a_mps) else " ✗C2")
+               for v in row] for row in panel] for panel in cells]
     rep.figure("sensitivity_c1", "C1 sensitivity to the ONERA moment constants (case C, U = 12)",
-               fig, f"{sig.size} σ_m × {alp.size} α_m × {e2s.size} e2; each: μ from the two C1 "
-               f"ICs and the LCO onset on {speeds.size} speeds (40 s runs)")
+               figures.sensitivity(sig, alp, e2s, error, notes),
+               f"{sig.size} σ_m × {alp.size} α_m × {e2s.size} e2; each: μ from the two C1 ICs "
+               f"and the LCO onset on {speeds.size} speeds (40 s runs)")
     best = ranked[0]
     rep.sections.append("\n".join([
         "## Calibration of C1 (`--sensitivity`)", "",

@@ -95,13 +95,6 @@ class Report:
         return self._memo[key]
 
 
-def subplots(*grid: int, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
-    """A figure of its own (no pyplot state, so no backend to choose and nothing shared with
-    dask's threads) in constrained layout, and ``Figure.subplots(*grid, **kw)``."""
-    fig = Figure(figsize=figsize, layout="constrained")
-    return fig, fig.subplots(*grid, **kw)
-
-
 def plain(d: dict[str, Any]) -> dict[str, Any]:
     """``d`` as JSON takes it: numbers rounded to 5 decimals, non-finite ones ``None``, arrays
     as lists."""

@@ -6,10 +6,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from blade_rig_sim.model.onera_sets import ONERA_SETS
 from blade_rig_sim.model.params import PARAMETERS, UNFORCED
-from blade_rig_sim.report.collect import DEG, MOVING, Report, subplots
+from blade_rig_sim.report import figures
+from blade_rig_sim.report.collect import DEG, MOVING, Report
 from blade_rig_sim.report.searches import product
 from blade_rig_sim.report.sweeps import SweepJob
 
@@ -45,29 +47,26 @@ def limiting(rep: Report) -> None:
                         theta0_rad=np.radians(grid["theta0_deg"]), phi=grid["phi0"])
             for _, changes in STALL_VARIANTS]
     shape = (len(thetas), speeds.size, len(ics))
-    fig, axes = subplots(1, len(thetas), figsize=(15, 4.8), sharey=True)
     bands: dict[str, dict[str, list[float]]] = {}
+    #: per variant: the largest μ and whether a run diverged, per θ0 and U
+    drawn: dict[str, tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]] = {}
     for (label, _), res in zip(STALL_VARIANTS, rep.sweeps(jobs), strict=True):
         diverged = res.diverged.reshape(shape)
         osc = ((~res.diverged) & (res.mu_pp > MOVING)).reshape(shape)
         amp = np.where(res.diverged, np.nan, res.mu).reshape(shape)
         bands[label] = {}
-        for k, (ax, theta0) in enumerate(zip(axes, thetas, strict=True)):
+        for k, theta0 in enumerate(thetas):
             unstable = (diverged[k] | osc[k]).any(axis=1)
             bounded = osc[k].all(axis=1)  # an LCO from both disturbances
             u_b = speeds[unstable].min(initial=np.inf)
             lco_speeds = speeds[bounded & (speeds >= u_b)]
             bands[label][f"theta0_{theta0:g}"] = [float(u_b), float(lco_speeds.max())
                                                   if lco_speeds.size else math.nan]
-            line = ax.plot(speeds, np.fmax.reduce(amp[k], axis=1), "-", label=label)[0]
-            dead = diverged[k].any(axis=1)
-            ax.plot(speeds[dead], np.full(dead.sum(), 40.0), "x", color=line.get_color())
-            ax.set(title=f"θ0 = {theta0:g}°", xlabel="U [m/s]", yscale="log", ylim=(0.5, 50))
-    axes[0].set(ylabel="μ = max|φ|/φ_a over the last 10 s (× at top: diverged)")
-    axes[-1].legend(fontsize=8)
+        drawn[label] = (np.fmax.reduce(amp, axis=2), np.any(diverged, axis=2))
     rep.figure("limiting_case_b", "Case B above its flutter boundary: bounded or divergent, by "
-               "stall law", fig, f"{speeds.size} speeds × {len(thetas)} θ0 × φ(0) = 0.01, 0.1; "
-               "40 s runs, the last 10 s judged; per variant")
+               "stall law", figures.limiting(speeds, thetas, drawn),
+               f"{speeds.size} speeds × {len(thetas)} θ0 × φ(0) = 0.01, 0.1; 40 s runs, the last "
+               "10 s judged; per variant")
     ours = bands["this set"]
     limited = {t: not math.isnan(b[1]) for t, b in ours.items()}
     stalled = {}  # where every run diverges: how long the tip was stalled before it did

@@ -1,0 +1,186 @@
+"""The report's figures, drawn from plain numbers: matplotlib lives here and nowhere else in
+the report's sections.
+
+Each function takes what a section computed (arrays in the units its labels state: angles
+in degrees, speeds in m/s) and returns a :class:`~matplotlib.figure.Figure` of its own (no
+pyplot state, so nothing is shared with dask's threads), which
+:meth:`~blade_rig_sim.report.collect.Report.figure` titles and saves.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+Array = npt.NDArray[np.float64]
+#: (airspeeds [m/s], μ) of time-integration LCO points, per case.
+LcoPoints = Mapping[str, tuple[Array, Array]]
+#: Colours of an initial-condition map's classes, in the order of ``report.searches.map_kinds``.
+CLASS_COLOURS = {"periodic": "#4c72b0", "chaotic": "#dd8452", "divergent": "#222222",
+                 "other": "#bbbbbb"}
+_CLASS_NAMES = ["periodic/static", "chaotic", "divergent", "quasi-periodic/other"]
+
+
+def subplots(*grid: int, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
+    """A figure of its own in constrained layout, and ``Figure.subplots(*grid, **kw)``."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.subplots(*grid, **kw)
+
+
+def static_moment(phi_deg: Array, panels: Mapping[float, Mapping[float, Array]]) -> Figure:
+    """Fig. 2: the net static moment [1/s²] against φ, per θ0 [deg] (a panel) and U [m/s]."""
+    fig, axes = subplots(1, len(panels), figsize=(11, 4.5))
+    for ax, (theta0, curves) in zip(axes, panels.items(), strict=True):
+        for u, moment in curves.items():
+            ax.plot(phi_deg, moment, label=f"U = {u:g} m/s")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set(xlabel="φ [deg]", ylabel="M_s − Q(θ0 + φ) [1/s²]", title=f"θ0 = {theta0:g}°")
+        ax.legend()
+    return fig
+
+
+def _lco_points(ax: Any, points: LcoPoints) -> None:
+    for (case, (u, mu)), marker in zip(points.items(), ("o", "s"), strict=True):
+        ax.plot(u, mu, marker, mfc="none", label=f"time integration, case {case}")
+
+
+def flutter_vs_mu(mu: Array, flutter_mps: Array, divergence_mps: Array, points: LcoPoints,
+                  linear_flutter_mps: float) -> Figure:
+    """Fig. 3: the describing function's U_F and U_D against μ, with LCO points."""
+    fig, ax = subplots(figsize=(8, 5.5))
+    ax.plot(flutter_mps, mu, label="U_F (describing function)")
+    ax.plot(divergence_mps, mu, label="U_D (describing function)")
+    _lco_points(ax, points)
+    ax.axvline(linear_flutter_mps, ls="--", color="gray",
+               label=f"linear U_F = {linear_flutter_mps:.2f} m/s")
+    ax.set(xlabel="U [m/s]", ylabel="μ = φ_L/φ_a", yscale="log", xlim=(0, 55), ylim=(1, 30))
+    ax.legend(fontsize=8)
+    return fig
+
+
+def biased_balance(hb_mps: Array, hb_mu: Array, branch_mps: Array, branch_mu: Array,
+                   points: LcoPoints, linear_flutter_mps: float,
+                   divergence_mps: float) -> Figure:
+    """Fig. 5: the biased harmonic balance's solutions and stable branch, with LCO points."""
+    fig, ax = subplots(figsize=(8, 5.5))
+    ax.plot(hb_mps, hb_mu, ".", ms=3, color="tab:blue",
+            label="harmonic balance with bias: U_F(N1) = U")
+    ax.plot(branch_mps, branch_mu, "-", color="tab:blue", lw=1, label="its stable branch")
+    _lco_points(ax, points)
+    ax.axvline(linear_flutter_mps, ls="--", color="gray",
+               label=f"linear U_F = {linear_flutter_mps:.2f} m/s")
+    ax.axvline(divergence_mps, ls=":", color="tab:orange",
+               label=f"U_D = {divergence_mps:.2f} m/s: with bias the mean deflection φ0 → ∞ "
+                     "there")
+    ax.set(xlabel="U [m/s]", ylabel="μ = (|φ0| + A)/φ_a", yscale="log", xlim=(0, 55),
+           ylim=(1, 30))
+    ax.legend(fontsize=8)
+    return fig
+
+
+def phase_planes(panels: Sequence[tuple[str, Array, Array]]) -> Figure:
+    """Fig. 4: pitch phase planes, one panel per (title, φ [deg], φ' [rad/s])."""
+    fig, axes = subplots(1, len(panels), figsize=(11, 5))
+    for ax, (title, phi_deg, phi_dot) in zip(axes, panels, strict=True):
+        ax.plot(phi_deg, phi_dot, lw=0.5)
+        ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=title)
+    return fig
+
+
+def forced_run(phi_deg: Array, phi_dot: Array, section: tuple[Array, Array],
+               labels: tuple[str, str], colour: str | None = None) -> Figure:
+    """Figs. 6, 8: the pitch phase plane of the last 5 s, and the external-clock section."""
+    fig, axes = subplots(1, 2, figsize=(11, 5))
+    axes[0].plot(phi_deg, phi_dot, lw=0.4)
+    axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
+    axes[1].set(title=f"Poincaré, external clock, {section[0].size} points")
+    axes[1].plot(*section, ".", ms=2, **({} if colour is None else {"color": colour}))
+    axes[1].set(xlabel=labels[0], ylabel=labels[1])
+    return fig
+
+
+def boundary_vs_theta0(theta0_deg: Array, boundary_mps: Array,
+                       reference: tuple[Sequence[float], Sequence[float]]) -> Figure:
+    """Fig. 7: case B's instability boundary against θ0, with the linearised reference."""
+    fig, ax = subplots(figsize=(7, 5))
+    ax.plot(theta0_deg, boundary_mps, "o-", label="time integration (this rig)")
+    ax.plot(*reference, "s--", mfc="none", label="linearised boundary (MODEL.md §9.1)")
+    ax.set(xlabel="θ0 [deg]", ylabel="U_F [m/s]")
+    ax.legend()
+    return fig
+
+
+def mu_vs_theta0(theta0_deg: Array, speeds_mps: Array, mu: Array,
+                 oscillating: npt.NDArray[np.bool_]) -> Figure:
+    """Fig. 9: μ against θ0 per airspeed (columns of ``mu``), LCOs marked."""
+    fig, ax = subplots(figsize=(8, 5))
+    for j, u in enumerate(speeds_mps):
+        line = ax.plot(theta0_deg, np.where(np.isfinite(mu[:, j]), mu[:, j], np.nan), "-",
+                       label=f"U = {u:g} m/s")[0]
+        ax.plot(theta0_deg[oscillating[:, j]], mu[oscillating[:, j], j], "o",
+                color=line.get_color())
+    ax.set(xlabel="θ0 [deg]", ylabel="μ", yscale="log")
+    ax.legend(title="markers: LCO")
+    return fig
+
+
+def ic_map(gx: Array, gy: Array, kind: npt.NDArray[np.int64], labels: tuple[str, str]) -> Figure:
+    """Figs. 10, 11, 13, 14: the class of each initial condition (``kind`` on the grid)."""
+    fig, ax = subplots(figsize=(6.5, 5.5))
+    cmap = ListedColormap(list(CLASS_COLOURS.values()))
+    ax.pcolormesh(gx, gy, kind.reshape(gy.size, gx.size), cmap=cmap, vmin=-0.5, vmax=3.5,
+                  shading="nearest")
+    ax.set(xlabel=labels[0], ylabel=labels[1])
+    handles = [Rectangle((0, 0), 1, 1, color=c) for c in CLASS_COLOURS.values()]
+    ax.legend(handles, _CLASS_NAMES, loc="upper right", fontsize=8)
+    return fig
+
+
+def section(phi_deg: Array, phi_dot: Array) -> Figure:
+    """Figs. 12, 15: the internal-clock section's points."""
+    fig, ax = subplots(figsize=(6.5, 5))
+    ax.plot(phi_deg, phi_dot, ".", ms=2)
+    ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"{phi_deg.size} points")
+    return fig
+
+
+def limiting(speeds_mps: Array, theta0_deg: Sequence[float],
+             variants: Mapping[str, tuple[Array, npt.NDArray[np.bool_]]]) -> Figure:
+    """Case B above its boundary: per stall-law variant and θ0 (a panel), the largest μ over
+    U (``amplitude[θ0, U]``) and where every run diverged (``dead[θ0, U]``, × at the top)."""
+    fig, axes = subplots(1, len(theta0_deg), figsize=(15, 4.8), sharey=True)
+    for label, (amplitude, dead) in variants.items():
+        for k, (ax, theta0) in enumerate(zip(axes, theta0_deg, strict=True)):
+            line = ax.plot(speeds_mps, amplitude[k], "-", label=label)[0]
+            ax.plot(speeds_mps[dead[k]], np.full(dead[k].sum(), 40.0), "x",
+                    color=line.get_color())
+            ax.set(title=f"θ0 = {theta0:g}°", xlabel="U [m/s]", yscale="log", ylim=(0.5, 50))
+    axes[0].set(ylabel="μ = max|φ|/φ_a over the last 10 s (× at top: diverged)")
+    axes[-1].legend(fontsize=8)
+    return fig
+
+
+def sensitivity(sigma_m: Array, alpha_m: Array, e2: Array, error: Array,
+                notes: Sequence[Sequence[Sequence[str]]]) -> Figure:
+    """C1's error over σ_m × α_m, one panel per e2 (``error[e2, α_m, σ_m]``, each cell's
+    ``notes`` written on it)."""
+    fig, axes = subplots(1, e2.size, figsize=(4.5 * e2.size, 4.2), squeeze=False)
+    extent = ((sigma_m[0], sigma_m[-1], alpha_m[0], alpha_m[-1])
+              if sigma_m.size > 1 and alpha_m.size > 1 else None)
+    images = []
+    for i, (ax, e) in enumerate(zip(axes[0], e2, strict=True)):
+        images.append(ax.imshow(error[i], origin="lower", aspect="auto", cmap="viridis_r", vmin=0,
+                                vmax=1, extent=extent))
+        for j, a in enumerate(alpha_m):
+            for k, s in enumerate(sigma_m):
+                ax.text(s, a, notes[i][j][k], ha="center", va="center", fontsize=6, color="w")
+        ax.set(xlabel="σ_m", ylabel="α_m", title=f"e2 = {e:g}")
+    fig.colorbar(images[-1], ax=axes[0].tolist(),
+                 label="C1 RMS log error (text: μ from φ(0) = 0.05)")
+    return fig
