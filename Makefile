@@ -44,7 +44,7 @@ demo: $(STAMP)
 	  && $(VENV)/bin/blade-rig analyze bags/$$name
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check blade_rig_sim tests benches launch examples
+	$(VENV)/bin/ruff check blade_rig_sim tests benches launch examples docs
 
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy blade_rig_sim

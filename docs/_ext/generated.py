@@ -1,12 +1,12 @@
 """Pages written from the project's own data when the docs build: the architecture (from the
-layer table ``tests/test_layers.py`` enforces and each module's docstring) and the results
-(from the reports' ``claims.json``). Nothing on them is typed by hand, so they cannot drift."""
+layer table ``tests/test_layers.py`` enforces and each module's docstring), the API reference
+(every module of the package) and the results (from the reports' ``claims.json``). Nothing on
+them is typed by hand, so they cannot drift."""
 
 from __future__ import annotations
 
 import ast
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -29,9 +29,25 @@ def _summary(path: Path) -> str:
     return text.replace("|", "\\|")
 
 
+def _modules() -> list[tuple[str, list[Path]]]:
+    """The package's modules by layer, the base modules first (``__init__`` left out)."""
+    from tests.test_layers import BASE, LAYERS, PACKAGE
+
+    groups = [("base", sorted(p for p in PACKAGE.glob("*.py") if p.stem in BASE))]
+    groups += [(layer, sorted((PACKAGE / layer).glob("*.py"))) for layer in LAYERS]
+    return [(name, [p for p in paths if p.stem != "__init__"]) for name, paths in groups]
+
+
+def _module_name(path: Path) -> str:
+    return ".".join(path.relative_to(REPO).with_suffix("").parts)
+
+
+def _heading(layer: str) -> str:
+    return f"`{layer}`" if layer == "base" else f"`{layer}/`"
+
+
 def architecture() -> str:
-    sys.path.insert(0, str(REPO))
-    from tests.test_layers import BASE, LAYERS, PACKAGE, RESTRICTED
+    from tests.test_layers import BASE, LAYERS, RESTRICTED
 
     lines = ["# Architecture", "",
              "The package is layered by folder along one data flow: parameters → model → "
@@ -48,17 +64,20 @@ def architecture() -> str:
               "Third-party packages only some modules may import: " + "; ".join(
                   f"`{pkg}` in {', '.join(f'`{o}`' for o in owners)}"
                   for pkg, owners in RESTRICTED.items()) + ".", "", "## Modules", ""]
-    groups = [("base", sorted(p for p in PACKAGE.glob("*.py") if p.stem in BASE))]
-    groups += [(layer, sorted((PACKAGE / layer).glob("*.py"))) for layer in LAYERS]
-    for name, paths in groups:
-        lines += [f"### `{name}`" if name == "base" else f"### `{name}/`", "",
-                  "| module | what it is |", "|---|---|"]
-        for p in paths:
-            if p.stem == "__init__":
-                continue
-            module = ".".join(p.relative_to(REPO).with_suffix("").parts)
-            lines.append(f"| {{py:mod}}`{module}` | {_summary(p)} |")
+    for name, paths in _modules():
+        lines += [f"### {_heading(name)}", "", "| module | what it is |", "|---|---|"]
+        lines += [f"| {{py:mod}}`{_module_name(p)}` | {_summary(p)} |" for p in paths]
         lines.append("")
+    return "\n".join(lines)
+
+
+def api() -> str:
+    lines = ["# API reference", "", "Generated from the docstrings by autodoc, every module of "
+             "the package by layer (the [architecture](architecture.md)).", ""]
+    for name, paths in _modules():
+        lines += [f"## {_heading(name)}", ""]
+        for p in paths:
+            lines += ["```{eval-rst}", f".. automodule:: {_module_name(p)}", "```", ""]
     return "\n".join(lines)
 
 
@@ -98,7 +117,8 @@ def results() -> str:
 
 def write(_app: Any = None) -> None:
     OUT.mkdir(exist_ok=True)
-    for name, text in (("architecture", architecture()), ("results", results())):
+    for name, text in (("architecture", architecture()), ("api", api()),
+                       ("results", results())):
         path = OUT / f"{name}.md"
         if not path.exists() or path.read_text() != text:
             path.write_text(text)
