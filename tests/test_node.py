@@ -197,7 +197,12 @@ SETTLE_S = 2.0
 
 
 def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
-    params = ("case:=A", "airspeed_mps:=8.0", "theta0_deg:=0.0", "theta_s_deg:=0.0",
+    """At U = 6 m/s: at 8 m/s case A with freeplay has a second attractor for this forcing,
+    and which one the blade settles on turns on the phase of sin Ωt when the rig takes the
+    command, i.e. on the machine's timing. Stepped offline from 120 command times over 2.5 s,
+    6 of the 8 m/s runs peak at 15.9–16.4 Hz (the 16.1 and 16.6 Hz seen in CI), none of 100
+    at 6 m/s."""
+    params = ("case:=A", "airspeed_mps:=6.0", "theta0_deg:=0.0", "theta_s_deg:=0.0",
               "initial.phi_rad:=0.0", "initial.phi_dot_radps:=0.0", RELIABLE,
               "rig.real_time_factor:=4.0")
     with rig(*params) as (_proc, probe):
