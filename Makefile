@@ -63,7 +63,7 @@ test: lint typecheck pytest docs check-install
 # the toctree, a docstring that does not parse), and every example on its pages and in the
 # package's docstrings run as a doctest
 docs: $(STAMP)
-	$(VENV)/bin/sphinx-build -q -W --keep-going -b html docs docs/_build/html
+	$(VENV)/bin/sphinx-build -q -E -W --keep-going -b html docs docs/_build/html
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q -p no:cacheprovider --doctest-modules blade_rig_sim \
 	  --doctest-glob="*.md" docs/guide
 	@echo "docs: open docs/_build/html/index.html"

@@ -51,9 +51,11 @@ def read_text(path: str | Path, what: str) -> str:
 
 @contextmanager
 def atomic_output(path: str | Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` (same suffix) to write to; renamed onto ``path`` when
-    the block ends without an error, removed when it raises. Write errors become
-    :class:`InputError` naming the target."""
+    """A temporary path beside ``path`` (same suffix) to write to.
+
+    Renamed onto ``path`` when the block ends without an error, removed when it raises. Write errors
+    become :class:`InputError` naming the target.
+    """
     target = Path(path)
     tmp = target.with_name(f".{target.stem}.partial-{os.getpid()}{target.suffix}")
     if target.is_dir():
@@ -106,8 +108,11 @@ def check_memory(nbytes: float, what: str) -> None:
 
 
 def plain_name(name: str, what: str) -> str:
-    """``name`` if it names something inside a folder: one path component, not . or .., and
-    no control character (a newline in a bag's name would break every line that names it)."""
+    """``name`` if it names something inside a folder: one path component, not .
+
+    or .., and no control character (a newline in a bag's name would break every line that names
+    it).
+    """
     if (not name or name in (".", "..") or "/" in name or "\\" in name
             or any(ord(c) < 32 or ord(c) == 127 for c in name)):
         raise InputError(f"{what} {name!r} must be a plain name (no path, not . or .., no "

@@ -41,4 +41,5 @@ def share_file(relative: str) -> Path:
 
 
 def default_config_path() -> Path:
+    """The installed ``config/rig.yaml``."""
     return share_file(f"config/{DEFAULT_CONFIG}")

@@ -1,6 +1,7 @@
-"""For a full ROS 2 install: the rig, and optionally the flutter suppressor.
+"""For a full ROS 2 install: the rig, and optionally the example PD pitch controller.
 
-    ros2 launch blade_rig_sim rig.launch.py [params_file:=...] [controller:=true] [kd:=0.0025]
+Run as ``ros2 launch blade_rig_sim rig.launch.py [params_file:=...] [controller:=true]
+[kd:=0.0025] [start_time_s:=0.0]``.
 """
 
 from launch.actions import DeclareLaunchArgument
@@ -14,6 +15,7 @@ from launch import LaunchDescription
 
 
 def generate_launch_description() -> LaunchDescription:
+    """The rig node on ``params_file``; the PD controller when ``controller`` is true."""
     default_params = PathJoinSubstitution([FindPackageShare("blade_rig_sim"), "config", "rig.yaml"])
     return LaunchDescription([
         DeclareLaunchArgument("params_file", default_value=default_params),

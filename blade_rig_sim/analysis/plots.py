@@ -28,6 +28,8 @@ MAX_ORBIT_S = 20.0  # phase planes and loops show at most the last 20 s
 
 
 def run_title(rec: Recording) -> str:
+    """A figure title for a recording: its case and operating point, or its file's name."""
+    """A figure title for a recording: its case and operating point, or its file's name."""
     if rec.config is None:
         return Path(rec.source).name or "recording"
     c = rec.config
@@ -61,8 +63,10 @@ def plot_recording(
 
 
 def _last(rec: Recording, fraction: float = DEFAULTS.window_fraction) -> slice:
-    """The last ``fraction`` of the run, at most :data:`MAX_ORBIT_S` of it: an attractor traced
-    thousands of times over draws no differently, only slower."""
+    """The last ``fraction`` of the run, at most :data:`MAX_ORBIT_S` of it.
+
+    An attractor traced thousands of times over draws no differently, only slower.
+    """
     start = max(int(rec.t.size * (1 - fraction)),
                 int(np.searchsorted(rec.t, rec.t[-1] - MAX_ORBIT_S)))
     return slice(start, rec.t.size, _stride(rec.t.size - start))

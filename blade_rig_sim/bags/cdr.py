@@ -46,10 +46,12 @@ def _u32_bytes(value: int) -> bytes:
 def _joint_state_layout(
     names: tuple[str, ...], counts: tuple[int, int, int]
 ) -> tuple[struct.Struct, tuple[bytes, bytes, bytes, bytes]]:
-    """A JointState with these names, an empty frame_id and these array lengths: a struct
-    whose fields are the stamp and the three arrays, and the constant bytes before each of
-    them (encapsulation; frame_id, names and the first count; each further count), padding
-    included. CDR aligns from the end of the 4-byte encapsulation header."""
+    """A JointState with these names, an empty frame_id and these array lengths.
+
+    A struct whose fields are the stamp and the three arrays, and the constant bytes before each of
+    them (encapsulation; frame_id, names and the first count; each further count), padding included.
+    CDR aligns from the end of the 4-byte encapsulation header.
+    """
     fmt, consts = ["<"], []
     block, offset = bytearray(_ENCAPSULATION), 0  # offsets count from after it
 
@@ -91,20 +93,28 @@ def joint_state(
 
 
 def clock(sec: int, nanosec: int) -> bytes:
+    """The CDR of a ``rosgraph_msgs/msg/Clock`` at ``sec`` [s] + ``nanosec`` [ns]."""
+    """The CDR of a ``rosgraph_msgs/msg/Clock`` at ``sec`` [s] + ``nanosec`` [ns]."""
     return _CLOCK.pack(_ENCAPSULATION, sec, nanosec)
 
 
 def float64(value: float) -> bytes:
+    """The CDR of a ``std_msgs/msg/Float64``."""
+    """The CDR of a ``std_msgs/msg/Float64``."""
     return bytes(TYPESTORE.serialize_cdr(_Float64(data=float(value)), FLOAT64))
 
 
 def float64_array(values: Sequence[float]) -> bytes:
+    """The CDR of a ``std_msgs/msg/Float64MultiArray`` with an empty layout."""
+    """The CDR of a ``std_msgs/msg/Float64MultiArray`` with an empty layout."""
     msg = _Float64MultiArray(layout=_Layout(dim=[], data_offset=0),
                              data=np.asarray(values, dtype=np.float64))
     return bytes(TYPESTORE.serialize_cdr(msg, FLOAT64_ARRAY))
 
 
 def string(text: str) -> bytes:
+    """The CDR of a ``std_msgs/msg/String``."""
+    """The CDR of a ``std_msgs/msg/String``."""
     return bytes(TYPESTORE.serialize_cdr(_String(data=text), STRING))
 
 
@@ -122,8 +132,10 @@ def _u32(data: bytes, offset: int) -> int:
 
 @dataclass(frozen=True)
 class JointLayout:
-    """Where the fields of one little-endian JointState CDR are (offsets are absolute, after
-    the 4-byte encapsulation header)."""
+    """Where the fields of one little-endian JointState CDR are.
+
+    Offsets are absolute, after the 4-byte encapsulation header.
+    """
 
     names: tuple[str, ...]
     names_span: tuple[int, int]  # the bytes from the name count to the last name
@@ -132,8 +144,10 @@ class JointLayout:
 
 
 def joint_state_layout(data: bytes) -> JointLayout | None:
-    """The layout of a JointState CDR, or None for anything irregular (big-endian, a length
-    past the end, names that are not UTF-8)."""
+    """The layout of a JointState CDR, or None for anything irregular.
+
+    Irregular: big-endian, a length past the end, names that are not UTF-8.
+    """
     if len(data) < 24 or data[1] != 1:  # CDR_LE
         return None
 
@@ -183,8 +197,10 @@ def _missing(joint: str, names: Sequence[str]) -> BagError:
 def decode_joint_states(
     datas: Sequence[bytes] | np.ndarray, joints: Sequence[str], *, need_velocity: bool = False
 ) -> dict[str, np.ndarray]:
-    """Header stamps [s] and the position, velocity and effort (n, len(joints)) of the named
-    ``joints`` in many JointStates; velocity and effort are nan where a message has none.
+    """Decode the named ``joints`` of many JointStates.
+
+    Header stamps [s] and the position, velocity and effort (n, len(joints)) of the named
+    ``joints``; velocity and effort are nan where a message has none.
 
     Messages of one topic share one layout (same names), so a batch is read as one
     (n, length) byte matrix (``datas`` may already be one) when every message has the same

@@ -50,8 +50,11 @@ def scan_chunk(
     buf: npt.NDArray[np.uint8], channel: npt.NDArray[np.int64], log_time: npt.NDArray[np.uint64],
     offset: npt.NDArray[np.int64], length: npt.NDArray[np.int64],
 ) -> int:
-    """Find the message records of a decompressed chunk; returns how many were found (at most
-    the arrays' size: a damaged chunk never makes the scan write past them)."""
+    """Find the message records of a decompressed chunk.
+
+    Returns how many were found (at most the arrays' size: a damaged chunk never makes the scan
+    write past them).
+    """
     i = 0
     n = 0
     size = buf.size
@@ -76,8 +79,10 @@ def find_records(
     buf: npt.NDArray[np.uint8], opcode: int, offset: npt.NDArray[np.int64],
     length: npt.NDArray[np.int64],
 ) -> int:
-    """Offsets and lengths of the bodies of the records with ``opcode`` in a decompressed
-    chunk (schemas and channels, which a chunked writer keeps inside its chunks)."""
+    """Offsets and lengths of the bodies of the records with ``opcode`` in a decompressed chunk.
+
+    Schemas and channels, which a chunked writer keeps inside its chunks.
+    """
     i = 0
     n = 0
     size = buf.size
@@ -96,8 +101,10 @@ def find_records(
 
 @dataclass(frozen=True)
 class MessageRecords:
-    """The message records of a decompressed chunk, in file order: channel ids, log times,
-    and where each one's payload lies in the chunk."""
+    """The message records of a decompressed chunk, in file order.
+
+    Channel ids, log times, and where each one's payload lies in the chunk.
+    """
 
     channel: npt.NDArray[np.int64]
     log_time: npt.NDArray[np.uint64]
@@ -125,8 +132,10 @@ _PIECE = 1 << 20
 
 
 def _bounded_zstd(data: bytes, out: memoryview) -> int:
-    """Decompress the zstd frames of ``data`` into ``out``, at most its size; the frames' own
-    content-size claims are not trusted: the output is taken piece by piece."""
+    """Decompress the zstd frames of ``data`` into ``out``, at most its size.
+
+    The frames' own content-size claims are not trusted: the output is taken piece by piece.
+    """
     reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
     n = 0
     while n < len(out):
@@ -161,10 +170,12 @@ class OversizedChunkError(BagError):
 
 
 def decompress(chunk: Chunk) -> bytes | bytearray:
-    """A chunk's records, uncompressed, producing at most its claimed size (and at most
-    :data:`MAX_CHUNK_BYTES`): a chunk that claims more, or decompresses to more than it
-    claims, is refused with :class:`OversizedChunkError` (a damaged stream, with the codec's own
-    error)."""
+    """A chunk's records, uncompressed, bounded by what the output is.
+
+    At most its claimed size, and at most :data:`MAX_CHUNK_BYTES`: a chunk that claims more, or
+    decompresses to more than it claims, is refused with :class:`OversizedChunkError` (a damaged
+    stream, with the codec's own error).
+    """
     claimed = chunk.uncompressed_size
     if claimed > MAX_CHUNK_BYTES:
         raise OversizedChunkError(f"a chunk claims {claimed} bytes uncompressed, more than "
@@ -190,10 +201,12 @@ def iter_batches(
     file: Path, channels: Mapping[int, tuple[str, str]], topics: Collection[str],
     max_message_bytes: int = MAX_CHUNK_BYTES,
 ) -> Iterator[MessageBatch]:
-    """Batches of the given topics, chunk by chunk, in file order; ``channels`` maps the
-    file's channel ids to (topic, type), as its summary (or a scan) gives them. A message
-    of a given topic longer than ``max_message_bytes`` is a :class:`BagError`, before it is
-    copied or decoded."""
+    """Batches of the given topics, chunk by chunk, in file order.
+
+    ``channels`` maps the file's channel ids to (topic, type), as its summary (or a scan) gives
+    them. A message of a given topic longer than ``max_message_bytes`` is a :class:`BagError`,
+    before it is copied or decoded.
+    """
     wanted = {cid: tc for cid, tc in channels.items() if tc[0] in topics}
     with file.open("rb") as f:
         for record in StreamReader(f, emit_chunks=True).records:

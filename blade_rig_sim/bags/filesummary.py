@@ -1,6 +1,8 @@
-"""What one MCAP file of a bag holds, read from its summary section (schemas, channels,
-statistics, chunk and metadata indexes: kilobytes, whatever the file's length) or, for a file
-without one, counted by a linear scan of its records."""
+"""What one MCAP file of a bag holds.
+
+Read from its summary section (schemas, channels, statistics, chunk and metadata indexes: kilobytes,
+whatever the file's length) or, for a file without one, counted by a linear scan of its records.
+"""
 
 from __future__ import annotations
 
@@ -28,6 +30,8 @@ READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, s
 
 
 def damaged(file: Path, bag: Path, exc: BaseException) -> BagError:
+    """The error for a file that cannot be read, naming the repair command."""
+    """The error for a file that cannot be read, naming the repair command."""
     return BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
                     f"try 'blade-rig bag repair {bag}'")
 
@@ -44,6 +48,8 @@ class TopicSummary:
     qos: tuple[QosDict, ...] = ()
 
     def merge(self, other: TopicSummary) -> None:
+        """Add ``other``'s messages (another file of the same bag) to this topic's."""
+        """Add ``other``'s messages (another file of the same bag) to this topic's."""
         self.count += other.count
         firsts = [t for t in (self.first_ns, other.first_ns) if t is not None]
         lasts = [t for t in (self.last_ns, other.last_ns) if t is not None]
@@ -65,6 +71,9 @@ class ChunkSpan:
 
 @dataclass
 class FileSummary:
+    """One file of a bag: its size, messages, time range [ns] and topics."""
+
+    """One file of a bag: its size, messages, time range [ns] and topics."""
     path: Path
     size: int
     message_count: int

@@ -34,8 +34,7 @@ def qos_profile(
     *, reliability: str, durability: str, depth: int, history: str = "keep_last",
     liveliness: str = "automatic",
 ) -> QosDict:
-    """A version-9 profile (deadline, lifespan and lease left infinite, as publishers leave
-    them)."""
+    """A version-9 QoS profile; deadline, lifespan and lease infinite, as publishers leave them."""
     return {
         "history": history, "depth": int(depth), "reliability": reliability,
         "durability": durability, "deadline": dict(INFINITE_TIME),
@@ -52,6 +51,9 @@ def qos_yaml(profiles: Sequence[QosDict]) -> str:
 
 @dataclass(frozen=True)
 class TopicMeta:
+    """A topic as ``metadata.yaml`` lists it: name, type, message count, offered QoS."""
+
+    """A topic as ``metadata.yaml`` lists it: name, type, message count, offered QoS."""
     name: str
     type: str
     count: int
@@ -61,6 +63,9 @@ class TopicMeta:
 
 @dataclass(frozen=True)
 class FileMeta:
+    """A file as ``metadata.yaml`` lists it: its path, time range [ns] and message count."""
+
+    """A file as ``metadata.yaml`` lists it: its path, time range [ns] and message count."""
     path: str  # relative to the bag directory
     start_ns: int
     end_ns: int
@@ -79,6 +84,8 @@ class BagMetadata:
     message_count: int
 
     def qos_of(self, topic: str) -> tuple[QosDict, ...]:
+        """The QoS profiles recorded for ``topic``; none for a topic the bag does not list."""
+        """The QoS profiles recorded for ``topic``; none for a topic the bag does not list."""
         return next((t.qos for t in self.topics if t.name == topic), ())
 
 
@@ -86,7 +93,8 @@ def write_metadata_yaml(bag: Path, files: Sequence[FileMeta], topics: Sequence[T
     """rosbag2 version-9 ``metadata.yaml`` for the MCAP files of ``bag`` (in order).
 
     MCAP chunk compression is inside the files (rosbag2 calls it a storage preset), so
-    ``compression_format`` stays empty whatever the chunks use."""
+    ``compression_format`` stays empty whatever the chunks use.
+    """
     used = [f for f in files if f.count] or list(files)
     start = min((f.start_ns for f in used), default=0)
     end = max((f.end_ns for f in used), default=0)

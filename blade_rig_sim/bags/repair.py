@@ -36,6 +36,8 @@ class RepairReport:
     damaged_copies: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
+        """The report as JSON shows it, without its empty fields."""
+        """The report as JSON shows it, without its empty fields."""
         return {k: v for k, v in asdict(self).items() if v not in ("", ()) or k == "path"}
 
 

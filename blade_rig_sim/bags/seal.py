@@ -72,15 +72,19 @@ class Scan:
 
     @property
     def message_count(self) -> int:
+        """Messages in the complete chunks."""
+        """Messages in the complete chunks."""
         return sum(sum(c.counts.values()) for c in self.chunks)
 
     def time_range_ns(self) -> tuple[int, int]:
+        """(first, last) log time [ns] of the complete chunks; (0, 0) without any."""
+        """(first, last) log time [ns] of the complete chunks; (0, 0) without any."""
         if not self.chunks:
             return 0, 0
         return min(c.start_ns for c in self.chunks), max(c.end_ns for c in self.chunks)
 
     def topic_counts(self) -> dict[str, tuple[str, int]]:
-        """topic → (type, messages kept)."""
+        """Topic → (type, messages kept)."""
         counts: dict[int, int] = defaultdict(int)
         for c in self.chunks:
             for cid, n in c.counts.items():
@@ -93,8 +97,10 @@ class Scan:
 
 
 def _chunk_contents(result: Scan, chunk: Chunk) -> tuple[dict[int, int], int, int]:
-    """Messages per channel in a chunk, counted from its records, and their time range; the
-    schemas and channels it declares go into ``result``."""
+    """Messages per channel in a chunk, counted from its records, and their time range.
+
+    The schemas and channels it declares go into ``result``.
+    """
     buf = np.frombuffer(decompress(chunk), dtype=np.uint8)
     for op, cls in ((Opcode.SCHEMA, Schema), (Opcode.CHANNEL, Channel)):
         offs, lens = np.empty(64, np.int64), np.empty(64, np.int64)
@@ -161,8 +167,10 @@ def _keep(result: Scan, op: int, body: bytes, offset: int, length: int) -> None:
 
 
 def _summary(s: Scan, start: int) -> bytes:
-    """DataEnd, the summary section and the footer for the records of ``s``, to be written at
-    offset ``start``."""
+    """The records that close a file: DataEnd, the summary section, the footer.
+
+    For the records of ``s``, to be written at offset ``start``.
+    """
     data_end = RecordBuilder()
     DataEnd(data_section_crc=0).write(data_end)
     head: bytes = data_end.end()  # type: ignore[no-untyped-call]
@@ -211,9 +219,11 @@ def _summary(s: Scan, start: int) -> bytes:
 
 
 def seal(path: Path, into: Path | None = None) -> Scan:
-    """Make ``path`` a valid MCAP file holding its complete records: in place (cut back to the
-    last complete record, then the summary appended), or as a new file ``into`` (the original
-    is left as it was). Returns what was kept."""
+    """Make ``path`` a valid MCAP file holding its complete records.
+
+    In place (cut back to the last complete record, then the summary appended), or as a new file
+    ``into`` (the original is left as it was). Returns what was kept.
+    """
     with path.open("rb" if into is not None else "r+b") as f:
         size = f.seek(0, io.SEEK_END)
         kept = scan(f, size)

@@ -1,5 +1,6 @@
-"""The model-based flutter suppressor: LQR with a Kalman filter on the linearised rig, servo and
-transport delay modelled (python-control).
+"""The model-based flutter suppressor.
+
+LQR with a Kalman filter on the linearised rig, servo and transport delay modelled (python-control).
 
 Plant: the rig linearised at the operating point with its pitch servo
 (:func:`~blade_rig_sim.control.linear.linearize`; for a freeplay case with a limit cycle the
@@ -54,8 +55,11 @@ class Weights:
     measurement_noise: float = 1e-10
 
     def __post_init__(self) -> None:
-        """Each weight finite and positive (a NaN or negative one has no LQR or Kalman
-        solution); the command's within the suppressor's declared range."""
+        """Refuse weights that have no LQR or Kalman solution.
+
+        Each weight must be finite and positive (a NaN or a negative one has none); the command's
+        must lie within the suppressor's declared range.
+        """
         SUPPRESSOR_PARAMETERS["command_weight"].validate(self.command)
         for name in ("phi", "phi_dot", "beta", "process_noise", "measurement_noise"):
             value = getattr(self, name)
@@ -81,6 +85,7 @@ class Suppressor:
     operating_point: dict[str, Any]
 
     def as_dict(self) -> dict[str, Any]:
+        """The design as its JSON file holds it: period [s], delay, matrices, labels."""
         return {"period_s": self.period_s, "delay_steps": self.delay_steps,
                 "A": self.A.tolist(), "B": self.B.tolist(), "K": self.K.tolist(),
                 "L": self.L.tolist(), "states": list(self.states), "x_eq": self.x_eq.tolist(),
@@ -148,14 +153,17 @@ def design(
 
 
 class SuppressorLaw:
-    """The controller's arithmetic per state: a Kalman update, then c = law + u with
-    u = −K [x̂ − x_eq; commands in flight] (deviations from the operating point's θ0).
+    """The controller's arithmetic per state.
+
+    A Kalman update, then c = law + u with u = −K [x̂ − x_eq; commands in flight] (deviations from
+    the operating point's θ0).
 
     ``step(y, law)`` takes the measured (β', β, φ', φ, θ_con, θ_con') of one state and the
     swashplate law's deviation from θ0 at its time, and returns the command's deviation from
     θ0 [rad]; it remembers the commands it sent, which are the delay states of the design.
     States it never saw (a controller that fell behind and was handed only the freshest) are
-    periods without a measurement and without a new command: ``elapsed`` > 1."""
+    periods without a measurement and without a new command: ``elapsed`` > 1.
+    """
 
     #: The most unmeasured periods predicted through (1 s at 1 kHz).
     MAX_COAST = 1000
@@ -187,11 +195,13 @@ class SuppressorLaw:
     def step(
         self, y: npt.ArrayLike, law: float = 0.0, *, active: bool = True, elapsed: int = 1
     ) -> float:
-        """The command for measurement ``y`` (``active``: law + feedback; else the law alone,
-        as the rig runs it before the controller switches on), ``elapsed`` periods after the
-        last state stepped: the ``elapsed − 1`` between are predicted with the plant holding
-        the last command (as the rig does when no answer comes); after more than
-        ``MAX_COAST`` the estimate starts again from the measurement."""
+        """The command for measurement ``y``, ``elapsed`` periods after the last state.
+
+        With ``active``: law + feedback; else the law alone, as the rig runs it before the
+        controller switches on. The ``elapsed − 1`` periods between are predicted with the plant
+        holding the last command (as the rig does when no answer comes); after more than
+        ``MAX_COAST`` the estimate starts again from the measurement.
+        """
         n, v, z = self.s.x_eq.size, self._v, self._z
         if elapsed > self.MAX_COAST:
             self._applied = None
@@ -226,13 +236,17 @@ class SuppressorLaw:
 
 
 def write_design(s: Suppressor, path: Path) -> Path:
+    """Write the design to ``path`` as JSON, whole or not at all; returns ``path``."""
     write_text(path, json.dumps(s.as_dict(), indent=2))
     return path
 
 
 def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
-    """The linear loop when the plant gets each command ``actual`` periods after its state
-    while the controller assumes ``s.delay_steps``: state [x; the last m commands]."""
+    """The linear loop under a delay other than the design's.
+
+    The plant gets each command ``actual`` periods after its state while the controller assumes
+    ``s.delay_steps``; the state is [x; the last m commands].
+    """
     n, d = s.A.shape[0], s.delay_steps
     m = max(actual, d, 1)
     row = np.zeros(n + m)  # the new command from the state and the believed commands in flight
@@ -252,13 +266,15 @@ def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
 
 
 def spectral_radius(s: Suppressor, actual: int) -> float:
-    """max ``|z|`` of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
+    """Max ``|z|`` of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(s, actual)))))
 
 
 def delay_margin(s: Suppressor, max_steps: int = 60) -> int:
-    """The largest actual delay [periods], counting up from the design's, up to which the
-    loop stays stable with the design's gains; −1 if it is unstable at its own delay."""
+    """The largest actual delay [periods] the design's gains keep stable.
+
+    Counting up from the design's delay; −1 if the loop is unstable at its own delay.
+    """
     last = -1
     for actual in range(s.delay_steps, max_steps + 1):
         if spectral_radius(s, actual) >= 1.0:

@@ -1,6 +1,7 @@
-"""A static file server for the dashboard: GET of the files in ``dashboard/`` and
-``/config.json`` (where the Foxglove WebSocket server is), nothing else, on loopback unless
-configured otherwise.
+"""A static file server for the dashboard.
+
+GET of the files in ``dashboard/`` and ``/config.json`` (where the Foxglove WebSocket server is),
+nothing else, on loopback unless configured otherwise.
 
 It answers only requests whose ``Host`` is a name it is reached by (a DNS-rebinding page sends
 its own), holds at most :data:`MAX_CONNECTIONS` connections, and drops one idle for
@@ -50,8 +51,10 @@ class _BoundedServer(ThreadingHTTPServer):
 
 
 class DashboardServer:
-    """Serves the dashboard from a daemon thread until :meth:`stop`; ``hosts`` are the names
-    (without port) it answers to."""
+    """Serves the dashboard from a daemon thread until :meth:`stop`.
+
+    ``hosts`` are the names (without port) it answers to.
+    """
 
     def __init__(self, host: str, port: int, ws_port: int,
                  hosts: frozenset[str] = frozenset()) -> None:
@@ -97,9 +100,11 @@ class DashboardServer:
         self._thread.start()
 
     def host_ok(self, host: str | None) -> bool:
+        """Whether a request's ``Host`` header names this server (DNS-rebinding guard)."""
         return host is not None and any(host == f"{h}:{self.port}" for h in self.hosts)
 
     def stop(self) -> None:
+        """Stop serving and close the socket."""
         self.httpd.shutdown()
         self.httpd.server_close()
 

@@ -1,5 +1,6 @@
-"""The running rig on the Foxglove WebSocket protocol (:mod:`.wsserver`), for the Foxglove app
-and the package's browser dashboard alike.
+"""The running rig on the Foxglove WebSocket protocol.
+
+Served by :mod:`.wsserver`, for the Foxglove app and the package's browser dashboard alike.
 
 Channels (JSON, with JSON schemas, so that Foxglove and a browser decode them without CDR):
 ``/joint_states``, ``/aero/coefficients``, ``/pitch/applied`` (JointState layout),
@@ -48,8 +49,11 @@ NAMED_ORIGINS = {"foxglove": "https://app.foxglove.dev"}
 
 
 def allowed_origins(setting: str) -> frozenset[str]:
-    """The origins of ``rig.live_allowed_origins``: comma-separated ``scheme://host[:port]``
-    (http or https, nothing after the authority), or a name of :data:`NAMED_ORIGINS`."""
+    """The origins of ``rig.live_allowed_origins``.
+
+    Comma-separated ``scheme://host[:port]`` (http or https, nothing after the authority), or a name
+    of :data:`NAMED_ORIGINS`.
+    """
     out = set()
     for item in (part.strip() for part in setting.split(",")):
         if not item:
@@ -206,13 +210,16 @@ class LiveView:
         return f"http://{self.host}:{self.http.port}/", f"ws://{self.host}:{self.port}"
 
     def stop(self) -> None:
+        """Stop the dashboard's HTTP server and the WebSocket server."""
         self.http.stop()
         self.server.stop()
 
     # --- feeding the view (the rig's loop) -------------------------------------------------------
     def config_changed(self) -> None:
-        """A parameter changed (from any door): the config channel and every client's
-        parameters follow (the rig's loop)."""
+        """A parameter changed (from any door).
+
+        The config channel and every client's parameters follow (the rig's loop).
+        """
         self.channels[protocol.CONFIG.name].log(dict(self.session.values))
         self.server.publish_parameters(self.get_parameters())
 
@@ -223,11 +230,15 @@ class LiveView:
 
     @property
     def watched(self) -> bool:
+        """Whether any client subscribes to a channel now."""
         return bool(self.server.watched)
 
     def offer(self, sample: RigSample) -> None:
-        """A fresh sample of the rig (every publish): sections always, every sample into the
-        batch, the batch and the JointState channels at most ``rate_hz`` times a second."""
+        """A fresh sample of the rig (every publish).
+
+        Sections always, every sample into the batch, the batch and the JointState channels at most
+        ``rate_hz`` times a second.
+        """
         if not self.watched:
             self._previous = None
             return
@@ -287,6 +298,7 @@ class LiveView:
             {"class": result.motion, "section_points": int(points.shape[0])})
 
     def diagnostics(self, report: Diagnostics) -> None:
+        """Send a diagnostics report on the diagnostics channel."""
         self.channels[protocol.DIAGNOSTICS.name].log(
             {"level": report.level, "message": report.message, "values": report.values})
 
@@ -310,11 +322,13 @@ class LiveView:
         return done
 
     def get_parameters(self, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
+        """The values of ``names`` (default: all the rig's); unknown names are left out."""
         values = self.session.values
         keys = [k for k in (names or ALL_PARAMETERS) if k in ALL_PARAMETERS]
         return [{"name": k, "value": values[k]} for k in keys]
 
     def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
+        """Apply ``changes`` in the rig's loop, all or none; the future holds the values after."""
         def apply() -> list[dict[str, Any]]:
             outcome = self.apply(changes)
             if not outcome.ok:

@@ -1,5 +1,7 @@
-"""A Foxglove WebSocket protocol server (``foxglove.sdk.v1`` and ``foxglove.websocket.v1``) that
-decides who may connect, on ``websockets`` in a thread of its own.
+"""A Foxglove WebSocket protocol server that decides who may connect.
+
+It speaks ``foxglove.sdk.v1`` and ``foxglove.websocket.v1``, on ``websockets`` in a thread of its
+own.
 
 A browser is a peer like any other: any page the user opens can open a WebSocket to
 ``127.0.0.1``, and it sends its own origin in the handshake. The handshake is therefore checked
@@ -62,6 +64,7 @@ class Access:
     origins: frozenset[str]
 
     def host_ok(self, host: str | None, port: int) -> bool:
+        """Whether a ``Host`` header names this server at ``port`` (DNS-rebinding guard)."""
         return host is not None and any(host == f"{h}:{port}" for h in self.hosts)
 
 
@@ -78,11 +81,14 @@ class ServiceSpec:
 class Handlers(Protocol):
     """What the application answers (called in the server's thread; quick, or a Future)."""
 
-    def subscribed(self, topic: str, delta: int) -> None: ...
+    def subscribed(self, topic: str, delta: int) -> None:
+        """Subscribers to ``topic`` changed by ``delta``."""
 
-    def get_parameters(self, names: Sequence[str] | None) -> list[dict[str, Any]]: ...
+    def get_parameters(self, names: Sequence[str] | None) -> list[dict[str, Any]]:
+        """The values of ``names`` (all when None), as ``{name, value}`` records."""
 
-    def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]: ...
+    def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
+        """Apply ``changes``; the future holds the parameters' values after."""
 
 
 @dataclass
@@ -122,9 +128,11 @@ class ChannelHandle:
 
     @property
     def watched(self) -> bool:
+        """Whether any client subscribes to this channel."""
         return self._channel.id in self._server.watched
 
     def log(self, message: Mapping[str, Any], log_time_ns: int | None = None) -> None:
+        """Send ``message`` (JSON) to subscribers, stamped ``log_time_ns`` [ns] or now."""
         if not self.watched:
             return
         payload = json.dumps(message).encode()
@@ -156,6 +164,7 @@ class FoxgloveServer:
         self.port = started.result(timeout=30)
 
     def channel(self, topic: str) -> ChannelHandle:
+        """The handle of the channel advertised for ``topic``."""
         return ChannelHandle(self, next(c for c in self._channels if c.topic == topic))
 
     # --- the server's thread -----------------------------------------------------------------
@@ -308,10 +317,12 @@ class FoxgloveServer:
 
     # --- from other threads ------------------------------------------------------------------
     def call_soon(self, call: Callable[..., None], *args: Any) -> None:
+        """Run ``call(*args)`` in the server's loop, from any thread; not once it closed."""
         if not self._loop.is_closed():
             self._loop.call_soon_threadsafe(call, *args)
 
     def broadcast(self, channel_id: int, log_time_ns: int, payload: bytes) -> None:
+        """Queue a message-data frame for every client subscribed to ``channel_id``."""
         for client in self._clients:
             for sid, cid in client.subscriptions.items():
                 if cid == channel_id:
@@ -326,12 +337,14 @@ class FoxgloveServer:
         self.call_soon(send)
 
     def publish_status(self, message: str, level: int = WARNING) -> None:
+        """Send a status message to every client."""
         def send() -> None:
             for client in self._clients:
                 self._status(client, level, message)
         self.call_soon(send)
 
     def stop(self) -> None:
+        """Close the listening socket and every connection, and end the server's thread."""
         async def close() -> None:
             if self._server is not None:
                 self._server.close()
@@ -344,8 +357,10 @@ class FoxgloveServer:
 
 
 def _pick(_connection: ServerConnection, offered: Sequence[Subprotocol]) -> Subprotocol | None:
-    """The first offered subprotocol the server speaks; none offered is a native client's
-    plain connection, served all the same."""
+    """The first offered subprotocol the server speaks.
+
+    None offered is a native client's plain connection, served all the same.
+    """
     return next((p for p in offered if p in SUBPROTOCOLS), None)
 
 

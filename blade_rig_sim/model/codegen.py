@@ -1,7 +1,8 @@
-"""Rendering and the kernel cache: the physics of :mod:`~blade_rig_sim.model.kernel_source`
-unrolled for a strip count and an aerodynamic model (:func:`render`), written once per source
-version under :func:`cache_dir` and imported, numba loading its cache or compiling
-(:func:`compiled`).
+"""Rendering and the kernel cache.
+
+The physics of :mod:`~blade_rig_sim.model.kernel_source` unrolled for a strip count and an
+aerodynamic model (:func:`render`), written once per source version under :func:`cache_dir` and
+imported, numba loading its cache or compiling (:func:`compiled`).
 
 The strip loop is unrolled, so that every intermediate lives in a register and a loop over
 trajectories has nothing in it but arithmetic. The same rendered rates serve one trajectory
@@ -103,8 +104,11 @@ _DEPENDENCIES = ("airfoil.py", "elementary.py", "kernel.py", "kernel_source.py",
 
 
 def cache_dir() -> Path:
-    """Where generated kernels and their numba caches live: ``$NUMBA_CACHE_DIR`` if set,
-    else ``$XDG_CACHE_HOME/blade_rig_sim`` (``~/.cache/blade_rig_sim``)."""
+    """Where generated kernels and their numba caches live.
+
+    ``$NUMBA_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/blade_rig_sim``
+    (``~/.cache/blade_rig_sim``).
+    """
     numba_dir = os.environ.get("NUMBA_CACHE_DIR")
     if numba_dir:
         return Path(numba_dir) / "blade_rig_sim"
@@ -114,8 +118,9 @@ def cache_dir() -> Path:
 
 @functools.cache
 def _force_avx512_width() -> None:
-    """On AVX-512, compile loops 8 doubles wide (LLVM's cost model picks 4 there, and 8
-    measured 1.5× faster); elsewhere leave the width to LLVM.
+    """The vector width to compile loops at, or None to leave it to LLVM.
+
+    On AVX-512, 8 doubles wide (LLVM's cost model picks 4 there, and 8 measured 1.5× faster).
 
     ``-force-vector-width`` is a process-wide LLVM option: loops numba compiles later in the
     process get it too (a width choice only; their results are the same).
@@ -127,10 +132,11 @@ def _force_avx512_width() -> None:
 
 
 def write_once(path: Path, text: str) -> None:
-    """``text`` into a new file ``path``, whole or not at all, and never over an existing one:
-    numba's cache keys on the source file's mtime, so a process that rewrote the module
-    another had just compiled would make its cache stale (seen when two processes started
-    on a cold cache)."""
+    """``text`` into a new file ``path``, whole or not at all, and never over an existing one.
+
+    Numba's cache keys on the source file's mtime, so a process that rewrote the module another had
+    just compiled would make its cache stale (seen when two processes started on a cold cache).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     tmp.write_text(text)
@@ -144,9 +150,11 @@ def write_once(path: Path, text: str) -> None:
 
 @functools.cache
 def compiled(n_strips: int, onera: bool) -> Kernel:
-    """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics: rendered,
-    written under :func:`cache_dir` once per source version, imported (numba then loads its
-    cache or compiles)."""
+    """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics.
+
+    Rendered, written under :func:`cache_dir` once per source version, imported (numba then loads
+    its cache or compiles).
+    """
     _force_avx512_width()
     source = render(n_strips, onera)
     here = Path(__file__).parent

@@ -51,7 +51,7 @@ _EXP_COEFFS = np.array([1.0 / math.factorial(k) for k in range(18, -1, -1)])
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def atan(x: float) -> float:
-    """arctan x [rad], odd, within 2 ulp of libm."""
+    """Arctan x [rad], odd, within 2 ulp of libm."""
     a = abs(x)
     big = a > _TAN_3PI_8
     mid = a > 0.66
@@ -89,8 +89,11 @@ def exp_small(x: float) -> float:
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def sincos(x: float) -> tuple[float, float]:
-    """(sin x, cos x): x reduced by the nearest multiple k of π/2 (Cody–Waite), the quadrant
-    k mod 4 picking among ±sin r, ±cos r."""
+    """(sin x, cos x), by range reduction and two short polynomials.
+
+    x reduced by the nearest multiple k of π/2 (Cody–Waite), the quadrant k mod 4 picking among ±sin
+    r, ±cos r.
+    """
     k = math.floor(x * (2.0 / math.pi) + 0.5)
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     z = r * r

@@ -73,10 +73,12 @@ STATE_LABELS_STRIP = ("cl_gamma", "cl_b", "cl_b_dot", "cm_gamma", "cm_b", "cm_b_
 
 
 def n_outputs(n_strips: int) -> int:
+    """Length of a kernel's output vector: three per strip plus the totals."""
     return 3 * n_strips + N_TOTALS
 
 
 def state_labels(model: Model) -> tuple[str, ...]:
+    """The names of ``model``'s state coordinates, in the kernel's order."""
     labels = list(STATE_LABELS_STRUCT)
     if model.aero == "onera":
         for i in range(model.n_strips):
@@ -85,13 +87,17 @@ def state_labels(model: Model) -> tuple[str, ...]:
 
 
 def output_labels(n_strips: int) -> tuple[str, ...]:
+    """The names of the output vector's entries for ``n_strips`` strips."""
     strips = [f"{name}_{i + 1}" for name in STRIP_OUTPUTS for i in range(n_strips)]
     return (*strips, *TOTAL_LABELS)
 
 
 def output_index(n_strips: int) -> dict[str, int | slice]:
-    """Where each output is in the output vector: a label of :func:`output_labels` gives its
-    index, a per-strip name (``alpha``, ``cl``, ``cm``) the slice of its N strip values."""
+    """Where each output is in the output vector.
+
+    A label of :func:`output_labels` gives its index, a per-strip name (``alpha``, ``cl``, ``cm``)
+    the slice of its N strip values.
+    """
     index: dict[str, int | slice] = {
         label: i for i, label in enumerate(output_labels(n_strips))}
     for j, name in enumerate(STRIP_OUTPUTS):
@@ -159,8 +165,11 @@ def stall_rate(
     x: float, x_d: float, dc: float, dc_a: float, alpha_d: float, c: tuple[float, ...],
     inv_t_tau: float,
 ) -> float:
-    """C_b'' of eq. (7) in Petot form: r = (√r0 + r2 ΔC²)², a = a0 + a2 ΔC², e_P = e2 ΔC²,
-    for the deficit ΔC, its slope ∂ΔC/∂α, and α' (``c`` is the packed parameters)."""
+    """C_b'', the stall part of eq. (7), in Petot form.
+
+    With r = (√r0 + r2 ΔC²)², a = a0 + a2 ΔC², e_P = e2 ΔC², for the deficit ΔC, its
+    slope ∂ΔC/∂α, and α' (``c`` is the packed parameters).
+    """
     dc2 = dc * dc
     sr = c[P_SQR0] + c[P_R2] * dc2
     return (-(c[P_AST0] + c[P_AST2] * dc2) * x_d - sr * sr * (x + dc) * inv_t_tau
@@ -181,21 +190,28 @@ class Kernel(Protocol):
     """
 
     def eval_rhs(self, t: float, tau: float, q: FloatArray, p: FloatArray, u: FloatArray,
-                 dq: FloatArray, out: FloatArray, want_out: bool) -> None: ...
+                 dq: FloatArray, out: FloatArray, want_out: bool) -> None:
+        """``dq`` = f(t, q, u); ``t`` [s] absolute, ``tau`` [s] into the step."""
 
     def outputs(self, t: float, q: FloatArray, p: FloatArray, u: FloatArray, dq: FloatArray,
-                out: FloatArray) -> None: ...
+                out: FloatArray) -> None:
+        """The outputs ``out`` at (t, q) with derivative ``dq``."""
 
-    def rk4_step(self, t: float, h: float, q: FloatArray, p: FloatArray, u: FloatArray) -> int: ...
+    def rk4_step(self, t: float, h: float, q: FloatArray, p: FloatArray, u: FloatArray) -> int:
+        """One RK4 step of ``h`` [s] from ``t`` [s], in place on ``q``: OK or DIVERGED."""
 
-    def check_state(self, q: FloatArray, p: FloatArray) -> int: ...
+    def check_state(self, q: FloatArray, p: FloatArray) -> int:
+        """OK, or DIVERGED when ``q`` is not finite, or φ or β is beyond its bound."""
 
     def advance(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
-                u: FloatArray) -> int: ...
+                u: FloatArray) -> int:
+        """``nsteps`` steps of ``dt`` [s] from step ``step0``, in place; the steps taken."""
 
     def run(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
-            u: FloatArray, states: FloatArray, derivs: FloatArray, outs: FloatArray) -> int: ...
+            u: FloatArray, states: FloatArray, derivs: FloatArray, outs: FloatArray) -> int:
+        """As :meth:`advance`, recording every step's state, derivative and outputs."""
 
     def advance_batch(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
                       u: FloatArray, div_step: npt.NDArray[np.int64],
-                      columns: npt.NDArray[np.int64], x: FloatArray, dx: FloatArray) -> None: ...
+                      columns: npt.NDArray[np.int64], x: FloatArray, dx: FloatArray) -> None:
+        """Step a batch (rows of ``q``), marking divergence and keeping the chosen ``columns``."""

@@ -1,5 +1,6 @@
-"""The physics of the compiled kernel, as source: q' = f(t, q, u) (MODEL.md §1.4, §1.5) and
-RK4 (D8), written once.
+"""The physics of the compiled kernel, as source.
+
+Q' = f(t, q, u) (MODEL.md §1.4, §1.5) and RK4 (D8), written once.
 
 The templates :data:`RHS` (the rates) and :data:`OUTPUTS` (the per-step outputs, from the
 rates' intermediates), the per-strip pieces, and the module's functions and entry points, for

@@ -1,6 +1,9 @@
-"""ROS 2 parameter files, read safely: a bounded YAML loader and the ``/**`` and node sections
-flattened with dots (``structure.radius_m``), as ROS 2 does; what the values mean is
-:mod:`blade_rig_sim.model.params`'s to check."""
+"""ROS 2 parameter files, read safely.
+
+A bounded YAML loader and the ``/**`` and node sections flattened with dots
+(``structure.radius_m``), as ROS 2 does; what the values mean is :mod:`blade_rig_sim.model.params`'s
+to check.
+"""
 
 from __future__ import annotations
 
@@ -45,8 +48,11 @@ class _BoundedLoader(yaml.SafeLoader):
 
 
 def read_yaml(path: str | Path, what: str = "config") -> object:
-    """A YAML file's document; a missing, unreadable, oversized, non-UTF-8, malformed or
-    alias-bombed file (or one that is not a regular file) is one ConfigError."""
+    """A YAML file's document.
+
+    A missing, unreadable, oversized, non-UTF-8, malformed or alias-bombed file (or one that is not
+    a regular file) is one ConfigError.
+    """
     path = Path(path)
     try:
         text = read_text(path, what)

@@ -1,7 +1,9 @@
-"""The table of the model's parameters: one :class:`ParamSpec` per key (default, type, unit,
-allowed range, meaning; MODEL.md §2–§5). The YAML loader, the command line and the ROS node all
-validate against :data:`PARAMETERS`, so an out-of-range value is refused with the same message
-everywhere."""
+"""The table of the model's parameters.
+
+One :class:`ParamSpec` per key (default, type, unit, allowed range, meaning; MODEL.md §2–§5). The
+YAML loader, the command line and the ROS node all validate against :data:`PARAMETERS`, so an
+out-of-range value is refused with the same message everywhere.
+"""
 
 from __future__ import annotations
 
@@ -35,9 +37,11 @@ class ParamSpec:
 
     @property
     def kind(self) -> type:
+        """The parameter's Python type (that of its default)."""
         return type(self.default)
 
     def range_text(self) -> str:
+        """The allowed values in words, for error messages and the docs."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.kind in (str, bool):

@@ -1,5 +1,8 @@
-"""The install-time compile of the presets' kernels (``python -m blade_rig_sim.model.warmup``,
-run by ``make venv``), so that the first run after an install does not wait for the compiler."""
+"""The install-time compile of the presets' kernels.
+
+Run as ``python -m blade_rig_sim.model.warmup`` by ``make venv``, so that the first run after an
+install does not wait for the compiler.
+"""
 
 from __future__ import annotations
 
@@ -14,10 +17,12 @@ if TYPE_CHECKING:
 
 
 def warm_up() -> None:
-    """Compile, or load from the cache, every entry point of the kernels the presets use (4
-    strips; ONERA and linear), so that the first run after an install does not wait for the
-    compiler. numba compiles on one core, so the single-trajectory entry points and the batch
-    (which share no compiled function) compile in processes of their own, on every core."""
+    """Compile, or load from the cache, every kernel entry point the presets use.
+
+    The presets use 4 strips, ONERA and linear aerodynamics. numba compiles on one core, so the
+    single-trajectory entry points and the batch (which share no compiled function) compile in
+    processes of their own, on every core.
+    """
     from concurrent.futures import ProcessPoolExecutor
 
     cases: tuple[Case, ...] = ("C", "A")  # the big one first

@@ -38,6 +38,8 @@ KEYS = ("onera.sigma_m", "onera.alpha_m", "onera.e2")
 
 @dataclass(frozen=True)
 class Variant:
+    """One (σ_m, α_m, e2) of the ONERA calibration and what case C does with it."""
+
     sigma_m: float
     alpha_m: float
     e2: float
@@ -52,18 +54,24 @@ class Variant:
         return math.sqrt(sum(x * x for x in logs) / len(logs))
 
     def keeps_c2(self, onset_a_mps: float) -> bool:
+        """Whether case C's LCO onset stays above case A's ``onset_a_mps`` [m/s] (claim C2)."""
         return self.onset_mps > onset_a_mps
 
 
 @dataclass(frozen=True)
 class Calibration:
+    """The calibration's variants, case A's onset [m/s] and the speeds searched [m/s]."""
+
     variants: list[Variant]
     onset_a_mps: float
     speeds_mps: FloatArray
 
     def ranked(self) -> list[Variant]:
-        """Closest to the paper first: variants that keep C2 before those that do not, then
-        those whose C1 runs are LCOs (the paper's are) before static ones, then by C1 error."""
+        """Closest to the paper first.
+
+        Variants that keep C2 before those that do not, then those whose C1 runs are LCOs (the
+        paper's are) before static ones, then by C1 error.
+        """
         return sorted(self.variants, key=lambda v: (
             not v.keeps_c2(self.onset_a_mps), not v.lco_c1, v.c1_error()))
 
@@ -93,8 +101,10 @@ def calibrate(
     base: Mapping[str, ParamValue] | None = None, client: Client | None = None,
     progress: bool = False,
 ) -> Calibration:
-    """Case C for every (σ_m, α_m, e2) of ``variants``, plus case A's onset, in one batch of
-    jobs; ``base`` holds further parameter overrides (flat keys) for every run."""
+    """Case C for every (σ_m, α_m, e2) of ``variants``, plus case A's onset, in one batch of jobs.
+
+    ``base`` holds further parameter overrides (flat keys) for every run.
+    """
     common = {**(base or {}), **UNFORCED}
     speeds = np.asarray(speeds_mps, np.float64)
     jobs = [_job(preset("A", **common), speeds)]

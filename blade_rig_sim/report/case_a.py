@@ -1,5 +1,7 @@
-"""The paper's §5–6, case A (freeplay, linear aerodynamics): Figs. 2–6 and claims eq-5.2,
-A1–A8, F1, F2, C2."""
+"""The paper's §5–6, case A (freeplay, linear aerodynamics): Figs.
+
+2–6 and claims eq-5.2, A1–A8, F1, F2, C2.
+"""
 
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ A2_MU = 1.979
 
 
 def fig2(rep: Report) -> None:
+    """Fig. 2: the net static moment with freeplay against φ, at four speeds and two θ0."""
     model = rep.preset("A").model
     phi = np.radians(np.linspace(-4, 4, 801))
     panels = {theta0: {u: net_static_moment(model, phi, u, math.radians(theta0))
@@ -107,9 +110,11 @@ def fig3(rep: Report) -> None:
 
 def _stable_branch(hb: flutter.BiasedBalance, u_linear: float) -> tuple[
         npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """(U, μ) of the stable LCO branch, dU_F/dμ > 0: from the largest amplitude down while U
-    keeps falling (solutions at the linear U_F, small oscillations about the deflected
-    equilibrium, are left out)."""
+    """(U, μ) of the stable LCO branch, dU_F/dμ > 0.
+
+    From the largest amplitude down while U keeps falling (solutions at the linear U_F, small
+    oscillations about the deflected equilibrium, are left out).
+    """
     keep = hb.airspeed_mps < u_linear - 1e-3
     order = np.argsort(-hb.amplitude_rad[keep])
     u, mu = hb.airspeed_mps[keep][order], hb.mu[keep][order]
@@ -190,6 +195,7 @@ def _search_a2(rep: Report) -> Finding:
 
 
 def fig4(rep: Report) -> None:
+    """Fig. 4: case A unforced below and above flutter (claim A2)."""
     results, panels = {}, []
     for u in (9.5, 20.0):
         rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
@@ -227,8 +233,10 @@ def fig4(rep: Report) -> None:
 
 def forced_run(rep: Report, case: Case, **kw: ParamValue) -> tuple[
         Recording, Section, Classification]:
-    """110 s of a forced run from rest (Figs. 6 and 8): the recording, its external-clock
-    section and its §7.3 class."""
+    """110 s of a forced run from rest (Figs.
+
+    6 and 8): the recording, its external-clock section and its §7.3 class.
+    """
     rec = rep.trajectory(case, 110.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0, **kw)
     return rec, external_section(rec), classify(rec)
 
@@ -240,6 +248,7 @@ def last_phase_plane(rec: Recording) -> tuple[npt.NDArray[np.float64], npt.NDArr
 
 
 def fig6(rep: Report) -> None:
+    """Fig. 6: case A forced at U = 8 m/s, θs = 1.5°, 10 Hz (claim A4)."""
     rec, sec, summary = forced_run(rep, "A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5,
                                    freq_hz=10.0)
     rep.figure("fig06_forced_case_a", "Fig. 6 — case A forced, U = 8, θs = 1.5°, 10 Hz",

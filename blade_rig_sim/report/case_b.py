@@ -1,5 +1,7 @@
-"""The paper's §7, case B (linear spring, ONERA stall): Figs. 7 and 8, claims B1, B2, and
-the 34 Hz check of the stall model (§4.2)."""
+"""The paper's §7, case B (linear spring, ONERA stall): Figs.
+
+7 and 8, claims B1, B2, and the 34 Hz check of the stall model (§4.2).
+"""
 
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ def fig7(rep: Report) -> None:
 
 
 def fig8(rep: Report) -> None:
+    """Fig. 8: case B forced at U = 20.4 m/s, θ0 = 7.8°, θs = 3°, 11 Hz (claim B2)."""
     rec, sec, summary = forced_run(rep, "B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0,
                                    freq_hz=11.0)
     rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
@@ -70,9 +73,12 @@ def fig8(rep: Report) -> None:
 
 
 def check_34hz(rep: Report) -> None:
-    """§4.2: the stall model's undamped frequency √r·U/(2πb), √r = √r0 + r2·ΔC_l², at the
-    paper's α = 28° and U = 20.4 m/s, from the report's own configuration (its ONERA set, its
-    airfoil and chord): a change of any of them can move the verdict."""
+    """§4.2: the stall model's undamped frequency against the forcing's.
+
+    The stall model's undamped frequency √r·U/(2πb), √r = √r0 + r2·ΔC_l², at the paper's α = 28° and
+    U = 20.4 m/s, from the report's own configuration (its ONERA set, its airfoil and chord): a
+    change of any of them can move the verdict.
+    """
     model = rep.preset("B").model
     dcl = float(static_curves(math.radians(28.0), model.airfoil).dcl)
     f = ((model.onera.sqrt_r0 + model.onera.r2 * dcl**2) * 20.4

@@ -1,5 +1,7 @@
-"""The paper's §8, case C (freeplay and stall): Figs. 9–15 and claims C1, C3–C8, with the
-C1 calibration (``--sensitivity``)."""
+"""The paper's §8, case C (freeplay and stall): Figs.
+
+9–15 and claims C1, C3–C8, with the C1 calibration (``--sensitivity``).
+"""
 
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from blade_rig_sim.report.searches import (
 
 
 def fig9(rep: Report) -> None:
+    """Fig. 9: case C's motion over θ0 × U, unforced (claim C3)."""
     thetas = np.arange(0.0, 17.0, 2.0 if rep.quick else 1.0)
     speeds = np.array([10.0, 14.0, 18.0, 22.0])
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
@@ -81,6 +84,7 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
 
 
 def fig10_11(rep: Report) -> None:
+    """Figs. 10 and 11: case C's initial-condition maps at U = 12 m/s (claim C4)."""
     cfg = rep.preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.8, 80.0)}
     pitch = _ic_map(rep, "fig10_ic_map_pitch", "Fig. 10 — case C IC map, pitch (U = 12)", cfg,
@@ -108,6 +112,7 @@ def _c8(maps: dict[str, dict[str, float]]) -> bool:
 
 
 def fig13_14(rep: Report) -> None:
+    """Figs. 13 and 14: case C's initial-condition maps at U = 16 m/s, θ0 = 9° (claim C6)."""
     cfg = rep.preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
     windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.4, 40.0)}
     pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
@@ -128,6 +133,7 @@ def fig13_14(rep: Report) -> None:
 
 
 def fig12_15(rep: Report) -> None:
+    """Figs. 12 and 15: case C's single runs from the paper's initial conditions (claims C5, C7)."""
     for fig_id, claim_id, phi0, phid0, cfg_kw, expect in (
         ("fig12", "C5", 0.1, -5.0, {"airspeed_mps": 12.0, "theta0_deg": 1.0,
                                      "theta_s_deg": 1.5}, 2200),
@@ -165,8 +171,11 @@ def _search_internal(rep: Report, cfg_kw: dict[str, float], phi0: float,
                          internal_clock_points=int(internal_section(at).phi.size))
 
 def c1(rep: Report) -> None:
-    """Claim C1 with the report's ONERA constants; with ``sensitivity``, the σ_m × α_m × e2 grid
-    of :mod:`blade_rig_sim.calibration` over MODEL.md's ranges, ranked by closeness to C1."""
+    """Claim C1 with the report's ONERA constants.
+
+    With ``sensitivity``, the σ_m × α_m × e2 grid of :mod:`blade_rig_sim.calibration` over
+    MODEL.md's ranges, ranked by closeness to C1.
+    """
     used = current_calibration(rep).variants[0]
     (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS
 

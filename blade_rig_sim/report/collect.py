@@ -1,5 +1,7 @@
-"""What a report collects as it runs: its claims (with verdicts), its figures, its grid notes
-and the results two of its steps share."""
+"""What a report collects as it runs.
+
+Its claims (with verdicts), its figures, its grid notes and the results two of its steps share.
+"""
 
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ VERDICTS = ("reproduced", "reproduced-at-offset", "differs", "not evaluated")
 
 @dataclass
 class Claim:
+    """One claim of the paper: its statement, our numbers, the verdict and the nearest setting."""
+
     id: str
     statement: str
     ours: dict[str, Any]
@@ -42,6 +46,8 @@ class Claim:
 
 @dataclass
 class Report:
+    """A report as it is built: where it writes, its options, its claims and figures."""
+
     out: Path
     quick: bool
     client: Client | None = None
@@ -56,8 +62,11 @@ class Report:
 
     def claim(self, cid: str, statement: str, ok: bool | None, detail: str = "",
               search: Callable[[], Finding] | None = None, **ours: Any) -> None:
-        """Record a claim; one that differs and has a ``search`` gets the nearest setting where
-        the paper's behaviour appears (verdict ``reproduced-at-offset``), or "not found"."""
+        """Record a claim.
+
+        One that differs and has a ``search`` gets the nearest setting where the paper's behaviour
+        appears (verdict ``reproduced-at-offset``), or "not found".
+        """
         verdict = "not evaluated" if ok is None else ("reproduced" if ok else "differs")
         found = search() if search is not None and ok is False else None
         if found is not None:
@@ -67,6 +76,7 @@ class Report:
                                  None if found is None else plain(found.as_dict())))
 
     def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
+        """Save ``fig`` as ``name``.png under its ``title``, and list it."""
         path = self.out / f"{name}.png"
         fig.suptitle(title)
         with atomic_output(path) as tmp:
@@ -80,12 +90,15 @@ class Report:
         return preset(case, **{**self.overrides, **kw})
 
     def trajectory(self, case: Case, duration: float, **kw: ParamValue) -> Recording:
+        """One run of ``case``'s preset (with ``kw``) for ``duration`` [s], as a recording."""
         return Recording.from_trajectory(simulate(self.preset(case, **kw), duration))
 
     def sweep(self, config: SimConfig, **kw: Any) -> SweepResult:
+        """One sweep job of ``config``, run."""
         return self.sweeps([SweepJob.of(config, **kw)])[0]
 
     def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
+        """Run sweep jobs, on the report's dask client when it has one."""
         return run(jobs, client=self.client, progress=not self.quick)
 
     def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
@@ -96,8 +109,10 @@ class Report:
 
 
 def plain(d: dict[str, Any]) -> dict[str, Any]:
-    """``d`` as JSON takes it: numbers rounded to 5 decimals, non-finite ones ``None``, arrays
-    as lists."""
+    """``d`` in the form JSON takes.
+
+    Numbers rounded to 5 decimals, non-finite ones ``None``, arrays as lists.
+    """
     def conv(v: Any) -> Any:
         if isinstance(v, (np.floating, float)):
             return None if not math.isfinite(float(v)) else round(float(v), 5)
@@ -116,8 +131,10 @@ MOVING, LAMBDA_MIN = DEFAULTS.moving_mu_pp, DEFAULTS.lyapunov_threshold_per_s
 
 
 def current_calibration(rep: Report) -> calibration.Calibration:
-    """C1 amplitudes and LCO onsets (C2) with the report's own ONERA constants, computed once
-    for Fig. 3's C2 and for C1."""
+    """C1 amplitudes and C2's LCO onsets with the report's own ONERA constants.
+
+    Computed once, for Fig. 3's C2 and for C1.
+    """
     values = rep.preset("C").values
     sigma_m, alpha_m, e2 = (float(values[k]) for k in calibration.KEYS)
 

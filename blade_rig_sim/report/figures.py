@@ -1,5 +1,6 @@
-"""The report's figures, drawn from plain numbers: matplotlib lives here and nowhere else in
-the report's sections.
+"""The report's figures, drawn from plain numbers.
+
+Matplotlib lives here and nowhere else in the report's sections.
 
 Each function takes what a section computed (arrays in the units its labels state: angles
 in degrees, speeds in m/s) and returns a :class:`~matplotlib.figure.Figure` of its own (no
@@ -152,8 +153,11 @@ def section(phi_deg: Array, phi_dot: Array) -> Figure:
 
 def limiting(speeds_mps: Array, theta0_deg: Sequence[float],
              variants: Mapping[str, tuple[Array, npt.NDArray[np.bool_]]]) -> Figure:
-    """Case B above its boundary: per stall-law variant and θ0 (a panel), the largest μ over
-    U (``amplitude[θ0, U]``) and where every run diverged (``dead[θ0, U]``, × at the top)."""
+    """Case B above its boundary.
+
+    Per stall-law variant and θ0 (a panel), the largest μ over U (``amplitude[θ0, U]``) and where
+    every run diverged (``dead[θ0, U]``, × at the top).
+    """
     fig, axes = subplots(1, len(theta0_deg), figsize=(15, 4.8), sharey=True)
     for label, (amplitude, dead) in variants.items():
         for k, (ax, theta0) in enumerate(zip(axes, theta0_deg, strict=True)):
@@ -168,8 +172,10 @@ def limiting(speeds_mps: Array, theta0_deg: Sequence[float],
 
 def sensitivity(sigma_m: Array, alpha_m: Array, e2: Array, error: Array,
                 notes: Sequence[Sequence[Sequence[str]]]) -> Figure:
-    """C1's error over σ_m × α_m, one panel per e2 (``error[e2, α_m, σ_m]``, each cell's
-    ``notes`` written on it)."""
+    """C1's error over σ_m × α_m, one panel per e2.
+
+    ``error[e2, α_m, σ_m]``, each cell's ``notes`` written on it.
+    """
     fig, axes = subplots(1, e2.size, figsize=(4.5 * e2.size, 4.2), squeeze=False)
     extent = ((sigma_m[0], sigma_m[-1], alpha_m[0], alpha_m[-1])
               if sigma_m.size > 1 and alpha_m.size > 1 else None)

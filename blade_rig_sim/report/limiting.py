@@ -1,5 +1,8 @@
-"""Does stall limit the amplitude above the case-B flutter boundary (claim B3)? The study of
-the stall-law variants, its table and its conclusion, each sentence from the bands it states."""
+"""Claim B3: whether stall limits the amplitude above the case-B flutter boundary.
+
+The study of the stall-law variants, its table and its conclusion, each sentence from the bands it
+states.
+"""
 
 from __future__ import annotations
 
@@ -33,7 +36,10 @@ STALL_ONSET_DEG = 10.0
 
 
 def limiting(rep: Report) -> None:
-    """Does stall limit the amplitude above the case-B flutter boundary, or do runs diverge?
+    """Claim B3: whether stall limits the amplitude above the case-B flutter boundary.
+
+    The study of the stall-law variants, its table and its conclusion, each sentence from the bands
+    it states.
 
     Case B unforced at three θ0 from a small and a large disturbance, over U across the
     boundary, for the report's constants and for the stall-law variants of STALL_VARIANTS.
@@ -108,8 +114,11 @@ def limiting(rep: Report) -> None:
 
 
 def limiting_conclusion(limited: dict[str, bool], helps: list[str]) -> list[str]:
-    """The section's conclusion, from what its bands show: a model change that bounds the
-    motion changes the sentence too, never leaving fixed text to contradict the table."""
+    """The section's conclusion, from what its bands show.
+
+    A model change that bounds the motion changes the sentence too, never leaving fixed text to
+    contradict the table.
+    """
     unbounded = [key.removeprefix("theta0_") + "°" for key, ok in limited.items() if not ok]
     if not unbounded:
         return ["With this set every θ0 of the table has a bounded oscillation above its "

@@ -28,8 +28,10 @@ def _label(name: str) -> tuple[str, str]:
 
 @dataclass(frozen=True)
 class Neighbourhood:
-    """Candidates: per coordinate its values (one per candidate), the paper's value, and the
-    unit of distance."""
+    """The candidates of a search, and how far each lies from the paper's setting.
+
+    Per coordinate its values (one per candidate), the paper's value, and the unit of distance.
+    """
 
     coords: Mapping[str, npt.NDArray[np.float64]]
     paper: Mapping[str, float]
@@ -37,6 +39,7 @@ class Neighbourhood:
     note: str = ""  # how the behaviour was judged, for the reader
 
     def distances(self) -> npt.NDArray[np.float64]:
+        """Each candidate's distance to the paper's setting, in the units' measure."""
         d2 = sum(((np.asarray(v) - self.paper[k]) / self.units[k]) ** 2
                  for k, v in self.coords.items())
         return np.sqrt(np.asarray(d2, dtype=np.float64))
@@ -46,6 +49,7 @@ class Neighbourhood:
         return {k: [float(np.min(v)), float(np.max(v))] for k, v in self.coords.items()}
 
     def size(self) -> int:
+        """How many candidates."""
         return int(next(iter(self.coords.values())).size)
 
 
@@ -64,6 +68,7 @@ class Finding:
 
     @property
     def found(self) -> bool:
+        """Whether the behaviour appears at any candidate."""
         return self.index is not None
 
     def summary(self) -> str:
@@ -77,6 +82,7 @@ class Finding:
         return f"nearest at {offs or 'the paper’s setting'} ({self.candidates} settings searched)"
 
     def as_dict(self) -> dict[str, Any]:
+        """The finding as the report's JSON holds it."""
         out: dict[str, Any] = {"found": self.found, "searched": self.searched,
                                "candidates": self.candidates, "judged_by": self.note}
         if self.found:

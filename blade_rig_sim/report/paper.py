@@ -30,8 +30,10 @@ if TYPE_CHECKING:
 
 
 def _scalars(ours: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """The claim's scalar numbers for the table, nested ones as ``outer.inner`` (lists are
-    left to claims.json)."""
+    """The claim's scalar numbers for the table, nested ones as ``outer.inner``.
+
+    Lists are left to claims.json.
+    """
     out: list[tuple[str, Any]] = []
     for k, v in ours.items():
         if isinstance(v, dict):

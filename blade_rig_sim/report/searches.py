@@ -1,5 +1,8 @@
-"""Where a claim that differs does hold: the grids the nearest-reproduction searches run on
-(:mod:`blade_rig_sim.report.nearest` judges them)."""
+"""Where a claim that differs does hold.
+
+The grids the nearest-reproduction searches run on (:mod:`blade_rig_sim.report.nearest` judges
+them).
+"""
 
 from __future__ import annotations
 
@@ -47,8 +50,10 @@ def theta0_axis(paper_deg: float, step: float) -> npt.NDArray[np.float64]:
 def forced_search(rep: Report, case: Case, paper: dict[str, float],
                    ics: dict[str, npt.NDArray[np.float64]] | None, **cfg_kw: ParamValue
                    ) -> tuple[Neighbourhood, SweepResult, list[str]]:
-    """Chaos of a forced run near the paper's (U, θ0) and, with ``ics``, initial conditions:
-    one sweep, each row classified by §7.3 (external clock, λ1)."""
+    """Chaos of a forced run near the paper's (U, θ0) and, with ``ics``, initial conditions.
+
+    One sweep, each row classified by §7.3 (external clock, λ1).
+    """
     full = not rep.quick
     if ics is None:  # the whole θ0 range, U a few m/s each way
         axes: dict[str, npt.ArrayLike] = {
@@ -95,10 +100,12 @@ MIN_CHAOTIC_CELLS = 3
 def map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, str, float,
                 float]], appears: Callable[[dict[str, dict[str, float]]], bool],
                 **cfg_kw: ParamValue) -> Finding:
-    """A map claim near the paper's (U, θ0) and in the central half of its IC window: coarse
-    maps (8 × 8, or 4 × 4 quick) of 40 s runs with λ1, per setting and window judged by
-    ``appears`` on the same statistics as the claim, with at least MIN_CHAOTIC_CELLS chaotic
-    cells among its maps (one cell of a coarse map decides nothing)."""
+    """A map claim near the paper's (U, θ0) and in the central half of its IC window.
+
+    Coarse maps (8 × 8, or 4 × 4 quick) of 40 s runs with λ1, per setting and window judged by
+    ``appears`` on the same statistics as the claim, with at least MIN_CHAOTIC_CELLS chaotic cells
+    among its maps (one cell of a coarse map decides nothing).
+    """
     full = not rep.quick
     n = 8 if full else 4
     settings = product(U=around(paper["U"], 1.0 if full else 2.0, 2.0),
@@ -137,5 +144,6 @@ def map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, 
 
 
 def chaos_evidence(res: SweepResult, classes: list[str], i: int) -> dict[str, Any]:
+    """What run ``i`` of a sweep shows: its class, λ1 [1/s], section points and μ."""
     return {"motion": classes[i], "lyapunov_per_s": float(res.lyapunov_per_s[i]),
             "section_points": int(res.sec_n[i]), "mu": float(res.mu[i])}

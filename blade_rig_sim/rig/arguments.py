@@ -50,8 +50,10 @@ def ros_parameters(argv: Sequence[str], node_name: str) -> dict[str, object]:
 
 
 def _scalar(text: str) -> object:
-    """A ``-p`` value as rcl reads it: YAML, where an unquoted ``1e-3`` is a number too (YAML
-    1.2) and a quoted ``'7'`` a string."""
+    """A ``-p`` value as rcl reads it.
+
+    YAML, where an unquoted ``1e-3`` is a number too (YAML 1.2) and a quoted ``'7'`` a string.
+    """
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:

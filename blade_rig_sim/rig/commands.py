@@ -1,5 +1,4 @@
-"""Command arbitration, one room: which stamped answers the rig takes, and when a delayed one
-acts.
+"""Command arbitration, one room: which stamped answers the rig takes, and when a delayed one acts.
 
 A stamped pitch command (``/pitch_command_stamped``) names the state it answers by its header
 stamp. :class:`StampRules` judges it against the last state published and the last answer
@@ -29,16 +28,20 @@ Verdict = Literal["take", "off_grid", "future", "duplicate", "stale"]
 
 @dataclass
 class StampRules:
-    """The stamp rules of one run (``dt_ns``: the step; ``lockstep``: answers only the state
-    the rig waits for)."""
+    """The stamp rules of one run.
+
+    ``dt_ns``: the step; ``lockstep``: answers only the state the rig waits for.
+    """
 
     dt_ns: int
     lockstep: bool
     last_answered_ns: int = -1
 
     def judge(self, stamp_ns: int, last_published_ns: int) -> Verdict:
-        """What a stamped command is, given the last state published; ``take`` marks it as
-        the last answer."""
+        """What a stamped command is, given the last state published.
+
+        ``take`` marks it as the last answer.
+        """
         if stamp_ns % self.dt_ns:
             return "off_grid"
         if stamp_ns > last_published_ns:
@@ -50,6 +53,7 @@ class StampRules:
         return "take"
 
     def taken(self, stamp_ns: int) -> None:
+        """Mark the state stamped ``stamp_ns`` [ns] as answered."""
         self.last_answered_ns = stamp_ns
 
     def restart(self) -> None:
@@ -59,8 +63,11 @@ class StampRules:
 
 @dataclass
 class DelayLine:
-    """Answers waiting for their step: the state's step plus ``delay_steps`` (free-running
-    with ``rig.command_delay_ms``; arrival order is stamp order, so the earliest is first)."""
+    """Answers waiting for their step.
+
+    The state's step plus ``delay_steps`` (free-running with ``rig.command_delay_ms``; arrival order
+    is stamp order, so the earliest is first).
+    """
 
     delay_steps: int
     dt_ns: int
@@ -71,6 +78,7 @@ class DelayLine:
         return stamp_ns // self.dt_ns + self.delay_steps
 
     def hold(self, step: int, theta: float) -> None:
+        """Hold θ_cmd ``theta`` [rad] until step ``step``."""
         self.waiting.append((step, theta))
 
     def next_step(self) -> int | None:
@@ -85,13 +93,17 @@ class DelayLine:
         return out
 
     def clear(self) -> None:
+        """Drop every held answer (the clock started again)."""
         self.waiting.clear()
 
 
 def stamped_from_cdr(data: bytes) -> tuple[float, int]:
-    """(θ_cmd [rad], stamp [ns]) of a stamped command as it arrives on the wire (a JointState's
-    CDR), bounded in size before it is decoded: a 100 000-name message is refused, not
-    unpacked. Raises :class:`InputError` (or :class:`BagError`) saying why not."""
+    """(θ_cmd [rad], stamp [ns]) of a stamped command as it arrives on the wire.
+
+    The wire form is a JointState's CDR, bounded in size before it is decoded: a 100 000-name
+    message is refused, not unpacked. Raises :class:`InputError` (or :class:`BagError`) saying why
+    not.
+    """
     if len(data) > MAX_COMMAND_BYTES:
         raise InputError(f"{len(data)} bytes, more than the {MAX_COMMAND_BYTES} a command may "
                          "have")
@@ -102,9 +114,11 @@ def stamped_from_cdr(data: bytes) -> tuple[float, int]:
 
 def stamped_from_joint_state(names: Sequence[str], positions: Sequence[float], sec: int,
                              nanosec: int) -> tuple[float, int]:
-    """(θ_cmd [rad], stamp [ns]) of a stamped command (a JointState): θ_cmd is the
-    ``theta_cmd`` joint, the stamp a ``builtin_interfaces/Time`` (``nanosec`` below 10⁹, as ROS
-    defines it). Raises :class:`InputError` saying why not."""
+    """(θ_cmd [rad], stamp [ns]) of a stamped command (a JointState).
+
+    Θ_cmd is the ``theta_cmd`` joint, the stamp a ``builtin_interfaces/Time`` (``nanosec`` below
+    10⁹, as ROS defines it). Raises :class:`InputError` saying why not.
+    """
     if not 0 <= nanosec < 1_000_000_000:
         raise InputError(f"stamp nanosec {nanosec} is not below 10⁹")
     try:

@@ -1,5 +1,7 @@
-"""The rig's diagnostics, one room: what is counted over the run, what is measured over a
-window (about a wall second, between two :meth:`Window.roll`), and the report's types.
+"""The rig's diagnostics, one room.
+
+What is counted over the run, what is measured over a window (about a wall second, between two
+:meth:`Window.roll`), and the report's types.
 
 Reading a window changes nothing; only :meth:`Window.roll` starts a new one, so an error path
 can report without shortening the next report's window. The keys and meanings of a report are
@@ -28,6 +30,8 @@ WARN_EVERY_S = 1.0
 
 @dataclass(frozen=True)
 class Diagnostics:
+    """One diagnostics report: a level, a line, and its values as text."""
+
     level: Status
     message: str
     values: dict[str, str]
@@ -61,6 +65,7 @@ class LatencyHistogram:
         self.counts = np.zeros(self.BINS, dtype=np.int64)
 
     def add(self, seconds: float) -> None:
+        """Count one latency of ``seconds`` [s]; beyond the last bin in the last."""
         self.counts[min(max(int(seconds / self.BIN_S), 0), self.BINS - 1)] += 1
 
     def percentile(self, q: float) -> float:
@@ -74,8 +79,11 @@ class LatencyHistogram:
 
 @dataclass
 class Window:
-    """What one report measures: from (wall time, steps, real time lost) at its start, the
-    command latencies and the range of φ seen since; and the whole run's latencies."""
+    """What one report measures.
+
+    From (wall time, steps, real time lost) at its start, the command latencies and the range of φ
+    seen since; and the whole run's latencies.
+    """
 
     wall0: float
     steps0: int = 0
@@ -92,10 +100,12 @@ class Window:
         self.phi_lo, self.phi_hi = math.inf, -math.inf
 
     def note_phi(self, phi: float) -> None:
+        """Widen the window's range of φ [rad]."""
         self.phi_lo = min(self.phi_lo, phi)
         self.phi_hi = max(self.phi_hi, phi)
 
     def note_latency(self, seconds: float) -> None:
+        """Count one command latency [s] in the window and the run."""
         self.latency.append(seconds)
         self.run_latency.add(seconds)
 
@@ -116,9 +126,11 @@ class Window:
 
 
 class Warnings:
-    """Warnings by kind, each logged at most every :data:`WARN_EVERY_S` and the rest counted,
-    so that a flood of bad input costs a dictionary look-up a message (nothing is formatted
-    unless it is logged)."""
+    """Warnings by kind, each logged at most every :data:`WARN_EVERY_S`.
+
+    The rest are counted, so that a flood of bad input costs a dictionary look-up a message (nothing
+    is formatted unless it is logged).
+    """
 
     def __init__(self, wall: Callable[[], float], log: Callable[[str], None]) -> None:
         self._wall, self._log = wall, log
@@ -138,8 +150,7 @@ class Warnings:
 
 @dataclass(frozen=True)
 class RunState:
-    """What a report reads of the session at one moment, besides its pacer, window and
-    counters."""
+    """What a report reads of the session at one moment, besides its pacer, window and counters."""
 
     now: float  # wall time [s]
     dt: float  # step [s]
@@ -183,9 +194,11 @@ def _status(s: RunState, pacer: Pacer, window: Window, achieved: float) -> tuple
 
 def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
            whole_run: bool = False) -> Diagnostics:
-    """The state of the rig over the current window (timing, commands, motion); with
-    ``whole_run`` the achieved real-time factor and the command latency are the run's.
-    Pure: reading changes nothing."""
+    """The state of the rig over the current window (timing, commands, motion).
+
+    With ``whole_run`` the achieved real-time factor and the command latency are the run's. Pure:
+    reading changes nothing.
+    """
     achieved = (s.steps - window.steps0) * s.dt / max(s.now - window.wall0, 1e-9)
     if whole_run:
         achieved = s.run_steps * s.dt / max(s.now - s.run_wall0, 1e-9)

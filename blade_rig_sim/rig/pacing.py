@@ -33,6 +33,7 @@ class Pacer:
     _lateness: list[float] = field(default_factory=list)
 
     def set_real_time_factor(self, factor: float, now: float, steps: int) -> None:
+        """Change the real-time factor from step ``steps`` at wall time ``now`` [s]."""
         if not math.isfinite(factor) or factor < 0:
             raise InputError(f"real_time_factor must be finite and >= 0, got {factor}")
         self.real_time_factor = factor
@@ -45,6 +46,7 @@ class Pacer:
 
     @property
     def wall_per_step(self) -> float:
+        """Wall seconds per step at the current factor; 0 as fast as possible."""
         return self.dt / self.real_time_factor if self.real_time_factor > 0 else 0.0
 
     def due(self, now: float, steps: int) -> int:
@@ -72,8 +74,10 @@ class Pacer:
         return backlog
 
     def ahead(self, now: float, steps: int) -> bool:
-        """Whether having taken ``steps`` by ``now`` puts sim time ahead of the scaled wall
-        clock (never, as fast as possible): lockstep waits for it as well as for answers."""
+        """Whether ``steps`` taken by ``now`` put sim time ahead of the scaled wall clock.
+
+        Never, as fast as possible; lockstep waits for it as well as for answers.
+        """
         if self.real_time_factor == 0:
             return False
         if self._anchor_wall is None:
@@ -83,8 +87,7 @@ class Pacer:
             (now - self._anchor_wall) / self.wall_per_step + 1e-9)
 
     def lateness_stats(self) -> tuple[float, float, float]:
-        """(p50, p99, max) lateness [s] since :meth:`forget_lateness` (reading changes
-        nothing)."""
+        """(p50, p99, max) lateness [s] since :meth:`forget_lateness` (reading changes nothing)."""
         if not self._lateness:
             return 0.0, 0.0, 0.0
         arr = np.asarray(self._lateness)

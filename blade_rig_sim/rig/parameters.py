@@ -1,5 +1,7 @@
-"""The rig's own parameters (``rig.*``), beside the model's :data:`PARAMETERS`: one table, read
-by the session, declared by the ROS node with the same ranges and documentation."""
+"""The rig's own parameters (``rig.*``), beside the model's :data:`PARAMETERS`.
+
+One table, read by the session, declared by the ROS node with the same ranges and documentation.
+"""
 
 from __future__ import annotations
 
@@ -78,8 +80,10 @@ ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
 
 
 def check_rig_values(values: Mapping[str, ParamValue]) -> None:
-    """The rig's rules for a full set of values, before a rig starts on them: each declared key
-    in its range, and the durations at least one step of ``dt_s``."""
+    """The rig's rules for a full set of values, before a rig starts on them.
+
+    Each declared key in its range, and the durations at least one step of ``dt_s``.
+    """
     for key, value in values.items():
         spec = ALL_PARAMETERS.get(key)
         if spec is not None:
@@ -90,8 +94,10 @@ def check_rig_values(values: Mapping[str, ParamValue]) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class RigSettings:
-    """The rig's own parameters (``rig.*``; the servo's are :class:`~.servo.ServoSpec`), typed
-    and read once: the rooms read attributes, not keys."""
+    """The rig's own parameters (``rig.*``), typed and read once.
+
+    The rooms read attributes, not keys; the servo's parameters are :class:`~.servo.ServoSpec`.
+    """
 
     real_time_factor: float
     publish_rate_hz: float

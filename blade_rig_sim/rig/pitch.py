@@ -1,5 +1,6 @@
-"""Which pitch law acts on the stepper, one room: the swashplate law θ0 + θs sin Ωt, or an
-external θ_cmd through the servo while that is fresh.
+"""Which pitch law acts on the stepper, one room.
+
+The swashplate law θ0 + θs sin Ωt, or an external θ_cmd through the servo while that is fresh.
 
 :class:`PitchSource` holds the law, the servo and whether an external command acts, and sets
 the stepper's inputs to match; the session decides when (a command taken, its age, a lockstep

@@ -36,8 +36,10 @@ RECORDED_TOPICS = {t.name: t.type for t in TOPICS if t.recorded}
 
 
 def offered(topic: str, rig_qos: str) -> tuple[QosDict, ...]:
-    """The QoS the node offers on a topic it publishes, as a bag states it (none for the
-    commands it takes)."""
+    """The QoS the node offers on a topic it publishes, as a bag states it.
+
+    None for the commands it takes.
+    """
     if topic in COMMAND_TOPICS:
         return ()
     q = BY_NAME[topic].qos_for(rig_qos)
@@ -68,10 +70,12 @@ class SelfRecording:
 
     @property
     def active(self) -> bool:
+        """Whether a bag is open."""
         return self.bag is not None and not self.bag.closed
 
     @property
     def messages(self) -> int:
+        """Messages written to the current bag."""
         return sum(self.bag.counts.values()) if self.bag is not None else 0
 
     def _path(self) -> Path:
@@ -98,8 +102,10 @@ class SelfRecording:
         return path
 
     def clock_starts(self) -> None:
-        """Sim time 0 is now (a rig that held it at 0 for its controller), after anything
-        already written."""
+        """Sim time 0 is now, after anything already written.
+
+        For a rig that held the clock at 0 for its controller.
+        """
         self._base_ns = max(self.epoch_ns(), self._last_ns)
 
     def write(self, topic: str, step_count: int, data: bytes) -> bool:
@@ -116,6 +122,7 @@ class SelfRecording:
         return True
 
     def write_sample(self, step_count: int, messages: tuple[bytes, ...]) -> bool:
+        """A step's sample messages at its log time; False when a write ended the bag."""
         return all(self.write(topic, step_count, data)
                    for topic, data in zip(SAMPLE_TOPICS, messages, strict=True))
 
@@ -130,11 +137,15 @@ class SelfRecording:
             self.error = str(exc)
 
     def diverged(self, t_s: float) -> None:
+        """Note in the bag's metadata that the run diverged at ``t_s`` [s]."""
         self.metadata(EVENTS_METADATA, {"diverged_at_s": f"{t_s:.6f}"})
 
     def new_segment(self, event_json: str, t_before_s: float) -> None:
-        """Sim time starts again at 0: the reset event, at a log time after everything
-        before it, where the new segment's log times begin (and a metadata record of it)."""
+        """Sim time starts again at 0.
+
+        The reset event, at a log time after everything before it, where the new segment's log times
+        begin (and a metadata record of it).
+        """
         if not self.active:
             return
         self.segments += 1
@@ -145,8 +156,10 @@ class SelfRecording:
             "t_before_s": f"{t_before_s:.9f}"})
 
     def close(self) -> str | None:
-        """Finalise the bag (file and metadata.yaml); a line saying what it holds, or None
-        without a bag. Safe to call twice."""
+        """Finalise the bag (file and metadata.yaml).
+
+        A line saying what it holds, or None without a bag. Safe to call twice.
+        """
         if self.bag is None or self.bag.closed:
             return None
         try:

@@ -31,9 +31,12 @@ class JointValues:
 
 @dataclass(frozen=True, slots=True)
 class RigSample:
-    """One published step: its stamp, the three JointState streams' values, and the CDR
-    of each message it is (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which
-    the node publishes and the bag records, encoded once."""
+    """One published step.
+
+    Its stamp, the three JointState streams' values, and the CDR of each message it is
+    (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which the node publishes and the
+    bag records, encoded once.
+    """
 
     stamp_ns: int
     joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
@@ -53,8 +56,11 @@ class SampleEncoder:
         self.dt_ns = dt_ns
 
     def sample(self, step_count: int, q: list[float], out: list[Any]) -> RigSample | None:
-        """The sample of step ``step_count`` from its state ``q`` and outputs ``out`` (indexed
-        by :attr:`output_index`: a value or a strip's list), or None if any is not finite."""
+        """The sample of step ``step_count``, or None if any value is not finite.
+
+        From its state ``q`` and outputs ``out``, indexed by :attr:`output_index` (a value or a
+        strip's list).
+        """
         if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
             return None
         o, s = self._o, self._s

@@ -23,6 +23,8 @@ from blade_rig_sim.errors import InputError
 
 @dataclass(frozen=True, kw_only=True)
 class ServoSpec:
+    """The pitch servo: bandwidth [Hz], damping ratio, rate limit [rad/s], position limit [rad]."""
+
     bandwidth_hz: float = 40.0
     damping: float = 0.7
     rate_limit_radps: float = 10.0
@@ -78,6 +80,7 @@ class Servo:
         return min(max(x, -lim), lim)
 
     def set_command(self, theta_cmd: float) -> None:
+        """A new θ_cmd [rad], clipped to the position limit."""
         self.command = self._clip_pos(theta_cmd)
         self._pending = None
 
@@ -90,13 +93,16 @@ class Servo:
         return theta, theta_dot
 
     def over_step(self) -> tuple[float, float, float]:
-        """(θ, θ', ā) for the step about to be taken: ā is the step's mean acceleration
-        (θ'ₖ₊₁ − θ'ₖ)/dt, so that the plant's input polynomial θ + τθ' + ½τ²ā ends the step
-        at the servo's own rate. (θ''ₖ held over the step instead is first order in dt: a
-        φ step response 22 % off the linear model at 1 ms; this is 0.7 %.)"""
+        """(θ, θ', ā) for the step about to be taken.
+
+        Ā is the step's mean acceleration (θ'ₖ₊₁ − θ'ₖ)/dt, so that the plant's input polynomial θ +
+        τθ' + ½τ²ā ends the step at the servo's own rate. (θ''ₖ held over the step instead is first
+        order in dt: a φ step response 22 % off the linear model at 1 ms; this is 0.7 %.).
+        """
         self._pending = self._next()  # the step below takes it: computed once a step
         return self.theta, self.theta_dot, (self._pending[1] - self.theta_dot) / self.dt
 
     def step(self) -> None:
+        """Advance the servo one dt."""
         self.theta, self.theta_dot = self._pending or self._next()
         self._pending = None

@@ -71,16 +71,20 @@ class RigOutputs(Protocol):
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
         """A sample: ``fresh`` at a new step, else the last one again (hold, lockstep)."""
 
-    def diagnostics(self, report: Diagnostics) -> None: ...
+    def diagnostics(self, report: Diagnostics) -> None:
+        """Publish a diagnostics report."""
 
-    def log(self, level: Level, text: str) -> None: ...
+    def log(self, level: Level, text: str) -> None:
+        """Log ``text`` at ``level``."""
 
     def event(self, text: str) -> None:
         """An event of the run (JSON), for :data:`~blade_rig_sim.bags.writer.EVENTS_TOPIC`."""
 
     def config(self, text: str) -> None:
-        """The run's parameters (JSON) after a change, for
-        :data:`~blade_rig_sim.bags.writer.CONFIG_TOPIC`: every door announces through it."""
+        """The run's parameters (JSON) after a change: every door announces through it.
+
+        Published on :data:`~blade_rig_sim.bags.writer.CONFIG_TOPIC`.
+        """
 
 
 @dataclass(frozen=True)
@@ -187,6 +191,7 @@ class RigSession:
 
     @property
     def recording(self) -> bool:
+        """Whether the rig records a bag now."""
         return self.recorder.active
 
     def set_recording(self, on: bool) -> Outcome:
@@ -202,8 +207,10 @@ class RigSession:
         return Outcome(True, f"recording to {path}")
 
     def close(self) -> str | None:
-        """Finalise the bag (file and metadata.yaml); a line saying what it holds, or None
-        without a bag. Safe to call twice."""
+        """Finalise the bag (file and metadata.yaml).
+
+        A line saying what it holds, or None without a bag. Safe to call twice.
+        """
         return self.recorder.close()
 
     # --- the loop ----------------------------------------------------------------------------
@@ -236,7 +243,8 @@ class RigSession:
 
         Until a first command ever arrives the last sample is re-published (a late controller
         still gets it); after that a silent controller times out, the swashplate law takes the
-        period, and the timeout is counted."""
+        period, and the timeout is counted.
+        """
         if self.paused or self.halted or self.finished:
             return
         if not self._step.awaiting:
@@ -256,8 +264,10 @@ class RigSession:
             self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
-        """The next period, once answered and once ``rig.real_time_factor`` allows it: sim
-        time never runs ahead of the scaled wall clock (0: as fast as the answers come)."""
+        """The next period, once answered and once ``rig.real_time_factor`` allows it.
+
+        Sim time never runs ahead of the scaled wall clock (0: as fast as the answers come).
+        """
         if self.pacer.ahead(self.wall(), self.stepper.step_count + self.publish_every):
             return
         self._step.awaiting = True
@@ -265,8 +275,11 @@ class RigSession:
         self._check_finished()
 
     def _advance(self, steps: int) -> None:
-        """Take ``steps`` steps, publishing on the publish schedule. Between two publishes
-        under the swashplate law the inputs are constant, so those steps go in one call."""
+        """Take ``steps`` steps, publishing on the publish schedule.
+
+        Between two publishes under the swashplate law the inputs are constant, so those steps go in
+        one call.
+        """
         stepper = self.stepper
         end = stepper.step_count + steps
         delay = self.delay
@@ -357,8 +370,10 @@ class RigSession:
         self._warn(what, f"rejected {what}: ", why)
 
     def command_swashplate(self, data: Sequence[float]) -> None:
-        """[θ0 rad, θs rad, Ω rad/s]: the law from now on (after an external command while
-        that is fresh)."""
+        """A swashplate command [θ0 rad, θs rad, Ω rad/s].
+
+        The law from now on (after an external command while that is fresh).
+        """
         values = list(data)
         if len(values) != 3:
             self._reject("swashplate command", f"expected 3 values [θ0, θs, Ω], got {len(values)}")
@@ -374,8 +389,10 @@ class RigSession:
         self.counts.accepted += 1
 
     def command_pitch(self, theta: float) -> None:
-        """θ_cmd [rad], absolute, through the servo, free-running (an unstamped command cannot
-        answer a lockstep state: it is counted and ignored there)."""
+        """θ_cmd [rad], absolute, through the servo, free-running.
+
+        An unstamped command cannot answer a lockstep state: it is counted and ignored there.
+        """
         if self.lockstep:
             self.counts.unstamped_in_lockstep += 1
             self._warn("unstamped", "lockstep: an unstamped pitch command cannot answer a "
@@ -389,9 +406,12 @@ class RigSession:
         self._record(PITCH_COMMAND.name, cdr.float64(theta))
 
     def command_pitch_stamped(self, theta: float, stamp_ns: int) -> None:
-        """θ_cmd [rad] answering the state stamped ``stamp_ns``: in lockstep only the state
-        the rig waits for (the last published); free-running any state not older than the
-        last one answered. Stale, duplicate and future stamps are counted and ignored."""
+        """θ_cmd [rad] answering the state stamped ``stamp_ns``.
+
+        In lockstep only the state the rig waits for (the last published); free-running any state
+        not older than the last one answered. Stale, duplicate and future stamps are counted and
+        ignored.
+        """
         last = self.last_sample.stamp_ns if self.last_sample is not None else 0
         verdict = self.stamps.judge(stamp_ns, last)
         if verdict == "off_grid":
@@ -445,8 +465,10 @@ class RigSession:
         self.command_pitch_stamped(theta, stamp_ns)
 
     def _take_stamped(self, theta: float, stamp_ns: int) -> None:
-        """Free-running with ``rig.command_delay_ms``: θ_cmd waits until its state's step +
-        the delay (late: at once, counted); else it acts now."""
+        """Free-running with ``rig.command_delay_ms``.
+
+        Θ_cmd waits until its state's step + the delay (late: at once, counted); else it acts now.
+        """
         if self.lockstep or not self.delay.delay_steps:
             self._take_pitch(theta)
             return
@@ -474,6 +496,7 @@ class RigSession:
         self.counts.accepted += 1
 
     def command_airspeed(self, airspeed_mps: float) -> None:
+        """Set U [m/s] from the airspeed topic; a bad value is refused and counted."""
         try:
             self.stepper.set_inputs(airspeed_mps=airspeed_mps)
         except InputError as exc:
@@ -498,9 +521,11 @@ class RigSession:
         return Outcome(True, "reset to the configured initial conditions")
 
     def _mark_reset(self, t_before: float) -> None:
-        """Sim time starts again at 0: the event goes out on ROS and, when recording, into
-        the bag (a message and a metadata record) at a log time after everything before it,
-        where the new segment's log times begin."""
+        """Sim time starts again at 0.
+
+        The event goes out on ROS and, when recording, into the bag (a message and a metadata
+        record) at a log time after everything before it, where the new segment's log times begin.
+        """
         event = json.dumps({"event": "reset", "t_before_s": round(t_before, 9)})
         self.outputs.event(event)
         self.recorder.new_segment(event, t_before)
@@ -511,9 +536,11 @@ class RigSession:
         return self._controller_deadline is not None
 
     def controller_present(self, present: bool) -> None:
-        """While waiting for a controller: whether a peer publishes pitch commands now. The
-        clock starts when one does, or when the wait is over (without one, said as a warning);
-        the bag's log times start then too."""
+        """While waiting for a controller: whether a peer publishes pitch commands now.
+
+        The clock starts when one does, or when the wait is over (without one, said as a warning);
+        the bag's log times start then too.
+        """
         if self._controller_deadline is None:
             return
         if present:
@@ -530,6 +557,7 @@ class RigSession:
         self.recorder.clock_starts()
 
     def pause(self, paused: bool) -> Outcome:
+        """Pause or resume stepping; on resume the pacing starts again from now."""
         self.paused = paused
         if not paused:
             self.pacer.anchor(self.wall(), self.stepper.step_count)
@@ -547,8 +575,10 @@ class RigSession:
                        f"t = {self.stepper.time:.6f} s")
 
     def set_parameters(self, changes: Mapping[str, object]) -> Outcome:
-        """Validate and apply runtime parameters, all or none; unknown keys are ignored
-        (they belong to rclpy)."""
+        """Validate and apply runtime parameters, all or none.
+
+        Unknown keys are ignored (they belong to rclpy).
+        """
         updates: dict[str, ParamValue] = {}
         for key, value in changes.items():
             spec = ALL_PARAMETERS.get(key)
@@ -580,8 +610,11 @@ class RigSession:
         return Outcome(True, "")
 
     def _announce(self, changes: Mapping[str, ParamValue]) -> None:
-        """A parameter change, from any door, in the step it takes effect: the configuration
-        (the law with it) re-published, and a ``parameters`` event, recorded where it acts."""
+        """A parameter change, from any door, in the step it takes effect.
+
+        The configuration (the law with it) re-published, and a ``parameters`` event, recorded where
+        it acts.
+        """
         self.outputs.config(self.config_json)
         event = json.dumps({"event": "parameters", "t_s": round(self.stepper.time, 9),
                             "changes": dict(changes)})
@@ -590,19 +623,24 @@ class RigSession:
 
     # --- diagnostics -------------------------------------------------------------------------
     def motion_state(self) -> str:
+        """The motion seen in the current window: static, oscillating, diverged or unknown."""
         return self.window.motion(self.halted or self.stepper.diverged)
 
     def roll(self) -> None:
-        """Start a new diagnostics window: the node's report does this once a second, after
-        reading :meth:`diagnostics` (which itself changes nothing)."""
+        """Start a new diagnostics window.
+
+        The node's report does this once a second, after reading :meth:`diagnostics` (which itself
+        changes nothing).
+        """
         self.window.roll(self.wall(), self.stepper.step_count, self.pacer.lost_s)
         self.pacer.forget_lateness()
 
     def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
-        """The report over the current window, since the last :meth:`roll` (with
-        ``whole_run``, the run's real-time factor and latency): :func:`report`, which reads
-        and changes nothing, so an error path may report without shortening the next
-        report's window."""
+        """The report over the current window, since the last :meth:`roll`.
+
+        With ``whole_run``, the run's real-time factor and latency. :func:`report` reads and changes
+        nothing, so an error path may report without shortening the next report's window.
+        """
         state = RunState(
             now=self.wall(), dt=self.dt, steps=self.stepper.step_count,
             sim_time_s=self.stepper.time, run_steps=self._run_steps, run_wall0=self._run_wall0,

@@ -39,6 +39,8 @@ DEFAULTS: dict[str, Any] = {k: s.default for k, s in CONTROLLER_PARAMETERS.items
 
 
 class PitchController(Node):
+    """The example PD pitch controller: answers each stamped state with θ_cmd."""
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("pitch_controller", **kwargs)
         for name, value in DEFAULTS.items():
@@ -103,6 +105,7 @@ class PitchController(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
+    """Run the PD controller node until it is interrupted."""
     return run_node("pitch_controller", sys.argv if args is None else args, PitchController)
 
 

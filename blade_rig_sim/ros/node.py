@@ -51,9 +51,12 @@ _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The parameter's documentation for ROS tools. The constraints are stated, not enforced
-    by rclpy: every change, of any type, reaches the session, which validates it (one message
-    for ROS, the live view and the command line) and counts what it refuses."""
+    """The parameter's documentation for ROS tools.
+
+    The constraints are stated, not enforced by rclpy: every change, of any type, reaches the
+    session, which validates it (one message for ROS, the live view and the command line) and counts
+    what it refuses.
+    """
     unit = f" [{spec.unit}]" if spec.unit else ""
     access = "" if spec.runtime else " (read-only: set at start-up)"
     return ParameterDescriptor(description=f"{spec.doc}{unit}{access}", dynamic_typing=True,
@@ -128,6 +131,7 @@ class RigNode(Node):
 
     @property
     def finished(self) -> bool:
+        """Whether the run has ended (its duration reached, or halted)."""
         return self.session.finished
 
     def _start_live(self, values: dict[str, Any]) -> LiveView:
@@ -178,8 +182,11 @@ class RigNode(Node):
         self.session.command_pitch_cdr(data)
 
     def _qos_events(self, kind: Any) -> Any:
-        """Event callbacks for an endpoint on a topic: a peer whose QoS cannot match goes into
-        the session's diagnostics (rclpy's incompatible-QoS events)."""
+        """Event callbacks for an endpoint on a topic.
+
+        A peer whose QoS cannot match goes into the session's diagnostics (rclpy's incompatible-QoS
+        events).
+        """
         def make(topic: str) -> Any:
             def on_incompatible(info: Any) -> None:
                 policy = getattr(info.last_policy_kind, "name", str(info.last_policy_kind))
@@ -211,6 +218,7 @@ class RigNode(Node):
 
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
+        """Publish a step's sample; the clock too when it is ``fresh``."""
         joints, aero, pitch, clock = sample.messages  # the session's CDR, as it records it
         self.pub_joints.publish(joints)
         self.pub_aero.publish(aero)
@@ -221,6 +229,7 @@ class RigNode(Node):
                 self.live.offer(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
+        """Publish a diagnostics report on ``/diagnostics``."""
         status = DiagnosticStatus(name=protocol.STATUS_NAME, hardware_id=protocol.HARDWARE_ID,
                                   level=_LEVELS[report.level], message=report.message)
         status.values = [KeyValue(key=k, value=v) for k, v in report.values.items()]
@@ -231,9 +240,11 @@ class RigNode(Node):
             self.live.diagnostics(report)
 
     def event(self, text: str) -> None:
+        """Publish an event line on the events topic."""
         self.pub_events.publish(String(data=text))
 
     def config(self, text: str) -> None:
+        """Publish the run's parameters (JSON) and tell the live view."""
         self.pub_config.publish(String(data=text))
         if self.live is not None:
             self.live.config_changed()
@@ -243,10 +254,12 @@ class RigNode(Node):
             self.config(self.session.config_json)
 
     def apply_parameters(self, changes: dict[str, object]) -> Outcome:
-        """The one path of a parameter change from any door (ROS, the live view): through
-        rclpy's store, so that GetParameters says what the rig runs, into the session, which
-        validates and announces it, and the timer's period. A value is typed as its parameter
-        is declared first (a JSON 14 is the float 14.0 for a float parameter)."""
+        """The one path of a parameter change from any door (ROS, the live view).
+
+        Through rclpy's store, so that GetParameters says what the rig runs, into the session, which
+        validates and announces it, and the timer's period. A value is typed as its parameter is
+        declared first (a JSON 14 is the float 14.0 for a float parameter).
+        """
         params = []
         for key, value in changes.items():
             spec = ALL_PARAMETERS.get(key)
@@ -260,6 +273,7 @@ class RigNode(Node):
         return Outcome(result.successful, result.reason)
 
     def log(self, level: Level, text: str) -> None:
+        """Log ``text`` at ``level`` on the node's logger."""
         logger = self.get_logger()
         if level == "error":
             logger.error(text)
@@ -273,7 +287,8 @@ def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``rig_node`` (``ros2 run blade_rig_sim rig_node`` or ``blade-rig node``).
 
     The command line's parameters are checked before rclpy starts: a value the rig cannot use
-    is one line and exit status 2, before anything runs."""
+    is one line and exit status 2, before anything runs.
+    """
     argv = sys.argv if args is None else args
     try:
         check_ros_arguments(argv, NODE_NAME)

@@ -68,8 +68,11 @@ def _durability(profiles: Sequence[QosDict]) -> DurabilityPolicy:
 
 
 def subscription_qos(offered: Sequence[QosDict], depth: int) -> QoSProfile:
-    """What a recorder subscribes with (rosbag2's adaptation): reliable if every publisher
-    offers reliable, best effort otherwise; latched as :func:`_durability`."""
+    """What a recorder subscribes with (rosbag2's adaptation).
+
+    Reliable if every publisher offers reliable, best effort otherwise; latched as
+    :func:`_durability`.
+    """
     reliable = _every(offered, "reliability", "reliable")
     return QoSProfile(
         depth=depth, durability=_durability(offered),
@@ -77,7 +80,9 @@ def subscription_qos(offered: Sequence[QosDict], depth: int) -> QoSProfile:
 
 
 def from_metadata(profiles: Sequence[QosDict], depth: int) -> QoSProfile:
-    """What a player offers for a recorded topic: reliable, latched as the recording's
-    publishers were, as ``ros2 bag play`` does."""
+    """What a player offers for a recorded topic.
+
+    Reliable, latched as the recording's publishers were, as ``ros2 bag play`` does.
+    """
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=_durability(profiles))

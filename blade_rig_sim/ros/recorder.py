@@ -1,5 +1,6 @@
-"""``blade-rig record``: record topics of the ROS graph into a rosbag2 MCAP bag, as
-``ros2 bag record`` does.
+"""``blade-rig record``: topics of the ROS graph into a rosbag2 MCAP bag.
+
+Record topics of the ROS graph into a rosbag2 MCAP bag, as ``ros2 bag record`` does.
 
 Raw subscriptions (``raw=True``) hand over the exact CDR bytes that arrived, so the bag holds
 precisely what was on the wire, external commands included. Every topic is recorded unless
@@ -54,6 +55,8 @@ TAKE_BATCH = 10_000
 
 @dataclass(frozen=True, kw_only=True)
 class RecordOptions:
+    """What ``blade-rig record`` records, and how it splits and compresses the bag."""
+
     topics: tuple[str, ...] = ()
     regex: str = ""
     exclude: str = ""
@@ -64,6 +67,7 @@ class RecordOptions:
     flush_interval_s: float = 1.0
 
     def pattern(self, text: str, option: str) -> re.Pattern[str] | None:
+        """``text`` compiled, or None when empty; a bad expression names ``option``."""
         try:
             return re.compile(text) if text else None
         except re.error as exc:
@@ -79,10 +83,12 @@ _SEPARATOR = re.compile(r"^(={80}|MSG:)", re.MULTILINE)
 
 
 def definition_from_sources(response: Any, msgtype: str) -> str | None:
-    """The ros2msg schema text (the type, then each referenced type after a line of ``=``
-    and ``MSG: name``) from a type description's ``.msg`` sources, or None without them; a
-    description of another type, with a name that is not a ROS type name, a forged separator
-    or over :data:`MAX_DEFINITION_BYTES` is refused with :class:`InputError`."""
+    """The ros2msg schema text from a type description's ``.msg`` sources.
+
+    The type, then each referenced type after a line of ``=`` and ``MSG: name``; None without
+    sources. A description of another type, with a name that is not a ROS type name, a forged
+    separator or over :data:`MAX_DEFINITION_BYTES` is refused with :class:`InputError`.
+    """
     sources = {s.type_name: s.raw_file_contents for s in response.type_sources
                if s.encoding == "msg"}
     main = response.type_description.type_description.type_name
@@ -106,6 +112,8 @@ def definition_from_sources(response: Any, msgtype: str) -> str | None:
 
 
 class Recorder(Node):
+    """The recording node: subscribes to matching topics as they appear and writes what arrives."""
+
     def __init__(self, bag: BagWriter, opts: RecordOptions) -> None:
         super().__init__("blade_rig_recorder", parameter_overrides=[
             Parameter("use_sim_time", value=opts.use_sim_time)])
@@ -218,14 +226,18 @@ class Recorder(Node):
             self.get_logger().info("stored the rig's parameters in the bag")
 
     def stop_at(self, stop_ns: int) -> Callable[[], int]:
-        """End the recording at wall time ``stop_ns`` [ns]: no new topics; returns
-        :meth:`take_queued` at that time, for the drain after the signal."""
+        """End the recording at wall time ``stop_ns`` [ns]: no new topics.
+
+        Returns :meth:`take_queued` at that time, for the drain after the signal.
+        """
         self._discovery.cancel()
         return functools.partial(self.take_queued, stop_ns)
 
     def take_queued(self, stop_ns: int) -> int:
-        """Take what is queued on every subscription now (at most TAKE_BATCH each), writing
-        what was sent or received before ``stop_ns``; how many were written."""
+        """Write what is queued on every subscription now; how many were written.
+
+        At most TAKE_BATCH each, and only what was sent or received before ``stop_ns``.
+        """
         kept = 0
         for topic, sub in self._subs.items():
             if sub is None:  # skipped
@@ -256,6 +268,7 @@ class Recorder(Node):
 
 
 def main(out: Path, opts: RecordOptions) -> int:
+    """Record until interrupted; one line on what the bag holds."""
     for text, option in ((opts.regex, "--regex"), (opts.exclude, "--exclude")):
         opts.pattern(text, option)  # a bad pattern is one line before anything starts
     bag = BagWriter(out, flush_interval_s=opts.flush_interval_s, compression=opts.compression,

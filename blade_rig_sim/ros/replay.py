@@ -43,6 +43,8 @@ TICK_S = 0.001
 
 @dataclass(frozen=True, kw_only=True)
 class ReplayOptions:
+    """How ``blade-rig replay`` plays a bag: rate, loop, clock, topics, remaps, start offset [s]."""
+
     rate: float = 1.0
     loop: bool = False
     clock: bool = False
@@ -53,6 +55,7 @@ class ReplayOptions:
 
 
 def parse_remaps(items: Sequence[str]) -> tuple[tuple[str, str], ...]:
+    """``FROM:=TO`` remaps as pairs; anything else is refused with one line."""
     pairs = []
     for item in items:
         src, sep, dst = item.partition(":=")
@@ -77,8 +80,10 @@ class _Plan:
 
 
 def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
-    """The topics with messages (those of ``opts.topics``; not ``/clock`` when the replay
-    makes its own) and the start, from the summaries alone."""
+    """The topics with messages and the start, from the summaries alone.
+
+    The topics are those of ``opts.topics``, without ``/clock`` when the replay makes its own.
+    """
     chosen = {t.name: t for t in bag.topics.values() if t.count
               and (not opts.topics or t.name in opts.topics)
               and not (opts.clock and t.name == protocol.CLOCK.name)}
@@ -98,8 +103,10 @@ def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
 
 
 class Replayer(Node):
-    """Publishes the bag's messages on their schedule, streamed from the files, once
-    subscribers are matched (or after ``wait_for_subscribers_s``)."""
+    """Publishes the bag's messages on their schedule, streamed from the files.
+
+    It starts once subscribers are matched, or after ``wait_for_subscribers_s``.
+    """
 
     def __init__(self, bag: Bag, opts: ReplayOptions) -> None:
         super().__init__(NODE_NAME)
@@ -171,8 +178,10 @@ class Replayer(Node):
             self.finished = True
 
     def report(self, bag: Path, started: float) -> dict[str, object]:
-        """What was published, how late, and how long the start took (from the process's
-        start to the first message read, and to it published)."""
+        """What was published, how late, and how long the start took.
+
+        From the process's start to the first message read, and to it published.
+        """
         span = (self.plan.end_ns - self.t0) * 1e-9
         return {"bag": str(bag), "published": self.published, "bag_span_s": span,
                 "ideal_wall_s": span / self.opts.rate,
@@ -184,6 +193,7 @@ class Replayer(Node):
 
 
 def main(bag: Path, opts: ReplayOptions) -> int:
+    """Replay ``bag`` as ``opts`` says; a JSON line on what was published."""
     if not opts.rate > 0:
         raise InputError(f"--rate must be positive, got {opts.rate}")
     started = time.monotonic()

@@ -1,5 +1,7 @@
-"""The one spin loop and the one process lifecycle of the package's ROS processes (rig,
-controller, recorder)."""
+"""The one spin loop and the one process lifecycle of the package's ROS processes.
+
+Rig, controller, recorder.
+"""
 
 from __future__ import annotations
 
@@ -44,8 +46,10 @@ DRAIN_LIMIT_S = 3.0
 
 
 class _Signals:
-    """SIGINT and SIGTERM, counted, with the wall time [ns] of the first (in place of
-    rclpy's handlers, which shut the context down at once and raise KeyboardInterrupt)."""
+    """SIGINT and SIGTERM, counted, with the wall time [ns] of the first.
+
+    In place of rclpy's handlers, which shut the context down at once and raise KeyboardInterrupt.
+    """
 
     def __init__(self) -> None:
         self.count = 0
@@ -60,10 +64,12 @@ class _Signals:
 
 
 def _drain(signals: _Signals, take: Callable[[], int]) -> None:
-    """Call ``take()`` (take what is queued now; how many were kept) until it has kept nothing
-    for DRAIN_QUIET_S, at most DRAIN_LIMIT_S. Not through the executor: it takes from the
-    queues directly, because the EventsExecutor cannot hand a callback the message info (send
-    and receive times) that tells what came before the signal."""
+    """Call ``take()`` until it has kept nothing for DRAIN_QUIET_S, at most DRAIN_LIMIT_S.
+
+    ``take()`` takes what is queued now and says how many were kept. Not through the executor: it
+    takes from the queues directly, because the EventsExecutor cannot hand a callback the message
+    info (send and receive times) that tells what came before the signal.
+    """
     start = kept_at = time.monotonic()
     while signals.count < 2:
         now = time.monotonic()
@@ -84,9 +90,11 @@ TRANSPORT_PROFILE = "config/fastdds_localhost.xml"
 
 
 def keep_discovery_local(name: str) -> None:
-    """Unless the user chose otherwise, ROS discovery stays on this machine: every node on a
-    graph can set the rig's parameters and publish on its topics, so the graph is not opened to
-    the network by default. Says so, once, on stderr."""
+    """Unless the user chose otherwise, ROS discovery stays on this machine.
+
+    Every node on a graph can set the rig's parameters and publish on its topics, so the graph is
+    not opened to the network by default. Says so, once, on stderr.
+    """
     if DISCOVERY_RANGE not in os.environ:
         os.environ[DISCOVERY_RANGE] = "LOCALHOST"
         print(f"{name}: ROS discovery kept on this machine ({DISCOVERY_RANGE}=LOCALHOST); "
@@ -94,8 +102,10 @@ def keep_discovery_local(name: str) -> None:
 
 
 def use_package_profile() -> None:
-    """Unless the user names a Fast DDS profile file of their own, this process uses the
-    package's (:data:`TRANSPORT_PROFILE`), as ``make`` and the tests do."""
+    """Use the package's Fast DDS profile unless the user names one of their own.
+
+    The profile is :data:`TRANSPORT_PROFILE`, as ``make`` and the tests use it.
+    """
     if not any(os.environ.get(v) for v in PROFILE_VARIABLES):
         os.environ[PROFILE_VARIABLES[1]] = str(share_file(TRANSPORT_PROFILE))
 
@@ -106,18 +116,20 @@ def run_node(
     on_exit: Callable[[NodeT], None] = lambda node: None,
     drain: Callable[[NodeT, int], Callable[[], int]] | None = None,
 ) -> int:
-    """A ROS process: ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor``
-    (the best 1 kHz executor here) until shutdown or ``done(node)``, then ``on_exit(node)``,
-    destroy it and shut rclpy down. A :class:`BladeRigError` while building or running (a
-    refused parameter, a bag that exists) is printed as one line, ``NAME: problem``, and gives
-    exit status 2.
+    """Run one node as a ROS process; its exit status.
+
+    ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor`` (the best 1 kHz executor
+    here) until shutdown or ``done(node)``, then ``on_exit(node)``, destroy it and shut rclpy down.
+    A :class:`BladeRigError` while building or running (a refused parameter, a bag that exists) is
+    printed as one line, ``NAME: problem``, and gives exit status 2.
 
     SIGINT and SIGTERM end the spin between two callbacks, never inside one: rclpy's own
     handlers raise KeyboardInterrupt wherever Python is, and in the rig that was once inside
     the bag writer's chunk flush, which left the recording's last second an empty chunk. With
     ``drain``, ``drain(node, the signal's wall time [ns])`` returns the node's way of taking
     what is queued for it, which :func:`_drain` calls until nothing more comes, so that nothing
-    sent before the signal is lost."""
+    sent before the signal is lost.
+    """
     from rclpy.experimental import EventsExecutor
 
     keep_discovery_local(name)

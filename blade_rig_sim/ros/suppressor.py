@@ -1,5 +1,6 @@
-"""``flutter_suppressor``: the model-based suppressor (LQR + Kalman, delay in the design) as a
-free-running ROS controller.
+"""``flutter_suppressor``: the model-based suppressor as a ROS node.
+
+The model-based suppressor (LQR + Kalman, delay in the design) as a free-running ROS controller.
 
 It waits for the rig's latched ``/blade_rig/config``, designs on the rig's own parameters and
 servo (:func:`~blade_rig_sim.control.design.design`, with ``delay_steps`` + ``extra_delay_ms``
@@ -44,6 +45,8 @@ def _stamp_ns(msg: JointState) -> int:
 
 
 class FlutterSuppressor(Node):
+    """The flutter suppressor node: a stored design answering the rig's stamped states."""
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.opts: dict[str, Any] = {}
@@ -129,6 +132,7 @@ class FlutterSuppressor(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
+    """Run the suppressor node; on exit a JSON line with its answers and skipped states."""
     return run_node(NODE_NAME, sys.argv if args is None else args, FlutterSuppressor,
                     on_exit=lambda node: print(json.dumps(
                         {"answers": node.answers, "states_skipped": node.skipped}), flush=True))

@@ -30,8 +30,11 @@ def _qos(profiles: list[QosDict]) -> str:
 
 
 def info_table(info: BagInfo) -> str:
-    """Files, size, duration, start and end, messages, then a row per topic (those without
-    messages too): type, count, rate and the offered QoS."""
+    """The ``bag info`` table of a bag.
+
+    Files, size, duration, start and end, messages, then a row per topic (those without messages
+    too): type, count, rate and the offered QoS.
+    """
     lines = [
         f"Files:             {', '.join(f.path for f in info.files)}",
         f"Bag size:          {_size(info.size_bytes)}",

@@ -1,4 +1,6 @@
-"""``blade-rig up CONFIG.yaml``: the rig, a recorder and controllers as one unit::
+"""``blade-rig up CONFIG.yaml``: the rig, a recorder and controllers as one unit.
+
+A bring-up file::
 
     rig:                        # required
       config: config/rig.yaml   # parameters file (default: the packaged one)
@@ -30,6 +32,7 @@ KEYS = {"rig", "record", "controllers"}
 
 
 def load(path: Path) -> dict[str, Any]:
+    """A bring-up file, checked: a ``rig`` mapping and only known keys."""
     doc = read_yaml(path, "bring-up")
     if not isinstance(doc, dict) or not isinstance(doc.get("rig"), dict):
         raise InputError(f"{path}: needs a 'rig' mapping")
@@ -39,6 +42,7 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def up(path: Path) -> int:
+    """Start what the bring-up file at ``path`` names, and stop it all together."""
     doc = load(path)
     base = path.parent
     rig = doc["rig"]

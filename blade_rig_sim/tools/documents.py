@@ -1,5 +1,7 @@
-"""The fields of the YAML documents users write (run sheets, bring-up files), checked one by
-one: a wrong type or value is one :class:`InputError` naming the file and the field."""
+"""The fields of the YAML documents users write (run sheets, bring-up files), checked one by one.
+
+A wrong type or value is one :class:`InputError` naming the file and the field.
+"""
 
 from __future__ import annotations
 
@@ -12,24 +14,28 @@ from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS, SUPPRESSOR_PARAM
 
 
 def mapping(value: object, what: str) -> dict[str, Any]:
+    """``value`` if it is a mapping with string keys; else refused naming ``what``."""
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
         raise InputError(f"{what} must be a mapping")
     return value
 
 
 def items(value: object, what: str) -> list[Any]:
+    """``value`` if it is a list; else refused naming ``what``."""
     if not isinstance(value, list):
         raise InputError(f"{what} must be a list")
     return value
 
 
 def text(value: object, what: str) -> str:
+    """``value`` if it is a non-empty string; else refused naming ``what``."""
     if not isinstance(value, str) or not value:
         raise InputError(f"{what} must be a non-empty string")
     return value
 
 
 def number(value: object, what: str, *, minimum: float = -math.inf) -> float:
+    """``value`` as a float if it is a finite number ≥ ``minimum``; else refused."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{what} must be a number, got {value!r:.40}")
     if not math.isfinite(value) or value < minimum:
@@ -38,6 +44,7 @@ def number(value: object, what: str, *, minimum: float = -math.inf) -> float:
 
 
 def path(base: Path, value: object, what: str) -> Path:
+    """``value`` (a non-empty string) as a path relative to ``base``."""
     return base / text(value, what)
 
 
@@ -46,8 +53,10 @@ CONTROLLERS = {"pd": CONTROLLER_PARAMETERS, "suppressor": SUPPRESSOR_PARAMETERS}
 
 
 def controller(value: object, what: str) -> dict[str, float | bool | str]:
-    """A controller's parameters (``type``: pd, the default, or suppressor), validated
-    against that controller's own table."""
+    """A controller's parameters, validated against that controller's own table.
+
+    ``type`` is pd (the default) or suppressor.
+    """
     items = dict(mapping(value, what))
     kind = items.pop("type", "pd")
     table = CONTROLLERS.get(kind) if isinstance(kind, str) else None

@@ -1,5 +1,7 @@
-"""The options that several ``blade-rig`` verbs share (a run's operating point, ``--set``,
-``--onera-set``), and how they become the model's parameters."""
+"""The options that several ``blade-rig`` verbs share.
+
+A run's operating point, ``--set``, ``--onera-set``, and how they become the model's parameters.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from blade_rig_sim.errors import InputError
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
+    """Add the operating-point options (``--config``, ``--case``, ``--U``, …, ``--set``)."""
     p.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
     p.add_argument("--case", choices=("A", "B", "C"))
     p.add_argument("--U", dest="airspeed_mps", type=float, metavar="M_PER_S", help="airspeed")
@@ -30,6 +33,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_onera_set(p: argparse.ArgumentParser) -> None:
+    """Add ``--onera-set``."""
     from blade_rig_sim.model.onera_sets import ONERA_SETS
 
     p.add_argument("--onera-set", metavar="NAME", help="a named set of ONERA constants ("
@@ -45,6 +49,7 @@ _OPTION_KEYS = {
 
 
 def overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The model parameters the options set, as ``{key: value}``."""
     out: dict[str, object] = {
         key: getattr(args, attr)
         for attr, key in _OPTION_KEYS.items()
@@ -66,6 +71,7 @@ def set_values(items: Sequence[str]) -> dict[str, int | float | str]:
 
 
 def scalar(text: str) -> int | float | str:
+    """A ``--set`` value: an int, else a float, else the text."""
     try:
         return int(text)
     except ValueError:
@@ -77,6 +83,7 @@ def scalar(text: str) -> int | float | str:
 
 
 def load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """The run's configuration from ``--config`` and the options."""
     from blade_rig_sim.model.params import load_config
 
     return load_config(args.config, overrides(args), onera=onera_values(args))

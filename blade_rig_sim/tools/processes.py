@@ -20,8 +20,11 @@ STOP_TIMEOUT_S = 10.0
 
 
 def ros_value(value: object) -> str:
-    """A parameter value as ``-p name:=value`` wants it, read back by ROS's YAML parser as
-    the same value and type (floats keep their decimal point, ``"7"`` stays a string)."""
+    """A parameter value as ``-p name:=value`` wants it.
+
+    ROS's YAML parser reads it back as the same value and type: floats keep their decimal point,
+    ``"7"`` stays a string.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -34,6 +37,7 @@ def ros_value(value: object) -> str:
 
 
 def ros_args(params_file: Path | None, params: Mapping[str, object]) -> list[str]:
+    """``--ros-args`` with a parameters file and ``-p`` for each parameter."""
     args = ["--ros-args"]
     if params_file is not None:
         args += ["--params-file", str(params_file)]
@@ -43,6 +47,7 @@ def ros_args(params_file: Path | None, params: Mapping[str, object]) -> list[str
 
 
 def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
+    """The command line of a rig node process."""
     return [sys.executable, "-m", "blade_rig_sim.ros.node", *ros_args(params_file, params)]
 
 
@@ -54,6 +59,7 @@ def controller_command(params: Mapping[str, object]) -> list[str]:
 
 
 def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:
+    """The command line of a recorder process for ``topics``."""
     return [sys.executable, "-m", "blade_rig_sim", "record", *topics, "-o", str(output)]
 
 

@@ -1,4 +1,6 @@
-"""``blade-rig runsheet SHEET.yaml``: a wind-tunnel test matrix, one recorded bag per run::
+"""``blade-rig runsheet SHEET.yaml``: a wind-tunnel test matrix, one recorded bag per run.
+
+A run sheet::
 
     output: bags/sweep-1            # created; holds one bag per run, index.json and index.md
     config: config/rig.yaml         # optional base parameters file
@@ -49,6 +51,8 @@ SHEET_OWNED = {"rig.record", "rig.bag_dir", "rig.bag_name", "rig.duration_s", "r
 
 @dataclass(frozen=True)
 class Run:
+    """One run of a sheet: its name, dwell [s], parameters and controller."""
+
     name: str
     dwell_s: float
     params: dict[str, Any]
@@ -58,6 +62,8 @@ class Run:
 
 @dataclass(frozen=True)
 class Sheet:
+    """A run sheet: the output folder, the config, the real-time factor and the runs."""
+
     output: Path
     config: Path
     real_time_factor: float
@@ -65,6 +71,7 @@ class Sheet:
 
 
 def load_sheet(path: Path) -> Sheet:
+    """The run sheet at ``path``, every run's parameters checked before any runs."""
     doc = read_yaml(path, "run sheet")
     if not isinstance(doc, dict):
         raise InputError(f"{path}: a run sheet is a mapping with output and runs")

@@ -1,5 +1,8 @@
-"""The ``blade-rig`` verbs, one function each: ``cmd_NAME(args)`` does the work of ``blade-rig
-NAME`` and returns its exit status (:mod:`blade_rig_sim.tools.cli` parses the command line)."""
+"""The ``blade-rig`` verbs, one function each.
+
+``cmd_NAME(args)`` does the work of ``blade-rig NAME`` and returns its exit status
+(:mod:`blade_rig_sim.tools.cli` parses the command line).
+"""
 
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ MAX_KEQ_RATIO = 100.0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """``blade-rig simulate``: one run offline; its summary as JSON."""
     from blade_rig_sim.analysis.amplitude import reference_phi, run_amplitude
     from blade_rig_sim.stepping.simulate import simulate
 
@@ -52,6 +56,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_flutter(args: argparse.Namespace) -> int:
+    """``blade-rig flutter``: the flutter boundary, and the LCO amplitude at ``--U``, as JSON."""
     from blade_rig_sim.model import flutter
 
     config = load(args)
@@ -103,6 +108,7 @@ def _model_overrides(args: argparse.Namespace) -> argparse.Namespace:
 
 
 def cmd_linearize(args: argparse.Namespace) -> int:
+    """``blade-rig linearize``: the state-space model at an operating point."""
     from blade_rig_sim.control.linear import linearize
 
     lm = linearize(load(_model_overrides(args)), servo=_servo(args), side=args.side)
@@ -117,6 +123,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
 
 def cmd_suppressor_design(args: argparse.Namespace) -> int:
+    """``blade-rig suppressor-design``: an LQR + Kalman design, with its margins."""
     from blade_rig_sim.control.design import (
         Weights,
         delay_margin,
@@ -142,6 +149,7 @@ def cmd_suppressor_design(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    """``blade-rig record``: record topics into a bag."""
     from blade_rig_sim.ros.recorder import RecordOptions
     from blade_rig_sim.ros.recorder import main as record_main
 
@@ -162,6 +170,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    """``blade-rig replay``: publish a bag's messages on their schedule."""
     from blade_rig_sim.ros.replay import ReplayOptions, parse_remaps
     from blade_rig_sim.ros.replay import main as replay_main
 
@@ -180,6 +189,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_runsheet(args: argparse.Namespace) -> int:
+    """``blade-rig runsheet``: run a test matrix, one bag per run."""
     from blade_rig_sim.tools.runsheet import execute, load_sheet
 
     index = execute(load_sheet(args.sheet))
@@ -189,12 +199,14 @@ def cmd_runsheet(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
+    """``blade-rig up``: the rig, a recorder and controllers from one file."""
     from blade_rig_sim.tools.bringup import up
 
     return up(args.config_file)
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
+    """``blade-rig paper``: the paper's figures and claims, as a report."""
     from blade_rig_sim.report.paper import build
     from blade_rig_sim.report.sweeps import SchedulerTLS, connect
 
@@ -220,14 +232,18 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_node(args: argparse.Namespace) -> int:
+    """``blade-rig node``: the rig node itself."""
     from blade_rig_sim.ros.node import main as node_main
 
     return node_main(node_argv(args))
 
 
 def node_argv(args: argparse.Namespace) -> list[str]:
-    """The rig node's command line: the parameters file, the ONERA set's values, ``--live``,
-    then the user's ``-p`` items (rcl applies them in this order, so the user's win)."""
+    """The rig node's command line.
+
+    The parameters file, the ONERA set's values, ``--live``, then the user's ``-p`` items (rcl
+    applies them in this order, so the user's win).
+    """
     from blade_rig_sim.resources import default_config_path
 
     config = args.config if args.config is not None else default_config_path()
@@ -250,6 +266,7 @@ def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
+    """``blade-rig analyze``: a bag's summary and figures."""
     from blade_rig_sim.analysis.plots import plot_recording
     from blade_rig_sim.analysis.recording import load_segments
     from blade_rig_sim.analysis.summary import summarize
@@ -280,6 +297,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """``blade-rig compare``: two recordings side by side."""
     from blade_rig_sim.analysis.plots import plot_comparison
     from blade_rig_sim.analysis.recording import load_recording
     from blade_rig_sim.analysis.summary import summarize
@@ -301,6 +319,7 @@ def _default_analysis_dir(bag: Path) -> Path:
 
 
 def cmd_bag_info(args: argparse.Namespace) -> int:
+    """``blade-rig bag info``: what a bag holds, as a table or JSON."""
     from blade_rig_sim.bags.reader import bag_info
     from blade_rig_sim.tools.baginfo import info_table
 
@@ -310,6 +329,7 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
 
 
 def cmd_bag_repair(args: argparse.Namespace) -> int:
+    """``blade-rig bag repair``: make a bag's files whole again."""
     from blade_rig_sim.bags.repair import repair
 
     print(json.dumps(repair(args.bag).as_dict()))
