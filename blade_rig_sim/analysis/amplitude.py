@@ -76,5 +76,27 @@ def window_amplitude(phi: FloatArray, phi_ref: float) -> tuple[float, float]:
 def run_amplitude(
     phi: FloatArray, phi_ref: float, *, fraction: float = DEFAULTS.window_fraction
 ) -> tuple[float, float]:
-    """(μ, μ_pp) of a sampled φ(t) over its steady window (the last ``fraction``)."""
+    """(μ, μ_pp) of a sampled φ(t) over its steady window (MODEL.md §5.4).
+
+    Parameters
+    ----------
+    phi : ndarray
+        φ [rad] at every sample of the run.
+    phi_ref : float
+        The φ that μ is relative to [rad]: φ_a, the freeplay half-width (:func:`reference_phi`).
+    fraction : float
+        The steady window: the last ``fraction`` of the samples.
+
+    Returns
+    -------
+    tuple of float
+        μ = max ``|φ|`` / φ_ref and μ_pp = ½ (max φ − min φ) / φ_ref over the window.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 1001)
+    >>> run_amplitude(0.002 + 0.01 * np.sin(2 * np.pi * 10 * t), 0.005)
+    (2.4, 2.0)
+    """
     return window_amplitude(phi[steady_window(phi.size, fraction)], phi_ref)

@@ -109,9 +109,23 @@ def largest_lyapunov(
     config: SimConfig, *, transient_s: float = DEFAULTS.transient_s,
     periods: int = DEFAULTS.lyapunov_periods,
 ) -> float:
-    """λ1 [1/s] of one run of ``config`` (a batch of one); nan if the run diverges.
+    """λ1 [1/s] of one run of ``config`` (a batch of one), by Benettin's method.
 
-    It averages ``periods`` renormalisations after the transient and the settling ones.
+    Parameters
+    ----------
+    config : SimConfig
+        The run: model, operating point and initial state.
+    transient_s : float
+        Sim time before the companion is placed [s].
+    periods : int
+        Renormalisation intervals averaged, after the settling ones; an interval is one
+        forcing period, or ``unforced_renorm_s`` for an unforced run.
+
+    Returns
+    -------
+    float
+        λ1 [1/s]: positive for chaos, about 0 on a limit cycle, negative at a stable point;
+        nan if the run diverges.
     """
     batch = BatchStepper(config, 1)
     batch.advance(round(transient_s / config.dt_s))

@@ -133,6 +133,24 @@ def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recor
     """A bag's (last) segment or a ``blade-rig simulate`` npz.
 
     When the bag has several segments (the rig was reset), its warnings say so.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory, one of its ``.mcap`` files, or an ``.npz``.
+    joints : JointNames
+        The names of the flap and pitch joints in ``/joint_states`` (a foreign bag's may differ).
+
+    Returns
+    -------
+    Recording
+        β, φ [rad] and their rates on the bag's sim-time base, with the aerodynamic and pitch
+        streams where the bag has them, and the rig's configuration if it was recorded.
+
+    Raises
+    ------
+    BagError
+        For a missing, damaged or foreign file, or one without joint states.
     """
     segments = load_segments(path, joints)
     return segments[-1]

@@ -95,7 +95,21 @@ def _empty() -> Section:
 def external_section(
     rec: Recording, transient_s: float = DEFAULTS.transient_s
 ) -> Section:
-    """States at t_k = 2πk/Ω (sin Ωt = 0, cos Ωt > 0), by cubic Hermite interpolation (§7.3)."""
+    """The external-clock Poincaré section of a forced run (MODEL.md §7.3).
+
+    Parameters
+    ----------
+    rec : Recording
+        A forced run (Ω > 0), with φ' and φ'' sampled at every step.
+    transient_s : float
+        Sim time left out at the start [s].
+
+    Returns
+    -------
+    Section
+        The states at t_k = 2πk/Ω (sin Ωt = 0, cos Ωt > 0) after the transient, by cubic
+        Hermite interpolation between the samples either side.
+    """
     w = after_transient(rec, transient_s)
     t = rec.t[w]
     if rec.omega_radps <= 0 or t.size < 3:

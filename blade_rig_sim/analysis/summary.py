@@ -107,7 +107,25 @@ def summarize(
     rec: Recording, *, transient_s: float = DEFAULTS.transient_s, lyapunov: bool = True,
     window_fraction: float = DEFAULTS.window_fraction,
 ) -> Summary:
-    """μ, μ_pp (over the last ``window_fraction``), dominant frequencies and the class."""
+    """μ, μ_pp, dominant frequencies and the §7.3 class of a recorded run.
+
+    Parameters
+    ----------
+    rec : Recording
+        A bag's segment or a simulated run (:func:`~.recording.load_recording`).
+    transient_s : float
+        The start of the run left out of the sections and λ1 [s].
+    lyapunov : bool
+        Whether λ1 may be computed (by re-simulating the run's configuration) when the
+        section does not decide the class; a bag without its configuration has none.
+    window_fraction : float
+        The steady window of μ and μ_pp: the last ``window_fraction`` of the run.
+
+    Returns
+    -------
+    Summary
+        Its :meth:`~Summary.as_dict` is what ``blade-rig analyze`` writes as summary.json.
+    """
     n = rec.t.size
     last = steady_window(n, window_fraction)
     result = classify(rec, transient_s=transient_s, lyapunov=lyapunov)

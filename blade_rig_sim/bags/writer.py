@@ -112,6 +112,36 @@ class BagWriter:
     record --max-bag-size/--max-bag-duration`` do: a new file ``NAME_k.mcap`` starts, with
     every schema, channel and metadata record again (each file reads on its own), once the
     current one holds that many bytes or that much log time; ``metadata.yaml`` lists them all.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag directory to create; it must not exist.
+    flush_interval_s : float
+        How often written chunks are flushed to disk [s]: at most this much is lost to a crash.
+    chunk_bytes : int
+        The uncompressed size a chunk is closed at [bytes].
+    compression : {"zstd", "lz4", "none"}
+        The chunks' compression.
+    max_file_bytes : int
+        Split into a new file at this size [bytes]; 0: no limit.
+    max_file_duration_s : float
+        Split into a new file after this much log time [s]; 0: no limit.
+
+    Raises
+    ------
+    BagError
+        When ``path`` exists, or cannot be created.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from blade_rig_sim.bags import cdr
+    >>> with BagWriter(pathlib.Path(tempfile.mkdtemp()) / "run") as bag:
+    ...     bag.add_topic("/speed", "std_msgs/msg/Float64")
+    ...     bag.write("/speed", 1_000_000_000, cdr.float64(12.5))
+    ...     bag.counts
+    {'/speed': 1}
     """
 
     def __init__(

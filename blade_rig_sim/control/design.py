@@ -111,7 +111,32 @@ def design(
     config: SimConfig, *, delay_steps: int, period_s: float | None = None,
     servo: ServoSpec = DEFAULT_SERVO, weights: Weights = DEFAULT_WEIGHTS,
 ) -> Suppressor:
-    """The suppressor for ``config``'s operating point and a loop delay of ``delay_steps``."""
+    """The LQR + Kalman suppressor for ``config``'s operating point.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The rig's model and operating point; the design linearises it with the servo.
+    delay_steps : int
+        The loop delay the design assumes, in control periods (0–50): a command answers the
+        state that many periods old.
+    period_s : float, optional
+        The control period [s]; default the rig's step dt.
+    servo : ServoSpec
+        The pitch servo of the plant.
+    weights : Weights
+        The LQR and Kalman weights.
+
+    Returns
+    -------
+    Suppressor
+        The discrete design: matrices, gains, labels and operating point.
+
+    Raises
+    ------
+    InputError
+        For a delay outside 0–50, or an operating point :func:`~.linear.linearize` refuses.
+    """
     import control
 
     if not 0 <= delay_steps <= 50:

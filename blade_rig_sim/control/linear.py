@@ -166,7 +166,30 @@ def _jacobian(f: Callable[[FloatArray], FloatArray], x: FloatArray, n: int) -> F
 
 def linearize(config: SimConfig, *, servo: ServoSpec = DEFAULT_SERVO, side: Side = "auto"
               ) -> LinearModel:
-    """The rig at ``config``'s case, U and θ0, linearised with its servo (module docstring)."""
+    """The rig at ``config``'s case, U and θ0, linearised with its servo.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The model and operating point; θs and Ω are not used (the swashplate law is off).
+    servo : ServoSpec
+        The pitch servo whose states (θ_con, θ_con') end the state vector.
+    side : {"auto", "inside", "outside", "equivalent"}
+        Which linear model of the freeplay spring (see the module docstring); ``"auto"`` is
+        the side the equilibrium is on.
+
+    Returns
+    -------
+    LinearModel
+        x' = A x + B u, y = C x + D u in deviations from the equilibrium (x_eq, u_eq), with
+        labelled states, input θ_cmd [rad] and outputs β, φ, β', φ'.
+
+    Raises
+    ------
+    InputError
+        When there is no static equilibrium, when it lies on the freeplay's edge (a
+        Jacobian there is a model of neither side), or when ``side`` does not apply.
+    """
     model = config.model
     u_eq = config.operating.theta0_rad
     x_eq = equilibrium(config, u_eq)

@@ -247,7 +247,25 @@ def describing_function_curve(model: Model, mu: npt.ArrayLike) -> DescribingFunc
 def lco_amplitude(model: Model, airspeed_mps: float, *, mu_max: float = 50.0) -> float:
     """μ of the stable LCO predicted by describing function at U (branch dU_F/dμ > 0, §6.3).
 
-    Returns nan when U is below the DF fold (no LCO) or above the branch's range.
+    Parameters
+    ----------
+    model : Model
+        The blade, with freeplay.
+    airspeed_mps : float
+        U [m/s].
+    mu_max : float
+        The largest amplitude ratio searched.
+
+    Returns
+    -------
+    float
+        μ = max ``|φ|`` / φ_a; nan when U is below the DF fold (no LCO) or above the branch's range.
+
+    Examples
+    --------
+    >>> from blade_rig_sim.model.params import preset
+    >>> round(lco_amplitude(preset("A").model, 10.0), 2)  # the paper's 1.979
+    1.98
     """
     k_phi = model.structure.K_phi
 

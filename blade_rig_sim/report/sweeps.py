@@ -203,7 +203,43 @@ def sweep(
     lyapunov: LyapunovRows = "none", progress: bool = False, client: Client | None = None,
     **rows: npt.ArrayLike,
 ) -> SweepResult:
-    """Integrate one row per element of the broadcast ``rows`` arrays (see :class:`SweepJob`)."""
+    """Integrate one row per element of the broadcast ``rows`` arrays, on the batched kernel.
+
+    Parameters
+    ----------
+    config : SimConfig
+        What every row shares; the rows override its inputs or initial state.
+    duration_s : float
+        Each row's run [s].
+    transient_s : float
+        The part of the run before its window of sections and amplitudes [s].
+    max_sections : int
+        Section points kept per row.
+    lyapunov : {"none", "all", "undecided"}
+        Which rows get λ1: none, all, or those whose section does not decide their class.
+    progress : bool
+        Show a progress bar.
+    client : dask.distributed.Client, optional
+        Run the blocks on its workers instead of this process's cores.
+    **rows : array_like
+        Per-row values of the inputs (``airspeed_mps``, ``theta0_rad``, …) or initial states
+        (``phi``, ``phi_dot``, …), broadcast together.
+
+    Returns
+    -------
+    SweepResult
+        Per row: statistics, section, divergence and λ1; :meth:`~SweepResult.classify` classes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from blade_rig_sim.model.params import preset
+    >>> unforced = preset("A", theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.1)
+    >>> res = sweep(unforced, duration_s=20.0, transient_s=10.0,
+    ...             airspeed_mps=np.array([10.0, 14.0, 18.0]))
+    >>> [round(float(m), 2) for m in res.mu]
+    [2.56, 2.7, 4.11]
+    """
     job = SweepJob.of(config, duration_s=duration_s, transient_s=transient_s,
                       max_sections=max_sections, lyapunov=lyapunov, **rows)
     return run([job], client=client, progress=progress)[0]

@@ -155,6 +155,21 @@ class Stepper(_Stepping):
 
     The constructor compiles (or loads from cache) and runs the kernel once, so that no cold
     compile can land inside a real-time loop.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The model, its operating point (U, θ0, θs, Ω), the initial state and the step dt [s].
+
+    Examples
+    --------
+    >>> from blade_rig_sim.model.params import preset
+    >>> s = Stepper(preset("A", airspeed_mps=14.0, initial__phi_rad=0.1))
+    >>> s.step(), s.step_count, round(s.time, 6)
+    (True, 1, 0.001)
+    >>> s.set_inputs(airspeed_mps=12.0)
+    >>> s.input("airspeed_mps")
+    12.0
     """
 
     def __init__(self, config: SimConfig) -> None:
@@ -219,8 +234,17 @@ class Stepper(_Stepping):
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
         """Set the operating point (:data:`INPUT_NAMES`) from the next step on.
 
-        Each value is validated against its parameter's range (``theta0_rad`` against
-        ``theta0_deg`` …).
+        Parameters
+        ----------
+        **inputs : float
+            Any of ``airspeed_mps`` (U [m/s]), ``theta0_rad`` (θ0 [rad]), ``theta_s_rad``
+            (θs [rad]) and ``omega_radps`` (Ω [rad/s]); the others keep their values.
+
+        Raises
+        ------
+        InputError
+            For an unknown name, or a value that is not finite or outside its parameter's
+            range (``theta0_rad`` is checked against ``theta0_deg``'s …); nothing is set then.
         """
         for col, value in checked_inputs(inputs).items():
             if value.ndim:
@@ -232,6 +256,15 @@ class Stepper(_Stepping):
 
         It is extrapolated over the step as θ + θ'τ + θ''τ²/2 [rad], so that θ_con' and
         θ_con'' exist (§1.4).
+
+        Parameters
+        ----------
+        theta : float
+            θ at the start of the step [rad].
+        theta_dot : float
+            θ' [rad/s].
+        theta_ddot : float
+            θ'' [rad/s²].
         """
         self._u[kernel.U_EXT_P] = finite("theta", theta)
         self._u[kernel.U_EXT_V] = finite("theta_dot", theta_dot)
@@ -239,7 +272,13 @@ class Stepper(_Stepping):
 
     # --- stepping ----------------------------------------------------------------------------
     def step(self) -> bool:
-        """Advance one step of dt. Returns False (and stays put) once the run has diverged."""
+        """Advance one step of dt.
+
+        Returns
+        -------
+        bool
+            False once the run has diverged (MODEL.md §7.3); the state then stays put.
+        """
         if self.diverged_at is not None:
             return False
         n = self._step_count
@@ -251,7 +290,18 @@ class Stepper(_Stepping):
         return True
 
     def advance(self, nsteps: int) -> bool:
-        """Advance ``nsteps`` steps in one compiled call (inputs held); False if it diverged."""
+        """Advance ``nsteps`` steps in one compiled call, the inputs held.
+
+        Parameters
+        ----------
+        nsteps : int
+            Steps of dt to take.
+
+        Returns
+        -------
+        bool
+            False if the run diverged on the way; it stops at the diverging step.
+        """
         if self.diverged_at is not None:
             return False
         taken = self._kernel.advance(self._step_count, self.dt, nsteps, self._q, self.p, self._u)
@@ -330,6 +380,24 @@ class BatchStepper(_Stepping):
 
     Rows that diverge are frozen and marked with the step after which they did
     (:attr:`div_step`, −1 while alive). Advancing is parallel over rows on all local cores.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The model and step shared by every row; each row starts at its initial state and
+        operating point, which :meth:`set_state` and :meth:`set_inputs` change per row.
+    m : int
+        The number of rows M.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from blade_rig_sim.model.params import preset
+    >>> batch = BatchStepper(preset("A", initial__phi_rad=0.1), 3)
+    >>> batch.set_inputs(airspeed_mps=np.array([8.0, 12.0, 16.0]))
+    >>> batch.advance(1000)
+    >>> batch.current_state().shape, bool(batch.alive.all())
+    ((3, 4), True)
     """
 
     def __init__(self, config: SimConfig, m: int) -> None:
