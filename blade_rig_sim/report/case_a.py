@@ -1,6 +1,6 @@
-"""The paper's §5–6, case A (freeplay, linear aerodynamics): Figs.
+"""The paper's §5–6, case A (freeplay, linear aerodynamics).
 
-2–6 and claims eq-5.2, A1–A8, F1, F2, C2.
+Figs. 2–6 and claims eq-5.2, A1–A8, F1, F2, C2.
 """
 
 from __future__ import annotations
@@ -233,9 +233,9 @@ def fig4(rep: Report) -> None:
 
 def forced_run(rep: Report, case: Case, **kw: ParamValue) -> tuple[
         Recording, Section, Classification]:
-    """110 s of a forced run from rest (Figs.
+    """110 s of a forced run from rest, as in Figs. 6 and 8.
 
-    6 and 8): the recording, its external-clock section and its §7.3 class.
+    The recording, its external-clock section and its §7.3 class.
     """
     rec = rep.trajectory(case, 110.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0, **kw)
     return rec, external_section(rec), classify(rec)

@@ -1,6 +1,6 @@
-"""The paper's §7, case B (linear spring, ONERA stall): Figs.
+"""The paper's §7, case B (linear spring, ONERA stall).
 
-7 and 8, claims B1, B2, and the 34 Hz check of the stall model (§4.2).
+Figs. 7 and 8, claims B1, B2, and the 34 Hz check of the stall model (§4.2).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""The paper's §8, case C (freeplay and stall): Figs.
+"""The paper's §8, case C (freeplay and stall).
 
-9–15 and claims C1, C3–C8, with the C1 calibration (``--sensitivity``).
+Figs. 9–15 and claims C1, C3–C8, with the C1 calibration (``--sensitivity``).
 """
 
 from __future__ import annotations
