@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from blade_rig_sim.analysis.recording import Recording
-from blade_rig_sim.analysis.sections import external_section
+from blade_rig_sim.analysis.sections import external_section, maxima_section
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.report.paper import build
 from blade_rig_sim.report.sweeps import sweep
@@ -71,6 +71,18 @@ def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
     np.testing.assert_allclose(res.sec_phi[0, :n], sec.phi[:n], atol=1e-12)
     np.testing.assert_allclose(res.sec_phi_dot[0, :n], sec.phi_dot[:n], atol=1e-9)
     np.testing.assert_array_equal(res.sec_phi[0], res.sec_phi[1])  # rows are independent
+
+
+def test_an_unforced_rows_section_is_the_maxima_of_phi_of_one_trajectory() -> None:
+    cfg = preset("A", airspeed_mps=14.0, theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0,
+                 initial__phi_rad=0.1)
+    res = sweep(cfg, duration_s=30.0, transient_s=10.0, airspeed_mps=np.array([14.0, 20.0]))
+    sec = maxima_section(Recording.from_trajectory(simulate(cfg, 30.0)))
+    n = int(res.sec_n[0])
+    assert n > 100 and n in (sec.phi.size - 1, sec.phi.size)
+    np.testing.assert_allclose(res.sec_phi[0, :n], sec.phi[:n], atol=1e-9)
+    assert not res.sec_phi_dot[0, :n].any()
+    assert res.classify() == ["periodic-1", "periodic-1"]  # the internal clock decides
 
 
 @pytest.mark.integration  # the whole quick report, end to end

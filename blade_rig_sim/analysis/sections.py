@@ -8,8 +8,9 @@ Two sources, one interpolant (:func:`hermite`):
   the internal clock (β = 0 crossings) and the maxima of φ, from :class:`Recording` columns;
 * a batch being stepped (sweeps and maps): :class:`SectionStream` takes the stepper's per-step
   samples (:class:`~blade_rig_sim.stepping.stepper.SampleBuffer`) chunk by chunk, keeping for
-  every row the external-clock section of φ and φ' and the extremes of φ after the transient,
-  so that thousands of trajectories are classified without storing their histories.
+  every row its section (the external clock of a forced row, the maxima of φ of an unforced
+  one, as :func:`maxima_section` has them) and the extremes of φ after the transient, so that
+  thousands of trajectories are classified without storing their histories.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from blade_rig_sim.stepping.stepper import BatchStepper, SampleBuffer
 FloatArray = npt.NDArray[np.float64]
 #: The state columns a section stream samples.
 STREAM_LABELS = ("phi", "phi_dot")
+#: Bisections that locate a maximum of φ inside its step, as for a recorded run's sections.
+ROOT_BISECTIONS = DEFAULTS.root_bisections
 
 
 # numba's decorators carry no type hints
@@ -225,7 +228,8 @@ def period_order(x: FloatArray, max_m: int = DEFAULTS.max_period) -> int | None:
 class StreamedSections:
     """Per row: the extremes and the standard deviation of φ after the transient.
 
-    It also holds each row's external-clock section.
+    It also holds each row's section: the external clock where the row is forced (``forced``),
+    the maxima of φ (φ' = 0 there) where it is not.
     """
 
     max_abs_phi: FloatArray
@@ -235,6 +239,7 @@ class StreamedSections:
     sec_phi: FloatArray  # (M, max_sections), valid up to sec_n
     sec_phi_dot: FloatArray
     sec_n: npt.NDArray[np.int64]
+    forced: npt.NDArray[np.bool_]
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -249,6 +254,8 @@ def _scan(
     min φ, max φ, n, φ_ref, Σ(φ − φ_ref), Σ(φ − φ_ref)²), shifted by the first φ so that the
     variance does not cancel. ``carry[m]`` is the last sample seen (its step first, −1 if
     none), so that the step across two chunks is not lost; ``next_k[m]`` the next section's k.
+    An unforced row's section points are the maxima of φ: where φ' falls through zero, located
+    on the Hermite interpolant of φ' by bisection, as :func:`maxima_section` locates them.
     """
     max_sec = sec_phi.shape[1]
     for m in numba.prange(x.shape[0]):
@@ -282,6 +289,18 @@ def _scan(
                         sec_phi[m, sec_n[m]] = hermite(phi0, phid0, phi1, phid1, s, dt)
                         sec_phid[m, sec_n[m]] = hermite(phid0, phidd0, phid1, phidd1, s, dt)
                         sec_n[m] += 1
+                elif period == 0.0 and phid0 > 0.0 and phid1 <= 0.0 and sec_n[m] < max_sec:
+                    lo_s, hi_s = 0.0, 1.0
+                    for _ in range(ROOT_BISECTIONS):
+                        mid = 0.5 * (lo_s + hi_s)
+                        if hermite(phid0, phidd0, phid1, phidd1, mid, dt) > 0.0:
+                            lo_s = mid
+                        else:
+                            hi_s = mid
+                    sec_phi[m, sec_n[m]] = hermite(phi0, phid0, phi1, phid1, 0.5 * (lo_s + hi_s),
+                                                   dt)
+                    sec_phid[m, sec_n[m]] = 0.0
+                    sec_n[m] += 1
             c_step, phi0, phid0, phidd0 = step, phi1, phid1, phidd1
         carry[m, 0], carry[m, 1], carry[m, 2], carry[m, 3] = c_step, phi0, phid0, phidd0
         stats[m, 0], stats[m, 1], stats[m, 2] = abs_max, lo, hi
@@ -336,4 +355,4 @@ class SectionStream:
         n = np.maximum(st[:, 3], 1.0)
         std = np.sqrt(np.maximum(st[:, 6] / n - (st[:, 5] / n) ** 2, 0.0))
         return StreamedSections(st[:, 0], st[:, 1], st[:, 2], std, self.sec_phi,
-                                self.sec_phi_dot, self.sec_n)
+                                self.sec_phi_dot, self.sec_n, self.omega > 0.0)

@@ -58,10 +58,11 @@ LyapunovRows = Literal["none", "all", "undecided"]
 
 @dataclass(frozen=True)
 class SweepResult(StreamedSections):
-    """Per row: the streamed statistics and section, where it diverged, and λ1."""
+    """Per row: the streamed statistics and section, where it diverged, λ1 and the final state."""
 
     div_step: npt.NDArray[np.int64]
     lyapunov_per_s: FloatArray  # nan where not computed (or the row diverged)
+    final_state: FloatArray  # (M, n): where each row ended (a diverged one: where it stopped)
     phi_a: float
 
     @property
@@ -93,7 +94,8 @@ class SweepResult(StreamedSections):
     def classify(self) -> list[str]:
         """Per row, the §7.3 class (:func:`~blade_rig_sim.analysis.classify.classify_motion`).
 
-        It is decided from the external-clock section and, where computed, λ1.
+        It is decided from the row's section (the external clock when it is forced, the maxima
+        of φ when not) and, where computed, λ1.
         """
         return [self._classify_row(m, functools.partial(float, self.lyapunov_per_s[m]))
                 for m in range(self.div_step.size)]
@@ -114,7 +116,7 @@ class SweepResult(StreamedSections):
         n = int(self.sec_n[m])
         return classify_motion(
             diverged=bool(self.diverged[m]), phi_std_rad=float(self.std_phi[m]),
-            clock="external" if n else "none", section_phi=self.sec_phi[m, :n],
+            clock="external" if self.forced[m] else "maxima", section_phi=self.sec_phi[m, :n],
             section_phi_dot=self.sec_phi_dot[m, :n], lyapunov=lyapunov).motion
 
     def select(self, index: slice | npt.NDArray[np.intp]) -> SweepResult:
@@ -136,7 +138,9 @@ class SweepJob:
 
     ``rows`` may hold ``beta``, ``beta_dot``, ``phi``, ``phi_dot`` (initial states),
     ``airspeed_mps``, ``theta0_rad``, ``theta_s_rad`` and ``omega_radps``, broadcast to one
-    length; anything absent takes the configuration's value.
+    length; anything absent takes the configuration's value. ``initial_state`` (M, n), when
+    given, is every row's whole initial state (aerodynamic states too): a continuation starts
+    each run where the previous one ended.
     """
 
     config: SimConfig
@@ -145,11 +149,12 @@ class SweepJob:
     rows: dict[str, FloatArray]
     max_sections: int = 1200
     lyapunov: LyapunovRows = "none"
+    initial_state: FloatArray | None = None
 
     @classmethod
     def of(cls, config: SimConfig, *, duration_s: float, transient_s: float,
            max_sections: int = 1200, lyapunov: LyapunovRows = "none",
-           **rows: npt.ArrayLike) -> SweepJob:
+           initial_state: npt.ArrayLike | None = None, **rows: npt.ArrayLike) -> SweepJob:
         """A sweep of ``config`` over ``rows`` (inputs or initial states, one value a row).
 
         ``duration_s`` and ``transient_s`` [s] are each run's length and the part before its
@@ -174,13 +179,21 @@ class SweepJob:
         if len(shape) != 1:
             raise InputError(f"sweep rows must be one-dimensional, got shape {shape}")
         arrays = {k: np.ascontiguousarray(np.broadcast_to(a, shape)) for k, a in arrays.items()}
+        state = None
+        if initial_state is not None:
+            state = np.array(initial_state, dtype=np.float64, ndmin=2)
+            if state.shape != (shape[0], config.model.n_states) or not np.isfinite(state).all():
+                raise InputError(f"initial_state must be finite, one row of "
+                                 f"{config.model.n_states} states per sweep row ({shape[0]}), "
+                                 f"got shape {state.shape}")
         # state copies: the batch; its companions; or a copy at the transient's end, then the
         # undecided rows and their companions
         copies = {"none": 1, "all": 2, "undecided": 4}[lyapunov]
         per_row = (2 * max_sections + config.model.n_states * copies
                    + 4 * SAMPLE_CHUNK_STEPS + 16) * 8
         check_memory(shape[0] * per_row, f"a sweep of {shape[0]} rows")
-        return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov)
+        return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov,
+                   state)
 
     @property
     def size(self) -> int:
@@ -190,7 +203,8 @@ class SweepJob:
     def block(self, lo: int, hi: int) -> SweepJob:
         """The same job over rows ``lo`` to ``hi`` (exclusive)."""
         rows = self.rows or {"phi": np.full(1, self.config.initial.phi)}
-        return replace(self, rows={k: v[lo:hi] for k, v in rows.items()})
+        state = None if self.initial_state is None else self.initial_state[lo:hi]
+        return replace(self, rows={k: v[lo:hi] for k, v in rows.items()}, initial_state=state)
 
     def blocks(self, count: int) -> list[SweepJob]:
         """The job cut into at most ``count`` blocks of consecutive rows."""
@@ -363,6 +377,8 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
     rows = {k: v[order] for k, v in job.rows.items()}
     batch = BatchStepper(config, m)
     batch.reinit(**{k: rows[k] for k in INITIAL_KEYS if k in rows})
+    if job.initial_state is not None:
+        batch.set_state(job.initial_state[order])
     batch.set_inputs(**{k: rows[k] for k in INPUT_KEYS if k in rows})
     dt = config.dt_s
     nsteps = round(job.duration_s / dt)
@@ -399,7 +415,7 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
     streamed: dict[str, Any] = {f.name: getattr(sec, f.name) for f in fields(StreamedSections)}
     lam = companions.exponents() if companions is not None else np.full(m, np.nan)
     result = SweepResult(**streamed, div_step=batch.div_step.copy(), lyapunov_per_s=lam,
-                         phi_a=reference_phi(config))
+                         final_state=batch.current_state().copy(), phi_a=reference_phi(config))
     if at_transient_end is not None and interval is not None:
         undecided = np.flatnonzero(result.undecided())
         if undecided.size:
