@@ -190,3 +190,52 @@ def sensitivity(sigma_m: Array, alpha_m: Array, e2: Array, error: Array,
     fig.colorbar(images[-1], ax=axes[0].tolist(),
                  label="C1 RMS log error (text: μ from φ(0) = 0.05)")
     return fig
+
+
+#: A bifurcation diagram's branch colours, by how its runs started.
+BRANCH_COLOURS = {"fixed-ic": "k", "up": "tab:blue", "down": "tab:red"}
+#: Its class bands' colours, by the class's kind.
+BAND_COLOURS = {"periodic": "#dbe7f5", "chaotic": "#f8d9c4", "quasi-periodic": "#f3efb8",
+                "divergent": "#c9c9c9", "static": "#ffffff", "unresolved": "#e6def0"}
+
+
+def _kind(motion: str) -> str:
+    return "periodic" if motion.startswith("periodic") else motion
+
+
+def bifurcation_diagram(
+    label: str, values: Array, branches: Mapping[str, tuple[Array, Array, Array]],
+    bands: Sequence[tuple[str, float, float]], threshold_per_s: float,
+    mark: float | None = None,
+) -> Figure:
+    """Section points φ [deg] and λ1 [1/s] against one parameter, with the class bands.
+
+    ``branches`` maps a direction to (parameter per point, φ [deg] per point, λ1 per value);
+    ``bands`` are (class, first, last value) runs of the first branch, drawn behind both
+    panels; ``mark`` is the claim's setting.
+    """
+    fig, (top, bottom) = subplots(2, 1, figsize=(10, 7), sharex=True,
+                                  gridspec_kw={"height_ratios": [3, 1]})
+    half = 0.5 * float(np.min(np.diff(values))) if values.size > 1 else 0.5
+    seen: set[str] = set()
+    for motion, lo, hi in bands:
+        kind = _kind(motion)
+        for ax in (top, bottom):
+            ax.axvspan(lo - half, hi + half, color=BAND_COLOURS.get(kind, "#eeeeee"), lw=0,
+                       label=kind if ax is top and kind not in seen else None)
+        seen.add(kind)
+    for direction, (x, phi_deg, lyapunov) in branches.items():
+        colour = BRANCH_COLOURS[direction]
+        top.plot(x, phi_deg, ",", color=colour, alpha=0.6)
+        top.plot([], [], ".", color=colour, label=f"section, {direction}")
+        bottom.plot(values, lyapunov, ".-", color=colour, ms=2, lw=0.5)
+    bottom.axhline(0.0, color="k", lw=0.5)
+    bottom.axhline(threshold_per_s, color="k", lw=0.5, ls=":")
+    if mark is not None:
+        for ax in (top, bottom):
+            ax.axvline(mark, color="tab:green", lw=1, ls="--",
+                       label="the claim's setting" if ax is top else None)
+    top.set(ylabel="φ at the section [deg]")
+    bottom.set(xlabel=label, ylabel="λ1 [1/s]", xlim=(values[0] - half, values[-1] + half))
+    top.legend(loc="upper left", fontsize=7, ncol=3)
+    return fig

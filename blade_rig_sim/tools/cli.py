@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import NoReturn
 
 from blade_rig_sim.errors import BladeRigError
+from blade_rig_sim.report.axes import AXES, FINE_STEP
 from blade_rig_sim.tools import verbs
-from blade_rig_sim.tools.options import add_onera_set, add_run_options
+from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_scheduler_options
 from blade_rig_sim.tools.verbs import EXIT_USAGE
 
 
@@ -89,14 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")
     pap.add_argument("--out", type=Path, default=Path("paper-report"))
     pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
-    pap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                     help="run the sweeps on this dask.distributed cluster (default: local cores)")
-    pap.add_argument("--allow-remote-scheduler", action="store_true",
-                     help="accept a scheduler off this machine (dask can run code here: only "
-                          "one you trust)")
-    pap.add_argument("--tls-ca", metavar="FILE", help="CA of a tls:// dask cluster")
-    pap.add_argument("--tls-cert", metavar="FILE", help="this client's certificate")
-    pap.add_argument("--tls-key", metavar="FILE", help="this client's private key")
+    add_scheduler_options(pap)
     pap.add_argument("--sensitivity", action="store_true",
                      help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
     pap.add_argument("--only", metavar="STEP[,STEP]",
@@ -105,6 +99,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a model parameter for every run, e.g. a calibrated onera.sigma_m")
     add_onera_set(pap)
     pap.set_defaults(func=verbs.cmd_paper)
+
+    bif = sub.add_parser("bifurcation", help="section points, λ1 and the class against one "
+                         "parameter: bifurcation.npz, .json, .png")
+    add_run_options(bif)
+    bif.add_argument("--parameter", required=True, choices=sorted(AXES),
+                     help="what to sweep: U [m/s], theta0, theta_s [deg], freq [Hz], or an "
+                          "initial condition phi0, beta0 [rad], phid0, betad0 [rad/s]")
+    bif.add_argument("--from", dest="lo", type=float, required=True, metavar="VALUE")
+    bif.add_argument("--to", dest="hi", type=float, required=True, metavar="VALUE")
+    bif.add_argument("--n", type=int, metavar="N",
+                     help=f"values (default: at most {FINE_STEP:g} apart, so that a window "
+                          f"{2 * FINE_STEP:g} wide holds two)")
+    bif.add_argument("--duration", type=float, default=110.0, metavar="S", help="each run")
+    bif.add_argument("--transient", type=float, default=10.0, metavar="S")
+    bif.add_argument("--continuation", action="store_true",
+                     help="start each run where its neighbour's ended, up and down the range")
+    bif.add_argument("--points", type=int, default=200, help="section points kept per value")
+    bif.add_argument("--mark", type=float, metavar="VALUE", help="mark this value (a setting)")
+    bif.add_argument("--out", type=Path, required=True, metavar="DIR")
+    add_scheduler_options(bif)
+    bif.set_defaults(func=verbs.cmd_bifurcation)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")
     sheet.add_argument("sheet", type=Path)

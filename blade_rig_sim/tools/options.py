@@ -1,13 +1,16 @@
 """The options that several ``blade-rig`` verbs share.
 
-A run's operating point, ``--set``, ``--onera-set``, and how they become the model's parameters.
+A run's operating point, ``--set``, ``--onera-set``, and how they become the model's parameters;
+the dask cluster a batch of runs may go to.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import contextlib
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from blade_rig_sim.errors import InputError
 
@@ -96,3 +99,34 @@ def onera_values(args: argparse.Namespace) -> dict[str, float] | None:
     return None if args.onera_set is None else onera_set(args.onera_set).values()
 
 
+
+
+def add_scheduler_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--scheduler``, ``--allow-remote-scheduler`` and the ``--tls-*`` files."""
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the sweeps on this dask.distributed cluster (default: local cores)")
+    p.add_argument("--allow-remote-scheduler", action="store_true",
+                   help="accept a scheduler off this machine (dask can run code here: only "
+                        "one you trust)")
+    p.add_argument("--tls-ca", metavar="FILE", help="CA of a tls:// dask cluster")
+    p.add_argument("--tls-cert", metavar="FILE", help="this client's certificate")
+    p.add_argument("--tls-key", metavar="FILE", help="this client's private key")
+
+
+@contextlib.contextmanager
+def scheduler(args: argparse.Namespace) -> Iterator[Any]:
+    """The dask client ``--scheduler`` names (None without one), closed at the end."""
+    from blade_rig_sim.report.sweeps import SchedulerTLS, connect
+
+    tls_files = (args.tls_ca, args.tls_cert, args.tls_key)
+    if any(tls_files) and not all(tls_files):
+        raise InputError("--tls-ca, --tls-cert and --tls-key go together")
+    tls = SchedulerTLS(ca_file=args.tls_ca, cert_file=args.tls_cert,
+                       key_file=args.tls_key) if all(tls_files) else None
+    client = connect(args.scheduler, allow_remote=args.allow_remote_scheduler,
+                     tls=tls) if args.scheduler else None
+    try:
+        yield client
+    finally:
+        if client is not None:
+            client.close()  # type: ignore[no-untyped-call]

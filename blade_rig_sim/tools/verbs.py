@@ -13,10 +13,11 @@ import sys
 from pathlib import Path
 
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.files import write_text
+from blade_rig_sim.files import atomic_output, write_text
 from blade_rig_sim.tools.options import (
     load,
     onera_values,
+    scheduler,
     set_values,
 )
 
@@ -208,26 +209,44 @@ def cmd_up(args: argparse.Namespace) -> int:
 def cmd_paper(args: argparse.Namespace) -> int:
     """``blade-rig paper``: the paper's figures and claims, as a report."""
     from blade_rig_sim.report.paper import build
-    from blade_rig_sim.report.sweeps import SchedulerTLS, connect
 
     only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
-    tls_files = (args.tls_ca, args.tls_cert, args.tls_key)
-    if any(tls_files) and not all(tls_files):
-        raise InputError("--tls-ca, --tls-cert and --tls-key go together")
-    tls = SchedulerTLS(ca_file=args.tls_ca, cert_file=args.tls_cert,
-                       key_file=args.tls_key) if all(tls_files) else None
-    client = connect(args.scheduler, allow_remote=args.allow_remote_scheduler,
-                     tls=tls) if args.scheduler else None
-    try:
+    with scheduler(args) as client:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
                     only=only, overrides=set_values(args.set), onera_set=args.onera_set)
-    finally:
-        if client is not None:
-            client.close()  # type: ignore[no-untyped-call]
     verdicts: dict[str, int] = {}
     for c in rep.claims:
         verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
     print(json.dumps({"report": str(args.out / "report.md"), "claims": verdicts}))
+    return 0
+
+
+def cmd_bifurcation(args: argparse.Namespace) -> int:
+    """``blade-rig bifurcation``: a bifurcation diagram along one parameter."""
+    import numpy as np
+
+    from blade_rig_sim.report.axes import default_count
+    from blade_rig_sim.report.bifurcation import bifurcation
+    from blade_rig_sim.report.figures import bifurcation_diagram
+
+    if not (math.isfinite(args.lo) and math.isfinite(args.hi) and args.lo < args.hi):
+        raise InputError(f"--from must be below --to, both finite; got {args.lo}, {args.hi}")
+    n = default_count(args.lo, args.hi) if args.n is None else args.n
+    with scheduler(args) as client:
+        b = bifurcation(load(args), args.parameter,
+                        np.round(np.linspace(args.lo, args.hi, max(n, 0)), 9),
+                        duration_s=args.duration, transient_s=args.transient,
+                        continuation=args.continuation, points=args.points, client=client,
+                        progress=sys.stderr.isatty())
+    paths = b.save(args.out)
+    png = args.out / "bifurcation.png"
+    with atomic_output(png) as tmp:
+        bifurcation_diagram(**b.figure_arguments(args.mark)).savefig(tmp, dpi=110)
+    print(json.dumps({"parameter": args.parameter, "values": int(b.values.size),
+                      "resolution": round(b.resolution, 6), "files": [str(p) for p in
+                                                                     (*paths, png)],
+                      "windows": {d.direction: [[w.motion, w.lo, w.hi] for w in d.windows()]
+                                  for d in b.diagrams}}))
     return 0
 
 
