@@ -6,6 +6,7 @@ Figs. 2–6 and claims eq-5.2, A1–A8, F1, F2, C2.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +23,8 @@ from blade_rig_sim.model.params import UNFORCED, Case, ParamValue
 from blade_rig_sim.report import calibration, figures
 from blade_rig_sim.report.collect import DEG, Report, current_calibration, lco_speeds
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
-from blade_rig_sim.report.searches import UNITS, around
+from blade_rig_sim.report.refine import refine
+from blade_rig_sim.report.searches import FLOOR, QUICK_FLOOR, UNITS, around
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
 
 #: Claim A2's limit-cycle amplitude at U = 10 m/s (the paper, MODEL.md §7).
@@ -163,20 +165,34 @@ def fig5(rep: Report) -> None:
 
 
 def _search_a4(rep: Report) -> Finding:
-    """A4's chaos near the fold: 40 s runs from φ(0) = 0.1 over U, judged as A4 is."""
-    speeds = around(9.5, 0.25 if rep.quick else 0.05, 1.5)
-    motions, mus = [], []
-    for u in speeds:
-        rec = rep.trajectory("A", 40.0, airspeed_mps=float(u), initial__phi_rad=0.1, **UNFORCED)
-        motions.append(classify(rec, lyapunov=False).motion)
-        mus.append(window_amplitude(rec.phi[rec.last(10.0)], rec.phi_a)[0])
-    found = nearest(Neighbourhood({"U": speeds}, {"U": 9.5}, UNITS, "§7.3 chaotic as in A4 "
-                                  "(40 s from φ(0) = 0.1, last 10 s)"),
-                    [m == "chaotic" for m in motions])
+    """A4's chaos near the fold: 40 s runs from φ(0) = 0.1 over U, refined where classes change.
+
+    The runs are unforced, so the internal clock (the maxima of φ) decides, with λ1 where it
+    does not.
+    """
+    cfg = rep.preset("A", **UNFORCED)
+    results: list[SweepResult] = []
+
+    def evaluate(coords: dict[str, npt.NDArray[np.float64]]) -> tuple[
+            list[str], npt.NDArray[np.float64]]:
+        res = rep.sweep(cfg, duration_s=40.0, transient_s=10.0, lyapunov="undecided",
+                        airspeed_mps=coords["U"], phi=np.full(coords["U"].size, 0.1))
+        results.append(res)
+        return res.classify(), res.lyapunov_per_s
+
+    search = refine({"U": around(9.5, 0.25, 1.5)}, evaluate,
+                    {"U": QUICK_FLOOR["U"] / 4 if rep.quick else FLOOR["U"]})
+    res = SweepResult.concatenate(results)
+    found = nearest(Neighbourhood.of_search(search, {"U": 9.5}, UNITS, "§7.3 chaotic as in A4 "
+                                            "(40 s from φ(0) = 0.1, 10 s transient, maxima "
+                                            "of φ, λ1 where they do not decide)"),
+                    [c == "chaotic" for c in search.classes])
     if found.index is None:
-        return found
-    return with_evidence(found, motion=motions[found.index], mu=mus[found.index],
-                         motions_seen=sorted(set(motions)))
+        return replace(found, evidence={"motions_seen": sorted(set(search.classes))})
+    return with_evidence(found, motion=search.classes[found.index],
+                         mu=float(res.mu[found.index]),
+                         lyapunov_per_s=float(res.lyapunov_per_s[found.index]),
+                         motions_seen=sorted(set(search.classes)))
 
 
 def _search_a2(rep: Report) -> Finding:

@@ -15,7 +15,7 @@ from blade_rig_sim.model.onera_sets import ONERA_SETS
 from blade_rig_sim.model.params import PARAMETERS, UNFORCED
 from blade_rig_sim.report import figures
 from blade_rig_sim.report.collect import DEG, MOVING, Report
-from blade_rig_sim.report.searches import product
+from blade_rig_sim.report.refine import product
 from blade_rig_sim.report.sweeps import SweepJob
 
 #: Variants of the limiting-mechanism study: (label, changes). The terms of the stall equations

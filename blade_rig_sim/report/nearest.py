@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from blade_rig_sim.report.refine import Refined, Search
 
 #: How the report names a coordinate: symbol and unit.
 LABELS = {"U": ("U", " m/s"), "theta0_deg": ("θ0", "°"), "window": ("IC window", ""),
@@ -30,13 +32,33 @@ def _label(name: str) -> tuple[str, str]:
 class Neighbourhood:
     """The candidates of a search, and how far each lies from the paper's setting.
 
-    Per coordinate its values (one per candidate), the paper's value, and the unit of distance.
+    Per coordinate its values (one per candidate), the paper's value, and the unit of distance;
+    ``refined`` says what a refining pass (:func:`~blade_rig_sim.report.refine.refine`) added
+    to the coarse grid, whose spacing is the largest gap between its values unless given.
     """
 
     coords: Mapping[str, npt.NDArray[np.float64]]
     paper: Mapping[str, float]
     units: Mapping[str, float]
     note: str = ""  # how the behaviour was judged, for the reader
+    spacing: Mapping[str, float] = field(default_factory=dict)
+    refined: Refined | None = None
+
+    @classmethod
+    def of_search(cls, search: Search, paper: Mapping[str, float],
+                  units: Mapping[str, float], note: str) -> Neighbourhood:
+        """The candidates of a refining search: its coarse grid and its refined lines."""
+        return cls(search.coords, paper, units, note, search.spacing, search.refined)
+
+    def grid_spacing(self) -> dict[str, float]:
+        """The coarse grid's largest gap per coordinate (0 for a single value)."""
+        if self.spacing:
+            return dict(self.spacing)
+        out = {}
+        for k, v in self.coords.items():
+            u = np.unique(np.asarray(v))
+            out[k] = round(float(np.max(np.diff(u))), 6) if u.size > 1 else 0.0
+        return out
 
     def distances(self) -> npt.NDArray[np.float64]:
         """Each candidate's distance to the paper's setting, in the units' measure."""
@@ -65,26 +87,47 @@ class Finding:
     offset: dict[str, float] = field(default_factory=dict)
     distance: float = math.inf
     evidence: dict[str, Any] = field(default_factory=dict)
+    spacing: dict[str, float] = field(default_factory=dict)
+    refined: Refined | None = None
 
     @property
     def found(self) -> bool:
         """Whether the behaviour appears at any candidate."""
         return self.index is not None
 
+    def resolution(self) -> str:
+        """The resolution searched at, in words: the grid's spacing and the refined floor."""
+        every = ", ".join(f"{_label(k)[0]} {v:g}{_label(k)[1]}"
+                          for k, v in self.spacing.items() if v > 0)
+        text = f"every {every}" if every else "at one setting"
+        r = self.refined
+        if r is None:
+            return text
+        if not r.points:
+            return f"{text}; no class changed between grid neighbours, nothing to refine"
+        floor = ", ".join(f"{_label(k)[0]} {v:g}{_label(k)[1]}" for k, v in r.floor.items())
+        return (f"{text}, refined to {floor} across the {r.gaps} gaps where the class changed "
+                f"or λ1 was near its threshold ({r.points} more runs)")
+
     def summary(self) -> str:
         """One phrase for the report table."""
         if not self.found:
             box = ", ".join(f"{_label(k)[0]} {lo:g}…{hi:g}{_label(k)[1]}"
                             for k, (lo, hi) in self.searched.items())
-            return f"not found within {box} ({self.candidates} settings)"
+            return f"not found within {box} ({self.candidates} settings, {self.resolution()})"
         offs = ", ".join(f"Δ{_label(k)[0]} = {v:+.3g}{_label(k)[1]}"
                          for k, v in self.offset.items() if v != 0.0)
-        return f"nearest at {offs or 'the paper’s setting'} ({self.candidates} settings searched)"
+        return (f"nearest at {offs or 'the paper’s setting'} ({self.candidates} settings "
+                f"searched, {self.resolution()})")
 
     def as_dict(self) -> dict[str, Any]:
         """The finding as the report's JSON holds it."""
         out: dict[str, Any] = {"found": self.found, "searched": self.searched,
-                               "candidates": self.candidates, "judged_by": self.note}
+                               "candidates": self.candidates, "judged_by": self.note,
+                               "spacing": self.spacing, "resolution": self.resolution()}
+        if self.refined is not None:
+            out["refined"] = {"floor": self.refined.floor, "gaps": self.refined.gaps,
+                              "points": self.refined.points}
         if self.found:
             out.update(setting=self.setting, offset=self.offset,
                        distance=round(self.distance, 4), evidence=self.evidence)
@@ -97,17 +140,17 @@ def nearest(where: Neighbourhood, appears: npt.ArrayLike) -> Finding:
     if ok.shape != (where.size(),):
         raise ValueError(f"need one verdict per candidate ({where.size()}), got {ok.shape}")
     d = np.where(ok, where.distances(), np.inf)
-    base = Finding(where.box(), where.size(), where.note)
+    base = Finding(where.box(), where.size(), where.note, spacing=where.grid_spacing(),
+                   refined=where.refined)
     if not np.any(ok):
         return base
     i = int(np.argmin(d))
     setting = {k: float(v[i]) for k, v in where.coords.items()}
-    return Finding(base.searched, base.candidates, base.note, index=i, setting=setting,
+    return replace(base, index=i, setting=setting,
                    offset={k: round(setting[k] - where.paper[k], 6) for k in setting},
                    distance=float(d[i]))
 
 
 def with_evidence(finding: Finding, **evidence: Any) -> Finding:
     """``finding`` with the found candidate's evidence (class, λ1, section points …)."""
-    return Finding(finding.searched, finding.candidates, finding.note, finding.index,
-                   finding.setting, finding.offset, finding.distance, dict(evidence))
+    return replace(finding, evidence=dict(evidence))

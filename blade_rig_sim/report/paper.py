@@ -24,6 +24,7 @@ from blade_rig_sim.report.case_b import check_34hz, fig7, fig8
 from blade_rig_sim.report.case_c import c1, fig9, fig10_11, fig12_15, fig13_14
 from blade_rig_sim.report.collect import VERDICTS, Report
 from blade_rig_sim.report.limiting import limiting
+from blade_rig_sim.report.lines import lines
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -46,7 +47,7 @@ def _scalars(ours: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 #: The report's steps, in order; ``only`` selects some by name.
 FIGURES: dict[str, Callable[[Report], None]] = {
     f.__name__: f for f in (fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, fig10_11, fig12_15,
-                            fig13_14, c1, limiting, check_34hz)
+                            fig13_14, c1, limiting, check_34hz, lines)
 }
 
 

@@ -16,14 +16,8 @@ import numpy.typing as npt
 from blade_rig_sim.model.params import Case, ParamValue
 from blade_rig_sim.report.collect import LAMBDA_MIN, Report
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
+from blade_rig_sim.report.refine import product, refine
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
-
-
-def product(**axes: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]:
-    """Every combination of the axes, flattened (the first axis slowest)."""
-    grids = np.meshgrid(*(np.atleast_1d(np.asarray(a, np.float64)) for a in axes.values()),
-                        indexing="ij")
-    return {k: g.ravel() for k, g in zip(axes, grids, strict=True)}
 
 
 def around(centre: float, step: float, reach: float, lo: float = -math.inf,
@@ -47,12 +41,21 @@ def theta0_axis(paper_deg: float, step: float) -> npt.NDArray[np.float64]:
                       [paper_deg])
 
 
+#: The floor a full report's searches refine to: 0.02 m/s of U, 0.02° of θ0; a quick one's.
+FLOOR = {"U": 0.02, "theta0_deg": 0.02}
+QUICK_FLOOR = {"U": 0.5, "theta0_deg": 1.0}
+#: At most this many refined runs per search (beyond, the floor is doubled, and said).
+MAX_REFINED = {"full": 4000, "quick": 60}
+
+
 def forced_search(rep: Report, case: Case, paper: dict[str, float],
                    ics: dict[str, npt.NDArray[np.float64]] | None, **cfg_kw: ParamValue
                    ) -> tuple[Neighbourhood, SweepResult, list[str]]:
     """Chaos of a forced run near the paper's (U, θ0) and, with ``ics``, initial conditions.
 
-    One sweep, each row classified by §7.3 (external clock, λ1).
+    A coarse grid, refined in U and θ0 wherever neighbours' classes differ
+    (:func:`~blade_rig_sim.report.refine.refine`); each run classified by §7.3 (external
+    clock, λ1). The result's rows are the search's points, coarse then refined.
     """
     full = not rep.quick
     if ics is None:  # the whole θ0 range, U a few m/s each way
@@ -63,18 +66,28 @@ def forced_search(rep: Report, case: Case, paper: dict[str, float],
         axes = {"U": around(paper["U"], 2.0, 2.0 if full else 0.0),
                 "theta0_deg": theta0_axis(paper["theta0_deg"], 4.0 if full else 16.0),
                 **ics}
-    grid = product(**axes)
-    rows: dict[str, npt.ArrayLike] = {"airspeed_mps": grid["U"],
-                                      "theta0_rad": np.radians(grid["theta0_deg"])}
-    if ics is not None:
-        rows.update(phi=grid["phi0"], phi_dot=grid["phid0"])
     cfg = rep.preset(case, **cfg_kw)
-    res = rep.sweep(cfg, duration_s=110.0 if full else 40.0, transient_s=10.0,
-                    lyapunov="undecided", **rows)
-    where = Neighbourhood(grid, {k: paper[k] for k in grid}, {k: UNITS[k] for k in grid},
-                          f"§7.3 chaotic (external clock, λ1 > {LAMBDA_MIN:g}/s), "
-                          f"{110 if full else 40} s runs, 10 s transient")
-    return where, res, res.classify()
+    duration = 110.0 if full else 40.0
+    results: list[SweepResult] = []
+
+    def evaluate(coords: dict[str, npt.NDArray[np.float64]]) -> tuple[
+            list[str], npt.NDArray[np.float64]]:
+        rows: dict[str, npt.ArrayLike] = {"airspeed_mps": coords["U"],
+                                          "theta0_rad": np.radians(coords["theta0_deg"])}
+        if ics is not None:
+            rows.update(phi=coords["phi0"], phi_dot=coords["phid0"])
+        res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov="undecided",
+                        **rows)
+        results.append(res)
+        return res.classify(), res.lyapunov_per_s
+
+    search = refine(axes, evaluate, FLOOR if full else QUICK_FLOOR,
+                    max_points=MAX_REFINED["full" if full else "quick"])
+    where = Neighbourhood.of_search(
+        search, {k: paper[k] for k in search.coords}, {k: UNITS[k] for k in search.coords},
+        f"§7.3 chaotic (external clock, λ1 > {LAMBDA_MIN:g}/s), {duration:g} s runs, 10 s "
+        "transient")
+    return where, SweepResult.concatenate(results), search.classes
 
 
 def map_kinds(classes: list[str]) -> npt.NDArray[np.int64]:
