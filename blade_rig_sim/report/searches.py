@@ -44,8 +44,10 @@ def theta0_axis(paper_deg: float, step: float) -> npt.NDArray[np.float64]:
 #: The floor a full report's searches refine to: 0.02 m/s of U, 0.02° of θ0; a quick one's.
 FLOOR = {"U": 0.02, "theta0_deg": 0.02}
 QUICK_FLOOR = {"U": 0.5, "theta0_deg": 1.0}
-#: At most this many refined runs per search (beyond, the floor is doubled, and said).
-MAX_REFINED = {"full": 4000, "quick": 60}
+#: At most this many refined runs per search (beyond, the floor is doubled, and said); a search
+#: over initial conditions too has four axes and many more gaps, so less per gap.
+MAX_REFINED = {"full": 3000, "quick": 60}
+MAX_REFINED_WITH_ICS = {"full": 600, "quick": 30}
 
 
 def forced_search(rep: Report, case: Case, paper: dict[str, float],
@@ -82,7 +84,8 @@ def forced_search(rep: Report, case: Case, paper: dict[str, float],
         return res.classify(), res.lyapunov_per_s
 
     search = refine(axes, evaluate, FLOOR if full else QUICK_FLOOR,
-                    max_points=MAX_REFINED["full" if full else "quick"])
+                    max_points=(MAX_REFINED if ics is None else MAX_REFINED_WITH_ICS)[
+                        "full" if full else "quick"])
     where = Neighbourhood.of_search(
         search, {k: paper[k] for k in search.coords}, {k: UNITS[k] for k in search.coords},
         f"§7.3 chaotic (external clock, λ1 > {LAMBDA_MIN:g}/s), {duration:g} s runs, 10 s "
