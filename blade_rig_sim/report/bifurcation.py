@@ -217,12 +217,14 @@ def bifurcation(
         diagrams = (Diagram.of(axis.name, v, "fixed-ic",
                                run([job], client=client, progress=progress)[0]),)
     op, ic = config.operating, config.initial
-    setting = {"case": config.model.case, "airspeed_mps": op.airspeed_mps,
-               "theta0_deg": math.degrees(op.theta0_rad),
-               "theta_s_deg": math.degrees(op.theta_s_rad), "freq_hz": op.omega_radps
-               / (2 * math.pi), "initial": {"beta": ic.beta, "beta_dot": ic.beta_dot,
-                                            "phi": ic.phi, "phi_dot": ic.phi_dot},
-               "duration_s": duration_s, "transient_s": transient_s}
+    setting = {"case": config.model.case, "airspeed_mps": round(op.airspeed_mps, 9),
+               "theta0_deg": round(math.degrees(op.theta0_rad), 9),
+               "theta_s_deg": round(math.degrees(op.theta_s_rad), 9),
+               "freq_hz": round(op.omega_radps / (2 * math.pi), 9),
+               "initial": {"beta": ic.beta, "beta_dot": ic.beta_dot, "phi": ic.phi,
+                           "phi_dot": ic.phi_dot},
+               "duration_s": duration_s, "transient_s": transient_s,
+               "swept": f"{axis.name} replaces the setting's value"}
     return Bifurcation(axis, v, diagrams, setting, float(np.max(np.diff(v))))
 
 
