@@ -13,7 +13,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
 .PHONY: all venv demo live test test-unit lint typecheck pytest docs check-install bench bench-bags \
-	bench-map soak paper clean
+	bench-map bench-bifurcation soak paper clean
 
 all: test
 
@@ -88,6 +88,10 @@ bench-bags: $(STAMP)
 # the paper-sized 64 x 64 x 110 s initial-condition map against per-trajectory loops (~10 min)
 bench-map: $(STAMP)
 	$(PY) benches/bench_icmap.py
+
+# a 400-value bifurcation diagram of 110 s runs, batched, against one run at a time (~3 min)
+bench-bifurcation: $(STAMP)
+	$(PY) benches/bench_bifurcation.py
 
 # an hour at 1 kHz: the rig recording itself, a controller, a recorder; RSS and steps accounted
 # for (not part of CI; figures in the README)
