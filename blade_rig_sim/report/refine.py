@@ -101,7 +101,8 @@ def refine(axes: Mapping[str, npt.ArrayLike], evaluate: Evaluate, floor: Mapping
                   np.concatenate([np.asarray(lam, dtype=np.float64), more_lam]),
                   {k: float(np.max(np.diff(v))) if v.size > 1 else 0.0
                    for k, v in values.items()},
-                  Refined({names[a]: steps[names[a]] for a in sorted({g[0] for g in gaps})},
+                  Refined({k: steps[k] for k in names  # the axes its lines moved along
+                           if not np.isin(extra[k], values[k]).all()},
                           len(gaps), fine.shape[0]))
 
 
