@@ -52,17 +52,22 @@ def path(base: Path, value: object, what: str) -> Path:
 CONTROLLERS = {"pd": CONTROLLER_PARAMETERS, "suppressor": SUPPRESSOR_PARAMETERS}
 
 
-def controller(value: object, what: str) -> dict[str, float | bool | str]:
+def controller(value: object, what: str) -> dict[str, Any]:
     """A controller's parameters, validated against that controller's own table.
 
-    ``type`` is pd (the default) or suppressor.
+    ``type`` is pd (the default), suppressor, or command: a controller of the user's own, whose
+    ``argv`` (a list of strings) is run as it is, with ``start_time_s`` the sim time it
+    switches on (what μ_pp before and after are split at).
     """
     items = dict(mapping(value, what))
     kind = items.pop("type", "pd")
+    if kind == "command":
+        return _command_controller(items, what)
     table = CONTROLLERS.get(kind) if isinstance(kind, str) else None
     if table is None:
-        raise InputError(f"{what}: type must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
-    out: dict[str, float | bool | str] = {"type": kind}
+        raise InputError(f"{what}: type must be one of {', '.join(CONTROLLERS)} or command, "
+                         f"got {kind!r}")
+    out: dict[str, Any] = {"type": kind}
     for key, v in items.items():
         spec = table.get(key)
         if spec is None:
@@ -75,3 +80,16 @@ def controller(value: object, what: str) -> dict[str, float | bool | str]:
         assert isinstance(checked, (int, float, bool))
         out[key] = checked
     return out
+
+
+def _command_controller(given: dict[str, Any], what: str) -> dict[str, Any]:
+    unknown = set(given) - {"argv", "start_time_s"}
+    if unknown:
+        raise InputError(f"{what}: unknown key(s) {', '.join(sorted(unknown))}; the keys of a "
+                         "command controller are type, argv, start_time_s")
+    argv = [text(a, f"{what}: argv") for a in items(given.get("argv"), f"{what}: argv")]
+    if not argv:
+        raise InputError(f"{what}: argv must name a command")
+    return {"type": "command", "argv": argv,
+            "start_time_s": number(given.get("start_time_s", 0.0), f"{what}: start_time_s",
+                                   minimum=0.0)}

@@ -7,6 +7,7 @@ together), and is stopped with SIGINT first, SIGKILL only if it does not end in 
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -53,6 +54,10 @@ def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
 
 def controller_command(params: Mapping[str, object]) -> list[str]:
     """The command of a controller described by :func:`documents.controller`."""
+    if params.get("type") == "command":
+        argv = params["argv"]
+        assert isinstance(argv, list)
+        return [str(a) for a in argv]
     module = {"pd": "controller", "suppressor": "suppressor"}[str(params.get("type", "pd"))]
     rest = {k: v for k, v in params.items() if k != "type"}
     return [sys.executable, "-m", f"blade_rig_sim.ros.{module}", *ros_args(None, rest)]
@@ -63,10 +68,12 @@ def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:
     return [sys.executable, "-m", "blade_rig_sim", "record", *topics, "-o", str(output)]
 
 
-def start(command: list[str], log: Path | None = None) -> subprocess.Popen[bytes]:
-    """Start a child; its output goes to ``log`` (or is inherited)."""
+def start(command: list[str], log: Path | None = None,
+          env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
+    """Start a child; its output goes to ``log`` (or is inherited), ``env`` added to ours."""
     out = log.open("wb") if log is not None else None
-    return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT if out else None)
+    return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT if out else None,
+                            env=None if env is None else {**os.environ, **env})
 
 
 def stop(procs: Sequence[subprocess.Popen[Any]], timeout_s: float = STOP_TIMEOUT_S) -> list[int]:

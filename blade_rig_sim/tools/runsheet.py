@@ -31,6 +31,7 @@ final diagnostics.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,7 +73,14 @@ class Sheet:
 
 def load_sheet(path: Path) -> Sheet:
     """The run sheet at ``path``, every run's parameters checked before any runs."""
-    doc = read_yaml(path, "run sheet")
+    return sheet_of(read_yaml(path, "run sheet"), path.parent, str(path))
+
+
+def sheet_of(doc: object, base: Path, path: str) -> Sheet:
+    """A run sheet's document, checked (``path`` names it in errors; ``base`` its folder).
+
+    Every run's parameters are checked, by the rig's own rules, before any run starts.
+    """
     if not isinstance(doc, dict):
         raise InputError(f"{path}: a run sheet is a mapping with output and runs")
     unknown = set(doc) - SHEET_KEYS
@@ -80,7 +88,6 @@ def load_sheet(path: Path) -> Sheet:
         raise InputError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
     if "output" not in doc or not isinstance(doc.get("runs"), list) or not doc["runs"]:
         raise InputError(f"{path}: needs 'output' and a non-empty list 'runs'")
-    base = path.parent
     config = (documents.path(base, doc["config"], f"{path}: config") if "config" in doc
               else default_config_path())
     rtf = documents.number(doc.get("real_time_factor", 0.0), f"{path}: real_time_factor",
@@ -159,8 +166,11 @@ def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
     return params
 
 
-def execute(sheet: Sheet) -> list[dict[str, Any]]:
-    """Run every line of the sheet; write and return the index."""
+def execute(sheet: Sheet, env: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """Run every line of the sheet; write and return the index.
+
+    ``env`` is added to the environment of the rig and controller processes.
+    """
     from blade_rig_sim.analysis.recording import load_recording
     from blade_rig_sim.analysis.summary import summarize
 
@@ -169,11 +179,11 @@ def execute(sheet: Sheet) -> list[dict[str, Any]]:
     for run in sheet.runs:
         log = sheet.output / f"{run.name}.log"
         rig = processes.start(processes.rig_command(sheet.config, rig_parameters(sheet, run)),
-                              log)
+                              log, env)
         children = [rig]
         if run.controller is not None:
             children.append(processes.start(processes.controller_command(run.controller),
-                                            sheet.output / f"{run.name}-controller.log"))
+                                            sheet.output / f"{run.name}-controller.log", env))
         code = rig.wait()
         processes.stop(children[1:])
         entry: dict[str, Any] = {"name": run.name, "bag": str(sheet.output / run.name),
