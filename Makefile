@@ -50,7 +50,7 @@ typecheck: $(STAMP)
 	$(VENV)/bin/mypy blade_rig_sim
 
 pytest: $(STAMP)
-	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q --durations=20 tests
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q --durations=20 tests examples
 
 # the unit tests alone: no processes, no ROS, no browser, no root (tests/conftest.py holds
 # every unmarked test to that); the integration tests are marked `integration`

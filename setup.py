@@ -41,5 +41,6 @@ setup(
             "pitch_controller = blade_rig_sim.ros.controller:main",
             "flutter_suppressor = blade_rig_sim.ros.suppressor:main",
         ],
+        "pytest11": ["blade_rig = blade_rig_sim.testing.plugin"],
     },
 )

@@ -1,0 +1,132 @@
+"""A bench that runs one controller against the rig: the run sheet's machinery, as an object.
+
+Each :meth:`Bench.run` is a one-line run sheet (:mod:`blade_rig_sim.tools.runsheet`): the rig
+recording itself, the controller beside it, the bag analysed. The rig runs in lockstep with the
+controller unless ``free_running`` (then in real time, the controller keeping up over DDS as it
+can), so a lockstep result does not depend on the machine's speed.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from blade_rig_sim.tools.runsheet import execute, sheet_of
+
+#: ROS domain ids a bench takes (Fast DDS allows 0–232; 0 is left to the user's own graph).
+DOMAINS = range(1, 233)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one bench run gave: its files, its analysis, and the controller's effect.
+
+    μ and μ_pp are over the run's steady window (MODEL.md §5.4); ``mu_pp_before`` and
+    ``mu_pp_after`` over the 2 s before the controller's ``start_time_s`` and over the run's
+    steady window; latencies [ms] are the rig's command-to-state p50 and p99.
+    """
+
+    name: str
+    bag: Path
+    log: Path
+    exit_code: int
+    mu: float | None = None
+    mu_pp: float | None = None
+    motion: str | None = None
+    dominant_hz: tuple[float, ...] = ()
+    mu_pp_before: float | None = None
+    mu_pp_after: float | None = None
+    latency_p50_ms: float | None = None
+    latency_p99_ms: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the rig ran to its end and the bag was analysed."""
+        return self.exit_code == 0 and self.mu_pp is not None
+
+    @property
+    def reduction(self) -> float | None:
+        """μ_pp before the controller switched on over μ_pp after it (None without both)."""
+        if self.mu_pp_before is None or not self.mu_pp_after:
+            return None
+        return self.mu_pp_before / self.mu_pp_after
+
+
+def assert_suppressed(result: RunResult, *, by: float) -> None:
+    """Fail unless the run ended and the controller cut μ_pp by at least ``by`` times."""
+    if not result.ok:
+        raise AssertionError(f"run {result.name} did not end well (exit {result.exit_code}); "
+                             f"see {result.log}")
+    if result.reduction is None or result.reduction < by:
+        raise AssertionError(f"run {result.name}: μ_pp {result.mu_pp_before} → "
+                             f"{result.mu_pp_after}, reduced {result.reduction}×, not {by}×")
+
+
+class Bench:
+    """Runs controllers against the rig, each run into ``directory``.
+
+    The runs' processes get ``environment`` (the fixture's: its own ROS domain, loopback
+    discovery, a log folder of its own).
+    """
+
+    def __init__(self, directory: Path, environment: Mapping[str, str]) -> None:
+        self.directory = directory
+        self.environment = dict(environment)
+        self._names = itertools.count(1)
+
+    def run(self, controller: Sequence[str] | Mapping[str, Any] | None = None, *,
+            start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
+            name: str | None = None, rig: Mapping[str, Any] | None = None,
+            **parameters: Any) -> RunResult:
+        """Run the rig for ``dwell_s`` of sim time with ``controller`` beside it.
+
+        Parameters
+        ----------
+        controller : sequence of str, mapping, or None
+            The controller's command line (the user's own), or a run sheet's controller
+            mapping (``{"type": "suppressor", ...}``), or None for none.
+        start_time_s : float
+            When a command-line controller switches on [s of sim time]: where μ_pp before and
+            after are split.
+        dwell_s : float
+            The run's length [s of sim time].
+        free_running : bool
+            Real time, the controller keeping up over DDS; else lockstep.
+        name : str, optional
+            The run's name (its bag's folder); default ``run-K``.
+        rig : mapping, optional
+            The rig's own parameters (``rig.*`` without the prefix), e.g. a real-time factor.
+        **parameters
+            Model parameters as a run sheet line has them (``case``, ``airspeed_mps``, …),
+            a nested key's dots written as ``__`` (``initial__phi_rad``), as for ``preset``.
+
+        Returns
+        -------
+        RunResult
+            The run's analysis and files.
+        """
+        run_name = name or f"run-{next(self._names)}"
+        line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s,
+                                **{k.replace("__", "."): v for k, v in parameters.items()}}
+        if controller is not None:
+            line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
+                                  {"type": "command", "argv": list(controller),
+                                   "start_time_s": start_time_s})
+            line["free_running"] = free_running
+        if rig:
+            line["rig"] = dict(rig)
+        out = self.directory / run_name
+        sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
+                         f"bench run {run_name}")
+        (entry,) = execute(sheet, self.environment)
+        summary = entry.get("summary") or {}
+        return RunResult(
+            run_name, Path(entry["bag"]), out / f"{run_name}.log", int(entry["exit_code"]),
+            mu=summary.get("mu"), mu_pp=summary.get("mu_pp"), motion=summary.get("class"),
+            dominant_hz=tuple(summary.get("dominant_hz") or ()),
+            mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
+            latency_p50_ms=summary.get("latency_p50_ms"),
+            latency_p99_ms=summary.get("latency_p99_ms"))

@@ -1,0 +1,72 @@
+"""The blade_rig pytest plugin: a user's CI test runs a controller against the rig."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.testing import Bench, RunResult, assert_suppressed
+
+pytest_plugins = ["pytester"]
+REPO = Path(__file__).resolve().parent.parent
+FLUTTER = {"case": "A", "airspeed_mps": 11.0, "theta0_deg": 0.0, "theta_s_deg": 0.0,
+           "freq_hz": 0.0, "initial__phi_rad": 0.1, "initial__phi_dot_radps": 0.0}
+
+
+@pytest.mark.integration  # pytest in a child, the rig and a controller as processes
+def test_a_users_test_file_gets_the_fixture_from_the_installed_plugin(
+        pytester: pytest.Pytester) -> None:
+    pytester.makepyfile(test_users_controller=textwrap.dedent(f"""
+        import sys
+
+        from blade_rig_sim.testing import assert_suppressed
+
+        CONTROLLER = [sys.executable, {str(REPO / "examples" / "minimal_controller.py")!r},
+                      "--kd", "0.0025", "--start", "4.0"]
+
+        def test_it_suppresses(blade_rig):
+            result = blade_rig.run(CONTROLLER, start_time_s=4.0, dwell_s=12.0, **{FLUTTER!r})
+            assert_suppressed(result, by=10)
+            assert result.bag.is_dir() and result.latency_p99_ms is not None
+    """))
+    outcome = pytester.runpytest_subprocess("-q", "-p", "no:cacheprovider")
+    outcome.assert_outcomes(passed=1)
+
+
+@pytest.mark.integration
+def test_the_packaged_pd_controller_suppresses_and_a_missing_one_does_not(
+        blade_rig: Bench) -> None:
+    pd = blade_rig.run({"type": "pd", "kd": 0.0025, "start_time_s": 4.0}, dwell_s=12.0,
+                       **FLUTTER)
+    assert_suppressed(pd, by=30)  # μ_pp 2.20 → 0.066 in lockstep, whatever the machine
+    assert pd.mu_pp_before == pytest.approx(2.202, abs=1e-3)
+    alone = blade_rig.run(None, dwell_s=12.0, **FLUTTER)
+    assert alone.ok and alone.reduction is None and alone.mu_pp > 2.0
+    with pytest.raises(AssertionError, match="reduced None×, not 10×"):
+        assert_suppressed(alone, by=10)
+
+
+def test_a_bench_refuses_a_bad_run_before_starting_anything(tmp_path: Path) -> None:
+    bench = Bench(tmp_path, {})
+    with pytest.raises(InputError, match="airspeed_mps"):
+        bench.run(None, airspeed_mps=-3.0)
+    with pytest.raises(InputError, match="argv must name a command"):
+        bench.run([])
+    with pytest.raises(InputError, match="unknown key"):
+        bench.run({"type": "command", "argv": ["x"], "gain": 1.0})
+    assert not any(tmp_path.iterdir())  # nothing was started, nothing written
+
+
+def test_a_result_judges_its_own_reduction(tmp_path: Path) -> None:
+    done = RunResult("r", tmp_path, tmp_path / "r.log", 0, mu=1.0, mu_pp=0.05,
+                     mu_pp_before=2.0, mu_pp_after=0.05)
+    assert done.ok and done.reduction == pytest.approx(40.0)
+    assert_suppressed(done, by=39)
+    with pytest.raises(AssertionError, match="not 41×"):
+        assert_suppressed(done, by=41)
+    failed = RunResult("f", tmp_path, tmp_path / "f.log", 1)
+    with pytest.raises(AssertionError, match="did not end well"):
+        assert_suppressed(failed, by=1)
