@@ -15,6 +15,7 @@ from distributed import Client, LocalCluster
 from blade_rig_sim.analysis.lyapunov import largest_lyapunov
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import preset
+from blade_rig_sim.report.bifurcation import bifurcation
 from blade_rig_sim.report.sweeps import SweepResult, connect, sweep
 
 FORCED_A = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
@@ -84,6 +85,18 @@ def test_a_dask_cluster_gives_the_local_numbers_row_for_row(cluster: LocalCluste
     local = sweep(FORCED_C, **kw)
     assert remote.diverged.any() and not remote.diverged.all()
     assert_same(remote, local)
+
+
+def test_a_bifurcation_diagram_on_a_cluster_is_the_local_one(cluster: LocalCluster) -> None:
+    values = np.linspace(2.3, 2.7, 9)
+    with Client(cluster) as client:
+        (remote,) = bifurcation(FORCED_A, "theta_s", values, duration_s=14.0, transient_s=4.0,
+                                client=client).diagrams
+    (local,) = bifurcation(FORCED_A, "theta_s", values, duration_s=14.0,
+                           transient_s=4.0).diagrams
+    assert remote.classes == local.classes
+    np.testing.assert_array_equal(remote.sec_phi, local.sec_phi)
+    np.testing.assert_array_equal(remote.lyapunov_per_s, local.lyapunov_per_s)
 
 
 @pytest.mark.integration
