@@ -66,6 +66,16 @@ def test_an_unforced_diagram_runs_on_the_internal_clock() -> None:
     assert d.mu[2] > d.mu[1] > d.mu[0]
 
 
+def test_a_continuation_through_divergence_starts_again_from_the_initial_condition() -> None:
+    cfg = preset("A", theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.1)
+    up, down = bifurcation(cfg, "U", np.array([20.0, 22.0, 26.0, 27.0]), duration_s=12.0,
+                           transient_s=4.0, continuation=True).diagrams
+    assert up.classes[2:] == ("divergent", "divergent")
+    # coming down, 22 and 20 m/s start from the fixed IC again, not from a diverged state
+    assert down.classes[:2] == up.classes[:2] == ("periodic-1", "periodic-1")
+    np.testing.assert_allclose(down.mu[:2], up.mu[:2], rtol=1e-3)
+
+
 @pytest.mark.parametrize(("kw", "message"), [
     ({"parameter": "mach", "values": [1.0, 2.0]}, "no parameter 'mach'"),
     ({"parameter": "U", "values": [12.0, 11.0]}, "increasing"),
