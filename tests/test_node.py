@@ -54,13 +54,27 @@ def test_bad_commands_are_rejected_counted_and_the_rig_keeps_running() -> None:
         swash = probe.publisher(Float64MultiArray, "/swashplate")
         pitch = probe.publisher(Float64, "/pitch_command")
         speed = probe.publisher(Float64, "/airspeed")
-        pitch.publish(Float64(data=math.nan))
-        pitch.publish(Float64(data=3.0))  # beyond the servo's position limit
-        swash.publish(Float64MultiArray(data=[0.01, 0.02]))  # wrong length
-        swash.publish(Float64MultiArray(data=[0.01, math.inf, 60.0]))
-        speed.publish(Float64(data=-5.0))
-        assert probe.spin_until(lambda: bool(probe.diagnostics)
-                                and int(probe.diagnostics[-1]["commands_rejected"]) >= 5)
+
+        def send_bad() -> None:
+            pitch.publish(Float64(data=math.nan))
+            pitch.publish(Float64(data=3.0))  # beyond the servo's position limit
+            swash.publish(Float64MultiArray(data=[0.01, 0.02]))  # wrong length
+            swash.publish(Float64MultiArray(data=[0.01, math.inf, 60.0]))
+            speed.publish(Float64(data=-5.0))
+
+        # our writers see the rig's readers before those readers know our writers, and the
+        # rig's command readers are best effort: what arrives before that is dropped, never
+        # repaired. So send again after each report until the rig has counted them
+        reports = [-1]
+
+        def counted() -> bool:
+            if len(probe.diagnostics) > reports[0]:
+                send_bad()
+                reports[0] = len(probe.diagnostics)
+            return bool(probe.diagnostics) and int(
+                probe.diagnostics[-1]["commands_rejected"]) >= 5
+
+        assert probe.spin_until(counted)
         n = len(probe.joints)
         assert probe.spin_until(lambda: len(probe.joints) > n + 100)  # still publishing
         assert probe.diagnostics[-1]["command_source"] == "swashplate"
