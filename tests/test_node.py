@@ -223,15 +223,27 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
         swash = probe.publisher(Float64MultiArray, "/swashplate")
         assert probe.spin_until(lambda: len(probe.joints) > 10)
         assert max(abs(m.position[1]) for m in probe.joints) == 0.0  # at rest, unforced
-        swash.publish(Float64MultiArray(data=[0.0, math.radians(1.5), 2 * math.pi * 7.0]))
+        law = Float64MultiArray(data=[0.0, math.radians(1.5), 2 * math.pi * 7.0])
 
         def onset() -> float | None:  # the first sample the command moved (φ was exactly 0)
             return next((stamp_s(m) for m in probe.joints if m.position[1] != 0.0), None)
 
+        # the rig's best-effort reader drops what comes before it knows our writer: the law is
+        # sent again (the same law, so the same motion) every 25 spins until it has acted
+        spins = [0]
+
+        def settled() -> bool:
+            t0 = onset()
+            if t0 is None:
+                if spins[0] % 25 == 0:
+                    swash.publish(law)
+                spins[0] += 1
+                return False
+            return stamp_s(probe.joints[-1]) > t0 + SETTLE_S + 4.2
+
         # the spectrum of the forced response from 2 s after the command took effect (not from
         # when it was sent: a stall is ~0.7 s of sim time at 4x), on one rig's stream in order
-        assert probe.spin_until(lambda: (t0 := onset()) is not None
-                                and stamp_s(probe.joints[-1]) > t0 + SETTLE_S + 4.2, 60)
+        assert probe.spin_until(settled, 60)
     # the probe may lose samples while the machine is loaded: φ on the rig's 1 ms grid from the
     # samples' stamps, not from their count
     stamps = np.array([stamp_s(m) for m in probe.joints])
