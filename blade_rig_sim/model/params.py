@@ -216,9 +216,12 @@ class SimConfig:
 
     def with_values(self, **overrides: ParamValue) -> SimConfig:
         """A new config with some flat keys changed (``theta0_deg=3``; dots as ``__``)."""
-        flat = dict(self.values)
-        flat.update({k.replace("__", "."): v for k, v in overrides.items()})
-        return config_from_values(flat)
+        return config_from_values({**self.values, **dotted(overrides)})
+
+
+def dotted(keywords: Mapping[str, object]) -> dict[str, object]:
+    """Keyword arguments as flat keys: a nested key's dots written ``__`` become dots again."""
+    return {k.replace("__", "."): v for k, v in keywords.items()}
 
 
 def defaults() -> dict[str, ParamValue]:
@@ -410,7 +413,7 @@ def preset(case: Case, **overrides: ParamValue) -> SimConfig:
     """
     flat: dict[str, object] = dict(defaults())
     flat["case"] = case
-    flat.update({k.replace("__", "."): v for k, v in overrides.items()})
+    flat.update(dotted(overrides))
     return config_from_values(flat)
 
 
@@ -430,6 +433,7 @@ __all__ = [
     "Structure",
     "config_from_values",
     "defaults",
+    "dotted",
     "load_config",
     "preset",
     "read_parameter_file",

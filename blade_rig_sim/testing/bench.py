@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from blade_rig_sim.model.params import dotted
 from blade_rig_sim.tools.runsheet import execute, sheet_of
 
 #: ROS domain ids a bench takes (Fast DDS allows 0–232; 0 is left to the user's own graph).
@@ -109,8 +110,7 @@ class Bench:
             The run's analysis and files.
         """
         run_name = name or f"run-{next(self._names)}"
-        line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s,
-                                **{k.replace("__", "."): v for k, v in parameters.items()}}
+        line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s, **dotted(parameters)}
         if controller is not None:
             line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
                                   {"type": "command", "argv": list(controller),
