@@ -39,8 +39,8 @@ AXES = {a.name: a for a in (
 )}
 
 
-def default_count(lo: float, hi: float) -> int:
-    """Values from ``lo`` to ``hi`` at most :data:`FINE_STEP` apart."""
-    return math.ceil((hi - lo) / FINE_STEP - 1e-9) + 1
+def default_count(lo: float, hi: float, step: float = FINE_STEP) -> int:
+    """Values from ``lo`` to ``hi`` at most ``step`` apart (default :data:`FINE_STEP`)."""
+    return math.ceil((hi - lo) / step - 1e-9) + 1
 
 

@@ -31,6 +31,7 @@ from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import atomic_output, write_text
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.report.axes import AXES, MAX_VALUES, Axis
+from blade_rig_sim.report.refine import spacing
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
 from blade_rig_sim.stepping.stepper import initial_state
 
@@ -109,7 +110,11 @@ class Bifurcation:
     values: FloatArray
     diagrams: tuple[Diagram, ...]
     setting: dict[str, Any]
-    resolution: float
+
+    @property
+    def resolution(self) -> float:
+        """The largest spacing of the values, in the parameter's unit."""
+        return spacing(self.values)
 
     def as_dict(self) -> dict[str, Any]:
         """What ``bifurcation.json`` holds: labels, the setting, and per branch its classes."""
@@ -225,7 +230,7 @@ def bifurcation(
                            "phi_dot": ic.phi_dot},
                "duration_s": duration_s, "transient_s": transient_s,
                "swept": f"{axis.name} replaces the setting's value"}
-    return Bifurcation(axis, v, diagrams, setting, float(np.max(np.diff(v))))
+    return Bifurcation(axis, v, diagrams, setting)
 
 
 def _axis(parameter: str) -> Axis:

@@ -23,8 +23,7 @@ from blade_rig_sim.model.params import UNFORCED, Case, ParamValue
 from blade_rig_sim.report import calibration, figures
 from blade_rig_sim.report.collect import DEG, Report, current_calibration, lco_speeds
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
-from blade_rig_sim.report.refine import refine
-from blade_rig_sim.report.searches import FLOOR, QUICK_FLOOR, UNITS, around
+from blade_rig_sim.report.searches import FLOOR, QUICK_FLOOR, UNITS, around, swept_search
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
 
 #: Claim A2's limit-cycle amplitude at U = 10 m/s (the paper, MODEL.md §7).
@@ -170,19 +169,10 @@ def _search_a4(rep: Report) -> Finding:
     The runs are unforced, so the internal clock (the maxima of φ) decides, with λ1 where it
     does not.
     """
-    cfg = rep.preset("A", **UNFORCED)
-    results: list[SweepResult] = []
-
-    def evaluate(coords: dict[str, npt.NDArray[np.float64]]) -> tuple[
-            list[str], npt.NDArray[np.float64]]:
-        res = rep.sweep(cfg, duration_s=40.0, transient_s=10.0, lyapunov="undecided",
-                        airspeed_mps=coords["U"], phi=np.full(coords["U"].size, 0.1))
-        results.append(res)
-        return res.classify(), res.lyapunov_per_s
-
-    search = refine({"U": around(9.5, 0.25, 1.5)}, evaluate,
-                    {"U": QUICK_FLOOR["U"] / 4 if rep.quick else FLOOR["U"]})
-    res = SweepResult.concatenate(results)
+    search, res = swept_search(
+        rep, rep.preset("A", **UNFORCED), {"U": around(9.5, 0.25, 1.5)},
+        lambda coords: {"airspeed_mps": coords["U"], "phi": np.full(coords["U"].size, 0.1)},
+        {"U": QUICK_FLOOR["U"] / 4 if rep.quick else FLOOR["U"]}, duration_s=40.0)
     found = nearest(Neighbourhood.of_search(search, {"U": 9.5}, UNITS, "§7.3 chaotic as in A4 "
                                             "(40 s from φ(0) = 0.1, 10 s transient, maxima "
                                             "of φ, λ1 where they do not decide)"),

@@ -83,9 +83,8 @@ def lines(rep: Report) -> None:
     duration = 40.0 if rep.quick else 110.0
     results = []
     for line in LINES:
-        n = default_count(line.lo, line.hi) if step == FINE_STEP else round(
-            (line.hi - line.lo) / step) + 1
-        values = np.round(np.linspace(line.lo, line.hi, n), 9)
+        values = np.round(np.linspace(line.lo, line.hi, default_count(line.lo, line.hi, step)),
+                          9)
         b = bifurcation(rep.preset(line.case, **line.settings), line.parameter, values,
                         duration_s=duration, client=rep.client, progress=not rep.quick)
         result = line_result(line, b)

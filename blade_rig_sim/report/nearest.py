@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.report.refine import Refined, Search
+from blade_rig_sim.report.refine import Refined, Search, spacing
 
 #: How the report names a coordinate: symbol and unit.
 LABELS = {"U": ("U", " m/s"), "theta0_deg": ("θ0", "°"), "window": ("IC window", ""),
@@ -54,11 +54,7 @@ class Neighbourhood:
         """The coarse grid's largest gap per coordinate (0 for a single value)."""
         if self.spacing:
             return dict(self.spacing)
-        out = {}
-        for k, v in self.coords.items():
-            u = np.unique(np.asarray(v))
-            out[k] = round(float(np.max(np.diff(u))), 6) if u.size > 1 else 0.0
-        return out
+        return {k: spacing(v) for k, v in self.coords.items()}
 
     def distances(self) -> npt.NDArray[np.float64]:
         """Each candidate's distance to the paper's setting, in the units' measure."""

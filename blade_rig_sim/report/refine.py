@@ -47,6 +47,12 @@ class Search:
     refined: Refined
 
 
+def spacing(values: npt.ArrayLike) -> float:
+    """The largest gap between neighbouring distinct values (0 for a single one)."""
+    u = np.unique(np.asarray(values, dtype=np.float64))
+    return round(float(np.max(np.diff(u))), 6) if u.size > 1 else 0.0
+
+
 def product(**axes: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]:
     """Every combination of the axes, flattened (the first axis slowest)."""
     grids = np.meshgrid(*(np.atleast_1d(np.asarray(a, np.float64)) for a in axes.values()),
@@ -99,8 +105,7 @@ def refine(axes: Mapping[str, npt.ArrayLike], evaluate: Evaluate, floor: Mapping
         more, more_lam = [], np.empty(0)
     return Search({k: np.concatenate([coarse[k], extra[k]]) for k in names}, list(classes) + more,
                   np.concatenate([np.asarray(lam, dtype=np.float64), more_lam]),
-                  {k: float(np.max(np.diff(v))) if v.size > 1 else 0.0
-                   for k, v in values.items()},
+                  {k: spacing(v) for k, v in values.items()},
                   Refined({k: steps[k] for k in names  # the axes its lines moved along
                            if not np.isin(extra[k], values[k]).all()},
                           len(gaps), fine.shape[0]))

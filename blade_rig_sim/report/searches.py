@@ -7,16 +7,16 @@ them).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.model.params import Case, ParamValue
+from blade_rig_sim.model.params import Case, ParamValue, SimConfig
 from blade_rig_sim.report.collect import LAMBDA_MIN, Report
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence
-from blade_rig_sim.report.refine import product, refine
+from blade_rig_sim.report.refine import Search, product, refine
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
 
 
@@ -50,6 +50,29 @@ MAX_REFINED = {"full": 3000, "quick": 60}
 MAX_REFINED_WITH_ICS = {"full": 600, "quick": 30}
 
 
+Coords = dict[str, npt.NDArray[np.float64]]
+
+
+def swept_search(rep: Report, cfg: SimConfig, axes: Mapping[str, npt.ArrayLike],
+                 rows: Callable[[Coords], dict[str, npt.ArrayLike]], floor: Mapping[str, float],
+                 *, duration_s: float, max_points: int = 20_000) -> tuple[Search, SweepResult]:
+    """A refining search whose points are sweep rows of ``cfg`` (``rows`` maps them).
+
+    Each run is ``duration_s`` long with a 10 s transient, λ1 where its section does not
+    decide; the result's rows are the search's points, coarse then refined.
+    """
+    results: list[SweepResult] = []
+
+    def evaluate(coords: Coords) -> tuple[list[str], npt.NDArray[np.float64]]:
+        res = rep.sweep(cfg, duration_s=duration_s, transient_s=10.0, lyapunov="undecided",
+                        **rows(coords))
+        results.append(res)
+        return res.classify(), res.lyapunov_per_s
+
+    search = refine(axes, evaluate, floor, max_points=max_points)
+    return search, SweepResult.concatenate(results)
+
+
 def forced_search(rep: Report, case: Case, paper: dict[str, float],
                    ics: dict[str, npt.NDArray[np.float64]] | None, **cfg_kw: ParamValue
                    ) -> tuple[Neighbourhood, SweepResult, list[str]]:
@@ -70,27 +93,23 @@ def forced_search(rep: Report, case: Case, paper: dict[str, float],
                 **ics}
     cfg = rep.preset(case, **cfg_kw)
     duration = 110.0 if full else 40.0
-    results: list[SweepResult] = []
 
-    def evaluate(coords: dict[str, npt.NDArray[np.float64]]) -> tuple[
-            list[str], npt.NDArray[np.float64]]:
-        rows: dict[str, npt.ArrayLike] = {"airspeed_mps": coords["U"],
-                                          "theta0_rad": np.radians(coords["theta0_deg"])}
+    def rows(coords: Coords) -> dict[str, npt.ArrayLike]:
+        out: dict[str, npt.ArrayLike] = {"airspeed_mps": coords["U"],
+                                         "theta0_rad": np.radians(coords["theta0_deg"])}
         if ics is not None:
-            rows.update(phi=coords["phi0"], phi_dot=coords["phid0"])
-        res = rep.sweep(cfg, duration_s=duration, transient_s=10.0, lyapunov="undecided",
-                        **rows)
-        results.append(res)
-        return res.classify(), res.lyapunov_per_s
+            out.update(phi=coords["phi0"], phi_dot=coords["phid0"])
+        return out
 
-    search = refine(axes, evaluate, FLOOR if full else QUICK_FLOOR,
-                    max_points=(MAX_REFINED if ics is None else MAX_REFINED_WITH_ICS)[
-                        "full" if full else "quick"])
+    search, res = swept_search(rep, cfg, axes, rows, FLOOR if full else QUICK_FLOOR,
+                               duration_s=duration,
+                               max_points=(MAX_REFINED if ics is None else MAX_REFINED_WITH_ICS)[
+                                   "full" if full else "quick"])
     where = Neighbourhood.of_search(
         search, {k: paper[k] for k in search.coords}, {k: UNITS[k] for k in search.coords},
         f"§7.3 chaotic (external clock, λ1 > {LAMBDA_MIN:g}/s), {duration:g} s runs, 10 s "
         "transient")
-    return where, SweepResult.concatenate(results), search.classes
+    return where, res, search.classes
 
 
 def map_kinds(classes: list[str]) -> npt.NDArray[np.int64]:
