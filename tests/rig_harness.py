@@ -55,6 +55,26 @@ class Probe:
                 return True
         return False
 
+    def spin_until_acted(self, send: Callable[[], None], cond: Callable[[], bool],
+                         timeout: float = 20.0, every: int = 25) -> bool:
+        """Spin until ``cond()``, calling ``send()`` first and every ``every`` spins since.
+
+        Our writers see the rig's readers before those readers know our writers, and the rig's
+        command readers are best effort: what arrives before that is dropped, never repaired.
+        So a command sent once may be lost; sent until the rig has acted on it, it is not.
+        """
+        spins = [0]
+
+        def sent_and(cond_now: Callable[[], bool]) -> bool:
+            if cond_now():
+                return True
+            if spins[0] % every == 0:
+                send()
+            spins[0] += 1
+            return False
+
+        return self.spin_until(lambda: sent_and(cond), timeout)
+
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
 

@@ -62,19 +62,8 @@ def test_bad_commands_are_rejected_counted_and_the_rig_keeps_running() -> None:
             swash.publish(Float64MultiArray(data=[0.01, math.inf, 60.0]))
             speed.publish(Float64(data=-5.0))
 
-        # our writers see the rig's readers before those readers know our writers, and the
-        # rig's command readers are best effort: what arrives before that is dropped, never
-        # repaired. So send again after each report until the rig has counted them
-        reports = [-1]
-
-        def counted() -> bool:
-            if len(probe.diagnostics) > reports[0]:
-                send_bad()
-                reports[0] = len(probe.diagnostics)
-            return bool(probe.diagnostics) and int(
-                probe.diagnostics[-1]["commands_rejected"]) >= 5
-
-        assert probe.spin_until(counted)
+        assert probe.spin_until_acted(send_bad, lambda: bool(probe.diagnostics) and int(
+            probe.diagnostics[-1]["commands_rejected"]) >= 5)
         n = len(probe.joints)
         assert probe.spin_until(lambda: len(probe.joints) > n + 100)  # still publishing
         assert probe.diagnostics[-1]["command_source"] == "swashplate"
@@ -228,21 +217,14 @@ def test_a_swashplate_command_shows_up_in_the_pitch_spectrum() -> None:
         def onset() -> float | None:  # the first sample the command moved (φ was exactly 0)
             return next((stamp_s(m) for m in probe.joints if m.position[1] != 0.0), None)
 
-        # the rig's best-effort reader drops what comes before it knows our writer: the law is
-        # sent again (the same law, so the same motion) every 25 spins until it has acted
-        spins = [0]
-
         def settled() -> bool:
             t0 = onset()
-            if t0 is None:
-                if spins[0] % 25 == 0:
-                    swash.publish(law)
-                spins[0] += 1
-                return False
-            return stamp_s(probe.joints[-1]) > t0 + SETTLE_S + 4.2
+            return t0 is not None and stamp_s(probe.joints[-1]) > t0 + SETTLE_S + 4.2
 
         # the spectrum of the forced response from 2 s after the command took effect (not from
         # when it was sent: a stall is ~0.7 s of sim time at 4x), on one rig's stream in order
+        assert probe.spin_until_acted(lambda: swash.publish(law), lambda: onset() is not None,
+                                      60)  # the same law each time: Ωt is absolute sim time
         assert probe.spin_until(settled, 60)
     # the probe may lose samples while the machine is loaded: φ on the rig's 1 ms grid from the
     # samples' stamps, not from their count
