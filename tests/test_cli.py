@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 pytestmark = pytest.mark.integration  # real processes, ROS or a browser
+REPO = Path(__file__).resolve().parent.parent
 
 
 def blade_rig(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -87,3 +88,15 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], needle: str) -> None:
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_a_reader_that_goes_away_ends_the_output_without_a_traceback() -> None:
+    # as `blade-rig bag info BAG | head -7` in `make demo`: the pipe is closed before the
+    # verb writes
+    proc = subprocess.Popen([sys.executable, "-m", "blade_rig_sim", "bag", "info",
+                             str(REPO / "bags" / "sample")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 141 and err == "", err

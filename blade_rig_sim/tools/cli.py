@@ -7,6 +7,7 @@ stderr naming the problem and exit status 2; nothing prints a traceback for bad 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,6 +18,9 @@ from blade_rig_sim.report.axes import AXES, FINE_STEP
 from blade_rig_sim.tools import verbs
 from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_scheduler_options
 from blade_rig_sim.tools.verbs import EXIT_USAGE
+
+#: The shell's status for a process its pipe's reader left (128 + SIGPIPE).
+EXIT_BROKEN_PIPE = 141
 
 
 class _Parser(argparse.ArgumentParser):
@@ -190,6 +194,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader went away (``| head``): the rest is not wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nor flushed at exit
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":
