@@ -49,20 +49,31 @@ class Servo:
             raise InputError("servo bandwidth, damping and dt must be positive")
         self.spec = spec
         self.dt = dt
-        wn = 2 * math.pi * spec.bandwidth_hz
-        self._wn2 = wn * wn
-        self._2zwn = 2 * spec.damping * wn
-        a = np.array([[0.0, 1.0], [-self._wn2, -self._2zwn]])
-        aug = np.zeros((3, 3))
-        aug[:2, :2] = a
-        aug[1, 2] = self._wn2
-        phi = expm(aug * dt)
-        self._ad = phi[:2, :2]
-        self._bd = phi[:2, 2]
         self.theta = 0.0
         self.theta_dot = 0.0
         self.command = 0.0
         self._pending: tuple[float, float] | None = None  # _next() as over_step found it
+        self.impair()
+
+    def impair(self, *, bandwidth_hz: float | None = None, rate_limit_radps: float | None = None,
+               dead_band_rad: float = 0.0, stuck_at: float | None = None) -> None:
+        """A servo fault from now on: a bandwidth dropped, a rate limit lowered, a dead band.
+
+        Or stuck at a position; no arguments restore the servo of :attr:`spec`.
+        """
+        self.bandwidth_hz = bandwidth_hz or self.spec.bandwidth_hz
+        self.rate_limit = rate_limit_radps or self.spec.rate_limit_radps
+        self.dead_band = dead_band_rad
+        self.stuck_at = stuck_at
+        wn = 2 * math.pi * self.bandwidth_hz
+        a = np.array([[0.0, 1.0], [-wn * wn, -2 * self.spec.damping * wn]])
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = a
+        aug[1, 2] = wn * wn
+        phi = expm(aug * self.dt)
+        self._ad = phi[:2, :2]
+        self._bd = phi[:2, 2]
+        self._pending = None
 
     def reset(self, theta: float, theta_dot: float = 0.0) -> None:
         """Start from (θ, θ') with the command held at θ (no jump when it takes over)."""
@@ -76,7 +87,7 @@ class Servo:
         return min(max(x, -lim), lim)
 
     def _clip_rate(self, x: float) -> float:
-        lim = self.spec.rate_limit_radps
+        lim = self.rate_limit
         return min(max(x, -lim), lim)
 
     def set_command(self, theta_cmd: float) -> None:
@@ -85,9 +96,18 @@ class Servo:
         self._pending = None
 
     def _next(self) -> tuple[float, float]:
-        """(θ, θ') one step on, limits applied."""
-        x = self._ad @ np.array([self.theta, self.theta_dot]) + self._bd * self.command
+        """(θ, θ') one step on, limits (and a fault) applied."""
+        if self.stuck_at is not None:
+            return self.stuck_at, 0.0
+        drive = self.command
+        if self.dead_band:  # an error within half the band drives nothing
+            error = drive - self.theta
+            drive = self.theta + math.copysign(max(abs(error) - 0.5 * self.dead_band, 0.0), error)
+        x = self._ad @ np.array([self.theta, self.theta_dot]) + self._bd * drive
         theta, theta_dot = float(x[0]), self._clip_rate(float(x[1]))
+        slew = self.rate_limit * self.dt
+        if abs(theta - self.theta) > slew:  # the position, too, moves at most at the limit
+            theta = self.theta + math.copysign(slew, theta - self.theta)
         if abs(theta) > self.spec.position_limit_rad:
             return self._clip_pos(theta), 0.0
         return theta, theta_dot
