@@ -58,6 +58,7 @@ class Topic:
     qos: Qos | Literal["stream"]  # a stream's is STREAM_QOS[rig.qos]
     content: str  # what it carries, with units
     recorded: bool = True  # in the rig's own bag
+    optional: bool = False  # only on a rig with sensors or faults set (the truth)
 
     def qos_for(self, rig_qos: str) -> Qos:
         """The topic's QoS when the rig runs with ``rig.qos`` = ``rig_qos``."""
@@ -80,7 +81,16 @@ def strip_joints(n_strips: int) -> tuple[str, ...]:
 JOINT_STATES = Topic(
     "/joint_states", "sensor_msgs/msg/JointState", "out", "stream",
     "joints `flap`, `pitch`: position β, φ [rad]; velocity β', φ' [rad/s]; effort: the "
-    "aerodynamic flap and pitch moments over I_β [1/s²]")
+    "aerodynamic flap and pitch moments over I_β [1/s²]. As the sensors measure them "
+    "(`rig.sensors.*`, faults): the true state unless those are set; effort is always true")
+TRUTH_JOINT_STATES = Topic(
+    "/blade_rig/truth/joint_states", "sensor_msgs/msg/JointState", "out", "stream",
+    "the true state in `/joint_states`'s layout, at every publish, when sensors or faults "
+    "are set (the analysis reads it before `/joint_states`)", optional=True)
+TRUTH_AIRSPEED = Topic(
+    "/blade_rig/truth/airspeed", "sensor_msgs/msg/JointState", "out", "stream",
+    "joint `airspeed`: position U [m/s] as the blade sees it (the set point and the gusts), "
+    "at every publish, when sensors or faults are set", optional=True)
 AERO = Topic(
     "/aero/coefficients", "sensor_msgs/msg/JointState", "out", "stream",
     "joints `strip_1`…`strip_N`, `section`: position α [rad] (section: span mean); velocity "
@@ -103,7 +113,9 @@ CONFIG = Topic(
 EVENTS = Topic(
     "/blade_rig/events", "std_msgs/msg/String", "out", EVENT_QOS,
     "JSON events: `{\"event\": \"reset\", \"t_before_s\": …}` when sim time starts again at 0; "
-    "`{\"event\": \"parameters\", \"t_s\": …, \"changes\": {…}}` where a change takes effect")
+    "`{\"event\": \"parameters\", \"t_s\": …, \"changes\": {…}}` where a change takes effect; "
+    "`{\"event\": \"fault\", \"phase\": \"start\" or \"end\", \"t_s\": …, \"kind\": …, …}` "
+    "where a fault of `rig.faults` starts and ends")
 SWASHPLATE = Topic("/swashplate", "std_msgs/msg/Float64MultiArray", "in", COMMAND_QOS,
                    "[θ0 rad, θs rad, Ω rad/s]: the swashplate law from now on")
 PITCH_COMMAND = Topic(
@@ -116,11 +128,15 @@ STAMPED_COMMAND = Topic(
     "answers (free-running and lockstep; at most 4 KiB)")
 AIRSPEED = Topic("/airspeed", "std_msgs/msg/Float64", "in", COMMAND_QOS, "U [m/s]")
 
-TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, DIAGNOSTICS, CONFIG,
-                             EVENTS, SWASHPLATE, PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
+TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, TRUTH_JOINT_STATES,
+                             TRUTH_AIRSPEED, DIAGNOSTICS, CONFIG, EVENTS, SWASHPLATE,
+                             PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
 BY_NAME = {t.name: t for t in TOPICS}
 #: The three JointState streams, in the order of a sample's messages, and /clock.
 SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
+#: A sample's topics besides, on a rig with sensors or faults set.
+TRUTH_TOPICS = (TRUTH_JOINT_STATES.name, TRUTH_AIRSPEED.name)
+AIRSPEED_JOINTS = ("airspeed",)
 COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
 CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC = CONFIG.name, EVENTS.name, STAMPED_COMMAND.name
 

@@ -9,7 +9,7 @@ import pytest
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag, read_bag
 from blade_rig_sim.errors import BagError, InputError
-from blade_rig_sim.protocol import EVENTS_TOPIC, RESET_METADATA
+from blade_rig_sim.protocol import EVENTS_TOPIC, RESET_METADATA, SAMPLE_TOPICS
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, RigSettings
 from blade_rig_sim.rig.recording import SelfRecording
 
@@ -84,7 +84,8 @@ def test_the_settings_are_every_rig_parameter_but_the_servos_typed() -> None:
     flat = {k: s.default for k, s in NODE_PARAMETERS.items()}
     settings = RigSettings.from_values(flat)  # type: ignore[arg-type]
     names = {f"rig.{name}" for name in vars(settings)}
-    assert names == {k for k in NODE_PARAMETERS if not k.startswith(("rig.servo.", "rig.live"))}
+    assert names == {k for k in NODE_PARAMETERS
+                     if not k.startswith(("rig.servo.", "rig.live", "rig.sensors."))}
     assert isinstance(settings.max_catchup_steps, int) and settings.real_time_factor == 1.0
 
 
@@ -102,7 +103,8 @@ def test_a_sample_is_the_steppers_state_by_name_encoded_once_and_never_non_finit
     sample = encoder.sample(7, q, out)
     assert sample is not None and sample.stamp_ns == 7 * DT_NS
     assert sample.joints.position == [q[1], q[3]]  # β, φ by label
-    msg = decode(sample.messages[0], cdr.JOINT_STATE)
+    assert [topic for topic, _ in sample.messages] == list(SAMPLE_TOPICS)
+    msg = decode(sample.messages[0][1], cdr.JOINT_STATE)
     assert list(msg.name) == ["flap", "pitch"] and list(msg.position) == [q[1], q[3]]  # type: ignore[attr-defined]
     assert msg.header.stamp.nanosec == 7 * DT_NS  # type: ignore[attr-defined]
     assert encoder.sample(7, [*q[:-1], float("nan")], out) is None

@@ -93,6 +93,7 @@ class Recording:
 
 JOINT_TOPIC, AERO_TOPIC, PITCH_TOPIC = (protocol.JOINT_STATES.name, protocol.AERO.name,
                                         protocol.PITCH_APPLIED.name)
+TRUTH_TOPIC = protocol.TRUTH_JOINT_STATES.name
 _COMMAND_TOPICS = (protocol.PITCH_COMMAND.name, STAMPED_COMMAND_TOPIC)
 _OTHER_TOPICS = (protocol.SWASHPLATE.name, *_COMMAND_TOPICS, EVENTS_TOPIC)
 #: Stamps going back by more than this (in log-time order) start a new segment [s].
@@ -129,10 +130,13 @@ class JointNames:
         return iter((self.flap, self.pitch))
 
 
-def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recording:
+def load_recording(path: str | Path, joints: JointNames = JointNames(), *,
+                   measured: bool = False) -> Recording:
     """A bag's (last) segment or a ``blade-rig simulate`` npz.
 
-    When the bag has several segments (the rig was reset), its warnings say so.
+    When the bag has several segments (the rig was reset), its warnings say so. A bag of a
+    rig with sensors or faults is analysed on its true state
+    (:data:`~blade_rig_sim.protocol.TRUTH_JOINT_STATES`), unless ``measured``.
 
     Parameters
     ----------
@@ -140,6 +144,8 @@ def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recor
         A bag directory, one of its ``.mcap`` files, or an ``.npz``.
     joints : JointNames
         The names of the flap and pitch joints in ``/joint_states`` (a foreign bag's may differ).
+    measured : bool
+        Read ``/joint_states`` (what the controller measured) even where the truth is recorded.
 
     Returns
     -------
@@ -152,12 +158,16 @@ def load_recording(path: str | Path, joints: JointNames = JointNames()) -> Recor
     BagError
         For a missing, damaged or foreign file, or one without joint states.
     """
-    segments = load_segments(path, joints)
+    segments = load_segments(path, joints, measured=measured)
     return segments[-1]
 
 
-def load_segments(path: str | Path, joints: JointNames = JointNames()) -> list[Recording]:
-    """Every segment of a bag (directory, or .mcap), or the run of a simulate npz."""
+def load_segments(path: str | Path, joints: JointNames = JointNames(), *,
+                  measured: bool = False) -> list[Recording]:
+    """Every segment of a bag (directory, or .mcap), or the run of a simulate npz.
+
+    On the true state where it is recorded, unless ``measured`` (:func:`load_recording`).
+    """
     p = Path(path)
     if p.suffix == ".npz":
         if not p.exists():
@@ -168,6 +178,9 @@ def load_segments(path: str | Path, joints: JointNames = JointNames()) -> list[R
             raise BagError(f"{p} is not a blade-rig simulate output ({exc})") from None
     bag = Bag(p)
     topics = bag.topics
+    truth = topics.get(TRUTH_TOPIC)
+    source = (TRUTH_TOPIC if not measured and truth is not None and truth.count
+              and truth.type == JOINT_STATE else JOINT_TOPIC)
     joint = topics.get(JOINT_TOPIC)
     if joint is None or joint.count == 0:
         found = sorted(t.name for t in topics.values() if t.count)
@@ -178,7 +191,7 @@ def load_segments(path: str | Path, joints: JointNames = JointNames()) -> list[R
         raise BagError(f"{p}: {JOINT_TOPIC} is a {joint.type}, not a {JOINT_STATE}")
     values = bag.config_values()
     config = config_from_values(values) if values else None
-    streams, warnings = _read_streams(bag, joints, config)
+    streams, warnings = _read_streams(bag, joints, config, source)
     return _segments(p, streams, config, bag.mcap_metadata(), warnings)
 
 
@@ -228,15 +241,17 @@ def _rows(batch: MessageBatch) -> list[bytes]:
 
 
 def _read_streams(
-    bag: Bag, joints: JointNames, config: SimConfig | None
+    bag: Bag, joints: JointNames, config: SimConfig | None, source: str
 ) -> tuple[_Streams, list[str]]:
     """Decode the JointState topics chunk by chunk into preallocated columns.
+
+    The joints from ``source``: ``/joint_states`` or the truth.
 
     The Ω commands, pitch commands and reset events are collected with their log times.
     """
     topics = bag.topics
     n_strips = config.model.n_strips if config is not None else 4
-    wanted = {JOINT_TOPIC: list(joints), AERO_TOPIC: list(protocol.strip_joints(n_strips)),
+    wanted = {source: list(joints), AERO_TOPIC: list(protocol.strip_joints(n_strips)),
               PITCH_TOPIC: list(protocol.PITCH_JOINTS)}
     streams = {t: _Stream(topics[t].count) for t in wanted if t in topics
                and topics[t].type == JOINT_STATE}
@@ -247,18 +262,18 @@ def _read_streams(
         try:
             for batch in iter_batches(summary.path, summary.channels,
                                       (*streams, *_OTHER_TOPICS), MAX_MESSAGE_BYTES):
-                _take(batch, streams, wanted, out, dropped, warnings)
+                _take(batch, streams, wanted, out, dropped, warnings, source)
         except READ_ERRORS as exc:
             raise BagError(f"{summary.path} is damaged or truncated ({type(exc).__name__}: "
                            f"{exc}); try 'blade-rig bag repair {bag.path}'") from None
     arrays = {t: s.arrays() for t, s in streams.items() if t not in dropped}
-    out.joints = arrays[JOINT_TOPIC]
+    out.joints = arrays[source]
     out.aero, out.pitch = arrays.get(AERO_TOPIC, {}), arrays.get(PITCH_TOPIC, {})
     return out, warnings
 
 
 def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, list[str]],
-          out: _Streams, dropped: set[str], warnings: list[str]) -> None:
+          out: _Streams, dropped: set[str], warnings: list[str], source: str) -> None:
     topic = batch.topic
     log = batch.log_time_ns.astype(np.int64)
     if topic in streams:
@@ -266,10 +281,10 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
             return
         try:
             streams[topic].add(log, decode_joint_states(
-                batch.rows, wanted[topic], need_velocity=topic == JOINT_TOPIC))
+                batch.rows, wanted[topic], need_velocity=topic == source))
         except BagError as exc:
-            if topic == JOINT_TOPIC:
-                raise BagError(f"{JOINT_TOPIC}: {exc}; name the joints with "
+            if topic == source:
+                raise BagError(f"{source}: {exc}; name the joints with "
                                "--joints flap=NAME,pitch=NAME") from None
             dropped.add(topic)  # the rig's extras, in another shape: the analysis does without
             warnings.append(f"{topic} is not the rig's ({exc}): not used")

@@ -9,6 +9,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 from blade_rig_sim.model.params import PARAMETERS, ParamSpec, ParamValue, whole_steps
+from blade_rig_sim.rig import faults
+from blade_rig_sim.rig.sensors import SENSOR_PARAMETERS, SensorChain, SensorSpec
 
 #: The node's own parameters (the model's are :data:`blade_rig_sim.model.params.PARAMETERS`).
 NODE_PARAMETERS: dict[str, ParamSpec] = {
@@ -74,8 +76,11 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
         ParamSpec("rig.duration_s", 0.0,
                   "stop (and close the bag) after this sim time; 0 = never", unit="s",
                   lo=0.0, hi=1e7),
+        ParamSpec("rig.faults", "", "faults and disturbances scheduled in sim time: a JSON "
+                  "list of {kind, at_s, for_s, …} (the HIL guide); a new list replaces the "
+                  "old", runtime=True),
     )
-}
+} | SENSOR_PARAMETERS
 ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
 
 
@@ -90,6 +95,16 @@ def check_rig_values(values: Mapping[str, ParamValue]) -> None:
             spec.validate(value)
     dt = float(values.get("dt_s", PARAMETERS["dt_s"].default))
     whole_steps(float(values.get("rig.duration_s", 0.0)), dt, "rig.duration_s")
+    faults.parse(str(values.get("rig.faults", "")))
+    sensors = SensorSpec.from_values(values)
+    if not sensors.perfect:  # the sensors' rates and filters against the publish period
+        rate = float(values.get("rig.publish_rate_hz", 1.0 / dt))
+        SensorChain(sensors, publish_every(rate, dt) * dt)
+
+
+def publish_every(rate_hz: float, dt_s: float) -> int:
+    """Steps between two publishes at ``rig.publish_rate_hz`` (at least one)."""
+    return max(1, round(1.0 / (rate_hz * dt_s)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,6 +131,7 @@ class RigSettings:
     bag_name: str
     flush_interval_s: float
     duration_s: float
+    faults: str
 
     @classmethod
     def from_values(cls, values: Mapping[str, ParamValue]) -> RigSettings:

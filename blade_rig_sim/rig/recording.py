@@ -26,7 +26,6 @@ from blade_rig_sim.protocol import (
     EVENTS_METADATA,
     EVENTS_TOPIC,
     RESET_METADATA,
-    SAMPLE_TOPICS,
     TOPICS,
 )
 from blade_rig_sim.rig.parameters import RigSettings
@@ -67,6 +66,7 @@ class SelfRecording:
         self._base_ns = 0
         self._last_ns = -1
         self.segments = 1
+        self._declared: set[str] = set()
 
     @property
     def active(self) -> bool:
@@ -92,8 +92,11 @@ class SelfRecording:
         """A new bag, its log times beginning now at ``step_count``; raises BladeRigError."""
         path = self._path()
         bag = BagWriter(path, flush_interval_s=self.flush_interval_s)
-        for topic, msgtype in RECORDED_TOPICS.items():
-            bag.add_topic(topic, msgtype, qos=offered(topic, self.rig_qos))
+        #: The topics declared: the truth's come with its first message.
+        declared = [t for t in RECORDED_TOPICS if not BY_NAME[t].optional]
+        for topic in declared:
+            bag.add_topic(topic, RECORDED_TOPICS[topic], qos=offered(topic, self.rig_qos))
+        self._declared = set(declared)
         bag.add_metadata(CONFIG_METADATA, {"values": config_json})
         self.bag, self.error = bag, ""
         self._base_ns = self.epoch_ns() - step_count * self.dt_ns
@@ -115,16 +118,19 @@ class SelfRecording:
         log_ns = self._base_ns + step_count * self.dt_ns
         self._last_ns = log_ns
         try:
+            if topic not in self._declared:
+                self.bag.add_topic(topic, RECORDED_TOPICS[topic],
+                                   qos=offered(topic, self.rig_qos))
+                self._declared.add(topic)
             self.bag.write(topic, log_ns, data)
         except BladeRigError as exc:  # a full disk: the bag is sealed, the rig runs on
             self.error = str(exc)
             return False
         return True
 
-    def write_sample(self, step_count: int, messages: tuple[bytes, ...]) -> bool:
+    def write_sample(self, step_count: int, messages: tuple[tuple[str, bytes], ...]) -> bool:
         """A step's sample messages at its log time; False when a write ended the bag."""
-        return all(self.write(topic, step_count, data)
-                   for topic, data in zip(SAMPLE_TOPICS, messages, strict=True))
+        return all(self.write(topic, step_count, data) for topic, data in messages)
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         """An MCAP metadata record (a write error ends the bag, kept in :attr:`error`)."""

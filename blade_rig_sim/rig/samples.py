@@ -4,7 +4,9 @@ A :class:`RigSample` is a step's three JointState streams (:data:`~blade_rig_sim
 SAMPLE_TOPICS`) as values and as the CDR the node publishes and the bag records, encoded once
 by :class:`SampleEncoder` (Python floats from the start: a handful of numbers a step, where
 numpy's per-call overhead was a quarter of the 1 kHz budget). A step with any non-finite value
-is never a sample.
+is never a sample. On a rig with sensors or faults, :meth:`SampleEncoder.measured` puts what
+the sensors measured on ``/joint_states`` (or nothing, for a lost message) and the truth on
+:data:`~blade_rig_sim.protocol.TRUTH_TOPICS`.
 """
 
 from __future__ import annotations
@@ -15,7 +17,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from blade_rig_sim.bags import cdr
-from blade_rig_sim.protocol import JOINTS, PITCH_JOINTS
+from blade_rig_sim.protocol import (
+    AIRSPEED_JOINTS,
+    JOINTS,
+    PITCH_JOINTS,
+    SAMPLE_TOPICS,
+    TRUTH_TOPICS,
+)
 
 Values = list[float]
 
@@ -33,16 +41,16 @@ class JointValues:
 class RigSample:
     """One published step.
 
-    Its stamp, the three JointState streams' values, and the CDR of each message it is
-    (:data:`SAMPLE_TOPICS`: the three JointStates and the clock), which the node publishes and the
-    bag records, encoded once.
+    Its stamp, the three JointState streams' true values, and each message it is as (topic,
+    CDR), which the node publishes and the bag records, encoded once: :data:`SAMPLE_TOPICS`
+    (the three JointStates and the clock), and on a rig with sensors or faults the truth.
     """
 
     stamp_ns: int
     joints: JointValues  # flap, pitch: β, φ; β', φ'; aero flap and pitch moments
     aero: JointValues  # strips + section: α; C_l; C_m
     pitch: JointValues  # θ_con, θ_con', θ_con''
-    messages: tuple[bytes, bytes, bytes, bytes]
+    messages: tuple[tuple[str, bytes], ...]
 
 
 class SampleEncoder:
@@ -74,10 +82,26 @@ class SampleEncoder:
         pitch = JointValues([out[o["theta_con"]]], [out[o["theta_con_dot"]]],
                             [out[o["theta_con_ddot"]]])
         sec, nsec = divmod(stamp_ns, 1_000_000_000)
+        return RigSample(stamp_ns, joints, aero, pitch, tuple(zip(SAMPLE_TOPICS, (
+            _encoded(stamp_ns, JOINTS, joints), _encoded(stamp_ns, self.aero_names, aero),
+            _encoded(stamp_ns, PITCH_JOINTS, pitch), cdr.clock(sec, nsec)), strict=True)))
 
-        def encoded(names: Sequence[str], v: JointValues) -> bytes:
-            return cdr.joint_state(sec, nsec, names, v.position, v.velocity, v.effort)
+    @staticmethod
+    def measured(sample: RigSample, stamp_ns: int | None, angles: list[float],
+                 rates: list[float], airspeed_mps: float) -> RigSample:
+        """``sample`` with ``/joint_states`` as measured, stamped ``stamp_ns`` (None: lost).
 
-        return RigSample(stamp_ns, joints, aero, pitch, (
-            encoded(JOINTS, joints), encoded(self.aero_names, aero),
-            encoded(PITCH_JOINTS, pitch), cdr.clock(sec, nsec)))
+        The truth beside it: the true joint states and the airspeed the blade sees [m/s].
+        """
+        truth, rest = sample.messages[0][1], sample.messages[1:]
+        measured = () if stamp_ns is None else ((SAMPLE_TOPICS[0], _encoded(
+            stamp_ns, JOINTS, JointValues(angles, rates, sample.joints.effort))),)
+        airspeed = _encoded(sample.stamp_ns, AIRSPEED_JOINTS,
+                            JointValues([airspeed_mps], [], []))
+        return RigSample(sample.stamp_ns, sample.joints, sample.aero, sample.pitch,
+                         (*measured, *rest, *zip(TRUTH_TOPICS, (truth, airspeed), strict=True)))
+
+
+def _encoded(stamp_ns: int, names: Sequence[str], v: JointValues) -> bytes:
+    sec, nsec = divmod(stamp_ns, 1_000_000_000)
+    return cdr.joint_state(sec, nsec, names, v.position, v.velocity, v.effort)

@@ -37,6 +37,7 @@ from blade_rig_sim.protocol import (
     SWASHPLATE,
     strip_joints,
 )
+from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.commands import (
     REFUSALS,
     DelayLine,
@@ -45,11 +46,18 @@ from blade_rig_sim.rig.commands import (
     stamped_from_joint_state,
 )
 from blade_rig_sim.rig.diagnostics import Counters, Diagnostics, RunState, Warnings, Window, report
+from blade_rig_sim.rig.disturbances import Disturbances
 from blade_rig_sim.rig.pacing import Pacer
-from blade_rig_sim.rig.parameters import ALL_PARAMETERS, RigSettings, check_rig_values
+from blade_rig_sim.rig.parameters import (
+    ALL_PARAMETERS,
+    RigSettings,
+    check_rig_values,
+    publish_every,
+)
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.samples import RigSample, SampleEncoder
+from blade_rig_sim.rig.sensors import SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
@@ -148,6 +156,10 @@ class RigSession:
         self.halted = False  # diverged and stopped or held
         self.finished = False  # rig.duration_s reached
         self.pitch = PitchSource(self.stepper, self.servo, self.config.operating.law)
+        #: The sensors and the faults of the run (idle with perfect sensors and no faults).
+        self.disturb = Disturbances(SensorSpec.from_values(self.values), faults.parse(s.faults),
+                                    stepper=self.stepper, servo=self.servo,
+                                    period_s=self.publish_every * self.dt)
         self.counts = Counters()
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
         self.window = Window(self.wall())
@@ -162,7 +174,7 @@ class RigSession:
             self.recorder.start(0, self.config_json)
 
     def _publish_every(self, rate_hz: float) -> int:
-        return max(1, round(1.0 / (rate_hz * self.dt)))
+        return publish_every(rate_hz, self.dt)
 
     @property
     def tick_period_s(self) -> float:
@@ -215,7 +227,8 @@ class RigSession:
 
     # --- the loop ----------------------------------------------------------------------------
     def start(self) -> None:
-        """Publish the initial state, at t = 0."""
+        """Publish the initial state, at t = 0 (the faults due at 0 acting)."""
+        self._disturb()
         self._publish()
 
     def tick(self) -> None:
@@ -300,6 +313,8 @@ class RigSession:
             if not ok:
                 self._on_diverged()
                 return
+            if self.disturb.active:  # the faults due now act on this publish and the next step
+                self._disturb()
             if stepper.step_count % self.publish_every == 0:
                 self._publish()
 
@@ -331,8 +346,27 @@ class RigSession:
         return self.pitch.law
 
     def _sample(self) -> RigSample | None:
-        return self.encoder.sample(self.stepper.step_count, self.stepper.current_state().tolist(),
-                                   self.stepper.outputs().tolist())
+        sample = self.encoder.sample(self.stepper.step_count,
+                                     self.stepper.current_state().tolist(),
+                                     self.stepper.outputs().tolist())
+        if sample is None or not self.disturb.active:
+            return sample
+        j = sample.joints
+        m = self.disturb.measure(sample.stamp_ns, j.position, j.velocity)
+        return self.encoder.measured(sample, None if m is None else m.stamp_ns,
+                                     *((m.angles, m.rates) if m is not None else ([], [])),
+                                     self.stepper.input("airspeed_mps"))
+
+    def _disturb(self) -> None:
+        """The faults that start and end now, applied; their events sent and recorded."""
+        for event in self.disturb.update(self.stepper.step_count * self._dt_ns):
+            self._event(event)
+
+    def _event(self, event: dict[str, Any]) -> None:
+        """An event of the run: on the events topic, and recorded where it happens."""
+        text = json.dumps(event)
+        self.outputs.event(text)
+        self._record(EVENTS_TOPIC, cdr.string(text))
 
     def _publish(self) -> None:
         self._step.last_publish_wall = self.wall()
@@ -496,12 +530,16 @@ class RigSession:
         self.counts.accepted += 1
 
     def command_airspeed(self, airspeed_mps: float) -> None:
-        """Set U [m/s] from the airspeed topic; a bad value is refused and counted."""
+        """Set U [m/s] from the airspeed topic; a bad value is refused and counted.
+
+        Gusts ride on it from the next step.
+        """
         try:
             self.stepper.set_inputs(airspeed_mps=airspeed_mps)
         except InputError as exc:
             self._reject("airspeed", str(exc))
             return
+        self.disturb.set_airspeed(airspeed_mps)
         self._record(AIRSPEED.name, cdr.float64(airspeed_mps))
         self.counts.accepted += 1
 
@@ -514,9 +552,11 @@ class RigSession:
         self.delay.clear()
         self.stepper.reinit()
         self.pitch.fall_back()
+        self.disturb.restart()
         self.halted = False
         self.pacer.anchor(self.wall(), 0)
         self._mark_reset(before)
+        self._disturb()
         self._publish()
         return Outcome(True, "reset to the configured initial conditions")
 
@@ -594,8 +634,18 @@ class RigSession:
                 return Outcome(False, f"{key} is read-only")
         merged = {**self.values, **updates}
         settings = RigSettings.from_values(merged)
+        try:
+            schedule = (faults.parse(settings.faults, self.stepper.time)
+                        if "rig.faults" in updates else None)
+            if "rig.publish_rate_hz" in updates:
+                self.disturb.set_period(self._publish_every(settings.publish_rate_hz) * self.dt)
+        except InputError as exc:
+            self.counts.parameter_refusals += 1
+            return Outcome(False, str(exc))
         for key in updates.keys() & PARAMETERS.keys():  # the model's: the stepper's one path
             self.stepper.set_parameter(key, updates[key])
+        if "airspeed_mps" in updates:
+            self.disturb.set_airspeed(self.stepper.input("airspeed_mps"))
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
             self.pitch.set_law(OperatingPoint.from_values(merged).law)
         if "rig.real_time_factor" in updates:
@@ -607,6 +657,10 @@ class RigSession:
         self.values, self.settings = merged, settings
         if changed:
             self._announce(changed)
+        if schedule is not None:
+            for event in self.disturb.set_faults(schedule, self.stepper.time):
+                self._event(event)
+            self._disturb()
         return Outcome(True, "")
 
     def _announce(self, changes: Mapping[str, ParamValue]) -> None:
@@ -616,10 +670,8 @@ class RigSession:
         it acts.
         """
         self.outputs.config(self.config_json)
-        event = json.dumps({"event": "parameters", "t_s": round(self.stepper.time, 9),
-                            "changes": dict(changes)})
-        self.outputs.event(event)
-        self._record(EVENTS_TOPIC, cdr.string(event))
+        self._event({"event": "parameters", "t_s": round(self.stepper.time, 9),
+                     "changes": dict(changes)})
 
     # --- diagnostics -------------------------------------------------------------------------
     def motion_state(self) -> str:

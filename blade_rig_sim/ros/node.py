@@ -87,13 +87,11 @@ class RigNode(Node):
                 raise
 
         # --- topics
-        stream_qos = profile(protocol.STREAM_QOS[str(values["rig.qos"])])
-        pub_events = self._qos_events(PublisherEventCallbacks)
+        self._stream_qos = profile(protocol.STREAM_QOS[str(values["rig.qos"])])
+        self._pub_events = self._qos_events(PublisherEventCallbacks)
         sub_events = self._qos_events(SubscriptionEventCallbacks)
-        self.pub_joints, self.pub_aero, self.pub_pitch, self.pub_clock = (
-            self.create_publisher(msg_type, topic, stream_qos, event_callbacks=pub_events(topic))
-            for msg_type, topic in zip((JointState, JointState, JointState, Clock),
-                                       protocol.SAMPLE_TOPICS, strict=True))
+        #: The sample streams' publishers by topic (the truth's made with its first sample).
+        self.streams = {topic: self._stream(topic) for topic in protocol.SAMPLE_TOPICS}
         self.pub_diag = self.create_publisher(DiagnosticArray, protocol.DIAGNOSTICS.name,
                                               profile(protocol.DIAGNOSTICS_QOS))
         # latched, and again for every new subscriber: one with the tutorials' volatile QoS
@@ -123,6 +121,11 @@ class RigNode(Node):
         self.timer = self.create_timer(s.tick_period_s, self._tick)
         self.create_timer(1.0, self._report)
         s.start()
+
+    def _stream(self, topic: str) -> Any:
+        msg_type = Clock if topic == protocol.CLOCK.name else JointState
+        return self.create_publisher(msg_type, topic, self._stream_qos,
+                                     event_callbacks=self._pub_events(topic))
 
     def _report(self) -> None:
         """The once-a-second diagnostics: the window's report, then a new window."""
@@ -219,14 +222,15 @@ class RigNode(Node):
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
         """Publish a step's sample; the clock too when it is ``fresh``."""
-        joints, aero, pitch, clock = sample.messages  # the session's CDR, as it records it
-        self.pub_joints.publish(joints)
-        self.pub_aero.publish(aero)
-        self.pub_pitch.publish(pitch)
-        if fresh:
-            self.pub_clock.publish(clock)
-            if self.live is not None:
-                self.live.offer(sample)
+        for topic, data in sample.messages:  # the session's CDR, as it records it
+            if topic == protocol.CLOCK.name and not fresh:
+                continue
+            publisher = self.streams.get(topic)
+            if publisher is None:
+                publisher = self.streams[topic] = self._stream(topic)
+            publisher.publish(data)
+        if fresh and self.live is not None:
+            self.live.offer(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
         """Publish a diagnostics report on ``/diagnostics``."""

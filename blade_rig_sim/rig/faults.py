@@ -1,0 +1,232 @@
+"""Faults and disturbances, scheduled in sim time: the kinds as data, a schedule of them.
+
+``rig.faults`` is a JSON list of objects, each ``{"kind": …, "at_s": …, "for_s": …, …}``:
+the kind (:data:`KINDS`), when it starts [s of sim time; absent: when the list is set, 0 at
+start-up], how long it lasts [s; absent: to the end of the run] and the kind's own fields.
+A run sheet or the bench may give the list itself; ROS takes the JSON text, at start-up or at
+run time (a new list replaces the old: what was active ends). :class:`Schedule` says which
+faults start and end as sim time goes; :mod:`.disturbances` applies them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.protocol import JOINTS
+
+#: What a kind acts on: the published measurement, the servo, the airspeed, the model.
+Target = Literal["sensor", "servo", "airspeed", "model"]
+
+
+@dataclass(frozen=True)
+class FaultField:
+    """One field of a fault: its meaning and unit, and its bounds or choices."""
+
+    name: str
+    doc: str
+    unit: str = ""
+    lo: float = -math.inf
+    hi: float = math.inf
+    required: bool = True
+    choices: tuple[str, ...] = ()
+
+    def check(self, value: object, where: str) -> float | str:
+        """``value`` for this field, or InputError naming ``where``."""
+        if self.choices:
+            if value not in self.choices:
+                raise InputError(f"{where}: {self.name} must be one of "
+                                 f"{', '.join(self.choices)}")
+            return str(value)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where}: {self.name} must be a number")
+        x = float(value)
+        if not (math.isfinite(x) and self.lo <= x <= self.hi):
+            raise InputError(f"{where}: {self.name} = {x:g} is outside "
+                             f"[{self.lo:g}, {self.hi:g}] {self.unit}".rstrip())
+        return x
+
+
+@dataclass(frozen=True)
+class FaultKind:
+    """One kind of fault or disturbance: what it does, on what, with which fields."""
+
+    name: str
+    target: Target
+    doc: str
+    fields: tuple[FaultField, ...] = ()
+
+
+_CHANNEL = FaultField("channel", "the angle's joint", choices=JOINTS)
+#: Every kind, by name: the table the docs print and :func:`parse` checks against.
+KINDS: dict[str, FaultKind] = {k.name: k for k in (
+    FaultKind("dropout", "sensor", "no `/joint_states` messages at all while it lasts"),
+    FaultKind("packet_loss", "sensor", "each `/joint_states` message lost with a probability "
+              "(drawn from `rig.sensors.seed`)",
+              (FaultField("probability", "the chance a message is lost", lo=0.0, hi=1.0),)),
+    FaultKind("frozen_stamp", "sensor", "`/joint_states` keeps the header stamp it had when "
+              "the fault began; the values go on"),
+    FaultKind("stuck", "sensor", "one angle reads a constant and its rate 0",
+              (_CHANNEL, FaultField("value_rad", "the value read (absent: the reading at "
+                                    "onset)", "rad", -math.pi, math.pi, required=False))),
+    FaultKind("saturated", "sensor", "one angle reads at most ±limit (its rate 0 while "
+              "clipped)", (_CHANNEL, FaultField("limit_rad", "the reading's bound", "rad",
+                                                1e-9, math.pi))),
+    FaultKind("servo_stuck", "servo", "the pitch servo holds a position whatever it is "
+              "commanded", (FaultField("position_rad", "where (absent: where it is at "
+                                       "onset)", "rad", -math.pi, math.pi, required=False),)),
+    FaultKind("servo_rate_limit", "servo", "the servo's rate limit lowered",
+              (FaultField("rate_limit_radps", "the new rate limit", "rad/s", 1e-6, 1e3),)),
+    FaultKind("servo_bandwidth", "servo", "the servo's bandwidth dropped",
+              (FaultField("bandwidth_hz", "the new natural frequency", "Hz", 1e-3, 1e3),)),
+    FaultKind("servo_dead_band", "servo", "the servo ignores an error below half the band "
+              "and follows the rest", (FaultField("width_rad", "the band's width", "rad",
+                                                  0.0, 1.0),)),
+    FaultKind("gust_step", "airspeed", "U steps by an amount",
+              (FaultField("amplitude_mps", "the step", "m/s", -50.0, 50.0),)),
+    FaultKind("gust_1cos", "airspeed", "U + A/2 (1 − cos 2π(t − at_s)/for_s): a discrete gust "
+              "of peak A lasting `for_s` (required)",
+              (FaultField("amplitude_mps", "the peak A", "m/s", -50.0, 50.0),)),
+    FaultKind("dryden", "airspeed", "Dryden longitudinal turbulence u_g: first-order "
+              "Gauss–Markov with σ_u and time constant L_u/U (spectrum σ_u² 2L_u/(πU) / "
+              "(1 + (L_u ω/U)²)), one-sided",
+              (FaultField("intensity_mps", "σ_u", "m/s", 0.0, 20.0),
+               FaultField("scale_m", "the length scale L_u", "m", 1e-3, 1e4),
+               FaultField("seed", "its random seed", lo=0, hi=2**31 - 1, required=False))),
+    FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
+              "it lasts, and stays grown (cases A and C)",
+              (FaultField("rate_degps", "dφ_a/dt", "deg/s", -10.0, 10.0),)),
+)}
+_COMMON = {"kind", "at_s", "for_s"}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One scheduled fault: its kind, start and length [s of sim time], and its fields."""
+
+    kind: str
+    at_s: float
+    for_s: float  # inf: to the end of the run
+    values: tuple[tuple[str, float | str], ...] = ()
+
+    def get(self, name: str, default: float | str | None = None) -> Any:
+        """A field's value (``default`` when it was not given)."""
+        return dict(self.values).get(name, default)
+
+    @property
+    def target(self) -> Target:
+        """What it acts on."""
+        return KINDS[self.kind].target
+
+    @property
+    def end_s(self) -> float:
+        """When it ends [s of sim time]."""
+        return self.at_s + self.for_s
+
+    @property
+    def span_ns(self) -> tuple[int, float]:
+        """When it starts and ends [ns of sim time; inf: never], exact on the step grid."""
+        start = round(self.at_s * 1e9)
+        return start, start + round(self.for_s * 1e9) if math.isfinite(self.for_s) else math.inf
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fault as its JSON object (``for_s`` absent when it lasts to the end)."""
+        head: dict[str, Any] = {"kind": self.kind, "at_s": self.at_s}
+        if math.isfinite(self.for_s):
+            head["for_s"] = self.for_s
+        return {**head, **dict(self.values)}
+
+
+def _number(item: dict[str, Any], key: str, where: str, default: float) -> float:
+    value = item.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 or not (
+            math.isfinite(value) or value == default):
+        raise InputError(f"{where}: {key} must be a number ≥ 0 [s]")
+    return float(value)
+
+
+def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
+    """The faults of a ``rig.faults`` JSON text; InputError (one line) for anything amiss.
+
+    A fault without ``at_s`` starts at ``now_s`` (when the list is set).
+    """
+    if not text.strip():
+        return ()
+    try:
+        doc = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise InputError(f"rig.faults is not JSON ({exc})") from None
+    if not isinstance(doc, list):
+        raise InputError("rig.faults must be a JSON list of fault objects")
+    return tuple(_fault(item, f"rig.faults[{i}]", now_s) for i, item in enumerate(doc))
+
+
+def _fault(item: object, where: str, now_s: float) -> Fault:
+    if not isinstance(item, dict):
+        raise InputError(f"{where} must be an object with a kind")
+    kind = KINDS.get(item.get("kind"))  # type: ignore[arg-type]
+    if kind is None:
+        raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}")
+    where = f"{where} ({kind.name})"
+    known = _COMMON | {f.name for f in kind.fields}
+    unknown = sorted(str(k) for k in item if k not in known)
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    at = _number(item, "at_s", where, now_s)
+    length = _number(item, "for_s", where, math.inf)
+    if kind.name == "gust_1cos" and not (math.isfinite(length) and length > 0):
+        raise InputError(f"{where}: a 1 − cos gust needs a positive for_s")
+    values = []
+    for f in kind.fields:
+        if f.name in item:
+            values.append((f.name, f.check(item[f.name], where)))
+        elif f.required:
+            raise InputError(f"{where}: needs {f.name} ({f.doc})")
+    return Fault(kind.name, at, length, tuple(values))
+
+
+def text_of(faults: Sequence[dict[str, Any]] | str) -> str:
+    """``rig.faults`` as ROS takes it: a list (a run sheet's, the bench's) as JSON text."""
+    return faults if isinstance(faults, str) else json.dumps(list(faults))
+
+
+class Schedule:
+    """Which faults of a list are active as sim time goes, and when each starts and ends.
+
+    Checked at each publish: a fault shorter than a publish period may be passed over.
+    """
+
+    def __init__(self, faults: Sequence[Fault] = ()) -> None:
+        self.faults = tuple(faults)
+        self._state = ["pending"] * len(self.faults)
+
+    def __bool__(self) -> bool:
+        """Whether the list has any fault."""
+        return bool(self.faults)
+
+    @property
+    def active(self) -> list[Fault]:
+        """The faults acting now."""
+        return [f for f, s in zip(self.faults, self._state, strict=True) if s == "active"]
+
+    def advance(self, t_ns: int) -> tuple[list[Fault], list[Fault]]:
+        """The faults that start and those that end at sim time ``t_ns`` [ns]."""
+        started, ended = [], []
+        for i, f in enumerate(self.faults):
+            start, end = f.span_ns
+            if self._state[i] == "active" and t_ns >= end:
+                self._state[i] = "done"
+                ended.append(f)
+            elif self._state[i] == "pending" and t_ns >= start:
+                self._state[i] = "active" if t_ns < end else "done"
+                if t_ns < end:
+                    started.append(f)
+        return started, ended
+
+    def restart(self) -> None:
+        """Sim time starts again at 0 (a reset): the faults run again, from the first."""
+        self._state = ["pending"] * len(self.faults)

@@ -1,0 +1,302 @@
+"""The HIL bench's sensors and faults, each against its definition, from bags the rig recorded.
+
+A session with a fake wall clock (no ROS, no wall time) records into ``tmp_path``; the tests
+read the bag back and compare what ``/joint_states`` measured with the truth beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.reader import BagContents, read_bag
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.protocol import EVENTS_TOPIC, SAMPLE_TOPICS, TRUTH_AIRSPEED, TRUTH_JOINT_STATES
+from blade_rig_sim.rig import faults
+from blade_rig_sim.rig.sensors import PRESETS, ChannelSpec, SensorChain, SensorSpec
+from blade_rig_sim.rig.servo import Servo, ServoSpec
+from tests.test_session import Collector, session
+
+DT = 1e-3
+
+
+def recorded(tmp_path: Path, steps: int, fault_list: list[dict[str, Any]] | None = None,
+             **values: Any) -> tuple[Any, Collector, BagContents]:
+    """A session run ``steps`` steps in fake real time, recording; its bag read back."""
+    if fault_list is not None:
+        values["rig__faults"] = json.dumps(fault_list)
+    rig, out, wall = session(rig__record=True, rig__bag_dir=str(tmp_path), rig__bag_name="run",
+                             **values)
+    for _ in range(steps):
+        wall.advance(DT)
+        rig.tick()
+    rig.close()
+    return rig, out, read_bag(tmp_path / "run")
+
+
+def series(bag: BagContents, topic: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A JointState topic's stamps [s], positions and velocities (one row a message)."""
+    joints = ("airspeed",) if topic == TRUTH_AIRSPEED.name else ("flap", "pitch")
+    cols = cdr.decode_joint_states([m.data for m in bag.messages if m.topic == topic], joints)
+    return cols["t"], cols["position"], cols["velocity"]
+
+
+def events(bag: BagContents) -> list[dict[str, Any]]:
+    """The bag's fault events."""
+    found = [json.loads(cdr.decode(m.data, cdr.STRING).data)  # type: ignore[attr-defined]
+             for m in bag.messages if m.topic == EVENTS_TOPIC]
+    return [e for e in found if e["event"] == "fault"]
+
+
+def test_a_rig_asked_for_no_sensors_or_faults_publishes_and_records_as_before(
+        tmp_path: Path) -> None:
+    rig, out, bag = recorded(tmp_path, 50)
+    assert not rig.disturb.active
+    assert all([topic for topic, _ in s.messages] == list(SAMPLE_TOPICS) for s in out.samples)
+    assert TRUTH_JOINT_STATES.name not in bag.topics and TRUTH_AIRSPEED.name not in bag.topics
+
+
+def test_the_noise_has_the_psd_it_is_given(tmp_path: Path) -> None:
+    psd = {"flap": 4e-8, "pitch": 1e-8}
+    _, _, bag = recorded(tmp_path, 16384, rig__sensors__flap__noise_psd=psd["flap"],
+                         rig__sensors__pitch__noise_psd=psd["pitch"])
+    t, measured, _ = series(bag, "/joint_states")
+    t_true, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    assert np.array_equal(t, t_true)
+    for i, channel in enumerate(("flap", "pitch")):
+        _, p = welch(measured[:, i] - truth[:, i], fs=1 / DT, nperseg=512)
+        band = p[1:-1]  # one-sided: S from 0 to the Nyquist frequency, flat
+        assert band.mean() == pytest.approx(psd[channel], rel=0.05)
+        low, high = np.array_split(band, 2)
+        assert low.mean() / high.mean() == pytest.approx(1.0, abs=0.1)
+
+
+def test_an_encoder_reads_whole_counts_from_the_bag(tmp_path: Path) -> None:
+    counts = 4096
+    quantum = 2 * math.pi / counts
+    _, _, bag = recorded(tmp_path, 400, rig__sensors__pitch__counts_per_rev=counts)
+    _, measured, _ = series(bag, "/joint_states")
+    _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    phi = measured[:, 1]
+    assert np.allclose(phi / quantum, np.round(phi / quantum), rtol=0, atol=1e-9)
+    assert np.max(np.abs(phi - truth[:, 1])) <= quantum / 2 + 1e-12
+    levels = np.unique(np.round(phi / quantum))
+    assert levels.size > 20 and np.min(np.diff(levels)) == 1  # the motion spans many counts
+    assert np.array_equal(measured[:, 0], truth[:, 0])  # the flap has no encoder set
+
+
+def test_filters_sampling_rates_and_delay_are_what_they_say() -> None:
+    period = 1e-3
+    first = SensorChain(SensorSpec(pitch=ChannelSpec(filter="first_order", cutoff_hz=50.0)),
+                        period)
+    first.measure(0, [0.0, 0.0], [0.0, 0.0])
+    a = 1 - math.exp(-2 * math.pi * 50.0 * period)
+    assert first.measure(1_000_000, [0.0, 1.0], [0.0, 0.0])[0][1] == pytest.approx(a)
+
+    butter = SensorChain(SensorSpec(pitch=ChannelSpec(filter="butterworth", cutoff_hz=100.0)),
+                         period)
+    k = np.arange(4000)
+    out = [butter.measure(int(i * 1e6), [0.0, math.sin(2 * math.pi * 100.0 * i * period)],
+                          [0.0, 0.0])[0][1] for i in k]
+    assert np.max(np.abs(out[2000:])) == pytest.approx(math.sqrt(0.5), rel=0.02)  # −3 dB
+    dc = SensorChain(SensorSpec(pitch=ChannelSpec(filter="butterworth", cutoff_hz=100.0)),
+                     period)
+    assert all(dc.measure(int(i * 1e6), [0.0, 0.3], [0.0, 0.0])[0][1] == pytest.approx(0.3)
+               for i in range(50))  # starts settled: no transient
+
+    held = SensorChain(SensorSpec(sample_rate_hz=250.0, rates="differentiated"), period)
+    angles = [held.measure(int(i * 1e6), [0.0, 0.01 * i], [0.0, 0.0]) for i in range(12)]
+    assert [m[0][1] for m in angles] == pytest.approx([0.0] * 4 + [0.04] * 4 + [0.08] * 4)
+    assert angles[4][1][1] == pytest.approx(0.04 / 4e-3)  # Δφ over the sample period
+
+    late = SensorChain(SensorSpec(delay_ms=3.0), period)
+    delayed = [late.measure(int(i * 1e6), [0.0, float(i)], [0.0, 0.0])[0][1]
+               for i in range(10)]
+    assert delayed == [0.0, 0.0, 0.0, 0.0, *range(1, 7)]
+    with pytest.raises(InputError, match="below half the publish rate"):
+        SensorChain(SensorSpec(flap=ChannelSpec(filter="first_order", cutoff_hz=600.0)), period)
+
+
+def test_a_dropout_is_a_gap_in_the_bag_and_its_events_say_when(tmp_path: Path) -> None:
+    _, _, bag = recorded(tmp_path, 500, [{"kind": "dropout", "at_s": 0.2, "for_s": 0.1}])
+    t, _, _ = series(bag, "/joint_states")
+    t_true, _, _ = series(bag, TRUTH_JOINT_STATES.name)
+    gaps = np.diff(t)
+    assert t_true.size == 501 and t.size == 401
+    assert np.count_nonzero(gaps > 1.5 * DT) == 1
+    assert t[np.argmax(gaps)] == pytest.approx(0.199) and np.max(gaps) == pytest.approx(0.101)
+    assert [(e["phase"], e["t_s"]) for e in events(bag)] == [("start", 0.2), ("end", 0.3)]
+
+
+def test_gusts_shape_the_airspeed_the_blade_sees(tmp_path: Path) -> None:
+    gusts = [{"kind": "gust_1cos", "at_s": 0.1, "for_s": 0.2, "amplitude_mps": 2.0},
+             {"kind": "gust_step", "at_s": 0.4, "for_s": 0.1, "amplitude_mps": -1.0}]
+    _, _, bag = recorded(tmp_path, 600, gusts, airspeed_mps=12.0)
+    t, u, _ = series(bag, TRUTH_AIRSPEED.name)
+    in_1cos = (t >= 0.1 - 1e-9) & (t < 0.3 - 1e-9)
+    expected = np.where(in_1cos, 12.0 + 1.0 * (1 - np.cos(2 * np.pi * (t - 0.1) / 0.2)), 12.0)
+    expected[(t >= 0.4 - 1e-9) & (t < 0.5 - 1e-9)] = 11.0
+    np.testing.assert_allclose(u[:, 0], expected, rtol=0, atol=1e-9)
+    assert u[:, 0].max() == pytest.approx(14.0)
+
+
+def test_dryden_turbulence_has_its_intensity_and_scale(tmp_path: Path) -> None:
+    sigma, scale, airspeed = 1.0, 3.0, 12.0
+    _, _, bag = recorded(tmp_path, 20000, [{"kind": "dryden", "intensity_mps": sigma,
+                                            "scale_m": scale, "seed": 3}],
+                         airspeed_mps=airspeed, case="A", theta_s_deg=0.0, freq_hz=0.0)
+    _, u, _ = series(bag, TRUTH_AIRSPEED.name)
+    g = u[1:, 0] - airspeed  # the first-order Gauss–Markov process of Dryden's filter
+    a = math.exp(-airspeed * DT / scale)
+    a_fit = float(np.dot(g[1:], g[:-1]) / np.dot(g[:-1], g[:-1]))
+    assert a_fit == pytest.approx(a, abs=2e-3)  # the time constant L_u/U
+    innovation = g[1:] - a * g[:-1]
+    assert innovation.std() == pytest.approx(sigma * math.sqrt(1 - a * a), rel=0.03)
+
+
+def test_sensor_faults_stick_clip_freeze_and_lose(tmp_path: Path) -> None:
+    plan = [{"kind": "stuck", "channel": "pitch", "at_s": 0.1, "for_s": 0.1},
+            {"kind": "saturated", "channel": "flap", "limit_rad": 1e-3, "at_s": 0.0},
+            {"kind": "frozen_stamp", "at_s": 0.3, "for_s": 0.05},
+            {"kind": "packet_loss", "probability": 0.3, "at_s": 0.4, "for_s": 1.0}]
+    _, _, bag = recorded(tmp_path, 1500, plan)
+    t, measured, rates = series(bag, "/joint_states")
+    t_true, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    stuck = (t_true >= 0.1 - 1e-9) & (t_true < 0.2 - 1e-9)
+    by_stamp = dict(zip(np.round(t, 6), range(t.size), strict=False))
+    held = [by_stamp[round(x, 6)] for x in t_true[stuck]]
+    assert np.all(measured[held, 1] == truth[np.argmax(stuck) - 1, 1])  # the reading at onset
+    assert np.all(rates[held, 1] == 0.0) and np.ptp(truth[stuck, 1]) > 1e-3
+    assert np.max(np.abs(measured[:, 0])) <= 1e-3 < np.max(np.abs(truth[:, 0]))
+    frozen = t[(t > 0.299 - 1e-9) & (t < 0.35)]
+    assert frozen.size == 51 and np.all(frozen == pytest.approx(0.299))
+    lossy = (t_true >= 0.4 - 1e-9) & (t_true < 1.4 - 1e-9)
+    got = np.count_nonzero((t >= 0.4 - 1e-9) & (t < 1.4 - 1e-9))
+    assert 1 - got / np.count_nonzero(lossy) == pytest.approx(0.3, abs=0.04)
+
+
+def test_servo_faults_change_the_servo_as_they_say() -> None:
+    def response(command: float = 0.1, **fault: Any) -> tuple[Servo, list[float]]:
+        servo = Servo(ServoSpec(), DT)
+        servo.reset(0.0)
+        servo.impair(**fault)
+        servo.set_command(command)
+        path = []
+        for _ in range(400):
+            servo.over_step()
+            servo.step()
+            path.append(servo.theta)
+        return servo, path
+
+    _, healthy = response()
+    assert healthy[-1] == pytest.approx(0.1, abs=1e-6)
+    _, stuck = response(stuck_at=0.02)
+    assert set(stuck) == {0.02}
+    slow, limited = response(rate_limit_radps=0.5)
+    assert max(np.diff(limited)) <= 0.5 * DT + 1e-12 and slow.theta_dot <= 0.5
+    _, banded = response(dead_band_rad=0.04)
+    assert 0.1 - 0.02 <= banded[-1] < 0.1 - 1e-3  # it stops short, within half the band
+    _, unmoved = response(0.015, dead_band_rad=0.04)
+    assert set(unmoved) == {0.0}
+
+    def rise(path: list[float]) -> int:
+        return int(np.argmax(np.asarray(path) > 0.09))
+
+    _, sluggish = response(bandwidth_hz=10.0)
+    assert rise(sluggish) / rise(healthy) == pytest.approx(4.0, rel=0.15)
+
+
+def test_a_stuck_servo_holds_the_pitch_whatever_is_commanded() -> None:
+    rig, out, wall = session(rig__faults=json.dumps([{"kind": "servo_stuck", "at_s": 0.05,
+                                                      "position_rad": 0.01}]))
+    for k in range(200):
+        rig.command_pitch(0.05 * math.sin(k / 10))
+        wall.advance(DT)
+        rig.tick()
+    theta = [s.pitch.position[0] for s in out.samples if s.stamp_ns > 60_000_000]
+    assert theta and set(theta) == {0.01}
+
+
+def test_a_freeplay_grows_while_it_lasts_and_a_reset_restores_it() -> None:
+    rig, _, wall = session(case="A", rig__faults=json.dumps(
+        [{"kind": "freeplay_growth", "rate_degps": 2.0, "at_s": 0.1, "for_s": 0.25}]))
+    width = []
+    for _ in range(500):
+        wall.advance(DT)
+        rig.tick()
+        width.append(rig.stepper.config.values["freeplay.phi_a_deg"])
+    assert width[50] == 1.0 and width[225] == pytest.approx(1.0 + 2.0 * 0.126)
+    assert width[-1] == pytest.approx(1.5)
+    rig.reset()
+    assert rig.stepper.config.values["freeplay.phi_a_deg"] == 1.0
+    with pytest.raises(InputError, match="case with freeplay"):
+        session(case="B", rig__faults='[{"kind": "freeplay_growth", "rate_degps": 1.0}]')
+
+
+def test_faults_set_at_run_time_start_then_and_bad_ones_are_refused_in_a_line() -> None:
+    rig, out, wall = session(airspeed_mps=12.0)
+    for _ in range(100):
+        wall.advance(DT)
+        rig.tick()
+    assert rig.set_parameters({"rig.faults": '[{"kind": "gust_step", "amplitude_mps": 1.5}]'}).ok
+    wall.advance(DT)
+    rig.tick()
+    assert rig.stepper.input("airspeed_mps") == 13.5
+    started = json.loads(out.events[-1])
+    assert started["phase"] == "start" and started["t_s"] == pytest.approx(0.1)
+    for bad, why in (("[{", "not JSON"), ('{"kind": "dropout"}', "JSON list"),
+                     ('[{"kind": "meteor"}]', "kind must be one of"),
+                     ('[{"kind": "gust_step"}]', "needs amplitude_mps"),
+                     ('[{"kind": "stuck", "channel": "lag"}]', "channel must be one of"),
+                     ('[{"kind": "dropout", "at_s": -1}]', "at_s must be a number"),
+                     ('[{"kind": "gust_1cos", "amplitude_mps": 1}]', "positive for_s"),
+                     ('[{"kind": "dropout", "speed": 1}]', "unknown field")):
+        outcome = rig.set_parameters({"rig.faults": bad, "airspeed_mps": 14.0})
+        assert not outcome.ok and why in outcome.message and "\n" not in outcome.message
+    assert rig.stepper.input("airspeed_mps") == 13.5  # all or nothing: U kept too
+    assert rig.set_parameters({"rig.faults": ""}).ok
+    wall.advance(DT)
+    rig.tick()
+    assert rig.stepper.input("airspeed_mps") == 12.0 and json.loads(out.events[-1])["phase"] \
+        == "end"
+    with pytest.raises(InputError, match="not JSON"):
+        session(rig__faults="nope")
+
+
+def test_a_preset_gives_its_values_and_a_set_value_overrides_it() -> None:
+    realistic = SensorSpec.from_values({"rig.sensors.preset": "realistic"})
+    assert realistic.pitch.counts_per_rev == PRESETS["realistic"][
+        "rig.sensors.pitch.counts_per_rev"] and not realistic.perfect
+    mine = SensorSpec.from_values({"rig.sensors.preset": "realistic",
+                                   "rig.sensors.delay_ms": 3.0})
+    assert mine.delay_ms == 3.0 and mine.flap == realistic.flap
+    assert SensorSpec.from_values({}).perfect
+    with pytest.raises(ConfigError, match=r"rig\.sensors\.preset"):
+        session(rig__sensors__preset="ideal")
+
+
+def test_the_analysis_reads_the_truth_and_can_read_the_measurement(tmp_path: Path) -> None:
+    _, out, _ = recorded(tmp_path, 300, rig__sensors__pitch__noise_psd=1e-6)
+    truth = load_recording(tmp_path / "run")
+    measured = load_recording(tmp_path / "run", measured=True)
+    np.testing.assert_array_equal(truth.phi, [s.joints.position[1] for s in out.samples])
+    assert np.std(measured.phi - truth.phi) == pytest.approx(math.sqrt(1e-6 * 500), rel=0.15)
+
+
+def test_the_fault_list_parses_what_the_docs_show() -> None:
+    parsed = faults.parse('[{"kind": "dryden", "intensity_mps": 1.0, "scale_m": 2.0, '
+                          '"at_s": 1.0, "for_s": 2.0}]', now_s=5.0)
+    (fault,) = parsed
+    assert (fault.at_s, fault.end_s, fault.get("seed", 0)) == (1.0, 3.0, 0)
+    (now,) = faults.parse('[{"kind": "dropout"}]', now_s=5.0)
+    assert now.at_s == 5.0 and math.isinf(now.for_s) and now.as_dict() == {
+        "kind": "dropout", "at_s": 5.0}
+    assert faults.text_of([{"kind": "dropout"}]) == '[{"kind": "dropout"}]'
