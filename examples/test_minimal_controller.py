@@ -25,3 +25,10 @@ def test_the_controller_suppresses_flutter(blade_rig):
 def test_without_the_controller_the_blade_keeps_fluttering(blade_rig):
     result = blade_rig.run(None, dwell_s=12.0, **FLUTTER)
     assert result.ok and result.mu_pp > 1.0
+
+
+def test_it_holds_with_real_sensors_and_a_failing_servo(blade_rig):
+    result = blade_rig.run(CONTROLLER, start_time_s=4.0, dwell_s=12.0, sensors="realistic",
+                           faults=[{"kind": "servo_rate_limit", "at_s": 6.0,
+                                    "rate_limit_radps": 2.0}], **FLUTTER)
+    assert_suppressed(result, by=10)

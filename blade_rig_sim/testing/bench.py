@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +42,8 @@ class RunResult:
     mu_pp_after: float | None = None
     latency_p50_ms: float | None = None
     latency_p99_ms: float | None = None
+    #: The rig's final counts (commands accepted, rejected, fallbacks, lockstep timeouts …).
+    counts: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -81,7 +83,8 @@ class Bench:
     def run(self, controller: Sequence[str] | Mapping[str, Any] | None = None, *,
             start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
             name: str | None = None, rig: Mapping[str, Any] | None = None,
-            **parameters: Any) -> RunResult:
+            sensors: str | Mapping[str, Any] | None = None,
+            faults: Sequence[Mapping[str, Any]] = (), **parameters: Any) -> RunResult:
         """Run the rig for ``dwell_s`` of sim time with ``controller`` beside it.
 
         Parameters
@@ -100,6 +103,11 @@ class Bench:
             The run's name (its bag's folder); default ``run-K``.
         rig : mapping, optional
             The rig's own parameters (``rig.*`` without the prefix), e.g. a real-time factor.
+        sensors : str or mapping, optional
+            A sensor preset's name (``"realistic"``), or ``rig.sensors.*`` as a mapping
+            (``{"preset": "realistic", "pitch": {"noise_psd": 1e-9}}``); default perfect.
+        faults : sequence of mappings
+            ``rig.faults``: the faults and disturbances, each ``{"kind": …, "at_s": …}``.
         **parameters
             Model parameters as a run sheet line has them (``case``, ``airspeed_mps``, …),
             a nested key's dots written as ``__`` (``initial__phi_rad``), as for ``preset``.
@@ -116,8 +124,14 @@ class Bench:
                                   {"type": "command", "argv": list(controller),
                                    "start_time_s": start_time_s})
             line["free_running"] = free_running
-        if rig:
-            line["rig"] = dict(rig)
+        rig_values: dict[str, Any] = dict(rig or {})
+        if sensors is not None:
+            rig_values["sensors"] = ({"preset": sensors} if isinstance(sensors, str)
+                                     else dict(sensors))
+        if faults:
+            rig_values["faults"] = [dict(f) for f in faults]
+        if rig_values:
+            line["rig"] = rig_values
         out = self.directory / run_name
         sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
                          f"bench run {run_name}")
@@ -129,4 +143,4 @@ class Bench:
             dominant_hz=tuple(summary.get("dominant_hz") or ()),
             mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
             latency_p50_ms=summary.get("latency_p50_ms"),
-            latency_p99_ms=summary.get("latency_p99_ms"))
+            latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {})

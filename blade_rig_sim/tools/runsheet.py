@@ -15,6 +15,10 @@ A run sheet::
       - {name: u11-lqr-half, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
          rig: {real_time_factor: 0.5, command_delay_ms: 10.0},
          controller: {type: suppressor, start_time_s: 4.0}}
+      - {name: u11-lqr-gust, airspeed_mps: 11.0, dwell_s: 12.0, free_running: true,
+         rig: {sensors: {preset: realistic},
+               faults: [{kind: gust_1cos, at_s: 8.0, for_s: 0.5, amplitude_mps: 1.0}]},
+         controller: {type: suppressor, start_time_s: 4.0}}
 
 Every run's parameters are validated before the first run starts. A run with a controller runs
 in lockstep, so that its result does not depend on the machine's speed, unless it is
@@ -23,7 +27,8 @@ in lockstep, so that its result does not depend on the machine's speed, unless i
 that ``start_time_s`` means the same on a slow machine. A line's ``rig:`` mapping sets the
 rig's own parameters for it (all but those the sheet sets: the bag, the duration, the QoS,
 lockstep and the wait), e.g. a free-running run at half speed, where a loaded machine's latency
-is half as long in sim time. For a run with a controller the index
+is half as long in sim time, or a run with the realistic sensors and a gust (``rig.faults`` as
+the list itself; the rig takes it as JSON). For a run with a controller the index
 gives μ_pp before switch-on and after it, and the run's command-to-state latency from the rig's
 final diagnostics.
 """
@@ -41,6 +46,7 @@ from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.parameter_files import flatten, read_parameter_file, read_yaml
 from blade_rig_sim.model.params import validate_values
 from blade_rig_sim.resources import default_config_path
+from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
 
@@ -143,7 +149,10 @@ def _rig_values(params: dict[str, Any]) -> dict[str, Any]:
             raise ConfigError(key, "unknown rig parameter")
         if key in SHEET_OWNED:
             raise ConfigError(key, "the run sheet sets it (dwell_s, free_running, controller)")
-        out[key] = spec.validate(params[key])
+        value = params[key]
+        if key == "rig.faults" and isinstance(value, list):  # the list itself, as ROS takes it
+            value = faults.text_of(value)
+        out[key] = spec.validate(value)
     return out
 
 
@@ -208,6 +217,9 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None) -> list[dict[str
 
 
 FINAL_DIAGNOSTICS = "rig_node: final diagnostics "
+#: The final diagnostics' counts an index keeps for a run with a controller.
+COUNTS = ("commands_accepted", "commands_rejected", "command_fallbacks", "lockstep_timeouts",
+          "stale_commands", "late_commands")
 
 
 def _switch_on(rec: Any, controller: dict[str, Any], log: Path) -> dict[str, Any]:
@@ -223,6 +235,7 @@ def _switch_on(rec: Any, controller: dict[str, Any], log: Path) -> dict[str, Any
             final = json.loads(line.removeprefix(FINAL_DIAGNOSTICS))
             out["latency_p50_ms"] = float(final["command_latency_p50_ms"])
             out["latency_p99_ms"] = float(final["command_latency_p99_ms"])
+            out["counts"] = {k: int(final[k]) for k in COUNTS}
     return out
 
 
