@@ -70,3 +70,15 @@ def test_a_result_judges_its_own_reduction(tmp_path: Path) -> None:
     failed = RunResult("f", tmp_path, tmp_path / "f.log", 1)
     with pytest.raises(AssertionError, match="did not end well"):
         assert_suppressed(failed, by=1)
+
+
+def test_suppressed_within_a_time_reads_the_bag_from_then_on(tmp_path: Path) -> None:
+    from tests.test_sensors_faults import recorded
+
+    recorded(tmp_path, 3000, case="B", airspeed_mps=6.0, theta0_deg=0.0, theta_s_deg=0.0,
+             freq_hz=0.0, initial__phi_rad=0.1)  # below flutter: the motion dies away
+    run = RunResult("decay", tmp_path / "run", tmp_path / "run.log", 0, mu=1.0, mu_pp=0.01,
+                    mu_pp_before=2.0, mu_pp_after=0.01, start_time_s=0.5)
+    assert_suppressed(run, by=20, within_s=1.0)  # μ_pp 0.069 from 1.5 s on: 29×
+    with pytest.raises(AssertionError, match="from 0.5 s after switch-on, reduced 7.0"):
+        assert_suppressed(run, by=20, within_s=0.5)  # 0.283 from 1 s on: 7×

@@ -9,6 +9,7 @@ can), so a lockstep result does not depend on the machine's speed.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +45,8 @@ class RunResult:
     latency_p99_ms: float | None = None
     #: The rig's final counts (commands accepted, rejected, fallbacks, lockstep timeouts …).
     counts: Mapping[str, int] = field(default_factory=dict)
+    #: When the controller switched on [s of sim time] (0 without one).
+    start_time_s: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -52,20 +55,37 @@ class RunResult:
 
     @property
     def reduction(self) -> float | None:
-        """μ_pp before the controller switched on over μ_pp after it (None without both)."""
-        if self.mu_pp_before is None or not self.mu_pp_after:
+        """μ_pp before the controller switched on over μ_pp after it (None without both).
+
+        Inf for a blade parked still (μ_pp after 0 to the index's six decimals).
+        """
+        if self.mu_pp_before is None or self.mu_pp_after is None:
             return None
-        return self.mu_pp_before / self.mu_pp_after
+        return self.mu_pp_before / self.mu_pp_after if self.mu_pp_after else math.inf
 
 
-def assert_suppressed(result: RunResult, *, by: float) -> None:
-    """Fail unless the run ended and the controller cut μ_pp by at least ``by`` times."""
+def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = None) -> None:
+    """Fail unless the run ended and the controller cut μ_pp by at least ``by`` times.
+
+    μ_pp after is over the run's steady window, or with ``within_s`` over everything from
+    ``within_s`` [s of sim time] after switch-on to the end (read from the run's bag).
+    """
     if not result.ok:
         raise AssertionError(f"run {result.name} did not end well (exit {result.exit_code}); "
                              f"see {result.log}")
-    if result.reduction is None or result.reduction < by:
-        raise AssertionError(f"run {result.name}: μ_pp {result.mu_pp_before} → "
-                             f"{result.mu_pp_after}, reduced {result.reduction}×, not {by}×")
+    after, reduction, where = result.mu_pp_after, result.reduction, ""
+    if within_s is not None and result.mu_pp_before is not None:
+        from blade_rig_sim.analysis.amplitude import window_amplitude
+        from blade_rig_sim.analysis.recording import load_recording
+
+        rec = load_recording(result.bag)
+        after = window_amplitude(rec.phi[rec.t >= result.start_time_s + within_s],
+                                 rec.phi_a)[1]
+        reduction = result.mu_pp_before / after if after else math.inf
+        where = f" from {within_s:g} s after switch-on"
+    if reduction is None or reduction < by:
+        raise AssertionError(f"run {result.name}: μ_pp {result.mu_pp_before} → {after}"
+                             f"{where}, reduced {reduction}×, not {by}×")
 
 
 class Bench:
@@ -119,10 +139,12 @@ class Bench:
         """
         run_name = name or f"run-{next(self._names)}"
         line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s, **dotted(parameters)}
+        switch_on = 0.0
         if controller is not None:
             line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
                                   {"type": "command", "argv": list(controller),
                                    "start_time_s": start_time_s})
+            switch_on = float(line["controller"].get("start_time_s", 0.0))
             line["free_running"] = free_running
         rig_values: dict[str, Any] = dict(rig or {})
         if sensors is not None:
@@ -143,4 +165,5 @@ class Bench:
             dominant_hz=tuple(summary.get("dominant_hz") or ()),
             mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
             latency_p50_ms=summary.get("latency_p50_ms"),
-            latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {})
+            latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {},
+            start_time_s=switch_on)
