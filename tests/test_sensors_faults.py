@@ -255,10 +255,13 @@ def test_faults_set_at_run_time_start_then_and_bad_ones_are_refused_in_a_line() 
     for bad, why in (("[{", "not JSON"), ('{"kind": "dropout"}', "JSON list"),
                      ('[{"kind": "meteor"}]', "kind must be one of"),
                      ('[{"kind": "gust_step"}]', "needs amplitude_mps"),
-                     ('[{"kind": "stuck", "channel": "lag"}]', "channel must be one of"),
+                     ('[{"kind": "stuck", "channel": "lag"}]',
+                      "channel: got 'lag', expected one of"),
                      ('[{"kind": "dropout", "at_s": -1}]', "at_s must be a number"),
                      ('[{"kind": "gust_1cos", "amplitude_mps": 1}]', "positive for_s"),
-                     ('[{"kind": "dropout", "speed": 1}]', "unknown field")):
+                     ('[{"kind": "dropout", "speed": 1}]', "unknown field"),
+                     ('[{"kind": "packet_loss", "probability": 2}]',
+                      "probability: 2 is outside [0, 1]")):
         outcome = rig.set_parameters({"rig.faults": bad, "airspeed_mps": 14.0})
         assert not outcome.ok and why in outcome.message and "\n" not in outcome.message
     assert rig.stepper.input("airspeed_mps") == 13.5  # all or nothing: U kept too

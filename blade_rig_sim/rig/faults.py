@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from blade_rig_sim.errors import InputError
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
 
 #: What a kind acts on: the published measurement, the servo, the airspeed, the model.
@@ -24,82 +25,64 @@ Target = Literal["sensor", "servo", "airspeed", "model"]
 
 
 @dataclass(frozen=True)
-class FaultField:
-    """One field of a fault: its meaning and unit, and its bounds or choices."""
-
-    name: str
-    doc: str
-    unit: str = ""
-    lo: float = -math.inf
-    hi: float = math.inf
-    required: bool = True
-    choices: tuple[str, ...] = ()
-
-    def check(self, value: object, where: str) -> float | str:
-        """``value`` for this field, or InputError naming ``where``."""
-        if self.choices:
-            if value not in self.choices:
-                raise InputError(f"{where}: {self.name} must be one of "
-                                 f"{', '.join(self.choices)}")
-            return str(value)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{where}: {self.name} must be a number")
-        x = float(value)
-        if not (math.isfinite(x) and self.lo <= x <= self.hi):
-            raise InputError(f"{where}: {self.name} = {x:g} is outside "
-                             f"[{self.lo:g}, {self.hi:g}] {self.unit}".rstrip())
-        return x
-
-
-@dataclass(frozen=True)
 class FaultKind:
-    """One kind of fault or disturbance: what it does, on what, with which fields."""
+    """One kind of fault or disturbance: what it does, on what, with which fields.
+
+    A field is a :class:`ParamSpec` (its default gives its type, its range or choices bound
+    it); those in ``optional`` may be left out.
+    """
 
     name: str
     target: Target
     doc: str
-    fields: tuple[FaultField, ...] = ()
+    fields: tuple[ParamSpec, ...] = ()
+    optional: tuple[str, ...] = ()
 
 
-_CHANNEL = FaultField("channel", "the angle's joint", choices=JOINTS)
+_CHANNEL = ParamSpec("channel", "pitch", "the angle's joint", choices=JOINTS)
+_ANGLE = math.pi
 #: Every kind, by name: the table the docs print and :func:`parse` checks against.
 KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("dropout", "sensor", "no `/joint_states` messages at all while it lasts"),
     FaultKind("packet_loss", "sensor", "each `/joint_states` message lost with a probability "
               "(drawn from `rig.sensors.seed`)",
-              (FaultField("probability", "the chance a message is lost", lo=0.0, hi=1.0),)),
+              (ParamSpec("probability", 0.0, "the chance a message is lost", lo=0.0, hi=1.0),)),
     FaultKind("frozen_stamp", "sensor", "`/joint_states` keeps the header stamp it had when "
               "the fault began; the values go on"),
     FaultKind("stuck", "sensor", "one angle reads a constant and its rate 0",
-              (_CHANNEL, FaultField("value_rad", "the value read (absent: the reading at "
-                                    "onset)", "rad", -math.pi, math.pi, required=False))),
+              (_CHANNEL, ParamSpec("value_rad", 0.0, "the value read (absent: the reading at "
+                                   "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE)), ("value_rad",)),
     FaultKind("saturated", "sensor", "one angle reads at most ±limit (its rate 0 while "
-              "clipped)", (_CHANNEL, FaultField("limit_rad", "the reading's bound", "rad",
-                                                1e-9, math.pi))),
+              "clipped)", (_CHANNEL, ParamSpec("limit_rad", 0.0, "the reading's bound",
+                                               unit="rad", lo=0.0, hi=_ANGLE, lo_open=True))),
     FaultKind("servo_stuck", "servo", "the pitch servo holds a position whatever it is "
-              "commanded", (FaultField("position_rad", "where (absent: where it is at "
-                                       "onset)", "rad", -math.pi, math.pi, required=False),)),
+              "commanded", (ParamSpec("position_rad", 0.0, "where (absent: where it is at "
+                                      "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE),),
+              ("position_rad",)),
     FaultKind("servo_rate_limit", "servo", "the servo's rate limit lowered",
-              (FaultField("rate_limit_radps", "the new rate limit", "rad/s", 1e-6, 1e3),)),
+              (ParamSpec("rate_limit_radps", 0.0, "the new rate limit", unit="rad/s", lo=0.0,
+                         hi=1e3, lo_open=True),)),
     FaultKind("servo_bandwidth", "servo", "the servo's bandwidth dropped",
-              (FaultField("bandwidth_hz", "the new natural frequency", "Hz", 1e-3, 1e3),)),
+              (ParamSpec("bandwidth_hz", 0.0, "the new natural frequency", unit="Hz", lo=0.0,
+                         hi=1e3, lo_open=True),)),
     FaultKind("servo_dead_band", "servo", "the servo ignores an error below half the band "
-              "and follows the rest", (FaultField("width_rad", "the band's width", "rad",
-                                                  0.0, 1.0),)),
+              "and follows the rest", (ParamSpec("width_rad", 0.0, "the band's width",
+                                                 unit="rad", lo=0.0, hi=1.0),)),
     FaultKind("gust_step", "airspeed", "U steps by an amount",
-              (FaultField("amplitude_mps", "the step", "m/s", -50.0, 50.0),)),
+              (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),)),
     FaultKind("gust_1cos", "airspeed", "U + A/2 (1 − cos 2π(t − at_s)/for_s): a discrete gust "
               "of peak A lasting `for_s` (required)",
-              (FaultField("amplitude_mps", "the peak A", "m/s", -50.0, 50.0),)),
+              (ParamSpec("amplitude_mps", 0.0, "the peak A", unit="m/s", lo=-50.0, hi=50.0),)),
     FaultKind("dryden", "airspeed", "Dryden longitudinal turbulence u_g: first-order "
               "Gauss–Markov with σ_u and time constant L_u/U (spectrum σ_u² 2L_u/(πU) / "
               "(1 + (L_u ω/U)²)), one-sided",
-              (FaultField("intensity_mps", "σ_u", "m/s", 0.0, 20.0),
-               FaultField("scale_m", "the length scale L_u", "m", 1e-3, 1e4),
-               FaultField("seed", "its random seed", lo=0, hi=2**31 - 1, required=False))),
+              (ParamSpec("intensity_mps", 0.0, "σ_u", unit="m/s", lo=0.0, hi=20.0),
+               ParamSpec("scale_m", 0.0, "the length scale L_u", unit="m", lo=0.0, hi=1e4,
+                         lo_open=True),
+               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",)),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",
-              (FaultField("rate_degps", "dφ_a/dt", "deg/s", -10.0, 10.0),)),
+              (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),)),
 )}
 _COMMON = {"kind", "at_s", "for_s"}
 
@@ -111,9 +94,9 @@ class Fault:
     kind: str
     at_s: float
     for_s: float  # inf: to the end of the run
-    values: tuple[tuple[str, float | str], ...] = ()
+    values: tuple[tuple[str, ParamValue], ...] = ()
 
-    def get(self, name: str, default: float | str | None = None) -> Any:
+    def get(self, name: str, default: ParamValue | None = None) -> Any:
         """A field's value (``default`` when it was not given)."""
         return dict(self.values).get(name, default)
 
@@ -172,7 +155,7 @@ def _fault(item: object, where: str, now_s: float) -> Fault:
     if kind is None:
         raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}")
     where = f"{where} ({kind.name})"
-    known = _COMMON | {f.name for f in kind.fields}
+    known = _COMMON | {f.key for f in kind.fields}
     unknown = sorted(str(k) for k in item if k not in known)
     if unknown:
         raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
@@ -182,10 +165,13 @@ def _fault(item: object, where: str, now_s: float) -> Fault:
         raise InputError(f"{where}: a 1 − cos gust needs a positive for_s")
     values = []
     for f in kind.fields:
-        if f.name in item:
-            values.append((f.name, f.check(item[f.name], where)))
-        elif f.required:
-            raise InputError(f"{where}: needs {f.name} ({f.doc})")
+        if f.key in item:
+            try:
+                values.append((f.key, f.validate(item[f.key])))
+            except ConfigError as exc:
+                raise InputError(f"{where}: {f.key}: {exc.problem}") from None
+        elif f.key not in kind.optional:
+            raise InputError(f"{where}: needs {f.key} ({f.doc})")
     return Fault(kind.name, at, length, tuple(values))
 
 

@@ -1,7 +1,8 @@
 """Pages written from the project's own data when the docs build: the architecture (from the
 layer table ``tests/test_layers.py`` enforces and each module's docstring), the API reference
-(every module of the package) and the results (from the reports' ``claims.json``). Nothing on
-them is typed by hand, so they cannot drift."""
+(every module of the package), the results (from the reports' ``claims.json``) and the HIL
+reference (the sensors' parameters, the presets, the fault kinds and the bench's table from
+``docs/hil/results.json``). Nothing on them is typed by hand, so they cannot drift."""
 
 from __future__ import annotations
 
@@ -115,10 +116,78 @@ def results() -> str:
     return "\n".join(lines)
 
 
+def _cell(text: object) -> str:
+    return str(text).replace("|", "\\|")
+
+
+def _sci(x: float | None) -> str:
+    return "–" if x is None else f"{x:.2g}"
+
+
+def hil() -> str:
+    from blade_rig_sim.rig.faults import KINDS
+    from blade_rig_sim.rig.sensors import REALISTIC, SENSOR_PARAMETERS
+
+    lines = ["# HIL reference", "",
+             "The sensors' parameters, the `realistic` preset, the kinds of `rig.faults` and "
+             "the suppressor's results under each, written from `blade_rig_sim.rig.sensors`, "
+             "`blade_rig_sim.rig.faults` and `docs/hil/results.json` (`make bench-hil`) when "
+             "the docs build. The [HIL guide](../guide/hil.md) says how to use them.", "",
+             "## Sensor parameters", "", "| parameter | default | unit | meaning |",
+             "|---|---|---|---|"]
+    for key, spec in SENSOR_PARAMETERS.items():
+        default = spec.default if spec.default != "" else "''"
+        lines.append(f"| `{key}` | `{default}` | {spec.unit or '–'} | {_cell(spec.doc)} "
+                     f"({_cell(spec.range_text())}) |")
+    lines += ["", "## The `realistic` preset", "",
+              "`rig.sensors.preset: realistic`: these values, each typical of the part named "
+              "(datasheet figures, not one rig's measurements); every other parameter at its "
+              "default.", "", "| parameter | value | where it comes from |", "|---|---|---|"]
+    lines += [f"| `{v.key}` | `{v.value}` | {_cell(v.source)} |" for v in REALISTIC]
+    lines += ["", "## Fault kinds", "",
+              "Each entry of `rig.faults` is `{\"kind\": …, \"at_s\": …, \"for_s\": …}` and "
+              "the kind's fields; `at_s` absent: when the list is set; `for_s` absent: to the "
+              "end of the run.", "", "| kind | acts on | what it does | fields |",
+              "|---|---|---|---|"]
+    for kind in KINDS.values():
+        fields = "; ".join(
+            f"`{f.key}`{' (optional)' if f.key in kind.optional else ''}: {f.doc}"
+            + (f" [{f.unit}]" if f.unit else "") + f", {f.range_text()}" for f in kind.fields)
+        lines.append(f"| `{kind.name}` | {kind.target} | {_cell(kind.doc)} | "
+                     f"{_cell(fields) or '–'} |")
+    results = DOCS / "hil" / "results.json"
+    if results.exists():
+        doc = json.loads(results.read_text())
+        setting = doc["setting"]
+        lines += ["", "## The suppressor under each", "",
+                  f"`flutter_suppressor` free-running against the rig, case A at U = "
+                  f"{setting['flutter']['airspeed_mps']:g} m/s, switched on at "
+                  f"{setting['controller']['start_time_s']:g} s, the rig at real-time factor "
+                  f"{setting['rig']['real_time_factor']:g} with a "
+                  f"{setting['rig']['command_delay_ms']:g} ms loop delay; each fault from "
+                  f"{setting['fault_at_s']:g} s. μ_pp before: the 2 s before switch-on; after: "
+                  f"the steady window ({setting['dwell_s'] / 2:g}–{setting['dwell_s']:g} s, "
+                  f"the fault and after it). It holds at ≥ {setting['holds_by']:g}× "
+                  "reduction.", "",
+                  "| run | sensors | μ_pp before → after | reduction | holds | latency p50 / "
+                  "p99 [ms] | fallbacks |", "|---|---|---|---|---|---|---|"]
+        for r in doc["rows"]:
+            red = "–" if r["reduction"] is None else f"{r['reduction']:.3g}×"
+            lat = ("–" if r["latency_p50_ms"] is None else
+                   f"{r['latency_p50_ms']:.2f} / {r['latency_p99_ms']:.2f}")
+            lines.append(f"| {_cell(r['what'])} | {r['sensors']} | {_sci(r['mu_pp_before'])} "
+                         f"→ {_sci(r['mu_pp_after'])} | {red} | "
+                         f"{'yes' if r['holds'] else '**no**'} | {lat} | "
+                         f"{r['counts'].get('command_fallbacks', '–')} |")
+        if (DOCS / "hil" / "gust.png").exists():
+            lines += ["", "![a run with a 1 − cos gust](../hil/gust.png)"]
+    return "\n".join(lines) + "\n"
+
+
 def write(_app: Any = None) -> None:
     OUT.mkdir(exist_ok=True)
     for name, text in (("architecture", architecture()), ("api", api()),
-                       ("results", results())):
+                       ("results", results()), ("hil", hil())):
         path = OUT / f"{name}.md"
         if not path.exists() or path.read_text() != text:
             path.write_text(text)
