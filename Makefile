@@ -13,7 +13,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/fastdds_localhost.xml)
 export MPLBACKEND := Agg
 
 .PHONY: all venv demo live test test-unit lint typecheck pytest docs check-install bench bench-bags \
-	bench-map bench-bifurcation soak paper clean
+	bench-map bench-bifurcation bench-hil soak paper clean
 
 all: test
 
@@ -92,6 +92,10 @@ bench-map: $(STAMP)
 # a 400-value bifurcation diagram of 110 s runs, batched, against one run at a time (~3 min)
 bench-bifurcation: $(STAMP)
 	$(PY) benches/bench_bifurcation.py
+
+# the packaged suppressor under each sensor set and fault: docs/hil/results.json and gust.png
+bench-hil: $(STAMP)
+	$(PY) benches/bench_hil.py
 
 # an hour at 1 kHz: the rig recording itself, a controller, a recorder; RSS and steps accounted
 # for (not part of CI; figures in the README)

@@ -165,14 +165,17 @@ def hil() -> str:
                   f"{setting['controller']['start_time_s']:g} s, the rig at real-time factor "
                   f"{setting['rig']['real_time_factor']:g} with a "
                   f"{setting['rig']['command_delay_ms']:g} ms loop delay; each fault from "
-                  f"{setting['fault_at_s']:g} s. μ_pp before: the 2 s before switch-on; after: "
+                  f"{setting['fault_at_s']:g} s (the parked blade disturbed) unless the row "
+                  "says from switch-on (a degraded loop asked to capture the cycle). μ_pp "
+                  "before: the 2 s before switch-on; after: "
                   f"the steady window ({setting['dwell_s'] / 2:g}–{setting['dwell_s']:g} s, "
                   f"the fault and after it). It holds at ≥ {setting['holds_by']:g}× "
                   "reduction.", "",
                   "| run | sensors | μ_pp before → after | reduction | holds | latency p50 / "
                   "p99 [ms] | fallbacks |", "|---|---|---|---|---|---|---|"]
         for r in doc["rows"]:
-            red = "–" if r["reduction"] is None else f"{r['reduction']:.3g}×"
+            red = {None: "–", "inf": "∞ (parked)"}.get(r["reduction"]) or \
+                f"{r['reduction']:.3g}×"
             lat = ("–" if r["latency_p50_ms"] is None else
                    f"{r['latency_p50_ms']:.2f} / {r['latency_p99_ms']:.2f}")
             lines.append(f"| {_cell(r['what'])} | {r['sensors']} | {_sci(r['mu_pp_before'])} "
