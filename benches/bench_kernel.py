@@ -48,18 +48,20 @@ def rig_step_us(steps: int, repeats: int) -> float:
 
 
 def speeds(batch: int, repeats: int) -> dict[str, float]:
-    """The rig step [µs] and the batched rate [trajectory-steps/s] of whichever
-    ``blade_rig_sim`` is imported (see ``baseline.measure``)."""
+    """The rig step and a whole recorded run [µs a step], and the batched rate
+    [trajectory-steps/s] of whichever ``blade_rig_sim`` is imported (``baseline.measure``)."""
     from blade_rig_sim.model.params import preset
+    from blade_rig_sim.stepping.simulate import simulate
     from blade_rig_sim.stepping.stepper import BatchStepper
 
     stepper_us = rig_step_us(20000, repeats)
+    run_us = best_of(repeats, lambda: simulate(preset("C"), 20.0)) / 20000 * 1e6
     stepper = BatchStepper(preset("C"), batch)
     stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
     stepper.advance(1)
     nsteps = 500
     rate = batch * nsteps / best_of(repeats, lambda: stepper.advance(nsteps))
-    return {"step_us": stepper_us, "batch_per_s": rate}
+    return {"step_us": stepper_us, "run_us": run_us, "batch_per_s": rate}
 
 
 def start_times() -> dict[str, float]:
@@ -96,10 +98,12 @@ def main() -> None:
         for ref, results in runs.items():
             results.append(measure(ref, "bench_kernel", "speeds", batch=args.batch,
                                    repeats=args.repeats))
-    before = {"step_us": min(r["step_us"] for r in runs[args.baseline]),
-              "batch_per_s": max(r["batch_per_s"] for r in runs[args.baseline])}
-    now = {"step_us": min(r["step_us"] for r in runs[None]),
-           "batch_per_s": max(r["batch_per_s"] for r in runs[None])}
+    def best(results: list[dict[str, float]]) -> dict[str, float]:
+        return {"step_us": min(r["step_us"] for r in results),
+                "run_us": min(r["run_us"] for r in results),
+                "batch_per_s": max(r["batch_per_s"] for r in results)}
+
+    before, now = best(runs[args.baseline]), best(runs[None])
 
     start = {ref: measure(ref, "bench_kernel", "start_times") for ref in (args.baseline, None)}
     cold, warm = start[None]["cold_s"], start[None]["warm_s"]
@@ -107,12 +111,11 @@ def main() -> None:
     from scipy.integrate import solve_ivp
 
     from blade_rig_sim.model.params import preset
-    from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
+    from blade_rig_sim.stepping.simulate import scipy_rhs
     from blade_rig_sim.stepping.stepper import initial_state
 
     cfg = preset("C")
-    step_us, batch_rate = now["step_us"], now["batch_per_s"]
-    run_us = best_of(args.repeats, lambda: simulate(cfg, 20.0)) / 20000 * 1e6
+    step_us, run_us, batch_rate = now["step_us"], now["run_us"], now["batch_per_s"]
 
     child = subprocess.run([sys.executable, __file__], env=dict(os.environ, NUMBA_DISABLE_JIT="1",
                            **{CHILD: "1"}), check=True, capture_output=True, text=True)
@@ -132,6 +135,8 @@ def main() -> None:
          f"now {before['step_us'] / step_us:.2f}× faster"),
         ("whole run: simulate() incl. outputs", f"{run_us:.2f} µs/step",
          f"{numpy_us / run_us:,.0f}× numpy"),
+        (f"  the same, kernel of {ref}", f"{before['run_us']:.2f} µs/step",
+         f"now {before['run_us'] / run_us:.2f}× faster"),
         (f"batched, M = {args.batch}, {os.cpu_count()} cores",
          f"{batch_rate:.3g} traj-steps/s", f"{batch_rate * numpy_us * 1e-6:,.0f}× numpy"),
         (f"  the same, kernel of {ref}", f"{before['batch_per_s']:.3g} traj-steps/s",

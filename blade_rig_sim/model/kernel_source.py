@@ -239,12 +239,18 @@ def outputs(t, q, p, u, dq, out):
 def rk4_step(t, h, q, p, u):
     """One classical RK4 step (D8) of h from t, in place on q; OK or DIVERGED."""
     x = _state(q, 1, 0)
+    s0, c0 = sincos(u[U_OMEGA] * t)
+    return _rk4_from(t, h, x, _rates(0.0, s0, c0, x, u, p), q, p, u)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rk4_from(t, h, x, k1, q, p, u):
+    """The RK4 step of h from t at state x whose first stage k1 = q'(t) is known, in place on
+    q; OK or DIVERGED. A recorded run has k1 already: the derivative it records."""
     half = 0.5 * h
     omega = u[U_OMEGA]
-    s0, c0 = sincos(omega * t)
     s1, c1 = sincos(omega * (t + half))
     s2, c2 = sincos(omega * (t + h))
-    k1 = _rates(0.0, s0, c0, x, u, p)
     k2 = _rates(half, s1, c1, ({stage_1}), u, p)
     k3 = _rates(half, s1, c1, ({stage_2}), u, p)
     k4 = _rates(h, s2, c2, ({stage_3}), u, p)
@@ -277,8 +283,8 @@ def run(step0, dt, nsteps, q, p, u, states, derivs, outs):
     row i after step i. The steps taken (fewer if the run diverged)."""
     states[0] = q
     outputs(step0 * dt, q, p, u, derivs[0], outs[0])
-    for i in range(nsteps):
-        status = rk4_step((step0 + i) * dt, dt, q, p, u)
+    for i in range(nsteps):  # each step's first stage is the derivative just recorded
+        status = _rk4_from((step0 + i) * dt, dt, _state(q, 1, 0), derivs[i], q, p, u)
         states[i + 1] = q
         if status != OK:
             return i + 1
