@@ -303,3 +303,17 @@ def test_the_fault_list_parses_what_the_docs_show() -> None:
     assert now.at_s == 5.0 and math.isinf(now.for_s) and now.as_dict() == {
         "kind": "dropout", "at_s": 5.0}
     assert faults.text_of([{"kind": "dropout"}]) == '[{"kind": "dropout"}]'
+
+
+def test_the_analysis_shows_when_each_fault_acted(tmp_path: Path) -> None:
+    from blade_rig_sim.analysis.plots import fault_spans
+    from blade_rig_sim.analysis.summary import summarize
+
+    recorded(tmp_path, 400, [{"kind": "dropout", "at_s": 0.1, "for_s": 0.05},
+                             {"kind": "gust_step", "at_s": 0.3, "amplitude_mps": 1.0}])
+    rec = load_recording(tmp_path / "run")
+    assert rec.faults == ((0.1, "start", "dropout"), (0.15, "end", "dropout"),
+                          (0.3, "start", "gust_step"))
+    assert fault_spans(rec) == [(0.1, 0.15, "dropout"), (0.3, 0.4, "gust_step")]
+    assert summarize(rec, lyapunov=False).as_dict()["faults"][0] == {
+        "t_s": 0.1, "phase": "start", "kind": "dropout"}

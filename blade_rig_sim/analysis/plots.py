@@ -93,7 +93,25 @@ def _time_history(rec: Recording, out: Path, title: str) -> Path:
     axes[2].set_ylabel("coefficient [-]")
     axes[2].set_xlabel("sim time t [s]")
     axes[2].legend(loc="upper right")
+    for k, (start, end, kind) in enumerate(fault_spans(rec)):  # labels stepped down
+        for ax in axes:
+            ax.axvspan(start, end, color="tab:red", alpha=0.12, lw=0)
+        axes[0].annotate(kind, (start, 0.98 - 0.08 * (k % 6)), xycoords=("data", "axes fraction"),
+                         fontsize=7, va="top", color="tab:red")
     return _save(fig, out / "time_history.png", f"Time history — {title}")
+
+
+def fault_spans(rec: Recording) -> list[tuple[float, float, str]]:
+    """(start, end [s], kind) of each fault in the run; one still acting ends with the run."""
+    open_at: dict[str, list[float]] = {}
+    spans = []
+    for t, phase, kind in rec.faults:
+        if phase == "start":
+            open_at.setdefault(kind, []).append(t)
+        elif open_at.get(kind):
+            spans.append((open_at[kind].pop(0), t, kind))
+    spans += [(t, float(rec.t[-1]), kind) for kind, ts in open_at.items() for t in ts]
+    return sorted(spans)
 
 
 def _phase_planes(rec: Recording, out: Path, title: str) -> Path:

@@ -65,6 +65,8 @@ class Recording:
     #: (sim time [s], the parameters changed and their new values) of each change during the
     #: run, from the rig's ``parameters`` events: where the law (U, θ0, θs, Ω, …) changed
     parameter_changes: tuple[tuple[float, dict[str, Any]], ...] = ()
+    #: (sim time [s], ``start`` or ``end``, kind) of each fault of ``rig.faults`` in the run
+    faults: tuple[tuple[float, str, str], ...] = ()
 
     @property
     def phi_a(self) -> float:
@@ -234,6 +236,8 @@ class _Streams:
     resets: list[int] = field(default_factory=list)  # log ns of each reset event
     #: (log ns, sim time [s], changes) of each parameters event
     changes: list[tuple[int, float, dict[str, Any]]] = field(default_factory=list)
+    #: (log ns, sim time [s], phase, kind) of each fault event
+    faults: list[tuple[int, float, str, str]] = field(default_factory=list)
 
 
 def _rows(batch: MessageBatch) -> list[bytes]:
@@ -308,6 +312,10 @@ def _take(batch: MessageBatch, streams: dict[str, _Stream], wanted: dict[str, li
             elif event.get("event") == "parameters" and isinstance(event.get("changes"), dict) \
                     and isinstance(event.get("t_s"), (int, float)):
                 out.changes.append((t, float(event["t_s"]), event["changes"]))
+            elif event.get("event") == "fault" and event.get("phase") in ("start", "end") \
+                    and isinstance(event.get("t_s"), (int, float)) \
+                    and isinstance(event.get("kind"), str):
+                out.faults.append((t, float(event["t_s"]), event["phase"], event["kind"][:64]))
 
 
 def _segments(
@@ -403,7 +411,9 @@ def _segment(
         diverged=hi == np.iinfo(np.int64).max
         and "diverged_at_s" in metadata.get("blade_rig_events", {}),
         commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path),
-        parameter_changes=tuple((t_s, c) for when, t_s, c in s.changes if lo <= when < hi))
+        parameter_changes=tuple((t_s, c) for when, t_s, c in s.changes if lo <= when < hi),
+        faults=tuple((t_s, phase, kind) for when, t_s, phase, kind in s.faults
+                     if lo <= when < hi))
 
 
 def _align(ts: FloatArray, t: FloatArray) -> slice | npt.NDArray[np.intp]:

@@ -85,6 +85,7 @@ class Summary:
     warnings: tuple[str, ...] = ()
     segment: tuple[int, int] = (1, 1)
     parameter_changes: tuple[tuple[float, dict[str, Any]], ...] = ()
+    faults: tuple[tuple[float, str, str], ...] = ()
 
     @property
     def motion(self) -> str:
@@ -100,6 +101,8 @@ class Summary:
             "evidence": self.classification.evidence.as_dict(), "parameters": self.parameters,
             "warnings": list(self.warnings), "segment": list(self.segment),
             "parameter_changes": [{"t_s": t, "changes": c} for t, c in self.parameter_changes],
+            "faults": [{"t_s": t, "phase": phase, "kind": kind}
+                       for t, phase, kind in self.faults],
         }
 
 
@@ -144,7 +147,7 @@ def summarize(
         parameters=dict(rec.config.values) if rec.config else None,
         warnings=(*rec.warnings, *_length_warning(rec, result, transient_s),
                   *_change_warning(rec)),
-        segment=rec.segment, parameter_changes=rec.parameter_changes,
+        segment=rec.segment, parameter_changes=rec.parameter_changes, faults=rec.faults,
     )
 
 
