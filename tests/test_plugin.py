@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import textwrap
 from pathlib import Path
 
@@ -57,7 +58,26 @@ def test_a_bench_refuses_a_bad_run_before_starting_anything(tmp_path: Path) -> N
         bench.run([])
     with pytest.raises(InputError, match="unknown key"):
         bench.run({"type": "command", "argv": ["x"], "gain": 1.0})
+    with pytest.raises(InputError, match=r"rig\.faults\[0\]: kind must be one of"):
+        bench.run(None, faults=[{"kind": "meteor"}])
+    with pytest.raises(InputError, match="rig.sensors.preset"):
+        bench.run(None, sensors="ideal")
+    with pytest.raises(InputError, match="below half the publish rate"):
+        bench.run(None, sensors={"pitch": {"filter": "first_order", "cutoff_hz": 900.0}})
     assert not any(tmp_path.iterdir())  # nothing was started, nothing written
+
+
+def test_a_run_sheet_line_takes_sensors_and_the_fault_list_itself(tmp_path: Path) -> None:
+    from blade_rig_sim.tools.runsheet import rig_parameters, sheet_of
+
+    line = {"name": "gusty", "dwell_s": 2.0, "rig": {
+        "sensors": {"preset": "realistic", "pitch": {"noise_psd": 1e-9}},
+        "faults": [{"kind": "gust_1cos", "at_s": 1.0, "for_s": 0.5, "amplitude_mps": 2.0}]}}
+    sheet = sheet_of({"output": str(tmp_path / "out"), "runs": [line]}, tmp_path, "sheet")
+    params = rig_parameters(sheet, sheet.runs[0])
+    assert params["rig.sensors.preset"] == "realistic"
+    assert params["rig.sensors.pitch.noise_psd"] == 1e-9
+    assert json.loads(params["rig.faults"]) == line["rig"]["faults"]  # type: ignore[index]
 
 
 def test_a_result_judges_its_own_reduction(tmp_path: Path) -> None:
