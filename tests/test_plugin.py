@@ -60,7 +60,7 @@ def test_a_bench_refuses_a_bad_run_before_starting_anything(tmp_path: Path) -> N
         bench.run({"type": "command", "argv": ["x"], "gain": 1.0})
     with pytest.raises(InputError, match=r"rig\.faults\[0\]: kind must be one of"):
         bench.run(None, faults=[{"kind": "meteor"}])
-    with pytest.raises(InputError, match="rig.sensors.preset"):
+    with pytest.raises(InputError, match=r"rig\.sensors\.preset"):
         bench.run(None, sensors="ideal")
     with pytest.raises(InputError, match="below half the publish rate"):
         bench.run(None, sensors={"pitch": {"filter": "first_order", "cutoff_hz": 900.0}})
@@ -100,5 +100,5 @@ def test_suppressed_within_a_time_reads_the_bag_from_then_on(tmp_path: Path) -> 
     run = RunResult("decay", tmp_path / "run", tmp_path / "run.log", 0, mu=1.0, mu_pp=0.01,
                     mu_pp_before=2.0, mu_pp_after=0.01, start_time_s=0.5)
     assert_suppressed(run, by=20, within_s=1.0)  # μ_pp 0.069 from 1.5 s on: 29×
-    with pytest.raises(AssertionError, match="from 0.5 s after switch-on, reduced 7.0"):
+    with pytest.raises(AssertionError, match=r"from 0\.5 s after switch-on, reduced 7\.0"):
         assert_suppressed(run, by=20, within_s=0.5)  # 0.283 from 1 s on: 7×
