@@ -33,7 +33,6 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
-from scipy.signal import butter
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
@@ -210,10 +209,13 @@ class _Filter:
             raise InputError(f"a sensor filter's cutoff ({spec.cutoff_hz:g} Hz) must be below "
                              f"half the publish rate ({nyquist:g} Hz)")
         self._a = 1.0 - math.exp(-2 * math.pi * spec.cutoff_hz * period_s)
-        if self.kind == "butterworth":
-            b, a = butter(2, spec.cutoff_hz, fs=1.0 / period_s)
-            self._b0, self._b1, self._b2 = (float(x) for x in b)
-            self._a1, self._a2 = float(a[1]), float(a[2])
+        if self.kind == "butterworth":  # the bilinear transform, prewarped at the cutoff
+            k = math.tan(math.pi * spec.cutoff_hz * period_s)  # (scipy's butter(2, …), which
+            norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)  # takes 1.5 s to import)
+            self._b0 = k * k * norm
+            self._b1, self._b2 = 2.0 * self._b0, self._b0
+            self._a1 = 2.0 * (k * k - 1.0) * norm
+            self._a2 = (1.0 - math.sqrt(2.0) * k + k * k) * norm
         self._y: float | None = None
         self._z1 = self._z2 = 0.0
 
