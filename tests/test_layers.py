@@ -22,7 +22,7 @@ LAYERS: dict[str, set[str]] = {
     "ros": {"model", "stepping", "bags", "rig", "live", "control"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
               "control"},
-    "testing": {"analysis", "model", "tools"},
+    "testing": {"analysis", "model", "ros", "tools"},
 }
 #: Below every layer; they import only each other.
 BASE = {"errors", "resources", "files", "network", "protocol"}

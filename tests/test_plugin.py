@@ -67,6 +67,16 @@ def test_a_bench_refuses_a_bad_run_before_starting_anything(tmp_path: Path) -> N
     assert not any(tmp_path.iterdir())  # nothing was started, nothing written
 
 
+def test_an_in_process_controller_is_the_benchs_not_a_run_sheets(tmp_path: Path) -> None:
+    from blade_rig_sim.tools.runsheet import execute, sheet_of
+
+    line = {"name": "mine", "dwell_s": 1.0, "controller": {"type": "in_process"}}
+    sheet = sheet_of({"output": str(tmp_path / "out"), "runs": [line]}, tmp_path, "sheet")
+    with pytest.raises(InputError, match="run by the bench"):
+        execute(sheet)
+    assert not (tmp_path / "out").exists()  # refused before anything started
+
+
 def test_a_run_sheet_line_takes_sensors_and_the_fault_list_itself(tmp_path: Path) -> None:
     from blade_rig_sim.tools.runsheet import rig_parameters, sheet_of
 
@@ -102,3 +112,33 @@ def test_suppressed_within_a_time_reads_the_bag_from_then_on(tmp_path: Path) -> 
     assert_suppressed(run, by=20, within_s=1.0)  # μ_pp 0.069 from 1.5 s on: 29×
     with pytest.raises(AssertionError, match=r"from 0\.5 s after switch-on, reduced 7\.0"):
         assert_suppressed(run, by=20, within_s=0.5)  # 0.283 from 1 s on: 7×
+
+
+@pytest.mark.integration  # the rig as a process, the user's node in this one
+def test_a_users_own_node_runs_in_process_under_sensor_noise_and_a_servo_fault(
+        blade_rig: Bench) -> None:
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    class RateFeedback(Node):
+        """A user's controller from the docs: answer every state, stamped, with −k_d φ'."""
+
+        def __init__(self, context: object) -> None:
+            super().__init__("my_controller", context=context)
+            self.pub = self.create_publisher(JointState, "/pitch_command_stamped", 10)
+            self.create_subscription(JointState, "/joint_states", self.on_state, 10)
+
+        def on_state(self, msg: JointState) -> None:
+            j = msg.name.index("pitch")
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            answer = JointState(name=["theta_cmd"],
+                                position=[-0.0025 * msg.velocity[j] if t >= 4.0 else 0.0])
+            answer.header.stamp = msg.header.stamp
+            self.pub.publish(answer)
+
+    result = blade_rig.run(RateFeedback, start_time_s=4.0, dwell_s=12.0,
+                           sensors={"pitch": {"noise_psd": 1e-9}},
+                           faults=[{"kind": "servo_rate_limit", "at_s": 6.0,
+                                    "rate_limit_radps": 2.0}], **FLUTTER)
+    assert_suppressed(result, by=10)
+    assert result.counts["lockstep_timeouts"] == 0 and result.counts["commands_accepted"] > 11000

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 import rclpy
@@ -156,3 +157,42 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def run_beside(make: Callable[[Any], Node], process: subprocess.Popen[Any],
+               environment: Mapping[str, str]) -> None:
+    """Spin the node ``make(context)`` builds in this process until ``process`` has ended.
+
+    The node joins the graph ``environment`` describes (``ROS_DOMAIN_ID``, the discovery range,
+    a log folder; the package's Fast DDS profile unless one is named), set while rclpy and the
+    node start and restored after: the bench runs a user's own node beside the rig this way,
+    in the user's test process.
+    """
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    wanted = dict(environment)
+    if not any(os.environ.get(v) or wanted.get(v) for v in PROFILE_VARIABLES):
+        wanted[PROFILE_VARIABLES[1]] = str(share_file(TRANSPORT_PROFILE))  # as the rig's own
+    saved = {k: os.environ.get(k) for k in wanted}
+    os.environ.update(wanted)
+    try:
+        context = Context()
+        rclpy.init(context=context, domain_id=int(environment.get("ROS_DOMAIN_ID", "0")),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = make(context)
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        while process.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+import subprocess
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.model.params import dotted
 from blade_rig_sim.tools.runsheet import execute, sheet_of
+
+#: Builds a user's rclpy node in the rclpy context it is given.
+NodeFactory = Callable[[Any], Any]
 
 #: ROS domain ids a bench takes (Fast DDS allows 0–232; 0 is left to the user's own graph).
 DOMAINS = range(1, 233)
@@ -100,7 +104,7 @@ class Bench:
         self.environment = dict(environment)
         self._names = itertools.count(1)
 
-    def run(self, controller: Sequence[str] | Mapping[str, Any] | None = None, *,
+    def run(self, controller: Sequence[str] | Mapping[str, Any] | NodeFactory | None = None, *,
             start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
             name: str | None = None, rig: Mapping[str, Any] | None = None,
             sensors: str | Mapping[str, Any] | None = None,
@@ -109,11 +113,13 @@ class Bench:
 
         Parameters
         ----------
-        controller : sequence of str, mapping, or None
-            The controller's command line (the user's own), or a run sheet's controller
-            mapping (``{"type": "suppressor", ...}``), or None for none.
+        controller : sequence of str, callable, mapping, or None
+            The controller's command line (the user's own); or a callable that builds the
+            user's own rclpy node in this process, given the rclpy ``Context`` to build it in
+            (a ``Node`` subclass taking ``context=``: ``lambda ctx: MyController(context=ctx)``);
+            or a run sheet's controller mapping (``{"type": "suppressor", ...}``); or None.
         start_time_s : float
-            When a command-line controller switches on [s of sim time]: where μ_pp before and
+            When the user's controller switches on [s of sim time]: where μ_pp before and
             after are split.
         dwell_s : float
             The run's length [s of sim time].
@@ -140,10 +146,20 @@ class Bench:
         run_name = name or f"run-{next(self._names)}"
         line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s, **dotted(parameters)}
         switch_on = 0.0
-        if controller is not None:
+        beside = None
+        if callable(controller):
+            factory = controller
+            line["controller"] = {"type": "in_process", "start_time_s": start_time_s}
+
+            def beside(rig: subprocess.Popen[bytes]) -> None:
+                from blade_rig_sim.ros.spinning import run_beside  # rclpy: only when it runs
+
+                run_beside(factory, rig, self.environment)
+        elif controller is not None:
             line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
                                   {"type": "command", "argv": list(controller),
                                    "start_time_s": start_time_s})
+        if controller is not None:
             switch_on = float(line["controller"].get("start_time_s", 0.0))
             line["free_running"] = free_running
         rig_values: dict[str, Any] = dict(rig or {})
@@ -157,7 +173,7 @@ class Bench:
         out = self.directory / run_name
         sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
                          f"bench run {run_name}")
-        (entry,) = execute(sheet, self.environment)
+        (entry,) = execute(sheet, self.environment, beside)
         summary = entry.get("summary") or {}
         return RunResult(
             run_name, Path(entry["bag"]), out / f"{run_name}.log", int(entry["exit_code"]),

@@ -57,16 +57,17 @@ def controller(value: object, what: str) -> dict[str, Any]:
 
     ``type`` is pd (the default), suppressor, or command: a controller of the user's own, whose
     ``argv`` (a list of strings) is run as it is, with ``start_time_s`` the sim time it
-    switches on (what μ_pp before and after are split at).
+    switches on (what μ_pp before and after are split at); or in_process, a node the caller
+    runs itself beside the rig (the bench's), with its ``start_time_s``.
     """
     items = dict(mapping(value, what))
     kind = items.pop("type", "pd")
-    if kind == "command":
-        return _command_controller(items, what)
+    if kind in ("command", "in_process"):
+        return _own_controller(kind, items, what)
     table = CONTROLLERS.get(kind) if isinstance(kind, str) else None
     if table is None:
-        raise InputError(f"{what}: type must be one of {', '.join(CONTROLLERS)} or command, "
-                         f"got {kind!r}")
+        raise InputError(f"{what}: type must be one of {', '.join(CONTROLLERS)}, command or "
+                         f"in_process, got {kind!r}")
     out: dict[str, Any] = {"type": kind}
     for key, v in items.items():
         spec = table.get(key)
@@ -82,14 +83,19 @@ def controller(value: object, what: str) -> dict[str, Any]:
     return out
 
 
-def _command_controller(given: dict[str, Any], what: str) -> dict[str, Any]:
-    unknown = set(given) - {"argv", "start_time_s"}
+def _own_controller(kind: str, given: dict[str, Any], what: str) -> dict[str, Any]:
+    """A controller of the user's own: a command line (``argv``), or run in process."""
+    keys = {"argv", "start_time_s"} if kind == "command" else {"start_time_s"}
+    unknown = set(given) - keys
     if unknown:
         raise InputError(f"{what}: unknown key(s) {', '.join(sorted(unknown))}; the keys of a "
-                         "command controller are type, argv, start_time_s")
-    argv = [text(a, f"{what}: argv") for a in items(given.get("argv"), f"{what}: argv")]
-    if not argv:
-        raise InputError(f"{what}: argv must name a command")
-    return {"type": "command", "argv": argv,
-            "start_time_s": number(given.get("start_time_s", 0.0), f"{what}: start_time_s",
-                                   minimum=0.0)}
+                         f"{kind} controller are type, {', '.join(sorted(keys))}")
+    out: dict[str, Any] = {"type": kind}
+    if kind == "command":
+        out["argv"] = [text(a, f"{what}: argv") for a in items(given.get("argv"),
+                                                                f"{what}: argv")]
+        if not out["argv"]:
+            raise InputError(f"{what}: argv must name a command")
+    out["start_time_s"] = number(given.get("start_time_s", 0.0), f"{what}: start_time_s",
+                                 minimum=0.0)
+    return out

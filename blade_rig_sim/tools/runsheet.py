@@ -36,7 +36,8 @@ final diagnostics.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+import subprocess
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -175,11 +176,19 @@ def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
     return params
 
 
-def execute(sheet: Sheet, env: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
+            beside: Callable[[subprocess.Popen[bytes]], None] | None = None
+            ) -> list[dict[str, Any]]:
     """Run every line of the sheet; write and return the index.
 
-    ``env`` is added to the environment of the rig and controller processes.
+    ``env`` is added to the environment of the rig and controller processes. An ``in_process``
+    controller is ``beside(rig)``: called once the rig has started, it returns when the rig
+    has ended (the bench runs the user's node in it).
     """
+    if beside is None and any(r.controller and r.controller["type"] == "in_process"
+                              for r in sheet.runs):
+        raise InputError("an in_process controller is run by the bench (Bench.run with a node "
+                         "factory), not from a run sheet")
     from blade_rig_sim.analysis.recording import load_recording
     from blade_rig_sim.analysis.summary import summarize
 
@@ -190,7 +199,14 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None) -> list[dict[str
         rig = processes.start(processes.rig_command(sheet.config, rig_parameters(sheet, run)),
                               log, env)
         children = [rig]
-        if run.controller is not None:
+        if run.controller is not None and run.controller["type"] == "in_process":
+            assert beside is not None
+            try:
+                beside(rig)
+            except BaseException:
+                processes.stop([rig])  # the user's node failed: the rig does not outlive it
+                raise
+        elif run.controller is not None:
             children.append(processes.start(processes.controller_command(run.controller),
                                             sheet.output / f"{run.name}-controller.log", env))
         code = rig.wait()
