@@ -317,3 +317,9 @@ def test_the_analysis_shows_when_each_fault_acted(tmp_path: Path) -> None:
     assert fault_spans(rec) == [(0.1, 0.15, "dropout"), (0.3, 0.4, "gust_step")]
     assert summarize(rec, lyapunov=False).as_dict()["faults"][0] == {
         "t_s": 0.1, "phase": "start", "kind": "dropout"}
+
+
+def test_a_fault_list_too_long_for_the_loop_is_refused_in_a_line() -> None:
+    with pytest.raises(InputError, match=f"at most {faults.MAX_FAULTS}"):
+        faults.parse(json.dumps([{"kind": "dropout"}] * (faults.MAX_FAULTS + 1)))
+    assert len(faults.parse(json.dumps([{"kind": "dropout"}] * faults.MAX_FAULTS))) == 64

@@ -10,6 +10,7 @@ faults start and end as sim time goes; :mod:`.disturbances` applies them.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Sequence
@@ -85,6 +86,8 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),)),
 )}
 _COMMON = {"kind", "at_s", "for_s"}
+#: The most faults one list may hold.
+MAX_FAULTS = 64
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,7 @@ class Fault:
         """When it ends [s of sim time]."""
         return self.at_s + self.for_s
 
-    @property
+    @functools.cached_property
     def span_ns(self) -> tuple[int, float]:
         """When it starts and ends [ns of sim time; inf: never], exact on the step grid."""
         start = round(self.at_s * 1e9)
@@ -145,6 +148,8 @@ def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
         raise InputError(f"rig.faults is not JSON ({exc})") from None
     if not isinstance(doc, list):
         raise InputError("rig.faults must be a JSON list of fault objects")
+    if len(doc) > MAX_FAULTS:  # each is checked at every step: a peer may not flood the loop
+        raise InputError(f"rig.faults lists {len(doc)} faults; at most {MAX_FAULTS}")
     return tuple(_fault(item, f"rig.faults[{i}]", now_s) for i, item in enumerate(doc))
 
 

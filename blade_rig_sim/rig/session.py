@@ -140,7 +140,7 @@ class RigSession:
         self.settings = s = RigSettings.from_values(self.values)
         self.pacer = Pacer(dt=self.dt, real_time_factor=s.real_time_factor,
                            max_catchup_steps=s.max_catchup_steps)
-        self.publish_every = self._publish_every(s.publish_rate_hz)
+        self.publish_every = publish_every(s.publish_rate_hz, self.dt)
         self.duration_steps = whole_steps(s.duration_s, self.dt,
                                           "rig.duration_s")
         self.paused = s.start_paused
@@ -172,9 +172,6 @@ class RigSession:
                                       lambda text: self.outputs.log("info", text), epoch_ns)
         if s.record:
             self.recorder.start(0, self.config_json)
-
-    def _publish_every(self, rate_hz: float) -> int:
-        return publish_every(rate_hz, self.dt)
 
     @property
     def tick_period_s(self) -> float:
@@ -637,8 +634,9 @@ class RigSession:
         try:
             schedule = (faults.parse(settings.faults, self.stepper.time)
                         if "rig.faults" in updates else None)
+            every = publish_every(settings.publish_rate_hz, self.dt)
             if "rig.publish_rate_hz" in updates:
-                self.disturb.set_period(self._publish_every(settings.publish_rate_hz) * self.dt)
+                self.disturb.set_period(every * self.dt)
         except InputError as exc:
             self.counts.parameter_refusals += 1
             return Outcome(False, str(exc))
@@ -651,8 +649,7 @@ class RigSession:
         if "rig.real_time_factor" in updates:
             self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)
-        if "rig.publish_rate_hz" in updates:
-            self.publish_every = self._publish_every(settings.publish_rate_hz)
+        self.publish_every = every
         changed = {k: v for k, v in updates.items() if self.values.get(k) != v}
         self.values, self.settings = merged, settings
         if changed:
