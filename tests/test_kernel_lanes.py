@@ -10,6 +10,7 @@ import numba
 import numpy as np
 import pytest
 
+from blade_rig_sim.errors import InputError
 from blade_rig_sim.model import codegen, elementary
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.stepping.stepper import BatchStepper, Stepper
@@ -104,6 +105,27 @@ def test_diverged_rows_are_compacted_away_and_the_rest_are_unchanged() -> None:
             assert s.diverged_at == batch.div_step[i]
         else:
             assert s.diverged_at is None
+
+
+def test_fused_arithmetic_agrees_with_exact_as_a_rounding_does_and_is_refused_if_unknown() -> None:
+    # case C settled on its forced LCO (periodic-11) after 10 s: the two arithmetics part in
+    # the last digits only (in the transient, near 2 s, by up to 3e-9 of a state's scale),
+    # and the fused one really is another compilation (not bit-identical)
+    cfg = preset("C")
+    runs = {}
+    for arithmetic in ("exact", "fused"):
+        batch = BatchStepper(cfg, 4, arithmetic=arithmetic)
+        batch.reinit(phi=np.linspace(-0.2, 0.2, 4))
+        batch.advance(10_000)
+        runs[arithmetic] = batch.current_state()
+    scale = np.abs(runs["exact"]).max(axis=0)
+    assert np.all(np.abs(runs["fused"] - runs["exact"]) <= 1e-10 * scale)
+    assert not np.array_equal(runs["fused"], runs["exact"])
+    assert BatchStepper(cfg, 1, arithmetic="fused").select([0]).arithmetic == "fused"
+    assert "FASTMATH = {\"contract\"}" in codegen.render(4, True, "fused")
+    assert "FASTMATH = False" in codegen.render(4, True)
+    with pytest.raises(InputError, match="arithmetic must be one of exact, fused, got 'fast'"):
+        BatchStepper(cfg, 1, arithmetic="fast")  # type: ignore[arg-type]
 
 
 def test_the_one_rhs_serves_every_entry_point() -> None:

@@ -9,6 +9,13 @@ trajectories has nothing in it but arithmetic. The same rendered rates serve one
 (``_rates`` for RK4: the rig, whole runs; ``_rhs`` with the outputs: scalar outputs, scipy's
 integrators, linearisation) and the lanes of a block, whose loop LLVM turns into SIMD code:
 one definition, so they all agree bit for bit.
+
+Each rendering comes in two arithmetics (:data:`ARITHMETIC`): ``exact``, every operation rounded
+as written, which every path uses unless told otherwise; and ``fused``, where LLVM may fuse a
+multiply and the add that takes its product into one FMA instruction (one rounding instead of
+two, so the last bits differ from ``exact``), which the batch offers for sweeps
+(:class:`~blade_rig_sim.stepping.stepper.BatchStepper`), its accuracy measured in
+``benches/bench_arithmetic.py``.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from typing import cast
 from blade_rig_sim.model import kernel
 from blade_rig_sim.model.kernel import N_INPUTS, P_FIXED, P_NSTRIP, P_ONERA, FloatArray, Kernel
 from blade_rig_sim.model.kernel_source import (
+    ARITHMETIC,
     ENTRIES,
     FUNCTIONS,
     HEADER,
@@ -41,6 +49,7 @@ from blade_rig_sim.model.kernel_source import (
     STRIP_RATE_NAMES,
     STRIP_RATES,
     STRIP_SUMS,
+    Arithmetic,
 )
 
 
@@ -58,8 +67,11 @@ def _indent(text: str, spaces: int) -> str:
     return "\n".join(pad + line if line else line for line in text.splitlines())
 
 
-def render(n_strips: int, onera: bool) -> str:
-    """The kernel module's source for ``n_strips`` strips, ONERA or linear aerodynamics."""
+def render(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> str:
+    """The kernel module's source: ``n_strips`` strips, ONERA or linear aerodynamics.
+
+    In one of the :data:`ARITHMETIC`.
+    """
     n = n_strips
     ns = 4 + (6 * n if onera else 0)
     gamma_b = ONERA_GAMMA_B if onera else LINEAR_GAMMA_B
@@ -92,6 +104,7 @@ def render(n_strips: int, onera: bool) -> str:
                   and not name.startswith("_") and not isinstance(value, types.ModuleType))
     header = HEADER.format(
         n=n, aero="ONERA" if onera else "linear", ns=ns, np_=P_FIXED + 2 * n, lanes=LANES,
+        arithmetic=arithmetic, fastmath=ARITHMETIC[arithmetic],
         kernel_names=", ".join(used),
         aero_import="from blade_rig_sim.model.airfoil import lift_deficit, moment_deficit\n"
         if onera else "")
@@ -149,25 +162,27 @@ def write_once(path: Path, text: str) -> None:
 
 
 @functools.cache
-def compiled(n_strips: int, onera: bool) -> Kernel:
+def compiled(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> Kernel:
     """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics.
 
-    Rendered, written under :func:`cache_dir` once per source version, imported (numba then loads
-    its cache or compiles).
+    In one of the :data:`ARITHMETIC`. Rendered, written under :func:`cache_dir` once per source
+    version, imported (numba then loads its cache or compiles).
     """
     _force_avx512_width()
-    source = render(n_strips, onera)
+    source = render(n_strips, onera, arithmetic)
     here = Path(__file__).parent
     digest = hashlib.sha256(source.encode())
     for name in _DEPENDENCIES:
         digest.update((here / name).read_bytes())
-    name = f"rhs_{n_strips}_{'onera' if onera else 'linear'}_{digest.hexdigest()[:16]}"
+    aero = "onera" if onera else "linear"
+    name = f"rhs_{n_strips}_{aero}_{arithmetic}_{digest.hexdigest()[:16]}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
         # a warning, so that Python shows it with no logging set up: the wait is otherwise silent
         logging.getLogger(__name__).warning(
-            "blade_rig_sim: compiling the kernel for %d strips, %s aerodynamics (once for this "
-            "version; up to a minute)", n_strips, "ONERA" if onera else "linear")
+            "blade_rig_sim: compiling the kernel for %d strips, %s aerodynamics, %s arithmetic "
+            "(once for this version; up to a minute)", n_strips, "ONERA" if onera else "linear",
+            arithmetic)
         write_once(path, source)
     # registered before it runs: numba finds a cached function's module in sys.modules
     module_name = f"_blade_rig_sim_{name}"
@@ -179,6 +194,6 @@ def compiled(n_strips: int, onera: bool) -> Kernel:
     return cast(Kernel, module)
 
 
-def compiled_for(p: FloatArray) -> Kernel:
-    """The kernel of a packed parameter vector."""
-    return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5))
+def compiled_for(p: FloatArray, arithmetic: Arithmetic = "exact") -> Kernel:
+    """The kernel of a packed parameter vector, in one of the :data:`ARITHMETIC`."""
+    return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5), arithmetic)

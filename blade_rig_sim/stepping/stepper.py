@@ -20,6 +20,7 @@ import numpy.typing as npt
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
 from blade_rig_sim.model import codegen, kernel
+from blade_rig_sim.model.kernel_source import ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import (
     PARAMETERS,
     RUNTIME_KEYS,
@@ -388,6 +389,10 @@ class BatchStepper(_Stepping):
         operating point, which :meth:`set_state` and :meth:`set_inputs` change per row.
     m : int
         The number of rows M.
+    arithmetic : {"exact", "fused"}
+        ``exact`` (the default) steps every row bit for bit as :class:`Stepper` does;
+        ``fused`` lets the compiler fuse multiplies and adds into FMA instructions, about 1.2×
+        faster, the last bits different (:data:`~blade_rig_sim.model.codegen.ARITHMETIC`).
 
     Examples
     --------
@@ -400,13 +405,17 @@ class BatchStepper(_Stepping):
     ((3, 4), True)
     """
 
-    def __init__(self, config: SimConfig, m: int) -> None:
+    def __init__(self, config: SimConfig, m: int, *, arithmetic: Arithmetic = "exact") -> None:
         if m < 1:
             raise InputError(f"batch size must be at least 1, got {m}")
+        if arithmetic not in ARITHMETIC:
+            raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
+                             f"got {arithmetic!r}")
         self.config = config
         self.dt = config.dt_s
+        self.arithmetic = arithmetic
         self.p = packed_parameters(config)
-        self._kernel = codegen.compiled_for(self.p)
+        self._kernel = codegen.compiled_for(self.p, arithmetic)
         self._q = np.tile(initial_state(config), (m, 1))
         self._u = np.tile(operating_inputs(config), (m, 1))
         self._div_step = np.full(m, -1, dtype=np.int64)
@@ -478,7 +487,7 @@ class BatchStepper(_Stepping):
         It has their states, inputs and divergence, at this time.
         """
         index = np.asarray(rows, dtype=np.intp)
-        part = BatchStepper(self.config, index.size)
+        part = BatchStepper(self.config, index.size, arithmetic=self.arithmetic)
         part.p[:] = self.p
         part._u[:] = self._u[index]
         part._div_step[:] = self._div_step[index]
