@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.errors import ConfigError
-from blade_rig_sim.model.params import PARAMETERS, defaults, load_config, preset
+from blade_rig_sim.model.params import PARAMETERS, config_from_values, defaults, load_config, preset
 
 
 def write(tmp_path: Path, body: str) -> Path:
@@ -108,3 +108,9 @@ def test_with_values_keeps_validation() -> None:
     assert cfg.with_values(theta0_deg=3.0).operating.theta0_rad == pytest.approx(math.radians(3))
     with pytest.raises(ConfigError, match="theta0_deg"):
         cfg.with_values(theta0_deg=99.0)
+    # only the changed keys are validated again, but the whole set is still checked together,
+    # and the result is the configuration built from scratch
+    with pytest.raises(ConfigError, match="not positive definite"):
+        cfg.with_values(structure__I_y=10.0)
+    changed = {"freeplay.phi_a_deg": 0.7, "onera.sigma_m": -0.2}
+    assert cfg.with_values(**changed) == config_from_values({**cfg.values, **changed})

@@ -215,8 +215,14 @@ class SimConfig:
     values: Mapping[str, ParamValue] = field(default_factory=dict, compare=False, repr=False)
 
     def with_values(self, **overrides: ParamValue) -> SimConfig:
-        """A new config with some flat keys changed (``theta0_deg=3``; dots as ``__``)."""
-        return config_from_values({**self.values, **dotted(overrides)})
+        """A new config with some flat keys changed (``theta0_deg=3``; dots as ``__``).
+
+        Only the changed keys are validated again (the rest were when this one was built),
+        which is what makes a change between two rig steps cheap.
+        """
+        values = {**self.values, **_validated(dotted(overrides))}
+        _check_consistency(values)
+        return _built(values)
 
 
 def dotted(keywords: Mapping[str, object]) -> dict[str, object]:
@@ -231,7 +237,14 @@ def defaults() -> dict[str, ParamValue]:
 
 def validate_values(values: Mapping[str, object]) -> dict[str, ParamValue]:
     """Validate a flat mapping of model keys (missing keys take their default)."""
-    out = defaults()
+    out = {**defaults(), **_validated(values)}
+    _check_consistency(out)
+    return out
+
+
+def _validated(values: Mapping[str, object]) -> dict[str, ParamValue]:
+    """Each model key of ``values`` validated on its own (node keys left out)."""
+    out: dict[str, ParamValue] = {}
     for key, value in values.items():
         if key.startswith(NODE_PREFIX):
             continue
@@ -239,7 +252,6 @@ def validate_values(values: Mapping[str, object]) -> dict[str, ParamValue]:
         if spec is None:
             raise ConfigError(key, "unknown parameter" + _did_you_mean(key))
         out[key] = spec.validate(value)
-    _check_consistency(out)
     return out
 
 
@@ -305,17 +317,27 @@ def _check_consistency(v: Mapping[str, ParamValue]) -> None:
 
 def config_from_values(values: Mapping[str, object]) -> SimConfig:
     """Build a :class:`SimConfig` from a flat mapping, validating every key."""
-    v = validate_values(values)
+    return _built(validate_values(values))
+
+
+#: The table's keys of each parameter group, by field name (``structure.I_y`` → ``I_y``).
+_GROUPS = {group: {k.removeprefix(f"{group}."): k for k in PARAMETERS if k.startswith(f"{group}.")}
+           for group in ("structure", "airfoil", "onera")}
+
+
+def _built(v: dict[str, ParamValue]) -> SimConfig:
+    """The :class:`SimConfig` of a validated flat mapping."""
 
     def f(key: str) -> float:
         return float(v[key])
 
+    def group(name: str) -> dict[str, float]:
+        return {field: f(key) for field, key in _GROUPS[name].items()}
+
     deg = math.radians
-    structure = Structure(
-        **{k.removeprefix("structure."): f(k) for k in v if k.startswith("structure.")}
-    )
-    airfoil = Airfoil(**{k.removeprefix("airfoil."): f(k) for k in v if k.startswith("airfoil.")})
-    onera = Onera(**{k.removeprefix("onera."): f(k) for k in v if k.startswith("onera.")})
+    structure = Structure(**group("structure"))
+    airfoil = Airfoil(**group("airfoil"))
+    onera = Onera(**group("onera"))
     model = Model(
         case=v["case"],  # type: ignore[arg-type]  # validated against choices
         forcing=v["forcing"],  # type: ignore[arg-type]

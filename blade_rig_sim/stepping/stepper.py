@@ -26,7 +26,6 @@ from blade_rig_sim.model.params import (
     RUNTIME_KEYS,
     ParamValue,
     SimConfig,
-    config_from_values,
 )
 from blade_rig_sim.stepping.protocol import INPUT_NAMES, FloatArray, SteppedSystem
 from blade_rig_sim.stepping.trajectory import Trajectory
@@ -138,7 +137,7 @@ class _Stepping(ABC):
         spec = PARAMETERS.get(key)
         if spec is None:
             raise InputError(f"unknown model parameter {key!r}")
-        config = config_from_values({**self.config.values, key: spec.validate(value)})
+        config = self.config.with_values(**{key: value})
         if config.model.n_states != self.config.model.n_states or config.dt_s != self.dt:
             raise InputError(f"{key} changes the state or the step; build a new stepper")
         self.config = config
