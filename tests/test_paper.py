@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +14,9 @@ import pytest
 from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import external_section, maxima_section
 from blade_rig_sim.model.params import preset
+from blade_rig_sim.report.collect import Report
 from blade_rig_sim.report.paper import build
-from blade_rig_sim.report.sweeps import sweep
+from blade_rig_sim.report.sweeps import SweepJob, run, sweep
 from blade_rig_sim.stepping.simulate import simulate
 
 ROBUST = ("A1", "A2-DF", "A3", "A5", "A6", "A7", "A8", "F1", "B1", "C2", "34Hz", "eq-5.2")
@@ -60,10 +62,22 @@ def test_every_claim_has_a_verdict_and_the_report_its_figures(report: Path) -> N
         assert f"({png.name})" in text and png.stat().st_size > 10_000
 
 
+def test_the_reports_arithmetic_reaches_its_sweeps(tmp_path: Path) -> None:
+    job = SweepJob.of(preset("C"), duration_s=2.0, transient_s=1.0, arithmetic="fused",
+                      phi=np.linspace(-0.2, 0.2, 3))
+    exact = Report(tmp_path, quick=True, arithmetic="exact").sweeps([job])[0].final_state
+    fused = Report(tmp_path, quick=True).sweeps([job])[0].final_state
+    np.testing.assert_array_equal(exact, run([replace(job, arithmetic="exact")])[0].final_state)
+    np.testing.assert_array_equal(fused, run([job])[0].final_state)
+    assert not np.array_equal(exact, fused)
+    np.testing.assert_allclose(fused, exact, rtol=1e-9, atol=1e-12)
+
+
 def test_sweep_sections_equal_the_analysis_of_one_trajectory() -> None:
     cfg = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
                  initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
-    res = sweep(cfg, duration_s=30.0, transient_s=10.0, phi=np.zeros(3),
+    # a chaotic run (F1): in the single trajectory's arithmetic, exact
+    res = sweep(cfg, duration_s=30.0, transient_s=10.0, phi=np.zeros(3), arithmetic="exact",
                 airspeed_mps=np.array([8.0, 8.0, 9.0]))
     sec = external_section(Recording.from_trajectory(simulate(cfg, 30.0)))
     n = int(res.sec_n[0])
@@ -103,6 +117,7 @@ def test_sensitivity_ranks_the_variants_against_c1(report: Path) -> None:
     (["--out", "/proc/blade-rig"], "cannot write into"),
     (["--set", "onera.sigma_mm=0"], "did you mean 'onera.sigma_m'"),
     (["--set", "onera.alpha_m=-1"], "onera.alpha_m"),
+    (["--arithmetic", "fast"], "invalid choice: 'fast'"),
 ])
 def test_bad_paper_options_are_one_clear_error(args: list[str], message: str,
                                                repo: Path) -> None:

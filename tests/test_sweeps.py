@@ -37,8 +37,9 @@ def assert_same(a: SweepResult, b: SweepResult) -> None:
 
 
 def test_sweep_lyapunov_equals_benettin_on_one_trajectory() -> None:
+    # in exact arithmetic, as the one-trajectory Benettin's
     res = sweep(FORCED_A, duration_s=70.0, transient_s=10.0, lyapunov="all",
-                airspeed_mps=np.array([8.0, 22.0]))
+                arithmetic="exact", airspeed_mps=np.array([8.0, 22.0]))
     assert res.lyapunov_per_s[0] == largest_lyapunov(FORCED_A, periods=500)  # 600 periods in all
     assert res.lyapunov_per_s[0] > 1.0 and res.lyapunov_per_s[1] < 0.0  # F1 chaos, F2 periodic
     assert res.classify() == ["chaotic", "periodic-5"]
@@ -65,6 +66,8 @@ def test_lambda_where_the_section_does_not_decide_is_the_same_lambda() -> None:
 def test_a_lyapunov_choice_that_is_not_one_is_refused() -> None:
     with pytest.raises(InputError, match="lyapunov must be one of none, all, undecided"):
         sweep(FORCED_A, duration_s=1.0, transient_s=0.5, lyapunov=True)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="arithmetic must be one of exact, fused"):
+        sweep(FORCED_A, duration_s=1.0, transient_s=0.5, arithmetic="fast")  # type: ignore[arg-type]
 
 
 def test_companions_do_not_change_the_trajectories() -> None:

@@ -10,8 +10,9 @@ trajectories has nothing in it but arithmetic. The same rendered rates serve one
 integrators, linearisation) and the lanes of a block, whose loop LLVM turns into SIMD code:
 one definition, so they all agree bit for bit.
 
-Each rendering comes in two arithmetics (:data:`ARITHMETIC`): ``exact``, every operation rounded
-as written, which every path uses unless told otherwise; and ``fused``, where LLVM may fuse a
+Each rendering comes in two arithmetics
+(:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`): ``exact``, every operation rounded as
+written, which every path uses unless told otherwise; and ``fused``, where LLVM may fuse a
 multiply and the add that takes its product into one FMA instruction (one rounding instead of
 two, so the last bits differ from ``exact``), which the batch offers for sweeps
 (:class:`~blade_rig_sim.stepping.stepper.BatchStepper`), its accuracy measured in
@@ -70,7 +71,7 @@ def _indent(text: str, spaces: int) -> str:
 def render(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> str:
     """The kernel module's source: ``n_strips`` strips, ONERA or linear aerodynamics.
 
-    In one of the :data:`ARITHMETIC`.
+    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`.
     """
     n = n_strips
     ns = 4 + (6 * n if onera else 0)
@@ -165,8 +166,9 @@ def write_once(path: Path, text: str) -> None:
 def compiled(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> Kernel:
     """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics.
 
-    In one of the :data:`ARITHMETIC`. Rendered, written under :func:`cache_dir` once per source
-    version, imported (numba then loads its cache or compiles).
+    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`. Rendered, written
+    under :func:`cache_dir` once per source version, imported (numba then loads its cache or
+    compiles).
     """
     _force_avx512_width()
     source = render(n_strips, onera, arithmetic)
@@ -195,5 +197,8 @@ def compiled(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> Ke
 
 
 def compiled_for(p: FloatArray, arithmetic: Arithmetic = "exact") -> Kernel:
-    """The kernel of a packed parameter vector, in one of the :data:`ARITHMETIC`."""
+    """The kernel of a packed parameter vector.
+
+    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`.
+    """
     return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5), arithmetic)

@@ -40,7 +40,7 @@ from blade_rig_sim.model.kernel import {kernel_names}
 NS = {ns}
 NP = {np_}
 LANES = {lanes}
-#: the arithmetic: {arithmetic} (codegen.ARITHMETIC)
+#: the arithmetic: {arithmetic} (kernel_source.ARITHMETIC)
 FASTMATH = {fastmath}
 '''
 

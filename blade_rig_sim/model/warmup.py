@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from blade_rig_sim.model.codegen import compiled_for
 from blade_rig_sim.model.kernel import FloatArray, Kernel
+from blade_rig_sim.model.kernel_source import Arithmetic
 
 if TYPE_CHECKING:
     from blade_rig_sim.model.params import Case, Model
@@ -19,22 +20,30 @@ if TYPE_CHECKING:
 def warm_up() -> None:
     """Compile, or load from the cache, every kernel entry point the presets use.
 
-    The presets use 4 strips, ONERA and linear aerodynamics. numba compiles on one core, so the
-    single-trajectory entry points and the batch (which share no compiled function) compile in
-    processes of their own, on every core.
+    The presets use 4 strips, ONERA and linear aerodynamics; sweeps run the batch in fused
+    arithmetic, everything else in exact. numba compiles on one core, so the single-trajectory
+    entry points and each batch (which share no compiled function) compile in processes of
+    their own, on every core.
     """
     from concurrent.futures import ProcessPoolExecutor
 
     cases: tuple[Case, ...] = ("C", "A")  # the big one first
+    arithmetics: tuple[Arithmetic, ...] = ("exact", "fused")
     for case in cases:  # written (and announced) here, once, not by each process
-        _preset_kernel(case)
-    jobs = [(case, batch) for case in cases for batch in (True, False)]
+        for arithmetic in arithmetics:
+            _preset_kernel(case, arithmetic)
+    jobs: list[tuple[Case, Arithmetic, bool]] = [
+        (case, arithmetic, True) for case in cases for arithmetic in arithmetics]
+    jobs += [(case, "exact", False) for case in cases]
     with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
         list(pool.map(_warm_up_kernel, jobs))
 
 
-def _preset_kernel(case: Case) -> tuple[Model, FloatArray, Kernel]:
-    """A preset's model, its packed parameters and its kernel (imported, not yet compiled)."""
+def _preset_kernel(case: Case, arithmetic: Arithmetic) -> tuple[Model, FloatArray, Kernel]:
+    """A preset's model, its packed parameters and its kernel in ``arithmetic``.
+
+    The kernel is imported, not yet compiled.
+    """
     import math
 
     from blade_rig_sim.model.kernel import pack
@@ -42,17 +51,17 @@ def _preset_kernel(case: Case) -> tuple[Model, FloatArray, Kernel]:
 
     model = preset(case).model
     p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)
-    return model, p, compiled_for(p)
+    return model, p, compiled_for(p, arithmetic)
 
 
-def _warm_up_kernel(job: tuple[Case, bool]) -> None:
+def _warm_up_kernel(job: tuple[Case, Arithmetic, bool]) -> None:
     """The batch entry point of a preset's kernel, or every other one, called once."""
-    case, batch = job
+    case, arithmetic, batch = job
     import numpy as np
 
     from blade_rig_sim.model.kernel import N_INPUTS, U_AIRSPEED, n_outputs
 
-    model, p, kern = _preset_kernel(case)
+    model, p, kern = _preset_kernel(case, arithmetic)
     ns, no = model.n_states, n_outputs(model.n_strips)
     q, dq, out = np.zeros(ns), np.zeros(ns), np.zeros(no)
     u = np.zeros(N_INPUTS)

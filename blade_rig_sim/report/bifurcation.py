@@ -29,6 +29,7 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import atomic_output, write_text
+from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.report.axes import AXES, MAX_VALUES, Axis
 from blade_rig_sim.report.refine import spacing
@@ -159,7 +160,7 @@ class Bifurcation:
 def bifurcation(
     config: SimConfig, parameter: str, values: npt.ArrayLike, *, duration_s: float = 110.0,
     transient_s: float = DEFAULTS.transient_s, continuation: bool = False, points: int = 200,
-    client: Client | None = None, progress: bool = False,
+    client: Client | None = None, progress: bool = False, arithmetic: Arithmetic = SWEEP_ARITHMETIC,
 ) -> Bifurcation:
     """Sweep ``parameter`` of ``config`` over ``values``: a bifurcation diagram.
 
@@ -185,6 +186,8 @@ def bifurcation(
         Run the independent runs on its workers (a continuation is sequential and runs here).
     progress : bool
         Show a progress bar.
+    arithmetic : {"exact", "fused"}
+        The batch kernel's (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
 
     Returns
     -------
@@ -212,7 +215,7 @@ def bifurcation(
     if points < 1:
         raise InputError(f"points must be at least 1, got {points}")
     kw: dict[str, Any] = {"duration_s": duration_s, "transient_s": transient_s,
-                          "max_sections": points, "lyapunov": "all"}
+                          "max_sections": points, "lyapunov": "all", "arithmetic": arithmetic}
     diagrams: tuple[Diagram, ...]
     if continuation:
         diagrams = _continuation(config, axis, v, kw, progress)

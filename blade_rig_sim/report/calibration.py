@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import UNFORCED, ParamValue, SimConfig, preset
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
 
@@ -81,10 +82,10 @@ def onset(result: SweepResult, speeds: FloatArray) -> float:
     return float(speeds[result.lco].min(initial=np.inf))
 
 
-def _job(config: SimConfig, speeds: FloatArray) -> SweepJob:
+def _job(config: SimConfig, speeds: FloatArray, arithmetic: Arithmetic) -> SweepJob:
     c1_phi = np.array([phi for phi, _ in C1_POINTS])
     return SweepJob.of(
-        config, duration_s=DURATION_S, transient_s=TRANSIENT_S,
+        config, duration_s=DURATION_S, transient_s=TRANSIENT_S, arithmetic=arithmetic,
         airspeed_mps=np.concatenate([np.full(c1_phi.size, C1_AIRSPEED_MPS), speeds]),
         phi=np.concatenate([c1_phi, np.full(speeds.size, ONSET_PHI0_RAD)]))
 
@@ -99,17 +100,18 @@ def grid(sigma_m: npt.ArrayLike, alpha_m: npt.ArrayLike,
 def calibrate(
     variants: Sequence[tuple[float, float, float]], speeds_mps: npt.ArrayLike, *,
     base: Mapping[str, ParamValue] | None = None, client: Client | None = None,
-    progress: bool = False,
+    progress: bool = False, arithmetic: Arithmetic = SWEEP_ARITHMETIC,
 ) -> Calibration:
     """Case C for every (σ_m, α_m, e2) of ``variants``, plus case A's onset, in one batch of jobs.
 
-    ``base`` holds further parameter overrides (flat keys) for every run.
+    ``base`` holds further parameter overrides (flat keys) for every run; ``arithmetic`` is the
+    sweeps' (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
     """
     common = {**(base or {}), **UNFORCED}
     speeds = np.asarray(speeds_mps, np.float64)
-    jobs = [_job(preset("A", **common), speeds)]
-    jobs += [_job(preset("C", **{**common, **dict(zip(KEYS, v, strict=True))}), speeds)
-             for v in variants]
+    jobs = [_job(preset("A", **common), speeds, arithmetic)]
+    jobs += [_job(preset("C", **{**common, **dict(zip(KEYS, v, strict=True))}), speeds,
+                  arithmetic) for v in variants]
     results = run(jobs, client=client, progress=progress)
     n = len(C1_POINTS)
     measured = [Variant(s, a, e, tuple(float(x) for x in res.mu[:n]),

@@ -212,7 +212,8 @@ def c1(rep: Report) -> None:
              np.array([lo[2], -0.07] if rep.quick else [lo[2], -0.3, -0.07]))
     speeds = lco_speeds(rep)
     cal = calibration.calibrate(calibration.grid(*grids), speeds, base=rep.overrides,
-                                client=rep.client, progress=not rep.quick)
+                                client=rep.client, progress=not rep.quick,
+                                arithmetic=rep.arithmetic)
     ranked = cal.ranked()
     write_text(rep.out / "sensitivity.json", json.dumps(
         {"onset_A_mps": cal.onset_a_mps, "speeds_mps": speeds.tolist(),

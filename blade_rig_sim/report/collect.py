@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.files import atomic_output
+from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import Case, ParamValue, SimConfig, preset
 from blade_rig_sim.report import calibration
 from blade_rig_sim.report.nearest import Finding
@@ -52,6 +53,7 @@ class Report:
     quick: bool
     client: Client | None = None
     sensitivity: bool = False
+    arithmetic: Arithmetic = SWEEP_ARITHMETIC  # every sweep's (kernel_source.ARITHMETIC)
     overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
@@ -98,8 +100,9 @@ class Report:
         return self.sweeps([SweepJob.of(config, **kw)])[0]
 
     def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
-        """Run sweep jobs, on the report's dask client when it has one."""
-        return run(jobs, client=self.client, progress=not self.quick)
+        """Run sweep jobs in the report's arithmetic, on its dask client when it has one."""
+        return run([replace(job, arithmetic=self.arithmetic) for job in jobs],
+                   client=self.client, progress=not self.quick)
 
     def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
         """``compute()`` once per report (results that two figures share)."""
@@ -140,7 +143,8 @@ def current_calibration(rep: Report) -> calibration.Calibration:
 
     def compute() -> calibration.Calibration:
         return calibration.calibrate([(sigma_m, alpha_m, e2)], lco_speeds(rep), base=rep.overrides,
-                                     client=rep.client, progress=not rep.quick)
+                                     client=rep.client, progress=not rep.quick,
+                                     arithmetic=rep.arithmetic)
 
     current: calibration.Calibration = rep.memo("calibration", compute)
     return current

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import output_dir, write_text
+from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.onera_sets import ONERA_SETS
 from blade_rig_sim.model.onera_sets import onera_set as onera_set_named
 from blade_rig_sim.model.params import ParamValue, preset
@@ -53,12 +54,13 @@ FIGURES: dict[str, Callable[[Report], None]] = {
 
 def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
           only: list[str] | None = None, overrides: dict[str, ParamValue] | None = None,
-          onera_set: str | None = None) -> Report:
+          onera_set: str | None = None, arithmetic: Arithmetic = SWEEP_ARITHMETIC) -> Report:
     """Run the steps (all, or ``only`` those named) and write the report into ``out``.
 
     ``onera_set`` names the ONERA constants (:data:`ONERA_SETS`, default ``default``);
     ``overrides`` (flat parameter keys) apply on top of it to every configuration of the
-    report; each figure's own operating point still takes precedence.
+    report; each figure's own operating point still takes precedence. ``arithmetic`` is every
+    sweep's (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
     """
     chosen = onera_set_named(onera_set or "default")
     user = dict(overrides or {})
@@ -73,7 +75,8 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     if sensitivity and "c1" not in steps:
         steps.append("c1")
     output_dir(out)
-    rep = Report(out, quick, client=client, sensitivity=sensitivity, overrides=overrides)
+    rep = Report(out, quick, client=client, sensitivity=sensitivity, arithmetic=arithmetic,
+                 overrides=overrides)
     t0 = time.perf_counter()
     for name in steps:
         t = time.perf_counter()

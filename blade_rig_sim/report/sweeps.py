@@ -36,6 +36,7 @@ from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
 from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
+from blade_rig_sim.model.kernel_source import ARITHMETIC, SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.network import is_loopback
 from blade_rig_sim.stepping.stepper import BatchStepper
@@ -150,20 +151,26 @@ class SweepJob:
     max_sections: int = 1200
     lyapunov: LyapunovRows = "none"
     initial_state: FloatArray | None = None
+    arithmetic: Arithmetic = SWEEP_ARITHMETIC
 
     @classmethod
     def of(cls, config: SimConfig, *, duration_s: float, transient_s: float,
            max_sections: int = 1200, lyapunov: LyapunovRows = "none",
-           initial_state: npt.ArrayLike | None = None, **rows: npt.ArrayLike) -> SweepJob:
+           initial_state: npt.ArrayLike | None = None, arithmetic: Arithmetic = SWEEP_ARITHMETIC,
+           **rows: npt.ArrayLike) -> SweepJob:
         """A sweep of ``config`` over ``rows`` (inputs or initial states, one value a row).
 
         ``duration_s`` and ``transient_s`` [s] are each run's length and the part before its
         window; ``lyapunov`` says which rows get λ1 (``"undecided"``: those whose section does
-        not decide).
+        not decide); ``arithmetic`` is the batch kernel's
+        (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
         """
         if lyapunov not in get_args(LyapunovRows):
             raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
                              f"got {lyapunov!r}")
+        if arithmetic not in ARITHMETIC:
+            raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
+                             f"got {arithmetic!r}")
         unknown = set(rows) - set(INITIAL_KEYS) - set(INPUT_KEYS)
         if unknown:
             raise InputError(f"unknown sweep rows {sorted(unknown)}; "
@@ -193,7 +200,7 @@ class SweepJob:
                    + 4 * SAMPLE_CHUNK_STEPS + 16) * 8
         check_memory(shape[0] * per_row, f"a sweep of {shape[0]} rows")
         return cls(config, float(duration_s), float(transient_s), arrays, max_sections, lyapunov,
-                   state)
+                   state, arithmetic)
 
     @property
     def size(self) -> int:
@@ -215,7 +222,7 @@ class SweepJob:
 def sweep(
     config: SimConfig, *, duration_s: float, transient_s: float, max_sections: int = 1200,
     lyapunov: LyapunovRows = "none", progress: bool = False, client: Client | None = None,
-    **rows: npt.ArrayLike,
+    arithmetic: Arithmetic = SWEEP_ARITHMETIC, **rows: npt.ArrayLike,
 ) -> SweepResult:
     """Integrate one row per element of the broadcast ``rows`` arrays, on the batched kernel.
 
@@ -235,6 +242,8 @@ def sweep(
         Show a progress bar.
     client : dask.distributed.Client, optional
         Run the blocks on its workers instead of this process's cores.
+    arithmetic : {"exact", "fused"}
+        The batch kernel's arithmetic (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
     **rows : array_like
         Per-row values of the inputs (``airspeed_mps``, ``theta0_rad``, …) or initial states
         (``phi``, ``phi_dot``, …), broadcast together.
@@ -255,7 +264,8 @@ def sweep(
     [2.56, 2.7, 4.11]
     """
     job = SweepJob.of(config, duration_s=duration_s, transient_s=transient_s,
-                      max_sections=max_sections, lyapunov=lyapunov, **rows)
+                      max_sections=max_sections, lyapunov=lyapunov, arithmetic=arithmetic,
+                      **rows)
     return run([job], client=client, progress=progress)[0]
 
 
@@ -375,7 +385,7 @@ def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
     # divergers evenly; results come back in the caller's order
     order = np.random.default_rng(0).permutation(m)
     rows = {k: v[order] for k, v in job.rows.items()}
-    batch = BatchStepper(config, m)
+    batch = BatchStepper(config, m, arithmetic=job.arithmetic)
     batch.reinit(**{k: rows[k] for k in INITIAL_KEYS if k in rows})
     if job.initial_state is not None:
         batch.set_state(job.initial_state[order])

@@ -391,7 +391,7 @@ class BatchStepper(_Stepping):
     arithmetic : {"exact", "fused"}
         ``exact`` (the default) steps every row bit for bit as :class:`Stepper` does;
         ``fused`` lets the compiler fuse multiplies and adds into FMA instructions, about 1.2×
-        faster, the last bits different (:data:`~blade_rig_sim.model.codegen.ARITHMETIC`).
+        faster, the last bits different (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
 
     Examples
     --------

@@ -16,7 +16,7 @@ from typing import NoReturn
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.report.axes import AXES, FINE_STEP
 from blade_rig_sim.tools import verbs
-from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_scheduler_options
+from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_sweep_options
 from blade_rig_sim.tools.verbs import EXIT_USAGE
 
 #: The shell's status for a process its pipe's reader left (128 + SIGPIPE).
@@ -94,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     pap = sub.add_parser("paper", help="the paper's figures and claims: report.md, claims.json")
     pap.add_argument("--out", type=Path, default=Path("paper-report"))
     pap.add_argument("--quick", action="store_true", help="coarse grids (CI-sized)")
-    add_scheduler_options(pap)
+    add_sweep_options(pap)
     pap.add_argument("--sensitivity", action="store_true",
                      help="also sweep the ONERA σ_m, α_m, e2 and rank them against C1/C2")
     pap.add_argument("--only", metavar="STEP[,STEP]",
@@ -122,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     bif.add_argument("--points", type=int, default=200, help="section points kept per value")
     bif.add_argument("--mark", type=float, metavar="VALUE", help="mark this value (a setting)")
     bif.add_argument("--out", type=Path, required=True, metavar="DIR")
-    add_scheduler_options(bif)
+    add_sweep_options(bif)
     bif.set_defaults(func=verbs.cmd_bifurcation)
 
     sheet = sub.add_parser("runsheet", help="run a test matrix, one bag per run, with an index")

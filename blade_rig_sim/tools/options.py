@@ -101,8 +101,16 @@ def onera_values(args: argparse.Namespace) -> dict[str, float] | None:
 
 
 
-def add_scheduler_options(p: argparse.ArgumentParser) -> None:
-    """Add ``--scheduler``, ``--allow-remote-scheduler`` and the ``--tls-*`` files."""
+def add_sweep_options(p: argparse.ArgumentParser) -> None:
+    """Add how sweeps run.
+
+    ``--arithmetic``, ``--scheduler``, ``--allow-remote-scheduler`` and the ``--tls-*`` files.
+    """
+    from blade_rig_sim.model.kernel_source import ARITHMETIC, SWEEP_ARITHMETIC
+
+    p.add_argument("--arithmetic", choices=tuple(ARITHMETIC), default=SWEEP_ARITHMETIC,
+                   help="the batch kernel's: exact, or fused multiply-adds (faster, the last "
+                        f"bits differ; default {SWEEP_ARITHMETIC})")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the sweeps on this dask.distributed cluster (default: local cores)")
     p.add_argument("--allow-remote-scheduler", action="store_true",

@@ -213,7 +213,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
     with scheduler(args) as client:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
-                    only=only, overrides=set_values(args.set), onera_set=args.onera_set)
+                    only=only, overrides=set_values(args.set), onera_set=args.onera_set,
+                    arithmetic=args.arithmetic)
     verdicts: dict[str, int] = {}
     for c in rep.claims:
         verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
@@ -237,7 +238,7 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
                         np.round(np.linspace(args.lo, args.hi, max(n, 0)), 9),
                         duration_s=args.duration, transient_s=args.transient,
                         continuation=args.continuation, points=args.points, client=client,
-                        progress=sys.stderr.isatty())
+                        progress=sys.stderr.isatty(), arithmetic=args.arithmetic)
     paths = b.save(args.out)
     png = args.out / "bifurcation.png"
     with atomic_output(png) as tmp:
