@@ -10,7 +10,8 @@ Three numbers, each measured or counted here, none assumed:
 * **Peak** of this machine: a register-resident AVX2 FMA probe (12 independent ymm chains
   written in LLVM IR, no memory traffic), on every core, against cores × FMA pipes × lanes ×
   2 × clock.
-* **Where the kernel is**: the batch stepper's trajectory-steps/s × FLOPs per step; and the
+* **Where the kernel is**: the batch stepper's trajectory-steps/s × FLOPs per step, in each
+  arithmetic (``exact``, and ``fused`` with its FMAs, the same work counted); and the
   divisions against the divider's own peak (a second probe), since a division is not an FMA.
 
     python benches/roofline.py [--case C] [--batch 4096] [--seconds 2]
@@ -30,6 +31,7 @@ from collections import Counter
 import numpy as np
 
 from blade_rig_sim.model import codegen
+from blade_rig_sim.model.kernel_source import ARITHMETIC
 
 #: Names the counter follows into their own source (the kernel's helpers).
 MODULES = ("blade_rig_sim.model.elementary", "blade_rig_sim.model.airfoil",
@@ -186,12 +188,13 @@ def on_every_core(op: str, seconds: float) -> float:
         return sum(pool.starmap(rate, [(op, seconds)] * cores))
 
 
-def kernel_rate(case: str, batch: int, seconds: float) -> float:
-    """Trajectory-steps/s of the batch stepper (all cores), best of a few windows."""
+def kernel_rate(case: str, batch: int, seconds: float, arithmetic: str) -> float:
+    """Trajectory-steps/s of the batch stepper (all cores) in one arithmetic, best of a few
+    windows."""
     from blade_rig_sim.model.params import preset
     from blade_rig_sim.stepping.stepper import BatchStepper
 
-    stepper = BatchStepper(preset(case), batch)
+    stepper = BatchStepper(preset(case), batch, arithmetic=arithmetic)  # type: ignore[arg-type]
     stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
     stepper.advance(1)
     best, steps = 0.0, 200
@@ -226,10 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     fma_all = on_every_core("fma", args.seconds)
     addmul_all = on_every_core("mul/add", args.seconds)
     div_all = on_every_core("div", args.seconds)
-    steps = kernel_rate(args.case, args.batch, args.seconds)
-    achieved = steps * flops
-    divides = steps * work["div"]
-    out = {
+    out: dict[str, object] = {
         "case": args.case, "work_per_step": dict(work), "flops_per_step": flops,
         "cores": cores, "clock_ghz": round(ghz, 3),
         "probe_is_ymm_fma": "vfmadd213pd\t%ymm" in asm or "vfmadd231pd\t%ymm" in asm,
@@ -237,14 +237,20 @@ def main(argv: list[str] | None = None) -> int:
         "peak_measured_gflops_one_core": round(fma_one / 1e9, 1),
         "peak_measured_gflops": round(fma_all / 1e9, 1),
         "div_peak_measured_gdivs": round(div_all / 1e9, 2),
-        "kernel_traj_steps_per_s": round(steps),
-        "kernel_gflops": round(achieved / 1e9, 1),
-        "fraction_of_fma_peak": round(achieved / fma_all, 3),
         "mul_add_peak_measured_gflops": round(addmul_all / 1e9, 1),
-        "fraction_of_mul_add_peak": round(achieved / addmul_all, 3),
-        "kernel_gdivs": round(divides / 1e9, 3),
-        "fraction_of_div_peak": round(divides / div_all, 3),
     }
+    for arithmetic in ARITHMETIC:  # the work counted is the same: an FMA is two FLOPs
+        steps = kernel_rate(args.case, args.batch, args.seconds, arithmetic)
+        achieved = steps * flops
+        divides = steps * work["div"]
+        out[f"kernel_{arithmetic}"] = {
+            "traj_steps_per_s": round(steps),
+            "gflops": round(achieved / 1e9, 1),
+            "fraction_of_fma_peak": round(achieved / fma_all, 3),
+            "fraction_of_mul_add_peak": round(achieved / addmul_all, 3),
+            "gdivs": round(divides / 1e9, 3),
+            "fraction_of_div_peak": round(divides / div_all, 3),
+        }
     print(json.dumps(out, indent=1))
     return 0
 

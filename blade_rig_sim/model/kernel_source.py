@@ -19,9 +19,11 @@ from typing import Literal
 #: Trajectories per block of the batched stepper: the lane stride of its state arrays.
 LANES = 32
 
+#: How a kernel rounds: ``exact``, every operation as written; ``fused``, a multiply and the
+#: add of its product fused into one FMA (one rounding instead of two).
+Arithmetic = Literal["exact", "fused"]
 #: The arithmetics a kernel is compiled in: name → numba's ``fastmath`` flags, rendered into
 #: the module's decorators (:mod:`~blade_rig_sim.model.codegen`).
-Arithmetic = Literal["exact", "fused"]
 ARITHMETIC: dict[Arithmetic, str] = {"exact": "False", "fused": '{"contract"}'}
 #: The arithmetic sweeps run in unless told: fused, whose runs agree with exact ones as one
 #: rounding's change does (``benches/bench_arithmetic.py``, the performance guide).
