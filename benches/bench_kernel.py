@@ -11,6 +11,7 @@ scipy's ``solve_ivp`` (DOP853). Not a test: the VM stalls, so read the best of s
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import subprocess
@@ -47,21 +48,32 @@ def rig_step_us(steps: int, repeats: int) -> float:
     return best_of(repeats, loop) / steps * 1e6
 
 
+def batch_rate(batch: int, repeats: int, **arithmetic: str) -> float:
+    """The batched stepper's trajectory-steps/s, case C (in ``arithmetic``, where given)."""
+    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.stepping.stepper import BatchStepper
+
+    stepper = BatchStepper(preset("C"), batch, **arithmetic)
+    stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
+    stepper.advance(1)
+    nsteps = 500
+    return batch * nsteps / best_of(repeats, lambda: stepper.advance(nsteps))
+
+
 def speeds(batch: int, repeats: int) -> dict[str, float]:
     """The rig step and a whole recorded run [µs a step], and the batched rate
-    [trajectory-steps/s] of whichever ``blade_rig_sim`` is imported (``baseline.measure``)."""
+    [trajectory-steps/s] of whichever ``blade_rig_sim`` is imported (``baseline.measure``),
+    in the fused arithmetic too where it has one."""
     from blade_rig_sim.model.params import preset
     from blade_rig_sim.stepping.simulate import simulate
     from blade_rig_sim.stepping.stepper import BatchStepper
 
-    stepper_us = rig_step_us(20000, repeats)
-    run_us = best_of(repeats, lambda: simulate(preset("C"), 20.0)) / 20000 * 1e6
-    stepper = BatchStepper(preset("C"), batch)
-    stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
-    stepper.advance(1)
-    nsteps = 500
-    rate = batch * nsteps / best_of(repeats, lambda: stepper.advance(nsteps))
-    return {"step_us": stepper_us, "run_us": run_us, "batch_per_s": rate}
+    out = {"step_us": rig_step_us(20000, repeats),
+           "run_us": best_of(repeats, lambda: simulate(preset("C"), 20.0)) / 20000 * 1e6,
+           "batch_per_s": batch_rate(batch, repeats)}
+    if "arithmetic" in inspect.signature(BatchStepper).parameters:
+        out["batch_fused_per_s"] = batch_rate(batch, repeats, arithmetic="fused")
+    return out
 
 
 def start_times() -> dict[str, float]:
@@ -99,9 +111,10 @@ def main() -> None:
             results.append(measure(ref, "bench_kernel", "speeds", batch=args.batch,
                                    repeats=args.repeats))
     def best(results: list[dict[str, float]]) -> dict[str, float]:
+        fastest = {key: max(r.get(key, 0.0) for r in results)
+                   for key in ("batch_per_s", "batch_fused_per_s")}
         return {"step_us": min(r["step_us"] for r in results),
-                "run_us": min(r["run_us"] for r in results),
-                "batch_per_s": max(r["batch_per_s"] for r in results)}
+                "run_us": min(r["run_us"] for r in results), **fastest}
 
     before, now = best(runs[args.baseline]), best(runs[None])
 
@@ -115,7 +128,7 @@ def main() -> None:
     from blade_rig_sim.stepping.stepper import initial_state
 
     cfg = preset("C")
-    step_us, run_us, batch_rate = now["step_us"], now["run_us"], now["batch_per_s"]
+    step_us, run_us, batch_now = now["step_us"], now["run_us"], now["batch_per_s"]
 
     child = subprocess.run([sys.executable, __file__], env=dict(os.environ, NUMBA_DISABLE_JIT="1",
                            **{CHILD: "1"}), check=True, capture_output=True, text=True)
@@ -138,9 +151,12 @@ def main() -> None:
         (f"  the same, kernel of {ref}", f"{before['run_us']:.2f} µs/step",
          f"now {before['run_us'] / run_us:.2f}× faster"),
         (f"batched, M = {args.batch}, {os.cpu_count()} cores",
-         f"{batch_rate:.3g} traj-steps/s", f"{batch_rate * numpy_us * 1e-6:,.0f}× numpy"),
+         f"{batch_now:.3g} traj-steps/s", f"{batch_now * numpy_us * 1e-6:,.0f}× numpy"),
         (f"  the same, kernel of {ref}", f"{before['batch_per_s']:.3g} traj-steps/s",
-         f"now {batch_rate / before['batch_per_s']:.2f}× faster"),
+         f"now {batch_now / before['batch_per_s']:.2f}× faster"),
+        ("  the same, fused arithmetic (as sweeps run)",
+         f"{now['batch_fused_per_s']:.3g} traj-steps/s",
+         f"{now['batch_fused_per_s'] / before['batch_per_s']:.2f}× the kernel of {ref}"),
         ("plain numpy RK4 (same RHS, JIT off)", f"{numpy_us:.0f} µs/step", "1×"),
         ("scipy solve_ivp DOP853, rtol 1e-8", f"{ivp_ms:.2f} ms per sim ms",
          f"{ivp_ms * 1e3 / run_us:,.0f}× slower than RK4"),
