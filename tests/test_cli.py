@@ -28,8 +28,8 @@ def test_a_kernel_compiled_at_first_use_says_so_once(tmp_path: Path) -> None:
     first, second = blade_rig(*args, env=env), blade_rig(*args, env=env)
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     assert first.stderr.splitlines() == [
-        "blade_rig_sim: compiling the kernel for 3 strips, linear aerodynamics (once for this "
-        "version; up to a minute)"]
+        "blade_rig_sim: compiling the kernel for 3 strips, linear aerodynamics, exact arithmetic "
+        "(once for this version; up to a minute)"]
     assert second.stderr == ""
     assert json.loads(first.stdout) == json.loads(second.stdout)
 
