@@ -12,7 +12,8 @@ Every run below is integrated twice, through the sweep the report uses, in ``exa
 
 The yardstick for a changed class is the exact kernel itself with every row's airspeed moved
 by one ulp (a change of the size of one rounding): the classes that flip under it are those
-no arithmetic can decide, and the fused kernel is held to flipping no more of them.
+no arithmetic can decide, and the fused kernel's changes are read against them (how many,
+and how many are the same rows).
 
 The runs are the report's kinds: the unforced LCO sweep of claim A3, the forced sweeps of
 cases A, B and C along U, and Fig. 10's initial-condition map at the paper's size (64 × 64,
