@@ -36,10 +36,10 @@ from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
 from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
-from blade_rig_sim.model.kernel_source import ARITHMETIC, SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.network import is_loopback
-from blade_rig_sim.stepping.stepper import BatchStepper
+from blade_rig_sim.stepping.stepper import BatchStepper, checked_arithmetic
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -168,9 +168,7 @@ class SweepJob:
         if lyapunov not in get_args(LyapunovRows):
             raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
                              f"got {lyapunov!r}")
-        if arithmetic not in ARITHMETIC:
-            raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
-                             f"got {arithmetic!r}")
+        checked_arithmetic(arithmetic)
         unknown = set(rows) - set(INITIAL_KEYS) - set(INPUT_KEYS)
         if unknown:
             raise InputError(f"unknown sweep rows {sorted(unknown)}; "

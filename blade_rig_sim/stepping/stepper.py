@@ -71,6 +71,18 @@ def operating_inputs(config: SimConfig) -> FloatArray:
     return kernel_inputs(config.operating.airspeed_mps, law=config.operating.law)
 
 
+def checked_arithmetic(arithmetic: object) -> Arithmetic:
+    """``arithmetic`` itself, if it names a kernel arithmetic.
+
+    One of :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`, else :class:`InputError` in
+    one line.
+    """
+    if arithmetic not in ARITHMETIC:
+        raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
+                         f"got {arithmetic!r}")
+    return arithmetic
+
+
 def packed_parameters(config: SimConfig) -> FloatArray:
     """The model's constants as the kernel reads them (:func:`~blade_rig_sim.model.kernel.pack`)."""
     return kernel.pack(
@@ -407,12 +419,9 @@ class BatchStepper(_Stepping):
     def __init__(self, config: SimConfig, m: int, *, arithmetic: Arithmetic = "exact") -> None:
         if m < 1:
             raise InputError(f"batch size must be at least 1, got {m}")
-        if arithmetic not in ARITHMETIC:
-            raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
-                             f"got {arithmetic!r}")
         self.config = config
         self.dt = config.dt_s
-        self.arithmetic = arithmetic
+        self.arithmetic = checked_arithmetic(arithmetic)
         self.p = packed_parameters(config)
         self._kernel = codegen.compiled_for(self.p, arithmetic)
         self._q = np.tile(initial_state(config), (m, 1))
