@@ -81,6 +81,8 @@ def write_text(path: str | Path, text: str) -> Path:
 def output_dir(path: str | Path) -> Path:
     """``path`` as a directory to write into, created if need be, or one clear error."""
     p = Path(path)
+    if p.is_symlink() and not p.exists():
+        raise InputError(f"{p} is a link to nothing, not a directory")
     if p.exists() and not p.is_dir():
         raise InputError(f"{p} is a file, not a directory")
     try:

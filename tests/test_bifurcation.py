@@ -144,3 +144,48 @@ def test_the_bifurcation_verb_writes_its_files(tmp_path: Path) -> None:
                           "U", "--from", "3", "--to", "2", "--out", str(out)],
                          capture_output=True, text=True, check=False, timeout=120)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--from", "10", "--to", "11", "--n", "1000000000"], "would be 1e+09"),
+    (["--from", "10", "--to", "11", "--n", "1"], "2 to 10001 values"),
+    (["--from", "0", "--to", "1e9"], "at 0.025 apart would be 4e+10"),
+    (["--from=-1e308", "--to", "1e308"], "would be inf"),
+    (["--from", "10", "--to", "11", "--duration", "1e12"], "got 10.0, 1000000000000.0"),
+    (["--from", "10", "--to", "11", "--duration", "inf"], "got 10.0, inf"),
+    (["--from", "10", "--to", "11", "--duration", "nan"], "got 10.0, nan"),
+    (["--from", "10", "--to", "11", "--transient", "-1"], "need 0 <= transient"),
+])
+def test_the_bifurcation_verb_checks_before_it_allocates(
+        args: list[str], needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import tracemalloc
+
+    from blade_rig_sim.tools.cli import main
+
+    tracemalloc.start()
+    try:
+        code = main(["bifurcation", "--parameter", "U", *args, "--out", str(tmp_path / "d")])
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and needle in err[0], err
+    assert peak < 64 << 20  # imports only: refused before any array of the diagram's size
+    assert not (tmp_path / "d").exists()  # nor any output made
+
+
+@pytest.mark.parametrize("kind", ["file", "dangling link"])
+def test_the_bifurcation_verb_refuses_an_output_it_cannot_write_before_computing(
+        kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from blade_rig_sim.tools.cli import main
+
+    out = tmp_path / "out"
+    if kind == "file":
+        out.write_text("mine")
+    else:
+        out.symlink_to(tmp_path / "nowhere")
+    code = main(["bifurcation", "--parameter", "U", "--from", "10", "--to", "11", "--n", "2",
+                 "--duration", "1e5", "--transient", "1", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and str(out) in err[0], err
+    assert out.is_symlink() or out.read_text() == "mine"

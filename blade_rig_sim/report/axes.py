@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
 #: The default spacing, in the parameter's unit: a window 0.05 wide (m/s, °, Hz) holds two values.
 FINE_STEP = 0.025
@@ -39,8 +44,49 @@ AXES = {a.name: a for a in (
 )}
 
 
-def default_count(lo: float, hi: float, step: float = FINE_STEP) -> int:
-    """Values from ``lo`` to ``hi`` at most ``step`` apart (default :data:`FINE_STEP`)."""
-    return math.ceil((hi - lo) / step - 1e-9) + 1
+def default_count(lo: float, hi: float, step: float = FINE_STEP) -> float:
+    """How many values from ``lo`` to ``hi`` at most ``step`` apart (default :data:`FINE_STEP`).
+
+    A float, so that a range too wide for any diagram is a large number to refuse, not an
+    overflow: :func:`diagram_values` checks it before anything is allocated.
+    """
+    return math.ceil((hi - lo) / step - 1e-9) + 1.0 if math.isfinite(hi - lo) else math.inf
+
+
+def diagram_values(lo: float, hi: float, n: int | None = None, *,
+                   step: float = FINE_STEP) -> npt.NDArray[np.float64]:
+    """The values of a diagram from ``lo`` to ``hi``: ``n`` of them, or :func:`default_count`.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The range's ends, finite, ``lo`` below ``hi``, in the parameter's unit.
+    n : int, optional
+        How many values, 2 to :data:`MAX_VALUES`; default at most ``step`` apart.
+    step : float
+        The widest spacing when ``n`` is not given.
+
+    Returns
+    -------
+    numpy.ndarray
+        Evenly spaced and rounded to 9 decimals, checked before one is made.
+
+    Raises
+    ------
+    InputError
+        For a range that is not finite and increasing, or a count outside 2 to MAX_VALUES.
+    """
+    import numpy as np
+
+    from blade_rig_sim.errors import InputError
+
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InputError(f"--from must be below --to, both finite; got {lo}, {hi}")
+    count = default_count(lo, hi, step) if n is None else n
+    if not 2 <= count <= MAX_VALUES:
+        spaced = f" at {step:g} apart" if n is None else ""
+        raise InputError(f"a diagram takes 2 to {MAX_VALUES} values; {lo:g} to {hi:g}{spaced} "
+                         f"would be {count:.4g}")
+    return np.round(np.linspace(lo, hi, int(count)), 9)
 
 

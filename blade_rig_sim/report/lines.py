@@ -20,7 +20,7 @@ import numpy as np
 from blade_rig_sim.files import write_text
 from blade_rig_sim.model.params import Case, ParamValue
 from blade_rig_sim.report import figures
-from blade_rig_sim.report.axes import AXES, FINE_STEP, default_count
+from blade_rig_sim.report.axes import AXES, FINE_STEP, diagram_values
 from blade_rig_sim.report.bifurcation import Bifurcation, bifurcation
 from blade_rig_sim.report.collect import Report
 
@@ -83,8 +83,7 @@ def lines(rep: Report) -> None:
     duration = 40.0 if rep.quick else 110.0
     results = []
     for line in LINES:
-        values = np.round(np.linspace(line.lo, line.hi, default_count(line.lo, line.hi, step)),
-                          9)
+        values = diagram_values(line.lo, line.hi, step=step)
         b = bifurcation(rep.preset(line.case, **line.settings), line.parameter, values,
                         duration_s=duration, client=rep.client, progress=not rep.quick)
         result = line_result(line, b)

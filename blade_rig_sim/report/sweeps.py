@@ -133,6 +133,30 @@ class SweepResult(StreamedSections):
         return cls(**arrays, phi_a=parts[0].phi_a)
 
 
+#: The longest trajectory a sweep runs [s of sim time] (the paper's runs are 110 s).
+MAX_DURATION_S = 1e5
+
+
+def check_span(duration_s: float, transient_s: float) -> None:
+    """Refuse a run length a sweep cannot take, before anything is allocated.
+
+    Parameters
+    ----------
+    duration_s : float
+        Each run's length [s]: above the transient, at most :data:`MAX_DURATION_S`.
+    transient_s : float
+        The part of each run before its window [s], at least 0.
+
+    Raises
+    ------
+    InputError
+        Naming both values (NaN and infinities fail too).
+    """
+    if not 0.0 <= transient_s < duration_s <= MAX_DURATION_S:
+        raise InputError(f"need 0 <= transient < duration <= {MAX_DURATION_S:g} s, got "
+                         f"{transient_s}, {duration_s}")
+
+
 @dataclass(frozen=True)
 class SweepJob:
     """One batch: a configuration, how long to integrate it, and its rows.
@@ -173,9 +197,7 @@ class SweepJob:
         if unknown:
             raise InputError(f"unknown sweep rows {sorted(unknown)}; "
                              f"allowed: {', '.join(INITIAL_KEYS + INPUT_KEYS)}")
-        if not 0.0 <= transient_s < duration_s:
-            raise InputError(f"need 0 <= transient_s < duration_s, got {transient_s}, "
-                             f"{duration_s}")
+        check_span(duration_s, transient_s)
         arrays = {k: np.atleast_1d(np.asarray(v, dtype=np.float64)) for k, v in rows.items()}
         try:
             shape = np.broadcast_shapes(*(a.shape for a in arrays.values()), (1,))

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.files import atomic_output, write_text
+from blade_rig_sim.files import atomic_output, output_dir, write_text
 from blade_rig_sim.tools.options import (
     load,
     onera_values,
@@ -224,19 +224,17 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def cmd_bifurcation(args: argparse.Namespace) -> int:
     """``blade-rig bifurcation``: a bifurcation diagram along one parameter."""
-    import numpy as np
-
-    from blade_rig_sim.report.axes import default_count
+    from blade_rig_sim.report.axes import diagram_values
     from blade_rig_sim.report.bifurcation import bifurcation
     from blade_rig_sim.report.figures import bifurcation_diagram
+    from blade_rig_sim.report.sweeps import check_span
 
-    if not (math.isfinite(args.lo) and math.isfinite(args.hi) and args.lo < args.hi):
-        raise InputError(f"--from must be below --to, both finite; got {args.lo}, {args.hi}")
-    n = default_count(args.lo, args.hi) if args.n is None else args.n
+    values = diagram_values(args.lo, args.hi, args.n)  # every check before any work
+    check_span(args.duration, args.transient)
+    output_dir(args.out)
     with scheduler(args) as client:
-        b = bifurcation(load(args), args.parameter,
-                        np.round(np.linspace(args.lo, args.hi, max(n, 0)), 9),
-                        duration_s=args.duration, transient_s=args.transient,
+        b = bifurcation(load(args), args.parameter, values, duration_s=args.duration,
+                        transient_s=args.transient,
                         continuation=args.continuation, points=args.points, client=client,
                         progress=sys.stderr.isatty(), arithmetic=args.arithmetic)
     paths = b.save(args.out)
