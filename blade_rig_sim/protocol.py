@@ -155,6 +155,25 @@ RESET_METADATA = "blade_rig_reset"  # one per reset: its log time and the segmen
 RECORDING_METADATA = "blade_rig_recording"  # the writer's settings (flush interval, …)
 EVENTS_METADATA = "blade_rig_events"  # e.g. diverged_at_s
 
+@dataclass(frozen=True)
+class Ending:
+    """How a run ends by itself: its name, the rig process's exit status, what it means."""
+
+    name: str
+    status: int
+    doc: str
+
+
+#: The ways a run ends by itself, by name (SIGINT or SIGTERM end it too, with status 0). The
+#: final diagnostics say which (``ended``, ``ended_at_s``).
+ENDINGS: dict[str, Ending] = {e.name: e for e in (
+    Ending("duration", 0, "`rig.duration_s` of sim time reached"),
+    Ending("diverged", 3, "|φ| or |β| beyond its limit while `rig.duration_s` is set (without "
+           "a duration, `rig.on_divergence` halts, holds or resets the run)"),
+    Ending("no_answer", 4, "no pitch command (lockstep), or no controller on the graph "
+           "(`rig.wait_for_controller_s`), within `rig.first_answer_timeout_s` of wall time"),
+)}
+
 #: The diagnostics: one DiagnosticStatus with this name and hardware id; level OK, WARN
 #: (behind, not stepping, real time lost) or ERROR (diverged, recording stopped).
 STATUS_NAME = "blade_rig: physics"
@@ -170,7 +189,9 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
     "reanchors": "stalls longer than `rig.max_catchup_steps`, in all",
     "real_time_lost_s": "wall time given up to such stalls, in all [s]",
     "commands_accepted": "commands acted on, in all",
-    "commands_rejected": "commands refused (NaN, out of range, malformed, too large), in all",
+    "commands_rejected": "commands refused (not finite, malformed, too large), in all",
+    "commands_saturated": "pitch commands beyond the servo's `rig.servo.position_limit_deg`, "
+                          "acted on at the limit, in all",
     "command_fallbacks": "returns to the swashplate law (a stale command, a lockstep timeout)",
     "parameter_refusals": "parameter changes refused, in all",
     "command_source": "`external` (a pitch command) or `swashplate` (the law)",
@@ -181,6 +202,9 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
     "recorded_messages": "messages in the current bag",
     "lockstep": "`true` or `false`",
     "lockstep_timeouts": "lockstep periods the law took for want of an answer",
+    "unanswerable_states": "lockstep states whose `/joint_states` the bench itself dropped or "
+                           "froze (a loss, dropout or frozen-stamp fault): not waited for, "
+                           "the last command held",
     "command_latency_p50_ms": "a state's publication to its stamped answer, median [ms]",
     "command_latency_p99_ms": "the same, 99th percentile [ms]",
     "stale_commands": "stamped answers to a state older than the last answered",
@@ -190,6 +214,8 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
     "late_commands": "stamped answers that came after `rig.command_delay_ms`",
     "qos_incompatible": "peers whose QoS cannot match one of the rig's endpoints",
     "qos_incompatible_last": "the last of them: topic and policy",
+    "ended": "how the run ended (the table below), empty while it runs",
+    "ended_at_s": "the sim time it ended at [s], empty while it runs",
 }
 
 #: The live view: Foxglove WebSocket subprotocols it speaks, and its channels (JSON with JSON
@@ -238,6 +264,12 @@ def diagnostics_table() -> str:
     return _table(("key", "meaning"), [(f"`{k}`", v) for k, v in DIAGNOSTIC_KEYS.items()])
 
 
+def endings_table() -> str:
+    """How a run ends, with the rig's exit status, as a Markdown table."""
+    return _table(("ended", "exit status", "when"),
+                  [(f"`{e.name}`", str(e.status), e.doc) for e in ENDINGS.values()])
+
+
 def live_table() -> str:
     """The live view's channels as a Markdown table."""
     return _table(("channel", "content"), [(f"`{k}`", v) for k, v in LIVE_CHANNELS.items()])
@@ -245,7 +277,8 @@ def live_table() -> str:
 
 #: The user guide's generated tables (``docs/guide/``), between ``<!-- protocol:NAME -->`` and
 #: ``<!-- /protocol:NAME -->``.
-TABLES = {"topics": topics_table, "diagnostics": diagnostics_table, "live": live_table}
+TABLES = {"topics": topics_table, "diagnostics": diagnostics_table, "endings": endings_table,
+          "live": live_table}
 
 
 def markdown_tables(text: str) -> str:

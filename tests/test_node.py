@@ -14,6 +14,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from blade_rig_sim.model.params import load_config
+from blade_rig_sim.protocol import ENDINGS, Ending
 from blade_rig_sim.stepping.simulate import simulate
 from tests.rig_harness import rig, stamp_s
 
@@ -246,3 +247,28 @@ def test_on_divergence_hold_keeps_publishing_the_last_finite_sample() -> None:
     tail = probe.joints[-20:]
     assert len({stamp_s(m) for m in tail}) == 1  # sim time is frozen at the last good step
     assert all(np.all(np.isfinite(m.position)) for m in tail)
+
+
+@pytest.mark.parametrize(("params", "ending"), [
+    ((*DIVERGING, "rig.duration_s:=60.0", "rig.real_time_factor:=0.0"), ENDINGS["diverged"]),
+    (("rig.lockstep:=true", "rig.duration_s:=5.0", "rig.first_answer_timeout_s:=2.0"),
+     ENDINGS["no_answer"]),
+])
+def test_a_run_ends_by_itself_with_a_status_and_a_line_that_say_how(
+        params: tuple[str, ...], ending: Ending) -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from tests.rig_harness import next_domain
+
+    args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    done = subprocess.run(args, env=dict(os.environ, ROS_DOMAIN_ID=str(next_domain())),
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == ending.status, done.stderr[-2000:]
+    assert f"the run ends ({ending.name})" in done.stderr
+    final = json.loads(done.stderr.split("rig_node: final diagnostics ")[1].splitlines()[0])
+    assert final["ended"] == ending.name and float(final["ended_at_s"]) < 60.0

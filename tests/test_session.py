@@ -143,13 +143,27 @@ def test_a_fresh_command_acts_through_the_servo_and_a_stale_one_falls_back() -> 
 def test_bad_commands_are_refused_counted_and_change_nothing() -> None:
     rig, out, _ = session()
     rig.command_pitch(math.nan)
-    rig.command_pitch(10.0)  # beyond the servo's ±20°
+    rig.command_pitch(math.inf)
     rig.command_swashplate([0.0, 0.1])
     rig.command_swashplate([0.0, 0.1, math.inf])
     rig.command_airspeed(-3.0)
     assert rig.counts.rejected == 5 and rig.counts.accepted == 0
     assert not rig.external and rig.stepper.input("airspeed_mps") == 12.0
     assert len([1 for level, _ in out.logs if level == "warn"]) == 3  # one per kind and second
+
+
+def test_a_command_beyond_the_servo_limit_acts_at_the_limit_and_is_counted() -> None:
+    rig, out, _ = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                             rig__real_time_factor=0.0)
+    limit = math.radians(20.0)  # rig.servo.position_limit_deg
+    rig.command_pitch_stamped(10.0, 0)  # a finite answer, however large, answers its state
+    assert rig.stepper.step_count == 10 and rig.counts.saturated == 1
+    assert rig.servo.command == pytest.approx(limit)
+    rig.command_pitch_stamped(-10.0, 10_000_000)
+    assert rig.stepper.step_count == 20 and rig.servo.command == pytest.approx(-limit)
+    assert rig.counts.accepted == 2 and rig.counts.rejected == 0
+    assert rig.diagnostics().values["commands_saturated"] == "2"
+    assert any("acted on at the limit" in text for _, text in out.logs)
 
 
 def test_a_flood_of_bad_commands_is_counted_whole_and_logged_once_a_second() -> None:
@@ -193,18 +207,18 @@ def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
     assert rig.stepper.step_count == 10  # one control period, at once
     rig.command_pitch_stamped(0.0, 0)  # again: a duplicate
     assert rig.stepper.step_count == 10 and rig.counts.duplicate_commands == 1
-    rig.command_pitch_stamped(float("nan"), 10_000_000)
-    assert rig.stepper.step_count == 10 and rig.counts.rejected == 1
+    rig.command_pitch_stamped(float("nan"), 10_000_000)  # refused; the period runs, held
+    assert rig.stepper.step_count == 20 and rig.counts.rejected == 1
     wall.advance(0.4)
     rig.tick()
-    assert rig.stepper.step_count == 10  # waiting, not yet timed out
+    assert rig.stepper.step_count == 20  # waiting, not yet timed out
     wall.advance(0.2)
     rig.tick()
-    assert rig.stepper.step_count == 20 and rig.counts.lockstep_timeouts == 1
-    rig.command_pitch_stamped(0.0, 10_000_000)  # the answer to a state no longer waited for
-    assert rig.stepper.step_count == 20 and rig.counts.stale_commands == 1
-    rig.command_pitch_stamped(0.0, 20_000_000)
-    assert rig.stepper.step_count == 30
+    assert rig.stepper.step_count == 30 and rig.counts.lockstep_timeouts == 1
+    rig.command_pitch_stamped(0.0, 20_000_000)  # the answer to a state no longer waited for
+    assert rig.stepper.step_count == 30 and rig.counts.stale_commands == 1
+    rig.command_pitch_stamped(0.0, 30_000_000)
+    assert rig.stepper.step_count == 40
     report = rig.diagnostics().values
     assert (report["stale_commands"], report["duplicate_commands"], report["future_commands"],
             report["unstamped_in_lockstep"]) == ("1", "1", "1", "1")
@@ -439,3 +453,79 @@ def test_recording_starts_and_stops_on_request_into_new_bags(tmp_path: Path) -> 
     first = read_bag(tmp_path / "first")
     assert sum(1 for m in first.messages if m.topic == "/joint_states") == 50
     assert rig.diagnostics().values["recording"] == "false"
+
+
+@pytest.mark.parametrize("policy", ["stop", "hold"])
+def test_a_run_with_a_duration_ends_at_divergence_and_says_so(policy: str) -> None:
+    rig, out, wall = session(case="A", airspeed_mps=30.0, rig__on_divergence=policy,
+                             rig__duration_s=60.0, rig__real_time_factor=0.0)
+    while not rig.finished:  # ends by itself, long before 60 s
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.ending is not None and (rig.ending.name, rig.ending.status) == ("diverged", 3)
+    assert 0 < rig.ended_at_s < 60.0 and rig.ended_at_s == rig.stepper.time
+    final = rig.diagnostics(whole_run=True).values
+    assert final["ended"] == "diverged" and float(final["ended_at_s"]) == pytest.approx(
+        rig.ended_at_s, abs=1e-6)
+    assert any(level == "error" and "the run ends (diverged)" in text for level, text in out.logs)
+
+
+def test_a_run_ends_at_its_duration() -> None:
+    rig, _, wall = session(rig__duration_s=0.05)
+    assert rig.diagnostics().values["ended"] == ""
+    while not rig.finished:
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.ending is not None and rig.ending.name == "duration" and rig.ending.status == 0
+    assert rig.stepper.step_count == 50
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "waiting"])
+def test_a_controller_that_never_answers_ends_the_run_at_the_first_answer_deadline(
+        mode: str) -> None:
+    extra = ({"rig__lockstep": True} if mode == "lockstep" else
+             {"rig__wait_for_controller_s": 120.0})
+    rig, _, wall = session(rig__first_answer_timeout_s=10.0, rig__duration_s=2.0, **extra)
+    for _ in range(99):
+        wall.advance(0.1)
+        if mode == "waiting":
+            rig.controller_present(False)
+        rig.tick()
+    assert not rig.finished  # 9.9 s of wall time: still waiting
+    wall.advance(0.2)
+    rig.tick()
+    assert rig.ending is not None and (rig.ending.name, rig.ending.status) == ("no_answer", 4)
+    assert rig.stepper.step_count == 0
+
+
+def test_a_first_answer_meets_the_deadline_even_when_it_is_refused() -> None:
+    rig, _, wall = session(rig__lockstep=True, rig__first_answer_timeout_s=1.0,
+                           rig__publish_rate_hz=100.0, rig__real_time_factor=0.0)
+    rig.command_pitch_stamped(math.nan, 0)  # alive, if unusable: the period runs, held
+    assert rig.stepper.step_count == 10 and rig.counts.rejected == 1
+    for _ in range(5):
+        wall.advance(0.5)
+        rig.tick()
+        rig.command_pitch_stamped(0.0, rig.stepper.step_count * 1_000_000)
+    assert not rig.finished and rig.stepper.step_count == 60
+
+
+@pytest.mark.parametrize("fault", [{"kind": "dropout", "at_s": 0.05, "for_s": 0.1},
+                                   {"kind": "packet_loss", "probability": 0.5, "at_s": 0.05},
+                                   {"kind": "frozen_stamp", "at_s": 0.05, "for_s": 0.1}])
+def test_lockstep_does_not_wait_for_a_state_the_bench_dropped(fault: dict[str, object]) -> None:
+    import json
+
+    rig, _, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                           rig__real_time_factor=0.0, rig__faults=json.dumps([fault]))
+    answered = 0
+    for _ in range(2000):  # a controller that answers every state it receives, at once
+        wall.advance(1e-4)  # far below rig.lockstep_timeout_s (1 s) in all
+        rig.tick()
+        sample = rig.last_sample
+        if rig._step.awaiting and sample is not None and sample.stamp_ns // 1_000_000 < 300:
+            rig.command_pitch_stamped(0.0, sample.stamp_ns)
+            answered += 1
+    assert rig.stepper.step_count >= 300 and rig.counts.lockstep_timeouts == 0
+    dropped = rig.counts.unanswerable_states
+    assert dropped > 0 and answered + dropped >= 30

@@ -43,9 +43,11 @@ class Counters:
 
     accepted: int = 0
     rejected: int = 0
+    saturated: int = 0  # pitch commands beyond the servo's limit, acted on at the limit
     fallbacks: int = 0
     divergences: int = 0
     lockstep_timeouts: int = 0
+    unanswerable_states: int = 0  # lockstep: states the bench dropped or froze, not waited for
     parameter_refusals: int = 0
     stale_commands: int = 0  # stamped: older than the state the rig waits for or last took
     duplicate_commands: int = 0  # stamped: a second answer to one state
@@ -162,6 +164,8 @@ class RunState:
     paused: bool
     halted: bool
     finished: bool
+    ended: str  # how the run ended (:data:`~blade_rig_sim.protocol.ENDINGS`), "" while it runs
+    ended_at_s: float
     lockstep: bool
     waiting_for_controller: bool
     external: bool  # an external command acts
@@ -217,6 +221,7 @@ def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
         "real_time_lost_s": f"{pacer.lost_s:.6f}",
         "commands_accepted": str(c.accepted),
         "commands_rejected": str(c.rejected),
+        "commands_saturated": str(c.saturated),
         "command_fallbacks": str(c.fallbacks),
         "parameter_refusals": str(c.parameter_refusals),
         "command_source": "external" if s.external else "swashplate",
@@ -227,6 +232,7 @@ def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
         "recorded_messages": str(s.recorded_messages),
         "lockstep": str(s.lockstep).lower(),
         "lockstep_timeouts": str(c.lockstep_timeouts),
+        "unanswerable_states": str(c.unanswerable_states),
         "command_latency_p50_ms": f"{lat50 * 1e3:.3f}",
         "command_latency_p99_ms": f"{lat99 * 1e3:.3f}",
         "stale_commands": str(c.stale_commands),
@@ -236,4 +242,6 @@ def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
         "late_commands": str(c.late_commands),
         "qos_incompatible": str(c.qos_incompatible),
         "qos_incompatible_last": s.last_qos_problem,
+        "ended": s.ended,
+        "ended_at_s": f"{s.ended_at_s:.6f}" if s.ended else "",
     })

@@ -54,6 +54,11 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   "wait for a pitch command after every publish (HIL lockstep)"),
         ParamSpec("rig.lockstep_timeout_s", 1.0, "wall time a lockstep rig waits for a command",
                   unit="s", lo=0.0, hi=600.0, lo_open=True),
+        ParamSpec("rig.first_answer_timeout_s", 0.0,
+                  "wall time a rig waiting for a controller (lockstep, or "
+                  "rig.wait_for_controller_s) waits for its first command (lockstep) or for "
+                  "it to appear, after which the run ends as no_answer (0 = wait for ever)",
+                  unit="s", lo=0.0, hi=3600.0),
         ParamSpec("rig.record", False, "record what the rig publishes and accepts into a bag"),
         ParamSpec("rig.bag_dir", "bags", "directory of the rig's bags"),
         ParamSpec("rig.bag_name", "",
@@ -126,6 +131,7 @@ class RigSettings:
     step_count: int
     lockstep: bool
     lockstep_timeout_s: float
+    first_answer_timeout_s: float
     record: bool
     bag_dir: str
     bag_name: str

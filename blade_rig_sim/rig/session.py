@@ -12,6 +12,7 @@ topics. Tests drive a session with a fake wall clock and fake outputs.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
@@ -29,12 +30,14 @@ from blade_rig_sim.model.params import (
 )
 from blade_rig_sim.protocol import (
     AIRSPEED,
+    ENDINGS,
     EVENTS_TOPIC,
     PITCH_COMMAND,
     SECTION_JOINT,
     STAMPED_COMMAND_TOPIC,
     STAMPED_JOINTS,
     SWASHPLATE,
+    Ending,
     strip_joints,
 )
 from blade_rig_sim.rig import faults
@@ -111,6 +114,8 @@ def _stamp(t_ns: int) -> tuple[int, int]:
 @dataclass
 class _Lockstep:
     awaiting: bool = False  # a published sample awaits its command
+    #: The last publish's /joint_states went out with its own stamp (not lost, not frozen).
+    answerable: bool = True
     ever_commanded: bool = False
     last_publish_wall: float = 0.0
     #: Wall time of each recent publish by stamp: a stamped command's command-to-state latency.
@@ -136,7 +141,7 @@ class RigSession:
                                      self.aero_names, self._dt_ns)
         self.servo = Servo(ServoSpec.from_values(self.values), self.dt)
         self._pitch_limit = self.servo.spec.position_limit_rad
-        self._pitch_refusal = f"θ_cmd must be finite and within ±{self._pitch_limit:.4g} rad"
+        self._pitch_refusal = "θ_cmd must be a finite number [rad]"
         self.settings = s = RigSettings.from_values(self.values)
         self.pacer = Pacer(dt=self.dt, real_time_factor=s.real_time_factor,
                            max_catchup_steps=s.max_catchup_steps)
@@ -154,7 +159,14 @@ class RigSession:
         self._controller_deadline = (self.wall() + wait if wait > 0 and not self.lockstep
                                      else None)
         self.halted = False  # diverged and stopped or held
-        self.finished = False  # rig.duration_s reached
+        #: How the run ended (None while it runs), and at what sim time [s].
+        self.ending: Ending | None = None
+        self.ended_at_s = 0.0
+        timeout = s.first_answer_timeout_s
+        #: Until a controller first answers (or appears, free-running): the wall time the
+        #: run ends without one.
+        self._answer_deadline = (self.wall() + timeout if timeout > 0 and
+                                 (self.lockstep or wait > 0) else None)
         self.pitch = PitchSource(self.stepper, self.servo, self.config.operating.law)
         #: The sensors and the faults of the run (idle with perfect sensors and no faults).
         self.disturb = Disturbances(SensorSpec.from_values(self.values), faults.parse(s.faults),
@@ -228,8 +240,26 @@ class RigSession:
         self._disturb()
         self._publish()
 
+    @property
+    def finished(self) -> bool:
+        """Whether the run has ended by itself (:attr:`ending` says how)."""
+        return self.ending is not None
+
+    def _end(self, name: str, why: str) -> None:
+        """The run ends by itself, as :data:`~blade_rig_sim.protocol.ENDINGS` ``[name]``."""
+        self.ending = ENDINGS[name]
+        self.ended_at_s = self.stepper.time
+        self.outputs.log("info" if self.ending.status == 0 else "error",
+                         f"the run ends ({name}) at t = {self.ended_at_s:.3f} s: {why}")
+
     def tick(self) -> None:
         """One timer tick: the steps that are due (or, in lockstep, the next period)."""
+        if self.finished:
+            return
+        if self._answer_deadline is not None and self.wall() > self._answer_deadline:
+            self._end("no_answer", "no controller answered within rig.first_answer_timeout_s "
+                      f"= {self.settings.first_answer_timeout_s:g} s of wall time")
+            return
         if self.lockstep:
             self._lockstep_tick()
             return
@@ -245,8 +275,9 @@ class RigSession:
         self._check_finished()
 
     def _check_finished(self) -> None:
-        if self.duration_steps and self.stepper.step_count >= self.duration_steps:
-            self.finished = True
+        if self.duration_steps and self.stepper.step_count >= self.duration_steps \
+                and not self.finished:
+            self._end("duration", f"rig.duration_s = {self.settings.duration_s:g} s reached")
 
     def _lockstep_tick(self) -> None:
         """Lockstep: time only moves when the controller has answered the last publish.
@@ -255,8 +286,11 @@ class RigSession:
         still gets it); after that a silent controller times out, the swashplate law takes the
         period, and the timeout is counted.
         """
-        if self.paused or self.halted or self.finished:
+        if self.paused or self.halted:
             return
+        if self._step.awaiting and not self._step.answerable:
+            self._step.awaiting = False  # its state never reached the controller: not awaited
+            self.counts.unanswerable_states += 1
         if not self._step.awaiting:
             self._lockstep_advance()  # an answered period, held until the clock allows it
             return
@@ -342,17 +376,23 @@ class RigSession:
         """The swashplate law (θ0 [rad], θs [rad], Ω [rad/s]), acting or waiting."""
         return self.pitch.law
 
-    def _sample(self) -> RigSample | None:
+    def _sample(self) -> tuple[RigSample, bool] | None:
+        """The step's sample (None if not finite), and whether a controller can answer it.
+
+        It cannot when the bench lost its ``/joint_states`` or froze its stamp.
+        """
         sample = self.encoder.sample(self.stepper.step_count,
                                      self.stepper.current_state().tolist(),
                                      self.stepper.outputs().tolist())
         if sample is None or not self.disturb.active:
-            return sample
+            return None if sample is None else (sample, True)
         j = sample.joints
         m = self.disturb.measure(sample.stamp_ns, j.position, j.velocity)
-        return self.encoder.measured(sample, None if m is None else m.stamp_ns,
-                                     *((m.angles, m.rates) if m is not None else ([], [])),
-                                     self.stepper.input("airspeed_mps"))
+        measured = self.encoder.measured(
+            sample, None if m is None else m.stamp_ns,
+            *((m.angles, m.rates) if m is not None else ([], [])),
+            self.stepper.input("airspeed_mps"))
+        return measured, m is not None and m.stamp_ns == sample.stamp_ns
 
     def _disturb(self) -> None:
         """The faults that start and end now, applied; their events sent and recorded."""
@@ -367,9 +407,10 @@ class RigSession:
 
     def _publish(self) -> None:
         self._step.last_publish_wall = self.wall()
-        sample = self._sample()
-        if sample is None:
+        made = self._sample()
+        if made is None:
             return
+        sample, self._step.answerable = made
         self.last_sample = sample
         published = self._step.published
         published[sample.stamp_ns] = self._step.last_publish_wall
@@ -393,6 +434,8 @@ class RigSession:
             self.reset()
         else:
             self.halted = True
+            if self.duration_steps:  # a run with a duration ends here, whatever the policy
+                self._end("diverged", "|φ| or |β| beyond its limit")
         self.outputs.diagnostics(self.diagnostics())
 
     # --- commands ----------------------------------------------------------------------------
@@ -429,9 +472,10 @@ class RigSession:
             self._warn("unstamped", "lockstep: an unstamped pitch command cannot answer a "
                        f"state; answer on {STAMPED_COMMAND_TOPIC} with the state's stamp")
             return
-        if not -self._pitch_limit <= theta <= self._pitch_limit:  # NaN fails this too
+        if not math.isfinite(theta):
             self._reject("pitch command", self._pitch_refusal)
             return
+        theta = self._saturated(theta)
         self._latency(self.wall() - self._step.last_publish_wall)
         self._take_pitch(theta)
         self._record(PITCH_COMMAND.name, cdr.float64(theta))
@@ -462,17 +506,19 @@ class RigSession:
             self._warn("stale stamp", f"ignored a stale pitch command (stamp "
                        f"{stamp_ns * 1e-9:.6f} s, the rig is at {last * 1e-9:.6f} s)")
             return
-        if not -self._pitch_limit <= theta <= self._pitch_limit:
-            self._reject("pitch command", self._pitch_refusal)
-            return
         self.stamps.taken(stamp_ns)
-        published = self._step.published.get(stamp_ns)
-        if published is not None:
-            self._latency(self.wall() - published)
-        self._take_stamped(theta, stamp_ns)
-        sec, nsec = _stamp(stamp_ns)
-        self._record(STAMPED_COMMAND_TOPIC, cdr.joint_state(sec, nsec, STAMPED_JOINTS, [theta],
-                                                            [], []))
+        if not math.isfinite(theta):  # refused; in lockstep the period runs, the last held
+            self._reject("pitch command", self._pitch_refusal)
+            self._first_answer()
+        else:
+            theta = self._saturated(theta)
+            published = self._step.published.get(stamp_ns)
+            if published is not None:
+                self._latency(self.wall() - published)
+            self._take_stamped(theta, stamp_ns)
+            sec, nsec = _stamp(stamp_ns)
+            self._record(STAMPED_COMMAND_TOPIC, cdr.joint_state(sec, nsec, STAMPED_JOINTS,
+                                                                [theta], [], []))
         if self.lockstep and self._step.awaiting:
             self._step.awaiting = False  # answered: the next period runs at once
             if not (self.paused or self.halted or self.finished):
@@ -519,11 +565,32 @@ class RigSession:
         self._last_qos_problem = f"{topic}: {policy}"
         self._warn("qos", f"a peer's QoS on {topic} is incompatible with the rig's ({policy})")
 
-    def _take_pitch(self, theta: float) -> None:
-        self.pitch.take(theta)
-        if self.lockstep and not self._step.ever_commanded:  # the clock starts at the answer
+    def _saturated(self, theta: float) -> float:
+        """A finite θ_cmd [rad] within the servo's position limit, as its stop would hold it.
+
+        Beyond the limit it is counted (``commands_saturated``) and acted on at the limit: a
+        lockstep answer still answers its state.
+        """
+        limit = self._pitch_limit
+        if -limit <= theta <= limit:
+            return theta
+        self.counts.saturated += 1
+        self._warn("saturated", f"pitch command {theta:.4g} rad beyond ±{limit:.4g} rad: "
+                   "acted on at the limit")
+        return max(-limit, min(limit, theta))
+
+    def _first_answer(self) -> None:
+        """A controller has answered: the deadline is met; in lockstep the clock starts now."""
+        if self._step.ever_commanded:
+            return
+        if self.lockstep:
             self.pacer.anchor(self.wall(), self.stepper.step_count)
         self._step.ever_commanded = True
+        self._answer_deadline = None
+
+    def _take_pitch(self, theta: float) -> None:
+        self.pitch.take(theta)
+        self._first_answer()
         self.counts.accepted += 1
 
     def command_airspeed(self, airspeed_mps: float) -> None:
@@ -582,6 +649,7 @@ class RigSession:
             return
         if present:
             self.outputs.log("info", "a controller publishes pitch commands: the clock starts")
+            self._answer_deadline = None
         elif self.wall() >= self._controller_deadline:
             self.outputs.log("warn", "no controller after rig.wait_for_controller_s = "
                              f"{self.settings.wait_for_controller_s:g} s: the clock "
@@ -694,7 +762,9 @@ class RigSession:
             now=self.wall(), dt=self.dt, steps=self.stepper.step_count,
             sim_time_s=self.stepper.time, run_steps=self._run_steps, run_wall0=self._run_wall0,
             airspeed_mps=self.stepper.input("airspeed_mps"), paused=self.paused,
-            halted=self.halted, finished=self.finished, lockstep=self.lockstep,
+            halted=self.halted, finished=self.finished,
+            ended=self.ending.name if self.ending else "", ended_at_s=self.ended_at_s,
+            lockstep=self.lockstep,
             waiting_for_controller=self.waiting_for_controller, external=self.external,
             motion=self.motion_state(), recording=self.recording,
             recorded_messages=self.recorder.messages, recording_error=self.recorder.error,

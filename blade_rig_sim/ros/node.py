@@ -134,8 +134,13 @@ class RigNode(Node):
 
     @property
     def finished(self) -> bool:
-        """Whether the run has ended (its duration reached, or halted)."""
+        """Whether the run has ended by itself (:data:`~blade_rig_sim.protocol.ENDINGS`)."""
         return self.session.finished
+
+    def exit_status(self) -> int:
+        """The process's exit status: how the run ended (0 while it runs, after a signal)."""
+        ending = self.session.ending
+        return 0 if ending is None else ending.status
 
     def _start_live(self, values: dict[str, Any]) -> LiveView:
         from blade_rig_sim.live.server import LiveView
@@ -300,7 +305,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"{NODE_NAME}: {exc}", file=sys.stderr)
         return 2
     return run_node(NODE_NAME, argv, RigNode, done=lambda node: node.finished,
-                    on_exit=RigNode.close)
+                    on_exit=RigNode.close, status=RigNode.exit_status)
 
 
 if __name__ == "__main__":

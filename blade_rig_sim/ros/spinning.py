@@ -116,11 +116,13 @@ def run_node(
     done: Callable[[NodeT], bool] = lambda node: False,
     on_exit: Callable[[NodeT], None] = lambda node: None,
     drain: Callable[[NodeT, int], Callable[[], int]] | None = None,
+    status: Callable[[NodeT], int] = lambda node: 0,
 ) -> int:
     """Run one node as a ROS process; its exit status.
 
     ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor`` (the best 1 kHz executor
     here) until shutdown or ``done(node)``, then ``on_exit(node)``, destroy it and shut rclpy down.
+    The exit status is ``status(node)`` once it has run (how its work ended).
     A :class:`BladeRigError` while building or running (a refused parameter, a bag that exists) is
     printed as one line, ``NAME: problem``, and gives exit status 2.
 
@@ -156,7 +158,7 @@ def run_node(
             on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 0 if node is None else status(node)
 
 
 def run_beside(make: Callable[[Any], Node], process: subprocess.Popen[Any],
