@@ -13,7 +13,6 @@ import argparse
 import contextlib
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -22,15 +21,10 @@ from pathlib import Path
 import psutil
 
 from blade_rig_sim.bags.reader import bag_info, read_metadata
-from blade_rig_sim.tools import processes
+from blade_rig_sim.tools.supervisor import Child, Supervisor
 
 REPO = Path(__file__).resolve().parent.parent
 SAMPLE_EVERY_S = 10.0
-
-
-def start(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, *args], env=env, stdout=log.open("wb"),
-                            stderr=subprocess.STDOUT)
 
 
 def main() -> None:
@@ -43,27 +37,33 @@ def main() -> None:
     seconds = ns.hours * 3600
     env = dict(os.environ, ROS_DOMAIN_ID=str(60 + os.getpid() % 30),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOG_DIR=str(out / "roslog"))
-    rig = start(["-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
-                 str(REPO / "config/rig.yaml"), "-p", "rig.record:=true",
-                 "-p", f"rig.bag_dir:={out}", "-p", "rig.bag_name:=rig",
-                 "-p", f"rig.duration_s:={seconds}", "-p", "rig.on_divergence:=reset"],
-                env, out / "rig.log")
-    time.sleep(3.0)
-    # the controller follows the swashplate law from the rig's config and adds its PD term
-    controller = start(["-m", "blade_rig_sim.ros.controller", "--ros-args", "-p", "kd:=0.0005"],
-                       env, out / "controller.log")
-    recorder = start(["-m", "blade_rig_sim", "record", "/joint_states", "/pitch_command",
-                      "-o", str(out / "recorder")], env, out / "recorder.log")
-    procs = {"rig": rig, "controller": controller, "recorder": recorder}
-    rss: dict[str, list[float]] = {name: [] for name in procs}
-    t0 = time.monotonic()
-    while rig.poll() is None and time.monotonic() - t0 < seconds + 120:
-        for name, p in procs.items():
-            with contextlib.suppress(psutil.NoSuchProcess):
-                rss[name].append(psutil.Process(p.pid).memory_info().rss / 2**20)
-        time.sleep(SAMPLE_EVERY_S)
-    wall = time.monotonic() - t0
-    processes.stop([controller, recorder, rig], timeout_s=30.0)
+    with Supervisor(grace_s=30.0) as supervisor:  # stops them all, however the soak ends
+        def start(name: str, args: list[str], log: Path) -> Child:
+            return supervisor.start(name, [sys.executable, *args], log, env)
+
+        rig = start("the rig", ["-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
+                                str(REPO / "config/rig.yaml"), "-p", "rig.record:=true",
+                                "-p", f"rig.bag_dir:={out}", "-p", "rig.bag_name:=rig",
+                                "-p", f"rig.duration_s:={seconds}",
+                                "-p", "rig.on_divergence:=reset"], out / "rig.log")
+        time.sleep(3.0)
+        # the controller follows the swashplate law from the rig's config and adds its PD term
+        controller = start("the controller", ["-m", "blade_rig_sim.ros.controller",
+                                              "--ros-args", "-p", "kd:=0.0005"],
+                           out / "controller.log")
+        recorder = start("the recorder", ["-m", "blade_rig_sim", "record", "/joint_states",
+                                          "/pitch_command", "-o", str(out / "recorder")],
+                         out / "recorder.log")
+        procs = {"rig": rig, "controller": controller, "recorder": recorder}
+        rss: dict[str, list[float]] = {name: [] for name in procs}
+        t0 = time.monotonic()
+        while rig.running and time.monotonic() - t0 < seconds + 120:
+            for name, p in procs.items():
+                with contextlib.suppress(psutil.NoSuchProcess):
+                    rss[name].append(psutil.Process(p.process.pid).memory_info().rss / 2**20)
+            time.sleep(SAMPLE_EVERY_S)
+        wall = time.monotonic() - t0
+        rig_exit = supervisor.stop([rig, controller, recorder])[0]
 
     info = bag_info(out / "rig")
     counts = {t.name: t.count for t in info.topics}
@@ -71,7 +71,7 @@ def main() -> None:
     events = read_metadata(out / "rig").get("blade_rig_events", {})
     recorded = bag_info(out / "recorder")
     report = {
-        "hours": ns.hours, "wall_s": wall, "rig_exit": rig.returncode,
+        "hours": ns.hours, "wall_s": wall, "rig_exit": rig_exit,
         "steps_expected": steps + 1, "joint_states_recorded": counts.get("/joint_states", 0),
         "pitch_commands_recorded_by_rig": counts.get("/pitch_command", 0),
         "recorder_joint_states": {t.name: t.count for t in recorded.topics}.get(

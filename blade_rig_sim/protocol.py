@@ -155,6 +155,11 @@ RESET_METADATA = "blade_rig_reset"  # one per reset: its log time and the segmen
 RECORDING_METADATA = "blade_rig_recording"  # the writer's settings (flush interval, …)
 EVENTS_METADATA = "blade_rig_events"  # e.g. diverged_at_s
 
+#: With ``rig.progress``, the rig prints its sim time on stderr once a wall second, on a line
+#: that starts with this (``rig_node: progress t = 4.000 s``): a supervisor's progress bar.
+PROGRESS_PREFIX = b"rig_node: progress t = "
+
+
 @dataclass(frozen=True)
 class Ending:
     """How a run ends by itself: its name, the rig process's exit status, what it means."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -20,8 +21,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-
-from blade_rig_sim.tools import processes
 
 REPO = Path(__file__).resolve().parent.parent
 #: ROS domain ids the tests take, one per test (Fast DDS's ports allow 0–232; 0 and the demo's
@@ -131,10 +130,22 @@ def rig(
     try:
         yield proc, probe
     finally:
-        processes.stop([proc])
-        executor.shutdown()
+        stop(proc)
+        executor.remove_node(node)  # the node goes while its executor and context still stand
         node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown(context=context)
+
+
+def stop(proc: subprocess.Popen[str], grace_s: float = 10.0) -> int:
+    """SIGINT ``proc`` (the rig ends cleanly on it), SIGKILL it after ``grace_s``; its status."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
 
 
 def stamp_s(msg: JointState) -> float:

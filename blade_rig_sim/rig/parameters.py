@@ -59,6 +59,8 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   "rig.wait_for_controller_s) waits for its first command (lockstep) or for "
                   "it to appear, after which the run ends as no_answer (0 = wait for ever)",
                   unit="s", lo=0.0, hi=3600.0),
+        ParamSpec("rig.progress", False, "print the sim time on stderr once a wall second "
+                  "(for a supervisor's progress bar)"),
         ParamSpec("rig.record", False, "record what the rig publishes and accepts into a bag"),
         ParamSpec("rig.bag_dir", "bags", "directory of the rig's bags"),
         ParamSpec("rig.bag_name", "",
@@ -132,6 +134,7 @@ class RigSettings:
     lockstep: bool
     lockstep_timeout_s: float
     first_answer_timeout_s: float
+    progress: bool
     record: bool
     bag_dir: str
     bag_name: str

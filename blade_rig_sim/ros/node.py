@@ -128,9 +128,15 @@ class RigNode(Node):
                                      event_callbacks=self._pub_events(topic))
 
     def _report(self) -> None:
-        """The once-a-second diagnostics: the window's report, then a new window."""
+        """The once-a-second diagnostics: the window's report, then a new window.
+
+        With ``rig.progress``, the sim time on stderr too (:data:`protocol.PROGRESS_PREFIX`).
+        """
         self.diagnostics(self.session.diagnostics())
         self.session.roll()
+        if self.session.settings.progress:
+            print(f"{protocol.PROGRESS_PREFIX.decode()}{self.session.stepper.time:.3f} s",
+                  file=sys.stderr, flush=True)
 
     @property
     def finished(self) -> bool:

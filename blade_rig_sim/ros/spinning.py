@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -161,9 +160,9 @@ def run_node(
     return 0 if node is None else status(node)
 
 
-def run_beside(make: Callable[[Any], Node], process: subprocess.Popen[Any],
-               environment: Mapping[str, str]) -> None:
-    """Spin the node ``make(context)`` builds in this process until ``process`` has ended.
+def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
+               keep_going: Callable[[], bool]) -> None:
+    """Spin the node ``make(context)`` builds in this process while ``keep_going()``.
 
     The node joins the graph ``environment`` describes (``ROS_DOMAIN_ID``, the discovery range,
     a log folder; the package's Fast DDS profile unless one is named), set while rclpy and the
@@ -192,9 +191,11 @@ def run_beside(make: Callable[[Any], Node], process: subprocess.Popen[Any],
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
-        while process.poll() is None:
+        while keep_going():
             executor.spin_once(timeout_sec=0.05)
     finally:
-        executor.shutdown()
+        executor.remove_node(node)  # the node goes while its executor and context still stand
         node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown(context=context)
+

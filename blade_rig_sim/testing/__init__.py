@@ -6,6 +6,6 @@ its :func:`~blade_rig_sim.testing.plugin.blade_rig` fixture gives a :class:`Benc
 controller against it, records the run and returns a :class:`RunResult`.
 """
 
-from blade_rig_sim.testing.bench import Bench, RunResult, assert_suppressed
+from blade_rig_sim.testing.bench import Bench, RunError, RunResult, assert_suppressed
 
-__all__ = ["Bench", "RunResult", "assert_suppressed"]
+__all__ = ["Bench", "RunError", "RunResult", "assert_suppressed"]

@@ -4,26 +4,42 @@ Each :meth:`Bench.run` is a one-line run sheet (:mod:`blade_rig_sim.tools.runshe
 recording itself, the controller beside it, the bag analysed. The rig runs in lockstep with the
 controller unless ``free_running`` (then in real time, the controller keeping up over DDS as it
 can), so a lockstep result does not depend on the machine's speed.
+
+Every run ends. One that reaches its duration or diverges is a :class:`RunResult` (its
+``ended`` says which); one the bench could not run to an end (the controller never answered,
+exited first or failed to start, the run passed its wall-clock deadline, the rig failed) raises
+:class:`RunError`, an ``AssertionError`` that fails the test with that verdict, what the run
+had reached and the rig's warnings.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import subprocess
+import sys
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.model.params import dotted
-from blade_rig_sim.tools.runsheet import execute, sheet_of
+from blade_rig_sim.tools.runsheet import FIRST_ANSWER_TIMEOUT_S, execute, sheet_of
+from blade_rig_sim.tools.supervisor import Child
+
+__all__ = ["DOMAINS", "Bench", "NodeFactory", "RunError", "RunResult", "assert_suppressed"]
 
 #: Builds a user's rclpy node in the rclpy context it is given.
 NodeFactory = Callable[[Any], Any]
 
 #: ROS domain ids a bench takes (Fast DDS allows 0–232; 0 is left to the user's own graph).
 DOMAINS = range(1, 233)
+#: The rig's log lines a result shows (its warnings and errors), at most this many.
+SHOWN_LOG_LINES = 20
+
+
+class RunError(AssertionError):
+    """A run the bench could not take to its end: the verdict, and what was seen of it."""
 
 
 @dataclass(frozen=True)
@@ -51,11 +67,20 @@ class RunResult:
     counts: Mapping[str, int] = field(default_factory=dict)
     #: When the controller switched on [s of sim time] (0 without one).
     start_time_s: float = 0.0
+    #: How the run ended: ``duration`` or ``diverged`` (:data:`~blade_rig_sim.protocol.
+    #: ENDINGS`), and at what sim time [s].
+    ended: str = "duration"
+    ended_at_s: float | None = None
 
     @property
     def ok(self) -> bool:
-        """Whether the rig ran to its end and the bag was analysed."""
-        return self.exit_code == 0 and self.mu_pp is not None
+        """Whether the rig ran to its duration and the bag was analysed."""
+        return self.exit_code == 0 and self.ended == "duration" and self.mu_pp is not None
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run diverged (at :attr:`ended_at_s`)."""
+        return self.ended == "diverged"
 
     @property
     def reduction(self) -> float | None:
@@ -74,6 +99,9 @@ def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = 
     μ_pp after is over the run's steady window, or with ``within_s`` over everything from
     ``within_s`` [s of sim time] after switch-on to the end (read from the run's bag).
     """
+    if result.diverged:
+        raise AssertionError(f"run {result.name} diverged at t = {result.ended_at_s} s; "
+                             f"see {result.log}")
     if not result.ok:
         raise AssertionError(f"run {result.name} did not end well (exit {result.exit_code}); "
                              f"see {result.log}")
@@ -108,7 +136,9 @@ class Bench:
             start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
             name: str | None = None, rig: Mapping[str, Any] | None = None,
             sensors: str | Mapping[str, Any] | None = None,
-            faults: Sequence[Mapping[str, Any]] = (), **parameters: Any) -> RunResult:
+            faults: Sequence[Mapping[str, Any]] = (),
+            first_answer_timeout_s: float = FIRST_ANSWER_TIMEOUT_S,
+            deadline_s: float | None = None, **parameters: Any) -> RunResult:
         """Run the rig for ``dwell_s`` of sim time with ``controller`` beside it.
 
         Parameters
@@ -134,6 +164,11 @@ class Bench:
             (``{"preset": "realistic", "pitch": {"noise_psd": 1e-9}}``); default perfect.
         faults : sequence of mappings
             ``rig.faults``: the faults and disturbances, each ``{"kind": …, "at_s": …}``.
+        first_answer_timeout_s : float
+            How long the rig waits for the controller's first answer [s of wall time].
+        deadline_s : float, optional
+            The wall time after which the run is stopped and the test fails [s]; default
+            :func:`~blade_rig_sim.tools.runsheet.deadline_s`, derived from ``dwell_s``.
         **parameters
             Model parameters as a run sheet line has them (``case``, ``airspeed_mps``, …),
             a nested key's dots written as ``__`` (``initial__phi_rad``), as for ``preset``.
@@ -141,20 +176,32 @@ class Bench:
         Returns
         -------
         RunResult
-            The run's analysis and files.
+            The run's analysis and files: it reached ``dwell_s``, or diverged.
+
+        Raises
+        ------
+        InputError
+            For a run the rig would refuse, before anything starts.
+        RunError
+            When the run could not be taken to its end (the verdict, the sim time reached and
+            the rig's warnings in its message).
         """
         run_name = name or f"run-{next(self._names)}"
-        line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s, **dotted(parameters)}
+        line: dict[str, Any] = {"name": run_name, "dwell_s": dwell_s, **dotted(parameters),
+                                "first_answer_timeout_s": first_answer_timeout_s}
+        if deadline_s is not None:
+            line["deadline_s"] = deadline_s
         switch_on = 0.0
         beside = None
         if callable(controller):
             factory = controller
             line["controller"] = {"type": "in_process", "start_time_s": start_time_s}
 
-            def beside(rig: subprocess.Popen[bytes]) -> None:
+            def beside(rig: Child, deadline: float) -> None:
                 from blade_rig_sim.ros.spinning import run_beside  # rclpy: only when it runs
 
-                run_beside(factory, rig, self.environment)
+                run_beside(factory, self.environment,
+                           lambda: rig.running and time.monotonic() < deadline)
         elif controller is not None:
             line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
                                   {"type": "command", "argv": list(controller),
@@ -173,13 +220,38 @@ class Bench:
         out = self.directory / run_name
         sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
                          f"bench run {run_name}")
-        (entry,) = execute(sheet, self.environment, beside)
+        (entry,) = execute(sheet, self.environment, beside, progress=_terminal())
+        log = out / f"{run_name}.log"
+        warnings = _warnings(log)
+        if warnings:  # in the test's captured output, which pytest shows when it fails
+            print(f"run {run_name}: the rig's warnings ({log}):", *warnings, sep="\n  ",
+                  file=sys.stderr)
+        if "error" in entry:
+            raise RunError("\n  ".join([
+                f"run {run_name}: {entry['error']}; the rig had reached t = "
+                f"{entry['ended_at_s']} s of {dwell_s:g} s", *warnings]))
         summary = entry.get("summary") or {}
         return RunResult(
-            run_name, Path(entry["bag"]), out / f"{run_name}.log", int(entry["exit_code"]),
+            run_name, Path(entry["bag"]), log, int(entry["exit_code"]),
+            ended=entry["ended"], ended_at_s=entry["ended_at_s"],
             mu=summary.get("mu"), mu_pp=summary.get("mu_pp"), motion=summary.get("class"),
             dominant_hz=tuple(summary.get("dominant_hz") or ()),
             mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
             latency_p50_ms=summary.get("latency_p50_ms"),
             latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {},
             start_time_s=switch_on)
+
+
+def _terminal() -> bool:
+    """Whether the test session's own standard error is a terminal (for a progress bar)."""
+    stream = sys.__stderr__
+    return stream is not None and stream.isatty()
+
+
+def _warnings(log: Path) -> list[str]:
+    """The rig's warnings and errors in ``log``, the last :data:`SHOWN_LOG_LINES` of them."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+    return [line for line in lines if "[WARN]" in line or "[ERROR]" in line][-SHOWN_LOG_LINES:]

@@ -9,14 +9,14 @@ A bring-up file::
     controllers:                               # optional
       - {kd: 0.0025, start_time_s: 4.0}
 
-The children start in that order and stop together: on SIGINT/SIGTERM, or as soon as any of
-them ends (a rig with ``rig.duration_s`` ends the whole bring-up when its run is over). The
-exit status is the rig's.
+The children start in that order, under one :class:`~blade_rig_sim.tools.supervisor.
+Supervisor`, and stop together, with anything they started: on SIGINT, SIGTERM or SIGHUP, or as
+soon as any of them ends (a rig with ``rig.duration_s`` ends the whole bring-up when its run is
+over). One that cannot start stops the others, in one line. The exit status is the rig's.
 """
 
 from __future__ import annotations
 
-import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ from blade_rig_sim.model.params import validate_values
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.rig.parameters import check_rig_values
 from blade_rig_sim.tools import documents, processes
+from blade_rig_sim.tools.supervisor import Interrupted, Supervisor
 
 KEYS = {"rig", "record", "controllers"}
 
@@ -56,7 +57,7 @@ def up(path: Path) -> int:
                           **params})
     except (ConfigError, InputError) as exc:
         raise InputError(f"{path}: rig.params: {exc}") from None
-    commands = [processes.rig_command(config, params)]
+    commands = [("the rig", processes.rig_command(config, params))]
     record = doc.get("record")
     if record is not None:
         record = documents.mapping(record, f"{path}: record")
@@ -67,27 +68,20 @@ def up(path: Path) -> int:
             raise InputError(f"{output} exists already; a bag is never overwritten")
         topics = [documents.text(t, f"{path}: record.topics")
                   for t in documents.items(record.get("topics") or [], f"{path}: record.topics")]
-        commands.append(processes.recorder_command(output, topics))
+        commands.append(("the recorder", processes.recorder_command(output, topics)))
     for i, ctl in enumerate(documents.items(doc.get("controllers") or [],
                                             f"{path}: controllers")):
-        commands.append(processes.controller_command(
-            documents.controller(ctl, f"{path}: controller {i + 1}")))
+        commands.append((f"controller {i + 1}", processes.controller_command(
+            documents.controller(ctl, f"{path}: controller {i + 1}"))))
 
-    stopping = False
-
-    def on_signal(_sig: int, _frame: object) -> None:
-        nonlocal stopping
-        stopping = True
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    children = []
-    try:
-        for cmd in commands:
-            children.append(processes.start(cmd))
-        while not stopping and all(c.poll() is None for c in children):
-            time.sleep(0.05)
-    finally:
-        codes = processes.stop(children[::-1])[::-1]
-        for s, handler in old.items():
-            signal.signal(s, handler)
+    with Supervisor() as supervisor:
+        children = []
+        try:
+            for name, cmd in commands:
+                children.append(supervisor.start(name, cmd))
+            while all(c.running for c in children):
+                time.sleep(0.05)
+        except Interrupted:
+            pass  # a signal to the runner: everything stops together, below
+        codes = supervisor.stop(children)
     return codes[0] if codes else 0

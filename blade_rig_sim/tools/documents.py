@@ -34,13 +34,25 @@ def text(value: object, what: str) -> str:
     return value
 
 
-def number(value: object, what: str, *, minimum: float = -math.inf) -> float:
-    """``value`` as a float if it is a finite number ≥ ``minimum``; else refused."""
+def number(value: object, what: str, *, minimum: float = -math.inf,
+           maximum: float = math.inf) -> float:
+    """``value`` as a float if it is a finite number from ``minimum`` to ``maximum``.
+
+    Else refused naming ``what`` (a 400-digit integer too, without echoing it).
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{what} must be a number, got {value!r:.40}")
-    if not math.isfinite(value) or value < minimum:
-        raise InputError(f"{what} must be a finite number ≥ {minimum:g}, got {value!r}")
-    return float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not (math.isfinite(x) and minimum <= x <= maximum):
+        bounds = " and ".join(text for text, bounded in ((f" ≥ {minimum:g}", minimum > -math.inf),
+                                                         (f" ≤ {maximum:g}", maximum < math.inf))
+                              if bounded)
+        shown = f"{x:g}" if isinstance(value, int) else repr(value)
+        raise InputError(f"{what} must be a finite number{bounds}, got {shown}")
+    return x
 
 
 def path(base: Path, value: object, what: str) -> Path:
@@ -97,5 +109,5 @@ def _own_controller(kind: str, given: dict[str, Any], what: str) -> dict[str, An
         if not out["argv"]:
             raise InputError(f"{what}: argv must name a command")
     out["start_time_s"] = number(given.get("start_time_s", 0.0), f"{what}: start_time_s",
-                                 minimum=0.0)
+                                 minimum=0.0, maximum=1e7)
     return out

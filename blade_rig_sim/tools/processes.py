@@ -1,19 +1,16 @@
-"""Child processes of the rig's tools (there is no ``launch`` on PyPI): start, stop, supervise.
+"""The command lines of the rig's tools' child processes (there is no ``launch`` on PyPI).
 
-Used by ``blade-rig runsheet`` and ``blade-rig up``. Every child is this interpreter running a
+Used by ``blade-rig runsheet`` and ``blade-rig up``, which start them under a
+:class:`~blade_rig_sim.tools.supervisor.Supervisor`. Every child is this interpreter running a
 module of this package, in the caller's environment (so the wheels' bootstrap variables travel
-together), and is stopped with SIGINT first, SIGKILL only if it does not end in time.
+together).
 """
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 from blade_rig_sim.errors import InputError
 
@@ -66,26 +63,3 @@ def controller_command(params: Mapping[str, object]) -> list[str]:
 def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:
     """The command line of a recorder process for ``topics``."""
     return [sys.executable, "-m", "blade_rig_sim", "record", *topics, "-o", str(output)]
-
-
-def start(command: list[str], log: Path | None = None,
-          env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
-    """Start a child; its output goes to ``log`` (or is inherited), ``env`` added to ours."""
-    out = log.open("wb") if log is not None else None
-    return subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT if out else None,
-                            env=None if env is None else {**os.environ, **env})
-
-
-def stop(procs: Sequence[subprocess.Popen[Any]], timeout_s: float = STOP_TIMEOUT_S) -> list[int]:
-    """SIGINT every running child, wait, SIGKILL stragglers; their exit codes."""
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    codes = []
-    for p in procs:
-        try:
-            codes.append(p.wait(timeout=timeout_s))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            codes.append(p.wait())
-    return codes

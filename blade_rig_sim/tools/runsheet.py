@@ -31,30 +31,51 @@ is half as long in sim time, or a run with the realistic sensors and a gust (``r
 the list itself; the rig takes it as JSON). For a run with a controller the index
 gives μ_pp before switch-on and after it, and the run's command-to-state latency from the rig's
 final diagnostics.
+
+Every run ends: at its duration, at divergence, when its controller has not answered within
+``first_answer_timeout_s`` (a line's own, default :data:`FIRST_ANSWER_TIMEOUT_S`), when its
+controller exits before the rig, or at its wall-clock ``deadline_s`` (a line's own, default
+:func:`deadline_s`); ``index.json`` says which (``ended``, ``ended_at_s``, ``error``) and the
+sheet goes on to the next line. The rig and controllers run under one
+:class:`~blade_rig_sim.tools.supervisor.Supervisor`: a controller that cannot start, or a
+signal to the runner, stops everything that was started, grandchildren included.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
+import math
+import sys
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from blade_rig_sim.errors import ConfigError, InputError
+from tqdm import tqdm
+
+from blade_rig_sim.errors import BladeRigError, ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.parameter_files import flatten, read_parameter_file, read_yaml
 from blade_rig_sim.model.params import validate_values
+from blade_rig_sim.protocol import ENDINGS, PROGRESS_PREFIX
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
+from blade_rig_sim.tools.supervisor import Child, Supervisor
 
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
 #: The rig parameters a sheet sets itself for every run (a line's own would be overridden).
 SHEET_OWNED = {"rig.record", "rig.bag_dir", "rig.bag_name", "rig.duration_s", "rig.qos",
-               "rig.lockstep", "rig.wait_for_controller_s"}
+               "rig.lockstep", "rig.wait_for_controller_s", "rig.first_answer_timeout_s",
+               "rig.progress"}
+#: How long a line's rig waits for its controller's first answer unless the line says [s of
+#: wall time]: a controller starts, joins the graph (and a suppressor designs) well within it.
+FIRST_ANSWER_TIMEOUT_S = 10.0
+#: A run is taken as hung after STARTUP_S and its dwell at SLOWEST_PACE of real time.
+STARTUP_S = 60.0
+SLOWEST_PACE = 0.05
 
 
 @dataclass(frozen=True)
@@ -66,6 +87,8 @@ class Run:
     params: dict[str, Any]
     controller: dict[str, Any] | None = None
     free_running: bool = False
+    first_answer_timeout_s: float = FIRST_ANSWER_TIMEOUT_S
+    deadline_s: float | None = None  # wall time; None: :func:`deadline_s`
 
 
 @dataclass(frozen=True)
@@ -119,6 +142,13 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
         if not isinstance(free, bool) or (free and ctl is None):
             raise InputError(f"{path}: run {name}: free_running is true or false, and needs a "
                              "controller")
+        answer = documents.number(item.pop("first_answer_timeout_s", FIRST_ANSWER_TIMEOUT_S),
+                                  f"{path}: run {name}: first_answer_timeout_s", minimum=0.0,
+                                  maximum=3600.0)
+        deadline = item.pop("deadline_s", None)
+        if deadline is not None:
+            deadline = documents.number(deadline, f"{path}: run {name}: deadline_s",
+                                        minimum=1.0, maximum=1e6)
         params = {**defaults, **flatten(item)}
         try:
             checked = validate_values({**base_values, **params})
@@ -128,7 +158,7 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
         params = {k: checked[k] for k in params}  # typed as the rig declares them
         if any(r.name == name for r in runs):
             raise InputError(f"{path}: run name {name!r} is used twice")
-        runs.append(Run(name, dwell, params, ctl, free))
+        runs.append(Run(name, dwell, params, ctl, free, answer, deadline))
     output = documents.path(base, doc["output"], f"{path}: output")
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
@@ -166,7 +196,10 @@ def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
     params: dict[str, Any] = {
         **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
         "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
+        "rig.progress": True,
     }
+    if run.controller is not None:
+        params["rig.first_answer_timeout_s"] = run.first_answer_timeout_s
     if run.free_running:  # in real time (or the line's), from when the controller is ready
         params.setdefault("rig.real_time_factor", 1.0)
         params["rig.wait_for_controller_s"] = CONTROLLER_WAIT_S
@@ -176,82 +209,217 @@ def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
     return params
 
 
+def deadline_s(sheet: Sheet, run: Run) -> float:
+    """The wall time a run may take before it is taken as hung and stopped [s].
+
+    The line's ``deadline_s``, else :data:`STARTUP_S`, the first answer's wait and the dwell
+    at :data:`SLOWEST_PACE` of real time (or half the run's real-time factor, if slower).
+    """
+    if run.deadline_s is not None:
+        return run.deadline_s
+    rtf = float(rig_parameters(sheet, run)["rig.real_time_factor"])
+    pace = min(SLOWEST_PACE, rtf / 2) if rtf > 0 else SLOWEST_PACE
+    return STARTUP_S + run.first_answer_timeout_s + run.dwell_s / pace
+
+
 def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
-            beside: Callable[[subprocess.Popen[bytes]], None] | None = None
-            ) -> list[dict[str, Any]]:
+            beside: Callable[[Child, float], None] | None = None,
+            progress: bool | None = None) -> list[dict[str, Any]]:
     """Run every line of the sheet; write and return the index.
 
-    ``env`` is added to the environment of the rig and controller processes. An ``in_process``
-    controller is ``beside(rig)``: called once the rig has started, it returns when the rig
-    has ended (the bench runs the user's node in it).
+    Parameters
+    ----------
+    sheet : Sheet
+        The checked sheet (:func:`load_sheet`).
+    env : mapping, optional
+        Added to the environment of the rig and controller processes.
+    beside : callable, optional
+        An ``in_process`` controller: ``beside(rig, deadline)``, called once the rig (a
+        :class:`~blade_rig_sim.tools.supervisor.Child`) has started, returns when the rig has
+        ended or at ``deadline`` (``time.monotonic()``); the bench runs the user's node in it.
+    progress : bool, optional
+        Show each run's sim time as a progress bar on standard error (default: when that is
+        a terminal).
+
+    Returns
+    -------
+    list of dict
+        The index: one entry a run, as ``index.json`` holds it.
     """
     if beside is None and any(r.controller and r.controller["type"] == "in_process"
                               for r in sheet.runs):
         raise InputError("an in_process controller is run by the bench (Bench.run with a node "
                          "factory), not from a run sheet")
-    from blade_rig_sim.analysis.recording import load_recording
-    from blade_rig_sim.analysis.summary import summarize
-
     sheet.output.mkdir(parents=True)
     index: list[dict[str, Any]] = []
-    for run in sheet.runs:
-        log = sheet.output / f"{run.name}.log"
-        rig = processes.start(processes.rig_command(sheet.config, rig_parameters(sheet, run)),
-                              log, env)
-        children = [rig]
-        if run.controller is not None and run.controller["type"] == "in_process":
-            assert beside is not None
-            try:
-                beside(rig)
-            except BaseException:
-                processes.stop([rig])  # the user's node failed: the rig does not outlive it
-                raise
-        elif run.controller is not None:
-            children.append(processes.start(processes.controller_command(run.controller),
-                                            sheet.output / f"{run.name}-controller.log", env))
-        code = rig.wait()
-        processes.stop(children[1:])
-        entry: dict[str, Any] = {"name": run.name, "bag": str(sheet.output / run.name),
-                                 "parameters": run.params, "dwell_s": run.dwell_s,
-                                 "controller": run.controller,
-                                 "free_running": run.free_running, "exit_code": code}
-        if code == 0:
-            rec = load_recording(sheet.output / run.name)
-            s = summarize(rec).as_dict()
-            entry["summary"] = {k: s[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
-            if run.controller is not None:
-                entry["summary"].update(_switch_on(rec, run.controller, log))
-        else:
-            entry["summary"] = None
-            entry["error"] = f"the rig exited with {code}; see {log}"
-        index.append(entry)
-        result = entry["summary"] or {"error": entry["error"]}
-        print(json.dumps({"run": run.name, **result}), flush=True)
-    write_text(sheet.output / "index.json", json.dumps(index, indent=2))
-    write_text(sheet.output / "index.md", _markdown(index))
+    show = sys.stderr.isatty() if progress is None else progress
+    try:
+        with Supervisor() as supervisor:
+            for run in sheet.runs:
+                entry = _execute_run(supervisor, sheet, run, env, beside, show)
+                index.append(entry)
+                result = entry["summary"] or {"error": entry["error"]}
+                print(json.dumps({"run": run.name, "ended": entry["ended"], **result}),
+                      flush=True)
+    finally:  # what ran is indexed, whatever ended the sheet
+        write_text(sheet.output / "index.json", json.dumps(index, indent=2, allow_nan=False))
+        write_text(sheet.output / "index.md", _markdown(index))
     return index
+
+
+def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[str, str] | None,
+                 beside: Callable[[Child, float], None] | None,
+                 show: bool) -> dict[str, Any]:
+    """One line of the sheet, from the rig's start to its index entry."""
+    log = sheet.output / f"{run.name}.log"
+    limit = deadline_s(sheet, run)
+    deadline = time.monotonic() + limit
+    rig = supervisor.start(f"run {run.name}: the rig",
+                           processes.rig_command(sheet.config, rig_parameters(sheet, run)), log,
+                           env)
+    children = [rig]
+    kind = run.controller["type"] if run.controller is not None else None
+    controller_log = sheet.output / f"{run.name}-controller.log"
+    if kind == "in_process":
+        assert beside is not None
+        try:
+            beside(rig, deadline)
+        except BaseException:
+            supervisor.stop(children)  # the user's node failed: the rig does not outlive it
+            raise
+    elif run.controller is not None:
+        children.append(supervisor.start(f"run {run.name}: the controller",
+                                         processes.controller_command(run.controller),
+                                         controller_log, env))
+    verdict = _wait(rig, children[1:], deadline, run, log, show)
+    codes = supervisor.stop(children)
+    final = _final_diagnostics(log)
+    ended = verdict or _ENDED_BY_STATUS.get(codes[0], "error")
+    entry: dict[str, Any] = {
+        "name": run.name, "bag": str(sheet.output / run.name), "parameters": run.params,
+        "dwell_s": run.dwell_s, "controller": run.controller,
+        "free_running": run.free_running, "exit_code": codes[0], "ended": ended,
+        "ended_at_s": _number(final.get("ended_at_s") or final.get("sim_time_s")),
+        "summary": None}
+    error = {
+        "controller_exited": f"the controller exited (status {codes[-1]}) before the run "
+                             f"ended; see {controller_log}",
+        "deadline": f"no end after {limit:g} s of wall time (deadline_s); see {log}",
+        "no_answer": f"the controller never answered within first_answer_timeout_s = "
+                     f"{run.first_answer_timeout_s:g} s; see {controller_log}",
+        "error": f"the rig exited with {codes[0]}; see {log}",
+    }.get(ended)
+    if error is not None:
+        entry["error"] = error
+    if ended in ("duration", "diverged"):
+        entry["summary"] = _summary(sheet.output / run.name, run.controller, final)
+    return entry
+
+
+#: How a rig's exit status names its ending (:data:`~blade_rig_sim.protocol.ENDINGS`).
+_ENDED_BY_STATUS = {e.status: e.name for e in ENDINGS.values()}
+
+
+def _wait(rig: Child, controllers: list[Child], deadline: float, run: Run, log: Path,
+          show: bool) -> str | None:
+    """Until the rig ends; a verdict if something else ended the run first."""
+    bar = tqdm(total=round(run.dwell_s, 3), desc=run.name, unit="s sim", leave=False,
+               disable=not show, file=sys.__stderr__,
+               bar_format="{desc}: {n:.1f}/{total:g} s sim |{bar}| {elapsed}")
+    reader = _ProgressReader(log)
+    try:
+        while rig.running:
+            if any(not c.running for c in controllers):
+                return "controller_exited"
+            if time.monotonic() > deadline:
+                return "deadline"
+            t = reader.sim_time_s()
+            if t is not None:
+                bar.n = min(t, run.dwell_s)
+                bar.refresh()
+            time.sleep(0.05)
+        return None
+    finally:
+        bar.close()
+
+
+class _ProgressReader:
+    """The rig's last progress line (``rig.progress``) in its log, read as it grows."""
+
+    def __init__(self, log: Path) -> None:
+        self.log, self.offset = log, 0
+        self.last: float | None = None
+
+    def sim_time_s(self) -> float | None:
+        try:
+            with self.log.open("rb") as f:
+                f.seek(self.offset)
+                text = f.read(1 << 20)
+        except OSError:
+            return self.last
+        cut = text.rfind(b"\n") + 1
+        self.offset += cut
+        for line in text[:cut].splitlines():
+            if line.startswith(PROGRESS_PREFIX):
+                self.last = _number(line.removeprefix(PROGRESS_PREFIX).split()[0].decode())
+        return self.last
+
+
+def _number(text: object) -> float | None:
+    """A finite float from ``text``, or None (JSON holds no NaN or infinity)."""
+    try:
+        x = float(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
 
 
 FINAL_DIAGNOSTICS = "rig_node: final diagnostics "
 #: The final diagnostics' counts an index keeps for a run with a controller.
-COUNTS = ("commands_accepted", "commands_rejected", "command_fallbacks", "lockstep_timeouts",
-          "stale_commands", "late_commands")
+COUNTS = ("commands_accepted", "commands_rejected", "commands_saturated", "command_fallbacks",
+          "lockstep_timeouts", "unanswerable_states", "stale_commands", "late_commands")
 
 
-def _switch_on(rec: Any, controller: dict[str, Any], log: Path) -> dict[str, Any]:
-    """μ_pp before and after the controller switched on, and the loop's latency."""
-    from blade_rig_sim.analysis.amplitude import before_after
-
-    t_on = float(controller.get("start_time_s", 0.0))
-    before, after = before_after(rec.t, rec.phi, rec.phi_a, t_on)
-    out: dict[str, Any] = {"mu_pp_before": round(before, 6), "mu_pp_after": round(after, 6),
-                           "reduction": round(before / after, 1) if after > 0 else None}
+def _final_diagnostics(log: Path) -> dict[str, str]:
+    """The rig's final diagnostics, from its log ({} if it printed none)."""
     for line in log.read_text(errors="replace").splitlines():
         if line.startswith(FINAL_DIAGNOSTICS):
-            final = json.loads(line.removeprefix(FINAL_DIAGNOSTICS))
-            out["latency_p50_ms"] = float(final["command_latency_p50_ms"])
-            out["latency_p99_ms"] = float(final["command_latency_p99_ms"])
-            out["counts"] = {k: int(final[k]) for k in COUNTS}
+            try:
+                final = json.loads(line.removeprefix(FINAL_DIAGNOSTICS))
+            except json.JSONDecodeError:
+                return {}
+            return final if isinstance(final, dict) else {}
+    return {}
+
+
+def _summary(bag: Path, controller: dict[str, Any] | None,
+             final: Mapping[str, str]) -> dict[str, Any] | None:
+    """μ, μ_pp, class and frequencies of the run's bag; with a controller, its effect.
+
+    None when the bag holds too little to analyse (a run that diverged at once).
+    """
+    from blade_rig_sim.analysis.amplitude import before_after
+    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.summary import summarize
+
+    try:
+        rec = load_recording(bag)
+        s = summarize(rec).as_dict()
+    except (BladeRigError, ValueError):
+        return None
+    out: dict[str, Any] = {k: s[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
+    out["mu"], out["mu_pp"] = _number(out["mu"]), _number(out["mu_pp"])
+    if controller is None:
+        return out
+    t_on = float(controller.get("start_time_s", 0.0))
+    before, after = before_after(rec.t, rec.phi, rec.phi_a, t_on)
+    out.update({"mu_pp_before": _number(round(before, 6)), "mu_pp_after": _number(round(after, 6)),
+                "reduction": round(before / after, 1) if after > 0 and math.isfinite(
+                    before / after) else None})
+    if final:
+        out["latency_p50_ms"] = _number(final.get("command_latency_p50_ms"))
+        out["latency_p99_ms"] = _number(final.get("command_latency_p99_ms"))
+        out["counts"] = {k: int(final[k]) for k in COUNTS if k in final}
     return out
 
 
