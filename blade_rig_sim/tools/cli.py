@@ -17,6 +17,7 @@ from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.report.axes import AXES, FINE_STEP
 from blade_rig_sim.tools import verbs
 from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_sweep_options
+from blade_rig_sim.tools.supervisor import Interrupted
 from blade_rig_sim.tools.verbs import EXIT_USAGE
 
 #: The shell's status for a process its pipe's reader left (128 + SIGPIPE).
@@ -192,8 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BladeRigError as exc:
         print(f"blade-rig {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt as exc:  # 128 + the signal's number, as a shell reports it
+        return exc.exit_status if isinstance(exc, Interrupted) else 130
     except BrokenPipeError:  # the reader went away (``| head``): the rest is not wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nor flushed at exit
         return EXIT_BROKEN_PIPE

@@ -196,7 +196,7 @@ def cmd_runsheet(args: argparse.Namespace) -> int:
     index = execute(load_sheet(args.sheet))
     print(json.dumps({"runs": len(index), "index": str(Path(index[0]["bag"]).parent /
                                                       "index.json")}))
-    return 0 if all(e["exit_code"] == 0 for e in index) else 1
+    return 1 if any("error" in e for e in index) else 0  # a diverged run is a result too
 
 
 def cmd_up(args: argparse.Namespace) -> int:
