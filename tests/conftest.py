@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -56,3 +57,12 @@ def _unit_tests_stay_in_process(request: pytest.FixtureRequest,
     monkeypatch.setattr(subprocess.Popen, "__init__", _refuse("a process"))
     monkeypatch.setattr(multiprocessing.process.BaseProcess, "start", _refuse("a process"))
     monkeypatch.setattr(rclpy, "init", _refuse("ROS (rclpy.init)"))
+
+
+@pytest.fixture(autouse=True)
+def _domains_given_back() -> Iterator[None]:
+    """The ROS domains a test leased through the harness are released when it ends."""
+    yield
+    from tests.rig_harness import release_domains
+
+    release_domains()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import os
 import signal
 import subprocess
@@ -22,17 +21,27 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from blade_rig_sim.testing.domains import Lease, lease
+
 REPO = Path(__file__).resolve().parent.parent
-#: ROS domain ids the tests take, one per test (Fast DDS's ports allow 0–232; 0 and the demo's
-#: 17 stay free). A run takes fewer than the range holds, so no two tests of a run share one.
-DOMAINS = range(20, 233)
-_domains = itertools.count((os.getpid() * 7) % len(DOMAINS))
+#: The domains the running test leased (:mod:`blade_rig_sim.testing.domains`), released when
+#: it ends (tests/conftest.py): two pytest processes or xdist workers never share one.
+LEASES: list[Lease] = []
 RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def next_domain() -> int:
-    return DOMAINS[next(_domains) % len(DOMAINS)]
+    """A ROS domain of the running test's own, leased until the test ends."""
+    held = lease()
+    LEASES.append(held)
+    return held.domain
+
+
+def release_domains() -> None:
+    """Give back every domain the test leased."""
+    while LEASES:
+        LEASES.pop().release()
 
 
 @dataclass

@@ -142,3 +142,70 @@ def test_a_users_own_node_runs_in_process_under_sensor_noise_and_a_servo_fault(
                                     "rate_limit_radps": 2.0}], **FLUTTER)
     assert_suppressed(result, by=10)
     assert result.counts["lockstep_timeouts"] == 0 and result.counts["commands_accepted"] > 11000
+
+
+TWO_RUNS = f"""
+import json, os, sys
+from pathlib import Path
+
+FLUTTER = {FLUTTER!r}
+PD = [sys.executable, {str(REPO / "examples" / "minimal_controller.py")!r}, "--start", "2.0"]
+
+def record(name, result):
+    out = Path(os.environ["NUMBERS"]) / (name + ".json")
+    out.write_text(json.dumps([result.mu_pp_before, result.mu_pp_after, result.mu_pp,
+                               dict(result.counts)]))
+
+def test_kd_0(blade_rig):
+    record("kd0", blade_rig.run([*PD, "--kd", "0.0"], start_time_s=2.0, dwell_s=6.0, **FLUTTER))
+
+def test_kd_0025(blade_rig):
+    record("kd0025", blade_rig.run([*PD, "--kd", "0.0025"], start_time_s=2.0, dwell_s=6.0,
+                                   **FLUTTER))
+"""
+
+
+@pytest.mark.integration  # two pytest workers, each with its rigs and controllers
+def test_parallel_pytest_gives_exactly_the_numbers_of_a_serial_run(
+        pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytester.makepyfile(test_two=TWO_RUNS)
+    numbers = {}
+    for mode, args in (("serial", ["-p", "no:xdist"]), ("parallel", ["-n", "2"])):
+        out = pytester.path / mode
+        out.mkdir()
+        monkeypatch.setenv("NUMBERS", str(out))
+        pytester.runpytest_subprocess("-q", "-p", "no:cacheprovider", *args).assert_outcomes(
+            passed=2)
+        numbers[mode] = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
+    assert numbers["parallel"] == numbers["serial"]  # lockstep: to the last digit
+    kd0, kd = numbers["serial"]["kd0"], numbers["serial"]["kd0025"]
+    assert kd0[1] > 1.0 and kd[1] < 0.2  # the two runs differ, and neither saw the other's
+
+
+@pytest.mark.integration  # a participant of this process on a domain
+def test_a_taken_domain_is_refused_in_one_line(pytester: pytest.Pytester) -> None:
+    import rclpy
+    from rclpy.context import Context
+
+    from blade_rig_sim.testing.domains import lease
+
+    pytester.makepyfile(test_one="def test_it(blade_rig):\n    pass\n")
+    with lease() as held:  # another run holds it
+        outcome = pytester.runpytest_subprocess("-q", "-p", "no:cacheprovider",
+                                                f"--blade-rig-domain={held.domain}")
+        assert outcome.ret == pytest.ExitCode.USAGE_ERROR
+        assert [line for line in outcome.errlines if line.strip()] == [
+            f"ERROR: --blade-rig-domain: ROS domain {held.domain} is taken: another run on this "
+            f"machine holds it ({held.path})"]
+        domain = held.domain
+    context = Context()  # a user's own graph on it: a DDS participant, no lock
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        node = rclpy.create_node("users_own", context=context)
+        outcome = pytester.runpytest_subprocess("-q", "-p", "no:cacheprovider",
+                                                f"--blade-rig-domain={domain}")
+        assert outcome.ret == pytest.ExitCode.USAGE_ERROR
+        assert "a DDS participant is on it (UDP port" in outcome.errlines[0]
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

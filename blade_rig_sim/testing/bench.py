@@ -27,13 +27,11 @@ from blade_rig_sim.model.params import dotted
 from blade_rig_sim.tools.runsheet import FIRST_ANSWER_TIMEOUT_S, execute, sheet_of
 from blade_rig_sim.tools.supervisor import Child
 
-__all__ = ["DOMAINS", "Bench", "NodeFactory", "RunError", "RunResult", "assert_suppressed"]
+__all__ = ["Bench", "NodeFactory", "RunError", "RunResult", "assert_suppressed"]
 
 #: Builds a user's rclpy node in the rclpy context it is given.
 NodeFactory = Callable[[Any], Any]
 
-#: ROS domain ids a bench takes (Fast DDS allows 0–232; 0 is left to the user's own graph).
-DOMAINS = range(1, 233)
 #: The rig's log lines a result shows (its warnings and errors), at most this many.
 SHOWN_LOG_LINES = 20
 

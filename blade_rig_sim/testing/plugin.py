@@ -8,36 +8,60 @@ import to use the fixture::
                                theta_s_deg=0.0, freq_hz=0.0, start_time_s=4.0)
         assert_suppressed(result, by=10)   # from blade_rig_sim.testing
 
-Each test's runs get a ROS domain of their own (``--blade-rig-domain`` or a free pick),
-discovery on loopback, and their bags and logs under the test's ``tmp_path``.
+Each test's runs get a ROS domain of their own, leased (:mod:`~blade_rig_sim.testing.domains`:
+a lock on the machine, and no DDS participant on it already), so that two pytest processes,
+or pytest-xdist's workers (``pytest -n 2``), never share one and give the numbers of a serial
+run; discovery stays on loopback, and bags and logs go under the test's ``tmp_path``.
+``--blade-rig-domain N`` holds domain N for the whole session instead, and is refused in one
+line when N is taken.
 """
 
 from __future__ import annotations
 
-import os
+import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from blade_rig_sim.testing.bench import DOMAINS, Bench
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.testing.bench import Bench
+from blade_rig_sim.testing.domains import Lease, lease
 
-_picked = [(os.getpid() * 7) % len(DOMAINS)]
+__all__ = ["blade_rig", "pytest_addoption", "pytest_configure", "pytest_unconfigure"]
+
+_SESSION_LEASE = pytest.StashKey[Lease]()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     """The plugin's option: the ROS domain its benches use."""
     parser.addoption("--blade-rig-domain", type=int, default=None,
-                     help="the ROS domain id of the blade_rig fixture's runs (default: a "
-                          "different one per test)")
+                     help="the ROS domain id of every blade_rig fixture run, held for the "
+                          "session (default: a free one leased per test)")
 
 
-def _domain(config: pytest.Config) -> int:
+def pytest_configure(config: pytest.Config) -> None:
+    """Lease ``--blade-rig-domain`` for the session, or refuse it in one line if taken.
+
+    pytest-xdist's controller runs no test and leases nothing (its workers each try, and all
+    but one are refused: one domain cannot serve two workers).
+    """
     chosen = config.getoption("--blade-rig-domain")
-    if chosen is not None:
-        return int(chosen)
-    _picked[0] += 1
-    return DOMAINS[_picked[0] % len(DOMAINS)]
+    xdist_controller = bool(getattr(config.option, "numprocesses", None)) and not hasattr(
+        config, "workerinput")
+    if chosen is None or xdist_controller:
+        return
+    try:
+        config.stash[_SESSION_LEASE] = lease(int(chosen))
+    except InputError as exc:
+        raise pytest.UsageError(f"--blade-rig-domain: {exc}") from None
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Give the session's domain back."""
+    held = config.stash.get(_SESSION_LEASE, None)
+    if held is not None:
+        held.release()
 
 
 @pytest.fixture
@@ -45,6 +69,9 @@ def blade_rig(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Bench]
     """A :class:`~.bench.Bench` on a ROS domain of its own, its runs under ``tmp_path``."""
     logs = tmp_path / "ros-logs"
     logs.mkdir()
-    yield Bench(tmp_path, {"ROS_DOMAIN_ID": str(_domain(request.config)),
-                           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                           "ROS_LOG_DIR": str(logs)})
+    held = request.config.stash.get(_SESSION_LEASE, None)
+    with lease() if held is None else contextlib.nullcontext(held) as domain:
+        yield Bench(tmp_path, {"ROS_DOMAIN_ID": str(domain.domain),
+                               "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                               "ROS_LOG_DIR": str(logs)})
+
