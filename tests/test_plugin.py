@@ -209,3 +209,23 @@ def test_a_taken_domain_is_refused_in_one_line(pytester: pytest.Pytester) -> Non
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize(("field", "value", "needle"), [
+    ("controller", {"type": "command", "argv": ["x"], "start_time_s": 1e20},
+     "start_time_s must be a finite number ≥ 0 and ≤ 1e+07, got 1e+20"),
+    ("controller", {"type": "command", "argv": ["x"], "start_time_s": 10**400},
+     "start_time_s must be a finite number ≥ 0 and ≤ 1e+07, got inf"),
+    ("first_answer_timeout_s", -1.0, "first_answer_timeout_s must be a finite number ≥ 0"),
+    ("first_answer_timeout_s", float("nan"), "first_answer_timeout_s must be a finite"),
+    ("deadline_s", 0.5, "deadline_s must be a finite number ≥ 1 and ≤ 1e+06, got 0.5"),
+    ("dwell_s", 10**400, "dwell_s must be a finite number, got inf"),
+])
+def test_a_sheet_line_refuses_numbers_json_cannot_hold_or_no_run_can_take(
+        tmp_path: Path, field: str, value: object, needle: str) -> None:
+    from blade_rig_sim.tools.runsheet import sheet_of
+
+    line = {"name": "r", "dwell_s": 2.0, field: value}
+    with pytest.raises(InputError, match=needle.replace("+", r"\+")) as refused:
+        sheet_of({"output": "o", "runs": [line]}, tmp_path, "sheet.yaml")
+    assert len(str(refused.value)) < 200  # no 400-digit echo

@@ -47,11 +47,12 @@ def number(value: object, what: str, *, minimum: float = -math.inf,
     except OverflowError:
         x = math.inf
     if not (math.isfinite(x) and minimum <= x <= maximum):
-        bounds = " and ".join(text for text, bounded in ((f" ≥ {minimum:g}", minimum > -math.inf),
-                                                         (f" ≤ {maximum:g}", maximum < math.inf))
+        bounds = " and ".join(text for text, bounded in ((f"≥ {minimum:g}", minimum > -math.inf),
+                                                         (f"≤ {maximum:g}", maximum < math.inf))
                               if bounded)
         shown = f"{x:g}" if isinstance(value, int) else repr(value)
-        raise InputError(f"{what} must be a finite number{bounds}, got {shown}")
+        raise InputError(f"{what} must be a finite number{' ' * bool(bounds)}{bounds}, got "
+                         f"{shown}")
     return x
 
 
