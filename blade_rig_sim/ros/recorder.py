@@ -225,18 +225,34 @@ class Recorder(Node):
             self.bag.add_metadata(CONFIG_METADATA, {"values": msg.data})
             self.get_logger().info("stored the rig's parameters in the bag")
 
-    def stop_at(self, stop_ns: int) -> Callable[[], int]:
+    def stop_at(self, stop_ns: int) -> Callable[[], tuple[int, bool]]:
         """End the recording at wall time ``stop_ns`` [ns]: no new topics.
 
         Returns :meth:`take_queued` at that time, for the drain after the signal.
         """
         self._discovery.cancel()
+        self._past_stop: set[str] = set()
         return functools.partial(self.take_queued, stop_ns)
 
-    def take_queued(self, stop_ns: int) -> int:
-        """Write what is queued on every subscription now; how many were written.
+    def take_queued(self, stop_ns: int) -> tuple[int, bool]:
+        """Write what is queued on every subscription now.
 
         At most TAKE_BATCH each, and only what was sent or received before ``stop_ns``.
+
+        Parameters
+        ----------
+        stop_ns : int
+            The signal's wall time [ns].
+
+        Returns
+        -------
+        tuple of (int, bool)
+            How many were written, and whether everything sent before ``stop_ns`` is in: every
+            topic with a live publisher has delivered a sample sent after it. Reliable samples
+            of a writer arrive in order, so none of that writer's from before can still come
+            (exact for one publisher a topic; with several, the first to speak settles it). A
+            publisher that says nothing more keeps the drain to its limit: no pause in what
+            arrives tells a silent writer from one whose lost sample is being repaired.
         """
         kept = 0
         for topic, sub in self._subs.items():
@@ -251,7 +267,11 @@ class Recorder(Node):
                 if min(info["source_timestamp"], info["received_timestamp"]) <= stop_ns:
                     self._on_message(topic, data)
                     kept += 1
-        return kept
+                else:
+                    self._past_stop.add(topic)
+        settled = all(topic in self._past_stop or not self.count_publishers(topic)
+                      for topic, sub in self._subs.items() if sub is not None)
+        return kept, settled
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1

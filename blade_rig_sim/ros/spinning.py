@@ -39,9 +39,8 @@ def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False)
             break
 
 
-#: After SIGINT or SIGTERM, a draining node (the recorder) takes what is queued for it until it
-#: has kept nothing for DRAIN_QUIET_S, for at most DRAIN_LIMIT_S [s]; a second signal ends it.
-DRAIN_QUIET_S = 0.5
+#: After SIGINT or SIGTERM, a draining node (the recorder) takes what is queued for it until
+#: what was sent before the signal is in, for at most DRAIN_LIMIT_S [s]; a second signal ends it.
 DRAIN_LIMIT_S = 3.0
 
 
@@ -63,21 +62,25 @@ class _Signals:
         self.count += 1
 
 
-def _drain(signals: _Signals, take: Callable[[], int]) -> None:
-    """Call ``take()`` until it has kept nothing for DRAIN_QUIET_S, at most DRAIN_LIMIT_S.
+#: A drain's one call: take what is queued now; how many were kept, and whether everything
+#: sent before the signal is known to be in.
+Take = Callable[[], tuple[int, bool]]
 
-    ``take()`` takes what is queued now and says how many were kept. Not through the executor: it
-    takes from the queues directly, because the EventsExecutor cannot hand a callback the message
-    info (send and receive times) that tells what came before the signal.
+
+def _drain(signals: _Signals, take: Take) -> None:
+    """Call ``take()`` until everything sent before the signal is in, at most DRAIN_LIMIT_S.
+
+    Not through the executor: it takes from the queues directly, because the EventsExecutor
+    cannot hand a callback the message info (send and receive times) that tells what came
+    before the signal. A pause in what arrives does not end it: a reliable sample lost on the
+    way is repaired only at the writer's next heartbeat, and samples after it wait for it.
     """
-    start = kept_at = time.monotonic()
-    while signals.count < 2:
-        now = time.monotonic()
-        if now - kept_at >= DRAIN_QUIET_S or now - start >= DRAIN_LIMIT_S:
+    start = time.monotonic()
+    while signals.count < 2 and time.monotonic() - start < DRAIN_LIMIT_S:
+        kept, settled = take()
+        if settled and not kept:
             return
-        if take():
-            kept_at = time.monotonic()
-        else:
+        if not kept:
             time.sleep(0.01)
 
 
@@ -114,7 +117,7 @@ def run_node(
     name: str, args: Sequence[str], make: Callable[[], NodeT], *,
     done: Callable[[NodeT], bool] = lambda node: False,
     on_exit: Callable[[NodeT], None] = lambda node: None,
-    drain: Callable[[NodeT, int], Callable[[], int]] | None = None,
+    drain: Callable[[NodeT, int], Take] | None = None,
     status: Callable[[NodeT], int] = lambda node: 0,
 ) -> int:
     """Run one node as a ROS process; its exit status.
@@ -129,7 +132,7 @@ def run_node(
     handlers raise KeyboardInterrupt wherever Python is, and in the rig that was once inside
     the bag writer's chunk flush, which left the recording's last second an empty chunk. With
     ``drain``, ``drain(node, the signal's wall time [ns])`` returns the node's way of taking
-    what is queued for it, which :func:`_drain` calls until nothing more comes, so that nothing
+    what is queued for it, which :func:`_drain` calls until what came before is in, so that nothing
     sent before the signal is lost.
     """
     from rclpy.experimental import EventsExecutor
