@@ -1,14 +1,14 @@
 """The packaged flutter suppressor on the HIL bench: perfect sensors, the realistic preset, and
 each fault in turn; the table the HIL guide shows, and one picture of a run with a gust.
 
-Each row is one free-running run of ``flutter_suppressor`` against the rig (case A at U = 11,
-switched on at 4 s, at half real time with the rig's 10 ms loop delay as the suite's
-suppressor run has it, so that a loaded VM does not decide the result), on a ROS domain of its
-own, with the fault from 9 s (a parked blade disturbed) or from switch-on at 4 s (a degraded
-loop asked to capture the cycle); on perfect sensors, so that each row shows one effect, unless
-it says otherwise. μ_pp before is over the 2 s before switch-on, after over the run's steady
-window (its second half, 8–16 s: the fault and what follows it); "holds" is a reduction of at
-least 10×.
+Each row is one lockstep run of ``flutter_suppressor`` against the rig (case A at U = 11,
+switched on at 4 s, with a fixed 10 ms loop delay, ``rig.command_delay_ms``, so that no
+machine's speed or load decides the result: any machine gives the same numbers), on a ROS
+domain of its own, with the fault from 9 s (a parked blade disturbed) or from switch-on at
+4 s (a degraded loop asked to capture the cycle); on perfect sensors, so that each row shows
+one effect, unless it says otherwise. μ_pp before is over the 2 s before switch-on, after over
+the run's steady window (its second half, 8–16 s: the fault and what follows it); "holds" is a
+reduction of at least 10×.
 
     python benches/bench_hil.py [--out docs/hil] [--only NAME ...]
 """
@@ -18,9 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +34,14 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag
 from blade_rig_sim.protocol import JOINT_STATES, TRUTH_AIRSPEED, TRUTH_JOINT_STATES
 from blade_rig_sim.testing import Bench
+from blade_rig_sim.testing.domains import lease
 
 REPO = Path(__file__).resolve().parent.parent
 FLUTTER: dict[str, Any] = {
     "case": "A", "airspeed_mps": 11.0, "theta0_deg": 0.0, "theta_s_deg": 0.0, "freq_hz": 0.0,
     "initial__phi_rad": 0.1, "initial__phi_dot_radps": 0.0}
 SUPPRESSOR = {"type": "suppressor", "start_time_s": 4.0}
-RIG = {"real_time_factor": 0.5, "command_delay_ms": 10.0}
+RIG = {"command_delay_ms": 10.0}
 DWELL_S, AT_S, HOLDS_BY = 16.0, 9.0, 10.0
 #: Each row: its name, what it is, the sensors and the faults (from AT_S unless they say).
 ROWS: tuple[tuple[str, str, str | None, list[dict[str, Any]]], ...] = (
@@ -78,7 +79,8 @@ ROWS: tuple[tuple[str, str, str | None, list[dict[str, Any]]], ...] = (
 
 def run_row(bench: Bench, name: str, sensors: str | None,
             faults: list[dict[str, Any]]) -> dict[str, Any]:
-    result = bench.run(SUPPRESSOR, dwell_s=DWELL_S, free_running=True, name=name, rig=RIG,
+    started = time.monotonic()
+    result = bench.run(SUPPRESSOR, dwell_s=DWELL_S, name=name, rig=RIG,
                        sensors=sensors, faults=[{"at_s": AT_S, **f} for f in faults],
                        **FLUTTER)
     reduction = result.reduction
@@ -87,7 +89,8 @@ def run_row(bench: Bench, name: str, sensors: str | None,
             "reduction": "inf" if reduction == math.inf else reduction,
             "holds": bool(reduction is not None and reduction >= HOLDS_BY),
             "latency_p50_ms": result.latency_p50_ms, "latency_p99_ms": result.latency_p99_ms,
-            "counts": dict(result.counts), "bag": str(result.bag)}
+            "counts": dict(result.counts), "wall_s": round(time.monotonic() - started, 1),
+            "bag": str(result.bag)}
 
 
 def gust_picture(bag: Path, out: Path) -> None:
@@ -135,19 +138,20 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-hil-"))
     (work / "logs").mkdir()
-    env = {"ROS_DOMAIN_ID": str(100 + os.getpid() % 100),
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_LOG_DIR": str(work / "logs")}
-    bench = Bench(work, env)
     rows = []
-    for name, what, sensors, faults in ROWS:
-        if args.only and name not in args.only:
-            continue
-        row = {"what": what, "sensors": sensors or "perfect", "faults": faults,
-               **run_row(bench, name, sensors, faults)}
-        print(json.dumps({k: row[k] for k in ("name", "mu_pp_before", "mu_pp_after",
-                                              "reduction", "holds", "latency_p99_ms")}),
-              flush=True)
-        rows.append(row)
+    with lease() as domain:
+        bench = Bench(work, {"ROS_DOMAIN_ID": str(domain.domain),
+                             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                             "ROS_LOG_DIR": str(work / "logs")})
+        for name, what, sensors, faults in ROWS:
+            if args.only and name not in args.only:
+                continue
+            row = {"what": what, "sensors": sensors or "perfect", "faults": faults,
+                   **run_row(bench, name, sensors, faults)}
+            print(json.dumps({k: row[k] for k in ("name", "mu_pp_before", "mu_pp_after",
+                                                  "reduction", "holds", "wall_s")}),
+                  flush=True)
+            rows.append(row)
     args.out.mkdir(parents=True, exist_ok=True)
     results = args.out / "results.json"
     if args.only and results.exists():  # the other rows kept, in the table's order

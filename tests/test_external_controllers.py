@@ -102,7 +102,8 @@ def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time
 ) -> None:
     """Answers right for 30 periods, then with the previous state's stamp, then with a stamp
     not yet published, then NaN, then nothing: every period still runs (the timeouts give it
-    to the swashplate law), each misdeed is counted, and the bag holds every state.
+    to the swashplate law, a NaN runs it with the last command held), each misdeed is
+    counted, and the bag holds every state.
 
     The timeout (wall time) is above the VM's stalls (40-180 ms): with 0.1 s, a stall made
     this probe answer a state late, after the rig had moved on, and the counts shifted."""
@@ -143,7 +144,8 @@ def test_a_misbehaving_lockstep_controller_is_counted_and_the_rig_keeps_its_time
     assert int(report["stale_commands"]) == 9 and int(report["duplicate_commands"]) == 1
     assert int(report["future_commands"]) == 10
     assert int(report["commands_rejected"]) >= 10  # the NaNs
-    assert int(report["lockstep_timeouts"]) >= 40  # stale, future, NaN and silent periods
+    assert int(report["lockstep_timeouts"]) >= 30  # stale, future and silent periods (a NaN
+    # answer is refused and runs its period at once, the last command held)
     rec = load_recording(tmp_path / "bad")
     assert rec.t.size == 71 and np.all(np.diff(rec.t) > 0)  # every state, in order
 

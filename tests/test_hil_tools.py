@@ -11,8 +11,10 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.bags.reader import bag_info, read_bag
+from blade_rig_sim.testing import Bench
 from tests.rig_harness import next_domain
 
+REPO = Path(__file__).resolve().parent.parent
 CASE_A = ("{case: A, theta0_deg: 0.0, theta_s_deg: 0.0, freq_hz: 0.0, "
           "initial: {phi_dot_radps: 0.0}}")
 
@@ -125,3 +127,17 @@ def test_the_launch_file_is_installed_and_parses() -> None:
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
                for n in tree.body)
     assert "launch/*.launch.py" in (repo / "setup.py").read_text()
+
+
+@pytest.mark.integration  # the rig and the suppressor as processes, in lockstep
+def test_the_committed_hil_table_comes_back_on_this_machine(blade_rig: Bench) -> None:
+    """`make bench-hil` runs in lockstep with a fixed loop delay and seeded sensors, so its
+    committed numbers come back to the digit on any machine, loaded or not (free-running at
+    half real time, the realistic row gave μ_pp 0.553 under load against 0.228 committed)."""
+    doc = json.loads((REPO / "docs/hil/results.json").read_text())
+    setting = doc["setting"]
+    row = next(r for r in doc["rows"] if r["name"] == "realistic")
+    result = blade_rig.run(setting["controller"], dwell_s=setting["dwell_s"], rig=setting["rig"],
+                           sensors=row["sensors"], faults=row["faults"], **setting["flutter"])
+    assert (result.mu_pp_before, result.mu_pp_after) == (row["mu_pp_before"],
+                                                        row["mu_pp_after"])

@@ -529,3 +529,31 @@ def test_lockstep_does_not_wait_for_a_state_the_bench_dropped(fault: dict[str, o
     assert rig.stepper.step_count >= 300 and rig.counts.lockstep_timeouts == 0
     dropped = rig.counts.unanswerable_states
     assert dropped > 0 and answered + dropped >= 30
+
+
+def test_a_command_delay_in_lockstep_acts_where_it_does_free_running() -> None:
+    """The same fixed loop delay in lockstep: the answer to each state acts at its step + the
+    delay, as a free-running answer that arrives on time does, so the two trajectories agree
+    step for step, whatever the lockstep rig's speed."""
+    def answer(stamp_ns: int) -> float:
+        return 0.02 * math.sin(stamp_ns * 1e-8)
+
+    free, out_free, wall = session(rig__command_delay_ms=20.0, rig__publish_rate_hz=100.0)
+    free.command_pitch_stamped(answer(0), 0)
+    for ms in range(1, 201):
+        wall.advance(1e-3)
+        free.tick()
+        if ms % 10 == 0:  # each state answered as it is published, on time
+            free.command_pitch_stamped(answer(ms * 10**6), ms * 10**6)
+    lock, out_lock, _ = session(rig__command_delay_ms=20.0, rig__publish_rate_hz=100.0,
+                                rig__lockstep=True, rig__real_time_factor=0.0)
+    while lock.stepper.step_count <= 200:
+        stamp = lock.stepper.step_count * 10**6
+        lock.command_pitch_stamped(answer(stamp), stamp)
+
+    def phi(out: Collector) -> list[float]:
+        return [s.joints.position[1] for s in out.samples if s.stamp_ns <= 2 * 10**8]
+
+    assert len(phi(out_lock)) == 21 and phi(out_lock) == phi(out_free)
+    assert lock.counts.late_commands == free.counts.late_commands == 0
+    assert np.ptp(phi(out_lock)) > 0

@@ -36,8 +36,8 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   "most this long (0 = start at once; lockstep always waits)", unit="s",
                   lo=0.0, hi=3600.0),
         ParamSpec("rig.command_delay_ms", 0.0,
-                  "free-running: a stamped command takes effect this long in sim time after "
-                  "the state it answers (a fixed loop delay; one arriving later takes effect "
+                  "a stamped command takes effect this long in sim time after the state it "
+                  "answers (a fixed loop delay; free-running, one arriving later takes effect "
                   "at once, counted as late_commands); 0 = on arrival", unit="ms", lo=0.0,
                   hi=1000.0),
         ParamSpec("rig.step_count", 1, "steps one ~/step call takes", lo=1, hi=100000,

@@ -542,11 +542,13 @@ class RigSession:
         self.command_pitch_stamped(theta, stamp_ns)
 
     def _take_stamped(self, theta: float, stamp_ns: int) -> None:
-        """Free-running with ``rig.command_delay_ms``.
+        """With ``rig.command_delay_ms``, θ_cmd waits until its state's step + the delay.
 
-        Θ_cmd waits until its state's step + the delay (late: at once, counted); else it acts now.
+        Free-running, one that comes later acts at once, counted; lockstep moves on only after
+        the answer, so it is never late: a fixed loop delay that no machine's speed changes.
+        Without a delay it acts now.
         """
-        if self.lockstep or not self.delay.delay_steps:
+        if not self.delay.delay_steps:
             self._take_pitch(theta)
             return
         step = self.delay.due_step(stamp_ns)

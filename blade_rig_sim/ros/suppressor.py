@@ -7,9 +7,10 @@ servo (:func:`~blade_rig_sim.control.design.design`, with ``delay_steps`` + ``ex
 periods of loop delay, or the rig's fixed ``rig.command_delay_ms`` if that is longer), and only
 then publishes: a rig started with
 ``rig.wait_for_controller_s`` holds its clock until it sees the publisher. Then for every state
-(``/joint_states`` with ``/pitch/applied`` of the same stamp) updates its estimate and, from
-``start_time_s`` of sim time on, answers on ``/pitch_command_stamped`` with θ_cmd = swashplate
-law + feedback, stamped with the state it answers. ``extra_delay_ms`` holds each answer that
+(``/joint_states`` with ``/pitch/applied`` of the same stamp) updates its estimate and answers
+on ``/pitch_command_stamped``, stamped with the state it answers, with θ_cmd = the swashplate
+law, + feedback from ``start_time_s`` of sim time on: so that a lockstep rig moves on from the
+first state. ``extra_delay_ms`` holds each answer that
 many control periods before it is sent (an injected delay, for the delay table).
 """
 
@@ -121,8 +122,6 @@ class FlutterSuppressor(Node):
         command = self.law.step((*state, msg.position[0], msg.velocity[0]), law, active=active,
                                 elapsed=elapsed)
         self.last_ns = stamp
-        if not active:
-            return
         self.held.append(cdr.joint_state(  # the answer's CDR, published as it is
             msg.header.stamp.sec, msg.header.stamp.nanosec, STAMPED_JOINTS,
             [self.theta0 + command], [], []))

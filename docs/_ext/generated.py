@@ -160,11 +160,12 @@ def hil() -> str:
         doc = json.loads(results.read_text())
         setting = doc["setting"]
         lines += ["", "## The suppressor under each", "",
-                  f"`flutter_suppressor` free-running against the rig, case A at U = "
+                  f"`flutter_suppressor` in lockstep against the rig, case A at U = "
                   f"{setting['flutter']['airspeed_mps']:g} m/s, switched on at "
-                  f"{setting['controller']['start_time_s']:g} s, the rig at real-time factor "
-                  f"{setting['rig']['real_time_factor']:g} with a "
-                  f"{setting['rig']['command_delay_ms']:g} ms loop delay; each fault from "
+                  f"{setting['controller']['start_time_s']:g} s, with a fixed "
+                  f"{setting['rig']['command_delay_ms']:g} ms loop delay "
+                  "(`rig.command_delay_ms`), so that any machine, loaded or not, gives these "
+                  "numbers; each fault from "
                   f"{setting['fault_at_s']:g} s (the parked blade disturbed) unless the row "
                   "says from switch-on (a degraded loop asked to capture the cycle). μ_pp "
                   "before: the 2 s before switch-on; after: "
