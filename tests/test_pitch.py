@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from blade_rig_sim.model.params import preset
+from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper
@@ -17,7 +18,8 @@ def source() -> PitchSource:
     stepper = Stepper(cfg)
     servo = Servo(ServoSpec(bandwidth_hz=20.0, damping=0.7, rate_limit_radps=10.0,
                             position_limit_rad=0.3), stepper.dt)
-    return PitchSource(stepper, servo, LAW)
+    inputs = KernelInputs(stepper, airspeed_mps=8.0, law=LAW, on_held=lambda *_: None)
+    return PitchSource(inputs, servo)
 
 
 def test_a_command_replaces_the_law_and_the_servo_starts_where_the_law_was() -> None:

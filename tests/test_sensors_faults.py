@@ -21,6 +21,7 @@ from blade_rig_sim.bags.reader import BagContents, read_bag
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.protocol import EVENTS_TOPIC, SAMPLE_TOPICS, TRUTH_AIRSPEED, TRUTH_JOINT_STATES
 from blade_rig_sim.rig import faults
+from blade_rig_sim.rig.inputs import AIRSPEED_FLOOR_MPS
 from blade_rig_sim.rig.sensors import PRESETS, ChannelSpec, SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from tests.test_session import Collector, session
@@ -228,15 +229,20 @@ def test_a_stuck_servo_holds_the_pitch_whatever_is_commanded() -> None:
 def test_a_freeplay_grows_while_it_lasts_and_a_reset_restores_it() -> None:
     rig, _, wall = session(case="A", rig__faults=json.dumps(
         [{"kind": "freeplay_growth", "rate_degps": 2.0, "at_s": 0.1, "for_s": 0.25}]))
+    from blade_rig_sim.model.kernel import P_PHIA
+
+    def kernel_width() -> float:  # what the kernel steps with [deg]
+        return math.degrees(float(rig.stepper.p[P_PHIA]))
+
     width = []
     for _ in range(500):
         wall.advance(DT)
         rig.tick()
-        width.append(rig.stepper.config.values["freeplay.phi_a_deg"])
-    assert width[50] == 1.0 and width[225] == pytest.approx(1.0 + 2.0 * 0.126)
-    assert width[-1] == pytest.approx(1.5)
+        width.append(kernel_width())
+    assert width[50] == pytest.approx(1.0) and width[225] == pytest.approx(1.0 + 2.0 * 0.126)
+    assert width[-1] == pytest.approx(1.5) and rig.disturb.phi_a_deg == pytest.approx(1.5)
     rig.reset()
-    assert rig.stepper.config.values["freeplay.phi_a_deg"] == 1.0
+    assert kernel_width() == pytest.approx(1.0)
     with pytest.raises(InputError, match="case with freeplay"):
         session(case="B", rig__faults='[{"kind": "freeplay_growth", "rate_degps": 1.0}]')
 
@@ -257,13 +263,24 @@ def test_faults_set_at_run_time_start_then_and_bad_ones_are_refused_in_a_line() 
                      ('[{"kind": "gust_step"}]', "needs amplitude_mps"),
                      ('[{"kind": "stuck", "channel": "lag"}]',
                       "channel: got 'lag', expected one of"),
-                     ('[{"kind": "dropout", "at_s": -1}]', "at_s must be a number"),
+                     ('[{"kind": "dropout", "at_s": -1}]', "at_s: -1 s is outside [0, 1e+07]"),
+                     ('[{"kind": []}]', "kind must be one of"),  # unhashable: a TypeError
+                     ('[{"kind": "dropout", "at_s": 1e300}]', "at_s: 1e+300 s is outside"),
+                     ('[{"kind": "dropout", "for_s": 1e300}]', "for_s: 1e+300 s is outside"),
+                     ('[{"kind": "dropout", "at_s": %s}]' % ("9" * 400),
+                      "at_s: got an integer of 1329 bits"),
+                     ('[{"kind": "gust_step", "amplitude_mps": %s}]' % ("9" * 400),
+                      "amplitude_mps: got an integer of 1329 bits"),
+                     ('[{"kind": "dropout", "%s": 1}]' % ("x" * 10_000), "unknown field(s) 'xxx"),
+                     ("[" + ",".join(['{"kind": "dropout"}'] * 20_000) + "]",
+                      "characters long; at most 65536"),
                      ('[{"kind": "gust_1cos", "amplitude_mps": 1}]', "positive for_s"),
                      ('[{"kind": "dropout", "speed": 1}]', "unknown field"),
                      ('[{"kind": "packet_loss", "probability": 2}]',
                       "probability: 2 is outside [0, 1]")):
         outcome = rig.set_parameters({"rig.faults": bad, "airspeed_mps": 14.0})
         assert not outcome.ok and why in outcome.message and "\n" not in outcome.message
+        assert len(outcome.message) < 300, outcome.message[:300]  # nothing echoed whole
     assert rig.stepper.input("airspeed_mps") == 13.5  # all or nothing: U kept too
     assert rig.set_parameters({"rig.faults": ""}).ok
     wall.advance(DT)
@@ -323,3 +340,56 @@ def test_a_fault_list_too_long_for_the_loop_is_refused_in_a_line() -> None:
     with pytest.raises(InputError, match=f"at most {faults.MAX_FAULTS}"):
         faults.parse(json.dumps([{"kind": "dropout"}] * (faults.MAX_FAULTS + 1)))
     assert len(faults.parse(json.dumps([{"kind": "dropout"}] * faults.MAX_FAULTS))) == 64
+
+
+@pytest.mark.parametrize("faults_", [
+    [{"kind": "gust_step", "amplitude_mps": -20.0, "at_s": 0.1, "for_s": 0.2}],
+    [{"kind": "dryden", "intensity_mps": 5.0, "scale_m": 10.0}],
+])
+def test_a_gust_below_zero_airspeed_is_held_said_and_the_rig_keeps_running(
+        faults_: list[dict[str, object]]) -> None:
+    rig, out, wall = session(airspeed_mps=12.0, rig__faults=json.dumps(faults_))
+    seen = []
+    for _ in range(8000 if faults_[0]["kind"] == "dryden" else 400):  # dead within 8 s before
+        wall.advance(DT)
+        rig.tick()
+        seen.append(rig.stepper.input("airspeed_mps"))
+    assert rig.stepper.step_count == len(seen) and not rig.finished
+    assert min(seen) == pytest.approx(AIRSPEED_FLOOR_MPS)
+    held = [json.loads(e) for e in out.events if "airspeed_held" in e]
+    assert held and held[0]["phase"] == "start" and held[0]["seen_mps"] == AIRSPEED_FLOOR_MPS
+    if faults_[0]["kind"] == "gust_step":
+        assert [e["phase"] for e in held] == ["start", "end"] and seen[-1] == 12.0
+        assert held[0]["wanted_mps"] == pytest.approx(-8.0)
+
+
+def test_an_airspeed_command_keeps_an_active_gust_from_the_next_step() -> None:
+    rig, _, wall = session(airspeed_mps=12.0, rig__publish_rate_hz=100.0,
+                           rig__faults=json.dumps([{"kind": "gust_step", "amplitude_mps": 3.0,
+                                                    "at_s": 0.0}]))
+    wall.advance(DT)
+    rig.tick()
+    assert rig.stepper.input("airspeed_mps") == 15.0
+    rig.command_airspeed(10.0)  # inside a publish period: the steps left see 13, not 10
+    assert rig.stepper.input("airspeed_mps") == 13.0
+    rig.command_airspeed(3.0)  # legal; with a −5 m/s gust it is held, not a dead rig
+    assert rig.set_parameters({"rig.faults": json.dumps(
+        [{"kind": "gust_step", "amplitude_mps": -5.0}])}).ok
+    for _ in range(20):
+        wall.advance(DT)
+        rig.tick()
+    assert rig.stepper.input("airspeed_mps") == AIRSPEED_FLOOR_MPS and rig.stepper.step_count > 20
+    assert rig.set_parameters({"airspeed_mps": 9.0}).ok  # a parameter: the same owner
+    assert rig.stepper.input("airspeed_mps") == 4.0
+
+
+def test_sixty_four_growing_freeplays_add_up_in_one_write_a_step() -> None:
+    from blade_rig_sim.model.kernel import P_PHIA
+
+    grow = [{"kind": "freeplay_growth", "rate_degps": 0.01, "at_s": 0.0, "for_s": 0.5}] * 64
+    rig, _, wall = session(case="A", rig__faults=json.dumps(grow))
+    for _ in range(1000):
+        wall.advance(DT)
+        rig.tick()
+    assert rig.disturb.phi_a_deg == pytest.approx(1.0 + 64 * 0.01 * 0.5)
+    assert math.degrees(float(rig.stepper.p[P_PHIA])) == pytest.approx(rig.disturb.phi_a_deg)

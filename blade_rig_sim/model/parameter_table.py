@@ -64,12 +64,17 @@ class ParamSpec:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             kind_name = type(value).__name__
             raise ConfigError(self.key, f"got {_short(value)} ({kind_name}), expected a number")
+        try:
+            as_float = float(value)
+        except OverflowError:  # an integer of hundreds of digits: never formatted whole
+            raise ConfigError(self.key, f"got an integer of {value.bit_length()} bits, expected "
+                              f"{self.range_text()}") from None
         if kind is int:
-            if not isinstance(value, int) and not float(value).is_integer():
+            if not isinstance(value, int) and not as_float.is_integer():
                 raise ConfigError(self.key, f"got {_short(value)}, expected an integer")
             value = int(value)
         else:
-            value = float(value)
+            value = as_float
         if not math.isfinite(value):
             raise ConfigError(self.key, f"got {_short(value)}, expected a finite number")
         too_low = value <= self.lo if self.lo_open else value < self.lo

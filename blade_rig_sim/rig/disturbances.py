@@ -3,8 +3,9 @@
 :class:`Disturbances` is the room the session asks at each publish what the controller
 measures (:class:`~.sensors.SensorChain`, then the sensor and link faults), and at each step
 which faults start and end (:class:`~.faults.Schedule`), applying them: the servo's faults to
-the servo, the gusts to the airspeed the blade sees (the set point U plus the gusts), a growing
-freeplay to the model. With perfect sensors and no faults it is idle, and the rig is what it is
+the servo, the gusts' sum to the kernel's inputs (:class:`~.inputs.KernelInputs`, which adds it
+to the set point U), the growing freeplays' sum to the model's φ_a (one number of the kernel's,
+not a new configuration). With perfect sensors and no faults it is idle, and the rig is what it is
 without it.
 """
 
@@ -20,12 +21,12 @@ import numpy as np
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
 from blade_rig_sim.rig.faults import Fault, Schedule
+from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.sensors import CHANNELS, SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
-from blade_rig_sim.stepping.stepper import Stepper
 
 FREEPLAY_KEY = "freeplay.phi_a_deg"
-_AIRSPEED = PARAMETERS["airspeed_mps"]
+_FREEPLAY = PARAMETERS[FREEPLAY_KEY]
 
 
 @dataclass(frozen=True)
@@ -47,13 +48,14 @@ class _Dryden:
 class Disturbances:
     """The sensors and the scheduled faults of one run, applied to its stepper and servo."""
 
-    def __init__(self, sensors: SensorSpec, faults: Sequence[Fault], *, stepper: Stepper,
+    def __init__(self, sensors: SensorSpec, faults: Sequence[Fault], *, inputs: KernelInputs,
                  servo: Servo, period_s: float) -> None:
         self.sensors = sensors
         self.chain = None if sensors.perfect else SensorChain(sensors, period_s)
-        self.stepper, self.servo = stepper, servo
-        self.airspeed_set = stepper.input("airspeed_mps")
-        self._freeplay0 = float(stepper.config.values[FREEPLAY_KEY])
+        self.inputs, self.stepper, self.servo = inputs, inputs.stepper, servo
+        self._freeplay0 = float(self.stepper.config.values[FREEPLAY_KEY])
+        #: φ_a now [deg]: the configured one, grown by the growing-freeplay faults.
+        self.phi_a_deg = self._freeplay0
         self._loss = np.random.default_rng([sensors.seed, 1])
         self._last: Measured | None = None
         self.schedule = Schedule(())
@@ -79,6 +81,7 @@ class Disturbances:
                 == "B":
             raise InputError("freeplay_growth needs a case with freeplay (A or C)")
         events = [self._event("end", f, t_s) for f in self.schedule.active]
+        self._grown_deg = self.phi_a_deg - self._freeplay0  # a new list keeps what grew
         self.schedule = Schedule(faults)
         self._onset: dict[Fault, Any] = {}
         self._dryden: dict[Fault, _Dryden] = {}
@@ -98,16 +101,16 @@ class Disturbances:
         for f in started:
             self._onset[f] = self._onset_value(f)
         for f in ended:
-            if f.kind == "freeplay_growth":  # grown to its end, and stays so
-                self._grow(f, f.end_s)
+            if f.kind == "freeplay_growth":  # grown to its end (within range), and stays so
+                self._grown_deg = min(max(self._grown_deg + f.get("rate_degps") * f.for_s,
+                                          _FREEPLAY.lo - self._freeplay0),
+                                      _FREEPLAY.hi - self._freeplay0)
             self._onset.pop(f, None)
             self._dryden.pop(f, None)
         if any(f.target == "servo" for f in (*started, *ended)):
             self._apply_servo()
         self._apply_airspeed(t_s)
-        for f in self.schedule.active:
-            if f.kind == "freeplay_growth":
-                self._grow(f, t_s)
+        self._apply_freeplay(t_s)
         return [*(self._event("end", f, t_s) for f in ended),
                 *(self._event("start", f, t_s) for f in started)]
 
@@ -123,8 +126,8 @@ class Disturbances:
             self.chain.reset()
         self._apply_servo()
         self._apply_airspeed(0.0)
-        if float(self.stepper.config.values[FREEPLAY_KEY]) != self._freeplay0:
-            self.stepper.set_parameter(FREEPLAY_KEY, self._freeplay0)
+        self._grown_deg = 0.0
+        self._apply_freeplay(0.0)
 
     @staticmethod
     def _event(phase: str, fault: Fault, t_s: float) -> dict[str, Any]:
@@ -140,8 +143,6 @@ class Disturbances:
             return last.stamp_ns if last is not None else 0
         if f.kind == "servo_stuck":
             return f.get("position_rad", self.servo.theta)
-        if f.kind == "freeplay_growth":
-            return float(self.stepper.config.values[FREEPLAY_KEY])
         return None
 
     # --- the servo, the airspeed, the freeplay -----------------------------------------------
@@ -158,10 +159,6 @@ class Disturbances:
                           dead_band_rad=max((f.get("width_rad") for f in active
                                              if f.kind == "servo_dead_band"), default=0.0),
                           stuck_at=stuck[-1] if stuck else None)
-
-    def set_airspeed(self, airspeed_mps: float) -> None:
-        """A new set point U [m/s] (a command, a parameter): the gusts ride on it."""
-        self.airspeed_set = airspeed_mps
 
     def gust_mps(self, t_s: float) -> float:
         """The sum of the active gusts at sim time ``t_s`` [m/s]."""
@@ -182,22 +179,26 @@ class Disturbances:
         if d is None:
             d = self._dryden[f] = _Dryden(rng=np.random.default_rng(int(f.get("seed", 0))))
         if d.t_s is not None and t_s > d.t_s:
-            a = math.exp(-max(self.airspeed_set, 0.1) * (t_s - d.t_s) / f.get("scale_m"))
+            a = math.exp(-self.inputs.airspeed_set * (t_s - d.t_s) / f.get("scale_m"))
             d.u = a * d.u + f.get("intensity_mps") * math.sqrt(1 - a * a) * float(
                 d.rng.standard_normal())
         d.t_s = t_s
         return d.u
 
     def _apply_airspeed(self, t_s: float) -> None:
-        u = min(max(self.airspeed_set + self.gust_mps(t_s), _AIRSPEED.lo), _AIRSPEED.hi)
-        if u != self.stepper.input("airspeed_mps"):
-            self.stepper.set_inputs(airspeed_mps=u)
+        self.inputs.set_gust(self.gust_mps(t_s))
 
-    def _grow(self, f: Fault, t_s: float) -> None:
-        """φ_a as a growing freeplay has it at ``t_s`` (within the parameter's range)."""
-        width = self._onset[f] + f.get("rate_degps") * (t_s - f.at_s)
-        spec = PARAMETERS[FREEPLAY_KEY]
-        self.stepper.set_parameter(FREEPLAY_KEY, min(max(width, spec.lo), spec.hi))
+    def _apply_freeplay(self, t_s: float) -> None:
+        """φ_a at ``t_s``: the configured width, what ended faults grew, what active ones grow.
+
+        One write of one kernel number, however many faults grow it (within its range).
+        """
+        growing = sum(f.get("rate_degps") * (t_s - f.at_s) for f in self.schedule.active
+                      if f.kind == "freeplay_growth")
+        width = min(max(self._freeplay0 + self._grown_deg + growing, _FREEPLAY.lo), _FREEPLAY.hi)
+        if width != self.phi_a_deg:
+            self.phi_a_deg = width
+            self.stepper.set_scalar(FREEPLAY_KEY, width)
 
     # --- the measurement ---------------------------------------------------------------------
     def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Measured | None:

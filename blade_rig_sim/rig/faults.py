@@ -85,9 +85,17 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "it lasts, and stays grown (cases A and C)",
               (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),)),
 )}
-_COMMON = {"kind", "at_s", "for_s"}
-#: The most faults one list may hold.
+#: When a fault starts and how long it lasts, checked as every field is (the longest run's
+#: length bounds both, so that no time overflows the nanosecond grid).
+TIMING = {f.key: f for f in (
+    ParamSpec("at_s", 0.0, "when it starts (absent: when the list is set)", unit="s", lo=0.0,
+              hi=1e7),
+    ParamSpec("for_s", 0.0, "how long it lasts (absent: to the end of the run)", unit="s",
+              lo=0.0, hi=1e7))}
+_COMMON = {"kind", *TIMING}
+#: The most faults one list may hold, and the longest text of one [characters].
 MAX_FAULTS = 64
+MAX_TEXT = 65_536
 
 
 @dataclass(frozen=True)
@@ -127,12 +135,19 @@ class Fault:
         return {**head, **dict(self.values)}
 
 
-def _number(item: dict[str, Any], key: str, where: str, default: float) -> float:
-    value = item.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 or not (
-            math.isfinite(value) or value == default):
-        raise InputError(f"{where}: {key} must be a number ≥ 0 [s]")
-    return float(value)
+def _timing(item: dict[str, Any], key: str, where: str, default: float) -> float:
+    if key not in item:
+        return default
+    try:
+        return float(TIMING[key].validate(item[key]))
+    except ConfigError as exc:
+        raise InputError(f"{where}: {key}: {exc.problem}") from None
+
+
+def _names(keys: Sequence[object]) -> str:
+    """Some of a peer's field names, each cut short: never a megabyte echoed back."""
+    shown = [repr(k)[:40] for k in keys[:3]]
+    return ", ".join(shown) + (f" and {len(keys) - 3} more" if len(keys) > 3 else "")
 
 
 def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
@@ -140,6 +155,8 @@ def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
 
     A fault without ``at_s`` starts at ``now_s`` (when the list is set).
     """
+    if len(text) > MAX_TEXT:
+        raise InputError(f"rig.faults is {len(text)} characters long; at most {MAX_TEXT}")
     if not text.strip():
         return ()
     try:
@@ -156,16 +173,17 @@ def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
 def _fault(item: object, where: str, now_s: float) -> Fault:
     if not isinstance(item, dict):
         raise InputError(f"{where} must be an object with a kind")
-    kind = KINDS.get(item.get("kind"))  # type: ignore[arg-type]
+    name = item.get("kind")
+    kind = KINDS.get(name) if isinstance(name, str) else None
     if kind is None:
         raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}")
     where = f"{where} ({kind.name})"
     known = _COMMON | {f.key for f in kind.fields}
-    unknown = sorted(str(k) for k in item if k not in known)
+    unknown = [k for k in item if k not in known]
     if unknown:
-        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
-    at = _number(item, "at_s", where, now_s)
-    length = _number(item, "for_s", where, math.inf)
+        raise InputError(f"{where}: unknown field(s) {_names(unknown)}")
+    at = _timing(item, "at_s", where, now_s)
+    length = _timing(item, "for_s", where, math.inf)
     if kind.name == "gust_1cos" and not (math.isfinite(length) and length > 0):
         raise InputError(f"{where}: a 1 − cos gust needs a positive for_s")
     values = []

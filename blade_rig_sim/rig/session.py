@@ -22,7 +22,6 @@ from typing import Any, Literal, Protocol
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.model.params import (
-    PARAMETERS,
     OperatingPoint,
     ParamValue,
     config_from_values,
@@ -50,6 +49,7 @@ from blade_rig_sim.rig.commands import (
 )
 from blade_rig_sim.rig.diagnostics import Counters, Diagnostics, RunState, Warnings, Window, report
 from blade_rig_sim.rig.disturbances import Disturbances
+from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import (
     ALL_PARAMETERS,
@@ -167,10 +167,13 @@ class RigSession:
         #: run ends without one.
         self._answer_deadline = (self.wall() + timeout if timeout > 0 and
                                  (self.lockstep or wait > 0) else None)
-        self.pitch = PitchSource(self.stepper, self.servo, self.config.operating.law)
+        #: The one writer of the stepper's inputs: U + the gusts, the law, the servo's pitch.
+        self.inputs = KernelInputs(self.stepper, airspeed_mps=self.config.operating.airspeed_mps,
+                                   law=self.config.operating.law, on_held=self._airspeed_held)
+        self.pitch = PitchSource(self.inputs, self.servo)
         #: The sensors and the faults of the run (idle with perfect sensors and no faults).
         self.disturb = Disturbances(SensorSpec.from_values(self.values), faults.parse(s.faults),
-                                    stepper=self.stepper, servo=self.servo,
+                                    inputs=self.inputs, servo=self.servo,
                                     period_s=self.publish_every * self.dt)
         self.counts = Counters()
         self._step = _Lockstep(awaiting=self.lockstep)  # the t = 0 sample awaits its answer
@@ -424,6 +427,15 @@ class RigSession:
         if self.last_sample is not None:
             self.outputs.publish(self.last_sample, fresh=False)
 
+    def _airspeed_held(self, held: bool, wanted_mps: float, seen: float) -> None:
+        """U + gust went beyond the airspeed the blade is stepped at, or came back: said."""
+        if held:
+            self._warn("airspeed held", f"U + gust = {wanted_mps:.4g} m/s is held at "
+                       f"{seen:.4g} m/s while it lasts")
+        self._event({"event": "airspeed_held", "phase": "start" if held else "end",
+                     "t_s": round(self.stepper.time, 9), "wanted_mps": round(wanted_mps, 9),
+                     "seen_mps": round(seen, 9)})
+
     def _on_diverged(self) -> None:
         self.counts.divergences += 1
         policy = self.settings.on_divergence
@@ -598,14 +610,13 @@ class RigSession:
     def command_airspeed(self, airspeed_mps: float) -> None:
         """Set U [m/s] from the airspeed topic; a bad value is refused and counted.
 
-        Gusts ride on it from the next step.
+        Gusts ride on it from the next step, and do so already in the steps left of this one.
         """
         try:
-            self.stepper.set_inputs(airspeed_mps=airspeed_mps)
+            self.inputs.set_airspeed(airspeed_mps)
         except InputError as exc:
             self._reject("airspeed", str(exc))
             return
-        self.disturb.set_airspeed(airspeed_mps)
         self._record(AIRSPEED.name, cdr.float64(airspeed_mps))
         self.counts.accepted += 1
 
@@ -710,12 +721,11 @@ class RigSession:
         except InputError as exc:
             self.counts.parameter_refusals += 1
             return Outcome(False, str(exc))
-        for key in updates.keys() & PARAMETERS.keys():  # the model's: the stepper's one path
-            self.stepper.set_parameter(key, updates[key])
-        if "airspeed_mps" in updates:
-            self.disturb.set_airspeed(self.stepper.input("airspeed_mps"))
+        operating = OperatingPoint.from_values(merged)  # the one conversion of the units
+        if "airspeed_mps" in updates:  # the model's runtime keys are the operating point's
+            self.inputs.set_airspeed(operating.airspeed_mps)
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
-            self.pitch.set_law(OperatingPoint.from_values(merged).law)
+            self.inputs.set_law(operating.law)
         if "rig.real_time_factor" in updates:
             self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)

@@ -42,6 +42,8 @@ _INPUT_SPECS = {
 }
 #: The runtime parameters and the input each sets: (input name, factor to the input's unit).
 _RUNTIME_INPUTS = {param: (name, 1.0 / factor) for name, (param, factor) in _INPUT_SPECS.items()}
+#: Model parameters the kernel reads as one number each: (its index, from the parameter's unit).
+_SCALARS = {"freeplay.phi_a_deg": (kernel.P_PHIA, math.radians)}
 
 
 def initial_state(config: SimConfig) -> FloatArray:
@@ -157,6 +159,32 @@ class _Stepping(ABC):
         if key in RUNTIME_KEYS:
             name, factor = _RUNTIME_INPUTS[key]
             self.set_inputs(**{name: float(config.values[key]) * factor})
+
+    def set_scalar(self, key: str, value: float) -> None:
+        """Set a model parameter the kernel reads as one number, from the next step on.
+
+        Without rebuilding the configuration: for a value that changes at every step (a
+        growing freeplay). :attr:`config` keeps the value it was built with.
+
+        Parameters
+        ----------
+        key : str
+            ``freeplay.phi_a_deg``, in a case with freeplay.
+        value : float
+            In the parameter's unit, within its range.
+
+        Raises
+        ------
+        InputError
+            For another key, a case without freeplay, or a value outside the range.
+        """
+        index, to_kernel = _SCALARS.get(key, (None, None))
+        if index is None or to_kernel is None or not self.config.model.has_freeplay:
+            raise InputError(f"{key} is not a parameter the kernel takes alone here")
+        spec = PARAMETERS[key]
+        if not (math.isfinite(value) and spec.lo <= value <= spec.hi):
+            raise InputError(f"{key} must be within {spec.range_text()}, got {value!r}")
+        self.p[index] = to_kernel(value)
 
     @abstractmethod
     def set_inputs(self, **inputs: npt.ArrayLike) -> None: ...

@@ -1,0 +1,118 @@
+"""The one owner of the rig's kernel inputs: what the blade sees at the next step.
+
+Four doors change them: the set point U (``airspeed_mps`` from a parameter, ``/airspeed`` or
+the live view), the gusts (``rig.faults``), the swashplate law (the law's parameters,
+``/swashplate``) and an external pitch command (through the servo). They compose here, and
+only here, in one order:
+
+1. the airspeed the blade sees, U_set + gust, held from below at :data:`AIRSPEED_FLOOR_MPS`
+   (or at U_set, if that is lower) and from above at the parameter's top (a held value is
+   announced once, at its start and its end, so the rig keeps running and says what it did);
+2. the law's inputs (θ0, θs, Ω): the law, or zeros while an external command acts;
+3. the external pitch input (θ, θ', θ'' over the next step): the servo's, or zero.
+
+A change from any door takes effect at the next step, the others' contributions kept: a new
+set point keeps an active gust on top of it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from blade_rig_sim.errors import InputError
+from blade_rig_sim.model.params import PARAMETERS
+from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
+
+__all__ = ["AIRSPEED_FLOOR_MPS", "KernelInputs", "Law"]
+
+#: The swashplate law: (θ0 [rad], θs [rad], Ω [rad/s]).
+Law = tuple[float, float, float]
+#: The least airspeed the blade is stepped at [m/s]: U + gust below it is held there.
+AIRSPEED_FLOOR_MPS = 0.1
+_AIRSPEED = PARAMETERS["airspeed_mps"]
+
+
+class KernelInputs:
+    """The stepper's inputs, composed from the set point, the gusts, the law and the servo.
+
+    Parameters
+    ----------
+    stepper : Stepper
+        The rig's stepper, whose inputs nothing else writes.
+    airspeed_mps : float
+        The set point U [m/s].
+    law : Law
+        The swashplate law.
+    on_held : callable
+        Called with (held, wanted, seen [m/s]) when U + gust starts (True) or stops (False)
+        being held at the floor or the top.
+    """
+
+    def __init__(self, stepper: Stepper, *, airspeed_mps: float, law: Law,
+                 on_held: Callable[[bool, float, float], None]) -> None:
+        self.stepper = stepper
+        self.airspeed_set = airspeed_mps
+        self.gust_mps = 0.0
+        self.law = law
+        self.external = False
+        self.held = False
+        self._on_held = on_held
+        self._apply_airspeed()
+        self._apply_law()
+
+    @property
+    def airspeed_seen(self) -> float:
+        """The airspeed the blade sees at the next step [m/s]."""
+        return self.stepper.input("airspeed_mps")
+
+    def set_airspeed(self, airspeed_mps: float) -> None:
+        """A new set point U [m/s]; the active gusts stay on top of it.
+
+        Raises
+        ------
+        InputError
+            For a set point outside ``airspeed_mps``'s range; nothing changes then.
+        """
+        checked_inputs({"airspeed_mps": airspeed_mps})
+        self.airspeed_set = float(airspeed_mps)
+        self._apply_airspeed()
+
+    def set_gust(self, gust_mps: float) -> None:
+        """The sum of the active gusts now [m/s]."""
+        if gust_mps != self.gust_mps:
+            self.gust_mps = gust_mps
+            self._apply_airspeed()
+
+    def set_law(self, law: Law) -> None:
+        """A new swashplate law: it acts now, or when the external command stops acting."""
+        self.law = law
+        self._apply_law()
+
+    def set_external(self, acting: bool) -> None:
+        """Whether an external command acts (the law's inputs zero) or the law does."""
+        self.external = acting
+        self._apply_law()
+        if not acting:
+            self.stepper.set_external(0.0)
+
+    def drive(self, theta: float, theta_dot: float, theta_ddot: float) -> None:
+        """The servo's pitch over the next step [rad, rad/s, rad/s²], while a command acts."""
+        self.stepper.set_external(theta, theta_dot, theta_ddot)
+
+    def _apply_airspeed(self) -> None:
+        wanted = self.airspeed_set + self.gust_mps
+        seen = min(max(wanted, min(AIRSPEED_FLOOR_MPS, self.airspeed_set)), _AIRSPEED.hi)
+        if seen != self.stepper.input("airspeed_mps"):
+            self.stepper.set_inputs(airspeed_mps=seen)
+        held = seen != wanted
+        if held != self.held:
+            self.held = held
+            self._on_held(held, wanted, seen)
+
+    def _apply_law(self) -> None:
+        theta0, theta_s, omega = (0.0, 0.0, 0.0) if self.external else self.law
+        try:
+            self.stepper.set_inputs(theta0_rad=theta0, theta_s_rad=theta_s, omega_radps=omega)
+        except InputError as exc:  # a law is checked by its door first
+            raise AssertionError(f"an unchecked swashplate law reached the kernel: {exc}") \
+                from None
