@@ -67,7 +67,8 @@ class ParamSpec:
         try:
             as_float = float(value)
         except OverflowError:  # an integer of hundreds of digits: never formatted whole
-            raise ConfigError(self.key, f"got an integer of {value.bit_length()} bits, expected "
+            bits = value.bit_length() if isinstance(value, int) else 0
+            raise ConfigError(self.key, f"got an integer of {bits} bits, expected "
                               f"{self.range_text()}") from None
         if kind is int:
             if not isinstance(value, int) and not as_float.is_integer():
