@@ -7,9 +7,11 @@ Starts ``rig_node`` in a child process on a private domain and reads its ``/diag
 * as fast as possible (real_time_factor 0), publishing every step and at 100 Hz of sim time:
   the achieved real-time factor;
 * real time with the live view on, without and with a Foxglove client subscribed to every
-  channel (``--live``): sim/wall, lateness, CPU, and the messages the client got.
+  channel (``--live``): sim/wall, lateness, CPU, and the messages the client got;
+* real time with 64 faults of one kind acting at once, kind by kind, beside a run without
+  faults, and the cost of them a step as fast as possible (``--faults``).
 
-    python benches/bench_node.py [--seconds 60] [--live]
+    python benches/bench_node.py [--seconds 60] [--live | --faults]
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+
+from blade_rig_sim.testing.domains import lease
+from blade_rig_sim.tools.processes import ros_value
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -76,7 +81,8 @@ class LiveClient(threading.Thread):
 def run(seconds: float, *params: str, client_port: int | None = None,
         flood_hz: float = 0.0, flood_value: float = math.nan,
         joint_subscriber: Any = None) -> dict[str, float]:
-    domain = 90 + os.getpid() % 10
+    held = lease()
+    domain = held.domain
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     args = [sys.executable, "-m", "blade_rig_sim.ros.node", "--ros-args", "--params-file",
             str(REPO / "config/rig.yaml")]
@@ -132,6 +138,7 @@ def run(seconds: float, *params: str, client_port: int | None = None,
     child.wait(timeout=10)
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)
+    held.release()
     return {
         "sim_over_wall": (float(last["sim_time_s"]) - sim0) / (wall1 - wall0),
         "lateness_p50_ms": max(float(d["lateness_p50_ms"]) for d in window),
@@ -148,6 +155,36 @@ def run(seconds: float, *params: str, client_port: int | None = None,
     }
 
 
+#: One fault of each kind the ``--faults`` runs repeat 64 times, all acting from the start.
+MAX_FAULT_LISTS: dict[str, dict[str, Any]] = {
+    "freeplay_growth": {"kind": "freeplay_growth", "rate_degps": 0.0001},
+    "dryden": {"kind": "dryden", "intensity_mps": 0.01, "scale_m": 10.0},
+    "gust_1cos": {"kind": "gust_1cos", "amplitude_mps": 0.01, "for_s": 1e6},
+    "servo_rate_limit": {"kind": "servo_rate_limit", "rate_limit_radps": 5.0},
+    "packet_loss": {"kind": "packet_loss", "probability": 0.001},
+    "stuck": {"kind": "stuck", "channel": "flap"},
+}
+
+
+def faults_table(seconds: float) -> None:
+    """64 faults of each kind at once: real time kept, and their cost a step."""
+    base = ("case:=A", "rig.publish_rate_hz:=1000.0")
+    plain_rt = run(seconds, *base, "rig.real_time_factor:=1.0")
+    plain_fast = run(seconds / 2, *base, "rig.real_time_factor:=0.0")
+    print(f"no faults: real time sim/wall {plain_rt['sim_over_wall']:.4f}, lateness p99 "
+          f"{plain_rt['lateness_p99_ms']:.2f} ms; as fast as possible RTF "
+          f"{plain_fast['sim_over_wall']:.2f}")
+    for kind, fault in MAX_FAULT_LISTS.items():
+        listed = f"rig.faults:={ros_value(json.dumps([fault] * 64))}"
+        rt = run(seconds, *base, "rig.real_time_factor:=1.0", listed)
+        fast = run(seconds / 2, *base, "rig.real_time_factor:=0.0", listed)
+        cost_us = 1e3 / fast["sim_over_wall"] - 1e3 / plain_fast["sim_over_wall"]
+        print(f"64 x {kind}: real time sim/wall {rt['sim_over_wall']:.4f} "
+              f"({rt['sim_over_wall'] / plain_rt['sim_over_wall']:.4f} of no faults), lateness "
+              f"p99 {rt['lateness_p99_ms']:.2f} ms; as fast as possible RTF "
+              f"{fast['sim_over_wall']:.2f}: {cost_us:.0f} us a step for the 64", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -157,7 +194,12 @@ def main() -> None:
                          "default subscriber, sensor_data with a sensor-data one")
     ap.add_argument("--flood", action="store_true",
                     help="only real time under a 20 kHz flood of NaN, then of valid commands")
+    ap.add_argument("--faults", action="store_true",
+                    help="only real time with 64 faults of each kind acting at once")
     ns = ap.parse_args()
+    if ns.faults:
+        faults_table(ns.seconds)
+        return
     if ns.flood:
         for label, value in (("NaN", math.nan), ("valid", 0.0)):
             res = run(ns.seconds, "rig.real_time_factor:=1.0", flood_hz=20000.0,

@@ -58,7 +58,7 @@ def test_bad_commands_are_rejected_counted_and_the_rig_keeps_running() -> None:
 
         def send_bad() -> None:
             pitch.publish(Float64(data=math.nan))
-            pitch.publish(Float64(data=3.0))  # beyond the servo's position limit
+            pitch.publish(Float64(data=math.inf))
             swash.publish(Float64MultiArray(data=[0.01, 0.02]))  # wrong length
             swash.publish(Float64MultiArray(data=[0.01, math.inf, 60.0]))
             speed.publish(Float64(data=-5.0))
@@ -272,3 +272,33 @@ def test_a_run_ends_by_itself_with_a_status_and_a_line_that_say_how(
     assert f"the run ends ({ending.name})" in done.stderr
     final = json.loads(done.stderr.split("rig_node: final diagnostics ")[1].splitlines()[0])
     assert final["ended"] == ending.name and float(final["ended_at_s"]) < 60.0
+
+
+def test_a_parameter_change_is_applied_only_once_rclpy_has_stored_it() -> None:
+    """Checked in the on-set callback, applied in the post-set one: a change refused after the
+    rig's check (here by a later on-set callback) changes nothing in the run."""
+    import rclpy
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.context import Context
+
+    from blade_rig_sim.ros.node import RigNode
+    from tests.rig_harness import next_domain
+
+    context = Context()
+    rclpy.init(context=context, domain_id=next_domain())
+    try:
+        node = RigNode(context=context)
+        refuse = lambda _params: SetParametersResult(successful=False,  # noqa: E731
+                                                     reason="refused by another")
+        node._on_set_parameters_callbacks.append(refuse)  # runs after the rig's check
+        result = node.set_parameters_atomically([Parameter("airspeed_mps", value=9.0)])
+        assert not result.successful and result.reason == "refused by another"
+        assert node.session.stepper.input("airspeed_mps") == 12.0  # not applied
+        assert node.get_parameter("airspeed_mps").value == 12.0
+        node._on_set_parameters_callbacks.remove(refuse)
+        assert node.set_parameters_atomically([Parameter("airspeed_mps", value=9.0)]).successful
+        assert node.session.stepper.input("airspeed_mps") == 9.0  # applied once stored
+        node.close()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

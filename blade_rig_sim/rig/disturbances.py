@@ -69,17 +69,27 @@ class Disturbances:
         """
         return self.chain is not None or bool(self.schedule)
 
-    def set_period(self, period_s: float) -> None:
-        """A new publish period [s]: the sensors start again on it (InputError if they cannot)."""
-        if self.chain is not None:
-            self.chain = SensorChain(self.sensors, period_s)
+    def chain_for(self, period_s: float) -> SensorChain | None:
+        """The sensors on a new publish period [s], not yet installed (InputError if they cannot).
+
+        Install it with :meth:`set_chain`: a parameter change checks first, then applies.
+        """
+        return None if self.chain is None else SensorChain(self.sensors, period_s)
+
+    def set_chain(self, chain: SensorChain | None) -> None:
+        """The sensors start again on the chain :meth:`chain_for` made."""
+        self.chain = chain
+
+    def check_faults(self, faults: Sequence[Fault]) -> None:
+        """InputError, in one line, for a list this run cannot take (before it is set)."""
+        if any(f.kind == "freeplay_growth" for f in faults) and \
+                not self.stepper.config.model.has_freeplay:
+            raise InputError("freeplay_growth needs a case with freeplay (A or C)")
 
     # --- the schedule ------------------------------------------------------------------------
     def set_faults(self, faults: Sequence[Fault], t_s: float) -> list[dict[str, Any]]:
         """A new list from sim time ``t_s``: what was active ends (its events returned)."""
-        if any(f.kind == "freeplay_growth" for f in faults) and self.stepper.config.model.case \
-                == "B":
-            raise InputError("freeplay_growth needs a case with freeplay (A or C)")
+        self.check_faults(faults)
         events = [self._event("end", f, t_s) for f in self.schedule.active]
         self._grown_deg = self.phi_a_deg - self._freeplay0  # a new list keeps what grew
         self.schedule = Schedule(faults)

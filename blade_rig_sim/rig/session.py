@@ -60,7 +60,7 @@ from blade_rig_sim.rig.parameters import (
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.samples import RigSample, SampleEncoder
-from blade_rig_sim.rig.sensors import SensorSpec
+from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
@@ -96,6 +96,18 @@ class RigOutputs(Protocol):
 
         Published on :data:`~blade_rig_sim.bags.writer.CONFIG_TOPIC`.
         """
+
+
+@dataclass(frozen=True)
+class ParameterPlan:
+    """A parameter change, checked: the new values and what they make, ready to apply."""
+
+    updates: dict[str, ParamValue]
+    merged: dict[str, ParamValue]
+    settings: RigSettings
+    schedule: tuple[faults.Fault, ...] | None  # a new fault list, or None: the list kept
+    publish_every: int
+    chain: SensorChain | None  # the sensors on the (new) publish period
 
 
 @dataclass(frozen=True)
@@ -695,7 +707,30 @@ class RigSession:
     def set_parameters(self, changes: Mapping[str, object]) -> Outcome:
         """Validate and apply runtime parameters, all or none.
 
-        Unknown keys are ignored (they belong to rclpy).
+        :meth:`plan_parameters`, then :meth:`apply_parameters`. Unknown keys are ignored (they
+        belong to rclpy).
+        """
+        plan = self.plan_parameters(changes)
+        if isinstance(plan, Outcome):
+            return plan
+        self.apply_parameters(plan)
+        return Outcome(True, "")
+
+    def plan_parameters(self, changes: Mapping[str, object]) -> ParameterPlan | Outcome:
+        """Everything a change needs, checked, and nothing changed yet.
+
+        The ROS node calls this from rclpy's on-set callback and :meth:`apply_parameters` from
+        its post-set one, so that nothing is applied that rclpy does not store.
+
+        Parameters
+        ----------
+        changes : mapping
+            Parameter names and values, as a door gives them; unknown names are ignored.
+
+        Returns
+        -------
+        ParameterPlan or Outcome
+            The plan to apply, or the refusal (counted), in one line.
         """
         updates: dict[str, ParamValue] = {}
         for key, value in changes.items():
@@ -715,12 +750,20 @@ class RigSession:
         try:
             schedule = (faults.parse(settings.faults, self.stepper.time)
                         if "rig.faults" in updates else None)
+            if schedule is not None:
+                self.disturb.check_faults(schedule)
             every = publish_every(settings.publish_rate_hz, self.dt)
-            if "rig.publish_rate_hz" in updates:
-                self.disturb.set_period(every * self.dt)
+            chain = (self.disturb.chain_for(every * self.dt)
+                     if "rig.publish_rate_hz" in updates else self.disturb.chain)
         except InputError as exc:
             self.counts.parameter_refusals += 1
             return Outcome(False, str(exc))
+        return ParameterPlan(updates, merged, settings, schedule, every, chain)
+
+    def apply_parameters(self, plan: ParameterPlan) -> None:
+        """Apply a :meth:`plan_parameters` plan: it was checked, so nothing here refuses."""
+        updates, merged, settings = plan.updates, plan.merged, plan.settings
+        self.disturb.set_chain(plan.chain)
         operating = OperatingPoint.from_values(merged)  # the one conversion of the units
         if "airspeed_mps" in updates:  # the model's runtime keys are the operating point's
             self.inputs.set_airspeed(operating.airspeed_mps)
@@ -729,16 +772,15 @@ class RigSession:
         if "rig.real_time_factor" in updates:
             self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)
-        self.publish_every = every
+        self.publish_every = plan.publish_every
         changed = {k: v for k, v in updates.items() if self.values.get(k) != v}
         self.values, self.settings = merged, settings
         if changed:
             self._announce(changed)
-        if schedule is not None:
-            for event in self.disturb.set_faults(schedule, self.stepper.time):
+        if plan.schedule is not None:
+            for event in self.disturb.set_faults(plan.schedule, self.stepper.time):
                 self._event(event)
             self._disturb()
-        return Outcome(True, "")
 
     def _announce(self, changes: Mapping[str, ParamValue]) -> None:
         """A parameter change, from any door, in the step it takes effect.

@@ -38,7 +38,7 @@ from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import RigSample
-from blade_rig_sim.rig.session import Level, Outcome, RigSession
+from blade_rig_sim.rig.session import Level, Outcome, ParameterPlan, RigSession
 from blade_rig_sim.ros.qos import COMMANDS, LATCHED, profile
 from blade_rig_sim.ros.spinning import run_node
 
@@ -78,7 +78,9 @@ class RigNode(Node):
         values = {k: self.get_parameter(k).value for k in ALL_PARAMETERS}
         self.live: LiveView | None = None
         self.session = RigSession(values, self)
+        self._plan: ParameterPlan | None = None  # checked in on-set, applied in post-set
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         if values["rig.live"]:
             try:
                 self.live = self._start_live(values)
@@ -223,12 +225,24 @@ class RigNode(Node):
         return response
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        outcome = self.session.set_parameters({p.name: p.value for p in params})
+        """The on-set callback of rclpy: validate and plan, change nothing."""
+        plan = self.session.plan_parameters({p.name: p.value for p in params})
+        if isinstance(plan, Outcome):
+            self._plan = None
+            return SetParametersResult(successful=False, reason=plan.message)
+        self._plan = plan
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, _params: list[Parameter]) -> None:
+        """The post-set callback of rclpy: the values are stored; apply the plan made for them."""
+        plan, self._plan = self._plan, None
+        if plan is None:
+            return
+        self.session.apply_parameters(plan)
         period_ns = int(self.session.tick_period_s * 1e9)
-        if outcome.ok and period_ns != self.timer.timer_period_ns:
+        if period_ns != self.timer.timer_period_ns:
             self.timer.timer_period_ns = period_ns
             self.timer.reset()  # from now, not after the old period
-        return SetParametersResult(successful=outcome.ok, reason=outcome.message)
 
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
