@@ -138,15 +138,38 @@ SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
 TRUTH_TOPICS = (TRUTH_JOINT_STATES.name, TRUTH_AIRSPEED.name)
 AIRSPEED_JOINTS = ("airspeed",)
 COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
+#: The rig node's name: its services and parameters are under ``/rig_node/``.
+NODE_NAME = "rig_node"
 CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC = CONFIG.name, EVENTS.name, STAMPED_COMMAND.name
 
-#: The node's services (``~/`` is ``/rig_node/``): name, type, what it does.
-SERVICES = (
-    ("~/reset", "std_srvs/srv/Trigger", "back to the configured initial state, sim time 0"),
-    ("~/pause", "std_srvs/srv/SetBool", "pause (true) or resume (false)"),
-    ("~/step", "std_srvs/srv/Trigger", "while paused: take `rig.step_count` steps"),
-    ("~/record", "std_srvs/srv/SetBool",
-     "start recording into a new bag (true), or close the current one (false)"),
+@dataclass(frozen=True)
+class Service:
+    """One of the node's services: name, type, what it does, the session's method for it.
+
+    ``~/`` in the name is ``/rig_node/``; the method is given the request's flag for a SetBool.
+    """
+
+    name: str
+    type: str
+    doc: str
+    action: str
+
+    @property
+    def takes_flag(self) -> bool:
+        """Whether the request carries a flag (``std_srvs/srv/SetBool``'s ``data``)."""
+        return self.type == "std_srvs/srv/SetBool"
+
+
+#: The node's services; the node and the live view both serve these.
+SERVICES: tuple[Service, ...] = (
+    Service("~/reset", "std_srvs/srv/Trigger",
+            "back to the configured initial state, sim time 0", "reset"),
+    Service("~/pause", "std_srvs/srv/SetBool", "pause (true) or resume (false)", "pause"),
+    Service("~/step", "std_srvs/srv/Trigger", "while paused: take `rig.step_count` steps",
+            "step_paused"),
+    Service("~/record", "std_srvs/srv/SetBool",
+            "start recording into a new bag (true), or close the current one (false)",
+            "set_recording"),
 )
 
 #: MCAP metadata records of a bag the rig writes.
@@ -227,6 +250,8 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
 #: schemas): the three JointState streams decimated to ``rig.live_rate_hz`` (one message per
 #: sample, as Foxglove's panels plot them), the same at full rate in batches, and the rest.
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+LIVE_SAMPLES, LIVE_POINCARE, LIVE_MOTION = ("/blade_rig/samples", "/blade_rig/poincare",
+                                            "/blade_rig/motion")
 LIVE_CHANNELS: dict[str, str] = {
     JOINT_STATES.name: "the JointState layout above, as JSON, at most `rig.live_rate_hz` "
                        "samples a wall second",
@@ -234,13 +259,13 @@ LIVE_CHANNELS: dict[str, str] = {
     PITCH_APPLIED.name: "the same",
     DIAGNOSTICS.name: "`{level, message, values}`, the diagnostics table",
     CONFIG.name: "the parameters object, on subscribing and after every change",
-    "/blade_rig/samples": "every step, in batches of a few ms (at most `rig.live_rate_hz` "
+    LIVE_SAMPLES: "every step, in batches of a few ms (at most `rig.live_rate_hz` "
                           "messages a wall second): `{t, beta, phi, beta_dot, phi_dot, "
                           "theta_con}` arrays [s, rad, rad/s] and `alpha`, `cl` [rad, –] as one "
                           "array per step of one value per strip",
-    "/blade_rig/poincare": "`{t, phi, phi_dot}`: each external-clock section point "
+    LIVE_POINCARE: "`{t, phi, phi_dot}`: each external-clock section point "
                            "(sin Ωt = 0, cos Ωt > 0) as it happens",
-    "/blade_rig/motion": "`{class, section_points}`: the §7.3 class of the recent section "
+    LIVE_MOTION: "`{class, section_points}`: the §7.3 class of the recent section "
                          "points, once a second",
 }
 
@@ -259,8 +284,8 @@ def topics_table() -> str:
 
     rows = [(f"`{t.name}`", "rig → you" if t.direction == "out" else "you → rig",
              t.type.replace("/msg/", "/"), qos(t), t.content) for t in TOPICS]
-    rows += [(f"`{name}`", "service", kind.replace("/srv/", "/"), "–", doc)
-             for name, kind, doc in SERVICES]
+    rows += [(f"`{v.name}`", "service", v.type.replace("/srv/", "/"), "–", v.doc)
+             for v in SERVICES]
     return _table(("topic", "direction", "type", "QoS", "content (units)"), rows)
 
 

@@ -121,9 +121,9 @@ _SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
     protocol.PITCH_APPLIED.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
     protocol.DIAGNOSTICS.name: ("blade_rig/Diagnostics", DIAGNOSTICS_SCHEMA),
     protocol.CONFIG.name: ("blade_rig/Config", CONFIG_SCHEMA),
-    "/blade_rig/samples": ("blade_rig/Samples", SAMPLES_SCHEMA),
-    "/blade_rig/poincare": ("blade_rig/PoincarePoint", POINCARE_SCHEMA),
-    "/blade_rig/motion": ("blade_rig/Motion", MOTION_SCHEMA),
+    protocol.LIVE_SAMPLES: ("blade_rig/Samples", SAMPLES_SCHEMA),
+    protocol.LIVE_POINCARE: ("blade_rig/PoincarePoint", POINCARE_SCHEMA),
+    protocol.LIVE_MOTION: ("blade_rig/Motion", MOTION_SCHEMA),
 }
 #: The channels of :data:`~blade_rig_sim.protocol.LIVE_CHANNELS`, with their JSON schemas.
 CHANNELS = {topic: _SCHEMAS[topic] for topic in LIVE_CHANNELS}
@@ -133,7 +133,7 @@ _RESPONSE = {"type": "object", "properties": {"success": {"type": "boolean"},
                                               "message": {"type": "string"}}}
 
 
-SAMPLES = "/blade_rig/samples"
+SAMPLES = protocol.LIVE_SAMPLES
 
 
 def _empty_batch() -> dict[str, list[Any]]:
@@ -284,7 +284,7 @@ class LiveView:
         phi_k = float(hermite(prev[1], prev[2], phi, phi_dot, s, h))
         phi_dot_k = prev[2] + s * (phi_dot - prev[2])  # φ'' is not published: linear
         self._section.append((phi_k, phi_dot_k))
-        self.channels["/blade_rig/poincare"].log({"t": tk, "phi": phi_k, "phi_dot": phi_dot_k})
+        self.channels[protocol.LIVE_POINCARE].log({"t": tk, "phi": phi_k, "phi_dot": phi_dot_k})
 
     def _publish_motion(self) -> None:
         if len(self._phi) < 2:
@@ -294,7 +294,7 @@ class LiveView:
             diverged=self.session.halted, phi_std_rad=float(np.std(self._phi)),
             clock="external" if self.session.swashplate[2] > 0 else "none",
             section_phi=points[:, 0], section_phi_dot=points[:, 1])
-        self.channels["/blade_rig/motion"].log(
+        self.channels[protocol.LIVE_MOTION].log(
             {"class": result.motion, "section_points": int(points.shape[0])})
 
     def diagnostics(self, report: Diagnostics) -> None:
@@ -338,22 +338,19 @@ class LiveView:
         return self._submit(apply)
 
     def _services(self) -> list[ServiceSpec]:
-        def service(name: str, request: dict[str, Any],
-                    action: Callable[[dict[str, Any]], Outcome]) -> ServiceSpec:
+        """The node's services (:data:`~blade_rig_sim.protocol.SERVICES`), answered here too."""
+        def service(spec: protocol.Service) -> ServiceSpec:
+            method: Callable[..., Outcome] = getattr(self.session, spec.action)
+
             def answer(body: dict[str, Any]) -> dict[str, Any]:
-                outcome = action(body)
+                outcome = method(_flag(body)) if spec.takes_flag else method()
                 return {"success": outcome.ok, "message": outcome.message}
 
-            return ServiceSpec(f"/rig_node/{name}", request, _RESPONSE,
-                               lambda body: self._submit(lambda: answer(body)))
+            return ServiceSpec(spec.name.replace("~/", f"/{protocol.NODE_NAME}/"),
+                               _BOOL_REQUEST if spec.takes_flag else _EMPTY_REQUEST,
+                               _RESPONSE, lambda body: self._submit(lambda: answer(body)))
 
-        s = self.session
-        return [
-            service("reset", _EMPTY_REQUEST, lambda _b: s.reset()),
-            service("step", _EMPTY_REQUEST, lambda _b: s.step_paused()),
-            service("pause", _BOOL_REQUEST, lambda b: s.pause(_flag(b))),
-            service("record", _BOOL_REQUEST, lambda b: s.set_recording(_flag(b))),
-        ]
+        return [service(spec) for spec in protocol.SERVICES]
 
 
 def _flag(body: dict[str, Any]) -> bool:

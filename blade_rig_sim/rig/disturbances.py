@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
-from blade_rig_sim.rig.faults import Fault, Schedule
+from blade_rig_sim.rig.faults import Fault, Schedule, Target
 from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.sensors import CHANNELS, SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
@@ -93,6 +93,7 @@ class Disturbances:
         events = [self._event("end", f, t_s) for f in self.schedule.active]
         self._grown_deg = self.phi_a_deg - self._freeplay0  # a new list keeps what grew
         self.schedule = Schedule(faults)
+        self._sort_acting()
         self._onset: dict[Fault, Any] = {}
         self._dryden: dict[Fault, _Dryden] = {}
         self._apply_servo()
@@ -108,6 +109,8 @@ class Disturbances:
             return []
         t_s = t_ns * 1e-9
         started, ended = self.schedule.advance(t_ns)
+        if started or ended:
+            self._sort_acting()
         for f in started:
             self._onset[f] = self._onset_value(f)
         for f in ended:
@@ -130,6 +133,7 @@ class Disturbances:
         The freeplay back to its configured width.
         """
         self.schedule.restart()
+        self._sort_acting()
         self._onset.clear()
         self._dryden.clear()
         if self.chain is not None:
@@ -138,6 +142,12 @@ class Disturbances:
         self._apply_airspeed(0.0)
         self._grown_deg = 0.0
         self._apply_freeplay(0.0)
+
+    def _sort_acting(self) -> None:
+        """The acting faults by what they act on, sorted once each time one starts or ends."""
+        self._acting: dict[str, tuple[Fault, ...]] = {
+            target: tuple(f for f in self.schedule.active if f.target == target)
+            for target in get_args(Target)}
 
     @staticmethod
     def _event(phase: str, fault: Fault, t_s: float) -> dict[str, Any]:
@@ -157,7 +167,7 @@ class Disturbances:
 
     # --- the servo, the airspeed, the freeplay -----------------------------------------------
     def _apply_servo(self) -> None:
-        active = [f for f in self.schedule.active if f.target == "servo"]
+        active = self._acting["servo"]
 
         def least(kind: str, name: str) -> float | None:
             values = [f.get(name) for f in active if f.kind == kind]
@@ -173,7 +183,7 @@ class Disturbances:
     def gust_mps(self, t_s: float) -> float:
         """The sum of the active gusts at sim time ``t_s`` [m/s]."""
         total = 0.0
-        for f in self.schedule.active:
+        for f in self._acting["airspeed"]:
             if f.kind == "gust_step":
                 total += f.get("amplitude_mps")
             elif f.kind == "gust_1cos":
@@ -203,8 +213,7 @@ class Disturbances:
 
         One write of one kernel number, however many faults grow it (within its range).
         """
-        growing = sum(f.get("rate_degps") * (t_s - f.at_s) for f in self.schedule.active
-                      if f.kind == "freeplay_growth")
+        growing = sum(f.get("rate_degps") * (t_s - f.at_s) for f in self._acting["model"])
         width = min(max(self._freeplay0 + self._grown_deg + growing, _FREEPLAY.lo), _FREEPLAY.hi)
         if width != self.phi_a_deg:
             self.phi_a_deg = width
@@ -218,9 +227,7 @@ class Disturbances:
         angles, rates = list(angles), list(rates)
         stamp = stamp_ns
         lost = False
-        for f in self.schedule.active:
-            if f.target != "sensor":
-                continue
+        for f in self._acting["sensor"]:
             if f.kind in ("stuck", "saturated"):
                 i = CHANNELS.index(f.get("channel"))
                 held = (self._onset[f] if f.kind == "stuck" else

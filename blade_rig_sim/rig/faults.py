@@ -109,7 +109,12 @@ class Fault:
 
     def get(self, name: str, default: ParamValue | None = None) -> Any:
         """A field's value (``default`` when it was not given)."""
-        return dict(self.values).get(name, default)
+        return self.fields.get(name, default)
+
+    @functools.cached_property
+    def fields(self) -> dict[str, ParamValue]:
+        """Its fields by name, made once (a fault is read at every step while it acts)."""
+        return dict(self.values)
 
     @property
     def target(self) -> Target:
@@ -212,15 +217,12 @@ class Schedule:
     def __init__(self, faults: Sequence[Fault] = ()) -> None:
         self.faults = tuple(faults)
         self._state = ["pending"] * len(self.faults)
+        #: The faults acting now, in the list's order (remade only when one starts or ends).
+        self.active: tuple[Fault, ...] = ()
 
     def __bool__(self) -> bool:
         """Whether the list has any fault."""
         return bool(self.faults)
-
-    @property
-    def active(self) -> list[Fault]:
-        """The faults acting now."""
-        return [f for f, s in zip(self.faults, self._state, strict=True) if s == "active"]
 
     def advance(self, t_ns: int) -> tuple[list[Fault], list[Fault]]:
         """The faults that start and those that end at sim time ``t_ns`` [ns]."""
@@ -234,8 +236,12 @@ class Schedule:
                 self._state[i] = "active" if t_ns < end else "done"
                 if t_ns < end:
                     started.append(f)
+        if started or ended:
+            self.active = tuple(f for f, s in zip(self.faults, self._state, strict=True)
+                                if s == "active")
         return started, ended
 
     def restart(self) -> None:
         """Sim time starts again at 0 (a reset): the faults run again, from the first."""
         self._state = ["pending"] * len(self.faults)
+        self.active = ()

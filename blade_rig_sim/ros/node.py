@@ -24,8 +24,6 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,19 +31,19 @@ from blade_rig_sim import protocol
 from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
-from blade_rig_sim.protocol import CONFIG_TOPIC, EVENTS_TOPIC
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import RigSample
 from blade_rig_sim.rig.session import Level, Outcome, ParameterPlan, RigSession
-from blade_rig_sim.ros.qos import COMMANDS, LATCHED, profile
+from blade_rig_sim.ros.interfaces import message_class
+from blade_rig_sim.ros.qos import COMMANDS, profile
 from blade_rig_sim.ros.spinning import run_node
 
 if TYPE_CHECKING:
     from blade_rig_sim.live.server import LiveView
 
-NODE_NAME = "rig_node"
+NODE_NAME = protocol.NODE_NAME
 _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
            "error": DiagnosticStatus.ERROR}
 
@@ -94,30 +92,27 @@ class RigNode(Node):
         sub_events = self._qos_events(SubscriptionEventCallbacks)
         #: The sample streams' publishers by topic (the truth's made with its first sample).
         self.streams = {topic: self._stream(topic) for topic in protocol.SAMPLE_TOPICS}
-        self.pub_diag = self.create_publisher(DiagnosticArray, protocol.DIAGNOSTICS.name,
-                                              profile(protocol.DIAGNOSTICS_QOS))
+        self.pub_diag = self._publisher(protocol.DIAGNOSTICS)
         # latched, and again for every new subscriber: one with the tutorials' volatile QoS
         # gets it too (it would wait forever for a latched message it cannot see)
-        self.pub_config = self.create_publisher(
-            String, CONFIG_TOPIC, LATCHED,
+        self.pub_config = self._publisher(
+            protocol.CONFIG,
             event_callbacks=PublisherEventCallbacks(matched=self._on_config_matched))
-        self.pub_events = self.create_publisher(String, EVENTS_TOPIC,
-                                                profile(protocol.EVENT_QOS))
+        self.pub_events = self._publisher(protocol.EVENTS)
         self.pub_config.publish(String(data=self.session.config_json))
         s = self.session
-        for msg_type, topic, callback, raw in (
-                (Float64MultiArray, protocol.SWASHPLATE, self._on_swashplate, False),
-                (Float64, protocol.PITCH_COMMAND, self._on_pitch_command, False),
-                (JointState, protocol.STAMPED_COMMAND, self._on_stamped_command, True),
-                (Float64, protocol.AIRSPEED, self._on_airspeed, False)):
-            self.create_subscription(msg_type, topic.name, callback, COMMANDS, raw=raw,
-                                     event_callbacks=sub_events(topic.name))
+        for topic, callback, raw in (
+                (protocol.SWASHPLATE, self._on_swashplate, False),
+                (protocol.PITCH_COMMAND, self._on_pitch_command, False),
+                (protocol.STAMPED_COMMAND, self._on_stamped_command, True),
+                (protocol.AIRSPEED, self._on_airspeed, False)):
+            self.create_subscription(message_class(topic.type), topic.name, callback, COMMANDS,
+                                     raw=raw, event_callbacks=sub_events(topic.name))
 
-        # --- services
-        self.create_service(Trigger, "~/reset", lambda _q, r: self._answer(s.reset(), r))
-        self.create_service(SetBool, "~/pause", self._on_pause)
-        self.create_service(SetBool, "~/record", self._on_record)
-        self.create_service(Trigger, "~/step", lambda _q, r: self._answer(s.step_paused(), r))
+        # --- services: the protocol's, each answered by the session's method it names
+        for service in protocol.SERVICES:
+            self.create_service(SetBool if service.takes_flag else Trigger, service.name,
+                                self._service(getattr(s, service.action), service.takes_flag))
 
         # --- the loop
         self.timer = self.create_timer(s.tick_period_s, self._tick)
@@ -125,9 +120,21 @@ class RigNode(Node):
         s.start()
 
     def _stream(self, topic: str) -> Any:
-        msg_type = Clock if topic == protocol.CLOCK.name else JointState
-        return self.create_publisher(msg_type, topic, self._stream_qos,
-                                     event_callbacks=self._pub_events(topic))
+        """A sample stream's publisher, of its topic's type, at ``rig.qos``."""
+        return self.create_publisher(message_class(protocol.BY_NAME[topic].type), topic,
+                                     self._stream_qos, event_callbacks=self._pub_events(topic))
+
+    def _publisher(self, topic: protocol.Topic, **kwargs: Any) -> Any:
+        """A publisher of one of the protocol's topics, of its type, with its QoS."""
+        assert isinstance(topic.qos, protocol.Qos)  # the streams' is rig.qos: _stream
+        return self.create_publisher(message_class(topic.type), topic.name,
+                                     profile(topic.qos), **kwargs)
+
+    def _service(self, method: Any, takes_flag: bool) -> Any:
+        """A service callback: the session's ``method`` (given the request's flag), answered."""
+        if takes_flag:
+            return lambda req, res: self._answer(method(bool(req.data)), res)
+        return lambda _req, res: self._answer(method(), res)
 
     def _report(self) -> None:
         """The once-a-second diagnostics: the window's report, then a new window.
@@ -212,12 +219,6 @@ class RigNode(Node):
 
     def _on_airspeed(self, msg: Float64) -> None:
         self.session.command_airspeed(float(msg.data))
-
-    def _on_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-        return self._answer(self.session.pause(bool(req.data)), res)
-
-    def _on_record(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
-        return self._answer(self.session.set_recording(bool(req.data)), res)
 
     @staticmethod
     def _answer(outcome: Outcome, response: Any) -> Any:
