@@ -17,6 +17,7 @@ from tests.rig_harness import next_domain
 from tests.test_supervisor import running_with, unique_seconds, wait_until
 
 pytestmark = pytest.mark.integration  # the rig, controllers and runners as processes
+pytest_plugins = ["pytester"]
 
 REPO = Path(__file__).resolve().parent.parent
 FLUTTER = {"case": "A", "airspeed_mps": 11.0, "theta0_deg": 0.0, "theta_s_deg": 0.0,
@@ -127,3 +128,28 @@ def test_a_run_past_its_deadline_is_stopped_with_what_it_reached(blade_rig: Benc
     with pytest.raises(RunError, match=r"no end after 8 s of wall time \(deadline_s\).*the rig "
                                        r"had reached t = 0\.\d+ s of 12 s"):
         blade_rig.run(slow, dwell_s=12.0, deadline_s=8.0, **FLUTTER)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_pytest_alone_stops_the_fixtures_rig_and_controller(
+        pytester: pytest.Pytester, sig: signal.Signals) -> None:
+    t = unique_seconds()
+    family = (f"sleep {t} & exec {sys.executable} {REPO / 'examples' / 'minimal_controller.py'}"
+              " --kd 0.0025")
+    pytester.makepyfile(test_long=f"""
+        def test_long(blade_rig):
+            blade_rig.run(["sh", "-c", {family!r}], dwell_s=600.0, **{FLUTTER!r})
+    """)
+    proc = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                             str(pytester.path)], cwd=pytester.path, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert wait_until(lambda: bool(running_with(t)) and bool(running_with(
+            str(pytester.path))), 90)
+        proc.send_signal(sig)  # pytest alone
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == pytest.ExitCode.INTERRUPTED, out[-2000:]
+        assert running_with(t) == [] and running_with(str(pytester.path)) == []
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
