@@ -19,7 +19,13 @@ from blade_rig_sim.analysis.recording import load_recording
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import BagContents, read_bag
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.protocol import EVENTS_TOPIC, SAMPLE_TOPICS, TRUTH_AIRSPEED, TRUTH_JOINT_STATES
+from blade_rig_sim.protocol import (
+    EVENTS_TOPIC,
+    JOINT_STATES,
+    SAMPLE_TOPICS,
+    TRUTH_AIRSPEED,
+    TRUTH_JOINT_STATES,
+)
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.inputs import AIRSPEED_FLOOR_MPS
 from blade_rig_sim.rig.sensors import PRESETS, ChannelSpec, SensorChain, SensorSpec
@@ -274,7 +280,7 @@ def test_faults_set_at_run_time_start_then_and_bad_ones_are_refused_in_a_line() 
                      ('[{"kind": "dropout", "%s": 1}]' % ("x" * 10_000), "unknown field(s) 'xxx"),
                      ("[" + ",".join(['{"kind": "dropout"}'] * 20_000) + "]",
                       "characters long; at most 65536"),
-                     ('[{"kind": "gust_1cos", "amplitude_mps": 1}]', "positive for_s"),
+                     ('[{"kind": "gust_1cos", "amplitude_mps": 1}]', "needs a positive for_s"),
                      ('[{"kind": "dropout", "speed": 1}]', "unknown field"),
                      ('[{"kind": "packet_loss", "probability": 2}]',
                       "probability: 2 is outside [0, 1]")):
@@ -393,3 +399,33 @@ def test_sixty_four_growing_freeplays_add_up_in_one_write_a_step() -> None:
         rig.tick()
     assert rig.disturb.phi_a_deg == pytest.approx(1.0 + 64 * 0.01 * 0.5)
     assert math.degrees(float(rig.stepper.p[P_PHIA])) == pytest.approx(rig.disturb.phi_a_deg)
+
+
+def test_every_kind_carries_the_effect_of_what_it_acts_on() -> None:
+    from blade_rig_sim.rig.faults import KINDS
+
+    for kind in KINDS.values():
+        effects = {"sensor": kind.measure, "servo": kind.servo, "airspeed": kind.gust,
+                   "model": kind.grows or None}
+        assert effects.pop(kind.target) is not None, kind.name
+        assert not any(effects.values()), kind.name  # one target, one effect
+
+
+def test_a_bias_step_offsets_one_measured_angle_from_its_start() -> None:
+    """The kind added as one entry of rig/faults.py's table, and this test."""
+    rig, out, wall = session(rig__faults=json.dumps(
+        [{"kind": "bias_step", "channel": "flap", "bias_rad": 0.01, "at_s": 0.1}]))
+    for _ in range(200):
+        wall.advance(DT)
+        rig.tick()
+    samples = [s for s in out.samples if s.stamp_ns in (50_000_000, 150_000_000)]
+    truth = {s.stamp_ns: s.joints for s in samples}
+    measured = {}
+    for s in samples:
+        data = dict(s.messages)[JOINT_STATES.name]
+        measured[s.stamp_ns] = cdr.decode_joint_states([data], ("flap", "pitch"))
+    before, after = measured[50_000_000], measured[150_000_000]
+    assert before["position"][0, 0] == truth[50_000_000].position[0]
+    assert after["position"][0, 0] == truth[150_000_000].position[0] + 0.01
+    assert after["position"][0, 1] == truth[150_000_000].position[1]  # the other channel
+    assert after["velocity"][0, 0] == truth[150_000_000].velocity[0]  # its rate as it was

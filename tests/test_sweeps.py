@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -140,9 +141,12 @@ def test_malformed_sweeps_are_refused(rows: dict[str, np.ndarray], message: str)
         sweep(FORCED_A, duration_s=1.0, transient_s=0.5, **rows)
 
 
-def test_a_transient_longer_than_the_run_is_refused() -> None:
-    with pytest.raises(InputError, match="transient_s < duration_s"):
-        sweep(FORCED_A, duration_s=1.0, transient_s=2.0, phi=np.zeros(2))
+@pytest.mark.parametrize(("duration_s", "transient_s"), [(1.0, 2.0), (math.inf, 1.0),
+                                                         (math.nan, 1.0), (1e12, 1.0),
+                                                         (2.0, -1.0)])
+def test_a_run_length_no_sweep_can_take_is_refused(duration_s: float, transient_s: float) -> None:
+    with pytest.raises(InputError, match=r"need 0 <= transient < duration <= 100000 s"):
+        sweep(FORCED_A, duration_s=duration_s, transient_s=transient_s, phi=np.zeros(2))
 
 
 def test_a_scheduler_off_this_machine_needs_an_explicit_flag() -> None:

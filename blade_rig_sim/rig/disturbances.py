@@ -11,38 +11,20 @@ without it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, get_args
 
 import numpy as np
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
-from blade_rig_sim.rig.faults import Fault, Schedule, Target
+from blade_rig_sim.rig.faults import KINDS, Fault, Onset, Reading, Schedule, ServoEffect, Target
 from blade_rig_sim.rig.inputs import KernelInputs
-from blade_rig_sim.rig.sensors import CHANNELS, SensorChain, SensorSpec
+from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
 
 FREEPLAY_KEY = "freeplay.phi_a_deg"
 _FREEPLAY = PARAMETERS[FREEPLAY_KEY]
-
-
-@dataclass(frozen=True)
-class Measured:
-    """What ``/joint_states`` carries at a publish: its stamp, the angles and their rates."""
-
-    stamp_ns: int
-    angles: list[float]
-    rates: list[float]
-
-
-@dataclass
-class _Dryden:
-    u: float = 0.0
-    t_s: float | None = None
-    rng: Any = None
 
 
 class Disturbances:
@@ -57,7 +39,7 @@ class Disturbances:
         #: φ_a now [deg]: the configured one, grown by the growing-freeplay faults.
         self.phi_a_deg = self._freeplay0
         self._loss = np.random.default_rng([sensors.seed, 1])
-        self._last: Measured | None = None
+        self._last: Reading | None = None
         self.schedule = Schedule(())
         self.set_faults(faults, 0.0)
 
@@ -95,7 +77,7 @@ class Disturbances:
         self.schedule = Schedule(faults)
         self._sort_acting()
         self._onset: dict[Fault, Any] = {}
-        self._dryden: dict[Fault, _Dryden] = {}
+        self._state: dict[Fault, dict[str, Any]] = {}  # a gust's own (Dryden's filter)
         self._apply_servo()
         self._apply_airspeed(t_s)
         return events
@@ -115,11 +97,11 @@ class Disturbances:
             self._onset[f] = self._onset_value(f)
         for f in ended:
             if f.kind == "freeplay_growth":  # grown to its end (within range), and stays so
-                self._grown_deg = min(max(self._grown_deg + f.get("rate_degps") * f.for_s,
+                self._grown_deg = min(max(self._grown_deg + f.get(KINDS[f.kind].grows) * f.for_s,
                                           _FREEPLAY.lo - self._freeplay0),
                                       _FREEPLAY.hi - self._freeplay0)
             self._onset.pop(f, None)
-            self._dryden.pop(f, None)
+            self._state.pop(f, None)
         if any(f.target == "servo" for f in (*started, *ended)):
             self._apply_servo()
         self._apply_airspeed(t_s)
@@ -135,7 +117,7 @@ class Disturbances:
         self.schedule.restart()
         self._sort_acting()
         self._onset.clear()
-        self._dryden.clear()
+        self._state.clear()
         if self.chain is not None:
             self.chain.reset()
         self._apply_servo()
@@ -154,56 +136,30 @@ class Disturbances:
         return {"event": "fault", "phase": phase, "t_s": round(t_s, 9), **fault.as_dict()}
 
     def _onset_value(self, f: Fault) -> Any:
-        """What a fault holds from its onset: a stuck reading, the servo's position, φ_a."""
-        last = self._last
-        if f.kind == "stuck":
-            i = CHANNELS.index(f.get("channel"))
-            return f.get("value_rad", last.angles[i] if last is not None else 0.0)
-        if f.kind == "frozen_stamp":
-            return last.stamp_ns if last is not None else 0
-        if f.kind == "servo_stuck":
-            return f.get("position_rad", self.servo.theta)
-        return None
+        """What a fault holds from its onset (its kind's ``onset``): a reading, a position."""
+        take = KINDS[f.kind].onset
+        return None if take is None else take(f, Onset(self._last, self.servo.theta))
 
     # --- the servo, the airspeed, the freeplay -----------------------------------------------
     def _apply_servo(self) -> None:
-        active = self._acting["servo"]
-
-        def least(kind: str, name: str) -> float | None:
-            values = [f.get(name) for f in active if f.kind == kind]
-            return min(values) if values else None
-
-        stuck = [self._onset[f] for f in active if f.kind == "servo_stuck"]
-        self.servo.impair(bandwidth_hz=least("servo_bandwidth", "bandwidth_hz"),
-                          rate_limit_radps=least("servo_rate_limit", "rate_limit_radps"),
-                          dead_band_rad=max((f.get("width_rad") for f in active
-                                             if f.kind == "servo_dead_band"), default=0.0),
-                          stuck_at=stuck[-1] if stuck else None)
+        """The acting servo faults, the worst of each kind's values, on the servo."""
+        values: dict[str, list[float]] = {}
+        effects: dict[str, ServoEffect] = {}
+        for f in self._acting["servo"]:
+            effect = KINDS[f.kind].servo
+            assert effect is not None
+            values.setdefault(effect.argument, []).append(effect.value(f, self._onset.get(f)))
+            effects[effect.argument] = effect
+        self.servo.impair(**{arg: effects[arg].combine(v) for arg, v in values.items()})
 
     def gust_mps(self, t_s: float) -> float:
-        """The sum of the active gusts at sim time ``t_s`` [m/s]."""
+        """The sum of the active gusts at sim time ``t_s`` [m/s] (each its kind's ``gust``)."""
         total = 0.0
         for f in self._acting["airspeed"]:
-            if f.kind == "gust_step":
-                total += f.get("amplitude_mps")
-            elif f.kind == "gust_1cos":
-                total += 0.5 * f.get("amplitude_mps") * (
-                    1.0 - math.cos(2 * math.pi * (t_s - f.at_s) / f.for_s))
-            elif f.kind == "dryden":
-                total += self._dryden_at(f, t_s)
+            gust = KINDS[f.kind].gust
+            assert gust is not None
+            total += gust(f, t_s, self.inputs.airspeed_set, self._state.setdefault(f, {}))
         return total
-
-    def _dryden_at(self, f: Fault, t_s: float) -> float:
-        """The first-order Gauss–Markov form of Dryden's longitudinal filter, exact at any Δt."""
-        d = self._dryden.get(f)
-        if d is None:
-            d = self._dryden[f] = _Dryden(rng=np.random.default_rng(int(f.get("seed", 0))))
-        if d.t_s is not None and t_s > d.t_s:
-            a = math.exp(-self.inputs.airspeed_set * (t_s - d.t_s) / f.get("scale_m"))
-            d.u = a * d.u + f.get("intensity_mps") * math.sqrt(1 - a * a) * float(
-                d.rng.standard_normal())
-        d.t_s = t_s
-        return d.u
 
     def _apply_airspeed(self, t_s: float) -> None:
         self.inputs.set_gust(self.gust_mps(t_s))
@@ -213,32 +169,24 @@ class Disturbances:
 
         One write of one kernel number, however many faults grow it (within its range).
         """
-        growing = sum(f.get("rate_degps") * (t_s - f.at_s) for f in self._acting["model"])
+        growing = sum(f.get(KINDS[f.kind].grows) * (t_s - f.at_s) for f in self._acting["model"])
         width = min(max(self._freeplay0 + self._grown_deg + growing, _FREEPLAY.lo), _FREEPLAY.hi)
         if width != self.phi_a_deg:
             self.phi_a_deg = width
             self.stepper.set_scalar(FREEPLAY_KEY, width)
 
     # --- the measurement ---------------------------------------------------------------------
-    def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Measured | None:
-        """What ``/joint_states`` carries at this publish, or None when it carries nothing."""
+    def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Reading | None:
+        """What ``/joint_states`` carries at this publish, or None when it carries nothing.
+
+        The sensors' reading, then each acting sensor fault's ``measure`` in the list's order.
+        """
         if self.chain is not None:
             angles, rates = self.chain.measure(stamp_ns, angles, rates)
-        angles, rates = list(angles), list(rates)
-        stamp = stamp_ns
-        lost = False
+        reading = Reading(stamp_ns, list(angles), list(rates))
         for f in self._acting["sensor"]:
-            if f.kind in ("stuck", "saturated"):
-                i = CHANNELS.index(f.get("channel"))
-                held = (self._onset[f] if f.kind == "stuck" else
-                        min(max(angles[i], -f.get("limit_rad")), f.get("limit_rad")))
-                if held != angles[i]:
-                    angles[i], rates[i] = held, 0.0
-            elif f.kind == "frozen_stamp":
-                stamp = self._onset[f]
-            elif f.kind == "dropout":
-                lost = True
-            elif f.kind == "packet_loss":
-                lost = lost or float(self._loss.random()) < f.get("probability")
-        self._last = Measured(stamp, angles, rates)
-        return None if lost else self._last
+            effect = KINDS[f.kind].measure
+            assert effect is not None
+            effect(f, self._onset.get(f), reading, self._loss)
+        self._last = reading
+        return None if reading.lost else reading

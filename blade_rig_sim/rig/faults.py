@@ -13,9 +13,11 @@ from __future__ import annotations
 import functools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
+
+import numpy as np
 
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
@@ -25,12 +27,53 @@ from blade_rig_sim.protocol import JOINTS
 Target = Literal["sensor", "servo", "airspeed", "model"]
 
 
+@dataclass
+class Reading:
+    """One publish's ``/joint_states``: its stamp [ns], angles [rad] and rates [rad/s].
+
+    The sensor faults acting change it in turn, in the list's order; ``lost``: not sent.
+    """
+
+    stamp_ns: int
+    angles: list[float]
+    rates: list[float]
+    lost: bool = False
+
+
+@dataclass(frozen=True)
+class Onset:
+    """What a fault may take hold of when it starts: the last reading, the servo's position."""
+
+    last: Reading | None
+    servo_rad: float
+
+
+#: A sensor fault's effect: ``(fault, its onset value, the reading, the loss RNG)`` → None.
+SensorEffect = Callable[["Fault", Any, Reading, np.random.Generator], None]
+#: A gust's value [m/s]: ``(fault, sim time [s], set point U [m/s], its own state)``.
+GustEffect = Callable[["Fault", float, float, dict[str, Any]], float]
+
+
+@dataclass(frozen=True)
+class ServoEffect:
+    """A servo fault's effect: the :meth:`~.servo.Servo.impair` argument it sets, and its value.
+
+    ``combine`` takes the values of several acting at once to one (the worst of them).
+    """
+
+    argument: str
+    value: Callable[[Fault, Any], float]
+    combine: Callable[[list[float]], float]
+
+
 @dataclass(frozen=True)
 class FaultKind:
     """One kind of fault or disturbance: what it does, on what, with which fields.
 
     A field is a :class:`ParamSpec` (its default gives its type, its range or choices bound
-    it); those in ``optional`` may be left out.
+    it); those in ``optional`` may be left out. Its effect is data too, the one for its
+    ``target``: ``measure`` (sensor), ``servo``, ``gust`` (airspeed) or ``grows`` (model: the
+    field that is dφ_a/dt [deg/s]); ``onset`` takes what it holds when it starts.
     """
 
     name: str
@@ -38,52 +81,126 @@ class FaultKind:
     doc: str
     fields: tuple[ParamSpec, ...] = ()
     optional: tuple[str, ...] = ()
+    needs_length: bool = False  # for_s is required and positive
+    onset: Callable[[Fault, Onset], Any] | None = None
+    measure: SensorEffect | None = None
+    servo: ServoEffect | None = None
+    gust: GustEffect | None = None
+    grows: str = ""
+
+
+def _channel(f: Fault) -> int:
+    return JOINTS.index(f.get("channel"))
+
+
+def _hold(r: Reading, i: int, value: float) -> None:
+    """Angle ``i`` reads ``value``, and its rate 0 while it is held away from the truth."""
+    if value != r.angles[i]:
+        r.angles[i], r.rates[i] = value, 0.0
+
+
+def _saturate(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
+    limit = f.get("limit_rad")
+    i = _channel(f)
+    _hold(r, i, min(max(r.angles[i], -limit), limit))
+
+
+def _lose(f: Fault, _onset: Any, r: Reading, rng: np.random.Generator) -> None:
+    r.lost = r.lost or float(rng.random()) < f.get("probability")  # one draw while not lost
+
+
+def _bias(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
+    r.angles[_channel(f)] += f.get("bias_rad")
+
+
+def _one_minus_cos(f: Fault, t_s: float, _u: float, _state: dict[str, Any]) -> float:
+    peak = float(f.get("amplitude_mps"))
+    return 0.5 * peak * (1.0 - math.cos(2 * math.pi * (t_s - f.at_s) / f.for_s))
+
+
+def _dryden(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """The first-order Gauss–Markov form of Dryden's longitudinal filter, exact at any Δt."""
+    if not state:
+        state.update(u=0.0, t_s=None, rng=np.random.default_rng(int(f.get("seed", 0))))
+    if state["t_s"] is not None and t_s > state["t_s"]:
+        a = math.exp(-u_set * (t_s - state["t_s"]) / f.get("scale_m"))
+        state["u"] = a * state["u"] + f.get("intensity_mps") * math.sqrt(1 - a * a) * float(
+            state["rng"].standard_normal())
+    state["t_s"] = t_s
+    return float(state["u"])
+
+
+def _field(name: str) -> Callable[[Fault, Any], float]:
+    return lambda f, _onset: float(f.get(name))
 
 
 _CHANNEL = ParamSpec("channel", "pitch", "the angle's joint", choices=JOINTS)
 _ANGLE = math.pi
-#: Every kind, by name: the table the docs print and :func:`parse` checks against.
+#: Every kind, by name: the table the docs print, :func:`parse` checks against and
+#: :class:`~.disturbances.Disturbances` applies.
 KINDS: dict[str, FaultKind] = {k.name: k for k in (
-    FaultKind("dropout", "sensor", "no `/joint_states` messages at all while it lasts"),
+    FaultKind("dropout", "sensor", "no `/joint_states` messages at all while it lasts",
+              measure=lambda f, o, r, rng: setattr(r, "lost", True)),
     FaultKind("packet_loss", "sensor", "each `/joint_states` message lost with a probability "
               "(drawn from `rig.sensors.seed`)",
-              (ParamSpec("probability", 0.0, "the chance a message is lost", lo=0.0, hi=1.0),)),
+              (ParamSpec("probability", 0.0, "the chance a message is lost", lo=0.0, hi=1.0),),
+              measure=_lose),
     FaultKind("frozen_stamp", "sensor", "`/joint_states` keeps the header stamp it had when "
-              "the fault began; the values go on"),
+              "the fault began; the values go on",
+              onset=lambda f, o: o.last.stamp_ns if o.last is not None else 0,
+              measure=lambda f, onset, r, rng: setattr(r, "stamp_ns", onset)),
     FaultKind("stuck", "sensor", "one angle reads a constant and its rate 0",
               (_CHANNEL, ParamSpec("value_rad", 0.0, "the value read (absent: the reading at "
-                                   "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE)), ("value_rad",)),
+                                   "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE)), ("value_rad",),
+              onset=lambda f, o: f.get("value_rad", o.last.angles[_channel(f)]
+                                       if o.last is not None else 0.0),
+              measure=lambda f, onset, r, rng: _hold(r, _channel(f), onset)),
     FaultKind("saturated", "sensor", "one angle reads at most ±limit (its rate 0 while "
               "clipped)", (_CHANNEL, ParamSpec("limit_rad", 0.0, "the reading's bound",
-                                               unit="rad", lo=0.0, hi=_ANGLE, lo_open=True))),
+                                               unit="rad", lo=0.0, hi=_ANGLE, lo_open=True)),
+              measure=_saturate),
+    FaultKind("bias_step", "sensor", "one angle reads a constant offset more from its start "
+              "(its rate as it was)",
+              (_CHANNEL, ParamSpec("bias_rad", 0.0, "the offset", unit="rad", lo=-_ANGLE,
+                                   hi=_ANGLE)),
+              measure=_bias),
     FaultKind("servo_stuck", "servo", "the pitch servo holds a position whatever it is "
               "commanded", (ParamSpec("position_rad", 0.0, "where (absent: where it is at "
                                       "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE),),
-              ("position_rad",)),
+              ("position_rad",), onset=lambda f, o: f.get("position_rad", o.servo_rad),
+              servo=ServoEffect("stuck_at", lambda f, onset: float(onset),
+                                lambda values: values[-1])),
     FaultKind("servo_rate_limit", "servo", "the servo's rate limit lowered",
               (ParamSpec("rate_limit_radps", 0.0, "the new rate limit", unit="rad/s", lo=0.0,
-                         hi=1e3, lo_open=True),)),
+                         hi=1e3, lo_open=True),),
+              servo=ServoEffect("rate_limit_radps", _field("rate_limit_radps"), min)),
     FaultKind("servo_bandwidth", "servo", "the servo's bandwidth dropped",
               (ParamSpec("bandwidth_hz", 0.0, "the new natural frequency", unit="Hz", lo=0.0,
-                         hi=1e3, lo_open=True),)),
+                         hi=1e3, lo_open=True),),
+              servo=ServoEffect("bandwidth_hz", _field("bandwidth_hz"), min)),
     FaultKind("servo_dead_band", "servo", "the servo ignores an error below half the band "
               "and follows the rest", (ParamSpec("width_rad", 0.0, "the band's width",
-                                                 unit="rad", lo=0.0, hi=1.0),)),
+                                                 unit="rad", lo=0.0, hi=1.0),),
+              servo=ServoEffect("dead_band_rad", _field("width_rad"), max)),
     FaultKind("gust_step", "airspeed", "U steps by an amount",
-              (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),)),
+              (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
+              gust=lambda f, t_s, u, state: float(f.get("amplitude_mps"))),
     FaultKind("gust_1cos", "airspeed", "U + A/2 (1 − cos 2π(t − at_s)/for_s): a discrete gust "
               "of peak A lasting `for_s` (required)",
-              (ParamSpec("amplitude_mps", 0.0, "the peak A", unit="m/s", lo=-50.0, hi=50.0),)),
+              (ParamSpec("amplitude_mps", 0.0, "the peak A", unit="m/s", lo=-50.0, hi=50.0),),
+              needs_length=True, gust=_one_minus_cos),
     FaultKind("dryden", "airspeed", "Dryden longitudinal turbulence u_g: first-order "
               "Gauss–Markov with σ_u and time constant L_u/U (spectrum σ_u² 2L_u/(πU) / "
               "(1 + (L_u ω/U)²)), one-sided",
               (ParamSpec("intensity_mps", 0.0, "σ_u", unit="m/s", lo=0.0, hi=20.0),
                ParamSpec("scale_m", 0.0, "the length scale L_u", unit="m", lo=0.0, hi=1e4,
                          lo_open=True),
-               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",)),
+               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
+              gust=_dryden),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",
-              (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),)),
+              (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),),
+              grows="rate_degps"),
 )}
 #: When a fault starts and how long it lasts, checked as every field is (the longest run's
 #: length bounds both, so that no time overflows the nanosecond grid).
@@ -189,8 +306,8 @@ def _fault(item: object, where: str, now_s: float) -> Fault:
         raise InputError(f"{where}: unknown field(s) {_names(unknown)}")
     at = _timing(item, "at_s", where, now_s)
     length = _timing(item, "for_s", where, math.inf)
-    if kind.name == "gust_1cos" and not (math.isfinite(length) and length > 0):
-        raise InputError(f"{where}: a 1 − cos gust needs a positive for_s")
+    if kind.needs_length and not (math.isfinite(length) and length > 0):
+        raise InputError(f"{where}: needs a positive for_s")
     values = []
     for f in kind.fields:
         if f.key in item:
