@@ -115,7 +115,9 @@ EVENTS = Topic(
     "JSON events: `{\"event\": \"reset\", \"t_before_s\": …}` when sim time starts again at 0; "
     "`{\"event\": \"parameters\", \"t_s\": …, \"changes\": {…}}` where a change takes effect; "
     "`{\"event\": \"fault\", \"phase\": \"start\" or \"end\", \"t_s\": …, \"kind\": …, …}` "
-    "where a fault of `rig.faults` starts and ends")
+    "where a fault of `rig.faults` starts and ends; `{\"event\": \"airspeed_held\", \"phase\": "
+    "…, \"t_s\": …, \"wanted_mps\": …, \"seen_mps\": …}` where U + gust leaves the airspeed "
+    "the blade is stepped at, and comes back")
 SWASHPLATE = Topic("/swashplate", "std_msgs/msg/Float64MultiArray", "in", COMMAND_QOS,
                    "[θ0 rad, θs rad, Ω rad/s]: the swashplate law from now on")
 PITCH_COMMAND = Topic(
