@@ -225,9 +225,10 @@ class Bench:
             print(f"run {run_name}: the rig's warnings ({log}):", *warnings, sep="\n  ",
                   file=sys.stderr)
         if "error" in entry:
-            raise RunError("\n  ".join([
-                f"run {run_name}: {entry['error']}; the rig had reached t = "
-                f"{entry['ended_at_s']} s of {dwell_s:g} s", *warnings]))
+            reached = ("the rig was stopped before it reported" if entry["ended_at_s"] is None
+                       else f"the rig had reached t = {entry['ended_at_s']} s of {dwell_s:g} s")
+            raise RunError("\n  ".join([f"run {run_name}: {entry['error']}; {reached}",
+                                         *warnings]))
         summary = entry.get("summary") or {}
         return RunResult(
             run_name, Path(entry["bag"]), log, int(entry["exit_code"]),
