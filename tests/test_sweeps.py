@@ -17,7 +17,8 @@ from blade_rig_sim.analysis.lyapunov import largest_lyapunov
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import preset
 from blade_rig_sim.report.bifurcation import bifurcation
-from blade_rig_sim.report.sweeps import SweepResult, connect, sweep
+from blade_rig_sim.report.cluster import connect
+from blade_rig_sim.report.sweeps import SweepResult, sweep
 
 FORCED_A = preset("A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5, freq_hz=10.0,
                   initial__phi_rad=0.0, initial__phi_dot_radps=0.0)
@@ -183,7 +184,7 @@ def test_the_timeout_holds_against_a_server_that_is_not_dask() -> None:
 def test_a_tls_cluster_is_used_with_its_certificates(tmp_path: Path) -> None:
     from distributed import Security
 
-    from blade_rig_sim.report.sweeps import SchedulerTLS
+    from blade_rig_sim.report.cluster import SchedulerTLS
 
     security = Security.temporary()
     files = {}

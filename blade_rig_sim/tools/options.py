@@ -124,7 +124,7 @@ def add_sweep_options(p: argparse.ArgumentParser) -> None:
 @contextlib.contextmanager
 def scheduler(args: argparse.Namespace) -> Iterator[Any]:
     """The dask client ``--scheduler`` names (None without one), closed at the end."""
-    from blade_rig_sim.report.sweeps import SchedulerTLS, connect
+    from blade_rig_sim.report.cluster import SchedulerTLS, connect
 
     tls_files = (args.tls_ca, args.tls_cert, args.tls_key)
     if any(tls_files) and not all(tls_files):
