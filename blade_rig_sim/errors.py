@@ -7,6 +7,8 @@ one clear line and exit with status 2 instead of a traceback.
 
 from __future__ import annotations
 
+__all__ = ["BagError", "BladeRigError", "ConfigError", "InputError"]
+
 
 class BladeRigError(Exception):
     """Base class of every error this package raises on purpose."""

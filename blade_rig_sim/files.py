@@ -19,6 +19,10 @@ from pathlib import Path
 
 from blade_rig_sim.errors import InputError
 
+__all__ = ["MAX_TEXT_BYTES", "MEMORY_SHARE", "atomic_output", "check_memory", "memory_budget",
+           "output_dir", "plain_name", "read_text", "write_text"]
+
+
 #: The largest configuration, run sheet or parameters file read [bytes].
 MAX_TEXT_BYTES = 1 << 20
 #: Share of the machine's memory one computation may plan to use.

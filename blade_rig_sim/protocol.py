@@ -17,6 +17,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+__all__ = ["AERO", "AIRSPEED", "AIRSPEED_JOINTS", "BY_NAME", "CLOCK", "COMMAND_QOS",
+           "COMMAND_TOPICS", "CONFIG", "CONFIG_METADATA", "CONFIG_TOPIC", "DIAGNOSTICS",
+           "DIAGNOSTICS_QOS", "DIAGNOSTIC_KEYS", "ENDINGS", "EVENTS", "EVENTS_METADATA",
+           "EVENTS_TOPIC", "EVENT_QOS", "HARDWARE_ID", "JOINTS", "JOINT_STATES", "LATCHED_QOS",
+           "LIVE_CHANNELS", "LIVE_MOTION", "LIVE_POINCARE", "LIVE_SAMPLES", "NODE_NAME",
+           "PITCH_APPLIED", "PITCH_COMMAND", "PITCH_JOINTS", "PROGRESS_PREFIX",
+           "RECORDING_METADATA", "RESET_METADATA", "SAMPLE_TOPICS", "SECTION_JOINT", "SERVICES",
+           "STAMPED_COMMAND", "STAMPED_COMMAND_TOPIC", "STAMPED_JOINTS", "STATUS_NAME",
+           "STREAM_QOS", "SUBPROTOCOLS", "SWASHPLATE", "TABLES", "TOPICS", "TRUTH_AIRSPEED",
+           "TRUTH_JOINT_STATES", "TRUTH_TOPICS", "Durability", "Ending", "Qos", "Reliability",
+           "Service", "Topic", "diagnostics_table", "endings_table", "live_table",
+           "markdown_tables", "strip_joints", "topics_table"]
+
+
 Reliability = Literal["reliable", "best_effort"]
 Durability = Literal["volatile", "transient_local"]
 

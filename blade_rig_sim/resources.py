@@ -15,6 +15,9 @@ from pathlib import Path
 
 from blade_rig_sim.errors import ConfigError
 
+__all__ = ["DEFAULT_CONFIG", "PACKAGE", "default_config_path", "share_dirs", "share_file"]
+
+
 PACKAGE = "blade_rig_sim"
 DEFAULT_CONFIG = "rig.yaml"
 

@@ -116,3 +116,28 @@ def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
     bad.write_text("def f():\n    from blade_rig_sim.ros.node import RigNode\n")
     assert upward_imports("model.bad", bad) == {"ros.node"}  # the rule, not just the parser
     assert upward_imports("tools.bad", bad) == set()  # the tools may use the ROS layer
+
+
+def test_every_module_names_its_public_face_in_dunder_all() -> None:
+    """Each module's ``__all__`` lists what it defines for others (python-control's and
+    rosbags' habit): every name in it exists, and every public class and function it
+    defines is in it, so the API reference and a reader see the same face."""
+    import importlib
+
+    missing = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        defined = {n.name for n in tree.body if isinstance(
+            n, (ast.FunctionDef, ast.ClassDef)) and not n.name.startswith("_")}
+        if path.name == "__main__.py" or (path.name == "__init__.py" and not defined):
+            continue
+        name = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+        module = importlib.import_module(name.removesuffix(".__init__"))
+        public = getattr(module, "__all__", None)
+        if public is None:
+            missing.append(f"{name}: no __all__")
+            continue
+        missing += [f"{name}: {n} is in __all__ but not defined" for n in public
+                    if not hasattr(module, n)]
+        missing += [f"{name}: {n} is public but not in __all__" for n in defined - set(public)]
+    assert not missing, "\n".join(missing)

@@ -15,6 +15,10 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.model.params import SimConfig
 
+__all__ = ["Amplitude", "FloatArray", "amplitudes", "before_after", "reference_phi",
+           "run_amplitude", "steady_window", "window_amplitude"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 

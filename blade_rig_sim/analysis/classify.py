@@ -23,6 +23,9 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.sections import distinct_points, period_order
 
+__all__ = ["Classification", "Clock", "Evidence", "FloatArray", "classify_motion"]
+
+
 FloatArray = npt.NDArray[np.float64]
 Clock = Literal["external", "maxima", "none"]
 _CLOCK_TEXT = {"external": "external", "maxima": "internal (φ' = 0 maxima)", "none": "none"}

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+__all__ = ["DEFAULTS", "AnalysisDefaults"]
+
 
 @dataclass(frozen=True, kw_only=True)
 class AnalysisDefaults:

@@ -22,6 +22,9 @@ from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.stepping.stepper import BatchStepper
 
+__all__ = ["Benettin", "FloatArray", "direction", "largest_lyapunov", "renorm_steps"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 

@@ -11,6 +11,10 @@ from pathlib import Path
 
 import matplotlib
 
+__all__ = ["DEG", "DPI", "MAX_LINE_POINTS", "MAX_ORBIT_S", "fault_spans", "plot_comparison",
+           "plot_recording", "run_title"]
+
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np

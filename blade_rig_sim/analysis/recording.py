@@ -36,6 +36,11 @@ from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.protocol import EVENTS_TOPIC, STAMPED_COMMAND_TOPIC
 from blade_rig_sim.stepping.trajectory import Trajectory
 
+__all__ = ["AERO_TOPIC", "JOINT_TOPIC", "MAX_MESSAGE_BYTES", "MIN_SAMPLES", "PITCH_TOPIC",
+           "RESTART_S", "TRUTH_TOPIC", "FloatArray", "JointNames", "Recording", "load_recording",
+           "load_segments"]
+
+
 FloatArray = npt.NDArray[np.float64]
 #: The longest message of an analysed topic (a JointState of a hundred joints is 5 KB; one of
 #: ten million names, 80 MB, would take gigabytes to decode) [bytes].

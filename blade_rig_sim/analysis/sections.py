@@ -26,6 +26,11 @@ from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.stepping.stepper import BatchStepper, SampleBuffer
 
+__all__ = ["ROOT_BISECTIONS", "STREAM_LABELS", "FloatArray", "Section", "SectionStream",
+           "StreamedSections", "after_transient", "distinct_points", "external_section", "hermite",
+           "internal_section", "maxima_section", "period_order"]
+
+
 FloatArray = npt.NDArray[np.float64]
 #: The state columns a section stream samples.
 STREAM_LABELS = ("phi", "phi_dot")

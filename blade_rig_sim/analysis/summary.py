@@ -18,6 +18,9 @@ from blade_rig_sim.analysis.lyapunov import largest_lyapunov
 from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import after_transient, external_section, maxima_section
 
+__all__ = ["FloatArray", "Summary", "classify", "dominant_frequencies", "summarize"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 

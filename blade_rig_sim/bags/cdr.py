@@ -21,6 +21,11 @@ from rosbags.serde import SerdeError
 from blade_rig_sim.bags.writer import TYPESTORE
 from blade_rig_sim.errors import BagError
 
+__all__ = ["CLOCK", "FLOAT64", "FLOAT64_ARRAY", "JOINT_STATE", "STRING", "JointLayout", "clock",
+           "decode", "decode_joint_states", "float64", "float64_array", "joint_state",
+           "joint_state_layout", "string"]
+
+
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
 FLOAT64 = "std_msgs/msg/Float64"

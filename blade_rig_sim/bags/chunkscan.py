@@ -23,6 +23,11 @@ from mcap.stream_reader import StreamReader
 
 from blade_rig_sim.errors import BagError
 
+__all__ = ["MAX_CHUNK_BYTES", "OP_MESSAGE", "MessageBatch", "MessageRecords",
+           "OversizedChunkError", "decompress", "find_records", "iter_batches", "message_records",
+           "scan_chunk"]
+
+
 OP_MESSAGE = 0x05
 _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 

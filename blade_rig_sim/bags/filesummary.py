@@ -23,6 +23,9 @@ from blade_rig_sim.bags.metadata import QosDict, parse_qos
 from blade_rig_sim.bags.seal import scan
 from blade_rig_sim.errors import BagError
 
+__all__ = ["READ_ERRORS", "ChunkSpan", "FileSummary", "TopicSummary", "damaged", "file_summary"]
+
+
 #: What the mcap and zstd readers raise on a damaged or truncated file (a damaged length
 #: field can make the mcap reader ask for gigabytes: MemoryError is a damaged file here).
 READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,

@@ -20,6 +20,11 @@ import yaml
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.files import read_text
 
+__all__ = ["INFINITE_TIME", "MAX_VERSION", "METADATA_FILE", "BagMetadata", "FileMeta", "QosDict",
+           "TopicMeta", "parse_qos", "qos_profile", "qos_yaml", "read_metadata_yaml",
+           "write_metadata_yaml"]
+
+
 METADATA_FILE = "metadata.yaml"
 #: The newest rosbag2 metadata version this reader understands (Jazzy writes 9).
 MAX_VERSION = 9

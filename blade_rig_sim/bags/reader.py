@@ -43,6 +43,10 @@ from blade_rig_sim.bags.metadata import BagMetadata, QosDict, read_metadata_yaml
 from blade_rig_sim.errors import BagError
 from blade_rig_sim.protocol import CONFIG_METADATA
 
+__all__ = ["Bag", "BagContents", "BagInfo", "BagMessage", "FileInfo", "TopicInfo", "bag_files",
+           "bag_info", "read_bag", "read_metadata"]
+
+
 _INDEX = re.compile(r"_(\d+)\.mcap$")
 
 

@@ -22,6 +22,8 @@ from blade_rig_sim.bags.writer import DEFAULT_FLUSH_INTERVAL_S, type_hash
 from blade_rig_sim.errors import BagError
 from blade_rig_sim.protocol import RECORDING_METADATA
 
+__all__ = ["RepairReport", "repair"]
+
 
 @dataclass(frozen=True)
 class RepairReport:

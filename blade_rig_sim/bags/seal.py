@@ -41,6 +41,9 @@ from mcap.records import (
 from blade_rig_sim.bags.chunkscan import decompress, find_records, message_records
 from blade_rig_sim.errors import BagError
 
+__all__ = ["MAGIC", "Scan", "scan", "seal"]
+
+
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEADER = 9  # opcode (1) and length (8)
 _PARSE_ERRORS = (McapError, ValueError, EOFError, struct.error, KeyError, RuntimeError,

@@ -29,6 +29,10 @@ from blade_rig_sim.bags.seal import seal
 from blade_rig_sim.errors import BagError
 from blade_rig_sim.protocol import RECORDING_METADATA
 
+__all__ = ["DEFAULT_CHUNK_BYTES", "DEFAULT_FLUSH_INTERVAL_S", "RESERVE_BYTES", "TYPESTORE",
+           "BagWriter", "mcap_name", "type_definition", "type_hash"]
+
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DEFAULT_FLUSH_INTERVAL_S = 1.0
 DEFAULT_CHUNK_BYTES = 4 * 1024 * 1024

@@ -37,6 +37,11 @@ from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.parameters import SUPPRESSOR_PARAMETERS
 from blade_rig_sim.rig.servo import ServoSpec
 
+__all__ = ["DEFAULT_SERVO", "DEFAULT_WEIGHTS", "MEASURED", "FloatArray", "Suppressor",
+           "SuppressorLaw", "Weights", "delay_margin", "design", "loop_matrix", "spectral_radius",
+           "write_design"]
+
+
 FloatArray = npt.NDArray[np.float64]
 #: What the controller measures: /joint_states (β', β, φ', φ) and /pitch/applied (θ_con, θ_con').
 MEASURED = ("beta_dot", "beta", "phi_dot", "phi", *SERVO_STATES)

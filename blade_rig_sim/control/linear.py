@@ -46,6 +46,10 @@ from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.servo import ServoSpec
 from blade_rig_sim.stepping.stepper import kernel_inputs, packed_parameters
 
+__all__ = ["DEFAULT_SERVO", "INPUTS", "KINK_TOL_RAD", "OUTPUTS", "RESIDUAL", "SERVO_STATES",
+           "STEP", "FloatArray", "LinearModel", "Side", "equilibrium", "linearize"]
+
+
 FloatArray = npt.NDArray[np.float64]
 Side = Literal["auto", "inside", "outside", "equivalent"]
 OUTPUTS = ("beta", "phi", "beta_dot", "phi_dot")

@@ -17,6 +17,9 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
+__all__ = ["DASHBOARD", "FILES", "IDLE_TIMEOUT_S", "MAX_CONNECTIONS", "DashboardServer"]
+
+
 DASHBOARD = Path(__file__).resolve().parent / "dashboard"
 FILES = {"/": "index.html", "/index.html": "index.html", "/dashboard.js": "dashboard.js",
          "/dashboard.css": "dashboard.css"}

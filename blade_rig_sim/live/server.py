@@ -42,6 +42,12 @@ from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import JointValues, RigSample
 from blade_rig_sim.rig.session import Outcome, RigSession
 
+__all__ = ["CHANNELS", "CONFIG_SCHEMA", "DIAGNOSTICS_SCHEMA", "JOINT_STATE_SCHEMA",
+           "LOOPBACK_NAMES", "MOTION_PERIOD_S", "MOTION_SCHEMA", "NAMED_ORIGINS", "PHI_HISTORY",
+           "POINCARE_SCHEMA", "SAMPLES", "SAMPLES_SCHEMA", "SECTION_HISTORY", "LiveView",
+           "allowed_origins", "host_names"]
+
+
 #: Names by which a browser on this machine reaches a loopback server.
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
 #: Named choices for ``rig.live_allowed_origins`` (the Foxglove web app).

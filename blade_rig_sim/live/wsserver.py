@@ -41,6 +41,12 @@ from websockets.typing import Origin, Subprotocol
 
 from blade_rig_sim import protocol
 
+__all__ = ["BACKLOG", "ERROR", "INFO", "MAX_CLIENTS", "MAX_FRAME_BYTES", "OP_MESSAGE_DATA",
+           "OP_SERVICE_CALL_REQUEST", "OP_SERVICE_CALL_RESPONSE", "REQUEST_TIMEOUT_S",
+           "SUBPROTOCOLS", "WARNING", "Access", "ChannelHandle", "FoxgloveServer", "Handlers",
+           "ServiceSpec"]
+
+
 SUBPROTOCOLS = tuple(Subprotocol(p) for p in protocol.SUBPROTOCOLS)
 #: Clients connected at once, at most.
 MAX_CLIENTS = 16

@@ -17,6 +17,12 @@ import numpy.typing as npt
 from blade_rig_sim.model.elementary import exp_small
 from blade_rig_sim.model.params import PARAMETERS, Airfoil
 
+__all__ = ["A0", "A1", "A2", "A3", "A4", "A5", "B3", "B4", "B5", "B6", "DEG_PER_RAD",
+           "LIFT_EXP_RATE_PER_DEG", "LIFT_EXP_SCALE", "LIFT_EXP_START_DEG", "LIFT_POLY_START_DEG",
+           "MOMENT_BREAK_DEG", "StaticCurves", "lift_deficit", "moment_deficit", "static_curves",
+           "table_airfoil"]
+
+
 DEG_PER_RAD = 180.0 / math.pi
 
 # Table 2, lift polynomial on 10° <= α < 15.6° in powers of (α − 10°).

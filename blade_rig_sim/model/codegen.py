@@ -53,6 +53,8 @@ from blade_rig_sim.model.kernel_source import (
     Arithmetic,
 )
 
+__all__ = ["cache_dir", "compiled", "compiled_for", "render", "write_once"]
+
 
 def _strips(template: str, n: int) -> list[str]:
     return [template.format(i=i, k=4 + 6 * i, rbar=P_FIXED + i, delta=P_FIXED + n + i)

@@ -20,6 +20,9 @@ import math
 import numba
 import numpy as np
 
+__all__ = ["EXP_SMALL_DOMAIN", "atan", "atan2", "exp_small", "sincos"]
+
+
 # Cephes atan.c (S. L. Moshier): x + x³ P(x²)/Q(x²) on |x| ≤ tan(π/8) after range reduction.
 _P0, _P1, _P2, _P3, _P4 = (
     -8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,

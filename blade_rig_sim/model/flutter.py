@@ -22,6 +22,12 @@ from blade_rig_sim.model.freeplay import (
 )
 from blade_rig_sim.model.params import Model
 
+__all__ = ["SCAN_MAX_MPS", "SCAN_STEP_MPS", "BiasedBalance", "DescribingFunctionCurve",
+           "FloatArray", "LinearSystem", "biased_balance", "describing_function_curve",
+           "divergence_speed", "eq20_coefficients", "eq20_flutter_speed", "flutter_speed",
+           "lco_amplitude", "linear_system", "natural_frequencies_hz", "strip_sums"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 #: Airspeed scan for flutter onset (§6.1: 0.05 m/s steps, then bisection).

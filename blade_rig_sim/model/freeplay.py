@@ -15,6 +15,10 @@ import numpy.typing as npt
 from blade_rig_sim.model import kernel
 from blade_rig_sim.model.params import Model
 
+__all__ = ["FloatArray", "aero_stiffness", "biased_describing_function", "describing_function",
+           "mean_balance", "net_static_moment", "restoring_moment", "static_equilibria"]
+
+
 FloatArray = npt.NDArray[np.float64]
 _QUADRATURE_POINTS = 512
 _BISECTIONS = 40

@@ -33,6 +33,19 @@ import numpy.typing as npt
 
 from blade_rig_sim.model.params import Model
 
+__all__ = ["DIVERGED", "FLUSH_BELOW", "INPUT_LABELS", "N_INPUTS", "N_TOTALS", "OK", "O_CL", "O_CM",
+           "O_FLAP_MOMENT", "O_PITCH_MOMENT", "O_THETA_CON", "O_THETA_CON_D", "O_THETA_CON_DD",
+           "P_A0L", "P_A0M", "P_ALFL", "P_ALFM", "P_AST0", "P_AST2", "P_B", "P_B1", "P_B2",
+           "P_BETAMAX", "P_CBAR", "P_CF", "P_E2", "P_FIXED", "P_IF", "P_IOTA", "P_IY", "P_KPHI",
+           "P_KVL", "P_KVM", "P_LAML", "P_LAMM", "P_M0", "P_NSTRIP", "P_ONERA", "P_PHIA", "P_PHIC",
+           "P_PHIMAX", "P_R", "P_R2", "P_SIGL", "P_SIGM", "P_SL", "P_SM", "P_SPRING", "P_SQR0",
+           "P_WB2", "P_YAC", "STATE_LABELS_STRIP", "STATE_LABELS_STRUCT", "STRIP_OUTPUTS",
+           "TOTAL_LABELS", "U_AIRSPEED", "U_EXT_A", "U_EXT_P", "U_EXT_V", "U_OMEGA", "U_THETA0",
+           "U_THETA_S", "FloatArray", "Kernel", "circulatory_rate", "flush", "n_outputs",
+           "output_index", "output_labels", "pack", "restoring_moment", "stall_rate",
+           "state_labels"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 # --- packed parameter vector -------------------------------------------------------------------

@@ -16,6 +16,12 @@ from __future__ import annotations
 
 from typing import Literal
 
+__all__ = ["ARITHMETIC", "ENTRIES", "FUNCTIONS", "HEADER", "LANES", "LINEAR_GAMMA_B",
+           "ONERA_GAMMA_B", "ONERA_RATES_PRELUDE", "OUTPUTS", "RHS", "STRIP_LOADS",
+           "STRIP_OUTPUTS", "STRIP_RATES", "STRIP_RATE_NAMES", "STRIP_SUMS", "SWEEP_ARITHMETIC",
+           "Arithmetic"]
+
+
 #: Trajectories per block of the batched stepper: the lane stride of its state arrays.
 LANES = 32
 

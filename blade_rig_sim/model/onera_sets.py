@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
 
+__all__ = ["ONERA_KEYS", "ONERA_SETS", "OneraSet", "onera_set"]
+
+
 ONERA_KEYS = tuple(k for k in PARAMETERS if k.startswith("onera."))
 
 

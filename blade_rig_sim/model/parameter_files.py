@@ -15,6 +15,8 @@ import yaml
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import read_text
 
+__all__ = ["MAX_YAML_ALIASES", "flatten", "read_parameter_file", "read_yaml"]
+
 
 def flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     """Flatten nested mappings with dotted keys, as ROS 2 parameter files do."""

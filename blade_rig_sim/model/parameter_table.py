@@ -13,6 +13,9 @@ from dataclasses import KW_ONLY, dataclass
 
 from blade_rig_sim.errors import ConfigError
 
+__all__ = ["NODE_PREFIX", "PARAMETERS", "RUNTIME_KEYS", "ParamSpec", "ParamValue"]
+
+
 ParamValue = bool | float | int | str
 
 #: Prefix of the keys that belong to the ROS node, not to the model.

@@ -460,4 +460,5 @@ __all__ = [
     "preset",
     "read_parameter_file",
     "validate_values",
+    "whole_steps",
 ]

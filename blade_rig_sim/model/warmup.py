@@ -16,6 +16,8 @@ from blade_rig_sim.model.kernel_source import Arithmetic
 if TYPE_CHECKING:
     from blade_rig_sim.model.params import Case, Model
 
+__all__ = ["warm_up"]
+
 
 def warm_up() -> None:
     """Compile, or load from the cache, every kernel entry point the presets use.

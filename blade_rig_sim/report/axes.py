@@ -14,6 +14,9 @@ if TYPE_CHECKING:
     import numpy as np
     import numpy.typing as npt
 
+__all__ = ["AXES", "FINE_STEP", "MAX_VALUES", "Axis", "default_count", "diagram_values"]
+
+
 #: The default spacing, in the parameter's unit: a window 0.05 wide (m/s, °, Hz) holds two values.
 FINE_STEP = 0.025
 #: The most values one diagram takes (a 0.025 spacing over 250 units).

@@ -39,6 +39,9 @@ from blade_rig_sim.stepping.stepper import initial_state
 if TYPE_CHECKING:
     from distributed import Client
 
+__all__ = ["Bifurcation", "Diagram", "Direction", "FloatArray", "Window", "bifurcation"]
+
+
 FloatArray = npt.NDArray[np.float64]
 Direction = Literal["fixed-ic", "up", "down"]
 @dataclass(frozen=True)

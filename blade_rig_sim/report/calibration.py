@@ -24,6 +24,10 @@ from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
 if TYPE_CHECKING:
     from distributed import Client
 
+__all__ = ["C1_AIRSPEED_MPS", "C1_POINTS", "DURATION_S", "KEYS", "ONSET_PHI0_RAD", "TRANSIENT_S",
+           "Calibration", "FloatArray", "Variant", "calibrate", "grid", "onset"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 #: C1: (φ(0) [rad], the paper's μ) at U = 12 m/s, θ0 = 0.

@@ -26,6 +26,10 @@ from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_e
 from blade_rig_sim.report.searches import FLOOR, QUICK_FLOOR, UNITS, around, swept_search
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
 
+__all__ = ["A2_MU", "FOLD_MU", "fig2", "fig3", "fig4", "fig5", "fig6", "forced_run",
+           "last_phase_plane"]
+
+
 #: Claim A2's limit-cycle amplitude at U = 10 m/s (the paper, MODEL.md §7).
 A2_MU = 1.979
 

@@ -17,6 +17,9 @@ from blade_rig_sim.report.collect import DEG, MOVING, Report
 from blade_rig_sim.report.nearest import Finding, nearest, with_evidence
 from blade_rig_sim.report.searches import chaos_evidence, forced_search
 
+__all__ = ["LINEARISED_BOUNDARY", "check_34hz", "fig7", "fig8"]
+
+
 #: Case B's linearised flutter boundary, (θ0 [deg], U_F [m/s]) (MODEL.md §9.1).
 LINEARISED_BOUNDARY = ((0, 4, 8, 10, 11, 12, 13, 14, 16),
                        (29.1, 28.8, 29.3, 25.0, 22.4, 19.4, 17.7, 17.1, 18.2))

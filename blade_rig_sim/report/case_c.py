@@ -38,6 +38,8 @@ from blade_rig_sim.report.searches import (
     map_stats,
 )
 
+__all__ = ["c1", "fig9", "fig10_11", "fig12_15", "fig13_14"]
+
 
 def fig9(rep: Report) -> None:
     """Fig. 9: case C's motion over θ0 × U, unforced (claim C3)."""

@@ -28,6 +28,10 @@ from blade_rig_sim.stepping.simulate import simulate
 if TYPE_CHECKING:
     from distributed import Client
 
+__all__ = ["DEG", "LAMBDA_MIN", "MOVING", "VERDICTS", "Claim", "Report", "current_calibration",
+           "lco_speeds", "plain"]
+
+
 #: Degrees per radian, for the figures' axes.
 DEG = 180 / math.pi
 VERDICTS = ("reproduced", "reproduced-at-offset", "differs", "not evaluated")

@@ -19,6 +19,12 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+__all__ = ["BAND_COLOURS", "BRANCH_COLOURS", "CLASS_COLOURS", "Array", "LcoPoints",
+           "biased_balance", "bifurcation_diagram", "boundary_vs_theta0", "flutter_vs_mu",
+           "forced_run", "ic_map", "limiting", "mu_vs_theta0", "phase_planes", "section",
+           "sensitivity", "static_moment", "subplots"]
+
+
 Array = npt.NDArray[np.float64]
 #: (airspeeds [m/s], μ) of time-integration LCO points, per case.
 LcoPoints = Mapping[str, tuple[Array, Array]]

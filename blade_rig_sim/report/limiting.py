@@ -18,6 +18,9 @@ from blade_rig_sim.report.collect import DEG, MOVING, Report
 from blade_rig_sim.report.refine import product
 from blade_rig_sim.report.sweeps import SweepJob
 
+__all__ = ["STALL_ONSET_DEG", "STALL_VARIANTS", "limiting", "limiting_conclusion"]
+
+
 #: Variants of the limiting-mechanism study: (label, changes). The terms of the stall equations
 #: (7), where the paper's hysteretic damping would come from (MODEL.md §4), then what they act
 #: on: the moment's stall deficit (the C_ms cubic, D4) and its circulatory constants.

@@ -24,6 +24,9 @@ from blade_rig_sim.report.axes import AXES, FINE_STEP, diagram_values
 from blade_rig_sim.report.bifurcation import Bifurcation, bifurcation
 from blade_rig_sim.report.collect import Report
 
+__all__ = ["LINES", "QUICK_STEP", "Line", "line_result", "lines"]
+
+
 #: A quick report's spacing along a line.
 QUICK_STEP = 0.1
 

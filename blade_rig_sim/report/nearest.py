@@ -19,6 +19,9 @@ import numpy.typing as npt
 
 from blade_rig_sim.report.refine import Refined, Search, spacing
 
+__all__ = ["LABELS", "Finding", "Neighbourhood", "nearest", "with_evidence"]
+
+
 #: How the report names a coordinate: symbol and unit.
 LABELS = {"U": ("U", " m/s"), "theta0_deg": ("θ0", "°"), "window": ("IC window", ""),
           "phi0": ("φ(0)", " rad"), "phid0": ("φ'(0)", " rad/s")}

@@ -30,6 +30,8 @@ from blade_rig_sim.report.lines import lines
 if TYPE_CHECKING:
     from distributed import Client
 
+__all__ = ["FIGURES", "build"]
+
 
 def _scalars(ours: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     """The claim's scalar numbers for the table, nested ones as ``outer.inner``.

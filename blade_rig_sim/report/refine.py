@@ -19,6 +19,10 @@ import numpy.typing as npt
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
 
+__all__ = ["NEAR_THRESHOLD_PER_S", "Evaluate", "FloatArray", "Refined", "Search", "product",
+           "refine", "spacing"]
+
+
 FloatArray = npt.NDArray[np.float64]
 #: What a search runs: coordinates (one array per axis, one value per point) → (the class of
 #: each point, its λ1 [1/s], nan where not computed).

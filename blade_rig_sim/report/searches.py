@@ -19,6 +19,10 @@ from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_e
 from blade_rig_sim.report.refine import Search, product, refine
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult
 
+__all__ = ["FLOOR", "MAX_REFINED", "MAX_REFINED_WITH_ICS", "MIN_CHAOTIC_CELLS", "QUICK_FLOOR",
+           "THETA0_RANGE_DEG", "UNITS", "Coords", "around", "chaos_evidence", "forced_search",
+           "map_kinds", "map_search", "map_stats", "swept_search", "theta0_axis"]
+
 
 def around(centre: float, step: float, reach: float, lo: float = -math.inf,
             hi: float = math.inf) -> npt.NDArray[np.float64]:

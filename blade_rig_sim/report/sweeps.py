@@ -42,6 +42,11 @@ from blade_rig_sim.stepping.stepper import BatchStepper, checked_arithmetic
 if TYPE_CHECKING:
     from distributed import Client
 
+__all__ = ["BLOCKS_PER_THREAD", "CHUNK_STEPS", "INITIAL_KEYS", "INPUT_KEYS", "MAX_DURATION_S",
+           "SAMPLE_CHUNK_STEPS", "FloatArray", "LyapunovRows", "SweepJob", "SweepResult",
+           "check_span", "integrate", "run", "sweep"]
+
+
 FloatArray = npt.NDArray[np.float64]
 #: Steps per compiled call before the transient ends, and per sampled call after it.
 CHUNK_STEPS = 2000

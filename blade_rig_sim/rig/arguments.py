@@ -18,6 +18,9 @@ from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.model.params import config_from_values, read_parameter_file
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 
+__all__ = ["RCLPY_PARAMETERS", "check_ros_arguments", "ros_parameters"]
+
+
 #: Parameters that rclpy itself declares; left to it.
 RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
 

@@ -20,6 +20,10 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.protocol import STAMPED_JOINTS
 
+__all__ = ["MAX_COMMAND_BYTES", "REFUSALS", "DelayLine", "StampRules", "Verdict",
+           "stamped_from_cdr", "stamped_from_joint_state"]
+
+
 #: The largest stamped command taken (one joint's JointState is about 100 bytes) [bytes].
 MAX_COMMAND_BYTES = 4096
 

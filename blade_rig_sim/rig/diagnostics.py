@@ -19,6 +19,10 @@ import numpy as np
 
 from blade_rig_sim.rig.pacing import Pacer
 
+__all__ = ["BEHIND_FRACTION", "MOTION_STATIC_PTP_RAD", "WARN_EVERY_S", "Counters", "Diagnostics",
+           "LatencyHistogram", "RunState", "Status", "Warnings", "Window", "report"]
+
+
 Status = Literal["ok", "warn", "error"]
 #: φ moving less than this peak to peak within a window is "static" [rad].
 MOTION_STATIC_PTP_RAD = 1e-6

@@ -23,6 +23,9 @@ from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
 
+__all__ = ["FREEPLAY_KEY", "Disturbances"]
+
+
 FREEPLAY_KEY = "freeplay.phi_a_deg"
 _FREEPLAY = PARAMETERS[FREEPLAY_KEY]
 

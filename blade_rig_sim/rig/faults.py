@@ -23,6 +23,11 @@ from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
 
+__all__ = ["KINDS", "MAX_FAULTS", "MAX_TEXT", "TIMING", "Fault", "FaultKind", "GustEffect",
+           "Onset", "Reading", "Schedule", "SensorEffect", "ServoEffect", "Target", "parse",
+           "text_of"]
+
+
 #: What a kind acts on: the published measurement, the servo, the airspeed, the model.
 Target = Literal["sensor", "servo", "airspeed", "model"]
 

@@ -16,6 +16,8 @@ import numpy as np
 
 from blade_rig_sim.errors import InputError
 
+__all__ = ["Pacer"]
+
 
 @dataclass
 class Pacer:

@@ -12,6 +12,10 @@ from blade_rig_sim.model.params import PARAMETERS, ParamSpec, ParamValue, whole_
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.sensors import SENSOR_PARAMETERS, SensorChain, SensorSpec
 
+__all__ = ["ALL_PARAMETERS", "CONTROLLER_PARAMETERS", "NODE_PARAMETERS", "SUPPRESSOR_PARAMETERS",
+           "RigSettings", "check_rig_values", "publish_every"]
+
+
 #: The node's own parameters (the model's are :data:`blade_rig_sim.model.params.PARAMETERS`).
 NODE_PARAMETERS: dict[str, ParamSpec] = {
     s.key: s

@@ -30,6 +30,9 @@ from blade_rig_sim.protocol import (
 )
 from blade_rig_sim.rig.parameters import RigSettings
 
+__all__ = ["RECORDED_TOPICS", "SelfRecording", "offered"]
+
+
 #: What the rig records of itself (published streams and accepted commands).
 RECORDED_TOPICS = {t.name: t.type for t in TOPICS if t.recorded}
 

@@ -25,6 +25,9 @@ from blade_rig_sim.protocol import (
     TRUTH_TOPICS,
 )
 
+__all__ = ["JointValues", "RigSample", "SampleEncoder", "Values"]
+
+
 Values = list[float]
 
 

@@ -38,6 +38,10 @@ from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
 
+__all__ = ["CHANNELS", "FILTERS", "PRESETS", "RATE_SOURCES", "REALISTIC", "SENSOR_PARAMETERS",
+           "ChannelSpec", "Measurement", "PresetValue", "SensorChain", "SensorSpec"]
+
+
 #: The measured channels, as the joints of ``/joint_states`` name them.
 CHANNELS = JOINTS
 FILTERS = ("none", "first_order", "butterworth")

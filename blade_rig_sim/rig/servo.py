@@ -20,6 +20,8 @@ from scipy.linalg import expm
 
 from blade_rig_sim.errors import InputError
 
+__all__ = ["Servo", "ServoSpec"]
+
 
 @dataclass(frozen=True, kw_only=True)
 class ServoSpec:

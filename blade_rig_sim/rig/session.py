@@ -64,6 +64,10 @@ from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
 
+__all__ = ["FAST_TICK_S", "LOCKSTEP_HELLO_S", "MAX_TICK_S", "MIN_TICK_S", "RECENT_PUBLISHES",
+           "Level", "Outcome", "ParameterPlan", "RigOutputs", "RigSession"]
+
+
 #: What the rig records of itself (published streams and accepted commands).
 #: Stamped commands remembered for their latency (4 s at 1 kHz).
 RECENT_PUBLISHES = 4096

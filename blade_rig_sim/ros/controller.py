@@ -35,6 +35,9 @@ from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS
 from blade_rig_sim.ros.qos import ANY_STREAM, COMMANDS, LATCHED, RELIABLE_STREAM
 from blade_rig_sim.ros.spinning import run_node
 
+__all__ = ["DEFAULTS", "PitchController", "main"]
+
+
 DEFAULTS: dict[str, Any] = {k: s.default for k, s in CONTROLLER_PARAMETERS.items()}
 
 

@@ -15,6 +15,9 @@ from typing import Any
 
 from blade_rig_sim.errors import BladeRigError
 
+__all__ = ["interface_modules", "message_class"]
+
+
 _TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)")
 
 

@@ -43,6 +43,9 @@ from blade_rig_sim.ros.spinning import run_node
 if TYPE_CHECKING:
     from blade_rig_sim.live.server import LiveView
 
+__all__ = ["NODE_NAME", "RigNode", "main"]
+
+
 NODE_NAME = protocol.NODE_NAME
 _LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
            "error": DiagnosticStatus.ERROR}

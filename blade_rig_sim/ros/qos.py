@@ -10,6 +10,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from blade_rig_sim import protocol
 from blade_rig_sim.bags.metadata import QosDict
 
+__all__ = ["ANY_STREAM", "COMMANDS", "FRESHEST", "LATCHED", "RECORDING_DEPTH", "RELIABLE_STREAM",
+           "as_metadata", "from_metadata", "profile", "subscription_qos"]
+
 
 def profile(qos: protocol.Qos) -> QoSProfile:
     """The rclpy profile of a protocol QoS."""

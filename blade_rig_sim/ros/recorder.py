@@ -45,6 +45,11 @@ from blade_rig_sim.ros.interfaces import message_class
 from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, as_metadata, subscription_qos
 from blade_rig_sim.ros.spinning import run_node
 
+__all__ = ["DESCRIBE_TIMEOUT_S", "DISCOVERY_PERIOD_S", "MAX_DEFINITION_BYTES", "SKIP",
+           "TAKE_BATCH", "TYPE_NAME", "RecordOptions", "Recorder", "definition_from_sources",
+           "main"]
+
+
 SKIP = frozenset({"/rosout", "/parameter_events", CONFIG_TOPIC})  # the config is metadata
 DISCOVERY_PERIOD_S = 0.5
 #: How long a publisher's type description may take before its topic is skipped [s].

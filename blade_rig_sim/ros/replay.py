@@ -36,6 +36,9 @@ from blade_rig_sim.ros.interfaces import message_class
 from blade_rig_sim.ros.qos import LATCHED, RECORDING_DEPTH, from_metadata
 from blade_rig_sim.ros.spinning import run_node
 
+__all__ = ["NODE_NAME", "TICK_S", "ReplayOptions", "Replayer", "main", "parse_remaps", "plan"]
+
+
 NODE_NAME = "blade_rig_replay"
 #: How often the replay looks for due messages [s of wall time].
 TICK_S = 0.001

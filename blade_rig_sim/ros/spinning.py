@@ -21,6 +21,11 @@ from rclpy.signals import SignalHandlerOptions
 from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.resources import share_file
 
+__all__ = ["DISCOVERY_RANGE", "DRAIN_LIMIT_S", "PROFILE_VARIABLES", "TRANSPORT_PROFILE", "NodeT",
+           "Take", "keep_discovery_local", "run_beside", "run_node", "spin_until_shutdown",
+           "use_package_profile"]
+
+
 NodeT = TypeVar("NodeT", bound=Node)
 
 

@@ -38,6 +38,9 @@ from blade_rig_sim.rig.servo import ServoSpec
 from blade_rig_sim.ros.qos import FRESHEST, LATCHED
 from blade_rig_sim.ros.spinning import run_node
 
+__all__ = ["NODE_NAME", "FlutterSuppressor", "main"]
+
+
 NODE_NAME = "flutter_suppressor"
 
 

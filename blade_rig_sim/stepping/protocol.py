@@ -20,6 +20,9 @@ import numpy.typing as npt
 
 from blade_rig_sim.model.params import ParamValue, SimConfig
 
+__all__ = ["INPUT_NAMES", "FloatArray", "SteppedSystem"]
+
+
 FloatArray = npt.NDArray[np.float64]
 
 #: The inputs :meth:`SteppedSystem.set_inputs` takes: the operating point (eq. 10).

@@ -27,6 +27,9 @@ from blade_rig_sim.stepping.stepper import (
 )
 from blade_rig_sim.stepping.trajectory import Trajectory
 
+__all__ = ["EVENT_BISECTIONS", "FINE_SUBSTEPS", "Method", "scipy_rhs", "simulate"]
+
+
 Method = Literal["rk4", "fine", "event"]
 
 #: Sub-steps per dt in the "fine" verification method (dt = 2.5e-4 s at the default, §8).

@@ -30,6 +30,11 @@ from blade_rig_sim.model.params import (
 from blade_rig_sim.stepping.protocol import INPUT_NAMES, FloatArray, SteppedSystem
 from blade_rig_sim.stepping.trajectory import Trajectory
 
+__all__ = ["STEPPERS", "ArrayT", "BatchStepper", "SampleBuffer", "Stepper", "checked_arithmetic",
+           "checked_inputs", "finite", "initial_state", "kernel_inputs", "operating_inputs",
+           "packed_parameters"]
+
+
 _INPUT_COLUMNS = {
     "airspeed_mps": kernel.U_AIRSPEED, "theta0_rad": kernel.U_THETA0,
     "theta_s_rad": kernel.U_THETA_S, "omega_radps": kernel.U_OMEGA,

@@ -16,6 +16,8 @@ from blade_rig_sim.files import atomic_output
 from blade_rig_sim.model.params import SimConfig, config_from_values
 from blade_rig_sim.stepping.protocol import FloatArray
 
+__all__ = ["Trajectory"]
+
 
 @dataclass(frozen=True, kw_only=True)
 class Trajectory:

@@ -8,6 +8,8 @@ import math
 from blade_rig_sim.bags.metadata import QosDict
 from blade_rig_sim.bags.reader import BagInfo
 
+__all__ = ["info_table"]
+
 
 def _size(n: int) -> str:
     if n < 1024:

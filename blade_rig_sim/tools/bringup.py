@@ -29,6 +29,9 @@ from blade_rig_sim.rig.parameters import check_rig_values
 from blade_rig_sim.tools import documents, processes
 from blade_rig_sim.tools.supervisor import Interrupted, Supervisor
 
+__all__ = ["KEYS", "load", "up"]
+
+
 KEYS = {"rig", "record", "controllers"}
 
 

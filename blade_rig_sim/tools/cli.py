@@ -20,6 +20,9 @@ from blade_rig_sim.tools.options import add_onera_set, add_run_options, add_swee
 from blade_rig_sim.tools.supervisor import Interrupted
 from blade_rig_sim.tools.verbs import EXIT_USAGE
 
+__all__ = ["EXIT_BROKEN_PIPE", "build_parser", "main"]
+
+
 #: The shell's status for a process its pipe's reader left (128 + SIGPIPE).
 EXIT_BROKEN_PIPE = 141
 

@@ -12,6 +12,8 @@ from typing import Any
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS, SUPPRESSOR_PARAMETERS
 
+__all__ = ["CONTROLLERS", "controller", "items", "mapping", "number", "path", "text"]
+
 
 def mapping(value: object, what: str) -> dict[str, Any]:
     """``value`` if it is a mapping with string keys; else refused naming ``what``."""

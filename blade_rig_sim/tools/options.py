@@ -14,6 +14,9 @@ from typing import Any
 
 from blade_rig_sim.errors import InputError
 
+__all__ = ["add_onera_set", "add_run_options", "add_sweep_options", "load", "onera_values",
+           "overrides", "scalar", "scheduler", "set_values"]
+
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """Add the operating-point options (``--config``, ``--case``, ``--U``, …, ``--set``)."""

@@ -14,6 +14,10 @@ from pathlib import Path
 
 from blade_rig_sim.errors import InputError
 
+__all__ = ["STOP_TIMEOUT_S", "controller_command", "recorder_command", "rig_command", "ros_args",
+           "ros_value"]
+
+
 STOP_TIMEOUT_S = 10.0
 
 

@@ -65,6 +65,11 @@ from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
 from blade_rig_sim.tools.supervisor import Child, Supervisor
 
+__all__ = ["CONTROLLER_WAIT_S", "COUNTS", "FINAL_DIAGNOSTICS", "FIRST_ANSWER_TIMEOUT_S",
+           "SHEET_KEYS", "SHEET_OWNED", "SLOWEST_PACE", "STARTUP_S", "Run", "Sheet", "deadline_s",
+           "execute", "load_sheet", "rig_parameters", "sheet_of"]
+
+
 SHEET_KEYS = {"output", "config", "real_time_factor", "defaults", "runs"}
 #: The rig parameters a sheet sets itself for every run (a line's own would be overridden).
 SHEET_OWNED = {"rig.record", "rig.bag_dir", "rig.bag_name", "rig.duration_s", "rig.qos",

@@ -21,6 +21,12 @@ from blade_rig_sim.tools.options import (
     set_values,
 )
 
+__all__ = ["EXIT_USAGE", "MAX_FLUSH_INTERVAL_S", "MAX_KEQ_RATIO", "cmd_analyze", "cmd_bag_info",
+           "cmd_bag_repair", "cmd_bifurcation", "cmd_compare", "cmd_flutter", "cmd_linearize",
+           "cmd_node", "cmd_paper", "cmd_record", "cmd_replay", "cmd_runsheet", "cmd_simulate",
+           "cmd_suppressor_design", "cmd_up", "node_argv"]
+
+
 EXIT_USAGE = 2
 #: The longest stretch a recording may risk losing (as rig.flush_interval_s) [s].
 MAX_FLUSH_INTERVAL_S = 60.0
