@@ -225,7 +225,7 @@ def test_a_stuck_servo_holds_the_pitch_whatever_is_commanded() -> None:
     rig, out, wall = session(rig__faults=json.dumps([{"kind": "servo_stuck", "at_s": 0.05,
                                                       "position_rad": 0.01}]))
     for k in range(200):
-        rig.command_pitch(0.05 * math.sin(k / 10))
+        rig.intake.pitch_command(0.05 * math.sin(k / 10))
         wall.advance(DT)
         rig.tick()
     theta = [s.pitch.position[0] for s in out.samples if s.stamp_ns > 60_000_000]
@@ -360,7 +360,7 @@ def test_a_gust_below_zero_airspeed_is_held_said_and_the_rig_keeps_running(
         wall.advance(DT)
         rig.tick()
         seen.append(rig.stepper.input("airspeed_mps"))
-    assert rig.stepper.step_count == len(seen) and not rig.finished
+    assert rig.stepper.step_count == len(seen) and not rig.loop.finished
     assert min(seen) == pytest.approx(AIRSPEED_FLOOR_MPS)
     held = [json.loads(e) for e in out.events if "airspeed_held" in e]
     assert held and held[0]["phase"] == "start" and held[0]["seen_mps"] == AIRSPEED_FLOOR_MPS
@@ -376,9 +376,9 @@ def test_an_airspeed_command_keeps_an_active_gust_from_the_next_step() -> None:
     wall.advance(DT)
     rig.tick()
     assert rig.stepper.input("airspeed_mps") == 15.0
-    rig.command_airspeed(10.0)  # inside a publish period: the steps left see 13, not 10
+    rig.intake.airspeed(10.0)  # inside a publish period: the steps left see 13, not 10
     assert rig.stepper.input("airspeed_mps") == 13.0
-    rig.command_airspeed(3.0)  # legal; with a −5 m/s gust it is held, not a dead rig
+    rig.intake.airspeed(3.0)  # legal; with a −5 m/s gust it is held, not a dead rig
     assert rig.set_parameters({"rig.faults": json.dumps(
         [{"kind": "gust_step", "amplitude_mps": -5.0}])}).ok
     for _ in range(20):

@@ -15,11 +15,12 @@ from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.params import defaults
 from blade_rig_sim.rig.diagnostics import Diagnostics
+from blade_rig_sim.rig.outputs import Level
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS
 from blade_rig_sim.rig.samples import RigSample
 from blade_rig_sim.rig.servo import Servo, ServoSpec
-from blade_rig_sim.rig.session import Level, RigSession
+from blade_rig_sim.rig.session import RigSession
 from blade_rig_sim.stepping.simulate import simulate
 
 
@@ -110,7 +111,7 @@ def test_reading_the_diagnostics_changes_nothing_and_roll_starts_a_window() -> N
         wall.advance(1e-3)
         rig.tick()
     wall.advance(3e-4)
-    rig.command_pitch_stamped(0.01, 8_000_000)  # a latency of 2.3 ms in this window
+    rig.intake.pitch_stamped(0.01, 8_000_000)  # a latency of 2.3 ms in this window
     first = rig.diagnostics().values
     assert rig.diagnostics().values == first  # an error path may read it: nothing is lost
     assert float(first["command_latency_p99_ms"]) == pytest.approx(2.3)
@@ -126,29 +127,29 @@ def test_reading_the_diagnostics_changes_nothing_and_roll_starts_a_window() -> N
 
 def test_a_fresh_command_acts_through_the_servo_and_a_stale_one_falls_back() -> None:
     rig, out, wall = session(rig__command_timeout_s=0.05)
-    rig.command_pitch(0.02)
+    rig.intake.pitch_command(0.02)
     for _ in range(30):
         wall.advance(1e-3)
         rig.tick()
     theta = [s.pitch.position[0] for s in out.samples]
-    assert rig.external and 0.0 < theta[-1] < 0.02 + 1e-9  # the servo moves towards θ_cmd
+    assert rig.pitch.external and 0.0 < theta[-1] < 0.02 + 1e-9  # the servo moves towards θ_cmd
     assert np.all(np.abs(np.diff(theta)) <= 10.0 * 1e-3 + 1e-12)  # within its rate limit
     for _ in range(100):  # no further command: stale after 50 ms of sim time
         wall.advance(1e-3)
         rig.tick()
-    assert not rig.external and rig.counts.fallbacks == 1
+    assert not rig.pitch.external and rig.tally.counts.fallbacks == 1
     assert any("stale" in text for _, text in out.logs)
 
 
 def test_bad_commands_are_refused_counted_and_change_nothing() -> None:
     rig, out, _ = session()
-    rig.command_pitch(math.nan)
-    rig.command_pitch(math.inf)
-    rig.command_swashplate([0.0, 0.1])
-    rig.command_swashplate([0.0, 0.1, math.inf])
-    rig.command_airspeed(-3.0)
-    assert rig.counts.rejected == 5 and rig.counts.accepted == 0
-    assert not rig.external and rig.stepper.input("airspeed_mps") == 12.0
+    rig.intake.pitch_command(math.nan)
+    rig.intake.pitch_command(math.inf)
+    rig.intake.swashplate([0.0, 0.1])
+    rig.intake.swashplate([0.0, 0.1, math.inf])
+    rig.intake.airspeed(-3.0)
+    assert rig.tally.counts.rejected == 5 and rig.tally.counts.accepted == 0
+    assert not rig.pitch.external and rig.stepper.input("airspeed_mps") == 12.0
     assert len([1 for level, _ in out.logs if level == "warn"]) == 3  # one per kind and second
 
 
@@ -156,12 +157,12 @@ def test_a_command_beyond_the_servo_limit_acts_at_the_limit_and_is_counted() -> 
     rig, out, _ = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
                              rig__real_time_factor=0.0)
     limit = math.radians(20.0)  # rig.servo.position_limit_deg
-    rig.command_pitch_stamped(10.0, 0)  # a finite answer, however large, answers its state
-    assert rig.stepper.step_count == 10 and rig.counts.saturated == 1
+    rig.intake.pitch_stamped(10.0, 0)  # a finite answer, however large, answers its state
+    assert rig.stepper.step_count == 10 and rig.tally.counts.saturated == 1
     assert rig.servo.command == pytest.approx(limit)
-    rig.command_pitch_stamped(-10.0, 10_000_000)
+    rig.intake.pitch_stamped(-10.0, 10_000_000)
     assert rig.stepper.step_count == 20 and rig.servo.command == pytest.approx(-limit)
-    assert rig.counts.accepted == 2 and rig.counts.rejected == 0
+    assert rig.tally.counts.accepted == 2 and rig.tally.counts.rejected == 0
     assert rig.diagnostics().values["commands_saturated"] == "2"
     assert any("acted on at the limit" in text for _, text in out.logs)
 
@@ -172,24 +173,24 @@ def test_a_flood_of_bad_commands_is_counted_whole_and_logged_once_a_second() -> 
         if i % 20 == 0:
             wall.advance(1e-3)
             rig.tick()
-        rig.command_pitch(math.nan)
+        rig.intake.pitch_command(math.nan)
     warnings = [text for level, text in out.logs if level == "warn"]
-    assert rig.counts.rejected == 20000 and rig.stepper.step_count == 1000
+    assert rig.tally.counts.rejected == 20000 and rig.stepper.step_count == 1000
     assert len(warnings) == 1 and rig.stepper.time == pytest.approx(1.0)
     wall.advance(1.0)
-    rig.command_pitch(math.nan)
+    rig.intake.pitch_command(math.nan)
     assert "(and 19999 more like it)" in out.logs[-1][1]
 
 
 def test_a_swashplate_command_during_an_external_command_waits_for_it_to_go_stale() -> None:
     rig, _, wall = session(rig__command_timeout_s=0.01)
-    rig.command_pitch(0.0)
-    rig.command_swashplate([0.05, 0.0, 0.0])
+    rig.intake.pitch_command(0.0)
+    rig.intake.swashplate([0.05, 0.0, 0.0])
     assert rig.stepper.input("theta0_rad") == 0.0  # the external command still acts
     for _ in range(20):
         wall.advance(1e-3)
         rig.tick()
-    assert not rig.external and rig.stepper.input("theta0_rad") == 0.05
+    assert not rig.pitch.external and rig.stepper.input("theta0_rad") == 0.05
 
 
 def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
@@ -199,25 +200,25 @@ def test_lockstep_moves_only_on_answers_and_times_out_on_silence() -> None:
         wall.advance(0.2)
         rig.tick()
     assert rig.stepper.step_count == 0 and out.repeats == 5  # hello until a first answer
-    rig.command_pitch(0.0)  # unstamped: cannot answer
-    assert rig.stepper.step_count == 0 and rig.counts.unstamped_in_lockstep == 1
-    rig.command_pitch_stamped(0.0, 10_000_000)  # a state not yet published
-    assert rig.stepper.step_count == 0 and rig.counts.future_commands == 1
-    rig.command_pitch_stamped(0.0, 0)  # the answer to t = 0
+    rig.intake.pitch_command(0.0)  # unstamped: cannot answer
+    assert rig.stepper.step_count == 0 and rig.tally.counts.unstamped_in_lockstep == 1
+    rig.intake.pitch_stamped(0.0, 10_000_000)  # a state not yet published
+    assert rig.stepper.step_count == 0 and rig.tally.counts.future_commands == 1
+    rig.intake.pitch_stamped(0.0, 0)  # the answer to t = 0
     assert rig.stepper.step_count == 10  # one control period, at once
-    rig.command_pitch_stamped(0.0, 0)  # again: a duplicate
-    assert rig.stepper.step_count == 10 and rig.counts.duplicate_commands == 1
-    rig.command_pitch_stamped(float("nan"), 10_000_000)  # refused; the period runs, held
-    assert rig.stepper.step_count == 20 and rig.counts.rejected == 1
+    rig.intake.pitch_stamped(0.0, 0)  # again: a duplicate
+    assert rig.stepper.step_count == 10 and rig.tally.counts.duplicate_commands == 1
+    rig.intake.pitch_stamped(float("nan"), 10_000_000)  # refused; the period runs, held
+    assert rig.stepper.step_count == 20 and rig.tally.counts.rejected == 1
     wall.advance(0.4)
     rig.tick()
     assert rig.stepper.step_count == 20  # waiting, not yet timed out
     wall.advance(0.2)
     rig.tick()
-    assert rig.stepper.step_count == 30 and rig.counts.lockstep_timeouts == 1
-    rig.command_pitch_stamped(0.0, 20_000_000)  # the answer to a state no longer waited for
-    assert rig.stepper.step_count == 30 and rig.counts.stale_commands == 1
-    rig.command_pitch_stamped(0.0, 30_000_000)
+    assert rig.stepper.step_count == 30 and rig.tally.counts.lockstep_timeouts == 1
+    rig.intake.pitch_stamped(0.0, 20_000_000)  # the answer to a state no longer waited for
+    assert rig.stepper.step_count == 30 and rig.tally.counts.stale_commands == 1
+    rig.intake.pitch_stamped(0.0, 30_000_000)
     assert rig.stepper.step_count == 40
     report = rig.diagnostics().values
     assert (report["stale_commands"], report["duplicate_commands"], report["future_commands"],
@@ -230,17 +231,17 @@ def test_a_state_is_answered_once_whatever_stamps_a_peer_invents() -> None:
         wall.advance(1e-3)
         rig.tick()
     for offset_ns in range(1, 50):  # distinct stamps inside one step: the stamp of no state
-        rig.command_pitch_stamped(0.01, 8_000_000 + offset_ns)
-    assert rig.counts.accepted == 0 and rig.counts.rejected == 49
-    rig.command_pitch_joint_state(["theta_cmd"], [0.01], 0, 2_008_000_000)  # nanosec ≥ 10⁹
-    assert rig.counts.accepted == 0 and rig.counts.rejected == 50
-    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, [f"j{i}" for i in range(100_000)],
+        rig.intake.pitch_stamped(0.01, 8_000_000 + offset_ns)
+    assert rig.tally.counts.accepted == 0 and rig.tally.counts.rejected == 49
+    rig.intake.pitch_joint_state(["theta_cmd"], [0.01], 0, 2_008_000_000)  # nanosec ≥ 10⁹
+    assert rig.tally.counts.accepted == 0 and rig.tally.counts.rejected == 50
+    rig.intake.pitch_cdr(cdr.joint_state(0, 8_000_000, [f"j{i}" for i in range(100_000)],
                                           [0.0] * 100_000, [], []))  # refused by size alone
-    rig.command_pitch_cdr(b"\x00\x01\x00\x00garbage")
-    assert rig.counts.accepted == 0 and rig.counts.rejected == 52
-    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
-    rig.command_pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
-    assert rig.counts.accepted == 1 and rig.counts.duplicate_commands == 1
+    rig.intake.pitch_cdr(b"\x00\x01\x00\x00garbage")
+    assert rig.tally.counts.accepted == 0 and rig.tally.counts.rejected == 52
+    rig.intake.pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
+    rig.intake.pitch_cdr(cdr.joint_state(0, 8_000_000, ["theta_cmd"], [0.01], [], []))
+    assert rig.tally.counts.accepted == 1 and rig.tally.counts.duplicate_commands == 1
 
 
 @pytest.mark.parametrize("factor", [1.0, 0.5])
@@ -249,13 +250,13 @@ def test_lockstep_never_runs_ahead_of_the_scaled_clock(factor: float) -> None:
     period of R × the wall time since the first answer, never ahead of it."""
     rig, _, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
                            rig__real_time_factor=factor)
-    rig.command_pitch_stamped(0.0, 0)  # the first answer starts the clock
+    rig.intake.pitch_stamped(0.0, 0)  # the first answer starts the clock
     for _ in range(1600):  # 0.4 s of wall time, in 0.25 ms ticks, every state answered at once
         wall.advance(2.5e-4)
         rig.tick()
-        while rig.last_sample is not None and rig._step.awaiting:
+        while rig.broadcast.last_sample is not None and rig.turns.awaiting:
             before = rig.stepper.step_count
-            rig.command_pitch_stamped(0.0, rig.last_sample.stamp_ns)
+            rig.intake.pitch_stamped(0.0, rig.broadcast.last_sample.stamp_ns)
             if rig.stepper.step_count == before:
                 break
         assert rig.stepper.step_count * 1e-3 <= factor * wall() + 1e-9
@@ -266,7 +267,7 @@ def test_lockstep_at_factor_zero_runs_as_fast_as_the_answers() -> None:
     rig, _, _ = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
                            rig__real_time_factor=0.0)
     for k in range(50):  # no wall time passes at all
-        rig.command_pitch_stamped(0.0, k * 10_000_000)
+        rig.intake.pitch_stamped(0.0, k * 10_000_000)
     assert rig.stepper.step_count == 500
 
 
@@ -276,14 +277,15 @@ def test_stamped_commands_free_running_give_the_command_to_state_latency() -> No
         wall.advance(1e-3)
         rig.tick()
     wall.advance(3e-4)
-    rig.command_pitch_stamped(0.01, 8_000_000)  # the state of t = 8 ms, answered 2.3 ms on
-    rig.command_pitch_stamped(0.01, 7_000_000)  # out of order: stale
+    rig.intake.pitch_stamped(0.01, 8_000_000)  # the state of t = 8 ms, answered 2.3 ms on
+    rig.intake.pitch_stamped(0.01, 7_000_000)  # out of order: stale
     assert float(rig.diagnostics().values["command_latency_p99_ms"]) == pytest.approx(2.3)
-    rig.command_pitch(0.01)  # unstamped stays valid free-running
+    rig.intake.pitch_command(0.01)  # unstamped stays valid free-running
     run = rig.diagnostics(whole_run=True).values  # the run's figures, not the last window's
     assert float(run["command_latency_p99_ms"]) == pytest.approx(2.3, abs=0.011)
     assert float(run["real_time_factor_achieved"]) == pytest.approx(1.0, abs=0.05)
-    assert rig.external and rig.counts.stale_commands == 1 and rig.counts.accepted == 2
+    counts = rig.tally.counts
+    assert rig.pitch.external and counts.stale_commands == 1 and counts.accepted == 2
 
 
 @pytest.mark.parametrize("policy", ["stop", "reset", "hold"])
@@ -292,12 +294,12 @@ def test_the_divergence_policies(policy: str) -> None:
     for _ in range(2000):
         wall.advance(1e-3)
         rig.tick()
-    assert rig.counts.divergences >= 1
+    assert rig.tally.counts.divergences >= 1
     assert all(np.isfinite(s.joints.position).all() for s in out.samples)
     if policy == "reset":
-        assert not rig.halted and out.samples[-1].stamp_ns < 2_000_000_000
+        assert not rig.loop.halted and out.samples[-1].stamp_ns < 2_000_000_000
     else:
-        assert out.reports[0].level == "error" and rig.halted
+        assert out.reports[0].level == "error" and rig.loop.halted
         assert rig.diagnostics().values["motion"] == "diverged"
         assert (out.repeats > 0) == (policy == "hold")
 
@@ -325,7 +327,7 @@ def test_a_rig_waiting_for_its_controller_holds_t0_until_one_publishes_or_the_wa
         assert rig.diagnostics().message == "waiting for a controller"
         rig.controller_present(present)
         rig.tick()
-        assert rig.stepper.step_count == 0 and rig.waiting_for_controller != present
+        assert rig.stepper.step_count == 0 and rig.loop.waiting_for_controller != present
     wall.advance(0.004)
     rig.tick()
     assert rig.stepper.step_count == 4  # the clock started when the controller appeared
@@ -336,15 +338,15 @@ def test_a_rig_waiting_for_its_controller_holds_t0_until_one_publishes_or_the_wa
     rig, out, wall = session(rig__wait_for_controller_s=2.0)
     wall.advance(1.9)
     rig.controller_present(False)
-    assert rig.waiting_for_controller
+    assert rig.loop.waiting_for_controller
     wall.advance(0.1)
     rig.controller_present(False)  # nobody came: it runs without one, and says so
-    assert not rig.waiting_for_controller and out.logs[-1][0] == "warn"
+    assert not rig.loop.waiting_for_controller and out.logs[-1][0] == "warn"
     wall.advance(0.002)
     rig.tick()
     assert rig.stepper.step_count == 2
     rig, _, wall = session(rig__wait_for_controller_s=2.0, rig__lockstep=True)
-    assert not rig.waiting_for_controller  # lockstep waits for answers anyway
+    assert not rig.loop.waiting_for_controller  # lockstep waits for answers anyway
 
 
 def test_a_command_delay_makes_every_answer_act_its_states_step_plus_the_delay() -> None:
@@ -362,7 +364,7 @@ def test_a_command_delay_makes_every_answer_act_its_states_step_plus_the_delay()
                 rig.tick()
             if ms in answers:
                 stamp_ms, theta = answers[ms]
-                rig.command_pitch_stamped(theta, stamp_ms * 10**6)
+                rig.intake.pitch_stamped(theta, stamp_ms * 10**6)
         rig.tick()
         return rig, out
 
@@ -371,10 +373,10 @@ def test_a_command_delay_makes_every_answer_act_its_states_step_plus_the_delay()
     assert delayed.stepper.step_count == at_once.stepper.step_count == 99
     np.testing.assert_array_equal(out_delayed.phi, out_at_once.phi)
     assert np.ptp(out_delayed.phi) > 0  # the commands moved the blade
-    assert delayed.counts.late_commands == 0 and delayed.counts.accepted == 2
+    assert delayed.tally.counts.late_commands == 0 and delayed.tally.counts.accepted == 2
 
-    delayed.command_pitch_stamped(0.0, 90 * 10**6)  # the 90 ms state, answered at 99 ms
-    assert delayed.counts.late_commands == 1 and delayed.counts.accepted == 3
+    delayed.intake.pitch_stamped(0.0, 90 * 10**6)  # the 90 ms state, answered at 99 ms
+    assert delayed.tally.counts.late_commands == 1 and delayed.tally.counts.accepted == 3
     assert delayed.diagnostics().values["late_commands"] == "1"
 
 
@@ -398,7 +400,7 @@ def test_a_bad_value_is_refused_before_anything_runs() -> None:
 
 def test_the_session_records_what_it_publishes_and_accepts(tmp_path: Path) -> None:
     rig, out, wall = session(rig__record=True, rig__bag_dir=str(tmp_path), rig__bag_name="run")
-    rig.command_airspeed(13.0)
+    rig.intake.airspeed(13.0)
     for _ in range(100):
         wall.advance(1e-3)
         rig.tick()
@@ -459,24 +461,26 @@ def test_recording_starts_and_stops_on_request_into_new_bags(tmp_path: Path) -> 
 def test_a_run_with_a_duration_ends_at_divergence_and_says_so(policy: str) -> None:
     rig, out, wall = session(case="A", airspeed_mps=30.0, rig__on_divergence=policy,
                              rig__duration_s=60.0, rig__real_time_factor=0.0)
-    while not rig.finished:  # ends by itself, long before 60 s
+    while not rig.loop.finished:  # ends by itself, long before 60 s
         wall.advance(1e-3)
         rig.tick()
-    assert rig.ending is not None and (rig.ending.name, rig.ending.status) == ("diverged", 3)
-    assert 0 < rig.ended_at_s < 60.0 and rig.ended_at_s == rig.stepper.time
+    ending = rig.loop.ending
+    assert ending is not None and (ending.name, ending.status) == ("diverged", 3)
+    assert 0 < rig.loop.ended_at_s < 60.0 and rig.loop.ended_at_s == rig.stepper.time
     final = rig.diagnostics(whole_run=True).values
     assert final["ended"] == "diverged" and float(final["ended_at_s"]) == pytest.approx(
-        rig.ended_at_s, abs=1e-6)
+        rig.loop.ended_at_s, abs=1e-6)
     assert any(level == "error" and "the run ends (diverged)" in text for level, text in out.logs)
 
 
 def test_a_run_ends_at_its_duration() -> None:
     rig, _, wall = session(rig__duration_s=0.05)
     assert rig.diagnostics().values["ended"] == ""
-    while not rig.finished:
+    while not rig.loop.finished:
         wall.advance(1e-3)
         rig.tick()
-    assert rig.ending is not None and rig.ending.name == "duration" and rig.ending.status == 0
+    ending = rig.loop.ending
+    assert ending is not None and (ending.name, ending.status) == ("duration", 0)
     assert rig.stepper.step_count == 50
 
 
@@ -491,23 +495,24 @@ def test_a_controller_that_never_answers_ends_the_run_at_the_first_answer_deadli
         if mode == "waiting":
             rig.controller_present(False)
         rig.tick()
-    assert not rig.finished  # 9.9 s of wall time: still waiting
+    assert not rig.loop.finished  # 9.9 s of wall time: still waiting
     wall.advance(0.2)
     rig.tick()
-    assert rig.ending is not None and (rig.ending.name, rig.ending.status) == ("no_answer", 4)
+    ending = rig.loop.ending
+    assert ending is not None and (ending.name, ending.status) == ("no_answer", 4)
     assert rig.stepper.step_count == 0
 
 
 def test_a_first_answer_meets_the_deadline_even_when_it_is_refused() -> None:
     rig, _, wall = session(rig__lockstep=True, rig__first_answer_timeout_s=1.0,
                            rig__publish_rate_hz=100.0, rig__real_time_factor=0.0)
-    rig.command_pitch_stamped(math.nan, 0)  # alive, if unusable: the period runs, held
-    assert rig.stepper.step_count == 10 and rig.counts.rejected == 1
+    rig.intake.pitch_stamped(math.nan, 0)  # alive, if unusable: the period runs, held
+    assert rig.stepper.step_count == 10 and rig.tally.counts.rejected == 1
     for _ in range(5):
         wall.advance(0.5)
         rig.tick()
-        rig.command_pitch_stamped(0.0, rig.stepper.step_count * 1_000_000)
-    assert not rig.finished and rig.stepper.step_count == 60
+        rig.intake.pitch_stamped(0.0, rig.stepper.step_count * 1_000_000)
+    assert not rig.loop.finished and rig.stepper.step_count == 60
 
 
 @pytest.mark.parametrize("fault", [{"kind": "dropout", "at_s": 0.05, "for_s": 0.1},
@@ -522,12 +527,12 @@ def test_lockstep_does_not_wait_for_a_state_the_bench_dropped(fault: dict[str, o
     for _ in range(2000):  # a controller that answers every state it receives, at once
         wall.advance(1e-4)  # far below rig.lockstep_timeout_s (1 s) in all
         rig.tick()
-        sample = rig.last_sample
-        if rig._step.awaiting and sample is not None and sample.stamp_ns // 1_000_000 < 300:
-            rig.command_pitch_stamped(0.0, sample.stamp_ns)
+        sample = rig.broadcast.last_sample
+        if rig.turns.awaiting and sample is not None and sample.stamp_ns // 1_000_000 < 300:
+            rig.intake.pitch_stamped(0.0, sample.stamp_ns)
             answered += 1
-    assert rig.stepper.step_count >= 300 and rig.counts.lockstep_timeouts == 0
-    dropped = rig.counts.unanswerable_states
+    assert rig.stepper.step_count >= 300 and rig.tally.counts.lockstep_timeouts == 0
+    dropped = rig.tally.counts.unanswerable_states
     assert dropped > 0 and answered + dropped >= 30
 
 
@@ -539,21 +544,21 @@ def test_a_command_delay_in_lockstep_acts_where_it_does_free_running() -> None:
         return 0.02 * math.sin(stamp_ns * 1e-8)
 
     free, out_free, wall = session(rig__command_delay_ms=20.0, rig__publish_rate_hz=100.0)
-    free.command_pitch_stamped(answer(0), 0)
+    free.intake.pitch_stamped(answer(0), 0)
     for ms in range(1, 201):
         wall.advance(1e-3)
         free.tick()
         if ms % 10 == 0:  # each state answered as it is published, on time
-            free.command_pitch_stamped(answer(ms * 10**6), ms * 10**6)
+            free.intake.pitch_stamped(answer(ms * 10**6), ms * 10**6)
     lock, out_lock, _ = session(rig__command_delay_ms=20.0, rig__publish_rate_hz=100.0,
                                 rig__lockstep=True, rig__real_time_factor=0.0)
     while lock.stepper.step_count <= 200:
         stamp = lock.stepper.step_count * 10**6
-        lock.command_pitch_stamped(answer(stamp), stamp)
+        lock.intake.pitch_stamped(answer(stamp), stamp)
 
     def phi(out: Collector) -> list[float]:
         return [s.joints.position[1] for s in out.samples if s.stamp_ns <= 2 * 10**8]
 
     assert len(phi(out_lock)) == 21 and phi(out_lock) == phi(out_free)
-    assert lock.counts.late_commands == free.counts.late_commands == 0
+    assert lock.tally.counts.late_commands == free.tally.counts.late_commands == 0
     assert np.ptp(phi(out_lock)) > 0

@@ -38,9 +38,10 @@ from blade_rig_sim.live.http import DashboardServer
 from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, ServiceSpec
 from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS
 from blade_rig_sim.rig.diagnostics import Diagnostics
+from blade_rig_sim.rig.outputs import Outcome
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import JointValues, RigSample
-from blade_rig_sim.rig.session import Outcome, RigSession
+from blade_rig_sim.rig.session import RigSession
 
 __all__ = ["CHANNELS", "CONFIG_SCHEMA", "DIAGNOSTICS_SCHEMA", "JOINT_STATE_SCHEMA",
            "LOOPBACK_NAMES", "MOTION_PERIOD_S", "MOTION_SCHEMA", "NAMED_ORIGINS", "PHI_HISTORY",
@@ -274,7 +275,7 @@ class LiveView:
         t = sample.stamp_ns * 1e-9
         phi, phi_dot = sample.joints.position[1], sample.joints.velocity[1]
         self._phi.append(phi)
-        omega = self.session.swashplate[2]
+        omega = self.session.pitch.law[2]
         prev, self._previous = self._previous, (t, phi, phi_dot)
         if prev is None or omega <= 0.0 or t <= prev[0]:
             return
@@ -297,8 +298,8 @@ class LiveView:
             return
         points = np.array(self._section).reshape(-1, 2)
         result = classify_motion(
-            diverged=self.session.halted, phi_std_rad=float(np.std(self._phi)),
-            clock="external" if self.session.swashplate[2] > 0 else "none",
+            diverged=self.session.loop.halted, phi_std_rad=float(np.std(self._phi)),
+            clock="external" if self.session.pitch.law[2] > 0 else "none",
             section_phi=points[:, 0], section_phi_dot=points[:, 1])
         self.channels[protocol.LIVE_MOTION].log(
             {"class": result.motion, "section_points": int(points.shape[0])})

@@ -5,22 +5,25 @@ stamp. :class:`StampRules` judges it against the last state published and the la
 taken: a stamp between two steps answers no state; a later one than published is *future*;
 the same again a *duplicate*; an older one *stale* (in lockstep anything but the state the rig
 waits for). :class:`DelayLine` holds taken answers until their step when the rig runs with a
-fixed command delay (``rig.command_delay_ms``). Pure: no clock, no I/O; the session acts on the
-verdicts (counts, warnings, the servo).
+fixed command delay (``rig.command_delay_ms``). :class:`Judge` judges every command the rig is
+given with them, and makes its findings (:mod:`.findings`); the session acts on what it takes.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.protocol import STAMPED_JOINTS
+from blade_rig_sim.rig.findings import Tally
+from blade_rig_sim.stepping.stepper import checked_inputs
 
-__all__ = ["MAX_COMMAND_BYTES", "REFUSALS", "DelayLine", "StampRules", "Verdict",
+__all__ = ["MAX_COMMAND_BYTES", "REFUSALS", "DelayLine", "Judge", "StampRules", "Verdict",
            "stamped_from_cdr", "stamped_from_joint_state"]
 
 
@@ -135,3 +138,115 @@ def stamped_from_joint_state(names: Sequence[str], positions: Sequence[float], s
 
 #: What :func:`stamped_from_cdr` raises for a command it refuses.
 REFUSALS = (InputError, BagError)
+
+
+class Judge:
+    """What each command is: taken (and as what), or refused, ignored or counted, and why.
+
+    Every finding goes through the run's :class:`~blade_rig_sim.rig.findings.Tally`; what is
+    taken is returned for the session to act on (the servo, the law, the bag).
+
+    Parameters
+    ----------
+    tally : Tally
+        The run's counters and warnings.
+    dt_ns : int
+        The step [ns]: states are stamped on its multiples.
+    lockstep : bool
+        Whether the rig waits for each state's answer.
+    limit_rad : float
+        The servo's position limit [rad]; a command beyond it acts at it.
+    delay_steps : int
+        ``rig.command_delay_ms`` in steps: how long after its state an answer acts.
+    """
+
+    def __init__(self, tally: Tally, *, dt_ns: int, lockstep: bool, limit_rad: float,
+                 delay_steps: int) -> None:
+        self.tally, self.lockstep, self.limit_rad = tally, lockstep, limit_rad
+        self.stamps = StampRules(dt_ns, lockstep)
+        self.delay = DelayLine(delay_steps, dt_ns)
+
+    def restart(self) -> None:
+        """Sim time starts again at 0: no answer is waiting and no stamp has been answered."""
+        self.stamps.restart()
+        self.delay.clear()
+
+    def swashplate(self, data: Sequence[float]) -> tuple[float, float, float] | None:
+        """The law [θ0 rad, θs rad, Ω rad/s] a swashplate command sets, or None: refused."""
+        values = list(data)
+        try:
+            if len(values) != 3:
+                raise InputError(f"expected 3 values [θ0, θs, Ω], got {len(values)}")
+            checked_inputs({"theta0_rad": values[0], "theta_s_rad": values[1],
+                            "omega_radps": values[2]})
+        except InputError as exc:
+            self.tally.note("rejected", "swashplate command", what="swashplate command",
+                            why=exc)
+            return None
+        return values[0], values[1], values[2]
+
+    def unstamped(self, theta: float) -> float | None:
+        """The θ_cmd [rad] an unstamped command acts as, or None: it cannot act.
+
+        In lockstep it answers no state; free-running it must be finite (and acts at most at
+        the servo's limit).
+        """
+        if self.lockstep:
+            self.tally.note("unstamped")
+            return None
+        return self.position(theta)
+
+    def answers(self, stamp_ns: int, last_published_ns: int) -> bool:
+        """Whether a command stamped ``stamp_ns`` answers a state the rig takes an answer for.
+
+        If so the state is answered from now on; if not, the verdict is noted.
+        """
+        verdict = self.stamps.judge(stamp_ns, last_published_ns)
+        if verdict != "take":
+            self.tally.note(verdict, stamp_s=stamp_ns * 1e-9, last_s=last_published_ns * 1e-9,
+                            dt_ns=self.stamps.dt_ns)
+            return False
+        self.stamps.taken(stamp_ns)
+        return True
+
+    def position(self, theta: float) -> float | None:
+        """θ_cmd [rad] within the servo's limit, as its stop holds it; None if not finite.
+
+        Beyond the limit it is noted (``saturated``) and acts at the limit: a lockstep answer
+        still answers its state.
+        """
+        if not math.isfinite(theta):
+            self.tally.note("rejected", "pitch command", what="pitch command",
+                            why="θ_cmd must be a finite number [rad]")
+            return None
+        limit = self.limit_rad
+        if -limit <= theta <= limit:
+            return theta
+        self.tally.note("saturated", theta=theta, limit=limit)
+        return max(-limit, min(limit, theta))
+
+    def acts_now(self, theta: float, stamp_ns: int, step: int) -> bool:
+        """Whether a taken answer acts at ``step``; if not it is held for its step.
+
+        With ``rig.command_delay_ms`` it acts at its state's step + the delay; one that comes
+        later (free-running) acts at once, noted as late. Lockstep moves on only after the
+        answer, so there it is never late.
+        """
+        if not self.delay.delay_steps:
+            return True
+        due = self.delay.due_step(stamp_ns)
+        if due > step:
+            self.delay.hold(due, theta)
+            return False
+        self.tally.note("late")
+        return True
+
+    def decoded(self, decode: Callable[..., tuple[float, int]],
+                *args: object) -> tuple[float, int] | None:
+        """(θ_cmd [rad], stamp [ns]) of a stamped command ``decode(*args)``, or None: refused."""
+        try:
+            return decode(*args)
+        except REFUSALS as exc:
+            self.tally.note("rejected", "stamped pitch command", what="stamped pitch command",
+                            why=exc)
+            return None

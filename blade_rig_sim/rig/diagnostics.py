@@ -11,7 +11,6 @@ can report without shortening the next report's window. The keys and meanings of
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -19,8 +18,8 @@ import numpy as np
 
 from blade_rig_sim.rig.pacing import Pacer
 
-__all__ = ["BEHIND_FRACTION", "MOTION_STATIC_PTP_RAD", "WARN_EVERY_S", "Counters", "Diagnostics",
-           "LatencyHistogram", "RunState", "Status", "Warnings", "Window", "report"]
+__all__ = ["BEHIND_FRACTION", "MOTION_STATIC_PTP_RAD", "Counters", "Diagnostics",
+           "LatencyHistogram", "RunState", "Status", "Window", "report"]
 
 
 Status = Literal["ok", "warn", "error"]
@@ -28,8 +27,6 @@ Status = Literal["ok", "warn", "error"]
 MOTION_STATIC_PTP_RAD = 1e-6
 #: A running rig is "behind" below this share of its real-time factor.
 BEHIND_FRACTION = 0.9
-#: A warning of one kind at most this often; the ones in between are counted [s of wall time].
-WARN_EVERY_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -129,29 +126,6 @@ class Window:
             return self.run_latency.percentile(50), self.run_latency.percentile(99)
         lat = np.asarray(self.latency) if self.latency else np.zeros(1)
         return float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
-
-
-class Warnings:
-    """Warnings by kind, each logged at most every :data:`WARN_EVERY_S`.
-
-    The rest are counted, so that a flood of bad input costs a dictionary look-up a message (nothing
-    is formatted unless it is logged).
-    """
-
-    def __init__(self, wall: Callable[[], float], log: Callable[[str], None]) -> None:
-        self._wall, self._log = wall, log
-        self._last: dict[str, tuple[float, int]] = {}  # kind → (last logged, suppressed)
-
-    def warn(self, kind: str, text: str, detail: str = "") -> None:
-        """Log ``text`` + ``detail`` unless a ``kind`` warning was logged within the period."""
-        now = self._wall()
-        last, suppressed = self._last.get(kind, (-math.inf, 0))
-        if now - last < WARN_EVERY_S:
-            self._last[kind] = (last, suppressed + 1)
-            return
-        self._last[kind] = (now, 0)
-        more = f" (and {suppressed} more like it)" if suppressed else ""
-        self._log(f"{text}{detail}{more}")
 
 
 @dataclass(frozen=True)

@@ -32,10 +32,12 @@ from blade_rig_sim.errors import BladeRigError, ConfigError
 from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
 from blade_rig_sim.rig.arguments import check_ros_arguments
+from blade_rig_sim.rig.changes import ParameterPlan
 from blade_rig_sim.rig.diagnostics import Diagnostics
+from blade_rig_sim.rig.outputs import Level, Outcome
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import RigSample
-from blade_rig_sim.rig.session import Level, Outcome, ParameterPlan, RigSession
+from blade_rig_sim.rig.session import RigSession
 from blade_rig_sim.ros.interfaces import message_class
 from blade_rig_sim.ros.qos import COMMANDS, profile
 from blade_rig_sim.ros.spinning import run_node
@@ -146,18 +148,18 @@ class RigNode(Node):
         """
         self.diagnostics(self.session.diagnostics())
         self.session.roll()
-        if self.session.settings.progress:
+        if self.session.loop.settings.progress:
             print(f"{protocol.PROGRESS_PREFIX.decode()}{self.session.stepper.time:.3f} s",
                   file=sys.stderr, flush=True)
 
     @property
     def finished(self) -> bool:
         """Whether the run has ended by itself (:data:`~blade_rig_sim.protocol.ENDINGS`)."""
-        return self.session.finished
+        return self.session.loop.finished
 
     def exit_status(self) -> int:
         """The process's exit status: how the run ended (0 while it runs, after a signal)."""
-        ending = self.session.ending
+        ending = self.session.loop.ending
         return 0 if ending is None else ending.status
 
     def _start_live(self, values: dict[str, Any]) -> LiveView:
@@ -179,7 +181,7 @@ class RigNode(Node):
     def _tick(self) -> None:
         if self.live is not None:
             self.live.serve()
-        if self.session.waiting_for_controller:
+        if self.session.loop.waiting_for_controller:
             self.session.controller_present(any(
                 self.count_publishers(topic.name) for topic in (protocol.PITCH_COMMAND,
                                                                 protocol.STAMPED_COMMAND)))
@@ -199,13 +201,13 @@ class RigNode(Node):
             print(f"rig_node: {line}", file=sys.stderr)
 
     def _on_swashplate(self, msg: Float64MultiArray) -> None:
-        self.session.command_swashplate(list(msg.data))
+        self.session.intake.swashplate(list(msg.data))
 
     def _on_pitch_command(self, msg: Float64) -> None:
-        self.session.command_pitch(float(msg.data))
+        self.session.intake.pitch_command(float(msg.data))
 
     def _on_stamped_command(self, data: bytes) -> None:
-        self.session.command_pitch_cdr(data)
+        self.session.intake.pitch_cdr(data)
 
     def _qos_events(self, kind: Any) -> Any:
         """Event callbacks for an endpoint on a topic.
@@ -221,7 +223,7 @@ class RigNode(Node):
         return make
 
     def _on_airspeed(self, msg: Float64) -> None:
-        self.session.command_airspeed(float(msg.data))
+        self.session.intake.airspeed(float(msg.data))
 
     @staticmethod
     def _answer(outcome: Outcome, response: Any) -> Any:

@@ -1,0 +1,96 @@
+"""What a run says: its samples, events and configuration, to its outputs and into its bag.
+
+One place for both, so that nothing is published that the bag does not record where it
+happens, and a bag that stops by itself (a full disk) is said once, with a diagnostics report,
+while the rig runs on.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import Any
+
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.errors import BladeRigError
+from blade_rig_sim.protocol import EVENTS_TOPIC
+from blade_rig_sim.rig.diagnostics import Diagnostics
+from blade_rig_sim.rig.outputs import Outcome, RigOutputs
+from blade_rig_sim.rig.recording import SelfRecording
+from blade_rig_sim.rig.samples import RigSample
+
+__all__ = ["Broadcast"]
+
+
+class Broadcast:
+    """A run's outputs and its bag, written together.
+
+    Parameters
+    ----------
+    outputs : RigOutputs
+        Where samples, events, logs and diagnostics go.
+    recorder : SelfRecording
+        The run's bag (or none).
+    step : callable
+        The step count now: where a record's log time is.
+    report : callable
+        The diagnostics now, sent when the bag stops by itself.
+    """
+
+    def __init__(self, outputs: RigOutputs, recorder: SelfRecording, *,
+                 step: Callable[[], int], report: Callable[[], Diagnostics]) -> None:
+        self.outputs, self.recorder = outputs, recorder
+        self._step, self._report = step, report
+        #: The last sample published fresh (None before the first).
+        self.last_sample: RigSample | None = None
+
+    def sample(self, sample: RigSample) -> None:
+        """A step's sample, published and recorded."""
+        self.last_sample = sample
+        self.outputs.publish(sample, fresh=True)
+        if not self.recorder.write_sample(self._step(), sample.messages):
+            self._stopped()
+
+    def again(self) -> None:
+        """The last sample published again (a held rig, a lockstep rig offering its state)."""
+        if self.last_sample is not None:
+            self.outputs.publish(self.last_sample, fresh=False)
+
+    def record(self, topic: str, data: bytes) -> None:
+        """A message of ``topic`` (CDR) into the bag, at the step's log time."""
+        if not self.recorder.write(topic, self._step(), data):
+            self._stopped()
+
+    def event(self, event: dict[str, Any]) -> None:
+        """An event of the run: on the events topic, and recorded where it happens."""
+        text = json.dumps(event)
+        self.outputs.event(text)
+        self.record(EVENTS_TOPIC, cdr.string(text))
+
+    def reset(self, t_before_s: float) -> None:
+        """Sim time starts again at 0, after ``t_before_s`` [s].
+
+        The event goes out on ROS and, when recording, into the bag (a message and a metadata
+        record) at a log time after everything before it, where the new segment's log times
+        begin.
+        """
+        event = json.dumps({"event": "reset", "t_before_s": round(t_before_s, 9)})
+        self.outputs.event(event)
+        self.recorder.new_segment(event, t_before_s)
+
+    def set_recording(self, on: bool, config_json: str) -> Outcome:
+        """Start recording into a new bag (holding ``config_json``), or close the current one."""
+        if on == self.recorder.active:
+            return Outcome(False, "recording already" if on else "not recording")
+        if not on:
+            return Outcome(True, self.recorder.close() or "")
+        try:
+            path = self.recorder.start(self._step(), config_json)
+        except BladeRigError as exc:
+            return Outcome(False, str(exc))
+        return Outcome(True, f"recording to {path}")
+
+    def _stopped(self) -> None:
+        self.outputs.log("error", f"recording stopped: {self.recorder.error}; the rig keeps "
+                         "running")
+        self.outputs.diagnostics(self._report())
