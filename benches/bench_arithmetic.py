@@ -1,7 +1,7 @@
 """The batch kernel's two arithmetics side by side: what ``fused`` changes, and what it gains.
 
 Every run below is integrated twice, through the sweep the report uses, in ``exact`` and in
-``fused`` arithmetic (:data:`blade_rig_sim.model.kernel_source.ARITHMETIC`). Per run it prints:
+``fused`` arithmetic (:data:`blade_rig_sim.model.arithmetic.ARITHMETIC`). Per run it prints:
 
 * whether every row's §7.3 class is the same in both;
 * over the rows whose motion is periodic (or at rest): the largest relative difference of μ,
@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from blade_rig_sim.model.params import SimConfig, preset
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.sweeps import SweepResult, sweep
 
 ARITHMETICS = ("exact", "fused")

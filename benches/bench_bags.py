@@ -29,7 +29,7 @@ import yaml
 from blade_rig_sim.bags import cdr as messages
 from blade_rig_sim.bags.cdr import joint_state_layout
 from blade_rig_sim.bags.writer import BagWriter
-from blade_rig_sim.model.params import load_config
+from blade_rig_sim.model.presets import load_config
 from blade_rig_sim.protocol import CONFIG_METADATA
 from blade_rig_sim.stepping.stepper import Stepper
 from blade_rig_sim.stepping.trajectory import Trajectory

@@ -36,7 +36,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from blade_rig_sim.analysis.lyapunov import largest_lyapunov
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
     from blade_rig_sim.report.axes import AXES
     from blade_rig_sim.report.bifurcation import bifurcation
     from blade_rig_sim.stepping.simulate import simulate

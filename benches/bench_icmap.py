@@ -24,7 +24,7 @@ from baseline import BASELINE, measure
 
 
 def _config_and_grid(n: int):  # type: ignore[no-untyped-def]
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
 
     cfg = preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     g = np.linspace(-1.0, 1.0, n)
@@ -67,8 +67,8 @@ def main() -> None:
     from scipy.integrate import solve_ivp
 
     from blade_rig_sim.report.sweeps import sweep
+    from blade_rig_sim.stepping.packing import initial_state
     from blade_rig_sim.stepping.simulate import scipy_rhs, simulate
-    from blade_rig_sim.stepping.stepper import initial_state
 
     cfg, phi, phid = _config_and_grid(args.n)
     now = measure(None, "bench_icmap", "map_times", n=args.n, duration=args.duration)

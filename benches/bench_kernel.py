@@ -36,7 +36,7 @@ def best_of(repeats: int, func) -> float:  # type: ignore[no-untyped-def]
 
 
 def rig_step_us(steps: int, repeats: int) -> float:
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
     from blade_rig_sim.stepping.stepper import Stepper
 
     stepper = Stepper(preset("C"))
@@ -50,8 +50,8 @@ def rig_step_us(steps: int, repeats: int) -> float:
 
 def batch_rate(batch: int, repeats: int, **arithmetic: str) -> float:
     """The batched stepper's trajectory-steps/s, case C (in ``arithmetic``, where given)."""
-    from blade_rig_sim.model.params import preset
-    from blade_rig_sim.stepping.stepper import BatchStepper
+    from blade_rig_sim.model.presets import preset
+    from blade_rig_sim.stepping.batch import BatchStepper
 
     stepper = BatchStepper(preset("C"), batch, **arithmetic)
     stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))
@@ -64,9 +64,9 @@ def speeds(batch: int, repeats: int) -> dict[str, float]:
     """The rig step and a whole recorded run [µs a step], and the batched rate
     [trajectory-steps/s] of whichever ``blade_rig_sim`` is imported (``baseline.measure``),
     in the fused arithmetic too where it has one."""
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
+    from blade_rig_sim.stepping.batch import BatchStepper
     from blade_rig_sim.stepping.simulate import simulate
-    from blade_rig_sim.stepping.stepper import BatchStepper
 
     out = {"step_us": rig_step_us(20000, repeats),
            "run_us": best_of(repeats, lambda: simulate(preset("C"), 20.0)) / 20000 * 1e6,
@@ -80,8 +80,9 @@ def start_times() -> dict[str, float]:
     """The first call's wall time [s] on a cold numba cache, then on the warm one, each in a
     fresh child (of whichever ``blade_rig_sim`` is imported)."""
     code = ("import time; t=time.perf_counter(); "
-            "from blade_rig_sim.model.params import preset; "
-            "from blade_rig_sim.stepping.stepper import Stepper, BatchStepper; "
+            "from blade_rig_sim.model.presets import preset; "
+            "from blade_rig_sim.stepping.stepper import Stepper; "
+            "from blade_rig_sim.stepping.batch import BatchStepper; "
             "Stepper(preset('C')); b=BatchStepper(preset('C'), 2); b.advance(1); "
             "print(time.perf_counter()-t)")
     with tempfile.TemporaryDirectory() as cache:
@@ -123,9 +124,9 @@ def main() -> None:
 
     from scipy.integrate import solve_ivp
 
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
+    from blade_rig_sim.stepping.packing import initial_state
     from blade_rig_sim.stepping.simulate import scipy_rhs
-    from blade_rig_sim.stepping.stepper import initial_state
 
     cfg = preset("C")
     step_us, run_us, batch_now = now["step_us"], now["run_us"], now["batch_per_s"]

@@ -31,7 +31,7 @@ from collections import Counter
 import numpy as np
 
 from blade_rig_sim.model import codegen
-from blade_rig_sim.model.kernel_source import ARITHMETIC
+from blade_rig_sim.model.arithmetic import ARITHMETIC
 
 #: Names the counter follows into their own source (the kernel's helpers).
 MODULES = ("blade_rig_sim.model.elementary", "blade_rig_sim.model.airfoil",
@@ -191,8 +191,8 @@ def on_every_core(op: str, seconds: float) -> float:
 def kernel_rate(case: str, batch: int, seconds: float, arithmetic: str) -> float:
     """Trajectory-steps/s of the batch stepper (all cores) in one arithmetic, best of a few
     windows."""
-    from blade_rig_sim.model.params import preset
-    from blade_rig_sim.stepping.stepper import BatchStepper
+    from blade_rig_sim.model.presets import preset
+    from blade_rig_sim.stepping.batch import BatchStepper
 
     stepper = BatchStepper(preset(case), batch, arithmetic=arithmetic)  # type: ignore[arg-type]
     stepper.reinit(phi=np.linspace(-0.5, 0.5, batch))

@@ -10,12 +10,12 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.analysis.amplitude import reference_phi, run_amplitude
-from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import external_section
+from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.analysis.summary import summarize
 from blade_rig_sim.bags import cdr as messages
 from blade_rig_sim.bags.writer import BagWriter
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.stepping.simulate import simulate
 
 SAMPLE = Path(__file__).resolve().parent.parent / "bags/sample"
@@ -52,7 +52,7 @@ def test_a_clean_lco_is_periodic_and_mu_matches_simulate(tmp_path: Path) -> None
 
 
 def test_the_sample_bag_analyses_like_its_re_simulation(tmp_path: Path) -> None:
-    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.signals import load_recording
 
     rec = load_recording(SAMPLE)
     assert rec.config is not None and rec.t.size == 10001

@@ -12,7 +12,7 @@ import pytest
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.bifurcation import bifurcation
 from blade_rig_sim.report.nearest import Neighbourhood, nearest
 from blade_rig_sim.report.refine import refine

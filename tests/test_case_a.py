@@ -7,7 +7,7 @@ import pytest
 
 from blade_rig_sim.analysis.amplitude import run_amplitude
 from blade_rig_sim.model import flutter, freeplay
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.stepping.simulate import simulate
 from blade_rig_sim.stepping.trajectory import Trajectory
 

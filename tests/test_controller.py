@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from tests.rig_harness import rig
 
 pytestmark = pytest.mark.integration  # real processes, ROS or a browser

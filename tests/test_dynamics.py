@@ -12,14 +12,12 @@ from blade_rig_sim.model import codegen
 from blade_rig_sim.model.airfoil import static_curves
 from blade_rig_sim.model.flutter import natural_frequencies_hz
 from blade_rig_sim.model.freeplay import static_equilibria
-from blade_rig_sim.model.params import SimConfig, preset
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.model.presets import preset
+from blade_rig_sim.stepping.batch import BatchStepper
+from blade_rig_sim.stepping.packing import operating_inputs, packed_parameters
 from blade_rig_sim.stepping.simulate import simulate
-from blade_rig_sim.stepping.stepper import (
-    BatchStepper,
-    Stepper,
-    operating_inputs,
-    packed_parameters,
-)
+from blade_rig_sim.stepping.stepper import Stepper
 
 STEADY = {"theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0}
 

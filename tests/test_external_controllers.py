@@ -17,9 +17,9 @@ import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.bags.reader import read_bag
-from blade_rig_sim.tools.runsheet import FINAL_DIAGNOSTICS
+from blade_rig_sim.tools.sheet_index import FINAL_DIAGNOSTICS
 from tests.rig_harness import REPO, rig
 from tests.test_controller import LCO_11, lockstep_run
 

@@ -13,11 +13,11 @@ import pytest
 from rcl_interfaces.srv import GetParameters
 
 from blade_rig_sim.analysis.amplitude import run_amplitude
-from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.onera_sets import ONERA_KEYS, ONERA_SETS, onera_set
-from blade_rig_sim.model.params import UNFORCED, load_config, preset
+from blade_rig_sim.model.presets import UNFORCED, load_config, preset
 from blade_rig_sim.report.limiting import STALL_VARIANTS
 from blade_rig_sim.report.nearest import Neighbourhood, nearest, with_evidence
 from blade_rig_sim.report.paper import build

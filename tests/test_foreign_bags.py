@@ -18,7 +18,7 @@ from rosbags.rosbag2 import Writer as RosbagsWriter
 
 from blade_rig_sim.analysis.classify import Classification
 from blade_rig_sim.analysis.defaults import DEFAULTS
-from blade_rig_sim.analysis.recording import (
+from blade_rig_sim.analysis.signals import (
     JointNames,
     Recording,
     load_recording,
@@ -29,7 +29,7 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag, bag_info, read_bag
 from blade_rig_sim.bags.writer import TYPESTORE, BagWriter
 from blade_rig_sim.errors import BagError, InputError
-from blade_rig_sim.model.params import load_config
+from blade_rig_sim.model.presets import load_config
 from blade_rig_sim.protocol import CONFIG_METADATA
 from blade_rig_sim.stepping.simulate import simulate
 from blade_rig_sim.stepping.trajectory import Trajectory

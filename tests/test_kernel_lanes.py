@@ -12,8 +12,9 @@ import pytest
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model import codegen, elementary
-from blade_rig_sim.model.params import preset
-from blade_rig_sim.stepping.stepper import BatchStepper, Stepper
+from blade_rig_sim.model.presets import preset
+from blade_rig_sim.stepping.batch import BatchStepper
+from blade_rig_sim.stepping.stepper import Stepper
 
 
 @numba.njit(cache=True)

@@ -141,3 +141,33 @@ def test_every_module_names_its_public_face_in_dunder_all() -> None:
                     if not hasattr(module, n)]
         missing += [f"{name}: {n} is public but not in __all__" for n in defined - set(public)]
     assert not missing, "\n".join(missing)
+
+
+def test_every_layer_says_what_each_of_its_modules_is_for() -> None:
+    """A layer's ``__init__`` docstring names every module of the layer (``:mod:`.name```), so
+    that a reader opening the folder finds each one's job, and a new module must be placed."""
+    unnamed = []
+    for layer in sorted(LAYERS):
+        folder = PACKAGE / layer
+        doc = ast.get_docstring(ast.parse((folder / "__init__.py").read_text())) or ""
+        unnamed += [f"{layer}/{p.name}" for p in sorted(folder.glob("*.py"))
+                    if p.name != "__init__.py" and f":mod:`.{p.stem}`" not in doc]
+    assert not unnamed, "not named by their layer's docstring: " + ", ".join(unnamed)
+
+
+#: The longest a module and a class of the package may be [lines]: past them, a part has more
+#: than one job.
+MAX_MODULE_LINES, MAX_CLASS_LINES = 400, 260
+
+
+def test_no_module_and_no_class_outgrows_one_job() -> None:
+    long = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        text = path.read_text()
+        name = path.relative_to(PACKAGE).as_posix()
+        if len(text.splitlines()) > MAX_MODULE_LINES:
+            long.append(f"{name}: {len(text.splitlines())} lines")
+        long += [f"{name}: class {n.name}: {n.end_lineno - n.lineno + 1} lines"
+                 for n in ast.walk(ast.parse(text)) if isinstance(n, ast.ClassDef)
+                 and n.end_lineno is not None and n.end_lineno - n.lineno + 1 > MAX_CLASS_LINES]
+    assert not long, "\n".join(long)

@@ -18,7 +18,8 @@ from blade_rig_sim.control.linear import linearize
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model import flutter
 from blade_rig_sim.model.freeplay import describing_function
-from blade_rig_sim.model.params import SimConfig, load_config
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.model.presets import load_config
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper
 

@@ -25,9 +25,9 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.analysis.summary import summarize
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.stepping.stepper import Stepper
 from tests.rig_harness import Probe, rig, stamp_s
 

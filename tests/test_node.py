@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from blade_rig_sim.model.params import load_config
+from blade_rig_sim.model.presets import load_config
 from blade_rig_sim.protocol import ENDINGS, Ending
 from blade_rig_sim.stepping.simulate import simulate
 from tests.rig_harness import rig, stamp_s

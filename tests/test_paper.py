@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import external_section, maxima_section
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.analysis.signals import Recording
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.collect import Report
 from blade_rig_sim.report.paper import build
 from blade_rig_sim.report.sweeps import SweepJob, run, sweep

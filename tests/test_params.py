@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.errors import ConfigError
-from blade_rig_sim.model.params import PARAMETERS, config_from_values, defaults, load_config, preset
+from blade_rig_sim.model.params import PARAMETERS, config_from_values, defaults
+from blade_rig_sim.model.presets import load_config, preset
 
 
 def write(tmp_path: Path, body: str) -> Path:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.servo import Servo, ServoSpec

@@ -15,7 +15,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import bag_info, read_bag
 from blade_rig_sim.bags.repair import repair

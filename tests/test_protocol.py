@@ -12,7 +12,7 @@ from blade_rig_sim import protocol
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.live.server import CHANNELS
 from blade_rig_sim.live.wsserver import SUBPROTOCOLS
-from blade_rig_sim.rig.recording import RECORDED_TOPICS, offered
+from blade_rig_sim.rig.own_bag import RECORDED_TOPICS, offered
 from blade_rig_sim.ros.qos import as_metadata, profile
 from tests.test_session import session
 

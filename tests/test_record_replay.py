@@ -18,7 +18,7 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.analysis.summary import summarize
 from blade_rig_sim.bags.reader import bag_info, read_bag
 from tests.rig_harness import REPO, next_domain

@@ -10,8 +10,8 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import Bag, read_bag
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.protocol import EVENTS_TOPIC, RESET_METADATA, SAMPLE_TOPICS
+from blade_rig_sim.rig.own_bag import SelfRecording
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, RigSettings
-from blade_rig_sim.rig.recording import SelfRecording
 
 T0_NS = 1_800_000_000 * 10**9
 DT_NS = 1_000_000
@@ -91,7 +91,7 @@ def test_the_settings_are_every_rig_parameter_but_the_servos_typed() -> None:
 
 def test_a_sample_is_the_steppers_state_by_name_encoded_once_and_never_non_finite() -> None:
     from blade_rig_sim.bags.cdr import decode
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
     from blade_rig_sim.rig.samples import SampleEncoder
     from blade_rig_sim.stepping.stepper import Stepper
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from blade_rig_sim.analysis.recording import load_recording
+from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import BagContents, read_bag
 from blade_rig_sim.errors import ConfigError, InputError

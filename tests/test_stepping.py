@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.model.params import SimConfig, preset
+from blade_rig_sim.model.params import SimConfig
+from blade_rig_sim.model.presets import preset
+from blade_rig_sim.stepping.batch import STEPPERS, BatchStepper
 from blade_rig_sim.stepping.protocol import SteppedSystem
 from blade_rig_sim.stepping.simulate import simulate
-from blade_rig_sim.stepping.stepper import STEPPERS, BatchStepper, Stepper
+from blade_rig_sim.stepping.stepper import Stepper
 
 CFG = preset("C")
 

@@ -15,7 +15,7 @@ from distributed import Client, LocalCluster
 
 from blade_rig_sim.analysis.lyapunov import largest_lyapunov
 from blade_rig_sim.errors import InputError
-from blade_rig_sim.model.params import preset
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.bifurcation import bifurcation
 from blade_rig_sim.report.cluster import connect
 from blade_rig_sim.report.sweeps import SweepResult, sweep

@@ -17,7 +17,7 @@ from type_description_interfaces.srv import GetTypeDescription
 from blade_rig_sim.bags.reader import read_bag
 from blade_rig_sim.bags.writer import BagWriter
 from blade_rig_sim.errors import BagError, InputError
-from blade_rig_sim.ros.recorder import MAX_DEFINITION_BYTES, definition_from_sources
+from blade_rig_sim.ros.graph_recorder import MAX_DEFINITION_BYTES, definition_from_sources
 
 POINT = "float64 x\nfloat64 y\n"
 

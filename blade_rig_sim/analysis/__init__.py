@@ -1,7 +1,9 @@
-"""The analysis layer.
+"""The analysis layer: recorded runs to numbers and pictures.
 
-Recorded runs (:mod:`.recording`), amplitudes (:mod:`.amplitude`), Poincaré sections
-(:mod:`.sections`), the largest Lyapunov exponent (:mod:`.lyapunov`), the one motion classifier
-(:mod:`.classify`), run summaries (:mod:`.summary`) and figures (:mod:`.plots`, the only module here
-that imports matplotlib). Defaults: :mod:`.defaults`.
+A run's signals on one sim-time base, from a bag or a simulated run (:mod:`.signals`; a bag's
+topics read into columns: :mod:`.streams`);
+amplitudes (:mod:`.amplitude`), Poincaré sections (:mod:`.sections`), the largest Lyapunov
+exponent (:mod:`.lyapunov`), the one motion classifier (:mod:`.classify`), run summaries
+(:mod:`.summary`) and figures (:mod:`.plots`, the only module here that imports matplotlib).
+The analysis' defaults: :mod:`.defaults`.
 """

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.model.params import SimConfig
-from blade_rig_sim.stepping.stepper import BatchStepper
+from blade_rig_sim.stepping.batch import BatchStepper
 
 __all__ = ["Benettin", "FloatArray", "direction", "largest_lyapunov", "renorm_steps"]
 

@@ -1,6 +1,6 @@
 """Figures of one run: time histories, phase planes, Poincaré sections, C_l–α loops, spectra.
 
-Everything takes an :class:`~blade_rig_sim.analysis.recording.Recording`, so bags and ``simulate``
+Everything takes an :class:`~blade_rig_sim.analysis.signals.Recording`, so bags and ``simulate``
 outputs give the same pictures. matplotlib's Agg backend: no display needed.
 """
 
@@ -21,8 +21,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
-from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import external_section, internal_section
+from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.files import atomic_output, output_dir
 
 DEG = 180.0 / math.pi

@@ -23,8 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
-from blade_rig_sim.analysis.recording import Recording
-from blade_rig_sim.stepping.stepper import BatchStepper, SampleBuffer
+from blade_rig_sim.analysis.signals import Recording
+from blade_rig_sim.stepping.batch import BatchStepper, SampleBuffer
 
 __all__ = ["ROOT_BISECTIONS", "STREAM_LABELS", "FloatArray", "Section", "SectionStream",
            "StreamedSections", "after_transient", "distinct_points", "external_section", "hermite",

@@ -15,8 +15,8 @@ from blade_rig_sim.analysis.amplitude import run_amplitude, steady_window
 from blade_rig_sim.analysis.classify import Classification, Clock, classify_motion
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.lyapunov import largest_lyapunov
-from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import after_transient, external_section, maxima_section
+from blade_rig_sim.analysis.signals import Recording
 
 __all__ = ["FloatArray", "Summary", "classify", "dominant_frequencies", "summarize"]
 

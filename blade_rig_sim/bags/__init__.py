@@ -1,6 +1,7 @@
-"""The bags layer.
+"""The bags layer: rosbag2 MCAP bags, with no ROS and no model.
 
-Rosbag2 MCAP bags written (:mod:`.writer`), read (:mod:`.reader`, :mod:`.chunkscan` for bulk reads),
-repaired (:mod:`.repair`), and the exact CDR of the rig's messages (:mod:`.cdr`). Pure Python on
-``mcap`` and ``rosbags``: no ROS, no model.
+Bags written (:mod:`.writer`, their ``metadata.yaml``: :mod:`.metadata`), read (:mod:`.reader`;
+:mod:`.chunkscan` for bulk reads, :mod:`.filesummary` for what one file holds), repaired
+(:mod:`.repair`; an MCAP file without its end sealed: :mod:`.seal`), and the exact CDR of the
+rig's messages (:mod:`.cdr`). Pure Python on ``mcap`` and ``rosbags``.
 """

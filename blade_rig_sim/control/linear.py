@@ -44,7 +44,7 @@ from blade_rig_sim.model import codegen, flutter, kernel
 from blade_rig_sim.model.freeplay import describing_function
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.rig.servo import ServoSpec
-from blade_rig_sim.stepping.stepper import kernel_inputs, packed_parameters
+from blade_rig_sim.stepping.packing import kernel_inputs, packed_parameters
 
 __all__ = ["DEFAULT_SERVO", "INPUTS", "KINK_TOL_RAD", "OUTPUTS", "RESIDUAL", "SERVO_STATES",
            "STEP", "FloatArray", "LinearModel", "Side", "equilibrium", "linearize"]

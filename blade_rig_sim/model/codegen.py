@@ -11,7 +11,7 @@ integrators, linearisation) and the lanes of a block, whose loop LLVM turns into
 one definition, so they all agree bit for bit.
 
 Each rendering comes in two arithmetics
-(:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`): ``exact``, every operation rounded as
+(:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`): ``exact``, every operation rounded as
 written, which every path uses unless told otherwise; and ``fused``, where LLVM may fuse a
 multiply and the add that takes its product into one FMA instruction (one rounding instead of
 two, so the last bits differ from ``exact``), which the batch offers for sweeps
@@ -33,13 +33,12 @@ from pathlib import Path
 from typing import cast
 
 from blade_rig_sim.model import kernel
+from blade_rig_sim.model.arithmetic import ARITHMETIC, LANES, Arithmetic
 from blade_rig_sim.model.kernel import N_INPUTS, P_FIXED, P_NSTRIP, P_ONERA, FloatArray, Kernel
 from blade_rig_sim.model.kernel_source import (
-    ARITHMETIC,
     ENTRIES,
     FUNCTIONS,
     HEADER,
-    LANES,
     LINEAR_GAMMA_B,
     ONERA_GAMMA_B,
     ONERA_RATES_PRELUDE,
@@ -50,7 +49,6 @@ from blade_rig_sim.model.kernel_source import (
     STRIP_RATE_NAMES,
     STRIP_RATES,
     STRIP_SUMS,
-    Arithmetic,
 )
 
 __all__ = ["cache_dir", "compiled", "compiled_for", "render", "write_once"]
@@ -73,7 +71,7 @@ def _indent(text: str, spaces: int) -> str:
 def render(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> str:
     """The kernel module's source: ``n_strips`` strips, ONERA or linear aerodynamics.
 
-    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`.
+    In one of the :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`.
     """
     n = n_strips
     ns = 4 + (6 * n if onera else 0)
@@ -116,7 +114,8 @@ def render(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> str:
 
 #: The modules the generated source imports: a change to any of them is a new kernel file (numba
 #: checks only a cached function's own file).
-_DEPENDENCIES = ("airfoil.py", "elementary.py", "kernel.py", "kernel_source.py", "codegen.py")
+_DEPENDENCIES = ("airfoil.py", "arithmetic.py", "elementary.py", "kernel.py", "kernel_source.py",
+                 "codegen.py")
 
 
 def cache_dir() -> Path:
@@ -168,7 +167,7 @@ def write_once(path: Path, text: str) -> None:
 def compiled(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> Kernel:
     """The kernel for ``n_strips`` strips and ONERA (else linear) aerodynamics.
 
-    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`. Rendered, written
+    In one of the :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`. Rendered, written
     under :func:`cache_dir` once per source version, imported (numba then loads its cache or
     compiles).
     """
@@ -201,6 +200,6 @@ def compiled(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> Ke
 def compiled_for(p: FloatArray, arithmetic: Arithmetic = "exact") -> Kernel:
     """The kernel of a packed parameter vector.
 
-    In one of the :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`.
+    In one of the :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`.
     """
     return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5), arithmetic)

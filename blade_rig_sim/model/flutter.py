@@ -149,7 +149,7 @@ def flutter_speed(
 
     Examples
     --------
-    >>> from blade_rig_sim.model.params import preset
+    >>> from blade_rig_sim.model.presets import preset
     >>> model = preset("A").model
     >>> round(flutter_speed(model), 2), round(flutter_speed(model, appendix_literal=True), 2)
     (24.72, 24.52)
@@ -269,7 +269,7 @@ def lco_amplitude(model: Model, airspeed_mps: float, *, mu_max: float = 50.0) ->
 
     Examples
     --------
-    >>> from blade_rig_sim.model.params import preset
+    >>> from blade_rig_sim.model.presets import preset
     >>> round(lco_amplitude(preset("A").model, 10.0), 2)  # the paper's 1.979
     1.98
     """

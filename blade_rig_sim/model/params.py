@@ -13,11 +13,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
+from types import MappingProxyType
 from typing import Literal
 
 from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.model.parameter_files import read_parameter_file
 from blade_rig_sim.model.parameter_table import (
     NODE_PREFIX,
     PARAMETERS,
@@ -155,6 +154,14 @@ class Model:
         return 4 if self.aero == "quasi_steady" else 4 + 6 * self.n_strips
 
 
+#: Each kernel input, the parameter it is set by, and the factor from the parameter's unit to
+#: the input's: the one conversion of the operating point's units.
+INPUT_UNITS: Mapping[str, tuple[str, float]] = MappingProxyType({
+    "airspeed_mps": ("airspeed_mps", 1.0), "theta0_rad": ("theta0_deg", math.pi / 180.0),
+    "theta_s_rad": ("theta_s_deg", math.pi / 180.0), "omega_radps": ("freq_hz", 2 * math.pi),
+})
+
+
 @dataclass(frozen=True, kw_only=True)
 class OperatingPoint:
     """The inputs a tunnel operator sets: airspeed and the swashplate law θ0 + θs sin Ωt (10)."""
@@ -179,12 +186,8 @@ class OperatingPoint:
         OperatingPoint
             U [m/s], θ0 and θs [rad], Ω [rad/s].
         """
-        def f(key: str) -> float:
-            return float(values[key])  # type: ignore[arg-type]
-
-        return cls(airspeed_mps=f("airspeed_mps"), theta0_rad=math.radians(f("theta0_deg")),
-                   theta_s_rad=math.radians(f("theta_s_deg")),
-                   omega_radps=2 * math.pi * f("freq_hz"))
+        return cls(**{name: float(values[key]) * factor  # type: ignore[arg-type]
+                      for name, (key, factor) in INPUT_UNITS.items()})
 
     @property
     def law(self) -> tuple[float, float, float]:
@@ -366,80 +369,8 @@ def _built(v: dict[str, ParamValue]) -> SimConfig:
         values=v,
     )
 
-
-def load_config(
-    path: str | Path | None = None, overrides: Mapping[str, object] | None = None, *,
-    onera: Mapping[str, float] | None = None,
-) -> SimConfig:
-    """Load and validate a parameters file (default: the packaged ``config/rig.yaml``).
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        A ROS 2 parameters file; its ``/**`` and ``rig_node`` sections are read.
-    overrides : Mapping[str, object], optional
-        Flat parameter keys (``onera.sigma_m``) and values, applied last.
-    onera : Mapping[str, float], optional
-        The values of a named ONERA set
-        (:meth:`~blade_rig_sim.model.onera_sets.OneraSet.values`), applied after the file.
-
-    Returns
-    -------
-    SimConfig
-        The validated configuration.
-
-    Raises
-    ------
-    ConfigError
-        For a missing or malformed file, an unknown key or a value out of its range.
-    """
-    from blade_rig_sim.resources import default_config_path
-
-    values = read_parameter_file(path if path is not None else default_config_path())
-    values.update(onera or {})
-    values.update(overrides or {})
-    return config_from_values(values)
-
-
-#: Overrides for an unforced run at θ0 = 0 starting with φ' = 0 (the paper's autonomous cases).
-UNFORCED: dict[str, ParamValue] = {
-    "theta_s_deg": 0.0, "freq_hz": 0.0, "theta0_deg": 0.0, "initial__phi_dot_radps": 0.0}
-
-
-def preset(case: Case, **overrides: ParamValue) -> SimConfig:
-    """Build the paper's defaults for one case, with flat-key overrides.
-
-    Parameters
-    ----------
-    case : {"A", "B", "C"}
-        A: freeplay and linear aerodynamics; B: a linear spring and ONERA stall; C: both.
-    **overrides
-        Parameters of the table by flat key, a nested key's dots written as ``__``
-        (``initial__phi_rad=0.1``), in the table's units.
-
-    Returns
-    -------
-    SimConfig
-        The validated configuration.
-
-    Raises
-    ------
-    ConfigError
-        For an unknown key or a value out of its range.
-
-    Examples
-    --------
-    >>> cfg = preset("A", airspeed_mps=10.0, initial__phi_rad=0.1)
-    >>> cfg.operating.airspeed_mps, cfg.initial.phi
-    (10.0, 0.1)
-    """
-    flat: dict[str, object] = dict(defaults())
-    flat["case"] = case
-    flat.update(dotted(overrides))
-    return config_from_values(flat)
-
-
 __all__ = [
+    "INPUT_UNITS",
     "NODE_PREFIX",
     "PARAMETERS",
     "RUNTIME_KEYS",
@@ -456,9 +387,6 @@ __all__ = [
     "config_from_values",
     "defaults",
     "dotted",
-    "load_config",
-    "preset",
-    "read_parameter_file",
     "validate_values",
     "whole_steps",
 ]

@@ -9,9 +9,9 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING
 
+from blade_rig_sim.model.arithmetic import Arithmetic
 from blade_rig_sim.model.codegen import compiled_for
 from blade_rig_sim.model.kernel import FloatArray, Kernel
-from blade_rig_sim.model.kernel_source import Arithmetic
 
 if TYPE_CHECKING:
     from blade_rig_sim.model.params import Case, Model
@@ -49,7 +49,7 @@ def _preset_kernel(case: Case, arithmetic: Arithmetic) -> tuple[Model, FloatArra
     import math
 
     from blade_rig_sim.model.kernel import pack
-    from blade_rig_sim.model.params import preset
+    from blade_rig_sim.model.presets import preset
 
     model = preset(case).model
     p = pack(model, phi_max_rad=math.pi / 2, beta_max_rad=math.pi / 4)

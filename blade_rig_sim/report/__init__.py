@@ -1,6 +1,10 @@
-"""The report layer.
+"""The report layer: the paper's figures and claims, from sweeps of the batched stepper.
 
-Sweeps and maps on the batched stepper (:mod:`.sweeps`, locally or on a dask cluster), the ONERA
-calibration (:mod:`.calibration`) and ``blade-rig paper`` (:mod:`.paper`): the paper's figures and
-claims.
+Sweeps and maps (:mod:`.sweeps`, locally or on a trusted dask cluster: :mod:`.cluster`), searches
+that refine where the class changes (:mod:`.refine`) and where a claim that differs does hold
+(:mod:`.searches`, :mod:`.nearest`), bifurcation diagrams (:mod:`.bifurcation` along the axes of
+:mod:`.axes`; the paper's lines: :mod:`.lines`), the ONERA calibration (:mod:`.calibration`),
+the claims of case A (:mod:`.case_a`), B (:mod:`.case_b`, with stall's limiting:
+:mod:`.limiting`) and C (:mod:`.case_c`), what a report collects (:mod:`.collect`), its figures
+(:mod:`.figures`) and ``blade-rig paper`` (:mod:`.paper`).
 """

@@ -10,11 +10,14 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from blade_rig_sim.errors import InputError
+
 if TYPE_CHECKING:
     import numpy as np
     import numpy.typing as npt
 
-__all__ = ["AXES", "FINE_STEP", "MAX_VALUES", "Axis", "default_count", "diagram_values"]
+__all__ = ["AXES", "FINE_STEP", "MAX_DURATION_S", "MAX_VALUES", "Axis", "check_span",
+           "default_count", "diagram_values"]
 
 
 #: The default spacing, in the parameter's unit: a window 0.05 wide (m/s, °, Hz) holds two values.
@@ -81,7 +84,6 @@ def diagram_values(lo: float, hi: float, n: int | None = None, *,
     """
     import numpy as np
 
-    from blade_rig_sim.errors import InputError
 
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise InputError(f"--from must be below --to, both finite; got {lo}, {hi}")
@@ -93,3 +95,25 @@ def diagram_values(lo: float, hi: float, n: int | None = None, *,
     return np.round(np.linspace(lo, hi, int(count)), 9)
 
 
+#: The longest trajectory a sweep runs [s of sim time] (the paper's runs are 110 s).
+MAX_DURATION_S = 1e5
+
+
+def check_span(duration_s: float, transient_s: float) -> None:
+    """Refuse a run length a sweep cannot take, before anything is allocated.
+
+    Parameters
+    ----------
+    duration_s : float
+        Each run's length [s]: above the transient, at most :data:`MAX_DURATION_S`.
+    transient_s : float
+        The part of each run before its window [s], at least 0.
+
+    Raises
+    ------
+    InputError
+        Naming both values (NaN and infinities fail too).
+    """
+    if not 0.0 <= transient_s < duration_s <= MAX_DURATION_S:
+        raise InputError(f"need 0 <= transient < duration <= {MAX_DURATION_S:g} s, got "
+                         f"{transient_s}, {duration_s}")

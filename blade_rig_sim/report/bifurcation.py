@@ -29,12 +29,12 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import atomic_output, write_text
-from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import SimConfig
 from blade_rig_sim.report.axes import AXES, MAX_VALUES, Axis
 from blade_rig_sim.report.refine import spacing
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
-from blade_rig_sim.stepping.stepper import initial_state
+from blade_rig_sim.stepping.packing import initial_state
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -190,7 +190,7 @@ def bifurcation(
     progress : bool
         Show a progress bar.
     arithmetic : {"exact", "fused"}
-        The batch kernel's (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+        The batch kernel's (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
 
     Returns
     -------

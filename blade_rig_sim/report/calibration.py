@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
-from blade_rig_sim.model.params import UNFORCED, ParamValue, SimConfig, preset
+from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.params import ParamValue, SimConfig
+from blade_rig_sim.model.presets import UNFORCED, preset
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
 
 if TYPE_CHECKING:
@@ -109,7 +110,7 @@ def calibrate(
     """Case C for every (σ_m, α_m, e2) of ``variants``, plus case A's onset, in one batch of jobs.
 
     ``base`` holds further parameter overrides (flat keys) for every run; ``arithmetic`` is the
-    sweeps' (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+    sweeps' (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
     """
     common = {**(base or {}), **UNFORCED}
     speeds = np.asarray(speeds_mps, np.float64)

@@ -14,12 +14,13 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.amplitude import run_amplitude, steady_window, window_amplitude
 from blade_rig_sim.analysis.classify import Classification
 from blade_rig_sim.analysis.defaults import DEFAULTS
-from blade_rig_sim.analysis.recording import Recording
 from blade_rig_sim.analysis.sections import Section, external_section
+from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.model import flutter
 from blade_rig_sim.model.freeplay import net_static_moment, static_equilibria
-from blade_rig_sim.model.params import UNFORCED, Case, ParamValue
+from blade_rig_sim.model.params import Case, ParamValue
+from blade_rig_sim.model.presets import UNFORCED
 from blade_rig_sim.report import calibration, figures
 from blade_rig_sim.report.collect import DEG, Report, current_calibration, lco_speeds
 from blade_rig_sim.report.nearest import Finding, Neighbourhood, nearest, with_evidence

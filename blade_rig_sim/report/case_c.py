@@ -16,7 +16,8 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.sections import internal_section
 from blade_rig_sim.analysis.summary import classify
 from blade_rig_sim.files import write_text
-from blade_rig_sim.model.params import PARAMETERS, UNFORCED, SimConfig
+from blade_rig_sim.model.params import PARAMETERS, SimConfig
+from blade_rig_sim.model.presets import UNFORCED
 from blade_rig_sim.report import calibration, figures
 from blade_rig_sim.report.collect import (
     DEG,

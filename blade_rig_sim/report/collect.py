@@ -16,10 +16,11 @@ import numpy.typing as npt
 from matplotlib.figure import Figure
 
 from blade_rig_sim.analysis.defaults import DEFAULTS
-from blade_rig_sim.analysis.recording import Recording
+from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.files import atomic_output
-from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
-from blade_rig_sim.model.params import Case, ParamValue, SimConfig, preset
+from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.params import Case, ParamValue, SimConfig
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report import calibration
 from blade_rig_sim.report.nearest import Finding
 from blade_rig_sim.report.sweeps import SweepJob, SweepResult, run
@@ -57,7 +58,7 @@ class Report:
     quick: bool
     client: Client | None = None
     sensitivity: bool = False
-    arithmetic: Arithmetic = SWEEP_ARITHMETIC  # every sweep's (kernel_source.ARITHMETIC)
+    arithmetic: Arithmetic = SWEEP_ARITHMETIC  # every sweep's (arithmetic.ARITHMETIC)
     overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)

@@ -12,7 +12,8 @@ import numpy as np
 import numpy.typing as npt
 
 from blade_rig_sim.model.onera_sets import ONERA_SETS
-from blade_rig_sim.model.params import PARAMETERS, UNFORCED
+from blade_rig_sim.model.params import PARAMETERS
+from blade_rig_sim.model.presets import UNFORCED
 from blade_rig_sim.report import figures
 from blade_rig_sim.report.collect import DEG, MOVING, Report
 from blade_rig_sim.report.refine import product

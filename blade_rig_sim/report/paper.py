@@ -16,10 +16,11 @@ from typing import TYPE_CHECKING, Any
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import output_dir, write_text
-from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.onera_sets import ONERA_SETS
 from blade_rig_sim.model.onera_sets import onera_set as onera_set_named
-from blade_rig_sim.model.params import ParamValue, preset
+from blade_rig_sim.model.params import ParamValue
+from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.case_a import fig2, fig3, fig4, fig5, fig6
 from blade_rig_sim.report.case_b import check_34hz, fig7, fig8
 from blade_rig_sim.report.case_c import c1, fig9, fig10_11, fig12_15, fig13_14
@@ -62,7 +63,7 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     ``onera_set`` names the ONERA constants (:data:`ONERA_SETS`, default ``default``);
     ``overrides`` (flat parameter keys) apply on top of it to every configuration of the
     report; each figure's own operating point still takes precedence. ``arithmetic`` is every
-    sweep's (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+    sweep's (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
     """
     chosen = onera_set_named(onera_set or "default")
     user = dict(overrides or {})

@@ -35,16 +35,18 @@ from blade_rig_sim.analysis.lyapunov import Benettin, renorm_steps
 from blade_rig_sim.analysis.sections import SectionStream, StreamedSections
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
-from blade_rig_sim.model.kernel_source import SWEEP_ARITHMETIC, Arithmetic
+from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
 from blade_rig_sim.model.params import SimConfig
-from blade_rig_sim.stepping.stepper import BatchStepper, checked_arithmetic
+from blade_rig_sim.report.axes import check_span
+from blade_rig_sim.stepping.batch import BatchStepper
+from blade_rig_sim.stepping.packing import checked_arithmetic
 
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["BLOCKS_PER_THREAD", "CHUNK_STEPS", "INITIAL_KEYS", "INPUT_KEYS", "MAX_DURATION_S",
+__all__ = ["BLOCKS_PER_THREAD", "CHUNK_STEPS", "INITIAL_KEYS", "INPUT_KEYS",
            "SAMPLE_CHUNK_STEPS", "FloatArray", "LyapunovRows", "SweepJob", "SweepResult",
-           "check_span", "integrate", "run", "sweep"]
+           "integrate", "run", "sweep"]
 
 
 FloatArray = npt.NDArray[np.float64]
@@ -136,30 +138,6 @@ class SweepResult(StreamedSections):
         return cls(**arrays, phi_a=parts[0].phi_a)
 
 
-#: The longest trajectory a sweep runs [s of sim time] (the paper's runs are 110 s).
-MAX_DURATION_S = 1e5
-
-
-def check_span(duration_s: float, transient_s: float) -> None:
-    """Refuse a run length a sweep cannot take, before anything is allocated.
-
-    Parameters
-    ----------
-    duration_s : float
-        Each run's length [s]: above the transient, at most :data:`MAX_DURATION_S`.
-    transient_s : float
-        The part of each run before its window [s], at least 0.
-
-    Raises
-    ------
-    InputError
-        Naming both values (NaN and infinities fail too).
-    """
-    if not 0.0 <= transient_s < duration_s <= MAX_DURATION_S:
-        raise InputError(f"need 0 <= transient < duration <= {MAX_DURATION_S:g} s, got "
-                         f"{transient_s}, {duration_s}")
-
-
 @dataclass(frozen=True)
 class SweepJob:
     """One batch: a configuration, how long to integrate it, and its rows.
@@ -190,7 +168,7 @@ class SweepJob:
         ``duration_s`` and ``transient_s`` [s] are each run's length and the part before its
         window; ``lyapunov`` says which rows get λ1 (``"undecided"``: those whose section does
         not decide); ``arithmetic`` is the batch kernel's
-        (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+        (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
         """
         if lyapunov not in get_args(LyapunovRows):
             raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
@@ -266,7 +244,7 @@ def sweep(
     client : dask.distributed.Client, optional
         Run the blocks on its workers instead of this process's cores.
     arithmetic : {"exact", "fused"}
-        The batch kernel's arithmetic (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+        The batch kernel's arithmetic (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
     **rows : array_like
         Per-row values of the inputs (``airspeed_mps``, ``theta0_rad``, …) or initial states
         (``phi``, ``phi_dot``, …), broadcast together.
@@ -279,7 +257,7 @@ def sweep(
     Examples
     --------
     >>> import numpy as np
-    >>> from blade_rig_sim.model.params import preset
+    >>> from blade_rig_sim.model.presets import preset
     >>> unforced = preset("A", theta0_deg=0.0, theta_s_deg=0.0, freq_hz=0.0, initial__phi_rad=0.1)
     >>> res = sweep(unforced, duration_s=20.0, transient_s=10.0,
     ...             airspeed_mps=np.array([10.0, 14.0, 18.0]))

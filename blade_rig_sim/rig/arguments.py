@@ -15,7 +15,8 @@ from collections.abc import Sequence
 import yaml
 
 from blade_rig_sim.errors import ConfigError
-from blade_rig_sim.model.params import config_from_values, read_parameter_file
+from blade_rig_sim.model.parameter_files import read_parameter_file
+from blade_rig_sim.model.params import config_from_values
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 
 __all__ = ["RCLPY_PARAMETERS", "check_ros_arguments", "ros_parameters"]

@@ -16,7 +16,7 @@ from blade_rig_sim.errors import BladeRigError
 from blade_rig_sim.protocol import EVENTS_TOPIC
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.outputs import Outcome, RigOutputs
-from blade_rig_sim.rig.recording import SelfRecording
+from blade_rig_sim.rig.own_bag import SelfRecording
 from blade_rig_sim.rig.samples import RigSample
 
 __all__ = ["Broadcast"]

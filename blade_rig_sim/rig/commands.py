@@ -21,7 +21,7 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.errors import BagError, InputError
 from blade_rig_sim.protocol import STAMPED_JOINTS
 from blade_rig_sim.rig.findings import Tally
-from blade_rig_sim.stepping.stepper import checked_inputs
+from blade_rig_sim.stepping.packing import checked_inputs
 
 __all__ = ["MAX_COMMAND_BYTES", "REFUSALS", "DelayLine", "Judge", "StampRules", "Verdict",
            "stamped_from_cdr", "stamped_from_joint_state"]

@@ -21,7 +21,8 @@ from collections.abc import Callable
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
-from blade_rig_sim.stepping.stepper import Stepper, checked_inputs
+from blade_rig_sim.stepping.packing import checked_inputs
+from blade_rig_sim.stepping.stepper import Stepper
 
 __all__ = ["AIRSPEED_FLOOR_MPS", "KernelInputs", "Law"]
 

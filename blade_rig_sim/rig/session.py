@@ -40,10 +40,10 @@ from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.intake import Intake
 from blade_rig_sim.rig.loop import Loop
 from blade_rig_sim.rig.outputs import Outcome, RigOutputs
+from blade_rig_sim.rig.own_bag import SelfRecording
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import RigSettings, check_rig_values, publish_every
 from blade_rig_sim.rig.pitch import PitchSource
-from blade_rig_sim.rig.recording import SelfRecording
 from blade_rig_sim.rig.samples import SampleEncoder
 from blade_rig_sim.rig.sensors import SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec

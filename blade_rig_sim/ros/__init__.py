@@ -1,6 +1,8 @@
 """The ROS layer (the only one that imports rclpy).
 
-The rig node wired to a :class:`~blade_rig_sim.rig.session.RigSession` (:mod:`.node`), the recorder,
-the replay, the example controller, the shared QoS profiles and the one spin loop and process
-lifecycle.
+The rig node wired to a :class:`~blade_rig_sim.rig.session.RigSession` (:mod:`.node`), the
+recorder of the graph's topics (:mod:`.graph_recorder`), the replay (:mod:`.replay`), the example
+controller (:mod:`.controller`) and the flutter suppressor's node (:mod:`.suppressor`), the
+message classes a name may select (:mod:`.interfaces`), the shared QoS profiles (:mod:`.qos`) and
+the one spin loop and process lifecycle (:mod:`.spinning`).
 """

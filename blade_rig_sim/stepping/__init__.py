@@ -1,6 +1,7 @@
 """The stepping layer.
 
-One protocol (:mod:`.protocol`) implemented by the single and the batched stepper (:mod:`.stepper`),
-and whole runs (:mod:`.trajectory`). Above the model, below every consumer: the rig, sweeps,
-Lyapunov estimation and re-simulation.
+One protocol (:mod:`.protocol`) implemented by the single stepper (:mod:`.stepper`) and the
+batched one (:mod:`.batch`), over the kernel's vectors (:mod:`.packing`); whole runs
+(:mod:`.simulate`, as :mod:`.trajectory`). Above the model, below every consumer: the rig,
+sweeps, Lyapunov estimation and re-simulation.
 """

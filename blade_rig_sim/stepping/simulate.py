@@ -17,14 +17,14 @@ from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import check_memory
 from blade_rig_sim.model import codegen, kernel
 from blade_rig_sim.model.params import SimConfig, whole_steps
-from blade_rig_sim.stepping.protocol import FloatArray
-from blade_rig_sim.stepping.stepper import (
-    Stepper,
+from blade_rig_sim.stepping.packing import (
     finite,
     initial_state,
     operating_inputs,
     packed_parameters,
 )
+from blade_rig_sim.stepping.protocol import FloatArray
+from blade_rig_sim.stepping.stepper import Stepper
 from blade_rig_sim.stepping.trajectory import Trajectory
 
 __all__ = ["EVENT_BISECTIONS", "FINE_SUBSTEPS", "Method", "scipy_rhs", "simulate"]
@@ -61,8 +61,8 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
     Parameters
     ----------
     config : SimConfig
-        The run (:func:`~blade_rig_sim.model.params.preset`,
-        :func:`~blade_rig_sim.model.params.load_config`).
+        The run (:func:`~blade_rig_sim.model.presets.preset`,
+        :func:`~blade_rig_sim.model.presets.load_config`).
     duration_s : float
         Sim time to run [s]; it is a whole number of steps (``config.dt_s``).
     method : {"rk4", "fine", "event"}
@@ -78,7 +78,7 @@ def simulate(config: SimConfig, duration_s: float, *, method: Method = "rk4") ->
 
     Examples
     --------
-    >>> from blade_rig_sim.model.params import preset
+    >>> from blade_rig_sim.model.presets import preset
     >>> run = simulate(preset("A", airspeed_mps=14.0, initial__phi_rad=0.1), 1.0)
     >>> float(run.t[-1]), run.states.shape
     (1.0, (1001, 4))

@@ -106,7 +106,7 @@ def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = 
     after, reduction, where = result.mu_pp_after, result.reduction, ""
     if within_s is not None and result.mu_pp_before is not None:
         from blade_rig_sim.analysis.amplitude import window_amplitude
-        from blade_rig_sim.analysis.recording import load_recording
+        from blade_rig_sim.analysis.signals import load_recording
 
         rec = load_recording(result.bag)
         after = window_amplitude(rec.phi[rec.t >= result.start_time_s + within_s],

@@ -90,7 +90,7 @@ def scalar(text: str) -> int | float | str:
 
 def load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     """The run's configuration from ``--config`` and the options."""
-    from blade_rig_sim.model.params import load_config
+    from blade_rig_sim.model.presets import load_config
 
     return load_config(args.config, overrides(args), onera=onera_values(args))
 
@@ -109,7 +109,7 @@ def add_sweep_options(p: argparse.ArgumentParser) -> None:
 
     ``--arithmetic``, ``--scheduler``, ``--allow-remote-scheduler`` and the ``--tls-*`` files.
     """
-    from blade_rig_sim.model.kernel_source import ARITHMETIC, SWEEP_ARITHMETIC
+    from blade_rig_sim.model.arithmetic import ARITHMETIC, SWEEP_ARITHMETIC
 
     p.add_argument("--arithmetic", choices=tuple(ARITHMETIC), default=SWEEP_ARITHMETIC,
                    help="the batch kernel's: exact, or fused multiply-adds (faster, the last "

@@ -44,7 +44,6 @@ signal to the runner, stops everything that was started, grandchildren included.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -54,7 +53,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from blade_rig_sim.errors import BladeRigError, ConfigError, InputError
+from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.files import plain_name, write_text
 from blade_rig_sim.model.parameter_files import flatten, read_parameter_file, read_yaml
 from blade_rig_sim.model.params import validate_values
@@ -63,9 +62,10 @@ from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
 from blade_rig_sim.tools import documents, processes
+from blade_rig_sim.tools.sheet_index import final_diagnostics, finite_number, markdown, summary
 from blade_rig_sim.tools.supervisor import Child, Supervisor
 
-__all__ = ["CONTROLLER_WAIT_S", "COUNTS", "FINAL_DIAGNOSTICS", "FIRST_ANSWER_TIMEOUT_S",
+__all__ = ["CONTROLLER_WAIT_S", "FIRST_ANSWER_TIMEOUT_S",
            "SHEET_KEYS", "SHEET_OWNED", "SLOWEST_PACE", "STARTUP_S", "Run", "Sheet", "deadline_s",
            "execute", "load_sheet", "rig_parameters", "sheet_of"]
 
@@ -268,7 +268,7 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
                       flush=True)
     finally:  # what ran is indexed, whatever ended the sheet
         write_text(sheet.output / "index.json", json.dumps(index, indent=2, allow_nan=False))
-        write_text(sheet.output / "index.md", _markdown(index))
+        write_text(sheet.output / "index.md", markdown(index))
     return index
 
 
@@ -298,13 +298,13 @@ def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[st
                                          controller_log, env))
     verdict = _wait(rig, children[1:], deadline, run, log, show)
     codes = supervisor.stop(children)
-    final = _final_diagnostics(log)
+    final = final_diagnostics(log)
     ended = verdict or _ENDED_BY_STATUS.get(codes[0], "error")
     entry: dict[str, Any] = {
         "name": run.name, "bag": str(sheet.output / run.name), "parameters": run.params,
         "dwell_s": run.dwell_s, "controller": run.controller,
         "free_running": run.free_running, "exit_code": codes[0], "ended": ended,
-        "ended_at_s": _number(final.get("ended_at_s") or final.get("sim_time_s")),
+        "ended_at_s": finite_number(final.get("ended_at_s") or final.get("sim_time_s")),
         "summary": None}
     error = {
         "controller_exited": f"the controller exited (status {codes[-1]}) before the run "
@@ -317,7 +317,7 @@ def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[st
     if error is not None:
         entry["error"] = error
     if ended in ("duration", "diverged"):
-        entry["summary"] = _summary(sheet.output / run.name, run.controller, final)
+        entry["summary"] = summary(sheet.output / run.name, run.controller, final)
     return entry
 
 
@@ -366,81 +366,5 @@ class _ProgressReader:
         self.offset += cut
         for line in text[:cut].splitlines():
             if line.startswith(PROGRESS_PREFIX):
-                self.last = _number(line.removeprefix(PROGRESS_PREFIX).split()[0].decode())
+                self.last = finite_number(line.removeprefix(PROGRESS_PREFIX).split()[0].decode())
         return self.last
-
-
-def _number(text: object) -> float | None:
-    """A finite float from ``text``, or None (JSON holds no NaN or infinity)."""
-    try:
-        x = float(text)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
-
-
-FINAL_DIAGNOSTICS = "rig_node: final diagnostics "
-#: The final diagnostics' counts an index keeps for a run with a controller.
-COUNTS = ("commands_accepted", "commands_rejected", "commands_saturated", "command_fallbacks",
-          "lockstep_timeouts", "unanswerable_states", "stale_commands", "late_commands")
-
-
-def _final_diagnostics(log: Path) -> dict[str, str]:
-    """The rig's final diagnostics, from its log ({} if it printed none)."""
-    for line in log.read_text(errors="replace").splitlines():
-        if line.startswith(FINAL_DIAGNOSTICS):
-            try:
-                final = json.loads(line.removeprefix(FINAL_DIAGNOSTICS))
-            except json.JSONDecodeError:
-                return {}
-            return final if isinstance(final, dict) else {}
-    return {}
-
-
-def _summary(bag: Path, controller: dict[str, Any] | None,
-             final: Mapping[str, str]) -> dict[str, Any] | None:
-    """μ, μ_pp, class and frequencies of the run's bag; with a controller, its effect.
-
-    None when the bag holds too little to analyse (a run that diverged at once).
-    """
-    from blade_rig_sim.analysis.amplitude import before_after
-    from blade_rig_sim.analysis.recording import load_recording
-    from blade_rig_sim.analysis.summary import summarize
-
-    try:
-        rec = load_recording(bag)
-        s = summarize(rec).as_dict()
-    except (BladeRigError, ValueError):
-        return None
-    out: dict[str, Any] = {k: s[k] for k in ("mu", "mu_pp", "class", "dominant_hz")}
-    out["mu"], out["mu_pp"] = _number(out["mu"]), _number(out["mu_pp"])
-    if controller is None:
-        return out
-    t_on = float(controller.get("start_time_s", 0.0))
-    before, after = before_after(rec.t, rec.phi, rec.phi_a, t_on)
-    out.update({"mu_pp_before": _number(round(before, 6)), "mu_pp_after": _number(round(after, 6)),
-                "reduction": round(before / after, 1) if after > 0 and math.isfinite(
-                    before / after) else None})
-    if final:
-        out["latency_p50_ms"] = _number(final.get("command_latency_p50_ms"))
-        out["latency_p99_ms"] = _number(final.get("command_latency_p99_ms"))
-        out["counts"] = {k: int(final[k]) for k in COUNTS if k in final}
-    return out
-
-
-def _markdown(index: list[dict[str, Any]]) -> str:
-    rows = ["| run | parameters | controller | μ | μ_pp | class | μ_pp before → after | "
-            "latency p50 / p99 |", "|---|---|---|---|---|---|---|---|"]
-    for e in index:
-        s = e["summary"] or {}
-        params = ", ".join(f"{k}={v}" for k, v in e["parameters"].items())
-        ctl = ", ".join(f"{k}={v}" for k, v in (e["controller"] or {}).items()) or "off"
-        if e.get("free_running"):
-            ctl += " (free-running)"
-        switch = (f"{s['mu_pp_before']:.3g} → {s['mu_pp_after']:.3g}" if "mu_pp_after" in s
-                  else "")
-        latency = (f"{s['latency_p50_ms']:.2f} / {s['latency_p99_ms']:.2f} ms"
-                   if "latency_p99_ms" in s else "")
-        rows.append(f"| {e['name']} | {params} | {ctl} | {s.get('mu')} | {s.get('mu_pp')} | "
-                    f"{s.get('class', e.get('error'))} | {switch} | {latency} |")
-    return "\n".join(rows) + "\n"

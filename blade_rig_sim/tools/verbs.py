@@ -54,7 +54,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary["out"] = str(traj.save_npz(args.out))
     if args.plot is not None:
         from blade_rig_sim.analysis.plots import plot_recording
-        from blade_rig_sim.analysis.recording import Recording
+        from blade_rig_sim.analysis.signals import Recording
 
         rec = Recording.from_trajectory(traj, str(args.out or ""))
         summary["plots"] = [str(p) for p in plot_recording(rec, args.plot)]
@@ -91,7 +91,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 
 def _servo(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     """The rig's servo from its parameters file (``--config``) and ``--set rig.servo.*``."""
-    from blade_rig_sim.model.params import read_parameter_file
+    from blade_rig_sim.model.parameter_files import read_parameter_file
     from blade_rig_sim.resources import default_config_path
     from blade_rig_sim.rig.parameters import NODE_PARAMETERS
     from blade_rig_sim.rig.servo import ServoSpec
@@ -157,8 +157,8 @@ def cmd_suppressor_design(args: argparse.Namespace) -> int:
 
 def cmd_record(args: argparse.Namespace) -> int:
     """``blade-rig record``: record topics into a bag."""
-    from blade_rig_sim.ros.recorder import RecordOptions
-    from blade_rig_sim.ros.recorder import main as record_main
+    from blade_rig_sim.ros.graph_recorder import RecordOptions
+    from blade_rig_sim.ros.graph_recorder import main as record_main
 
     if not 0 < args.flush_interval <= MAX_FLUSH_INTERVAL_S:
         raise InputError(f"--flush-interval must be within (0, {MAX_FLUSH_INTERVAL_S:g}] s, "
@@ -230,10 +230,9 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def cmd_bifurcation(args: argparse.Namespace) -> int:
     """``blade-rig bifurcation``: a bifurcation diagram along one parameter."""
-    from blade_rig_sim.report.axes import diagram_values
+    from blade_rig_sim.report.axes import check_span, diagram_values
     from blade_rig_sim.report.bifurcation import bifurcation
     from blade_rig_sim.report.figures import bifurcation_diagram
-    from blade_rig_sim.report.sweeps import check_span
 
     values = diagram_values(args.lo, args.hi, args.n)  # every check before any work
     check_span(args.duration, args.transient)
@@ -284,7 +283,7 @@ def node_argv(args: argparse.Namespace) -> list[str]:
 
 
 def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from blade_rig_sim.analysis.recording import JointNames
+    from blade_rig_sim.analysis.signals import JointNames
 
     return JointNames.parse(args.joints) if args.joints else JointNames()
 
@@ -292,7 +291,7 @@ def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``blade-rig analyze``: a bag's summary and figures."""
     from blade_rig_sim.analysis.plots import plot_recording
-    from blade_rig_sim.analysis.recording import load_segments
+    from blade_rig_sim.analysis.signals import load_segments
     from blade_rig_sim.analysis.summary import summarize
 
     if args.transient < 0 or not math.isfinite(args.transient):
@@ -323,7 +322,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     """``blade-rig compare``: two recordings side by side."""
     from blade_rig_sim.analysis.plots import plot_comparison
-    from blade_rig_sim.analysis.recording import load_recording
+    from blade_rig_sim.analysis.signals import load_recording
     from blade_rig_sim.analysis.summary import summarize
 
     joints = _joints(args)
