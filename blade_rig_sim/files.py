@@ -58,7 +58,7 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` (same suffix) to write to.
 
     Renamed onto ``path`` when the block ends without an error, removed when it raises. Write errors
-    become :class:`InputError` naming the target.
+    become :class:`~blade_rig_sim.errors.InputError` naming the target.
     """
     target = Path(path)
     tmp = target.with_name(f".{target.stem}.partial-{os.getpid()}{target.suffix}")

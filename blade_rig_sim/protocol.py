@@ -97,6 +97,7 @@ JOINT_STATES = Topic(
     "joints `flap`, `pitch`: position β, φ [rad]; velocity β', φ' [rad/s]; effort: the "
     "aerodynamic flap and pitch moments over I_β [1/s²]. As the sensors measure them "
     "(`rig.sensors.*`, faults): the true state unless those are set; effort is always true")
+#: The true state beside a measured one (sensors or faults set).
 TRUTH_JOINT_STATES = Topic(
     "/blade_rig/truth/joint_states", "sensor_msgs/msg/JointState", "out", "stream",
     "the true state in `/joint_states`'s layout, at every publish, when sensors or faults "
@@ -156,6 +157,7 @@ AIRSPEED_JOINTS = ("airspeed",)
 COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
 #: The rig node's name: its services and parameters are under ``/rig_node/``.
 NODE_NAME = "rig_node"
+#: The names of the latched configuration topic, the events topic and the stamped commands.
 CONFIG_TOPIC, EVENTS_TOPIC, STAMPED_COMMAND_TOPIC = CONFIG.name, EVENTS.name, STAMPED_COMMAND.name
 
 @dataclass(frozen=True)
@@ -222,6 +224,7 @@ ENDINGS: dict[str, Ending] = {e.name: e for e in (
 #: (behind, not stepping, real time lost) or ERROR (diverged, recording stopped).
 STATUS_NAME = "blade_rig: physics"
 HARDWARE_ID = "blade_rig_sim"
+#: The diagnostics' keys and what each value is.
 DIAGNOSTIC_KEYS: dict[str, str] = {
     "sim_time_s": "sim time [s]",
     "real_time_factor_set": "`rig.real_time_factor`",
@@ -268,6 +271,7 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 LIVE_SAMPLES, LIVE_POINCARE, LIVE_MOTION = ("/blade_rig/samples", "/blade_rig/poincare",
                                             "/blade_rig/motion")
+#: The live view's channels and what each carries.
 LIVE_CHANNELS: dict[str, str] = {
     JOINT_STATES.name: "the JointState layout above, as JSON, at most `rig.live_rate_hz` "
                        "samples a wall second",

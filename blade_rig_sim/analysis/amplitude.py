@@ -84,7 +84,7 @@ def run_amplitude(
 
     Parameters
     ----------
-    phi : ndarray
+    phi : numpy.ndarray
         φ [rad] at every sample of the run.
     phi_ref : float
         The φ that μ is relative to [rad]: φ_a, the freeplay half-width (:func:`reference_phi`).

@@ -60,4 +60,5 @@ class AnalysisDefaults:
         return self.lyapunov_periods + self.lyapunov_periods // self.lyapunov_settle_fraction
 
 
+#: The analysis' defaults, which every consumer reads.
 DEFAULTS = AnalysisDefaults()

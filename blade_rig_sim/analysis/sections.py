@@ -2,12 +2,13 @@
 
 A section point is never the nearest sample.
 
-Two sources, one interpolant (:func:`hermite`):
+Two sources, one interpolant (``hermite``, a compiled function):
 
 * a sampled run (a bag or a whole simulated run): the external clock (sin Ωt = 0, cos Ωt > 0),
-  the internal clock (β = 0 crossings) and the maxima of φ, from :class:`Recording` columns;
+  the internal clock (β = 0 crossings) and the maxima of φ, from
+  :class:`~blade_rig_sim.analysis.signals.Recording` columns;
 * a batch being stepped (sweeps and maps): :class:`SectionStream` takes the stepper's per-step
-  samples (:class:`~blade_rig_sim.stepping.stepper.SampleBuffer`) chunk by chunk, keeping for
+  samples (:class:`~blade_rig_sim.stepping.batch.SampleBuffer`) chunk by chunk, keeping for
   every row its section (the external clock of a forced row, the maxima of φ of an unforced
   one, as :func:`maxima_section` has them) and the extremes of φ after the transient, so that
   thousands of trajectories are classified without storing their histories.

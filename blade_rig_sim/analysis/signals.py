@@ -9,7 +9,7 @@ hour at 1 kHz loads in seconds.
 Time is the header stamps (sim time on the rig); a bag whose stamps are all equal (all zero:
 an unstamped driver) is timed by its log times instead, with a warning. A bag is cut into
 **segments** where sim time starts again: at each reset event of the rig
-(:data:`~blade_rig_sim.bags.writer.EVENTS_TOPIC`), and wherever the stamps go back by more
+(:data:`~blade_rig_sim.protocol.EVENTS_TOPIC`), and wherever the stamps go back by more
 than :data:`RESTART_S` in log-time order; each segment is a recording of its own. Repeated
 stamps within a segment are dropped (the first is kept), with a warning.
 """

@@ -118,7 +118,7 @@ def summarize(
     Parameters
     ----------
     rec : Recording
-        A bag's segment or a simulated run (:func:`~.recording.load_recording`).
+        A bag's segment or a simulated run (:func:`~blade_rig_sim.analysis.signals.load_recording`).
     transient_s : float
         The start of the run left out of the sections and λ1 [s].
     lyapunov : bool

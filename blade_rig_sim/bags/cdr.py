@@ -124,7 +124,7 @@ def string(text: str) -> bytes:
 
 
 def decode(data: bytes, msgtype: str) -> object:
-    """A message from its CDR bytes; a damaged one is a :class:`BagError`."""
+    """A message from its CDR bytes; a damaged one is a :class:`~blade_rig_sim.errors.BagError`."""
     try:
         return TYPESTORE.deserialize_cdr(data, msgtype)
     except (SerdeError, KeyError) as exc:

@@ -209,8 +209,8 @@ def iter_batches(
     """Batches of the given topics, chunk by chunk, in file order.
 
     ``channels`` maps the file's channel ids to (topic, type), as its summary (or a scan) gives
-    them. A message of a given topic longer than ``max_message_bytes`` is a :class:`BagError`,
-    before it is copied or decoded.
+    them. A message of a given topic longer than ``max_message_bytes`` is a
+    :class:`~blade_rig_sim.errors.BagError`, before it is copied or decoded.
     """
     wanted = {cid: tc for cid, tc in channels.items() if tc[0] in topics}
     with file.open("rb") as f:

@@ -2,7 +2,7 @@
 
 A bag is a directory whose ``metadata.yaml`` lists its MCAP files in order (a split bag has
 several), a directory of ``.mcap`` files without one (ordered by their first message), or
-one ``.mcap`` file. :func:`open_bag` reads only each file's summary section (schemas,
+one ``.mcap`` file. :func:`read_bag` reads only each file's summary section (schemas,
 channels, statistics, chunk and metadata indexes: kilobytes, whatever the bag's length); a
 file without a summary is counted by a linear scan of its records, with a warning. Messages
 are streamed chunk by chunk in log-time order, and a start time seeks through the chunk

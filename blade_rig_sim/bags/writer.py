@@ -282,7 +282,7 @@ class BagWriter:
         """Add a message.
 
         A write error (a full disk) ends the bag: it is sealed with every chunk written
-        completely, its metadata.yaml written, and :class:`BagError` says so.
+        completely, its metadata.yaml written, and :class:`~blade_rig_sim.errors.BagError` says so.
         """
         if self.closed:
             raise BagError(f"{self.path} is closed")

@@ -14,7 +14,8 @@ the rig through the rig's own runtime parameters (``setParameters``) and service
 ``pause``, ``step``, ``record``): each request is queued and carried out by the rig's own loop
 (:meth:`LiveView.serve`), with the session's validation; a refused value comes back unchanged
 with a warning status naming the reason. Only the dashboard's own origin, those of
-``rig.live_allowed_origins`` and native clients (no ``Origin``) may connect (:class:`Access`).
+``rig.live_allowed_origins`` and native clients (no ``Origin``) may connect
+(:class:`~blade_rig_sim.live.wsserver.Access`).
 """
 
 from __future__ import annotations

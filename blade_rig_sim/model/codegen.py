@@ -15,7 +15,7 @@ Each rendering comes in two arithmetics
 written, which every path uses unless told otherwise; and ``fused``, where LLVM may fuse a
 multiply and the add that takes its product into one FMA instruction (one rounding instead of
 two, so the last bits differ from ``exact``), which the batch offers for sweeps
-(:class:`~blade_rig_sim.stepping.stepper.BatchStepper`), its accuracy measured in
+(:class:`~blade_rig_sim.stepping.batch.BatchStepper`), its accuracy measured in
 ``benches/bench_arithmetic.py``.
 """
 

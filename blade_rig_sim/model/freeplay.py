@@ -1,6 +1,6 @@
 """Freeplay analysis (MODEL.md §5): static equilibria, describing functions, Fig. 2 curves.
 
-The restoring moment itself is the kernel's :func:`~blade_rig_sim.kernel.restoring_moment`;
+The restoring moment itself is the kernel's :func:`~blade_rig_sim.model.freeplay.restoring_moment`;
 this module only analyses it.
 """
 

@@ -119,7 +119,10 @@ def output_index(n_strips: int) -> dict[str, int | slice]:
 
 
 def pack(model: Model, *, phi_max_rad: float, beta_max_rad: float) -> FloatArray:
-    """The parameter vector the kernel reads, from a validated :class:`Model`."""
+    """The parameter vector the kernel reads, from a validated model.
+
+    ``model`` is a :class:`~blade_rig_sim.model.params.Model`.
+    """
     s, a, o, fp = model.structure, model.airfoil, model.onera, model.freeplay
     n = model.n_strips
     p = np.zeros(P_FIXED + 2 * n)
@@ -198,7 +201,7 @@ def flush(x: float) -> float:
 class Kernel(Protocol):
     """The entry points of a generated kernel module (one model's strip count and aero).
 
-    Arrays: ``q`` state (n,), ``p`` :func:`pack`, ``u`` inputs (:data:`N_INPUTS`,), ``out``
+    Arrays: ``q`` state (n,), ``p`` :func:`pack`, ``u`` inputs (``N_INPUTS``,), ``out``
     :func:`n_outputs`; the batch takes ``q`` (M, n) and ``u`` (M, N_INPUTS).
     """
 

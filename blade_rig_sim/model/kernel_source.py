@@ -2,7 +2,7 @@
 
 Q' = f(t, q, u) (MODEL.md §1.4, §1.5) and RK4 (D8), written once.
 
-The templates :data:`RHS` (the rates) and :data:`OUTPUTS` (the per-step outputs, from the
+The templates :data:`RHS` (the rates) and ``OUTPUTS`` (the per-step outputs, from the
 rates' intermediates), the per-strip pieces, and the module's functions and entry points, for
 one trajectory and for a block of :data:`~blade_rig_sim.model.arithmetic.LANES` trajectories
 stored as lanes (structure of arrays, ``qs[j * LANES + l]``). :mod:`~blade_rig_sim.model.codegen`
@@ -39,7 +39,7 @@ FASTMATH = {fastmath}
 #: The right-hand side at state tuple ``x``, inputs ``u`` and parameters ``c`` (the arrays
 #: for one trajectory, tuples for a lane of a block), with ``s_wt``, ``c_wt`` = sin Ωt,
 #: cos Ωt: the rates ``(beta_dd, beta_d, phi_dd, phi_d, ...)``;
-#: :data:`OUTPUTS` goes on from it to the per-step outputs ``(alpha_i..., cl_i..., cm_i...,
+#: ``OUTPUTS`` goes on from it to the per-step outputs ``(alpha_i..., cl_i..., cm_i...,
 #: totals...)``.
 RHS = '''\
 big_u = u[U_AIRSPEED]

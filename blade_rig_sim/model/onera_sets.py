@@ -35,6 +35,7 @@ class OneraSet:
         return out
 
 
+#: The named ONERA sets, by name.
 ONERA_SETS: dict[str, OneraSet] = {s.name: s for s in (
     OneraSet(
         "default",
@@ -63,7 +64,7 @@ ONERA_SETS: dict[str, OneraSet] = {s.name: s for s in (
 
 
 def onera_set(name: str) -> OneraSet:
-    """The set called ``name``, or :class:`InputError` naming the sets."""
+    """The set called ``name``, or :class:`~blade_rig_sim.errors.InputError` naming the sets."""
     found = ONERA_SETS.get(name)
     if found is None:
         raise InputError(f"unknown ONERA set {name!r}; sets are {', '.join(ONERA_SETS)}")

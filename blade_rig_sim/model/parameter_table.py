@@ -16,6 +16,7 @@ from blade_rig_sim.errors import ConfigError
 __all__ = ["NODE_PREFIX", "PARAMETERS", "RUNTIME_KEYS", "ParamSpec", "ParamValue"]
 
 
+#: A parameter's value: a flag, a number or a name.
 ParamValue = bool | float | int | str
 
 #: Prefix of the keys that belong to the ROS node, not to the model.
@@ -54,7 +55,10 @@ class ParamSpec:
         return f"{special}{left}{self.lo:g}, {self.hi:g}]"
 
     def validate(self, value: object) -> ParamValue:
-        """Return ``value`` converted to this parameter's type, or raise :class:`ConfigError`."""
+        """Return ``value`` converted to this parameter's type, or raise a ConfigError.
+
+        The :class:`~blade_rig_sim.errors.ConfigError` names the key and the range.
+        """
         kind = self.kind
         if kind is bool:
             if not isinstance(value, bool):

@@ -5,7 +5,8 @@ parameter's default, type, unit, range and meaning) become one typed :class:`Sim
 
 The YAML file is a ROS 2 parameters file: ``{node or '/**': {ros__parameters: {...}}}``, nested
 mappings flattened with dots (``structure.radius_m``). Keys under ``rig.`` belong to the ROS node
-and are validated there; every other key must be one of :data:`PARAMETERS`.
+and are validated there; every other key must be one of
+:data:`~blade_rig_sim.model.parameter_table.PARAMETERS`.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ class OperatingPoint:
 
         Parameters
         ----------
-        values : Mapping[str, object]
+        values : mapping
             Validated flat parameters with ``airspeed_mps`` [m/s], ``theta0_deg`` and
             ``theta_s_deg`` [deg] and ``freq_hz`` [Hz].
 

@@ -33,9 +33,9 @@ def load_config(
     ----------
     path : str or Path, optional
         A ROS 2 parameters file; its ``/**`` and ``rig_node`` sections are read.
-    overrides : Mapping[str, object], optional
+    overrides : mapping, optional
         Flat parameter keys (``onera.sigma_m``) and values, applied last.
-    onera : Mapping[str, float], optional
+    onera : mapping, optional
         The values of a named ONERA set
         (:meth:`~blade_rig_sim.model.onera_sets.OneraSet.values`), applied after the file.
 

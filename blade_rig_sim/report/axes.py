@@ -38,6 +38,7 @@ class Axis:
     initial: bool  # an initial-condition coordinate: continuation would overwrite it
 
 
+#: Every parameter a diagram can run along, by name.
 AXES = {a.name: a for a in (
     Axis("U", "airspeed_mps", "m/s", 1.0, "U [m/s]", False),
     Axis("theta0", "theta0_rad", "deg", math.pi / 180.0, "θ0 [deg]", False),

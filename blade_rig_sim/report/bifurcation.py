@@ -172,8 +172,9 @@ def bifurcation(
     config : SimConfig
         The run everything else comes from: model, operating point, initial condition.
     parameter : str
-        A name of :data:`AXES`: ``U`` [m/s], ``theta0``, ``theta_s`` [deg], ``freq`` [Hz], or
-        an initial-condition coordinate ``phi0``, ``beta0`` [rad], ``phid0``, ``betad0`` [rad/s].
+        A name of :data:`~blade_rig_sim.report.axes.AXES`: ``U`` [m/s], ``theta0``, ``theta_s``
+        [deg], ``freq`` [Hz], or an initial-condition coordinate ``phi0``, ``beta0`` [rad],
+        ``phid0``, ``betad0`` [rad/s].
     values : array_like
         The parameter's values, in its unit, strictly increasing.
     duration_s : float

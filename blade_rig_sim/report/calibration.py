@@ -83,7 +83,10 @@ class Calibration:
 
 
 def onset(result: SweepResult, speeds: FloatArray) -> float:
-    """The lowest speed whose row is an LCO (:attr:`SweepResult.lco`)."""
+    """The lowest speed whose row is an LCO.
+
+    By :attr:`~blade_rig_sim.report.sweeps.SweepResult.lco`; infinity when none is.
+    """
     return float(speeds[result.lco].min(initial=np.inf))
 
 

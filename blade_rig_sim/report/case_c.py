@@ -176,7 +176,7 @@ def _search_internal(rep: Report, cfg_kw: dict[str, float], phi0: float,
 def c1(rep: Report) -> None:
     """Claim C1 with the report's ONERA constants.
 
-    With ``sensitivity``, the σ_m × α_m × e2 grid of :mod:`blade_rig_sim.calibration` over
+    With ``sensitivity``, the σ_m × α_m × e2 grid of :mod:`blade_rig_sim.report.calibration` over
     MODEL.md's ranges, ranked by closeness to C1.
     """
     used = current_calibration(rep).variants[0]

@@ -2,8 +2,8 @@
 
 Writes ``report.md`` (each figure with its grid and wall time), one PNG per figure of the paper
 and ``claims.json`` (id, the paper's statement, our numbers, a verdict). Sweeps and maps run on
-the batched stepper (:mod:`blade_rig_sim.sweeps`), on this machine's cores or on a dask cluster;
-``quick`` uses coarse grids.
+the batched stepper (:mod:`blade_rig_sim.report.sweeps`), on this machine's cores or on a dask
+cluster; ``quick`` uses coarse grids.
 """
 
 from __future__ import annotations
@@ -60,10 +60,10 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
           onera_set: str | None = None, arithmetic: Arithmetic = SWEEP_ARITHMETIC) -> Report:
     """Run the steps (all, or ``only`` those named) and write the report into ``out``.
 
-    ``onera_set`` names the ONERA constants (:data:`ONERA_SETS`, default ``default``);
-    ``overrides`` (flat parameter keys) apply on top of it to every configuration of the
-    report; each figure's own operating point still takes precedence. ``arithmetic`` is every
-    sweep's (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
+    ``onera_set`` names the ONERA constants (:data:`~blade_rig_sim.model.onera_sets.ONERA_SETS`,
+    default ``default``); ``overrides`` (flat parameter keys) apply on top of it to every
+    configuration of the report; each figure's own operating point still takes precedence.
+    ``arithmetic`` is every sweep's (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
     """
     chosen = onera_set_named(onera_set or "default")
     user = dict(overrides or {})

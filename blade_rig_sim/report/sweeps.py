@@ -1,7 +1,7 @@
 """Sweeps and initial-condition maps on the batched stepper (no ROS).
 
 Each row of a sweep is one trajectory with its own initial state and operating point, stepped
-by the :class:`~blade_rig_sim.stepping.stepper.BatchStepper`; a
+by the :class:`~blade_rig_sim.stepping.batch.BatchStepper`; a
 :class:`~blade_rig_sim.analysis.sections.SectionStream` keeps the amplitude extremes and the
 external-clock Poincaré section of every row, so that thousands of trajectories are classified
 (MODEL.md §7.3, the one classifier) without storing their histories. With ``lyapunov="all"``

@@ -71,7 +71,10 @@ def _scalar(text: str) -> object:
 
 
 def check_ros_arguments(argv: Sequence[str], node_name: str) -> None:
-    """Refuse, with one :class:`ConfigError`, any parameter the rig could not use as given."""
+    """Refuse any parameter the rig could not use as given, in one ConfigError.
+
+    The :class:`~blade_rig_sim.errors.ConfigError` names the parameter.
+    """
     values = ros_parameters(argv, node_name)
     for key, value in values.items():
         if key in RCLPY_PARAMETERS or key.startswith("qos_overrides."):

@@ -108,8 +108,8 @@ def stamped_from_cdr(data: bytes) -> tuple[float, int]:
     """(θ_cmd [rad], stamp [ns]) of a stamped command as it arrives on the wire.
 
     The wire form is a JointState's CDR, bounded in size before it is decoded: a 100 000-name
-    message is refused, not unpacked. Raises :class:`InputError` (or :class:`BagError`) saying why
-    not.
+    message is refused, not unpacked. Raises :class:`~blade_rig_sim.errors.InputError` (or
+    :class:`~blade_rig_sim.errors.BagError`) saying why not.
     """
     if len(data) > MAX_COMMAND_BYTES:
         raise InputError(f"{len(data)} bytes, more than the {MAX_COMMAND_BYTES} a command may "
@@ -124,7 +124,7 @@ def stamped_from_joint_state(names: Sequence[str], positions: Sequence[float], s
     """(θ_cmd [rad], stamp [ns]) of a stamped command (a JointState).
 
     Θ_cmd is the ``theta_cmd`` joint, the stamp a ``builtin_interfaces/Time`` (``nanosec`` below
-    10⁹, as ROS defines it). Raises :class:`InputError` saying why not.
+    10⁹, as ROS defines it). Raises :class:`~blade_rig_sim.errors.InputError` saying why not.
     """
     if not 0 <= nanosec < 1_000_000_000:
         raise InputError(f"stamp nanosec {nanosec} is not below 10⁹")

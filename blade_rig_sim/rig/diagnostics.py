@@ -5,7 +5,7 @@ What is counted over the run, what is measured over a window (about a wall secon
 
 Reading a window changes nothing; only :meth:`Window.roll` starts a new one, so an error path
 can report without shortening the next report's window. The keys and meanings of a report are
-:data:`blade_rig_sim.protocol.DIAGNOSTIC_KEYS`.
+:data:`~blade_rig_sim.protocol.DIAGNOSTIC_KEYS`.
 """
 
 from __future__ import annotations

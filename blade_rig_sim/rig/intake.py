@@ -45,7 +45,7 @@ class Intake:
         The one writer of the kernel's inputs: the law and the set-point airspeed.
     broadcast : Broadcast
         The bag a taken command is recorded in, and the last state published.
-    window : Window
+    window : blade_rig_sim.rig.diagnostics.Window
         Where command-to-state latencies are measured.
     wall : callable
         The wall clock [s].
@@ -116,14 +116,20 @@ class Intake:
             self._on_answered()
 
     def pitch_cdr(self, data: bytes) -> None:
-        """A stamped command as it arrives on the wire: :func:`stamped_from_cdr`."""
+        """A stamped command as it arrives on the wire.
+
+        Decoded by :func:`~blade_rig_sim.rig.commands.stamped_from_cdr`.
+        """
         decoded = self.judge.decoded(stamped_from_cdr, data)
         if decoded is not None:
             self.pitch_stamped(*decoded)
 
     def pitch_joint_state(self, names: Sequence[str], positions: Sequence[float], sec: int,
                           nanosec: int) -> None:
-        """A stamped command as a JointState's fields: :func:`stamped_from_joint_state`."""
+        """A stamped command as a JointState's fields.
+
+        Read by :func:`~blade_rig_sim.rig.commands.stamped_from_joint_state`.
+        """
         decoded = self.judge.decoded(stamped_from_joint_state, names, positions, sec, nanosec)
         if decoded is not None:
             self.pitch_stamped(*decoded)

@@ -1,4 +1,6 @@
-"""The rig's own parameters (``rig.*``), beside the model's :data:`PARAMETERS`.
+"""The rig's own parameters (``rig.*``), beside the model's.
+
+The model's are :data:`~blade_rig_sim.model.parameter_table.PARAMETERS`.
 
 One table, read by the session, declared by the ROS node with the same ranges and documentation.
 """
@@ -16,7 +18,8 @@ __all__ = ["ALL_PARAMETERS", "CONTROLLER_PARAMETERS", "NODE_PARAMETERS", "SUPPRE
            "RigSettings", "check_rig_values", "publish_every"]
 
 
-#: The node's own parameters (the model's are :data:`blade_rig_sim.model.params.PARAMETERS`).
+#: The node's own parameters (the model's are
+#: :data:`~blade_rig_sim.model.parameter_table.PARAMETERS`).
 NODE_PARAMETERS: dict[str, ParamSpec] = {
     s.key: s
     for s in (

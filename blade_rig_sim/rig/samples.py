@@ -1,12 +1,12 @@
 """The rig's samples, one room: what one published step holds, and its encoding.
 
-A :class:`RigSample` is a step's three JointState streams (:data:`~blade_rig_sim.protocol.
-SAMPLE_TOPICS`) as values and as the CDR the node publishes and the bag records, encoded once
-by :class:`SampleEncoder` (Python floats from the start: a handful of numbers a step, where
-numpy's per-call overhead was a quarter of the 1 kHz budget). A step with any non-finite value
-is never a sample. On a rig with sensors or faults, :meth:`SampleEncoder.measured` puts what
-the sensors measured on ``/joint_states`` (or nothing, for a lost message) and the truth on
-:data:`~blade_rig_sim.protocol.TRUTH_TOPICS`.
+A :class:`RigSample` is a step's three JointState streams
+(:data:`~blade_rig_sim.protocol.SAMPLE_TOPICS`) as values and as the CDR the node publishes and the
+bag records, encoded once by :class:`SampleEncoder` (Python floats from the start: a handful of
+numbers a step, where numpy's per-call overhead was a quarter of the 1 kHz budget). A step with any
+non-finite value is never a sample. On a rig with sensors or faults, :meth:`SampleEncoder.measured`
+puts what the sensors measured on ``/joint_states`` (or nothing, for a lost message) and the truth
+on :data:`~blade_rig_sim.protocol.TRUTH_TOPICS`.
 """
 
 from __future__ import annotations
@@ -45,8 +45,9 @@ class RigSample:
     """One published step.
 
     Its stamp, the three JointState streams' true values, and each message it is as (topic,
-    CDR), which the node publishes and the bag records, encoded once: :data:`SAMPLE_TOPICS`
-    (the three JointStates and the clock), and on a rig with sensors or faults the truth.
+    CDR), which the node publishes and the bag records, encoded once:
+    :data:`~blade_rig_sim.protocol.SAMPLE_TOPICS` (the three JointStates and the clock), and on a
+    rig with sensors or faults the truth.
     """
 
     stamp_ns: int
@@ -69,8 +70,8 @@ class SampleEncoder:
     def sample(self, step_count: int, q: list[float], out: list[Any]) -> RigSample | None:
         """The sample of step ``step_count``, or None if any value is not finite.
 
-        From its state ``q`` and outputs ``out``, indexed by :attr:`output_index` (a value or a
-        strip's list).
+        From its state ``q`` and outputs ``out``, indexed by
+        :attr:`~blade_rig_sim.model.kernel.output_index` (a value or a strip's list).
         """
         if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
             return None

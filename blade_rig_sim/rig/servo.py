@@ -61,7 +61,8 @@ class Servo:
                dead_band_rad: float = 0.0, stuck_at: float | None = None) -> None:
         """A servo fault from now on: a bandwidth dropped, a rate limit lowered, a dead band.
 
-        Or stuck at a position; no arguments restore the servo of :attr:`spec`.
+        Or stuck at a position; no arguments restore the servo its
+        :class:`~blade_rig_sim.rig.servo.ServoSpec` describes.
         """
         self.bandwidth_hz = bandwidth_hz or self.spec.bandwidth_hz
         self.rate_limit = rate_limit_radps or self.spec.rate_limit_radps

@@ -287,8 +287,9 @@ class RigSession:
     def diagnostics(self, *, whole_run: bool = False) -> Diagnostics:
         """The report over the current window, since the last :meth:`roll`.
 
-        With ``whole_run``, the run's real-time factor and latency. :func:`report` reads and changes
-        nothing, so an error path may report without shortening the next report's window.
+        With ``whole_run``, the run's real-time factor and latency.
+        :func:`~blade_rig_sim.rig.diagnostics.report` reads and changes nothing, so an error path
+        may report without shortening the next report's window.
         """
         loop = self.loop
         state = RunState(

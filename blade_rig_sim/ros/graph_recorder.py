@@ -92,7 +92,8 @@ def definition_from_sources(response: Any, msgtype: str) -> str | None:
 
     The type, then each referenced type after a line of ``=`` and ``MSG: name``; None without
     sources. A description of another type, with a name that is not a ROS type name, a forged
-    separator or over :data:`MAX_DEFINITION_BYTES` is refused with :class:`InputError`.
+    separator or over :data:`MAX_DEFINITION_BYTES` is refused with
+    :class:`~blade_rig_sim.errors.InputError`.
     """
     sources = {s.type_name: s.raw_file_contents for s in response.type_sources
                if s.encoding == "msg"}
@@ -251,7 +252,7 @@ class Recorder(Node):
 
         Returns
         -------
-        tuple of (int, bool)
+        tuple of int and bool
             How many were written, and whether everything sent before ``stop_ns`` is in: every
             topic with a live publisher has delivered a sample sent after it. Reliable samples
             of a writer arrive in order, so none of that writer's from before can still come

@@ -68,7 +68,10 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 class RigNode(Node):
-    """The rig: a :class:`RigSession` wired to parameters, topics, services and a timer."""
+    """The rig: a session wired to parameters, topics, services and a timer.
+
+    The session is a :class:`~blade_rig_sim.rig.session.RigSession`; this node only wires it.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)

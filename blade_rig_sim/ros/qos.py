@@ -74,7 +74,7 @@ def subscription_qos(offered: Sequence[QosDict], depth: int) -> QoSProfile:
     """What a recorder subscribes with (rosbag2's adaptation).
 
     Reliable if every publisher offers reliable, best effort otherwise; latched as
-    :func:`_durability`.
+    ``_durability``.
     """
     reliable = _every(offered, "reliability", "reliable")
     return QoSProfile(

@@ -130,14 +130,14 @@ def run_node(
     ``rclpy.init(args)``, build the node, spin it on an ``EventsExecutor`` (the best 1 kHz executor
     here) until shutdown or ``done(node)``, then ``on_exit(node)``, destroy it and shut rclpy down.
     The exit status is ``status(node)`` once it has run (how its work ended).
-    A :class:`BladeRigError` while building or running (a refused parameter, a bag that exists) is
-    printed as one line, ``NAME: problem``, and gives exit status 2.
+    A :class:`~blade_rig_sim.errors.BladeRigError` while building or running (a refused parameter, a
+    bag that exists) is printed as one line, ``NAME: problem``, and gives exit status 2.
 
     SIGINT and SIGTERM end the spin between two callbacks, never inside one: rclpy's own
     handlers raise KeyboardInterrupt wherever Python is, and in the rig that was once inside
     the bag writer's chunk flush, which left the recording's last second an empty chunk. With
     ``drain``, ``drain(node, the signal's wall time [ns])`` returns the node's way of taking
-    what is queued for it, which :func:`_drain` calls until what came before is in, so that nothing
+    what is queued for it, which ``_drain`` calls until what came before is in, so that nothing
     sent before the signal is lost.
     """
     from rclpy.experimental import EventsExecutor

@@ -72,9 +72,10 @@ class BatchStepper(SteppingBase):
     m : int
         The number of rows M.
     arithmetic : {"exact", "fused"}
-        ``exact`` (the default) steps every row bit for bit as :class:`Stepper` does;
-        ``fused`` lets the compiler fuse multiplies and adds into FMA instructions, about 1.2×
-        faster, the last bits different (:data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`).
+        ``exact`` (the default) steps every row bit for bit as
+        :class:`~blade_rig_sim.stepping.stepper.Stepper` does; ``fused`` lets the compiler fuse
+        multiplies and adds into FMA instructions, about 1.2× faster, the last bits different
+        (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
 
     Examples
     --------

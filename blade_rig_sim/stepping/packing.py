@@ -63,8 +63,8 @@ def operating_inputs(config: SimConfig) -> FloatArray:
 def checked_arithmetic(arithmetic: object) -> Arithmetic:
     """``arithmetic`` itself, if it names a kernel arithmetic.
 
-    One of :data:`~blade_rig_sim.model.kernel_source.ARITHMETIC`, else :class:`InputError` in
-    one line.
+    One of :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`, else
+    :class:`~blade_rig_sim.errors.InputError` in one line.
     """
     if arithmetic not in ARITHMETIC:
         raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
@@ -80,7 +80,7 @@ def packed_parameters(config: SimConfig) -> FloatArray:
 
 
 def finite(name: str, value: float) -> float:
-    """``value`` as a float, or :class:`InputError` if it is not finite."""
+    """``value`` as a float, or :class:`~blade_rig_sim.errors.InputError` if it is not finite."""
     value = float(value)
     if not math.isfinite(value):
         raise InputError(f"{name} must be finite, got {value!r}")

@@ -70,7 +70,7 @@ class SteppingBase(ABC):
         Parameters
         ----------
         key : str
-            A model parameter (:data:`~blade_rig_sim.model.params.PARAMETERS`) that changes
+            A model parameter (:data:`~blade_rig_sim.model.parameter_table.PARAMETERS`) that changes
             neither the number of states nor the step.
         value : ParamValue
             In the parameter's unit, within its range; a runtime one (U, θ0, θs, the
@@ -206,7 +206,9 @@ class Stepper(SteppingBase):
 
     # --- inputs ------------------------------------------------------------------------------
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
-        """Set the operating point (:data:`INPUT_NAMES`) from the next step on.
+        """Set the operating point from the next step on.
+
+        The inputs are named as :data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`.
 
         Parameters
         ----------
@@ -311,7 +313,9 @@ class Stepper(SteppingBase):
             diverged_at=self.time if diverged else None, meta={"method": "rk4"})
 
     def outputs(self) -> FloatArray:
-        """The per-step outputs at the current state, labelled by :attr:`output_labels`.
+        """The per-step outputs at the current state.
+
+        Labelled by ``output_labels``.
 
         They are α_i [rad], C_l,i, C_m,i, the section's C_l, C_m, the aerodynamic flap and
         pitch moments [1/s²] and θ_con [rad], θ_con' [rad/s], θ_con'' [rad/s²]. A read-only

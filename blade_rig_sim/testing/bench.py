@@ -65,8 +65,8 @@ class RunResult:
     counts: Mapping[str, int] = field(default_factory=dict)
     #: When the controller switched on [s of sim time] (0 without one).
     start_time_s: float = 0.0
-    #: How the run ended: ``duration`` or ``diverged`` (:data:`~blade_rig_sim.protocol.
-    #: ENDINGS`), and at what sim time [s].
+    #: How the run ended: ``duration`` or ``diverged`` (:data:`~blade_rig_sim.protocol.ENDINGS`),
+    #: and at what sim time [s].
     ended: str = "duration"
     ended_at_s: float | None = None
 
@@ -160,7 +160,7 @@ class Bench:
         sensors : str or mapping, optional
             A sensor preset's name (``"realistic"``), or ``rig.sensors.*`` as a mapping
             (``{"preset": "realistic", "pitch": {"noise_psd": 1e-9}}``); default perfect.
-        faults : sequence of mappings
+        faults : sequence of mapping
             ``rig.faults``: the faults and disturbances, each ``{"kind": …, "at_s": …}``.
         first_answer_timeout_s : float
             How long the rig waits for the controller's first answer [s of wall time].

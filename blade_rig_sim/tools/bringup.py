@@ -9,10 +9,10 @@ A bring-up file::
     controllers:                               # optional
       - {kd: 0.0025, start_time_s: 4.0}
 
-The children start in that order, under one :class:`~blade_rig_sim.tools.supervisor.
-Supervisor`, and stop together, with anything they started: on SIGINT, SIGTERM or SIGHUP, or as
-soon as any of them ends (a rig with ``rig.duration_s`` ends the whole bring-up when its run is
-over). One that cannot start stops the others, in one line. The exit status is the rig's.
+The children start in that order, under one :class:`~blade_rig_sim.tools.supervisor.Supervisor`, and
+stop together, with anything they started: on SIGINT, SIGTERM or SIGHUP, or as soon as any of them
+ends (a rig with ``rig.duration_s`` ends the whole bring-up when its run is over). One that cannot
+start stops the others, in one line. The exit status is the rig's.
 """
 
 from __future__ import annotations

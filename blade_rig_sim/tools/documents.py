@@ -1,6 +1,7 @@
 """The fields of the YAML documents users write (run sheets, bring-up files), checked one by one.
 
-A wrong type or value is one :class:`InputError` naming the file and the field.
+A wrong type or value is one :class:`~blade_rig_sim.errors.InputError` naming the file and the
+field.
 """
 
 from __future__ import annotations

@@ -54,7 +54,10 @@ def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
 
 
 def controller_command(params: Mapping[str, object]) -> list[str]:
-    """The command of a controller described by :func:`documents.controller`."""
+    """The command of a controller a document describes.
+
+    As :func:`~blade_rig_sim.tools.documents.controller` checked it.
+    """
     if params.get("type") == "command":
         argv = params["argv"]
         assert isinstance(argv, list)

@@ -78,8 +78,10 @@ SHEET_OWNED = {"rig.record", "rig.bag_dir", "rig.bag_name", "rig.duration_s", "r
 #: How long a line's rig waits for its controller's first answer unless the line says [s of
 #: wall time]: a controller starts, joins the graph (and a suppressor designs) well within it.
 FIRST_ANSWER_TIMEOUT_S = 10.0
-#: A run is taken as hung after STARTUP_S and its dwell at SLOWEST_PACE of real time.
+#: A run is taken as hung after STARTUP_S [s of wall time] and its dwell at SLOWEST_PACE of
+#: real time.
 STARTUP_S = 60.0
+#: The slowest pace of real time a line is allowed (see :data:`STARTUP_S`).
 SLOWEST_PACE = 0.05
 
 
@@ -218,7 +220,8 @@ def deadline_s(sheet: Sheet, run: Run) -> float:
     """The wall time a run may take before it is taken as hung and stopped [s].
 
     The line's ``deadline_s``, else :data:`STARTUP_S`, the first answer's wait and the dwell
-    at :data:`SLOWEST_PACE` of real time (or half the run's real-time factor, if slower).
+    at :data:`~blade_rig_sim.tools.runsheet.SLOWEST_PACE` of real time (or half the run's real-time
+    factor, if slower).
     """
     if run.deadline_s is not None:
         return run.deadline_s

@@ -209,7 +209,7 @@ class Supervisor:
     def stop(self, children: Sequence[Child]) -> list[int]:
         """Stop ``children`` and everything they started; their exit statuses, in order.
 
-        SIGINT to each child's process group, up to :attr:`grace_s` for the children to end
+        SIGINT to each child's process group, up to ``grace_s`` for the children to end
         (less after a second signal), then SIGKILL to each group; once no child of this
         supervisor is left, SIGKILL to every process that still carries the token, and the
         orphans this process adopted are reaped.

@@ -197,6 +197,28 @@ def write(_app: Any = None) -> None:
             path.write_text(text)
 
 
+#: The attributes' docstrings as written, while napoleon reads the docstrings of the rest.
+_PROSE: dict[str, list[str]] = {}
+_ATTRIBUTES = {"attribute", "data", "property"}
+
+
+def _keep_prose(_app: Any, what: str, name: str, _obj: Any, _options: Any,
+                lines: list[str]) -> None:
+    """Before napoleon: keep an attribute's docstring (napoleon reads "text: more" as "type:
+    text"; the package writes units and meanings as sentences, its types are annotations)."""
+    if what in _ATTRIBUTES:
+        _PROSE[name] = list(lines)
+
+
+def _restore_prose(_app: Any, what: str, name: str, _obj: Any, _options: Any,
+                   lines: list[str]) -> None:
+    """After napoleon: the attribute's docstring as written."""
+    if what in _ATTRIBUTES and name in _PROSE:
+        lines[:] = _PROSE.pop(name)
+
+
 def setup(app: Any) -> dict[str, Any]:
     app.connect("builder-inited", write)
+    app.connect("autodoc-process-docstring", _keep_prose, priority=400)  # napoleon's is 500
+    app.connect("autodoc-process-docstring", _restore_prose, priority=600)
     return {"parallel_read_safe": True}
