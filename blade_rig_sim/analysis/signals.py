@@ -56,6 +56,8 @@ class Recording:
     omega_radps: float
     diverged: bool = False
     commanded: bool = False  # external pitch commands acted on the run
+    #: The sim time of the first external pitch command [s] (None: none came).
+    commanded_from_s: float | None = None
     source: str = ""
     warnings: tuple[str, ...] = ()
     segment: tuple[int, int] = (1, 1)  # this one, of how many
@@ -272,6 +274,9 @@ def _segment(
         omega = laws[-1]
     position, velocity = joints["position"], joints["velocity"]
     commands = np.asarray(s.commands, dtype=np.int64)
+    ours = np.sort(commands[(commands >= lo) & (commands < hi)])
+    first = (float(t[min(int(np.searchsorted(joints["log"], ours[0])), n - 1)]) if ours.size
+             else None)
     def floats(x: npt.NDArray[np.generic]) -> FloatArray:
         return x.astype(np.float64, copy=False)
 
@@ -282,7 +287,7 @@ def _segment(
         theta_con=floats(theta), config=config, omega_radps=omega,
         diverged=hi == np.iinfo(np.int64).max
         and "diverged_at_s" in metadata.get("blade_rig_events", {}),
-        commanded=bool(np.any((commands >= lo) & (commands < hi))), source=str(path),
+        commanded=ours.size > 0, commanded_from_s=first, source=str(path),
         parameter_changes=tuple((t_s, c) for when, t_s, c in s.changes if lo <= when < hi),
         faults=tuple((t_s, phase, kind) for when, t_s, phase, kind in s.faults
                      if lo <= when < hi))

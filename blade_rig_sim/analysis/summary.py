@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from blade_rig_sim.analysis.amplitude import run_amplitude, steady_window
+from blade_rig_sim.analysis.amplitude import before_after, run_amplitude, steady_window
 from blade_rig_sim.analysis.classify import Classification, Clock, classify_motion
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.lyapunov import largest_lyapunov
@@ -89,6 +89,11 @@ class Summary:
     segment: tuple[int, int] = (1, 1)
     parameter_changes: tuple[tuple[float, dict[str, Any]], ...] = ()
     faults: tuple[tuple[float, str, str], ...] = ()
+    #: When a controller switched on [s], and μ_pp in the 2 s before it and in the steady
+    #: window after it (None without a switch-on).
+    switch_on_s: float | None = None
+    mu_pp_before: float | None = None
+    mu_pp_after: float | None = None
 
     @property
     def motion(self) -> str:
@@ -106,12 +111,14 @@ class Summary:
             "parameter_changes": [{"t_s": t, "changes": c} for t, c in self.parameter_changes],
             "faults": [{"t_s": t, "phase": phase, "kind": kind}
                        for t, phase, kind in self.faults],
+            "switch_on_s": self.switch_on_s, "mu_pp_before": self.mu_pp_before,
+            "mu_pp_after": self.mu_pp_after,
         }
 
 
 def summarize(
     rec: Recording, *, transient_s: float = DEFAULTS.transient_s, lyapunov: bool = True,
-    window_fraction: float = DEFAULTS.window_fraction,
+    window_fraction: float = DEFAULTS.window_fraction, switch_on_s: float | None = None,
 ) -> Summary:
     """μ, μ_pp, dominant frequencies and the §7.3 class of a recorded run.
 
@@ -126,6 +133,9 @@ def summarize(
         section does not decide the class; a bag without its configuration has none.
     window_fraction : float
         The steady window of μ and μ_pp: the last ``window_fraction`` of the run.
+    switch_on_s : float, optional
+        When a controller switched on [s]: μ_pp before and after it are given (default: the
+        first external command's time, when it came after the run's start).
 
     Returns
     -------
@@ -141,6 +151,12 @@ def summarize(
     def num(x: float) -> float | None:
         return None if divergent or not math.isfinite(x) else round(x, 6)
 
+    on = switch_on_s if switch_on_s is not None else rec.commanded_from_s
+    if on is not None and not rec.t[0] < on < rec.t[-1]:
+        on = None
+    before, after = (before_after(rec.t, rec.phi, rec.phi_a, on, fraction=window_fraction)
+                     if on is not None else (math.nan, math.nan))
+
     return Summary(
         source=rec.source, duration_s=float(rec.t[-1] - rec.t[0]), samples=int(n),
         omega_radps=rec.omega_radps, mu=num(mu), mu_pp=num(mu_pp),
@@ -151,6 +167,7 @@ def summarize(
         warnings=(*rec.warnings, *_length_warning(rec, result, transient_s),
                   *_change_warning(rec)),
         segment=rec.segment, parameter_changes=rec.parameter_changes, faults=rec.faults,
+        switch_on_s=on, mu_pp_before=num(before), mu_pp_after=num(after),
     )
 
 

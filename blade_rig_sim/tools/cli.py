@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     ana = sub.add_parser("analyze", help="plots and summary.json of a bag or simulate output")
     ana.add_argument("bag", type=Path, help="rosbag2 directory, .mcap or simulate .npz")
     ana.add_argument("--out", type=Path, help="output directory (default BAG-analysis)")
+    ana.add_argument("--switch-on", type=float, metavar="S",
+                     help="when a controller switched on [s]: marked, and μ_pp before and "
+                          "after it given (default: the first external pitch command)")
     ana.add_argument("--transient", type=float, default=10.0, metavar="S",
                      help="sim time discarded before sections (default 10 s, §7.3)")
     ana.add_argument("--no-lyapunov", action="store_true",

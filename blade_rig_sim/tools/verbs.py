@@ -290,7 +290,7 @@ def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``blade-rig analyze``: a bag's summary and figures."""
-    from blade_rig_sim.analysis.plots import plot_recording
+    from blade_rig_sim.analysis.plots import figure_note, plot_recording
     from blade_rig_sim.analysis.signals import load_segments
     from blade_rig_sim.analysis.summary import summarize
 
@@ -300,11 +300,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else _default_analysis_dir(args.bag)
     results = []
     for rec in segments:
-        summary = summarize(rec, transient_s=args.transient,
-                            lyapunov=not args.no_lyapunov).as_dict()
+        summary = summarize(rec, transient_s=args.transient, lyapunov=not args.no_lyapunov,
+                            switch_on_s=args.switch_on).as_dict()
         where = out if len(segments) == 1 else out / f"segment-{rec.segment[0]}"
-        plots = plot_recording(rec, where, transient_s=args.transient)
+        plots = plot_recording(rec, where, transient_s=args.transient,
+                               switch_on_s=args.switch_on)
         summary["plots"] = [str(p) for p in plots]
+        notes = {p.name: note for p in plots if (note := figure_note(p))}
+        summary["warnings"] += [f"{name}: {note}" for name, note in notes.items()]
         results.append(summary)
         print(f"pictures in {where}/: " + ", ".join(p.name for p in plots), file=sys.stderr)
     document = results[0] if len(results) == 1 else {
@@ -312,8 +315,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     write_text(out / "summary.json", json.dumps(document, indent=2, default=str))
     for line in dict.fromkeys(w for r in results for w in r["warnings"]):
         print(f"blade-rig analyze: warning: {line}", file=sys.stderr)
-    briefs = [{k: r[k] for k in ("segment", "mu", "mu_pp", "class", "dominant_hz")}
-              for r in results]
+    briefs = [{k: r[k] for k in ("segment", "mu", "mu_pp", "class", "dominant_hz")} | (
+        {k: r[k] for k in ("switch_on_s", "mu_pp_before", "mu_pp_after")}
+        if r["switch_on_s"] is not None else {}) for r in results]
     brief = briefs[0] if len(briefs) == 1 else {"segments": briefs}
     print(json.dumps({**brief, "summary": str(out / "summary.json")}))
     return 0
