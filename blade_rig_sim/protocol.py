@@ -273,8 +273,8 @@ LIVE_SAMPLES, LIVE_POINCARE, LIVE_MOTION = ("/blade_rig/samples", "/blade_rig/po
                                             "/blade_rig/motion")
 #: The live view's channels and what each carries.
 LIVE_CHANNELS: dict[str, str] = {
-    JOINT_STATES.name: "the JointState layout above, as JSON, at most `rig.live_rate_hz` "
-                       "samples a wall second",
+    JOINT_STATES.name: "the JointState layout of `/joint_states`, as JSON, at most "
+                       "`rig.live_rate_hz` samples a wall second",
     AERO.name: "the same",
     PITCH_APPLIED.name: "the same",
     DIAGNOSTICS.name: "`{level, message, values}`, the diagnostics table",

@@ -82,13 +82,29 @@ class RunResult:
 
     @property
     def reduction(self) -> float | None:
-        """μ_pp before the controller switched on over μ_pp after it (None without both).
+        """μ_pp before the controller switched on over μ_pp after it, to 0.1 (None without both).
 
-        Inf for a blade parked still (μ_pp after 0 to the index's six decimals).
+        As the run sheet's index gives it; inf for a blade parked still (μ_pp after 0 to the
+        index's six decimals).
         """
-        if self.mu_pp_before is None or self.mu_pp_after is None:
-            return None
-        return self.mu_pp_before / self.mu_pp_after if self.mu_pp_after else math.inf
+        ratio = _ratio(self.mu_pp_before, self.mu_pp_after)
+        return ratio if ratio is None or math.isinf(ratio) else round(ratio, 1)
+
+    def line(self) -> str:
+        """The run in one line for a person: how it ended, and the controller's effect."""
+        ended = (f"diverged at {self.ended_at_s:g} s" if self.diverged and self.ended_at_s
+                 else self.ended)
+        effect = (f"μ_pp {self.mu_pp_before:.2g} → {self.mu_pp_after:.2g} after switch-on at "
+                  f"{self.start_time_s:g} s ({self.reduction:g}× lower)"
+                  if self.reduction is not None else
+                  f"μ_pp {self.mu_pp:.2g}" if self.mu_pp is not None else "not analysed")
+        return f"{self.name}: {ended}, {self.motion}; {effect}"
+
+
+def _ratio(before: float | None, after: float | None) -> float | None:
+    if before is None or after is None:
+        return None
+    return before / after if after else math.inf
 
 
 def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = None) -> None:
@@ -103,7 +119,8 @@ def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = 
     if not result.ok:
         raise AssertionError(f"run {result.name} did not end well (exit {result.exit_code}); "
                              f"see {result.log}")
-    after, reduction, where = result.mu_pp_after, result.reduction, ""
+    after, where = result.mu_pp_after, ""
+    reduction = _ratio(result.mu_pp_before, after)
     if within_s is not None and result.mu_pp_before is not None:
         from blade_rig_sim.analysis.amplitude import window_amplitude
         from blade_rig_sim.analysis.signals import load_recording
@@ -125,10 +142,13 @@ class Bench:
     discovery, a log folder of its own).
     """
 
-    def __init__(self, directory: Path, environment: Mapping[str, str]) -> None:
+    def __init__(self, directory: Path, environment: Mapping[str, str],
+                 note: Callable[[str], None] = lambda _line: None) -> None:
         self.directory = directory
         self.environment = dict(environment)
         self._names = itertools.count(1)
+        #: Where each run's one-line summary goes (the plugin: the test session's summary).
+        self._note = note
 
     def run(self, controller: Sequence[str] | Mapping[str, Any] | NodeFactory | None = None, *,
             start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
@@ -230,7 +250,7 @@ class Bench:
             raise RunError("\n  ".join([f"run {run_name}: {entry['error']}; {reached}",
                                          *warnings]))
         summary = entry.get("summary") or {}
-        return RunResult(
+        result = RunResult(
             run_name, Path(entry["bag"]), log, int(entry["exit_code"]),
             ended=entry["ended"], ended_at_s=entry["ended_at_s"],
             mu=summary.get("mu"), mu_pp=summary.get("mu_pp"), motion=summary.get("class"),
@@ -239,6 +259,8 @@ class Bench:
             latency_p50_ms=summary.get("latency_p50_ms"),
             latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {},
             start_time_s=switch_on)
+        self._note(result.line())
+        return result
 
 
 def _terminal() -> bool:

@@ -28,7 +28,12 @@ from blade_rig_sim.errors import InputError
 from blade_rig_sim.testing.bench import Bench
 from blade_rig_sim.testing.domains import Lease, lease
 
-__all__ = ["blade_rig", "pytest_addoption", "pytest_configure", "pytest_unconfigure"]
+__all__ = ["RUN_LINE", "blade_rig", "pytest_addoption", "pytest_configure",
+           "pytest_terminal_summary", "pytest_unconfigure"]
+
+#: The key of a run's line among a test's ``user_properties`` (they reach the summary from
+#: pytest-xdist's workers too).
+RUN_LINE = "blade_rig run"
 
 _SESSION_LEASE = pytest.StashKey[Lease]()
 
@@ -73,5 +78,18 @@ def blade_rig(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Bench]
     with lease() if held is None else contextlib.nullcontext(held) as domain:
         yield Bench(tmp_path, {"ROS_DOMAIN_ID": str(domain.domain),
                                "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                               "ROS_LOG_DIR": str(logs)})
+                               "ROS_LOG_DIR": str(logs)},
+                    note=lambda line: request.node.user_properties.append((RUN_LINE, line)))
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    """Every bench run of the session in one line each, after the tests (no ``-s`` needed)."""
+    lines = [f"{report.nodeid.split('::')[-1]}: {value}"
+             for reports in terminalreporter.stats.values() for report in reports
+             if getattr(report, "when", None) == "call"
+             for key, value in getattr(report, "user_properties", ()) if key == RUN_LINE]
+    if lines:
+        terminalreporter.section("blade_rig runs")
+        for line in lines:
+            terminalreporter.line(line)
 

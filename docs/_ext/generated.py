@@ -188,9 +188,34 @@ def hil() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The parameters a controller reads or is shaped by, in the order the controller page
+#: explains them.
+CONTROLLER_KEYS = ("airspeed_mps", "theta0_deg", "theta_s_deg", "freq_hz", "rig.publish_rate_hz",
+                   "rig.servo.position_limit_deg", "rig.command_timeout_s", "rig.lockstep",
+                   "rig.lockstep_timeout_s", "rig.first_answer_timeout_s",
+                   "rig.wait_for_controller_s", "rig.command_delay_ms")
+
+
+def controller_parameters() -> str:
+    """The controller page's table of parameters, from the parameter table itself."""
+    import math
+
+    from blade_rig_sim.rig.parameters import ALL_PARAMETERS
+
+    lines = ["| parameter | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+    for key in CONTROLLER_KEYS:
+        s = ALL_PARAMETERS[key]
+        doc = s.doc + (f" (the default is ±{math.radians(float(s.default)):.4f} rad)"
+                       if key == "rig.servo.position_limit_deg" else "")
+        lines.append(f"| `{key}` | `{s.default}` | {s.unit or '–'} | {s.range_text()} | "
+                     f"{doc}{' (runtime)' if s.runtime else ''} |")
+    return "\n".join(lines) + "\n"
+
+
 def write(_app: Any = None) -> None:
     OUT.mkdir(exist_ok=True)
     for name, text in (("architecture", architecture()), ("api", api()),
+                       ("controller_parameters", controller_parameters()),
                        ("results", results()), ("hil", hil())):
         path = OUT / f"{name}.md"
         if not path.exists() or path.read_text() != text:
