@@ -28,7 +28,7 @@ __all__ = ["AERO", "AIRSPEED", "AIRSPEED_JOINTS", "BY_NAME", "CLOCK", "COMMAND_Q
            "STREAM_QOS", "SUBPROTOCOLS", "SWASHPLATE", "TABLES", "TOPICS", "TRUTH_AIRSPEED",
            "TRUTH_JOINT_STATES", "TRUTH_TOPICS", "Durability", "Ending", "Qos", "Reliability",
            "Service", "Topic", "diagnostics_table", "endings_table", "live_table",
-           "markdown_tables", "strip_joints", "topics_table"]
+           "markdown_tables", "qos_table", "strip_joints", "topics_table"]
 
 
 Reliability = Literal["reliable", "best_effort"]
@@ -60,6 +60,9 @@ COMMAND_QOS = Qos("best_effort", depth=1000)
 #: The rig's events and diagnostics: every one delivered.
 EVENT_QOS = Qos("reliable", depth=1000)
 DIAGNOSTICS_QOS = Qos("reliable", depth=10)
+#: The fixed profiles by the names the docs' tables give them (the streams' is ``rig.qos``'s).
+_PROFILES = {"latched": LATCHED_QOS, "command": COMMAND_QOS, "event": EVENT_QOS,
+             "diagnostics": DIAGNOSTICS_QOS}
 
 
 @dataclass(frozen=True)
@@ -296,17 +299,27 @@ def _table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
     return "\n".join(lines)
 
 
-def topics_table() -> str:
-    """The topics as a Markdown table (the user guide's)."""
-    def qos(t: Topic) -> str:
-        return ("`rig.qos`: " + " / ".join(f"{k}: {q.text()}" for k, q in STREAM_QOS.items())
-                if t.qos == "stream" else t.qos.text())
+def _qos_name(t: Topic) -> str:
+    """A topic's QoS by the name of its profile in :func:`qos_table`."""
+    if t.qos == "stream":
+        return "stream"
+    return next(name for name, q in _PROFILES.items() if q == t.qos)
 
+
+def topics_table() -> str:
+    """The topics as a Markdown table (the user guide's); their QoS by profile name."""
     rows = [(f"`{t.name}`", "rig → you" if t.direction == "out" else "you → rig",
-             t.type.replace("/msg/", "/"), qos(t), t.content) for t in TOPICS]
+             t.type.replace("/msg/", "/"), _qos_name(t), t.content) for t in TOPICS]
     rows += [(f"`{v.name}`", "service", v.type.replace("/srv/", "/"), "–", v.doc)
              for v in SERVICES]
     return _table(("topic", "direction", "type", "QoS", "content (units)"), rows)
+
+
+def qos_table() -> str:
+    """The QoS profiles the topics table names, as a Markdown table."""
+    rows = [("stream", " / ".join(f"`rig.qos: {k}`: {q.text()}" for k, q in STREAM_QOS.items()))]
+    rows += [(name, q.text()) for name, q in _PROFILES.items()]
+    return _table(("profile", "QoS"), rows)
 
 
 def diagnostics_table() -> str:
@@ -327,8 +340,8 @@ def live_table() -> str:
 
 #: The user guide's generated tables (``docs/guide/``), between ``<!-- protocol:NAME -->`` and
 #: ``<!-- /protocol:NAME -->``.
-TABLES = {"topics": topics_table, "diagnostics": diagnostics_table, "endings": endings_table,
-          "live": live_table}
+TABLES = {"topics": topics_table, "qos": qos_table, "diagnostics": diagnostics_table,
+          "endings": endings_table, "live": live_table}
 
 
 def markdown_tables(text: str) -> str:

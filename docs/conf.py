@@ -31,7 +31,7 @@ nitpick_ignore_regex = [
               r"concurrent|typing|types|io|asyncio|websockets|control|scipy|rosbags|tqdm|"
               r"http|socket|ssl|enum|datetime|re|os|threading|selectors|json|builtin_interfaces|"
               r"sensor_msgs|std_msgs|diagnostic_msgs|rcl_interfaces|_pytest|pytest|struct|abc|"
-              r"str|npt)(\..*)?"),
+              r"str|npt|builtins)(\..*)?"),
     # private helpers and type variables in a public signature: named, deliberately undocumented
     ("py:.*", r"blade_rig_sim\.[\w.]*\._\w+|blade_rig_sim\.[\w.]*\.\w+T"),
     # type aliases as the signatures spell them (annotations are strings in this package)
@@ -76,6 +76,4 @@ napoleon_type_aliases = {
 napoleon_google_docstring = False
 html_theme = "furo"
 html_title = f"blade_rig_sim {release}"
-#: A type hint ``type`` (the builtin) is looked up among the attributes named ``type`` of four
-#: classes; the builtin is meant, so the ambiguity is not a broken reference.
-suppress_warnings = ["ref.python"]
+

@@ -7,6 +7,7 @@ out-of-range value is refused with the same message everywhere.
 
 from __future__ import annotations
 
+import builtins
 import math
 import reprlib
 from dataclasses import KW_ONLY, dataclass
@@ -40,7 +41,7 @@ class ParamSpec:
     runtime: bool = False  # may change between steps without a reset
 
     @property
-    def kind(self) -> type:
+    def kind(self) -> builtins.type:  # the builtin, not one of the attributes named type
         """The parameter's Python type (that of its default)."""
         return type(self.default)
 

@@ -73,13 +73,24 @@ def architecture() -> str:
 
 
 def api() -> str:
-    lines = ["# API reference", "", "Generated from the docstrings by autodoc, every module of "
-             "the package by layer (the [architecture](architecture.md)).", ""]
+    """The API reference's index: each layer's modules, one page each, with their summaries."""
+    lines = ["# API reference", "", "Generated from the docstrings by autodoc: one page per "
+             "module, by layer (the [architecture](architecture.md) says what may import what).",
+             "", "```{py:class} type", ":no-index-entry:", "", "Python's builtin `type`, as the "
+             "signatures of these pages name it.", "```", ""]
     for name, paths in _modules():
-        lines += [f"## {_heading(name)}", ""]
-        for p in paths:
-            lines += ["```{eval-rst}", f".. automodule:: {_module_name(p)}", "```", ""]
+        lines += [f"## {_heading(name)}", "", "| module | what it is |", "|---|---|"]
+        lines += [f"| [`{_module_name(p)}`](api/{_module_name(p)}.md) | {_summary(p)} |"
+                  for p in paths]
+        lines += ["", "```{toctree}", ":hidden:", "",
+                  *(f"api/{_module_name(p)}" for p in paths), "```", ""]
     return "\n".join(lines)
+
+
+def module_pages() -> dict[str, str]:
+    """One page per module: its title, and autodoc's account of it."""
+    return {_module_name(p): f"# `{_module_name(p)}`\n\n```{{eval-rst}}\n.. automodule:: "
+            f"{_module_name(p)}\n```\n" for _, paths in _modules() for p in paths}
 
 
 def _value(v: Any) -> str:
@@ -217,9 +228,21 @@ def write(_app: Any = None) -> None:
     for name, text in (("architecture", architecture()), ("api", api()),
                        ("controller_parameters", controller_parameters()),
                        ("results", results()), ("hil", hil())):
-        path = OUT / f"{name}.md"
-        if not path.exists() or path.read_text() != text:
-            path.write_text(text)
+        _write_if_changed(OUT / f"{name}.md", text)
+    pages = OUT / "api"
+    pages.mkdir(exist_ok=True)
+    wanted = module_pages()
+    for stale in pages.glob("*.md"):  # a module that was moved or removed
+        if stale.stem not in wanted:
+            stale.unlink()
+    for name, text in wanted.items():
+        _write_if_changed(pages / f"{name}.md", text)
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    """Unchanged pages keep their time stamps, so sphinx rereads only what changed."""
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
 
 
 #: The attributes' docstrings as written, while napoleon reads the docstrings of the rest.
