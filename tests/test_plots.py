@@ -77,3 +77,13 @@ def test_a_controller_run_marks_its_switch_on(tmp_path: Path) -> None:
     rec = load_recording(tmp_path / "run")
     assert rec.commanded and rec.commanded_from_s == pytest.approx(1.251)
     assert Recording.from_trajectory(simulate(preset("A"), 0.1)).commanded_from_s is None
+
+
+def test_the_paper_report_shows_its_progress_when_asked(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from blade_rig_sim.report.paper import build
+
+    build(tmp_path, quick=True, only=["fig2"], progress=True)
+    assert "paper" in capsys.readouterr().err  # tqdm's bar, on standard error
+    build(tmp_path, quick=True, only=["fig2"])
+    assert capsys.readouterr().err == ""  # silent unless asked (the verb asks on a terminal)

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from blade_rig_sim.rig.diagnostics import MOTION_STATIC_PTP_RAD, LatencyHistogram, Window
+from blade_rig_sim.rig.diagnostics import (
+    MOTION_STATIC_PTP_RAD,
+    LatencyHistogram,
+    Window,
+    run_summary,
+    typed,
+)
 
 
 def test_a_window_measures_until_it_is_rolled_and_the_run_keeps_its_latencies() -> None:
@@ -32,3 +38,23 @@ def test_the_run_histogram_is_bounded_and_its_percentiles_are_bin_edges() -> Non
         h.add(s)
     assert h.percentile(0) == pytest.approx(h.BIN_S)
     assert h.percentile(100) == pytest.approx(h.BINS * h.BIN_S)
+
+
+def test_the_final_report_has_numbers_as_numbers_and_a_summary_a_person_reads() -> None:
+    values = {"sim_time_s": "12.000000", "real_time_factor_set": "0",
+              "real_time_factor_achieved": "1.9238", "commands_accepted": "12001",
+              "commands_rejected": "0", "commands_saturated": "0", "command_fallbacks": "0",
+              "lockstep": "true", "lockstep_timeouts": "0", "command_latency_p50_ms": "0.081",
+              "command_latency_p99_ms": "0.310", "recorded_messages": "60005",
+              "ended": "duration", "ended_at_s": "12.000000", "motion": "oscillating",
+              "qos_incompatible_last": "", "lateness_max_ms": "nan"}
+    out = typed(values)
+    assert out["commands_accepted"] == 12001 and isinstance(out["commands_accepted"], int)
+    assert out["real_time_factor_achieved"] == 1.9238 and out["lockstep"] is True
+    assert out["qos_incompatible_last"] is None and out["motion"] == "oscillating"
+    assert out["lateness_max_ms"] is None  # JSON holds no NaN
+    lines = run_summary(values)
+    assert lines[0] == ("the run ended (duration) at t = 12.000 s, real-time factor 1.92 (set 0: "
+                        "as fast as possible), lockstep")
+    assert lines[1].startswith("commands: 12001 accepted, 0 rejected, 0 saturated, 0 fallbacks")
+    assert lines[2] == "recorded 60005 messages"

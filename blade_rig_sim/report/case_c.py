@@ -215,7 +215,7 @@ def c1(rep: Report) -> None:
              np.array([lo[2], -0.07] if rep.quick else [lo[2], -0.3, -0.07]))
     speeds = lco_speeds(rep)
     cal = calibration.calibrate(calibration.grid(*grids), speeds, base=rep.overrides,
-                                client=rep.client, progress=not rep.quick,
+                                client=rep.client, progress=rep.progress,
                                 arithmetic=rep.arithmetic)
     ranked = cal.ranked()
     write_text(rep.out / "sensitivity.json", json.dumps(

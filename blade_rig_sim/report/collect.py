@@ -49,6 +49,22 @@ class Claim:
     detail: str = ""
     nearest: dict[str, Any] | None = None  # where the behaviour appears, for a claim that differs
 
+    @property
+    def offset_steps(self) -> float | None:
+        """How far the nearest setting is, in steps of the search's finest grid.
+
+        The largest over the coordinates of |offset| / step, the step being a refined
+        search's floor where it has one; None for a claim without a nearest setting.
+        """
+        near = self.nearest
+        if not near or not near.get("found") or not near.get("offset"):
+            return None
+        floor = (near.get("refined") or {}).get("floor", {})
+        steps = [abs(off) / float(floor.get(k, near["spacing"].get(k, 0.0)))
+                 for k, off in near["offset"].items()
+                 if float(floor.get(k, near["spacing"].get(k, 0.0))) > 0]
+        return max(steps, default=0.0)
+
 
 @dataclass
 class Report:
@@ -60,6 +76,7 @@ class Report:
     sensitivity: bool = False
     arithmetic: Arithmetic = SWEEP_ARITHMETIC  # every sweep's (arithmetic.ARITHMETIC)
     overrides: dict[str, ParamValue] = field(default_factory=dict)  # on every configuration
+    progress: bool = False  # progress bars on standard error
     claims: list[Claim] = field(default_factory=list)
     figures: list[tuple[str, Path]] = field(default_factory=list)
     grids: dict[str, list[str]] = field(default_factory=dict)  # figure file stem → grid notes
@@ -107,7 +124,7 @@ class Report:
     def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
         """Run sweep jobs in the report's arithmetic, on its dask client when it has one."""
         return run([replace(job, arithmetic=self.arithmetic) for job in jobs],
-                   client=self.client, progress=not self.quick)
+                   client=self.client, progress=self.progress)
 
     def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
         """``compute()`` once per report (results that two figures share)."""
@@ -148,7 +165,7 @@ def current_calibration(rep: Report) -> calibration.Calibration:
 
     def compute() -> calibration.Calibration:
         return calibration.calibrate([(sigma_m, alpha_m, e2)], lco_speeds(rep), base=rep.overrides,
-                                     client=rep.client, progress=not rep.quick,
+                                     client=rep.client, progress=rep.progress,
                                      arithmetic=rep.arithmetic)
 
     current: calibration.Calibration = rep.memo("calibration", compute)

@@ -88,7 +88,7 @@ def lines(rep: Report) -> None:
     for line in LINES:
         values = diagram_values(line.lo, line.hi, step=step)
         b = bifurcation(rep.preset(line.case, **line.settings), line.parameter, values,
-                        duration_s=duration, client=rep.client, progress=not rep.quick)
+                        duration_s=duration, client=rep.client, progress=rep.progress)
         result = line_result(line, b)
         results.append(result)
         rep.figure(line.name, f"{line.claim} along {AXES[line.parameter].label} (case "

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tqdm import tqdm
+
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.files import output_dir, write_text
 from blade_rig_sim.model.arithmetic import SWEEP_ARITHMETIC, Arithmetic
@@ -24,7 +26,7 @@ from blade_rig_sim.model.presets import preset
 from blade_rig_sim.report.case_a import fig2, fig3, fig4, fig5, fig6
 from blade_rig_sim.report.case_b import check_34hz, fig7, fig8
 from blade_rig_sim.report.case_c import c1, fig9, fig10_11, fig12_15, fig13_14
-from blade_rig_sim.report.collect import VERDICTS, Report
+from blade_rig_sim.report.collect import VERDICTS, Claim, Report
 from blade_rig_sim.report.limiting import limiting
 from blade_rig_sim.report.lines import lines
 
@@ -57,8 +59,12 @@ FIGURES: dict[str, Callable[[Report], None]] = {
 
 def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: bool = False,
           only: list[str] | None = None, overrides: dict[str, ParamValue] | None = None,
-          onera_set: str | None = None, arithmetic: Arithmetic = SWEEP_ARITHMETIC) -> Report:
+          onera_set: str | None = None, arithmetic: Arithmetic = SWEEP_ARITHMETIC,
+          progress: bool = False) -> Report:
     """Run the steps (all, or ``only`` those named) and write the report into ``out``.
+
+    With ``progress``, a bar over the steps (the figure or claim running named beside it), and
+    one under it for each long sweep.
 
     ``onera_set`` names the ONERA constants (:data:`~blade_rig_sim.model.onera_sets.ONERA_SETS`,
     default ``default``); ``overrides`` (flat parameter keys) apply on top of it to every
@@ -79,9 +85,11 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
         steps.append("c1")
     output_dir(out)
     rep = Report(out, quick, client=client, sensitivity=sensitivity, arithmetic=arithmetic,
-                 overrides=overrides)
+                 overrides=overrides, progress=progress)
     t0 = time.perf_counter()
-    for name in steps:
+    bar = tqdm(steps, desc="paper", unit="step", disable=not progress)
+    for name in bar:
+        bar.set_postfix_str(name)
         t = time.perf_counter()
         FIGURES[name](rep)
         rep.timings.append((name, time.perf_counter() - t))
@@ -95,7 +103,8 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     counts = {v: sum(c.verdict == v for c in rep.claims) for v in VERDICTS}
     lines += [f"ONERA constants: set `{chosen.name}` — {chosen.source}. Confidence: "
               f"{chosen.confidence}. With it, of {len(rep.claims)} claims: " + ", ".join(
-                  f"{n} {v}" for v, n in counts.items() if n) + ".", ""]
+                  f"{n} {v}{_how_far(rep.claims) if v == 'reproduced-at-offset' else ''}"
+                  for v, n in counts.items() if n) + ".", ""]
     changed = {**chosen.changes, **user}
     if changed:
         lines += ["Parameters changed from MODEL.md's defaults: " + ", ".join(
@@ -115,3 +124,15 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
         lines += [f"*Grid:* {g}" for g in rep.grids.get(path.stem, [])] + [""]
     write_text(out / "report.md", "\n".join(lines))
     return rep
+
+
+def _how_far(claims: list[Claim]) -> str:
+    """How far the claims reproduced at an offset are, for the report's counts.
+
+    Within one step of the search's finest grid of the paper's setting, or beyond (and which).
+    """
+    far = [c for c in claims if c.verdict == "reproduced-at-offset"]
+    beyond = [c.id for c in far if (c.offset_steps or 0.0) > 1.0]
+    return (f" ({len(far) - len(beyond)} within one grid step of the paper's setting, "
+            f"{len(beyond)} beyond: {', '.join(beyond) or 'none'})")
+

@@ -11,6 +11,7 @@ can report without shortening the next report's window. The keys and meanings of
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -19,7 +20,7 @@ import numpy as np
 from blade_rig_sim.rig.pacing import Pacer
 
 __all__ = ["BEHIND_FRACTION", "MOTION_STATIC_PTP_RAD", "Counters", "Diagnostics",
-           "LatencyHistogram", "RunState", "Status", "Window", "report"]
+           "LatencyHistogram", "RunState", "Status", "Window", "report", "run_summary", "typed"]
 
 
 Status = Literal["ok", "warn", "error"]
@@ -223,3 +224,48 @@ def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
         "ended": s.ended,
         "ended_at_s": f"{s.ended_at_s:.6f}" if s.ended else "",
     })
+
+
+def typed(values: Mapping[str, str]) -> dict[str, object]:
+    """A report's values as JSON types (a DiagnosticStatus carries only strings).
+
+    Numbers become numbers (one that is not finite null), ``true``/``false`` booleans, an
+    empty value null, and the rest stays text.
+    """
+    out: dict[str, object] = {}
+    for key, text in values.items():
+        if text in ("true", "false"):
+            out[key] = text == "true"
+        elif text == "":
+            out[key] = None
+        else:
+            try:
+                number = float(text)
+            except ValueError:
+                out[key] = text
+                continue
+            out[key] = int(text) if text.lstrip("-").isdigit() else (
+                number if math.isfinite(number) else None)
+    return out
+
+
+def run_summary(values: Mapping[str, str]) -> list[str]:
+    """A whole-run report in a few lines for a person.
+
+    How the run ended, its pace, its commands and its recording.
+    """
+    v = values
+    ended = (f"ended ({v['ended']}) at t = {float(v['ended_at_s']):.3f} s" if v.get("ended")
+             else f"stopped at t = {float(v['sim_time_s']):.3f} s")
+    fastest = ": as fast as possible" if v["real_time_factor_set"] == "0" else ""
+    lockstep = ", lockstep" if v.get("lockstep") == "true" else ""
+    pace = (f"real-time factor {float(v['real_time_factor_achieved']):.3g} (set "
+            f"{v['real_time_factor_set']}{fastest}){lockstep}")
+    counts = ", ".join(f"{v[k]} {label}" for k, label in (
+        ("commands_accepted", "accepted"), ("commands_rejected", "rejected"),
+        ("commands_saturated", "saturated"), ("command_fallbacks", "fallbacks"),
+        ("lockstep_timeouts", "lockstep timeouts")) if k in v)
+    return [f"the run {ended}, {pace}",
+            f"commands: {counts}; latency p50 {v.get('command_latency_p50_ms', '–')} ms, "
+            f"p99 {v.get('command_latency_p99_ms', '–')} ms",
+            f"recorded {v.get('recorded_messages', '0')} messages"]

@@ -33,7 +33,7 @@ from blade_rig_sim.model.params import ParamSpec
 from blade_rig_sim.network import is_loopback
 from blade_rig_sim.rig.arguments import check_ros_arguments
 from blade_rig_sim.rig.changes import ParameterPlan
-from blade_rig_sim.rig.diagnostics import Diagnostics
+from blade_rig_sim.rig.diagnostics import Diagnostics, run_summary, typed
 from blade_rig_sim.rig.outputs import Level, Outcome
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import RigSample
@@ -198,10 +198,12 @@ class RigNode(Node):
         report = self.session.diagnostics(whole_run=True)  # the final one: the run's figures
         if self.context.ok():
             self.diagnostics(report)
-        print(f"rig_node: final diagnostics {json.dumps(report.values)}", file=sys.stderr)
-        line = self.session.close()
-        if line is not None:
-            print(f"rig_node: {line}", file=sys.stderr)
+        for text in run_summary(report.values):
+            print(f"rig_node: {text}", file=sys.stderr)
+        print(f"rig_node: final diagnostics {json.dumps(typed(report.values))}", file=sys.stderr)
+        closed = self.session.close()
+        if closed is not None:
+            print(f"rig_node: {closed}", file=sys.stderr)
 
     def _on_swashplate(self, msg: Float64MultiArray) -> None:
         self.session.intake.swashplate(list(msg.data))

@@ -220,7 +220,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     with scheduler(args) as client:
         rep = build(args.out, quick=args.quick, client=client, sensitivity=args.sensitivity,
                     only=only, overrides=set_values(args.set), onera_set=args.onera_set,
-                    arithmetic=args.arithmetic)
+                    arithmetic=args.arithmetic, progress=sys.stderr.isatty())
     verdicts: dict[str, int] = {}
     for c in rep.claims:
         verdicts[c.verdict] = verdicts.get(c.verdict, 0) + 1
