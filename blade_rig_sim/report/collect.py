@@ -53,8 +53,8 @@ class Claim:
     def offset_steps(self) -> float | None:
         """How far the nearest setting is, in steps of the search's finest grid.
 
-        The largest over the coordinates of |offset| / step, the step being a refined
-        search's floor where it has one; None for a claim without a nearest setting.
+        The largest over the coordinates of the offset's size over the step, the step being a
+        refined search's floor where it has one; None for a claim without a nearest setting.
         """
         near = self.nearest
         if not near or not near.get("found") or not near.get("offset"):
