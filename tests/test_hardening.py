@@ -223,9 +223,13 @@ def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
     refused and counted, none accepted, and the rig keeps publishing. What a flood costs is
     measured in benches/bench_node.py --flood (wall time: not for a test).
 
-    The rig takes commands best effort (so that every publisher matches), so a loaded machine
-    may drop some in transport (seen once in CI: the count stopped short of 3000); the count
-    is read once it has stood still for a second."""
+    The rig takes commands best effort (so that every publisher matches). Discovery is not
+    symmetric: the probe's publisher can see the rig's subscription before the subscription
+    knows the publisher, and a best-effort reader drops what an unknown writer sends (seen in
+    CI: exactly the first burst of 100 lost). So single commands go first until the rig has
+    counted one, and the bursts are counted from where that count settles. A loaded machine
+    may still drop a few in transport; each count is read once it has stood still for a
+    second."""
     import math as m
 
     from std_msgs.msg import Float64
@@ -235,6 +239,29 @@ def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
     with rig("rig.qos:=reliable") as (proc, probe):
         pub = probe.publisher(Float64, "/pitch_command")
         bad = Float64(data=m.nan)
+
+        def rejected_now() -> int | None:
+            return (int(probe.diagnostics[-1]["commands_rejected"]) if probe.diagnostics
+                    else None)
+
+        def one_taken() -> bool:
+            pub.publish(bad)
+            probe.spin_for(0.05)
+            return (rejected_now() or 0) >= 1
+
+        assert probe.spin_until(one_taken, 30), "the rig never counted a refused command"
+        before: list[int] = []
+
+        def quiet() -> bool:  # two reports in a row with the same count
+            now = rejected_now()
+            if now is not None and (not before or before[-1] != now):
+                before.append(now)
+                probe.diagnostics.clear()
+                return False
+            return now is not None
+
+        assert probe.spin_until(quiet, 30), before
+        base = before[-1]
         for _ in range(30):
             for _ in range(100):  # a burst of 100, then 100 ms for the rig to take them
                 pub.publish(bad)
@@ -243,7 +270,7 @@ def test_every_refused_command_is_counted_and_the_rig_keeps_running() -> None:
 
         def settled() -> bool:
             if probe.diagnostics:  # one diagnostics message a second
-                rejected = int(probe.diagnostics[-1]["commands_rejected"])
+                rejected = int(probe.diagnostics[-1]["commands_rejected"]) - base
                 if not counts or counts[-1] != rejected:
                     counts.append(rejected)
                     probe.diagnostics.clear()
