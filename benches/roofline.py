@@ -9,7 +9,9 @@ Three numbers, each measured or counted here, none assumed:
   products of parameters are counted too, so this is an upper bound on what the lanes execute.
 * **Peak** of this machine: a register-resident AVX2 FMA probe (12 independent ymm chains
   written in LLVM IR, no memory traffic), on every core, against cores × FMA pipes × lanes ×
-  2 × clock.
+  2 × clock, the clock measured by a chain of dependent integer adds (one cycle each, opaque
+  to the optimiser) rather than read from ``/proc/cpuinfo``. ``../shared/tools/peak_avx2.c``
+  (the same loops in C intrinsics) is the independent check: the two agree within a few %.
 * **Where the kernel is**: the batch stepper's trajectory-steps/s × FLOPs per step, in each
   arithmetic (``exact``, and ``fused`` with its FMAs, the same work counted); and the
   divisions against the divider's own peak (a second probe), since a division is not an FMA.
@@ -129,8 +131,11 @@ def _probe_ir(op: str) -> str:
               for i in range(CHAINS)]
     lines += ["  %i1 = add i64 %i, 1", "  %done = icmp eq i64 %i1, %reps",
               "  br i1 %done, label %exit, label %loop", "exit:",
-              f"  %s0 = fadd {vec} %a0, zeroinitializer"]
-    lines += [f"  %s{i} = fadd {vec} %s{i - 1}, %a{i}" for i in range(1, CHAINS)]
+              f"  %s0 = fadd {vec} %n0, zeroinitializer"]
+    # the sum reads the last values (%n), so the loop keeps nothing but its accumulators: had
+    # it read the phis (%a), each iteration would keep the previous ones too, spilled to the
+    # stack (12 stores and 14 register moves an iteration, a third of the FMA peak)
+    lines += [f"  %s{i} = fadd {vec} %s{i - 1}, %n{i}" for i in range(1, CHAINS)]
     lines += [f"  %r = extractelement {vec} %s{CHAINS - 1}, i32 0", "  ret double %r", "}"]
     return "\n".join(lines)
 
@@ -206,11 +211,55 @@ def kernel_rate(case: str, batch: int, seconds: float, arithmetic: str) -> float
     return best
 
 
-def clock_ghz() -> float:
-    """The cores' clock as the kernel reports it [GHz] (the highest)."""
+def nominal_clock_ghz() -> float:
+    """The cores' clock as ``/proc/cpuinfo`` states it [GHz] (the highest): nominal, in a VM."""
     with open("/proc/cpuinfo") as f:
         mhz = [float(line.split(":")[1]) for line in f if line.startswith("cpu MHz")]
     return max(mhz) / 1e3
+
+
+_CLOCK_IR = """define i64 @probe(i64 %reps, i64 %k) {
+entry:
+  br label %loop
+loop:
+  %i = phi i64 [ 0, %entry ], [ %i1, %loop ]
+  %x = phi i64 [ 0, %entry ], [ %x8, %loop ]
+""" + "".join(f"  %x{j + 1} = call i64 asm \"add $2, $0\", \"=r,0,r\"(i64 %x{j or ''}, i64 %k)\n"
+              for j in range(8)) + """  %i1 = add i64 %i, 1
+  %done = icmp eq i64 %i1, %reps
+  br i1 %done, label %exit, label %loop
+exit:
+  ret i64 %x8
+}"""
+
+
+def clock_ghz(seconds: float) -> float:
+    """The core's clock, measured [GHz]: dependent integer adds, one a cycle.
+
+    Eight a loop iteration, each on the last one's result, in inline assembly so that LLVM
+    cannot fold the chain; the loop's own counter runs beside them on another port.
+    """
+    import ctypes
+
+    import llvmlite.binding as llvm
+
+    llvm.initialize_native_target()
+    llvm.initialize_native_asmprinter()
+    llvm.initialize_native_asmparser()
+    machine = llvm.Target.from_default_triple().create_target_machine(opt=2)
+    module = llvm.parse_assembly(_CLOCK_IR)
+    engine = llvm.create_mcjit_compiler(module, machine)
+    engine.finalize_object()
+    call = ctypes.CFUNCTYPE(ctypes.c_int64, ctypes.c_int64, ctypes.c_int64)(
+        engine.get_function_address("probe"))
+    reps = 1000
+    while True:
+        t0 = time.perf_counter()
+        call(reps, 3)
+        elapsed = time.perf_counter() - t0
+        if elapsed > seconds:
+            return reps * 8 / elapsed / 1e9
+        reps *= 4
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -223,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     flops = work["add/mul"] + work["div"]
     asm = Probe("fma").asm
     cores = len(os.sched_getaffinity(0))
-    ghz = clock_ghz()
+    ghz = clock_ghz(args.seconds)
     nominal = cores * 2 * _LANES * 2 * ghz * 1e9  # 2 FMA pipes (Zen 3), 4 lanes, 2 flops
     fma_one = rate("fma", args.seconds)
     fma_all = on_every_core("fma", args.seconds)
@@ -231,9 +280,10 @@ def main(argv: list[str] | None = None) -> int:
     div_all = on_every_core("div", args.seconds)
     out: dict[str, object] = {
         "case": args.case, "work_per_step": dict(work), "flops_per_step": flops,
-        "cores": cores, "clock_ghz": round(ghz, 3),
+        "cores": cores, "clock_ghz_measured": round(ghz, 3),
+        "clock_ghz_nominal": round(nominal_clock_ghz(), 3),
         "probe_is_ymm_fma": "vfmadd213pd\t%ymm" in asm or "vfmadd231pd\t%ymm" in asm,
-        "peak_nominal_gflops": round(nominal / 1e9, 1),
+        "peak_at_measured_clock_gflops": round(nominal / 1e9, 1),
         "peak_measured_gflops_one_core": round(fma_one / 1e9, 1),
         "peak_measured_gflops": round(fma_all / 1e9, 1),
         "div_peak_measured_gdivs": round(div_all / 1e9, 2),
