@@ -76,7 +76,7 @@ def preset(case: Case, **overrides: ParamValue) -> SimConfig:
     Returns
     -------
     SimConfig
-        The validated configuration.
+        The case's configuration, every override validated.
 
     Raises
     ------
