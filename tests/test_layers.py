@@ -25,7 +25,7 @@ LAYERS: dict[str, set[str]] = {
     "testing": {"analysis", "model", "ros", "tools"},
 }
 #: Below every layer; they import only each other.
-BASE = {"errors", "resources", "files", "network", "protocol"}
+BASE = {"errors", "resources", "files", "network", "protocol", "faces"}
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",),
               "matplotlib": ("analysis.plots", "report.figures", "report.collect"),
@@ -171,3 +171,27 @@ def test_no_module_and_no_class_outgrows_one_job() -> None:
                  for n in ast.walk(ast.parse(text)) if isinstance(n, ast.ClassDef)
                  and n.end_lineno is not None and n.end_lineno - n.lineno + 1 > MAX_CLASS_LINES]
     assert not long, "\n".join(long)
+
+
+@pytest.mark.parametrize("layer", sorted(set(LAYERS) - {"testing"}))
+def test_a_layer_re_exports_every_public_name_its_modules_define(layer: str) -> None:
+    """``from blade_rig_sim.<layer> import X`` is the module's own X, for every X a module of
+    the layer lists and defines (names two modules define, or a module's own name, excepted)."""
+    import importlib
+
+    from blade_rig_sim.faces import public_names
+
+    package = importlib.import_module(f"blade_rig_sim.{layer}")
+    faced = set(package.__all__)
+    modules = [p for p in sorted((PACKAGE / layer).glob("*.py")) if p.stem != "__init__"]
+    counts: dict[str, int] = {}
+    for path in modules:
+        for name in public_names(path):
+            counts[name] = counts.get(name, 0) + 1
+    assert faced == {n for n, k in counts.items() if k == 1} - {p.stem for p in modules}
+    for path in modules:
+        module = importlib.import_module(f"blade_rig_sim.{layer}.{path.stem}")
+        for name in set(public_names(path)) & faced:
+            assert getattr(package, name) is getattr(module, name), (layer, name)
+    with pytest.raises(AttributeError, match="no attribute"):
+        package.no_such_name  # noqa: B018

@@ -7,3 +7,8 @@ exponent (:mod:`.lyapunov`), the one motion classifier (:mod:`.classify`), run s
 (:mod:`.summary`) and figures (:mod:`.plots`, the only module here that imports matplotlib).
 The analysis' defaults: :mod:`.defaults`.
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

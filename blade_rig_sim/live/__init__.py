@@ -6,3 +6,8 @@ loopback by :mod:`.http`), on our own protocol server (:mod:`.wsserver`, which c
 Pure Python on websockets: no rclpy; the ROS node wires it to its
 :class:`~blade_rig_sim.rig.session.RigSession`.
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

@@ -10,3 +10,8 @@ compiled right-hand side with its integrators (:mod:`.kernel`: its physics as so
 
 Imports numpy, scipy, numba and PyYAML only; nothing above it (no ROS, no plotting).
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

@@ -8,3 +8,8 @@ the claims of case A (:mod:`.case_a`), B (:mod:`.case_b`, with stall's limiting:
 :mod:`.limiting`) and C (:mod:`.case_c`), what a report collects (:mod:`.collect`), its figures
 (:mod:`.figures`) and ``blade-rig paper`` (:mod:`.paper`).
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

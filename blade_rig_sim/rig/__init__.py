@@ -11,3 +11,8 @@ outputs (:mod:`.outputs`) and its bag (:mod:`.own_bag`): :mod:`.broadcast`; its 
 :mod:`.diagnostics`. The rig's parameters (:mod:`.parameters`), their changes (:mod:`.changes`)
 and its command line (:mod:`.arguments`).
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

@@ -6,3 +6,8 @@ controller (:mod:`.controller`) and the flutter suppressor's node (:mod:`.suppre
 message classes a name may select (:mod:`.interfaces`), the shared QoS profiles (:mod:`.qos`) and
 the one spin loop and process lifecycle (:mod:`.spinning`).
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)

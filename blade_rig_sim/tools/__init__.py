@@ -7,3 +7,8 @@ checked fields of the YAML documents users write (:mod:`.documents`), the bag in
 (:mod:`.supervisor`). The top of the layers: the
 only place where errors become exit statuses.
 """
+
+from blade_rig_sim.faces import face
+
+# every module's public names, from the layer itself (imported when first used)
+_names, __getattr__, __dir__ = face(__name__, __file__)
