@@ -309,8 +309,8 @@ def _qos_name(t: Topic) -> str:
 def topics_table() -> str:
     """The topics as a Markdown table (the user guide's); their QoS by profile name."""
     rows = [(f"`{t.name}`", "rig → you" if t.direction == "out" else "you → rig",
-             t.type.replace("/msg/", "/"), _qos_name(t), t.content) for t in TOPICS]
-    rows += [(f"`{v.name}`", "service", v.type.replace("/srv/", "/"), "–", v.doc)
+             f"`{t.type.replace('/msg/', '/')}`", _qos_name(t), t.content) for t in TOPICS]
+    rows += [(f"`{v.name}`", "service", f"`{v.type.replace('/srv/', '/')}`", "–", v.doc)
              for v in SERVICES]
     return _table(("topic", "direction", "type", "QoS", "content (units)"), rows)
 

@@ -75,5 +75,7 @@ napoleon_type_aliases = {
 }
 napoleon_google_docstring = False
 html_theme = "furo"
+html_static_path = ["_static"]
+html_css_files = ["tables.css"]
 html_title = f"blade_rig_sim {release}"
 
