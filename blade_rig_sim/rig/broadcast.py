@@ -45,7 +45,13 @@ class Broadcast:
         self.last_sample: RigSample | None = None
 
     def sample(self, sample: RigSample) -> None:
-        """A step's sample, published and recorded."""
+        """A step's sample, published and recorded.
+
+        Parameters
+        ----------
+        sample : RigSample
+            The step's three JointState streams, as values and as CDR.
+        """
         self.last_sample = sample
         self.outputs.publish(sample, fresh=True)
         if not self.recorder.write_sample(self._step(), sample.messages):
@@ -57,29 +63,61 @@ class Broadcast:
             self.outputs.publish(self.last_sample, fresh=False)
 
     def record(self, topic: str, data: bytes) -> None:
-        """A message of ``topic`` (CDR) into the bag, at the step's log time."""
+        """A message of ``topic`` into the bag, at the step's log time.
+
+        Parameters
+        ----------
+        topic : str
+            One of the rig's recorded topics.
+        data : bytes
+            The message, CDR-encoded.
+        """
         if not self.recorder.write(topic, self._step(), data):
             self._stopped()
 
     def event(self, event: dict[str, Any]) -> None:
-        """An event of the run: on the events topic, and recorded where it happens."""
+        """An event of the run: on the events topic, and recorded where it happens.
+
+        Parameters
+        ----------
+        event : dict
+            The event's JSON object (``{"event": ..., ...}``).
+        """
         text = json.dumps(event)
         self.outputs.event(text)
         self.record(EVENTS_TOPIC, cdr.string(text))
 
     def reset(self, t_before_s: float) -> None:
-        """Sim time starts again at 0, after ``t_before_s`` [s].
+        """Sim time starts again at 0.
 
         The event goes out on ROS and, when recording, into the bag (a message and a metadata
         record) at a log time after everything before it, where the new segment's log times
         begin.
+
+        Parameters
+        ----------
+        t_before_s : float
+            The sim time the run had reached [s].
         """
         event = json.dumps({"event": "reset", "t_before_s": round(t_before_s, 9)})
         self.outputs.event(event)
         self.recorder.new_segment(event, t_before_s)
 
     def set_recording(self, on: bool, config_json: str) -> Outcome:
-        """Start recording into a new bag (holding ``config_json``), or close the current one."""
+        """Start recording into a new bag, or close the current one.
+
+        Parameters
+        ----------
+        on : bool
+            Start (true) or close (false).
+        config_json : str
+            The run's parameters, which a new bag holds as metadata.
+
+        Returns
+        -------
+        Outcome
+            Refused when already so; else what was done.
+        """
         if on == self.recorder.active:
             return Outcome(False, "recording already" if on else "not recording")
         if not on:

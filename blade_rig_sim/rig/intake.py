@@ -66,9 +66,14 @@ class Intake:
         self._on_first_answer, self._on_answered = on_first_answer, on_answered
 
     def swashplate(self, data: Sequence[float]) -> None:
-        """A swashplate command [θ0 rad, θs rad, Ω rad/s].
+        """A swashplate command: the law from now on.
 
-        The law from now on (after an external command while that is fresh).
+        It acts after an external command while that is fresh.
+
+        Parameters
+        ----------
+        data : sequence of float
+            [θ0 rad, θs rad, Ω rad/s].
         """
         law = self.judge.swashplate(data)
         if law is None:
@@ -78,9 +83,14 @@ class Intake:
         self.judge.tally.note("accepted")
 
     def pitch_command(self, theta: float) -> None:
-        """θ_cmd [rad], absolute, through the servo, free-running.
+        """An unstamped pitch command, absolute, through the servo, free-running.
 
         An unstamped command cannot answer a lockstep state: it is counted and ignored there.
+
+        Parameters
+        ----------
+        theta : float
+            θ_cmd [rad].
         """
         position = self.judge.unstamped(theta)
         if position is None:
@@ -90,12 +100,19 @@ class Intake:
         self.broadcast.record(PITCH_COMMAND.name, cdr.float64(position))
 
     def pitch_stamped(self, theta: float, stamp_ns: int) -> None:
-        """θ_cmd [rad] answering the state stamped ``stamp_ns`` [ns].
+        """A pitch command answering the state with its stamp.
 
         In lockstep only the state the rig waits for (the last published); free-running any
         state not older than the last one answered. Stale, duplicate and future stamps are
         counted and ignored. With ``rig.command_delay_ms`` it acts at its state's step + the
         delay.
+
+        Parameters
+        ----------
+        theta : float
+            θ_cmd [rad].
+        stamp_ns : int
+            The stamp of the state it answers [ns of sim time].
         """
         last = self.broadcast.last_sample
         if not self.judge.answers(stamp_ns, last.stamp_ns if last is not None else 0):
@@ -118,7 +135,10 @@ class Intake:
     def pitch_cdr(self, data: bytes) -> None:
         """A stamped command as it arrives on the wire.
 
-        Decoded by :func:`~blade_rig_sim.rig.commands.stamped_from_cdr`.
+        Parameters
+        ----------
+        data : bytes
+            A JointState's CDR, decoded by :func:`~blade_rig_sim.rig.commands.stamped_from_cdr`.
         """
         decoded = self.judge.decoded(stamped_from_cdr, data)
         if decoded is not None:
@@ -129,15 +149,31 @@ class Intake:
         """A stamped command as a JointState's fields.
 
         Read by :func:`~blade_rig_sim.rig.commands.stamped_from_joint_state`.
+
+        Parameters
+        ----------
+        names : sequence of str
+            The joints' names (``theta_cmd`` among them).
+        positions : sequence of float
+            Their positions [rad].
+        sec : int
+            The header stamp's seconds.
+        nanosec : int
+            Its nanoseconds (below 10⁹).
         """
         decoded = self.judge.decoded(stamped_from_joint_state, names, positions, sec, nanosec)
         if decoded is not None:
             self.pitch_stamped(*decoded)
 
     def airspeed(self, airspeed_mps: float) -> None:
-        """Set U [m/s] from the airspeed topic; a bad value is refused and counted.
+        """Set the airspeed from the airspeed topic; a bad value is refused and counted.
 
         Gusts ride on it from the next step, and do so already in the steps left of this one.
+
+        Parameters
+        ----------
+        airspeed_mps : float
+            U [m/s].
         """
         try:
             self.inputs.set_airspeed(airspeed_mps)
@@ -148,7 +184,13 @@ class Intake:
         self.judge.tally.note("accepted")
 
     def take(self, theta: float) -> None:
-        """θ_cmd [rad], judged and due, acts now (through the servo)."""
+        """A pitch command, judged and due, acts now (through the servo).
+
+        Parameters
+        ----------
+        theta : float
+            θ_cmd [rad].
+        """
         self.pitch.take(theta)
         self._first_answer()
         self.judge.tally.note("accepted")

@@ -23,21 +23,54 @@ class RigOutputs(Protocol):
     """Where a session's results go (the ROS node, or a test's collector)."""
 
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
-        """A sample: ``fresh`` at a new step, else the last one again (hold, lockstep)."""
+        """Publish a sample.
+
+        Parameters
+        ----------
+        sample : RigSample
+            The step's streams.
+        fresh : bool
+            True at a new step; false for the last one again (a held or lockstep rig).
+        """
 
     def diagnostics(self, report: Diagnostics) -> None:
-        """Publish a diagnostics report."""
+        """Publish a diagnostics report.
+
+        Parameters
+        ----------
+        report : Diagnostics
+            The report.
+        """
 
     def log(self, level: Level, text: str) -> None:
-        """Log ``text`` at ``level``."""
+        """Log a line.
+
+        Parameters
+        ----------
+        level : {"info", "warn", "error"}
+            Its level.
+        text : str
+            The line.
+        """
 
     def event(self, text: str) -> None:
-        """An event of the run (JSON), for :data:`~blade_rig_sim.protocol.EVENTS_TOPIC`."""
+        """An event of the run, for :data:`~blade_rig_sim.protocol.EVENTS_TOPIC`.
+
+        Parameters
+        ----------
+        text : str
+            The event as JSON.
+        """
 
     def config(self, text: str) -> None:
-        """The run's parameters (JSON) after a change: every door announces through it.
+        """The run's parameters after a change: every door announces through it.
 
         Published on :data:`~blade_rig_sim.protocol.CONFIG_TOPIC`.
+
+        Parameters
+        ----------
+        text : str
+            The parameters as one JSON object.
         """
 
 

@@ -65,7 +65,15 @@ class Turns:
 
     @classmethod
     def of(cls, settings: RigSettings, now: float) -> Turns:
-        """The turns of a run with ``settings``, starting at wall time ``now`` [s]."""
+        """The turns of a run.
+
+        Parameters
+        ----------
+        settings : RigSettings
+            The run's settings (lockstep, the waits and timeouts).
+        now : float
+            The wall time the run starts at [s].
+        """
         wait, timeout = settings.wait_for_controller_s, settings.first_answer_timeout_s
         lockstep = settings.lockstep
         return cls(lockstep=lockstep, awaiting=lockstep,
@@ -74,18 +82,37 @@ class Turns:
                    controller_deadline=now + wait if wait > 0 and not lockstep else None)
 
     def overdue(self, now: float) -> bool:
-        """No controller answered by the answer deadline: the run ends."""
+        """Whether no controller answered by the answer deadline: the run ends.
+
+        Parameters
+        ----------
+        now : float
+            The wall time [s].
+        """
         return self.answer_deadline is not None and now > self.answer_deadline
 
     def waited(self, now: float) -> float:
-        """The wall time since the last publish [s]."""
+        """The wall time since the last publish [s].
+
+        Parameters
+        ----------
+        now : float
+            The wall time [s].
+        """
         return now - self.last_publish_wall
 
     def next(self, now: float, timeout_s: float) -> Move:
-        """What a lockstep tick at wall time ``now`` does, given ``rig.lockstep_timeout_s``.
+        """What a lockstep tick does.
 
         ``hello`` counts as a publish (the next one is :data:`HELLO_S` later); the others that
         run a period leave its state unanswered until :meth:`published_state`.
+
+        Parameters
+        ----------
+        now : float
+            The wall time [s].
+        timeout_s : float
+            ``rig.lockstep_timeout_s``: how long a silent controller is waited for [s].
         """
         if self.awaiting and not self.answerable:
             self.awaiting = False
@@ -106,7 +133,17 @@ class Turns:
         self.awaiting = True
 
     def published_state(self, stamp_ns: int | None, now: float, answerable: bool) -> None:
-        """A state went out at ``now`` (``stamp_ns`` None: none, it was not finite)."""
+        """A publish happened.
+
+        Parameters
+        ----------
+        stamp_ns : int or None
+            The state's stamp [ns]; None when there was none (it was not finite).
+        now : float
+            The wall time of the publish [s].
+        answerable : bool
+            Whether its ``/joint_states`` went out with its own stamp (not lost, not frozen).
+        """
         self.last_publish_wall = now
         if stamp_ns is None:
             return
@@ -131,8 +168,18 @@ class Turns:
     def controller(self, present: bool, now: float) -> Literal["", "appeared", "gave_up"]:
         """While sim time is held for a controller: does the clock start now, and why.
 
-        ``appeared`` when a peer publishes pitch commands, ``gave_up`` when the wait is over
-        without one; empty while it goes on (or when not waiting).
+        Parameters
+        ----------
+        present : bool
+            Whether a peer publishes pitch commands now.
+        now : float
+            The wall time [s].
+
+        Returns
+        -------
+        str
+            ``appeared`` when a peer publishes pitch commands, ``gave_up`` when the wait is
+            over without one; empty while it goes on (or when not waiting).
         """
         if self.controller_deadline is None:
             return ""
