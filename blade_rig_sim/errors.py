@@ -15,7 +15,15 @@ class BladeRigError(Exception):
 
 
 class ConfigError(BladeRigError, ValueError):
-    """A parameter is unknown, of the wrong type, non-finite or out of its allowed range."""
+    """A parameter is unknown, of the wrong type, non-finite or out of its allowed range.
+
+    Parameters
+    ----------
+    key : str
+        The parameter.
+    problem : str
+        What is wrong with it, in words.
+    """
 
     def __init__(self, key: str, problem: str) -> None:
         super().__init__(f"parameter '{key}': {problem}")

@@ -8,7 +8,13 @@ __all__ = ["is_loopback"]
 
 
 def is_loopback(host: str) -> bool:
-    """Whether ``host`` (a name or an address, IPv6 possibly in brackets) is this machine."""
+    """Whether ``host`` (a name or an address, IPv6 possibly in brackets) is this machine.
+
+    Parameters
+    ----------
+    host : str
+        A host name or an address (IPv6 possibly in brackets).
+    """
     name = host.strip("[]")
     if name == "localhost":
         return True

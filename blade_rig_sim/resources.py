@@ -34,7 +34,13 @@ def share_dirs() -> list[Path]:
 
 
 def share_file(relative: str) -> Path:
-    """The first existing ``relative`` path under :func:`share_dirs`."""
+    """The first existing ``relative`` path under :func:`share_dirs`.
+
+    Parameters
+    ----------
+    relative : str
+        The path under the package's share directory (``config/rig.yaml``).
+    """
     for base in share_dirs():
         candidate = base / relative
         if candidate.exists():

@@ -17,21 +17,37 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 
 #: The modules whose every public function and method documents its arguments.
 CHECKED = (
+    "blade_rig_sim.analysis.classify",
     "blade_rig_sim.analysis.defaults",
     "blade_rig_sim.analysis.streams",
+    "blade_rig_sim.bags.repair",
+    "blade_rig_sim.errors",
     "blade_rig_sim.faces",
+    "blade_rig_sim.model.airfoil",
     "blade_rig_sim.model.arithmetic",
     "blade_rig_sim.model.elementary",
     "blade_rig_sim.model.kernel_source",
+    "blade_rig_sim.model.onera_sets",
+    "blade_rig_sim.model.parameter_table",
     "blade_rig_sim.model.presets",
     "blade_rig_sim.model.warmup",
+    "blade_rig_sim.network",
+    "blade_rig_sim.report.axes",
+    "blade_rig_sim.report.cluster",
+    "blade_rig_sim.report.paper",
+    "blade_rig_sim.resources",
     "blade_rig_sim.rig.broadcast",
     "blade_rig_sim.rig.changes",
     "blade_rig_sim.rig.findings",
     "blade_rig_sim.rig.intake",
+    "blade_rig_sim.rig.loop",
     "blade_rig_sim.rig.outputs",
     "blade_rig_sim.rig.turns",
+    "blade_rig_sim.ros.interfaces",
+    "blade_rig_sim.stepping.simulate",
     "blade_rig_sim.testing.domains",
+    "blade_rig_sim.tools.baginfo",
+    "blade_rig_sim.tools.cli",
 )
 
 

@@ -65,6 +65,23 @@ def classify_motion(
 
     ``lyapunov`` is called only when periodicity does not decide (it may re-simulate), and
     may return nan when λ1 cannot be had.
+
+    Parameters
+    ----------
+    diverged : bool
+        Whether the run diverged.
+    phi_std_rad : float
+        The standard deviation of φ over the steady window [rad]: static below a threshold.
+    clock : str
+        The section's clock: ``external`` (sin Ωt = 0) or ``maxima`` (the maxima of φ).
+    section_phi : numpy.ndarray
+        φ at the section's points [rad].
+    section_phi_dot : numpy.ndarray
+        φ' at them [rad/s].
+    lyapunov : callable, optional
+        λ1 [1/s] when periodicity does not decide.
+    note : str, optional
+        Why λ1 was not computed, said in the evidence.
     """
     if diverged:
         return Classification("divergent", Evidence())

@@ -74,6 +74,11 @@ def repair(path: str | Path) -> RepairReport:
     """Salvage the complete chunks (and the metadata records) of a bag's truncated files.
 
     Each damaged file is kept as ``*.mcap.damaged``. Returns what was saved and lost.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag (a rosbag2 directory or one .mcap file).
     """
     bag = Path(path)
     if bag.is_file():

@@ -113,6 +113,13 @@ def static_curves(alpha_rad: npt.ArrayLike, airfoil: Airfoil | None = None) -> S
 
     The curves are ``airfoil``'s (default: Table 2, :func:`table_airfoil`); the slopes are
     per rad.
+
+    Parameters
+    ----------
+    alpha_rad : array_like
+        Angles of attack [rad], any shape.
+    airfoil : Airfoil, optional
+        The curves' constants (default: Table 2).
     """
     a = airfoil if airfoil is not None else table_airfoil()
     alpha = np.asarray(alpha_rad, dtype=np.float64)

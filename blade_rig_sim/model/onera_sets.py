@@ -64,7 +64,13 @@ ONERA_SETS: dict[str, OneraSet] = {s.name: s for s in (
 
 
 def onera_set(name: str) -> OneraSet:
-    """The set called ``name``, or :class:`~blade_rig_sim.errors.InputError` naming the sets."""
+    """The set called ``name``, or :class:`~blade_rig_sim.errors.InputError` naming the sets.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`ONERA_SETS`.
+    """
     found = ONERA_SETS.get(name)
     if found is None:
         raise InputError(f"unknown ONERA set {name!r}; sets are {', '.join(ONERA_SETS)}")

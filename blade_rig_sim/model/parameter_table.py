@@ -59,6 +59,11 @@ class ParamSpec:
         """Return ``value`` converted to this parameter's type, or raise a ConfigError.
 
         The :class:`~blade_rig_sim.errors.ConfigError` names the key and the range.
+
+        Parameters
+        ----------
+        value : object
+            What a door gives: a ROS parameter, a YAML value, a JSON number or text.
         """
         kind = self.kind
         if kind is bool:

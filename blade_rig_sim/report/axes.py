@@ -56,6 +56,15 @@ def default_count(lo: float, hi: float, step: float = FINE_STEP) -> float:
 
     A float, so that a range too wide for any diagram is a large number to refuse, not an
     overflow: :func:`diagram_values` checks it before anything is allocated.
+
+    Parameters
+    ----------
+    lo : float
+        The range's start, in the parameter's unit.
+    hi : float
+        Its end.
+    step : float
+        The largest spacing allowed.
     """
     return math.ceil((hi - lo) / step - 1e-9) + 1.0 if math.isfinite(hi - lo) else math.inf
 

@@ -41,6 +41,17 @@ def connect(address: str, *, timeout_s: float = 10.0, allow_remote: bool = False
     this process. Only a trusted one may be used, so an address off this machine is refused
     unless ``allow_remote``. ``timeout_s`` holds whatever answers at the address (dask's own
     timeout does not cover a server that accepts the connection and never speaks dask).
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://HOST:PORT`` or ``tls://HOST:PORT``.
+    timeout_s : float
+        How long to wait for the scheduler and its workers [s].
+    allow_remote : bool
+        Whether an address off this machine may be used (a scheduler can run code here).
+    tls : SchedulerTLS, optional
+        The certificates of a ``tls://`` scheduler.
     """
     import distributed
 

@@ -70,6 +70,27 @@ def build(out: Path, *, quick: bool, client: Client | None = None, sensitivity: 
     default ``default``); ``overrides`` (flat parameter keys) apply on top of it to every
     configuration of the report; each figure's own operating point still takes precedence.
     ``arithmetic`` is every sweep's (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
+
+    Parameters
+    ----------
+    out : Path
+        Where the report, its figures and claims.json go.
+    quick : bool
+        Coarse grids (what the tests run, about a minute).
+    client : Client, optional
+        A trusted dask scheduler's client: sweeps run there.
+    sensitivity : bool
+        Add C1's calibration grid (and its step).
+    only : list of str, optional
+        The steps to run, by name (default: all).
+    overrides : dict, optional
+        Flat parameter keys applied to every configuration.
+    onera_set : str, optional
+        The ONERA constants' set (default ``default``).
+    arithmetic : {"exact", "fused"}
+        The sweeps' kernel arithmetic.
+    progress : bool
+        Progress bars on standard error.
     """
     chosen = onera_set_named(onera_set or "default")
     user = dict(overrides or {})

@@ -272,7 +272,13 @@ class Loop:
         return Outcome(True, "reset to the configured initial conditions")
 
     def pause(self, paused: bool) -> Outcome:
-        """Pause or resume stepping; on resume the pacing starts again from now."""
+        """Pause or resume stepping; on resume the pacing starts again from now.
+
+        Parameters
+        ----------
+        paused : bool
+            Pause (true) or resume (false).
+        """
         self.paused = paused
         if not paused:
             self.pacer.anchor(self.wall(), self.stepper.step_count)

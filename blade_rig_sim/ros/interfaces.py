@@ -51,7 +51,13 @@ def interface_modules() -> dict[str, ModuleType]:
 
 
 def message_class(msgtype: str) -> Any:
-    """``pkg/msg/Type`` → its rclpy message class, from :func:`interface_modules` only."""
+    """``pkg/msg/Type`` → its rclpy message class, from :func:`interface_modules` only.
+
+    Parameters
+    ----------
+    msgtype : str
+        ``pkg/msg/Type``.
+    """
     match = _TYPE_NAME.fullmatch(msgtype)
     module = interface_modules().get(match.group(1)) if match else None
     if match is None or module is None:

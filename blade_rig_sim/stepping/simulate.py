@@ -43,6 +43,11 @@ def scipy_rhs(config: SimConfig) -> Callable[[float, FloatArray], FloatArray]:
 
     The swashplate law acts, with no external command: for cross-checks and benchmark
     baselines.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The model and its operating point.
     """
     p, u = packed_parameters(config), operating_inputs(config)
     kern, out = codegen.compiled_for(p), np.empty(0)

@@ -36,6 +36,11 @@ def info_table(info: BagInfo) -> str:
 
     Files, size, duration, start and end, messages, then a row per topic (those without messages
     too): type, count, rate and the offered QoS.
+
+    Parameters
+    ----------
+    info : BagInfo
+        What :func:`~blade_rig_sim.bags.reader.bag_info` found.
     """
     lines = [
         f"Files:             {', '.join(f.path for f in info.files)}",

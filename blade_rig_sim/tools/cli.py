@@ -190,7 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``blade-rig`` with ``argv``; a user error is one line and exit status 2."""
+    """Run ``blade-rig`` with ``argv``; a user error is one line and exit status 2.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: the command line's).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
