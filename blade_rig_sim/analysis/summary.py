@@ -25,7 +25,17 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def dominant_frequencies(t: FloatArray, x: FloatArray, count: int = 3) -> list[float]:
-    """The ``count`` strongest spectral peaks [Hz] (Hann window)."""
+    """The ``count`` strongest spectral peaks [Hz] (Hann window).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Equally spaced sample times [s].
+    x : numpy.ndarray
+        The signal at them.
+    count : int
+        How many peaks.
+    """
     if x.size < 16:
         return []
     dt = float(np.median(np.diff(t)))
@@ -51,6 +61,15 @@ def classify(
     Its external-clock section decides when it is forced, its φ-maxima section when it is
     autonomous, and λ1 re-simulated from the recorded parameters when periodicity does not
     decide (not for externally commanded runs, which the parameters cannot repeat).
+
+    Parameters
+    ----------
+    rec : Recording
+        The run.
+    transient_s : float
+        The start of the run the sections leave out [s].
+    lyapunov : bool
+        Whether λ1 may be computed by re-simulating the run's configuration.
     """
     phi = rec.phi[after_transient(rec, transient_s)]
     forced = rec.omega_radps > 0

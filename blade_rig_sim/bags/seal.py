@@ -123,7 +123,15 @@ def _chunk_contents(result: Scan, chunk: Chunk) -> tuple[dict[int, int], int, in
 
 
 def scan(f: BinaryIO, size: int) -> Scan:
-    """Every complete record of the data section of ``f`` (``size`` bytes)."""
+    """Every complete record of the data section of ``f`` (``size`` bytes).
+
+    Parameters
+    ----------
+    f : typing.BinaryIO
+        The MCAP file, open for reading.
+    size : int
+        Its size [bytes].
+    """
     f.seek(0)
     if f.read(len(MAGIC)) != MAGIC:
         raise BagError("not an MCAP file (no magic at its start)")
@@ -226,6 +234,13 @@ def seal(path: Path, into: Path | None = None) -> Scan:
 
     In place (cut back to the last complete record, then the summary appended), or as a new file
     ``into`` (the original is left as it was). Returns what was kept.
+
+    Parameters
+    ----------
+    path : Path
+        The damaged MCAP file.
+    into : Path, optional
+        A new file to write instead of sealing in place.
     """
     with path.open("rb" if into is not None else "r+b") as f:
         size = f.seek(0, io.SEEK_END)

@@ -104,7 +104,13 @@ class LinearModel:
         }
 
     def save(self, path: Path) -> Path:
-        """As JSON (``.json``) or numpy arrays (``.npz``)."""
+        """As JSON (``.json``) or numpy arrays (``.npz``).
+
+        Parameters
+        ----------
+        path : Path
+            A ``.json`` or ``.npz`` file.
+        """
         if path.suffix not in (".json", ".npz"):
             raise InputError(f"{path}: the model is written as .json or .npz")
         with atomic_output(path) as tmp:
@@ -136,7 +142,15 @@ def _rhs(p: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:
 
 
 def equilibrium(config: SimConfig, theta_cmd: float) -> FloatArray:
-    """The state where the RHS vanishes with θ_con held at ``theta_cmd``."""
+    """The state where the RHS vanishes with θ_con held at ``theta_cmd``.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The model and its operating point.
+    theta_cmd : float
+        The pitch command held [rad].
+    """
     p = packed_parameters(config)
     f = _rhs(p)
     u = _inputs(config.operating.airspeed_mps, theta_cmd, 0.0, 0.0)

@@ -57,6 +57,17 @@ class DashboardServer:
     """Serves the dashboard from a daemon thread until :meth:`stop`.
 
     ``hosts`` are the names (without port) it answers to.
+
+    Parameters
+    ----------
+    host : str
+        The address it listens on (loopback unless told otherwise).
+    port : int
+        Its HTTP port (0: any free one).
+    ws_port : int
+        The live view's WebSocket port, which the page connects to.
+    hosts : frozenset of str
+        The names (without port) it answers to.
     """
 
     def __init__(self, host: str, port: int, ws_port: int,
@@ -103,7 +114,13 @@ class DashboardServer:
         self._thread.start()
 
     def host_ok(self, host: str | None) -> bool:
-        """Whether a request's ``Host`` header names this server (DNS-rebinding guard)."""
+        """Whether a request's ``Host`` header names this server (DNS-rebinding guard).
+
+        Parameters
+        ----------
+        host : str or None
+            A request's ``Host`` header.
+        """
         return host is not None and any(host == f"{h}:{self.port}" for h in self.hosts)
 
     def stop(self) -> None:

@@ -47,6 +47,11 @@ def limiting(rep: Report) -> None:
 
     Case B unforced at three θ0 from a small and a large disturbance, over U across the
     boundary, for the report's constants and for the stall-law variants of STALL_VARIANTS.
+
+    Parameters
+    ----------
+    rep : Report
+        The report being built.
     """
     thetas = (0.0, 8.0, 12.0)
     speeds = np.arange(14.0, 34.01, 2.0 if rep.quick else 0.5)
@@ -122,6 +127,13 @@ def limiting_conclusion(limited: dict[str, bool], helps: list[str]) -> list[str]
 
     A model change that bounds the motion changes the sentence too, never leaving fixed text to
     contradict the table.
+
+    Parameters
+    ----------
+    limited : dict
+        By variant, whether stall bounded the motion above the boundary.
+    helps : list of str
+        The variants that bound it further than the set's own.
     """
     unbounded = [key.removeprefix("theta0_") + "°" for key, ok in limited.items() if not ok]
     if not unbounded:

@@ -69,7 +69,15 @@ LINES = (
 
 
 def line_result(line: Line, b: Bifurcation) -> dict[str, Any]:
-    """What a line shows: its classes, where chaos is, at which resolution."""
+    """What a line shows: its classes, where chaos is, at which resolution.
+
+    Parameters
+    ----------
+    line : Line
+        The line the diagram runs along.
+    b : Bifurcation
+        Its diagram.
+    """
     (d,) = b.diagrams
     chaotic = [[w.lo, w.hi] for w in d.windows() if w.motion == "chaotic"]
     at = int(np.argmin(np.abs(b.values - line.mark)))
@@ -81,7 +89,13 @@ def line_result(line: Line, b: Bifurcation) -> dict[str, Any]:
 
 
 def lines(rep: Report) -> None:
-    """Draw every claim's line and state what it shows (``lines.json`` and a section)."""
+    """Draw every claim's line and state what it shows (``lines.json`` and a section).
+
+    Parameters
+    ----------
+    rep : Report
+        The report being built.
+    """
     step = QUICK_STEP if rep.quick else FINE_STEP
     duration = 40.0 if rep.quick else 110.0
     results = []

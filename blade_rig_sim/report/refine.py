@@ -52,13 +52,25 @@ class Search:
 
 
 def spacing(values: npt.ArrayLike) -> float:
-    """The largest gap between neighbouring distinct values (0 for a single one)."""
+    """The largest gap between neighbouring distinct values (0 for a single one).
+
+    Parameters
+    ----------
+    values : array_like
+        The values along one axis.
+    """
     u = np.unique(np.asarray(values, dtype=np.float64))
     return round(float(np.max(np.diff(u))), 6) if u.size > 1 else 0.0
 
 
 def product(**axes: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]:
-    """Every combination of the axes, flattened (the first axis slowest)."""
+    """Every combination of the axes, flattened (the first axis slowest).
+
+    Parameters
+    ----------
+    **axes : array_like
+        Each axis's values, by name.
+    """
     grids = np.meshgrid(*(np.atleast_1d(np.asarray(a, np.float64)) for a in axes.values()),
                         indexing="ij")
     return {k: g.ravel() for k, g in zip(axes, grids, strict=True)}

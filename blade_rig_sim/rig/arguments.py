@@ -27,7 +27,15 @@ RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
 
 
 def ros_parameters(argv: Sequence[str], node_name: str) -> dict[str, object]:
-    """The parameters an rclpy command line sets: files in order, then ``-p`` overrides."""
+    """The parameters an rclpy command line sets: files in order, then ``-p`` overrides.
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The command line, ``--ros-args`` and all.
+    node_name : str
+        The node whose sections of a parameter file apply (beside ``/**``).
+    """
     values: dict[str, object] = {}
     args = list(argv)
     inside = False
@@ -74,6 +82,13 @@ def check_ros_arguments(argv: Sequence[str], node_name: str) -> None:
     """Refuse any parameter the rig could not use as given, in one ConfigError.
 
     The :class:`~blade_rig_sim.errors.ConfigError` names the parameter.
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The command line, ``--ros-args`` and all.
+    node_name : str
+        The node whose sections of a parameter file apply.
     """
     values = ros_parameters(argv, node_name)
     for key, value in values.items():

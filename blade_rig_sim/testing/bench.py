@@ -112,6 +112,16 @@ def assert_suppressed(result: RunResult, *, by: float, within_s: float | None = 
 
     μ_pp after is over the run's steady window, or with ``within_s`` over everything from
     ``within_s`` [s of sim time] after switch-on to the end (read from the run's bag).
+
+    Parameters
+    ----------
+    result : RunResult
+        A bench run.
+    by : float
+        The least reduction of μ_pp wanted (before over after).
+    within_s : float, optional
+        Judge μ_pp from this long after switch-on to the end [s of sim time], instead of
+        over the steady window.
     """
     if result.diverged:
         raise AssertionError(f"run {result.name} diverged at t = {result.ended_at_s} s; "
@@ -140,6 +150,16 @@ class Bench:
 
     The runs' processes get ``environment`` (the fixture's: its own ROS domain, loopback
     discovery, a log folder of its own).
+
+    Parameters
+    ----------
+    directory : Path
+        Where each run's bag, log and index go.
+    environment : mapping
+        The runs' processes' environment (the fixture's ROS domain, loopback discovery, a
+        log folder).
+    note : callable
+        Where each run's one-line summary goes.
     """
 
     def __init__(self, directory: Path, environment: Mapping[str, str],

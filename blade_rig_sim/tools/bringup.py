@@ -36,7 +36,13 @@ KEYS = {"rig", "record", "controllers"}
 
 
 def load(path: Path) -> dict[str, Any]:
-    """A bring-up file, checked: a ``rig`` mapping and only known keys."""
+    """A bring-up file, checked: a ``rig`` mapping and only known keys.
+
+    Parameters
+    ----------
+    path : Path
+        The bring-up file.
+    """
     doc = read_yaml(path, "bring-up")
     if not isinstance(doc, dict) or not isinstance(doc.get("rig"), dict):
         raise InputError(f"{path}: needs a 'rig' mapping")
@@ -46,7 +52,13 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def up(path: Path) -> int:
-    """Start what the bring-up file at ``path`` names, and stop it all together."""
+    """Start what the bring-up file at ``path`` names, and stop it all together.
+
+    Parameters
+    ----------
+    path : Path
+        The bring-up file.
+    """
     doc = load(path)
     base = path.parent
     rig = doc["rig"]

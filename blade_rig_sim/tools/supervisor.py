@@ -45,7 +45,13 @@ _PR_SET_CHILD_SUBREAPER, _PR_GET_CHILD_SUBREAPER = 36, 37
 
 
 class Interrupted(KeyboardInterrupt):
-    """The runner was sent ``signum``: everything it started is being stopped."""
+    """The runner was sent ``signum``: everything it started is being stopped.
+
+    Parameters
+    ----------
+    signum : int
+        The signal the runner was sent.
+    """
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
@@ -213,6 +219,11 @@ class Supervisor:
         (less after a second signal), then SIGKILL to each group; once no child of this
         supervisor is left, SIGKILL to every process that still carries the token, and the
         orphans this process adopted are reaped.
+
+        Parameters
+        ----------
+        children : sequence of Child
+            The children to stop, in the order they are signalled.
         """
         for c in children:
             if c.running:
