@@ -263,6 +263,22 @@ def test_lockstep_never_runs_ahead_of_the_scaled_clock(factor: float) -> None:
     assert rig.stepper.step_count * 1e-3 >= factor * 0.4 - 0.01
 
 
+def test_lockstep_paces_from_the_first_answer_not_from_the_rigs_start() -> None:
+    """A controller that answers 3 s after a reset (a peer's ~/reset while it waited): the
+    scaled clock starts at its answer, so the run does not rush through the 3 s."""
+    rig, _, wall = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
+                           rig__real_time_factor=1.0)
+    wall.advance(1.0)
+    assert rig.reset().ok  # anchors the clock at 1 s
+    wall.advance(3.0)
+    rig.intake.pitch_stamped(0.0, 0)
+    for _ in range(50):  # answered at once, with no wall time passing
+        if rig.broadcast.last_sample is None or not rig.turns.awaiting:
+            break
+        rig.intake.pitch_stamped(0.0, rig.broadcast.last_sample.stamp_ns)
+    assert rig.stepper.step_count <= 10  # one period at most, not 3 s of them
+
+
 def test_lockstep_at_factor_zero_runs_as_fast_as_the_answers() -> None:
     rig, _, _ = session(rig__lockstep=True, rig__publish_rate_hz=100.0,
                            rig__real_time_factor=0.0)

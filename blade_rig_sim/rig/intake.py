@@ -52,7 +52,7 @@ class Intake:
     step : callable
         The step count now.
     on_first_answer : callable
-        Called once, when a controller first answers.
+        Called at every answer taken; the loop tells the first from the rest.
     on_answered : callable
         Called when a stamped answer ends the state a lockstep rig waits for.
     """
@@ -196,5 +196,4 @@ class Intake:
         self.judge.tally.note("accepted")
 
     def _first_answer(self) -> None:
-        if self.turns.first_answer():
-            self._on_first_answer()
+        self._on_first_answer()  # the loop decides whether it is the first (Turns.first_answer)
