@@ -30,7 +30,15 @@ MEMORY_SHARE = 0.5
 
 
 def read_text(path: str | Path, what: str) -> str:
-    """The UTF-8 text of a regular file of at most ``MAX_TEXT_BYTES``."""
+    """The UTF-8 text of a regular file of at most ``MAX_TEXT_BYTES``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What it is, for the error message.
+    """
     p = Path(path)
     try:
         info = p.stat()
@@ -59,6 +67,11 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
 
     Renamed onto ``path`` when the block ends without an error, removed when it raises. Write errors
     become :class:`~blade_rig_sim.errors.InputError` naming the target.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to be written.
     """
     target = Path(path)
     tmp = target.with_name(f".{target.stem}.partial-{os.getpid()}{target.suffix}")
@@ -76,14 +89,28 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
 
 
 def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (:func:`atomic_output`)."""
+    """Write ``text`` to ``path`` atomically (:func:`atomic_output`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    text : str
+        Its text.
+    """
     with atomic_output(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 
 def output_dir(path: str | Path) -> Path:
-    """``path`` as a directory to write into, created if need be, or one clear error."""
+    """``path`` as a directory to write into, created if need be, or one clear error.
+
+    Parameters
+    ----------
+    path : str or Path
+        The directory.
+    """
     p = Path(path)
     if p.is_symlink() and not p.exists():
         raise InputError(f"{p} is a link to nothing, not a directory")
@@ -106,7 +133,15 @@ def memory_budget() -> int:
 
 
 def check_memory(nbytes: float, what: str) -> None:
-    """Refuse ``what`` when its arrays would need more than :func:`memory_budget`."""
+    """Refuse ``what`` when its arrays would need more than :func:`memory_budget`.
+
+    Parameters
+    ----------
+    nbytes : float
+        The estimated size of the arrays [bytes].
+    what : str
+        The work, as the error names it.
+    """
     budget = memory_budget()
     if nbytes > budget:
         raise InputError(f"{what} would need {nbytes / 2**30:.1f} GiB of memory; the limit "
@@ -118,6 +153,13 @@ def plain_name(name: str, what: str) -> str:
 
     or .., and no control character (a newline in a bag's name would break every line that names
     it).
+
+    Parameters
+    ----------
+    name : str
+        The name to check.
+    what : str
+        What it names, for the error message.
     """
     if (not name or name in (".", "..") or "/" in name or "\\" in name
             or any(ord(c) < 32 or ord(c) == 127 for c in name)):

@@ -78,7 +78,13 @@ class Topic:
     optional: bool = False  # only on a rig with sensors or faults set (the truth)
 
     def qos_for(self, rig_qos: str) -> Qos:
-        """The topic's QoS when the rig runs with ``rig.qos`` = ``rig_qos``."""
+        """The topic's QoS when the rig runs with ``rig.qos`` = ``rig_qos``.
+
+        Parameters
+        ----------
+        rig_qos : str
+            The rig's ``rig.qos`` setting.
+        """
         return STREAM_QOS[rig_qos] if self.qos == "stream" else self.qos
 
 
@@ -91,7 +97,13 @@ SECTION_JOINT = "section"
 
 
 def strip_joints(n_strips: int) -> tuple[str, ...]:
-    """The joint names of the strips on the aerodynamics topic: ``strip_1`` … ``strip_N``."""
+    """The joint names of the strips on the aerodynamics topic: ``strip_1`` … ``strip_N``.
+
+    Parameters
+    ----------
+    n_strips : int
+        The number of strips.
+    """
     return tuple(f"strip_{i + 1}" for i in range(n_strips))
 
 
@@ -345,7 +357,13 @@ TABLES = {"topics": topics_table, "qos": qos_table, "diagnostics": diagnostics_t
 
 
 def markdown_tables(text: str) -> str:
-    """``text`` with every generated table replaced by the protocol's current one."""
+    """``text`` with every generated table replaced by the protocol's current one.
+
+    Parameters
+    ----------
+    text : str
+        A Markdown page with generated tables between their markers.
+    """
     for name, table in TABLES.items():
         start, end = f"<!-- protocol:{name} -->", f"<!-- /protocol:{name} -->"
         head, found, rest = text.partition(start)

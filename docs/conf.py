@@ -71,6 +71,7 @@ napoleon_type_aliases = {
     **_package_classes(),
     "callable": "collections.abc.Callable", "mapping": "collections.abc.Mapping",
     "sequence": "collections.abc.Sequence", "array_like": "numpy.typing.ArrayLike",
+    "iterable": "collections.abc.Iterable", "collection": "collections.abc.Collection",
     "Path": "pathlib.Path", "ParamValue": "blade_rig_sim.model.parameter_table.ParamValue",
 }
 napoleon_google_docstring = False

@@ -3,63 +3,24 @@ numpydoc's docscrape.
 
 Each public function and method with arguments has a numpydoc ``Parameters`` section naming
 every argument (``self`` and ``cls`` aside), and nothing it does not take. A class documents
-its constructor's arguments in its own docstring. The modules listed in ``CHECKED`` are held
-to it; a module joins the list when its docstrings are complete, and none leaves it.
+its constructor's arguments in its own docstring. Every module of the package is held to it.
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+import pkgutil
 
 import pytest
 from numpydoc.docscrape import ClassDoc, FunctionDoc
 
-#: The modules whose every public function and method documents its arguments.
-CHECKED = (
-    "blade_rig_sim.analysis.classify",
-    "blade_rig_sim.analysis.defaults",
-    "blade_rig_sim.analysis.streams",
-    "blade_rig_sim.analysis.summary",
-    "blade_rig_sim.bags.repair",
-    "blade_rig_sim.bags.seal",
-    "blade_rig_sim.control.linear",
-    "blade_rig_sim.errors",
-    "blade_rig_sim.faces",
-    "blade_rig_sim.live.http",
-    "blade_rig_sim.model.airfoil",
-    "blade_rig_sim.model.arithmetic",
-    "blade_rig_sim.model.elementary",
-    "blade_rig_sim.model.kernel_source",
-    "blade_rig_sim.model.onera_sets",
-    "blade_rig_sim.model.parameter_table",
-    "blade_rig_sim.model.presets",
-    "blade_rig_sim.model.warmup",
-    "blade_rig_sim.network",
-    "blade_rig_sim.report.axes",
-    "blade_rig_sim.report.cluster",
-    "blade_rig_sim.report.limiting",
-    "blade_rig_sim.report.lines",
-    "blade_rig_sim.report.paper",
-    "blade_rig_sim.report.refine",
-    "blade_rig_sim.resources",
-    "blade_rig_sim.rig.arguments",
-    "blade_rig_sim.rig.broadcast",
-    "blade_rig_sim.rig.changes",
-    "blade_rig_sim.rig.findings",
-    "blade_rig_sim.rig.intake",
-    "blade_rig_sim.rig.loop",
-    "blade_rig_sim.rig.outputs",
-    "blade_rig_sim.rig.turns",
-    "blade_rig_sim.ros.interfaces",
-    "blade_rig_sim.stepping.simulate",
-    "blade_rig_sim.testing.bench",
-    "blade_rig_sim.testing.domains",
-    "blade_rig_sim.tools.baginfo",
-    "blade_rig_sim.tools.bringup",
-    "blade_rig_sim.tools.cli",
-    "blade_rig_sim.tools.supervisor",
-)
+import blade_rig_sim
+
+#: Every module of the package (``__main__`` aside: importing it runs the command line).
+MODULES = tuple(info.name
+                for info in pkgutil.walk_packages(blade_rig_sim.__path__, "blade_rig_sim.")
+                if not info.name.endswith("__main__"))
 
 
 def _arguments(func: object) -> list[str]:
@@ -90,7 +51,7 @@ def _callables(module: object) -> list[tuple[str, object, bool]]:
     return out
 
 
-@pytest.mark.parametrize("module_name", CHECKED)
+@pytest.mark.parametrize("module_name", MODULES)
 def test_every_argument_is_documented(module_name: str) -> None:
     module = importlib.import_module(module_name)
     wrong = []

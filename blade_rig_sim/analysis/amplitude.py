@@ -31,7 +31,13 @@ class Amplitude:
 
 
 def reference_phi(config: SimConfig | None) -> float:
-    """φ_a of the model, or the default reference where there is no freeplay half-width."""
+    """φ_a of the model, or the default reference where there is no freeplay half-width.
+
+    Parameters
+    ----------
+    config : SimConfig or None
+        The model's configuration, or None (a bag without one).
+    """
     if config is None:
         return DEFAULTS.reference_phi_rad
     return config.model.freeplay.phi_a_rad or DEFAULTS.reference_phi_rad
@@ -41,7 +47,21 @@ def amplitudes(
     max_abs_phi: npt.ArrayLike, min_phi: npt.ArrayLike, max_phi: npt.ArrayLike,
     phi_ref: float, diverged: npt.ArrayLike = False,
 ) -> Amplitude:
-    """μ and μ_pp from the extremes of φ over the window (inf where ``diverged``)."""
+    """μ and μ_pp from the extremes of φ over the window (inf where ``diverged``).
+
+    Parameters
+    ----------
+    max_abs_phi : array_like
+        The largest absolute φ over the window [rad], one per run.
+    min_phi : array_like
+        The least φ over the window [rad].
+    max_phi : array_like
+        The largest φ over the window [rad].
+    phi_ref : float
+        The φ that μ is relative to [rad] (:func:`reference_phi`).
+    diverged : array_like, optional
+        Where a run diverged (its μ and μ_pp are inf).
+    """
     div = np.asarray(diverged, dtype=bool)
     mu = np.where(div, np.inf, np.asarray(max_abs_phi, np.float64) / phi_ref)
     mu_pp = np.where(div, np.inf, 0.5 * (np.asarray(max_phi, np.float64)
@@ -50,7 +70,15 @@ def amplitudes(
 
 
 def steady_window(n: int, fraction: float = DEFAULTS.window_fraction) -> slice:
-    """The last ``fraction`` of ``n`` samples: where amplitudes are measured."""
+    """The last ``fraction`` of ``n`` samples: where amplitudes are measured.
+
+    Parameters
+    ----------
+    n : int
+        How many samples the run has.
+    fraction : float, optional
+        The share of them, at the end, that the window is.
+    """
     return slice(int(n * (1.0 - fraction)), n)
 
 
@@ -62,6 +90,21 @@ def before_after(
 
     The first is over the ``before_s`` [s] before ``t_on`` [s], the second over the run's
     last ``fraction``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sim time of every sample [s].
+    phi : numpy.ndarray
+        φ at every sample [rad].
+    phi_ref : float
+        The φ that μ is relative to [rad] (:func:`reference_phi`).
+    t_on : float
+        The sim time the controller switches on [s].
+    before_s : float, optional
+        How long before ``t_on`` the first μ_pp is measured over [s].
+    fraction : float, optional
+        The steady window: the last ``fraction`` of the samples.
     """
     before = phi[(t >= t_on - before_s) & (t < t_on)]
     window = steady_window(t.size, fraction)
@@ -70,7 +113,15 @@ def before_after(
 
 
 def window_amplitude(phi: FloatArray, phi_ref: float) -> tuple[float, float]:
-    """(μ, μ_pp) of the samples ``phi`` (a window already chosen)."""
+    """(μ, μ_pp) of the samples ``phi`` (a window already chosen).
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        φ at the samples of the window [rad].
+    phi_ref : float
+        The φ that μ is relative to [rad] (:func:`reference_phi`).
+    """
     if phi.size == 0:
         return np.inf, np.inf
     amp = amplitudes(np.max(np.abs(phi)), phi.min(), phi.max(), phi_ref)

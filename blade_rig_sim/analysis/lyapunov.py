@@ -29,13 +29,25 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def direction(n: int) -> FloatArray:
-    """The unit offset of the companions: fixed, so that every run gives the same λ1."""
+    """The unit offset of the companions: fixed, so that every run gives the same λ1.
+
+    Parameters
+    ----------
+    n : int
+        The state's dimension.
+    """
     d = np.random.default_rng(0).standard_normal(n)
     return d / np.linalg.norm(d)
 
 
 def renorm_steps(config: SimConfig) -> int:
-    """Steps between renormalisations: one forcing period, or ``unforced_renorm_s``."""
+    """Steps between renormalisations: one forcing period, or ``unforced_renorm_s``.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The run's configuration (its forcing frequency and step).
+    """
     omega = config.operating.omega_radps
     period = 2 * math.pi / omega if omega > 0 else DEFAULTS.unforced_renorm_s
     return max(1, round(period / config.dt_s))
@@ -76,6 +88,16 @@ class Benettin:
 
     Step the batch one interval at a time and call :meth:`follow` after each; ``total`` is how
     many intervals the estimate will have.
+
+    Parameters
+    ----------
+    batch : BatchStepper
+        The runs whose exponents are estimated, at the end of their transient.
+    interval : int
+        Steps between renormalisations (:func:`renorm_steps`).
+    total : int
+        How many intervals the estimate will have (a share of them settles the companions
+        first).
     """
 
     def __init__(self, batch: BatchStepper, *, interval: int, total: int) -> None:

@@ -37,7 +37,13 @@ MAX_ORBIT_S = 20.0  # phase planes and loops show at most the last 20 s
 
 
 def run_title(rec: Recording) -> str:
-    """A figure title for a recording: its case and operating point, or its file's name."""
+    """A figure title for a recording: its case and operating point, or its file's name.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recorded run.
+    """
     if rec.config is None:
         return Path(rec.source).name or "recording"
     c = rec.config
@@ -58,7 +64,13 @@ def _save(fig: Figure, path: Path, title: str, note: str = "") -> Path:
 
 
 def figure_note(path: Path) -> str:
-    """What a figure :func:`plot_recording` wrote says it cannot show ("" when it shows all)."""
+    """What a figure :func:`plot_recording` wrote says it cannot show ("" when it shows all).
+
+    Parameters
+    ----------
+    path : Path
+        A PNG :func:`plot_recording` wrote.
+    """
     from PIL import Image
 
     with Image.open(path) as image:
@@ -186,7 +198,13 @@ def _time_history(rec: Recording, out: Path, title: str, switch_on_s: float | No
 
 
 def fault_spans(rec: Recording) -> list[tuple[float, float, str]]:
-    """(start, end [s], kind) of each fault in the run; one still acting ends with the run."""
+    """(start, end [s], kind) of each fault in the run; one still acting ends with the run.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recorded run (its fault events).
+    """
     open_at: dict[str, list[float]] = {}
     spans = []
     for t, phase, kind in rec.faults:
@@ -259,7 +277,17 @@ def _spectra(rec: Recording, out: Path, title: str) -> Path:
 
 def plot_comparison(recs: dict[str, Recording], path: str | Path, mark_s: float | None = None
                     ) -> Path:
-    """φ(t) of several recorded runs over each other (e.g. controller off / on)."""
+    """φ(t) of several recorded runs over each other (e.g. controller off / on).
+
+    Parameters
+    ----------
+    recs : dict
+        The runs by the label each has in the legend.
+    path : str or Path
+        The PNG to write.
+    mark_s : float or None, optional
+        A sim time to mark with a vertical line [s] (a controller's switch-on); None: none.
+    """
     fig, ax = plt.subplots(figsize=(10, 4.5), layout="constrained")
     for label, rec in recs.items():
         w = slice(None, None, _stride(rec.t.size))

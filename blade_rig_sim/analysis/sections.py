@@ -78,7 +78,15 @@ class Section:
 
 
 def after_transient(rec: Recording, transient_s: float = DEFAULTS.transient_s) -> slice:
-    """The samples after the transient: a view (empty for a run no longer than it)."""
+    """The samples after the transient: a view (empty for a run no longer than it).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recorded run.
+    transient_s : float, optional
+        The sim time left out at the start [s].
+    """
     return slice(int(np.searchsorted(rec.t, rec.t[0] + transient_s)), None)
 
 
@@ -145,6 +153,15 @@ def internal_section(
 
     Both directions count unless ``upward_only``; each crossing is located on the Hermite
     interpolant of (β, β').
+
+    Parameters
+    ----------
+    rec : Recording
+        The recorded run.
+    transient_s : float, optional
+        The sim time left out at the start [s].
+    upward_only : bool, optional
+        Only the crossings where β increases.
     """
     w = after_transient(rec, transient_s)
     t = rec.t[w]
@@ -190,6 +207,13 @@ def maxima_section(
     """φ and φ' at the maxima of φ (φ' = 0 crossings downward).
 
     This is the autonomous section of §7.3 that works when β barely moves.
+
+    Parameters
+    ----------
+    rec : Recording
+        The recorded run.
+    transient_s : float, optional
+        The sim time left out at the start [s].
     """
     w = after_transient(rec, transient_s)
     t, phi, phi_d = rec.t[w], rec.phi[w], rec.phi_dot[w]
@@ -205,7 +229,17 @@ def maxima_section(
 def distinct_points(
     phi: FloatArray, phi_dot: FloatArray, res: float = DEFAULTS.distinct_resolution
 ) -> int:
-    """Distinct section points on a (φ, φ') grid of ``res`` (rad, rad/s)."""
+    """Distinct section points on a (φ, φ') grid of ``res`` (rad, rad/s).
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        φ of the section points [rad].
+    phi_dot : numpy.ndarray
+        φ' of the section points [rad/s].
+    res : float, optional
+        The grid spacing points are told apart on.
+    """
     if phi.size == 0:
         return 0
     cells = np.stack([np.round(phi / res), np.round(phi_dot / res)], axis=1)
@@ -217,6 +251,13 @@ def period_order(x: FloatArray, max_m: int = DEFAULTS.max_period) -> int | None:
 
     The period is the least m with max ``|x_{k+m} − x_k|`` below ``period_tolerance`` of
     max(ptp, 1°).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        A coordinate of the section points, in order.
+    max_m : int, optional
+        The longest period looked for.
     """
     if x.size < 2 * max_m + 2:
         max_m = max(1, x.size // 2 - 1)
@@ -318,6 +359,19 @@ class SectionStream:
 
     Advance the batch with :meth:`advance` from step ``window − 1`` (the first window step
     needs its start sample); :meth:`result` adds the final states to the extremes.
+
+    Parameters
+    ----------
+    batch : BatchStepper
+        The runs, stepped by :meth:`advance` only.
+    omega_radps : numpy.ndarray
+        The forcing frequency of each row [rad/s] (its external section's clock; 0: none).
+    window : int
+        The step from which samples count (the end of the transient).
+    max_sections : int
+        The most section points kept per row.
+    chunk_steps : int
+        The most steps one :meth:`advance` takes.
     """
 
     def __init__(self, batch: BatchStepper, omega_radps: FloatArray, *, window: int,
@@ -342,7 +396,13 @@ class SectionStream:
         return self.buffer.capacity
 
     def advance(self, nsteps: int) -> None:
-        """Advance the batch ``nsteps`` (≤ ``chunk_steps``) steps, folding in its samples."""
+        """Advance the batch ``nsteps`` (≤ ``chunk_steps``) steps, folding in its samples.
+
+        Parameters
+        ----------
+        nsteps : int
+            How many steps to take (at most :attr:`chunk_steps`).
+        """
         buf: SampleBuffer = self.buffer
         self.batch.advance(nsteps, record=buf)
         _scan(buf.step0, self.batch.dt, buf.count, buf.x, buf.dx, self.omega, self.window,

@@ -73,12 +73,26 @@ class Recording:
         return reference_phi(self.config)
 
     def last(self, duration_s: float) -> slice:
-        """The samples of the last ``duration_s`` of sim time: a view."""
+        """The samples of the last ``duration_s`` of sim time: a view.
+
+        Parameters
+        ----------
+        duration_s : float
+            How much sim time, at the end, the view covers [s].
+        """
         return slice(int(np.searchsorted(self.t, self.t[-1] - duration_s, side="right")), None)
 
     @classmethod
     def from_trajectory(cls, traj: Trajectory, source: str = "") -> Recording:
-        """A simulated run on the same time base and columns as a recorded one."""
+        """A simulated run on the same time base and columns as a recorded one.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            The simulated run.
+        source : str, optional
+            Where it came from (a file's name), for titles and messages.
+        """
         def strips(name: str) -> FloatArray:
             n = traj.config.model.n_strips
             return np.stack([traj.output(f"{name}_{i + 1}") for i in range(n)], axis=1)
@@ -107,7 +121,13 @@ class JointNames:
 
     @classmethod
     def parse(cls, text: str) -> JointNames:
-        """``flap=NAME,pitch=NAME`` (either may be left out)."""
+        """``flap=NAME,pitch=NAME`` (either may be left out).
+
+        Parameters
+        ----------
+        text : str
+            The names as ``flap=NAME,pitch=NAME``.
+        """
         names: dict[str, str] = {}
         for item in text.split(","):
             key, sep, name = (part.strip() for part in item.partition("="))
@@ -163,6 +183,15 @@ def load_segments(path: str | Path, joints: JointNames = JointNames(), *,
     """Every segment of a bag (directory, or .mcap), or the run of a simulate npz.
 
     On the true state where it is recorded, unless ``measured`` (:func:`load_recording`).
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory, an ``.mcap`` file or a ``simulate`` ``.npz``.
+    joints : JointNames, optional
+        The joint names of flap and pitch in the bag's JointStates.
+    measured : bool, optional
+        Read the measured states (as a controller saw them) rather than the true ones.
     """
     p = Path(path)
     if p.suffix == ".npz":

@@ -91,26 +91,62 @@ def joint_state(
     sec: int, nanosec: int, names: Sequence[str], position: Sequence[float],
     velocity: Sequence[float], effort: Sequence[float],
 ) -> bytes:
-    """A JointState's CDR (header stamp, empty frame_id)."""
+    """A JointState's CDR (header stamp, empty frame_id).
+
+    Parameters
+    ----------
+    sec : int
+        Whole seconds of the header stamp.
+    nanosec : int
+        Nanoseconds past ``sec``.
+    names : sequence of str
+        The joint names.
+    position : sequence of float
+        One position per name (or none).
+    velocity : sequence of float
+        One velocity per name (or none).
+    effort : sequence of float
+        One effort per name (or none).
+    """
     layout, (c0, c1, c2, c3) = _joint_state_layout(
         tuple(names), (len(position), len(velocity), len(effort)))
     return layout.pack(c0, sec, nanosec, c1, *position, c2, *velocity, c3, *effort)
 
 
 def clock(sec: int, nanosec: int) -> bytes:
-    """The CDR of a ``rosgraph_msgs/msg/Clock`` at ``sec`` [s] + ``nanosec`` [ns]."""
+    """The CDR of a ``rosgraph_msgs/msg/Clock`` at ``sec`` [s] + ``nanosec`` [ns].
+
+    Parameters
+    ----------
+    sec : int
+        Whole seconds.
+    nanosec : int
+        Nanoseconds past ``sec``.
+    """
     """The CDR of a ``rosgraph_msgs/msg/Clock`` at ``sec`` [s] + ``nanosec`` [ns]."""
     return _CLOCK.pack(_ENCAPSULATION, sec, nanosec)
 
 
 def float64(value: float) -> bytes:
-    """The CDR of a ``std_msgs/msg/Float64``."""
+    """The CDR of a ``std_msgs/msg/Float64``.
+
+    Parameters
+    ----------
+    value : float
+        The message's ``data``.
+    """
     """The CDR of a ``std_msgs/msg/Float64``."""
     return bytes(TYPESTORE.serialize_cdr(_Float64(data=float(value)), FLOAT64))
 
 
 def float64_array(values: Sequence[float]) -> bytes:
-    """The CDR of a ``std_msgs/msg/Float64MultiArray`` with an empty layout."""
+    """The CDR of a ``std_msgs/msg/Float64MultiArray`` with an empty layout.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The message's ``data``.
+    """
     """The CDR of a ``std_msgs/msg/Float64MultiArray`` with an empty layout."""
     msg = _Float64MultiArray(layout=_Layout(dim=[], data_offset=0),
                              data=np.asarray(values, dtype=np.float64))
@@ -118,13 +154,27 @@ def float64_array(values: Sequence[float]) -> bytes:
 
 
 def string(text: str) -> bytes:
-    """The CDR of a ``std_msgs/msg/String``."""
+    """The CDR of a ``std_msgs/msg/String``.
+
+    Parameters
+    ----------
+    text : str
+        The message's ``data``.
+    """
     """The CDR of a ``std_msgs/msg/String``."""
     return bytes(TYPESTORE.serialize_cdr(_String(data=text), STRING))
 
 
 def decode(data: bytes, msgtype: str) -> object:
-    """A message from its CDR bytes; a damaged one is a :class:`~blade_rig_sim.errors.BagError`."""
+    """A message from its CDR bytes; a damaged one is a :class:`~blade_rig_sim.errors.BagError`.
+
+    Parameters
+    ----------
+    data : bytes
+        The message's CDR bytes.
+    msgtype : str
+        Its type, as ``pkg/msg/Type``.
+    """
     try:
         return TYPESTORE.deserialize_cdr(data, msgtype)
     except (SerdeError, KeyError) as exc:
@@ -152,6 +202,11 @@ def joint_state_layout(data: bytes) -> JointLayout | None:
     """The layout of a JointState CDR, or None for anything irregular.
 
     Irregular: big-endian, a length past the end, names that are not UTF-8.
+
+    Parameters
+    ----------
+    data : bytes
+        A JointState's CDR bytes.
     """
     if len(data) < 24 or data[1] != 1:  # CDR_LE
         return None
@@ -212,6 +267,15 @@ def decode_joint_states(
     bytes up to its last name; anything else is decoded one by one with the rosbags decoder.
     A joint a message lacks, a position array shorter than its names, or (``need_velocity``)
     a message without velocities, is a BagError.
+
+    Parameters
+    ----------
+    datas : sequence of bytes or numpy.ndarray
+        The messages' CDR bytes (or one byte matrix of them, one row each).
+    joints : sequence of str
+        The joints to decode, by name.
+    need_velocity : bool, optional
+        Refuse a message without velocities.
     """
     if isinstance(datas, np.ndarray):
         raw = datas

@@ -118,7 +118,13 @@ class MessageRecords:
 
 
 def message_records(buf: npt.NDArray[np.uint8]) -> MessageRecords:
-    """Every message record of ``buf`` (a decompressed chunk), found by :func:`scan_chunk`."""
+    """Every message record of ``buf`` (a decompressed chunk), found by :func:`scan_chunk`.
+
+    Parameters
+    ----------
+    buf : numpy.ndarray
+        A decompressed chunk's records.
+    """
     cap = buf.size // (9 + _MESSAGE_HEADER) + 1
     channel, log_time = np.empty(cap, np.int64), np.empty(cap, np.uint64)
     offset, length = np.empty(cap, np.int64), np.empty(cap, np.int64)
@@ -180,6 +186,11 @@ def decompress(chunk: Chunk) -> bytes | bytearray:
     At most its claimed size, and at most :data:`MAX_CHUNK_BYTES`: a chunk that claims more, or
     decompresses to more than it claims, is refused with :class:`OversizedChunkError` (a damaged
     stream, with the codec's own error).
+
+    Parameters
+    ----------
+    chunk : mcap.records.Chunk
+        The chunk record.
     """
     claimed = chunk.uncompressed_size
     if claimed > MAX_CHUNK_BYTES:
@@ -211,6 +222,17 @@ def iter_batches(
     ``channels`` maps the file's channel ids to (topic, type), as its summary (or a scan) gives
     them. A message of a given topic longer than ``max_message_bytes`` is a
     :class:`~blade_rig_sim.errors.BagError`, before it is copied or decoded.
+
+    Parameters
+    ----------
+    file : Path
+        The MCAP file.
+    channels : mapping
+        The file's channel ids mapped to (topic, type).
+    topics : iterable of str
+        The topics to read.
+    max_message_bytes : int, optional
+        The longest message accepted.
     """
     wanted = {cid: tc for cid, tc in channels.items() if tc[0] in topics}
     with file.open("rb") as f:

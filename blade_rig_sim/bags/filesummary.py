@@ -33,7 +33,17 @@ READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, s
 
 
 def damaged(file: Path, bag: Path, exc: BaseException) -> BagError:
-    """The error for a file that cannot be read, naming the repair command."""
+    """The error for a file that cannot be read, naming the repair command.
+
+    Parameters
+    ----------
+    file : Path
+        The file that cannot be read.
+    bag : Path
+        The bag it belongs to (the repair command names it).
+    exc : BaseException
+        What reading it raised.
+    """
     """The error for a file that cannot be read, naming the repair command."""
     return BagError(f"{file} is damaged or truncated ({type(exc).__name__}: {exc}); "
                     f"try 'blade-rig bag repair {bag}'")
@@ -51,7 +61,13 @@ class TopicSummary:
     qos: tuple[QosDict, ...] = ()
 
     def merge(self, other: TopicSummary) -> None:
-        """Add ``other``'s messages (another file of the same bag) to this topic's."""
+        """Add ``other``'s messages (another file of the same bag) to this topic's.
+
+        Parameters
+        ----------
+        other : TopicSummary
+            The same topic's summary in another file of the bag.
+        """
         """Add ``other``'s messages (another file of the same bag) to this topic's."""
         self.count += other.count
         firsts = [t for t in (self.first_ns, other.first_ns) if t is not None]
@@ -162,7 +178,15 @@ def _from_scan(f: io.BufferedReader, file: Path, size: int) -> FileSummary:
 
 
 def file_summary(file: Path, bag: Path) -> FileSummary:
-    """A file's topics, counts and times from its summary section (scanned without one)."""
+    """A file's topics, counts and times from its summary section (scanned without one).
+
+    Parameters
+    ----------
+    file : Path
+        The MCAP file.
+    bag : Path
+        The bag it belongs to (for error messages).
+    """
     try:
         with file.open("rb") as f:
             size = file.stat().st_size

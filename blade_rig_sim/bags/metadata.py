@@ -39,7 +39,21 @@ def qos_profile(
     *, reliability: str, durability: str, depth: int, history: str = "keep_last",
     liveliness: str = "automatic",
 ) -> QosDict:
-    """A version-9 QoS profile; deadline, lifespan and lease infinite, as publishers leave them."""
+    """A version-9 QoS profile; deadline, lifespan and lease infinite, as publishers leave them.
+
+    Parameters
+    ----------
+    reliability : str
+        ``reliable`` or ``best_effort``.
+    durability : str
+        ``volatile`` or ``transient_local``.
+    depth : int
+        The history depth.
+    history : str, optional
+        ``keep_last`` or ``keep_all``.
+    liveliness : str, optional
+        ``automatic`` or ``manual_by_topic``.
+    """
     return {
         "history": history, "depth": int(depth), "reliability": reliability,
         "durability": durability, "deadline": dict(INFINITE_TIME),
@@ -50,7 +64,13 @@ def qos_profile(
 
 
 def qos_yaml(profiles: Sequence[QosDict]) -> str:
-    """The profiles as the YAML text that rosbag2 stores in an MCAP channel's metadata."""
+    """The profiles as the YAML text that rosbag2 stores in an MCAP channel's metadata.
+
+    Parameters
+    ----------
+    profiles : sequence of dict
+        The offered profiles.
+    """
     return yaml.safe_dump(list(profiles), sort_keys=False) if profiles else ""
 
 
@@ -89,7 +109,13 @@ class BagMetadata:
     message_count: int
 
     def qos_of(self, topic: str) -> tuple[QosDict, ...]:
-        """The QoS profiles recorded for ``topic``; none for a topic the bag does not list."""
+        """The QoS profiles recorded for ``topic``; none for a topic the bag does not list.
+
+        Parameters
+        ----------
+        topic : str
+            The topic's name.
+        """
         """The QoS profiles recorded for ``topic``; none for a topic the bag does not list."""
         return next((t.qos for t in self.topics if t.name == topic), ())
 
@@ -99,6 +125,15 @@ def write_metadata_yaml(bag: Path, files: Sequence[FileMeta], topics: Sequence[T
 
     MCAP chunk compression is inside the files (rosbag2 calls it a storage preset), so
     ``compression_format`` stays empty whatever the chunks use.
+
+    Parameters
+    ----------
+    bag : Path
+        The bag directory.
+    files : sequence of FileMeta
+        Its MCAP files, in order.
+    topics : sequence of TopicMeta
+        Its topics and their counts.
     """
     used = [f for f in files if f.count] or list(files)
     start = min((f.start_ns for f in used), default=0)
@@ -153,7 +188,15 @@ def _nanoseconds(mapping: Mapping[str, Any], key: str, inner: str) -> int:
 
 
 def parse_qos(value: object, where: str) -> tuple[QosDict, ...]:
-    """Offered profiles, a list (version 9) or a YAML string of one (versions 4–8)."""
+    """Offered profiles, a list (version 9) or a YAML string of one (versions 4–8).
+
+    Parameters
+    ----------
+    value : object
+        The ``offered_qos_profiles`` entry as the file has it.
+    where : str
+        What the entry belongs to, for the error message.
+    """
     if value is None or value in ("", []):
         return ()
     if isinstance(value, str):
@@ -167,7 +210,13 @@ def parse_qos(value: object, where: str) -> tuple[QosDict, ...]:
 
 
 def read_metadata_yaml(bag: Path) -> BagMetadata | None:
-    """The checked ``metadata.yaml`` of a bag directory, or None when it has none."""
+    """The checked ``metadata.yaml`` of a bag directory, or None when it has none.
+
+    Parameters
+    ----------
+    bag : Path
+        The bag directory.
+    """
     path = bag / METADATA_FILE
     if not path.exists():
         return None

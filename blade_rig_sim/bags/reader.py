@@ -76,6 +76,11 @@ def bag_files(path: str | Path) -> tuple[tuple[Path, ...], BagMetadata | None]:
 
     The files come in ``metadata.yaml`` order (or by split index without one); each is a
     regular file inside the bag, listed once.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory or an ``.mcap`` file.
     """
     p = Path(path)
     if not p.exists():
@@ -158,7 +163,13 @@ class BagInfo:
 
 
 class Bag:
-    """An open bag: its files' summaries, its metadata, and its messages as a stream."""
+    """An open bag: its files' summaries, its metadata, and its messages as a stream.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory or an ``.mcap`` file.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -227,6 +238,13 @@ class Bag:
         They come file by file, in log-time order within each; files and chunks that end
         before ``start_ns`` are not read. Every chunk is decompressed within its claimed size
         (:func:`~.chunkscan.decompress`).
+
+        Parameters
+        ----------
+        topics : iterable of str or None, optional
+            The topics to stream; None: all.
+        start_ns : int or None, optional
+            The first log time to stream [ns]; None: from the start.
         """
         for summary in self.files:
             if start_ns is not None and summary.message_count and summary.end_ns < start_ns:
@@ -348,7 +366,13 @@ def bag_info(path: str | Path) -> BagInfo:
 
 
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
-    """The MCAP metadata records of a bag, by name."""
+    """The MCAP metadata records of a bag, by name.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory or an ``.mcap`` file.
+    """
     return Bag(path).mcap_metadata()
 
 
@@ -367,7 +391,13 @@ class BagContents:
 
 
 def read_bag(path: str | Path) -> BagContents:
-    """Read a whole bag into memory (tests and small bags; tools stream with :class:`Bag`)."""
+    """Read a whole bag into memory (tests and small bags; tools stream with :class:`Bag`).
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory or an ``.mcap`` file.
+    """
     bag = Bag(path)
     return BagContents(list(bag.messages()), {n: t.type for n, t in bag.topics.items()},
                        bag.mcap_metadata(), bag.config_values())

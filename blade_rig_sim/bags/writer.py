@@ -75,7 +75,15 @@ class _WholeWrites:
 
 
 def mcap_name(bag: Path, index: int) -> str:
-    """rosbag2's name of a bag's ``index``-th file."""
+    """rosbag2's name of a bag's ``index``-th file.
+
+    Parameters
+    ----------
+    bag : Path
+        The bag directory.
+    index : int
+        The file's index, from 0.
+    """
     return f"{bag.name}_{index}.mcap"
 
 
@@ -240,6 +248,17 @@ class BagWriter:
 
         Its schema is the type store's definition, or ``definition`` (ros2msg text, e.g. from
         the publisher's type description) for a type the store does not know.
+
+        Parameters
+        ----------
+        topic : str
+            The topic's name.
+        msgtype : str
+            Its type, as ``pkg/msg/Type``.
+        qos : sequence of dict, optional
+            The QoS profiles its publishers offered.
+        definition : str or None, optional
+            Its ros2msg schema text; None: the store's (:func:`type_definition`).
         """
         if topic in self._topics:
             return
@@ -262,6 +281,13 @@ class BagWriter:
         """Write an MCAP metadata record (and flush it) at once.
 
         It is written again in every later file of a split bag.
+
+        Parameters
+        ----------
+        name : str
+            The record's name.
+        data : mapping
+            Its entries.
         """
         self._metadata.append((name, dict(data)))
         try:
@@ -283,6 +309,15 @@ class BagWriter:
 
         A write error (a full disk) ends the bag: it is sealed with every chunk written
         completely, its metadata.yaml written, and :class:`~blade_rig_sim.errors.BagError` says so.
+
+        Parameters
+        ----------
+        topic : str
+            A declared topic.
+        log_time_ns : int
+            The log time [ns].
+        data : bytes
+            The message's CDR bytes.
         """
         if self.closed:
             raise BagError(f"{self.path} is closed")
@@ -355,7 +390,13 @@ class BagWriter:
 
 
 def type_definition(msgtype: str) -> str:
-    """The ros2msg schema text of a type the store knows; a BagError for one it does not."""
+    """The ros2msg schema text of a type the store knows; a BagError for one it does not.
+
+    Parameters
+    ----------
+    msgtype : str
+        The type, as ``pkg/msg/Type``.
+    """
     try:
         return str(TYPESTORE.generate_msgdef(msgtype, ros_version=2)[0])
     except Exception as exc:  # rosbags raises several types for unknown messages
@@ -366,6 +407,11 @@ def type_hash(msgtype: str) -> str:
     """The RIHS01 hash of a type the store knows.
 
     It is empty for a type the store does not know (a foreign or a damaged bag's).
+
+    Parameters
+    ----------
+    msgtype : str
+        The type, as ``pkg/msg/Type``.
     """
     try:
         return str(TYPESTORE.hash_rihs01(msgtype))

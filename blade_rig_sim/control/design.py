@@ -193,6 +193,13 @@ class SuppressorLaw:
     θ0 [rad]; it remembers the commands it sent, which are the delay states of the design.
     States it never saw (a controller that fell behind and was handed only the freshest) are
     periods without a measurement and without a new command: ``elapsed`` > 1.
+
+    Parameters
+    ----------
+    s : Suppressor
+        The design (gains, observer, delay).
+    limit_rad : float, optional
+        The largest command deviation from θ0 sent [rad].
     """
 
     #: The most unmeasured periods predicted through (1 s at 1 kHz).
@@ -231,6 +238,17 @@ class SuppressorLaw:
         controller switches on. The ``elapsed − 1`` periods between are predicted with the plant
         holding the last command (as the rig does when no answer comes); after more than
         ``MAX_COAST`` the estimate starts again from the measurement.
+
+        Parameters
+        ----------
+        y : array_like
+            The measured (β', β, φ', φ, θ_con, θ_con') of the state.
+        law : float, optional
+            The swashplate law's deviation from θ0 at the state's time [rad].
+        active : bool, optional
+            Add the feedback (else the law alone).
+        elapsed : int, optional
+            Periods since the last state this law saw (1: none was missed).
         """
         n, v, z = self.s.x_eq.size, self._v, self._z
         if elapsed > self.MAX_COAST:
@@ -266,7 +284,15 @@ class SuppressorLaw:
 
 
 def write_design(s: Suppressor, path: Path) -> Path:
-    """Write the design to ``path`` as JSON, whole or not at all; returns ``path``."""
+    """Write the design to ``path`` as JSON, whole or not at all; returns ``path``.
+
+    Parameters
+    ----------
+    s : Suppressor
+        The design.
+    path : Path
+        The JSON file to write.
+    """
     write_text(path, json.dumps(s.as_dict(), indent=2))
     return path
 
@@ -276,6 +302,13 @@ def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
 
     The plant gets each command ``actual`` periods after its state while the controller assumes
     ``s.delay_steps``; the state is [x; the last m commands].
+
+    Parameters
+    ----------
+    s : Suppressor
+        The design.
+    actual : int
+        The plant's delay [periods].
     """
     n, d = s.A.shape[0], s.delay_steps
     m = max(actual, d, 1)
@@ -296,7 +329,15 @@ def loop_matrix(s: Suppressor, actual: int) -> FloatArray:
 
 
 def spectral_radius(s: Suppressor, actual: int) -> float:
-    """Max ``|z|`` of the loop's poles (< 1: stable) with the plant ``actual`` periods late."""
+    """Max ``|z|`` of the loop's poles (< 1: stable) with the plant ``actual`` periods late.
+
+    Parameters
+    ----------
+    s : Suppressor
+        The design.
+    actual : int
+        The plant's delay [periods].
+    """
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(s, actual)))))
 
 
@@ -304,6 +345,13 @@ def delay_margin(s: Suppressor, max_steps: int = 60) -> int:
     """The largest actual delay [periods] the design's gains keep stable.
 
     Counting up from the design's delay; −1 if the loop is unstable at its own delay.
+
+    Parameters
+    ----------
+    s : Suppressor
+        The design.
+    max_steps : int, optional
+        The longest delay tried [periods].
     """
     last = -1
     for actual in range(s.delay_steps, max_steps + 1):

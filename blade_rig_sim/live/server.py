@@ -61,6 +61,11 @@ def allowed_origins(setting: str) -> frozenset[str]:
 
     Comma-separated ``scheme://host[:port]`` (http or https, nothing after the authority), or a name
     of :data:`NAMED_ORIGINS`.
+
+    Parameters
+    ----------
+    setting : str
+        The comma-separated origins.
     """
     out = set()
     for item in (part.strip() for part in setting.split(",")):
@@ -78,7 +83,13 @@ def allowed_origins(setting: str) -> frozenset[str]:
 
 
 def host_names(host: str) -> frozenset[str]:
-    """The ``Host`` names (without port) by which the live view is reached on ``host``."""
+    """The ``Host`` names (without port) by which the live view is reached on ``host``.
+
+    Parameters
+    ----------
+    host : str
+        The address the live view binds.
+    """
     return frozenset({*LOOPBACK_NAMES, f"[{host}]" if ":" in host else host})
 
 
@@ -170,7 +181,27 @@ def _joint_message(stamp_ns: int, names: tuple[str, ...], v: JointValues) -> dic
 
 
 class LiveView:
-    """The Foxglove server and the dashboard's file server of one rig session."""
+    """The Foxglove server and the dashboard's file server of one rig session.
+
+    Parameters
+    ----------
+    session : RigSession
+        The rig session it shows.
+    apply : callable
+        The rig's one path for parameter changes (the node's); returns the outcome.
+    host : str
+        The address both servers bind.
+    port : int
+        The Foxglove WebSocket server's port (0: any free one).
+    http_port : int
+        The dashboard's port (0: any free one).
+    rate_hz : float
+        The most samples a second sent to clients.
+    allowed : str, optional
+        Further origins allowed to connect, comma-separated (``rig.live_allowed_origins``).
+    wall : callable, optional
+        The wall clock [s] the sending rate is kept by.
+    """
 
     def __init__(self, session: RigSession, apply: Callable[[dict[str, Any]], Outcome], *,
                  host: str, port: int, http_port: int, rate_hz: float, allowed: str = "",
@@ -232,7 +263,15 @@ class LiveView:
         self.server.publish_parameters(self.get_parameters())
 
     def subscribed(self, topic: str, delta: int) -> None:
-        """A channel's first subscriber came, or its last left (the server's thread)."""
+        """A channel's first subscriber came, or its last left (the server's thread).
+
+        Parameters
+        ----------
+        topic : str
+            The channel's topic.
+        delta : int
+            +1: a first subscriber came; −1: the last left.
+        """
         if topic == protocol.CONFIG.name and delta > 0:  # Foxglove channels are not latched
             self.channels[topic].log(dict(self.session.values))
 
@@ -246,6 +285,11 @@ class LiveView:
 
         Sections always, every sample into the batch, the batch and the JointState channels at most
         ``rate_hz`` times a second.
+
+        Parameters
+        ----------
+        sample : RigSample
+            The rig's sample.
         """
         if not self.watched:
             self._previous = None
@@ -306,7 +350,13 @@ class LiveView:
             {"class": result.motion, "section_points": int(points.shape[0])})
 
     def diagnostics(self, report: Diagnostics) -> None:
-        """Send a diagnostics report on the diagnostics channel."""
+        """Send a diagnostics report on the diagnostics channel.
+
+        Parameters
+        ----------
+        report : Diagnostics
+            The diagnostics report.
+        """
         self.channels[protocol.DIAGNOSTICS.name].log(
             {"level": report.level, "message": report.message, "values": report.values})
 
@@ -330,13 +380,25 @@ class LiveView:
         return done
 
     def get_parameters(self, names: Sequence[str] | None = None) -> list[dict[str, Any]]:
-        """The values of ``names`` (default: all the rig's); unknown names are left out."""
+        """The values of ``names`` (default: all the rig's); unknown names are left out.
+
+        Parameters
+        ----------
+        names : sequence of str or None, optional
+            The parameters to read; None: all the rig's.
+        """
         values = self.session.values
         keys = [k for k in (names or ALL_PARAMETERS) if k in ALL_PARAMETERS]
         return [{"name": k, "value": values[k]} for k in keys]
 
     def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
-        """Apply ``changes`` in the rig's loop, all or none; the future holds the values after."""
+        """Apply ``changes`` in the rig's loop, all or none; the future holds the values after.
+
+        Parameters
+        ----------
+        changes : dict
+            New values by parameter name.
+        """
         def apply() -> list[dict[str, Any]]:
             outcome = self.apply(changes)
             if not outcome.ok:

@@ -70,7 +70,15 @@ class Access:
     origins: frozenset[str]
 
     def host_ok(self, host: str | None, port: int) -> bool:
-        """Whether a ``Host`` header names this server at ``port`` (DNS-rebinding guard)."""
+        """Whether a ``Host`` header names this server at ``port`` (DNS-rebinding guard).
+
+        Parameters
+        ----------
+        host : str or None
+            The request's ``Host`` header, if any.
+        port : int
+            The port the server listens on.
+        """
         return host is not None and any(host == f"{h}:{port}" for h in self.hosts)
 
 
@@ -88,13 +96,33 @@ class Handlers(Protocol):
     """What the application answers (called in the server's thread; quick, or a Future)."""
 
     def subscribed(self, topic: str, delta: int) -> None:
-        """Subscribers to ``topic`` changed by ``delta``."""
+        """Subscribers to ``topic`` changed by ``delta``.
+
+        Parameters
+        ----------
+        topic : str
+            The channel's topic.
+        delta : int
+            +1: a first subscriber came; −1: the last left.
+        """
 
     def get_parameters(self, names: Sequence[str] | None) -> list[dict[str, Any]]:
-        """The values of ``names`` (all when None), as ``{name, value}`` records."""
+        """The values of ``names`` (all when None), as ``{name, value}`` records.
+
+        Parameters
+        ----------
+        names : sequence of str or None
+            The parameters to read; None: all.
+        """
 
     def set_parameters(self, changes: dict[str, Any]) -> Future[list[dict[str, Any]]]:
-        """Apply ``changes``; the future holds the parameters' values after."""
+        """Apply ``changes``; the future holds the parameters' values after.
+
+        Parameters
+        ----------
+        changes : dict
+            New values by parameter name.
+        """
 
 
 @dataclass
@@ -126,7 +154,15 @@ class _Client:
 
 
 class ChannelHandle:
-    """One channel of a running server: :meth:`log` from any thread."""
+    """One channel of a running server: :meth:`log` from any thread.
+
+    Parameters
+    ----------
+    server : FoxgloveServer
+        The running server.
+    channel : _Channel
+        The channel it advertised.
+    """
 
     def __init__(self, server: FoxgloveServer, channel: _Channel) -> None:
         self._server = server
@@ -138,7 +174,15 @@ class ChannelHandle:
         return self._channel.id in self._server.watched
 
     def log(self, message: Mapping[str, Any], log_time_ns: int | None = None) -> None:
-        """Send ``message`` (JSON) to subscribers, stamped ``log_time_ns`` [ns] or now."""
+        """Send ``message`` (JSON) to subscribers, stamped ``log_time_ns`` [ns] or now.
+
+        Parameters
+        ----------
+        message : mapping
+            The message, as JSON-able data.
+        log_time_ns : int or None, optional
+            Its log time [ns]; None: now.
+        """
         if not self.watched:
             return
         payload = json.dumps(message).encode()
@@ -147,7 +191,25 @@ class ChannelHandle:
 
 
 class FoxgloveServer:
-    """The server, running until :meth:`stop`; raises OSError if it cannot listen."""
+    """The server, running until :meth:`stop`; raises OSError if it cannot listen.
+
+    Parameters
+    ----------
+    name : str
+        The server's name in its ``serverInfo``.
+    host : str
+        The address to bind.
+    port : int
+        The port to bind (0: any free one).
+    access : Access
+        Which origins and hosts may connect.
+    handlers : Handlers
+        What clients' requests are handed to.
+    channels : mapping
+        The channels to advertise: (schema name, JSON schema) by topic.
+    services : sequence of ServiceSpec
+        The services to advertise.
+    """
 
     def __init__(self, *, name: str, host: str, port: int, access: Access,
                  handlers: Handlers, channels: Mapping[str, tuple[str, Mapping[str, Any]]],
@@ -170,7 +232,13 @@ class FoxgloveServer:
         self.port = started.result(timeout=30)
 
     def channel(self, topic: str) -> ChannelHandle:
-        """The handle of the channel advertised for ``topic``."""
+        """The handle of the channel advertised for ``topic``.
+
+        Parameters
+        ----------
+        topic : str
+            An advertised channel's topic.
+        """
         return ChannelHandle(self, next(c for c in self._channels if c.topic == topic))
 
     # --- the server's thread -----------------------------------------------------------------
@@ -323,12 +391,30 @@ class FoxgloveServer:
 
     # --- from other threads ------------------------------------------------------------------
     def call_soon(self, call: Callable[..., None], *args: Any) -> None:
-        """Run ``call(*args)`` in the server's loop, from any thread; not once it closed."""
+        """Run ``call(*args)`` in the server's loop, from any thread; not once it closed.
+
+        Parameters
+        ----------
+        call : callable
+            What to run.
+        *args : object
+            Its arguments.
+        """
         if not self._loop.is_closed():
             self._loop.call_soon_threadsafe(call, *args)
 
     def broadcast(self, channel_id: int, log_time_ns: int, payload: bytes) -> None:
-        """Queue a message-data frame for every client subscribed to ``channel_id``."""
+        """Queue a message-data frame for every client subscribed to ``channel_id``.
+
+        Parameters
+        ----------
+        channel_id : int
+            The channel's id.
+        log_time_ns : int
+            The message's log time [ns].
+        payload : bytes
+            The message, encoded.
+        """
         for client in self._clients:
             for sid, cid in client.subscriptions.items():
                 if cid == channel_id:
@@ -336,14 +422,28 @@ class FoxgloveServer:
                                data=True)
 
     def publish_parameters(self, values: list[dict[str, Any]]) -> None:
-        """Parameter values sent to every client unasked (after a change from elsewhere)."""
+        """Parameter values sent to every client unasked (after a change from elsewhere).
+
+        Parameters
+        ----------
+        values : list of dict
+            The parameters as ``{name, value}`` records.
+        """
         def send() -> None:
             for client in self._clients:
                 self._parameters(client, values, None)
         self.call_soon(send)
 
     def publish_status(self, message: str, level: int = WARNING) -> None:
-        """Send a status message to every client."""
+        """Send a status message to every client.
+
+        Parameters
+        ----------
+        message : str
+            The status text.
+        level : int, optional
+            0 info, 1 warning, 2 error (the protocol's levels).
+        """
         def send() -> None:
             for client in self._clients:
                 self._status(client, level, message)

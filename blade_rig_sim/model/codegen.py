@@ -72,6 +72,15 @@ def render(n_strips: int, onera: bool, arithmetic: Arithmetic = "exact") -> str:
     """The kernel module's source: ``n_strips`` strips, ONERA or linear aerodynamics.
 
     In one of the :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`.
+
+    Parameters
+    ----------
+    n_strips : int
+        The number of strips.
+    onera : bool
+        ONERA stall aerodynamics (else linear).
+    arithmetic : {"exact", "fused"}, optional
+        ``exact`` or ``fused``.
     """
     n = n_strips
     ns = 4 + (6 * n if onera else 0)
@@ -151,6 +160,13 @@ def write_once(path: Path, text: str) -> None:
 
     Numba's cache keys on the source file's mtime, so a process that rewrote the module another had
     just compiled would make its cache stale (seen when two processes started on a cold cache).
+
+    Parameters
+    ----------
+    path : Path
+        The new file.
+    text : str
+        Its text.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
@@ -201,5 +217,12 @@ def compiled_for(p: FloatArray, arithmetic: Arithmetic = "exact") -> Kernel:
     """The kernel of a packed parameter vector.
 
     In one of the :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`.
+
+    Parameters
+    ----------
+    p : numpy.ndarray
+        The packed parameter vector (its strip count and aerodynamics choose the kernel).
+    arithmetic : {"exact", "fused"}, optional
+        ``exact`` or ``fused`` (multiply-adds fused where the hardware has them).
     """
     return compiled(int(p[P_NSTRIP]), bool(p[P_ONERA] > 0.5), arithmetic)

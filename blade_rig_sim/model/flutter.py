@@ -69,7 +69,15 @@ def _matrix(a11: object, a12: object, a21: object, a22: object) -> FloatArray:
 
 
 def strip_sums(model: Model, *, exact: bool = False) -> tuple[float, float, float]:
-    """S0 = ΣΔ_i, S1 = ΣΔ_i r̄_i, S2 = ΣΔ_i r̄_i² (§1.1), or the exact integrals 1, 1/2, 1/3."""
+    """S0 = ΣΔ_i, S1 = ΣΔ_i r̄_i, S2 = ΣΔ_i r̄_i² (§1.1), or the exact integrals 1, 1/2, 1/3.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its strips).
+    exact : bool, optional
+        The exact integrals instead.
+    """
     if exact:
         return 1.0, 0.5, 1.0 / 3.0
     n = model.n_strips
@@ -85,6 +93,19 @@ def linear_system(
 
     ``appendix_literal`` uses exact integrals and drops the −ȳ_ac s_l term of M21, as the
     paper's appendix does (only for reproducing eq. 20).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    airspeed_mps : float or numpy.ndarray
+        The airspeed [m/s], or an array of them.
+    k_eq : float
+        The equivalent pitch stiffness [1/s²].
+    appendix_literal : bool, optional
+        The appendix's matrices as printed (D7), not the corrected ones.
+    exact_integrals : bool, optional
+        The span integrals exactly, not as strip sums.
     """
     s, o, a = model.structure, model.onera, model.airfoil
     s0, s1, s2 = strip_sums(model, exact=exact_integrals or appendix_literal)
@@ -109,7 +130,17 @@ def linear_system(
 def natural_frequencies_hz(
     model: Model, airspeed_mps: float, k_eq: float | None = None
 ) -> FloatArray:
-    """The damped natural frequencies ``|Im λ|``/2π [Hz], ascending, of the linear system."""
+    """The damped natural frequencies ``|Im λ|``/2π [Hz], ascending, of the linear system.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    airspeed_mps : float
+        The airspeed [m/s].
+    k_eq : float or None, optional
+        The equivalent pitch stiffness [1/s²]; None: the linear spring's.
+    """
     k = model.structure.K_phi if k_eq is None else k_eq
     lam = linear_system(model, airspeed_mps, k).eigenvalues()
     return np.sort(np.abs(lam.imag[lam.imag > 0])) / (2 * math.pi)
@@ -174,13 +205,27 @@ def flutter_speed(
 
 
 def divergence_speed(model: Model, k_eq: float | None = None) -> float:
-    """U_D(K_eq) = √(K_eq/Q(1)): where the static pitch stiffness K_eq − Q(U) vanishes (§6.1)."""
+    """U_D(K_eq) = √(K_eq/Q(1)): where the static pitch stiffness K_eq − Q(U) vanishes (§6.1).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    k_eq : float or None, optional
+        The equivalent pitch stiffness [1/s²]; None: the linear spring's.
+    """
     k = model.structure.K_phi if k_eq is None else k_eq
     return math.sqrt(k / aero_stiffness(model, 1.0))
 
 
 def eq20_coefficients(model: Model) -> tuple[float, float, float, float, float, float]:
-    """f1…f6 of the reconstructed eq. (20) (§6.2, D7), from the appendix-literal matrices."""
+    """f1…f6 of the reconstructed eq. (20) (§6.2, D7), from the appendix-literal matrices.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    """
     sysm = linear_system(model, 1.0, 0.0, appendix_literal=True)
     (a11, a12), (a21, a22) = sysm.M
     (b11, b12), (b21, b22) = sysm.C  # C/U at U = 1
@@ -207,6 +252,13 @@ def eq20_flutter_speed(model: Model, k_eq: float | None = None) -> float:
 
     The root is a candidate: cross-check it with :func:`flutter_speed`, since H3 = 0 is
     necessary, not sufficient.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    k_eq : float or None, optional
+        The equivalent pitch stiffness [1/s²]; None: the linear spring's.
     """
     k = model.structure.K_phi if k_eq is None else k_eq
     f1, f2, f3, f4, f5, f6 = eq20_coefficients(model)
@@ -233,6 +285,11 @@ class DescribingFunctionCurve:
         """μ of the stable LCO (the branch beyond the fold, dU_F/dμ > 0) at each airspeed.
 
         Interpolated on the curve's μ grid; nan outside the branch.
+
+        Parameters
+        ----------
+        airspeed_mps : array_like
+            The airspeeds [m/s].
         """
         i = int(np.argmin(self.flutter_mps))
         u, mu = self.flutter_mps[i:], self.mu[i:]
@@ -240,7 +297,15 @@ class DescribingFunctionCurve:
 
 
 def describing_function_curve(model: Model, mu: npt.ArrayLike) -> DescribingFunctionCurve:
-    """Fig. 3's curves: U_F and U_D [m/s] at each amplitude ratio μ, K_eq = δ(μ) K_φ (§6.3)."""
+    """Fig. 3's curves: U_F and U_D [m/s] at each amplitude ratio μ, K_eq = δ(μ) K_φ (§6.3).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    mu : array_like
+        The amplitude ratios μ = A/φ_a.
+    """
     mu = np.asarray(mu, dtype=np.float64)
     k = describing_function(mu) * model.structure.K_phi
     return DescribingFunctionCurve(
@@ -316,6 +381,19 @@ def biased_balance(
     of K_eq ∈ [0, K_φ], denser at small K_eq where it varies fastest, and interpolated.
     (With bias there is no divergence boundary to balance: the mean deflection φ0 grows
     without bound as U → U_D of the linear spring.)
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    theta0_rad : float
+        The collective pitch θ0 [rad].
+    amplitudes_rad : array_like
+        The oscillation amplitudes A [rad].
+    speeds_mps : array_like
+        The airspeed grid the balance is searched on [m/s].
+    stiffness_points : int, optional
+        How many values of K_eq U_F is tabulated on.
     """
     amps = np.asarray(amplitudes_rad, np.float64)
     speeds = np.asarray(speeds_mps, np.float64)

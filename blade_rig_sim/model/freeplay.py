@@ -25,7 +25,15 @@ _BISECTIONS = 40
 
 
 def aero_stiffness(model: Model, airspeed_mps: float) -> float:
-    """Q(U) = −ȳ_ac γ c̄ U²/(2R²) [1/s²], the quasi-steady aerodynamic pitch stiffness (17)."""
+    """Q(U) = −ȳ_ac γ c̄ U²/(2R²) [1/s²], the quasi-steady aerodynamic pitch stiffness (17).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    airspeed_mps : float
+        The airspeed U [m/s].
+    """
     s = model.structure
     return -s.y_ac_bar * s.lock_number * s.c_bar * airspeed_mps**2 / (2.0 * s.radius_m**2)
 
@@ -43,6 +51,13 @@ def restoring_moment(model: Model, phi: npt.ArrayLike) -> FloatArray:
     """M_s(φ)/I_β [1/s²] of the model's structure (freeplay for cases A, C; linear for B).
 
     It is evaluated by the kernel's own :func:`~blade_rig_sim.model.kernel.restoring_moment`.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its structure).
+    phi : array_like
+        The pitch angles φ [rad].
     """
     p = kernel.pack(model, phi_max_rad=math.inf, beta_max_rad=math.inf)
     arr = np.asarray(phi, dtype=np.float64)
@@ -52,7 +67,19 @@ def restoring_moment(model: Model, phi: npt.ArrayLike) -> FloatArray:
 def net_static_moment(
     model: Model, phi: npt.ArrayLike, airspeed_mps: float, theta0_rad: float
 ) -> FloatArray:
-    """Fig. 2: M_net(φ) = M_s(φ) − Q(U)(θ0 + φ); its zeros are the static equilibria."""
+    """Fig. 2: M_net(φ) = M_s(φ) − Q(U)(θ0 + φ); its zeros are the static equilibria.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    phi : array_like
+        The pitch angles φ [rad].
+    airspeed_mps : float
+        The airspeed U [m/s].
+    theta0_rad : float
+        The collective pitch θ0 [rad].
+    """
     phi = np.asarray(phi, dtype=np.float64)
     return restoring_moment(model, phi) - aero_stiffness(model, airspeed_mps) * (theta0_rad + phi)
 
@@ -61,6 +88,15 @@ def static_equilibria(model: Model, airspeed_mps: float, theta0_rad: float) -> l
     """The static equilibria φ_p+, φ_p−, φ_0 that exist (eqs. 16, 17; §5.2), ascending.
 
     Uses the quasi-steady stiffness Q; the flap equation decouples statically.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    airspeed_mps : float
+        The airspeed U [m/s].
+    theta0_rad : float
+        The collective pitch θ0 [rad].
     """
     k = model.structure.K_phi
     q = aero_stiffness(model, airspeed_mps)
@@ -83,7 +119,13 @@ def static_equilibria(model: Model, airspeed_mps: float, theta0_rad: float) -> l
 
 
 def describing_function(mu: npt.ArrayLike) -> FloatArray:
-    """δ(μ) = K_φeq/K_φ of symmetric freeplay at amplitude μ = A/φ_a (§5.3, eq. 18)."""
+    """δ(μ) = K_φeq/K_φ of symmetric freeplay at amplitude μ = A/φ_a (§5.3, eq. 18).
+
+    Parameters
+    ----------
+    mu : array_like
+        The amplitude ratios μ = A/φ_a.
+    """
     m = np.asarray(mu, dtype=np.float64)
     inv = 1.0 / np.maximum(m, 1.0)
     delta = 1.0 - (2.0 / np.pi) * (np.arcsin(inv) + inv * np.sqrt(1.0 - inv * inv))
@@ -97,6 +139,15 @@ def biased_describing_function(
 
     They are the mean moment and the equivalent stiffness, both over I_β [1/s²]. ``phi0`` and
     ``amplitude`` [rad] broadcast; N1 is 0 where A = 0.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its freeplay).
+    phi0 : array_like
+        The mean φ0 [rad].
+    amplitude : array_like
+        The amplitude A [rad].
     """
     phi0, amp = np.broadcast_arrays(np.asarray(phi0, np.float64), np.asarray(amplitude, np.float64))
     psi = np.linspace(0.0, 2.0 * np.pi, _QUADRATURE_POINTS, endpoint=False)
@@ -116,6 +167,19 @@ def mean_balance(
     The root taken is the one on θ0's side, between −θ0 and ±``phi_max_rad`` (for θ0 = 0, the
     symmetric φ0 = 0); nan where there is none (past divergence, Q ≥ K_φ). Bisection, so that
     ``amplitude`` and ``airspeed_mps`` may be arrays of any (broadcast) shape.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    theta0_rad : float
+        The collective pitch θ0 [rad].
+    amplitude : array_like
+        The amplitude A [rad].
+    airspeed_mps : array_like
+        The airspeed U [m/s].
+    phi_max_rad : float, optional
+        The bound of the search for φ0 [rad].
     """
     amp, u = np.broadcast_arrays(np.asarray(amplitude, np.float64),
                                  np.asarray(airspeed_mps, np.float64))

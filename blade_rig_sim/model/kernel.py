@@ -86,12 +86,24 @@ STATE_LABELS_STRIP = ("cl_gamma", "cl_b", "cl_b_dot", "cm_gamma", "cm_b", "cm_b_
 
 
 def n_outputs(n_strips: int) -> int:
-    """Length of a kernel's output vector: three per strip plus the totals."""
+    """Length of a kernel's output vector: three per strip plus the totals.
+
+    Parameters
+    ----------
+    n_strips : int
+        The number of strips.
+    """
     return 3 * n_strips + N_TOTALS
 
 
 def state_labels(model: Model) -> tuple[str, ...]:
-    """The names of ``model``'s state coordinates, in the kernel's order."""
+    """The names of ``model``'s state coordinates, in the kernel's order.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    """
     labels = list(STATE_LABELS_STRUCT)
     if model.aero == "onera":
         for i in range(model.n_strips):
@@ -100,7 +112,13 @@ def state_labels(model: Model) -> tuple[str, ...]:
 
 
 def output_labels(n_strips: int) -> tuple[str, ...]:
-    """The names of the output vector's entries for ``n_strips`` strips."""
+    """The names of the output vector's entries for ``n_strips`` strips.
+
+    Parameters
+    ----------
+    n_strips : int
+        The number of strips.
+    """
     strips = [f"{name}_{i + 1}" for name in STRIP_OUTPUTS for i in range(n_strips)]
     return (*strips, *TOTAL_LABELS)
 
@@ -110,6 +128,11 @@ def output_index(n_strips: int) -> dict[str, int | slice]:
 
     A label of :func:`output_labels` gives its index, a per-strip name (``alpha``, ``cl``, ``cm``)
     the slice of its N strip values.
+
+    Parameters
+    ----------
+    n_strips : int
+        The number of strips.
     """
     index: dict[str, int | slice] = {
         label: i for i, label in enumerate(output_labels(n_strips))}
@@ -122,6 +145,15 @@ def pack(model: Model, *, phi_max_rad: float, beta_max_rad: float) -> FloatArray
     """The parameter vector the kernel reads, from a validated model.
 
     ``model`` is a :class:`~blade_rig_sim.model.params.Model`.
+
+    Parameters
+    ----------
+    model : Model
+        The validated model.
+    phi_max_rad : float
+        The absolute φ beyond which a run has diverged [rad].
+    beta_max_rad : float
+        The absolute β beyond which a run has diverged [rad].
     """
     s, a, o, fp = model.structure, model.airfoil, model.onera, model.freeplay
     n = model.n_strips
@@ -207,27 +239,148 @@ class Kernel(Protocol):
 
     def eval_rhs(self, t: float, tau: float, q: FloatArray, p: FloatArray, u: FloatArray,
                  dq: FloatArray, out: FloatArray, want_out: bool) -> None:
-        """``dq`` = f(t, q, u); ``t`` [s] absolute, ``tau`` [s] into the step."""
+        """``dq`` = f(t, q, u); ``t`` [s] absolute, ``tau`` [s] into the step.
+
+        Parameters
+        ----------
+        t : float
+            Absolute time [s].
+        tau : float
+            Time into the step [s].
+        q : numpy.ndarray
+            The state.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            The inputs (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+        dq : numpy.ndarray
+            Where the derivative is written.
+        out : numpy.ndarray
+            Where the outputs are written (with ``want_out``).
+        want_out : bool
+            Write the outputs too.
+        """
 
     def outputs(self, t: float, q: FloatArray, p: FloatArray, u: FloatArray, dq: FloatArray,
                 out: FloatArray) -> None:
-        """The outputs ``out`` at (t, q) with derivative ``dq``."""
+        """The outputs ``out`` at (t, q) with derivative ``dq``.
+
+        Parameters
+        ----------
+        t : float
+            Absolute time [s].
+        q : numpy.ndarray
+            The state.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            The inputs (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+        dq : numpy.ndarray
+            The state's derivative.
+        out : numpy.ndarray
+            Where the outputs are written.
+        """
 
     def rk4_step(self, t: float, h: float, q: FloatArray, p: FloatArray, u: FloatArray) -> int:
-        """One RK4 step of ``h`` [s] from ``t`` [s], in place on ``q``: OK or DIVERGED."""
+        """One RK4 step of ``h`` [s] from ``t`` [s], in place on ``q``: OK or DIVERGED.
+
+        Parameters
+        ----------
+        t : float
+            Absolute time [s] at the start of the step.
+        h : float
+            The step [s].
+        q : numpy.ndarray
+            The state, stepped in place.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            The inputs (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+        """
 
     def check_state(self, q: FloatArray, p: FloatArray) -> int:
-        """OK, or DIVERGED when ``q`` is not finite, or φ or β is beyond its bound."""
+        """OK, or DIVERGED when ``q`` is not finite, or φ or β is beyond its bound.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            The state.
+        p : numpy.ndarray
+            The packed parameters (their bounds on φ and β).
+        """
 
     def advance(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
                 u: FloatArray) -> int:
-        """``nsteps`` steps of ``dt`` [s] from step ``step0``, in place; the steps taken."""
+        """``nsteps`` steps of ``dt`` [s] from step ``step0``, in place; the steps taken.
+
+        Parameters
+        ----------
+        step0 : int
+            The index of the first step (time is ``step0 · dt``).
+        dt : float
+            The step [s].
+        nsteps : int
+            How many steps.
+        q : numpy.ndarray
+            The state, stepped in place.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            The inputs (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+        """
 
     def run(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
             u: FloatArray, states: FloatArray, derivs: FloatArray, outs: FloatArray) -> int:
-        """As :meth:`advance`, recording every step's state, derivative and outputs."""
+        """As :meth:`advance`, recording every step's state, derivative and outputs.
+
+        Parameters
+        ----------
+        step0 : int
+            The index of the first step (time is ``step0 · dt``).
+        dt : float
+            The step [s].
+        nsteps : int
+            How many steps.
+        q : numpy.ndarray
+            The state, stepped in place.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            The inputs (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+        states : numpy.ndarray
+            Where each step's state is written (nsteps + 1 rows).
+        derivs : numpy.ndarray
+            Where each step's derivative is written.
+        outs : numpy.ndarray
+            Where each step's outputs are written.
+        """
 
     def advance_batch(self, step0: int, dt: float, nsteps: int, q: FloatArray, p: FloatArray,
                       u: FloatArray, div_step: npt.NDArray[np.int64],
                       columns: npt.NDArray[np.int64], x: FloatArray, dx: FloatArray) -> None:
-        """Step a batch (rows of ``q``), marking divergence and keeping the chosen ``columns``."""
+        """Step a batch (rows of ``q``), marking divergence and keeping the chosen ``columns``.
+
+        Parameters
+        ----------
+        step0 : int
+            The index of the first step (time is ``step0 · dt``).
+        dt : float
+            The step [s].
+        nsteps : int
+            How many steps.
+        q : numpy.ndarray
+            The states, one row per trajectory, stepped in place.
+        p : numpy.ndarray
+            The packed parameters (:func:`pack`).
+        u : numpy.ndarray
+            Each row's inputs.
+        div_step : numpy.ndarray
+            Each row's divergence step (−1: alive); rows that diverge are marked, marked rows
+            left alone.
+        columns : numpy.ndarray
+            The state columns to keep (may be empty).
+        x : numpy.ndarray
+            Where the kept columns go, row by step.
+        dx : numpy.ndarray
+            Where their derivatives (RK4's first stage) go.
+        """

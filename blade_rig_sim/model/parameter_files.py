@@ -19,7 +19,15 @@ __all__ = ["MAX_YAML_ALIASES", "flatten", "read_parameter_file", "read_yaml"]
 
 
 def flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
-    """Flatten nested mappings with dotted keys, as ROS 2 parameter files do."""
+    """Flatten nested mappings with dotted keys, as ROS 2 parameter files do.
+
+    Parameters
+    ----------
+    tree : mapping
+        The nested mappings.
+    prefix : str, optional
+        The keys' prefix (the parent's dotted key).
+    """
     out: dict[str, object] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
@@ -54,6 +62,13 @@ def read_yaml(path: str | Path, what: str = "config") -> object:
 
     A missing, unreadable, oversized, non-UTF-8, malformed or alias-bombed file (or one that is not
     a regular file) is one ConfigError.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+    what : str, optional
+        What it is, for the error message.
     """
     path = Path(path)
     try:
@@ -70,7 +85,15 @@ def read_yaml(path: str | Path, what: str = "config") -> object:
 
 
 def read_parameter_file(path: str | Path, node_name: str = "rig_node") -> dict[str, object]:
-    """Read a ROS 2 parameters YAML file: the ``/**`` section, then ``node_name``'s, flattened."""
+    """Read a ROS 2 parameters YAML file: the ``/**`` section, then ``node_name``'s, flattened.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+    node_name : str, optional
+        The node whose section is read after ``/**``'s.
+    """
     path = Path(path)
     doc = read_yaml(path)
     if doc is None:

@@ -223,6 +223,11 @@ class SimConfig:
 
         Only the changed keys are validated again (the rest were when this one was built),
         which is what makes a change between two rig steps cheap.
+
+        Parameters
+        ----------
+        **overrides : ParamValue
+            The new values by flat key (dots written ``__``).
         """
         values = {**self.values, **_validated(dotted(overrides))}
         _check_consistency(values)
@@ -230,7 +235,13 @@ class SimConfig:
 
 
 def dotted(keywords: Mapping[str, object]) -> dict[str, object]:
-    """Keyword arguments as flat keys: a nested key's dots written ``__`` become dots again."""
+    """Keyword arguments as flat keys: a nested key's dots written ``__`` become dots again.
+
+    Parameters
+    ----------
+    keywords : mapping
+        Keyword arguments, dots written ``__``.
+    """
     return {k.replace("__", "."): v for k, v in keywords.items()}
 
 
@@ -240,7 +251,13 @@ def defaults() -> dict[str, ParamValue]:
 
 
 def validate_values(values: Mapping[str, object]) -> dict[str, ParamValue]:
-    """Validate a flat mapping of model keys (missing keys take their default)."""
+    """Validate a flat mapping of model keys (missing keys take their default).
+
+    Parameters
+    ----------
+    values : mapping
+        Values by flat model key.
+    """
     out = {**defaults(), **_validated(values)}
     _check_consistency(out)
     return out
@@ -320,7 +337,13 @@ def _check_consistency(v: Mapping[str, ParamValue]) -> None:
 
 
 def config_from_values(values: Mapping[str, object]) -> SimConfig:
-    """Build a :class:`SimConfig` from a flat mapping, validating every key."""
+    """Build a :class:`SimConfig` from a flat mapping, validating every key.
+
+    Parameters
+    ----------
+    values : mapping
+        Values by flat key.
+    """
     return _built(validate_values(values))
 
 

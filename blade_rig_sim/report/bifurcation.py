@@ -76,7 +76,19 @@ class Diagram:
     @classmethod
     def of(cls, parameter: str, values: FloatArray, direction: Direction,
            res: SweepResult) -> Diagram:
-        """The diagram of a sweep's rows, one per value."""
+        """The diagram of a sweep's rows, one per value.
+
+        Parameters
+        ----------
+        parameter : str
+            The swept parameter's name.
+        values : numpy.ndarray
+            Its value at each row.
+        direction : str
+            ``up`` or ``down``: the way the sweep continued from row to row.
+        res : SweepResult
+            The sweep's result.
+        """
         return cls(parameter, values, direction,
                    "external" if bool(res.forced.all()) else "maxima", res.sec_phi,
                    res.sec_phi_dot, res.sec_n, res.lyapunov_per_s, res.mu,
@@ -92,7 +104,13 @@ class Diagram:
         return out
 
     def first(self, motion: str) -> float | None:
-        """The first value (along the parameter) with class ``motion``, or None."""
+        """The first value (along the parameter) with class ``motion``, or None.
+
+        Parameters
+        ----------
+        motion : str
+            A motion class (§7.3).
+        """
         return next((float(v) for v, c in zip(self.values, self.classes, strict=True)
                      if c == motion), None)
 
@@ -132,6 +150,11 @@ class Bifurcation:
         """The numbers :func:`~blade_rig_sim.report.figures.bifurcation_diagram` draws.
 
         ``mark`` is a value to mark (a claim's setting), in the parameter's unit.
+
+        Parameters
+        ----------
+        mark : float or None, optional
+            A value to mark (a claim's setting), in the parameter's unit; None: none.
         """
         branches = {}
         for d in self.diagrams:
@@ -143,7 +166,13 @@ class Bifurcation:
                 "threshold_per_s": DEFAULTS.lyapunov_threshold_per_s, "mark": mark}
 
     def save(self, out: Path) -> list[Path]:
-        """Write ``bifurcation.npz`` (every array, labelled) and ``bifurcation.json`` to ``out``."""
+        """Write ``bifurcation.npz`` (every array, labelled) and ``bifurcation.json`` to ``out``.
+
+        Parameters
+        ----------
+        out : Path
+            The directory.
+        """
         import json
 
         out.mkdir(parents=True, exist_ok=True)

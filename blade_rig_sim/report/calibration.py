@@ -60,7 +60,13 @@ class Variant:
         return math.sqrt(sum(x * x for x in logs) / len(logs))
 
     def keeps_c2(self, onset_a_mps: float) -> bool:
-        """Whether case C's LCO onset stays above case A's ``onset_a_mps`` [m/s] (claim C2)."""
+        """Whether case C's LCO onset stays above case A's ``onset_a_mps`` [m/s] (claim C2).
+
+        Parameters
+        ----------
+        onset_a_mps : float
+            Case A's LCO onset [m/s].
+        """
         return self.onset_mps > onset_a_mps
 
 
@@ -86,6 +92,13 @@ def onset(result: SweepResult, speeds: FloatArray) -> float:
     """The lowest speed whose row is an LCO.
 
     By :attr:`~blade_rig_sim.report.sweeps.SweepResult.lco`; infinity when none is.
+
+    Parameters
+    ----------
+    result : SweepResult
+        A sweep over ``speeds``, one row each.
+    speeds : numpy.ndarray
+        The airspeeds of its rows [m/s].
     """
     return float(speeds[result.lco].min(initial=np.inf))
 
@@ -100,7 +113,17 @@ def _job(config: SimConfig, speeds: FloatArray, arithmetic: Arithmetic) -> Sweep
 
 def grid(sigma_m: npt.ArrayLike, alpha_m: npt.ArrayLike,
          e2: npt.ArrayLike) -> list[tuple[float, float, float]]:
-    """Every (σ_m, α_m, e2) combination of the three axes."""
+    """Every (σ_m, α_m, e2) combination of the three axes.
+
+    Parameters
+    ----------
+    sigma_m : array_like
+        The σ_m axis.
+    alpha_m : array_like
+        The α_m axis.
+    e2 : array_like
+        The e2 axis.
+    """
     axes = (np.atleast_1d(np.asarray(g, np.float64)).tolist() for g in (sigma_m, alpha_m, e2))
     return list(itertools.product(*axes))
 
@@ -114,6 +137,21 @@ def calibrate(
 
     ``base`` holds further parameter overrides (flat keys) for every run; ``arithmetic`` is the
     sweeps' (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
+
+    Parameters
+    ----------
+    variants : sequence of tuple
+        The (σ_m, α_m, e2) of each variant.
+    speeds_mps : array_like
+        The airspeeds the onsets are searched on [m/s].
+    base : mapping or None, optional
+        Model values every variant starts from; None: the preset's.
+    client : dask.distributed.Client or None, optional
+        The workers to run on; None: this process.
+    progress : bool, optional
+        Show a progress bar.
+    arithmetic : {"exact", "fused"}, optional
+        ``exact`` or ``fused``.
     """
     common = {**(base or {}), **UNFORCED}
     speeds = np.asarray(speeds_mps, np.float64)

@@ -36,7 +36,13 @@ A2_MU = 1.979
 
 
 def fig2(rep: Report) -> None:
-    """Fig. 2: the net static moment with freeplay against φ, at four speeds and two θ0."""
+    """Fig. 2: the net static moment with freeplay against φ, at four speeds and two θ0.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     model = rep.preset("A").model
     phi = np.radians(np.linspace(-4, 4, 801))
     panels = {theta0: {u: net_static_moment(model, phi, u, math.radians(theta0))
@@ -81,7 +87,13 @@ def _df_curve(rep: Report) -> flutter.DescribingFunctionCurve:
 
 
 def fig3(rep: Report) -> None:
-    """DF curves and time-integration LCO points, cases A and C."""
+    """DF curves and time-integration LCO points, cases A and C.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     model = rep.preset("A").model
     curve = _df_curve(rep)
     mu = curve.mu
@@ -129,7 +141,13 @@ def _stable_branch(hb: flutter.BiasedBalance, u_linear: float) -> tuple[
 
 
 def fig5(rep: Report) -> None:
-    """Biased harmonic balance at θ0 = 3° (§6.4) with time-integration points, cases A and C."""
+    """Biased harmonic balance at θ0 = 3° (§6.4) with time-integration points, cases A and C.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     model = rep.preset("A").model
     theta0 = math.radians(3.0)
     amps = np.radians(np.geomspace(0.02, 25.0, 40 if rep.quick else 120))
@@ -206,7 +224,13 @@ def _search_a2(rep: Report) -> Finding:
 
 
 def fig4(rep: Report) -> None:
-    """Fig. 4: case A unforced below and above flutter (claim A2)."""
+    """Fig. 4: case A unforced below and above flutter (claim A2).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     results, panels = {}, []
     for u in (9.5, 20.0):
         rec = rep.trajectory("A", 40.0, airspeed_mps=u, initial__phi_rad=0.1, **UNFORCED)
@@ -247,19 +271,40 @@ def forced_run(rep: Report, case: Case, **kw: ParamValue) -> tuple[
     """110 s of a forced run from rest, as in Figs. 6 and 8.
 
     The recording, its external-clock section and its §7.3 class.
+
+    Parameters
+    ----------
+    rep : Report
+        The report (its overrides and cache).
+    case : str
+        ``A``, ``B`` or ``C``.
+    **kw : ParamValue
+        Settings of the run beyond the preset's, by flat key.
     """
     rec = rep.trajectory(case, 110.0, initial__phi_rad=0.0, initial__phi_dot_radps=0.0, **kw)
     return rec, external_section(rec), classify(rec)
 
 
 def last_phase_plane(rec: Recording) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """φ [deg] and φ' [rad/s] over a forced run's last 5 s (the left panel of Figs. 6, 8)."""
+    """φ [deg] and φ' [rad/s] over a forced run's last 5 s (the left panel of Figs. 6, 8).
+
+    Parameters
+    ----------
+    rec : Recording
+        The forced run.
+    """
     w = rec.last(5.0)
     return rec.phi[w] * DEG, rec.phi_dot[w]
 
 
 def fig6(rep: Report) -> None:
-    """Fig. 6: case A forced at U = 8 m/s, θs = 1.5°, 10 Hz (claim A4)."""
+    """Fig. 6: case A forced at U = 8 m/s, θs = 1.5°, 10 Hz (claim A4).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     rec, sec, summary = forced_run(rep, "A", airspeed_mps=8.0, theta0_deg=0.0, theta_s_deg=1.5,
                                    freq_hz=10.0)
     rep.figure("fig06_forced_case_a", "Fig. 6 — case A forced, U = 8, θs = 1.5°, 10 Hz",

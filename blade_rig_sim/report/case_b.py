@@ -26,7 +26,13 @@ LINEARISED_BOUNDARY = ((0, 4, 8, 10, 11, 12, 13, 14, 16),
 
 
 def fig7(rep: Report) -> None:
-    """Case B: lowest airspeed with a sustained oscillation from a small disturbance, vs θ0."""
+    """Case B: lowest airspeed with a sustained oscillation from a small disturbance, vs θ0.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     thetas = np.arange(0.0, 17.0, 4.0 if rep.quick else 1.0)
     speeds = np.arange(14.0, 34.0, 1.0 if rep.quick else 0.5)
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
@@ -46,7 +52,13 @@ def fig7(rep: Report) -> None:
 
 
 def fig8(rep: Report) -> None:
-    """Fig. 8: case B forced at U = 20.4 m/s, θ0 = 7.8°, θs = 3°, 11 Hz (claim B2)."""
+    """Fig. 8: case B forced at U = 20.4 m/s, θ0 = 7.8°, θs = 3°, 11 Hz (claim B2).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     rec, sec, summary = forced_run(rep, "B", airspeed_mps=20.4, theta0_deg=7.8, theta_s_deg=3.0,
                                    freq_hz=11.0)
     rep.figure("fig08_case_b_forced", "Fig. 8 — case B, U = 20.4, θ0 = 7.8°, θs = 3°, 11 Hz",
@@ -81,6 +93,11 @@ def check_34hz(rep: Report) -> None:
     The stall model's undamped frequency √r·U/(2πb), √r = √r0 + r2·ΔC_l², at the paper's α = 28° and
     U = 20.4 m/s, from the report's own configuration (its ONERA set, its airfoil and chord): a
     change of any of them can move the verdict.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the check goes into.
     """
     model = rep.preset("B").model
     dcl = float(static_curves(math.radians(28.0), model.airfoil).dcl)

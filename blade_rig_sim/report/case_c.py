@@ -43,7 +43,13 @@ __all__ = ["c1", "fig9", "fig10_11", "fig12_15", "fig13_14"]
 
 
 def fig9(rep: Report) -> None:
-    """Fig. 9: case C's motion over θ0 × U, unforced (claim C3)."""
+    """Fig. 9: case C's motion over θ0 × U, unforced (claim C3).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figure and its claims go into.
+    """
     thetas = np.arange(0.0, 17.0, 2.0 if rep.quick else 1.0)
     speeds = np.array([10.0, 14.0, 18.0, 22.0])
     tt, uu = np.meshgrid(thetas, speeds, indexing="ij")
@@ -87,7 +93,13 @@ def _ic_map(rep: Report, name: str, title: str, cfg: SimConfig, x: str, y: str,
 
 
 def fig10_11(rep: Report) -> None:
-    """Figs. 10 and 11: case C's initial-condition maps at U = 12 m/s (claim C4)."""
+    """Figs. 10 and 11: case C's initial-condition maps at U = 12 m/s (claim C4).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figures and their claims go into.
+    """
     cfg = rep.preset("C", airspeed_mps=12.0, theta0_deg=1.0, theta_s_deg=1.5, freq_hz=11.0)
     windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.8, 80.0)}
     pitch = _ic_map(rep, "fig10_ic_map_pitch", "Fig. 10 — case C IC map, pitch (U = 12)", cfg,
@@ -115,7 +127,13 @@ def _c8(maps: dict[str, dict[str, float]]) -> bool:
 
 
 def fig13_14(rep: Report) -> None:
-    """Figs. 13 and 14: case C's initial-condition maps at U = 16 m/s, θ0 = 9° (claim C6)."""
+    """Figs. 13 and 14: case C's initial-condition maps at U = 16 m/s, θ0 = 9° (claim C6).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figures and their claims go into.
+    """
     cfg = rep.preset("C", airspeed_mps=16.0, theta0_deg=9.0, theta_s_deg=3.0, freq_hz=11.0)
     windows = {"pitch": ("phi", "phi_dot", 0.8, 80.0), "flap": ("beta", "beta_dot", 0.4, 40.0)}
     pitch = _ic_map(rep, "fig13_ic_map_pitch", "Fig. 13 — case C IC map, pitch (U = 16, "
@@ -136,7 +154,13 @@ def fig13_14(rep: Report) -> None:
 
 
 def fig12_15(rep: Report) -> None:
-    """Figs. 12 and 15: case C's single runs from the paper's initial conditions (claims C5, C7)."""
+    """Figs. 12 and 15: case C's single runs from the paper's initial conditions (claims C5, C7).
+
+    Parameters
+    ----------
+    rep : Report
+        The report the figures and their claims go into.
+    """
     for fig_id, claim_id, phi0, phid0, cfg_kw, expect in (
         ("fig12", "C5", 0.1, -5.0, {"airspeed_mps": 12.0, "theta0_deg": 1.0,
                                      "theta_s_deg": 1.5}, 2200),
@@ -178,6 +202,11 @@ def c1(rep: Report) -> None:
 
     With ``sensitivity``, the σ_m × α_m × e2 grid of :mod:`blade_rig_sim.report.calibration` over
     MODEL.md's ranges, ranked by closeness to C1.
+
+    Parameters
+    ----------
+    rep : Report
+        The report the claim goes into.
     """
     used = current_calibration(rep).variants[0]
     (phi1, ref1), (phi2, ref2) = calibration.C1_POINTS

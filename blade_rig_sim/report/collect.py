@@ -90,6 +90,22 @@ class Report:
 
         One that differs and has a ``search`` gets the nearest setting where the paper's behaviour
         appears (verdict ``reproduced-at-offset``), or "not found".
+
+        Parameters
+        ----------
+        cid : str
+            The claim's id (``A1`` …).
+        statement : str
+            What the paper claims.
+        ok : bool or None
+            Whether it is reproduced; None: not evaluated.
+        detail : str, optional
+            What was found, in words.
+        search : callable or None, optional
+            Finds the nearest setting where the paper's behaviour appears (for a claim that
+            differs); None: no search.
+        **ours : object
+            The numbers found, by name.
         """
         verdict = "not evaluated" if ok is None else ("reproduced" if ok else "differs")
         found = search() if search is not None and ok is False else None
@@ -100,7 +116,19 @@ class Report:
                                  None if found is None else plain(found.as_dict())))
 
     def figure(self, name: str, title: str, fig: Figure, grid: str = "") -> None:
-        """Save ``fig`` as ``name``.png under its ``title``, and list it."""
+        """Save ``fig`` as ``name``.png under its ``title``, and list it.
+
+        Parameters
+        ----------
+        name : str
+            The PNG's name, without suffix.
+        title : str
+            Its title in the report.
+        fig : matplotlib.figure.Figure
+            The figure.
+        grid : str, optional
+            The grid it was computed on, in words.
+        """
         path = self.out / f"{name}.png"
         fig.suptitle(title)
         with atomic_output(path) as tmp:
@@ -110,24 +138,65 @@ class Report:
             self.grids.setdefault(name, []).append(grid)
 
     def preset(self, case: Case, **kw: ParamValue) -> SimConfig:
-        """The case with the report's overrides, then the figure's own settings."""
+        """The case with the report's overrides, then the figure's own settings.
+
+        Parameters
+        ----------
+        case : str
+            ``A``, ``B`` or ``C``.
+        **kw : ParamValue
+            The figure's own settings, by flat key.
+        """
         return preset(case, **{**self.overrides, **kw})
 
     def trajectory(self, case: Case, duration: float, **kw: ParamValue) -> Recording:
-        """One run of ``case``'s preset (with ``kw``) for ``duration`` [s], as a recording."""
+        """One run of ``case``'s preset (with ``kw``) for ``duration`` [s], as a recording.
+
+        Parameters
+        ----------
+        case : str
+            ``A``, ``B`` or ``C``.
+        duration : float
+            The run's length [s].
+        **kw : ParamValue
+            Its settings beyond the preset's, by flat key.
+        """
         return Recording.from_trajectory(simulate(self.preset(case, **kw), duration))
 
     def sweep(self, config: SimConfig, **kw: Any) -> SweepResult:
-        """One sweep job of ``config``, run."""
+        """One sweep job of ``config``, run.
+
+        Parameters
+        ----------
+        config : SimConfig
+            The configuration swept.
+        **kw : object
+            The job's settings and rows (:meth:`SweepJob.of
+            <blade_rig_sim.report.sweeps.SweepJob.of>`).
+        """
         return self.sweeps([SweepJob.of(config, **kw)])[0]
 
     def sweeps(self, jobs: list[SweepJob]) -> list[SweepResult]:
-        """Run sweep jobs in the report's arithmetic, on its dask client when it has one."""
+        """Run sweep jobs in the report's arithmetic, on its dask client when it has one.
+
+        Parameters
+        ----------
+        jobs : list of SweepJob
+            The jobs.
+        """
         return run([replace(job, arithmetic=self.arithmetic) for job in jobs],
                    client=self.client, progress=self.progress)
 
     def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
-        """``compute()`` once per report (results that two figures share)."""
+        """``compute()`` once per report (results that two figures share).
+
+        Parameters
+        ----------
+        key : object
+            The result's key (hashable).
+        compute : callable
+            Computes it.
+        """
         if key not in self._memo:
             self._memo[key] = compute()
         return self._memo[key]
@@ -137,6 +206,11 @@ def plain(d: dict[str, Any]) -> dict[str, Any]:
     """``d`` in the form JSON takes.
 
     Numbers rounded to 5 decimals, non-finite ones ``None``, arrays as lists.
+
+    Parameters
+    ----------
+    d : dict
+        Values that may be numpy scalars, arrays or tuples.
     """
     def conv(v: Any) -> Any:
         if isinstance(v, (np.floating, float)):
@@ -159,6 +233,11 @@ def current_calibration(rep: Report) -> calibration.Calibration:
     """C1 amplitudes and C2's LCO onsets with the report's own ONERA constants.
 
     Computed once, for Fig. 3's C2 and for C1.
+
+    Parameters
+    ----------
+    rep : Report
+        The report (its ONERA constants).
     """
     values = rep.preset("C").values
     sigma_m, alpha_m, e2 = (float(values[k]) for k in calibration.KEYS)
@@ -173,5 +252,11 @@ def current_calibration(rep: Report) -> calibration.Calibration:
 
 
 def lco_speeds(rep: Report) -> npt.NDArray[np.float64]:
-    """The airspeeds [m/s] of the LCO figures (3, 5) and of the calibration's onsets."""
+    """The airspeeds [m/s] of the LCO figures (3, 5) and of the calibration's onsets.
+
+    Parameters
+    ----------
+    rep : Report
+        The report (quick or full).
+    """
     return np.arange(9.0, 25.0, 1.0 if rep.quick else 0.5)

@@ -35,13 +35,31 @@ _CLASS_NAMES = ["periodic/static", "chaotic", "divergent", "quasi-periodic/other
 
 
 def subplots(*grid: int, figsize: tuple[float, float], **kw: Any) -> tuple[Figure, Any]:
-    """A figure of its own in constrained layout, and ``Figure.subplots(*grid, **kw)``."""
+    """A figure of its own in constrained layout, and ``Figure.subplots(*grid, **kw)``.
+
+    Parameters
+    ----------
+    *grid : int
+        Rows and columns, as ``Figure.subplots`` takes them.
+    figsize : tuple
+        The figure's size [in].
+    **kw : object
+        Further arguments of ``Figure.subplots``.
+    """
     fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.subplots(*grid, **kw)
 
 
 def static_moment(phi_deg: Array, panels: Mapping[float, Mapping[float, Array]]) -> Figure:
-    """Fig. 2: the net static moment [1/s²] against φ, per θ0 [deg] (a panel) and U [m/s]."""
+    """Fig. 2: the net static moment [1/s²] against φ, per θ0 [deg] (a panel) and U [m/s].
+
+    Parameters
+    ----------
+    phi_deg : numpy.ndarray
+        The pitch angles [deg].
+    panels : mapping
+        The net static moment [1/s²] by U [m/s], by θ0 [deg].
+    """
     fig, axes = subplots(1, len(panels), figsize=(11, 4.5))
     for ax, (theta0, curves) in zip(axes, panels.items(), strict=True):
         for u, moment in curves.items():
@@ -59,7 +77,21 @@ def _lco_points(ax: Any, points: LcoPoints) -> None:
 
 def flutter_vs_mu(mu: Array, flutter_mps: Array, divergence_mps: Array, points: LcoPoints,
                   linear_flutter_mps: float) -> Figure:
-    """Fig. 3: the describing function's U_F and U_D against μ, with LCO points."""
+    """Fig. 3: the describing function's U_F and U_D against μ, with LCO points.
+
+    Parameters
+    ----------
+    mu : numpy.ndarray
+        The amplitude ratios μ.
+    flutter_mps : numpy.ndarray
+        U_F at each [m/s].
+    divergence_mps : numpy.ndarray
+        U_D at each [m/s].
+    points : mapping
+        The time-integration LCO points: (U [m/s], μ) by case.
+    linear_flutter_mps : float
+        The linear flutter speed [m/s].
+    """
     fig, ax = subplots(figsize=(8, 5.5))
     ax.plot(flutter_mps, mu, label="U_F (describing function)")
     ax.plot(divergence_mps, mu, label="U_D (describing function)")
@@ -74,7 +106,25 @@ def flutter_vs_mu(mu: Array, flutter_mps: Array, divergence_mps: Array, points: 
 def biased_balance(hb_mps: Array, hb_mu: Array, branch_mps: Array, branch_mu: Array,
                    points: LcoPoints, linear_flutter_mps: float,
                    divergence_mps: float) -> Figure:
-    """Fig. 5: the biased harmonic balance's solutions and stable branch, with LCO points."""
+    """Fig. 5: the biased harmonic balance's solutions and stable branch, with LCO points.
+
+    Parameters
+    ----------
+    hb_mps : numpy.ndarray
+        The airspeeds of the harmonic balance's solutions [m/s].
+    hb_mu : numpy.ndarray
+        Their amplitude ratios μ.
+    branch_mps : numpy.ndarray
+        The airspeeds of its stable branch [m/s].
+    branch_mu : numpy.ndarray
+        Its amplitude ratios μ.
+    points : mapping
+        The time-integration LCO points: (U [m/s], μ) by case.
+    linear_flutter_mps : float
+        The linear flutter speed [m/s].
+    divergence_mps : float
+        The divergence speed [m/s].
+    """
     fig, ax = subplots(figsize=(8, 5.5))
     ax.plot(hb_mps, hb_mu, ".", ms=3, color="tab:blue",
             label="harmonic balance with bias: U_F(N1) = U")
@@ -92,7 +142,13 @@ def biased_balance(hb_mps: Array, hb_mu: Array, branch_mps: Array, branch_mu: Ar
 
 
 def phase_planes(panels: Sequence[tuple[str, Array, Array]]) -> Figure:
-    """Fig. 4: pitch phase planes, one panel per (title, φ [deg], φ' [rad/s])."""
+    """Fig. 4: pitch phase planes, one panel per (title, φ [deg], φ' [rad/s]).
+
+    Parameters
+    ----------
+    panels : sequence of tuple
+        (title, φ [deg], φ' [rad/s]) of each panel.
+    """
     fig, axes = subplots(1, len(panels), figsize=(11, 5))
     for ax, (title, phi_deg, phi_dot) in zip(axes, panels, strict=True):
         ax.plot(phi_deg, phi_dot, lw=0.5)
@@ -102,7 +158,21 @@ def phase_planes(panels: Sequence[tuple[str, Array, Array]]) -> Figure:
 
 def forced_run(phi_deg: Array, phi_dot: Array, section: tuple[Array, Array],
                labels: tuple[str, str], colour: str | None = None) -> Figure:
-    """Figs. 6, 8: the pitch phase plane of the last 5 s, and the external-clock section."""
+    """Figs. 6, 8: the pitch phase plane of the last 5 s, and the external-clock section.
+
+    Parameters
+    ----------
+    phi_deg : numpy.ndarray
+        φ over the last 5 s [deg].
+    phi_dot : numpy.ndarray
+        φ' over the last 5 s [rad/s].
+    section : tuple
+        The external-clock section's (φ [deg], φ' [rad/s]).
+    labels : tuple
+        The two panels' titles.
+    colour : str or None, optional
+        The section points' colour; None: the default.
+    """
     fig, axes = subplots(1, 2, figsize=(11, 5))
     axes[0].plot(phi_deg, phi_dot, lw=0.4)
     axes[0].set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title="pitch phase plane, last 5 s")
@@ -114,7 +184,17 @@ def forced_run(phi_deg: Array, phi_dot: Array, section: tuple[Array, Array],
 
 def boundary_vs_theta0(theta0_deg: Array, boundary_mps: Array,
                        reference: tuple[Sequence[float], Sequence[float]]) -> Figure:
-    """Fig. 7: case B's instability boundary against θ0, with the linearised reference."""
+    """Fig. 7: case B's instability boundary against θ0, with the linearised reference.
+
+    Parameters
+    ----------
+    theta0_deg : numpy.ndarray
+        The collective pitch of each boundary point [deg].
+    boundary_mps : numpy.ndarray
+        The boundary's airspeed there [m/s].
+    reference : tuple
+        The linearised reference: (θ0 [deg], U [m/s]).
+    """
     fig, ax = subplots(figsize=(7, 5))
     ax.plot(theta0_deg, boundary_mps, "o-", label="time integration (this rig)")
     ax.plot(*reference, "s--", mfc="none", label="linearised boundary (MODEL.md §9.1)")
@@ -125,7 +205,19 @@ def boundary_vs_theta0(theta0_deg: Array, boundary_mps: Array,
 
 def mu_vs_theta0(theta0_deg: Array, speeds_mps: Array, mu: Array,
                  oscillating: npt.NDArray[np.bool_]) -> Figure:
-    """Fig. 9: μ against θ0 per airspeed (columns of ``mu``), LCOs marked."""
+    """Fig. 9: μ against θ0 per airspeed (columns of ``mu``), LCOs marked.
+
+    Parameters
+    ----------
+    theta0_deg : numpy.ndarray
+        The collective pitch of each row [deg].
+    speeds_mps : numpy.ndarray
+        The airspeed of each column [m/s].
+    mu : numpy.ndarray
+        μ [θ0, U].
+    oscillating : numpy.ndarray
+        Where the motion is an LCO [θ0, U].
+    """
     fig, ax = subplots(figsize=(8, 5))
     for j, u in enumerate(speeds_mps):
         line = ax.plot(theta0_deg, np.where(np.isfinite(mu[:, j]), mu[:, j], np.nan), "-",
@@ -138,7 +230,19 @@ def mu_vs_theta0(theta0_deg: Array, speeds_mps: Array, mu: Array,
 
 
 def ic_map(gx: Array, gy: Array, kind: npt.NDArray[np.int64], labels: tuple[str, str]) -> Figure:
-    """Figs. 10, 11, 13, 14: the class of each initial condition (``kind`` on the grid)."""
+    """Figs. 10, 11, 13, 14: the class of each initial condition (``kind`` on the grid).
+
+    Parameters
+    ----------
+    gx : numpy.ndarray
+        The grid's first initial condition.
+    gy : numpy.ndarray
+        The grid's second initial condition.
+    kind : numpy.ndarray
+        The class of each cell (:func:`~blade_rig_sim.report.searches.map_kinds`).
+    labels : tuple
+        The two axes' labels.
+    """
     fig, ax = subplots(figsize=(6.5, 5.5))
     cmap = ListedColormap(list(CLASS_COLOURS.values()))
     ax.pcolormesh(gx, gy, kind.reshape(gy.size, gx.size), cmap=cmap, vmin=-0.5, vmax=3.5,
@@ -150,7 +254,15 @@ def ic_map(gx: Array, gy: Array, kind: npt.NDArray[np.int64], labels: tuple[str,
 
 
 def section(phi_deg: Array, phi_dot: Array) -> Figure:
-    """Figs. 12, 15: the internal-clock section's points."""
+    """Figs. 12, 15: the internal-clock section's points.
+
+    Parameters
+    ----------
+    phi_deg : numpy.ndarray
+        φ of the section points [deg].
+    phi_dot : numpy.ndarray
+        φ' of the section points [rad/s].
+    """
     fig, ax = subplots(figsize=(6.5, 5))
     ax.plot(phi_deg, phi_dot, ".", ms=2)
     ax.set(xlabel="φ [deg]", ylabel="φ' [rad/s]", title=f"{phi_deg.size} points")
@@ -163,6 +275,15 @@ def limiting(speeds_mps: Array, theta0_deg: Sequence[float],
 
     Per stall-law variant and θ0 (a panel), the largest μ over U (``amplitude[θ0, U]``) and where
     every run diverged (``dead[θ0, U]``, × at the top).
+
+    Parameters
+    ----------
+    speeds_mps : numpy.ndarray
+        The airspeeds [m/s].
+    theta0_deg : sequence of float
+        The collective pitch of each panel [deg].
+    variants : mapping
+        (largest μ, every run diverged), each [θ0, U], by stall-law variant.
     """
     fig, axes = subplots(1, len(theta0_deg), figsize=(15, 4.8), sharey=True)
     for label, (amplitude, dead) in variants.items():
@@ -181,6 +302,19 @@ def sensitivity(sigma_m: Array, alpha_m: Array, e2: Array, error: Array,
     """C1's error over σ_m × α_m, one panel per e2.
 
     ``error[e2, α_m, σ_m]``, each cell's ``notes`` written on it.
+
+    Parameters
+    ----------
+    sigma_m : numpy.ndarray
+        The σ_m axis.
+    alpha_m : numpy.ndarray
+        The α_m axis.
+    e2 : numpy.ndarray
+        The e2 axis (one panel each).
+    error : numpy.ndarray
+        C1's error [e2, α_m, σ_m].
+    notes : sequence of sequence of sequence of str
+        The text written on each cell [e2][α_m][σ_m].
     """
     fig, axes = subplots(1, e2.size, figsize=(4.5 * e2.size, 4.2), squeeze=False)
     extent = ((sigma_m[0], sigma_m[-1], alpha_m[0], alpha_m[-1])
@@ -219,6 +353,21 @@ def bifurcation_diagram(
     ``branches`` maps a direction to (parameter per point, φ [deg] per point, λ1 per value);
     ``bands`` are (class, first, last value) runs of the first branch, drawn behind both
     panels; ``mark`` is the claim's setting.
+
+    Parameters
+    ----------
+    label : str
+        The parameter's axis label.
+    values : numpy.ndarray
+        The parameter's values.
+    branches : mapping
+        (parameter per point, φ [deg] per point, λ1 per value) by direction.
+    bands : sequence of tuple
+        (class, first, last value) runs of the first branch.
+    threshold_per_s : float
+        The λ1 above which a run is chaotic [1/s].
+    mark : float or None, optional
+        The claim's setting, marked; None: none.
     """
     fig, (top, bottom) = subplots(2, 1, figsize=(10, 7), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 1]})

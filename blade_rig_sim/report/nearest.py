@@ -50,7 +50,19 @@ class Neighbourhood:
     @classmethod
     def of_search(cls, search: Search, paper: Mapping[str, float],
                   units: Mapping[str, float], note: str) -> Neighbourhood:
-        """The candidates of a refining search: its coarse grid and its refined lines."""
+        """The candidates of a refining search: its coarse grid and its refined lines.
+
+        Parameters
+        ----------
+        search : Search
+            The refining search.
+        paper : mapping
+            The paper's setting, by coordinate.
+        units : mapping
+            Each coordinate's unit length (distances are measured in them).
+        note : str
+            What the candidates are, in words.
+        """
         return cls(search.coords, paper, units, note, search.spacing, search.refined)
 
     def grid_spacing(self) -> dict[str, float]:
@@ -134,7 +146,15 @@ class Finding:
 
 
 def nearest(where: Neighbourhood, appears: npt.ArrayLike) -> Finding:
-    """The nearest candidate of ``where`` at which ``appears`` is true."""
+    """The nearest candidate of ``where`` at which ``appears`` is true.
+
+    Parameters
+    ----------
+    where : Neighbourhood
+        The candidates and the paper's setting.
+    appears : array_like
+        Whether the paper's behaviour appears, per candidate.
+    """
     ok = np.asarray(appears, dtype=bool)
     if ok.shape != (where.size(),):
         raise ValueError(f"need one verdict per candidate ({where.size()}), got {ok.shape}")
@@ -151,5 +171,13 @@ def nearest(where: Neighbourhood, appears: npt.ArrayLike) -> Finding:
 
 
 def with_evidence(finding: Finding, **evidence: Any) -> Finding:
-    """``finding`` with the found candidate's evidence (class, λ1, section points …)."""
+    """``finding`` with the found candidate's evidence (class, λ1, section points …).
+
+    Parameters
+    ----------
+    finding : Finding
+        The finding.
+    **evidence : object
+        What the found candidate shows, by name.
+    """
     return replace(finding, evidence=dict(evidence))

@@ -26,7 +26,21 @@ __all__ = ["FLOOR", "MAX_REFINED", "MAX_REFINED_WITH_ICS", "MIN_CHAOTIC_CELLS", 
 
 def around(centre: float, step: float, reach: float, lo: float = -math.inf,
             hi: float = math.inf) -> npt.NDArray[np.float64]:
-    """centre, centre ± step, … up to ± reach, kept within [lo, hi]."""
+    """centre, centre ± step, … up to ± reach, kept within [lo, hi].
+
+    Parameters
+    ----------
+    centre : float
+        The centre value.
+    step : float
+        The spacing.
+    reach : float
+        The farthest offset from ``centre``.
+    lo : float, optional
+        The least value kept.
+    hi : float, optional
+        The largest value kept.
+    """
     k = np.arange(-round(reach / step), round(reach / step) + 1)
     values = np.round(centre + k * step, 6)
     return values[(values >= lo - 1e-9) & (values <= hi + 1e-9)]
@@ -40,7 +54,15 @@ THETA0_RANGE_DEG = (0.0, 16.0)
 
 
 def theta0_axis(paper_deg: float, step: float) -> npt.NDArray[np.float64]:
-    """The whole θ0 range of the paper's forced figures every ``step``, and the paper's θ0."""
+    """The whole θ0 range of the paper's forced figures every ``step``, and the paper's θ0.
+
+    Parameters
+    ----------
+    paper_deg : float
+        The paper's θ0 [deg].
+    step : float
+        The spacing [deg].
+    """
     return np.union1d(np.arange(THETA0_RANGE_DEG[0], THETA0_RANGE_DEG[1] + 1e-9, step),
                       [paper_deg])
 
@@ -64,6 +86,23 @@ def swept_search(rep: Report, cfg: SimConfig, axes: Mapping[str, npt.ArrayLike],
 
     Each run is ``duration_s`` long with a 10 s transient, λ1 where its section does not
     decide; the result's rows are the search's points, coarse then refined.
+
+    Parameters
+    ----------
+    rep : Report
+        The report.
+    cfg : SimConfig
+        The configuration swept.
+    axes : mapping
+        The coarse grid's values, by coordinate.
+    rows : callable
+        Maps coordinates to the sweep's rows.
+    floor : mapping
+        The finest spacing refined to, by coordinate.
+    duration_s : float
+        Each run's length [s].
+    max_points : int, optional
+        The most points the search takes.
     """
     results: list[SweepResult] = []
 
@@ -85,6 +124,19 @@ def forced_search(rep: Report, case: Case, paper: dict[str, float],
     A coarse grid, refined in U and θ0 wherever neighbours' classes differ
     (:func:`~blade_rig_sim.report.refine.refine`); each run classified by §7.3 (external
     clock, λ1). The result's rows are the search's points, coarse then refined.
+
+    Parameters
+    ----------
+    rep : Report
+        The report.
+    case : str
+        ``A``, ``B`` or ``C``.
+    paper : dict
+        The paper's setting (``U``, ``theta0_deg``).
+    ics : dict or None
+        Initial conditions to search over, by state name; None: the operating point only.
+    **cfg_kw : ParamValue
+        The run's settings beyond the preset's, by flat key.
     """
     full = not rep.quick
     if ics is None:  # the whole θ0 range, U a few m/s each way
@@ -117,14 +169,30 @@ def forced_search(rep: Report, case: Case, paper: dict[str, float],
 
 
 def map_kinds(classes: list[str]) -> npt.NDArray[np.int64]:
-    """Map colours: 0 periodic or static, 1 chaotic, 2 divergent, 3 anything else."""
+    """Map colours: 0 periodic or static, 1 chaotic, 2 divergent, 3 anything else.
+
+    Parameters
+    ----------
+    classes : list of str
+        The classes of the map's cells.
+    """
     return np.array([0 if c.startswith("periodic") or c == "static" else
                      1 if c == "chaotic" else 2 if c == "divergent" else 3 for c in classes])
 
 
 def map_stats(kind: npt.NDArray[np.int64], x: npt.NDArray[np.float64],
                y: npt.NDArray[np.float64]) -> dict[str, float]:
-    """What the claims read from an initial-condition map (x, y: the two ICs)."""
+    """What the claims read from an initial-condition map (x, y: the two ICs).
+
+    Parameters
+    ----------
+    kind : numpy.ndarray
+        Each cell's colour (:func:`map_kinds`).
+    x : numpy.ndarray
+        Each cell's first initial condition.
+    y : numpy.ndarray
+        Each cell's second initial condition.
+    """
     first = (x > 0) & (y > 0)
     return {"chaotic_fraction": float(np.mean(kind == 1)),
             "divergent_fraction": float(np.mean(kind == 2)),
@@ -144,6 +212,19 @@ def map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, 
     Coarse maps (8 × 8, or 4 × 4 quick) of 40 s runs with λ1, per setting and window judged by
     ``appears`` on the same statistics as the claim, with at least MIN_CHAOTIC_CELLS chaotic cells
     among its maps (one cell of a coarse map decides nothing).
+
+    Parameters
+    ----------
+    rep : Report
+        The report.
+    paper : dict
+        The paper's setting (``U``, ``theta0_deg``).
+    maps : mapping
+        The maps to compute: (x state, y state, x centre, y centre) by name.
+    appears : callable
+        Whether the paper's behaviour appears, from each map's :func:`map_stats`.
+    **cfg_kw : ParamValue
+        The runs' settings beyond the preset's, by flat key.
     """
     full = not rep.quick
     n = 8 if full else 4
@@ -183,6 +264,16 @@ def map_search(rep: Report, paper: dict[str, float], maps: dict[str, tuple[str, 
 
 
 def chaos_evidence(res: SweepResult, classes: list[str], i: int) -> dict[str, Any]:
-    """What run ``i`` of a sweep shows: its class, λ1 [1/s], section points and μ."""
+    """What run ``i`` of a sweep shows: its class, λ1 [1/s], section points and μ.
+
+    Parameters
+    ----------
+    res : SweepResult
+        The sweep's result.
+    classes : list of str
+        Its rows' classes.
+    i : int
+        The row.
+    """
     return {"motion": classes[i], "lyapunov_per_s": float(res.lyapunov_per_s[i]),
             "section_points": int(res.sec_n[i]), "mu": float(res.mu[i])}

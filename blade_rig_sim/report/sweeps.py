@@ -126,13 +126,25 @@ class SweepResult(StreamedSections):
             section_phi_dot=self.sec_phi_dot[m, :n], lyapunov=lyapunov).motion
 
     def select(self, index: slice | npt.NDArray[np.intp]) -> SweepResult:
-        """The rows ``index`` of this result."""
+        """The rows ``index`` of this result.
+
+        Parameters
+        ----------
+        index : slice or numpy.ndarray
+            The rows.
+        """
         arrays = {f.name: getattr(self, f.name)[index] for f in fields(self) if f.name != "phi_a"}
         return SweepResult(**arrays, phi_a=self.phi_a)
 
     @classmethod
     def concatenate(cls, parts: Sequence[SweepResult]) -> SweepResult:
-        """The results of a job's blocks as one, rows in order."""
+        """The results of a job's blocks as one, rows in order.
+
+        Parameters
+        ----------
+        parts : sequence of SweepResult
+            The blocks' results, in order.
+        """
         arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts])
                   for f in fields(cls) if f.name != "phi_a"}
         return cls(**arrays, phi_a=parts[0].phi_a)
@@ -169,6 +181,25 @@ class SweepJob:
         window; ``lyapunov`` says which rows get λ1 (``"undecided"``: those whose section does
         not decide); ``arithmetic`` is the batch kernel's
         (:data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`).
+
+        Parameters
+        ----------
+        config : SimConfig
+            The configuration swept.
+        duration_s : float
+            Each run's length [s].
+        transient_s : float
+            The sim time before sections and extremes count [s].
+        max_sections : int, optional
+            The most section points kept per row.
+        lyapunov : {"none", "all", "undecided"}, optional
+            Rows whose λ1 is estimated: none, all, or those the section leaves undecided.
+        initial_state : array_like or None, optional
+            One initial state for every row; None: the configuration's.
+        arithmetic : {"exact", "fused"}, optional
+            ``exact`` or ``fused``.
+        **rows : array_like
+            Inputs or initial states, by name, one value a row (broadcast).
         """
         if lyapunov not in get_args(LyapunovRows):
             raise InputError(f"lyapunov must be one of {', '.join(get_args(LyapunovRows))}, "
@@ -209,13 +240,27 @@ class SweepJob:
         return next(iter(self.rows.values())).size if self.rows else 1
 
     def block(self, lo: int, hi: int) -> SweepJob:
-        """The same job over rows ``lo`` to ``hi`` (exclusive)."""
+        """The same job over rows ``lo`` to ``hi`` (exclusive).
+
+        Parameters
+        ----------
+        lo : int
+            The first row.
+        hi : int
+            The row after the last.
+        """
         rows = self.rows or {"phi": np.full(1, self.config.initial.phi)}
         state = None if self.initial_state is None else self.initial_state[lo:hi]
         return replace(self, rows={k: v[lo:hi] for k, v in rows.items()}, initial_state=state)
 
     def blocks(self, count: int) -> list[SweepJob]:
-        """The job cut into at most ``count`` blocks of consecutive rows."""
+        """The job cut into at most ``count`` blocks of consecutive rows.
+
+        Parameters
+        ----------
+        count : int
+            The most blocks.
+        """
         edges = np.linspace(0, self.size, min(count, self.size) + 1).round().astype(int)
         return [self.block(lo, hi) for lo, hi in itertools.pairwise(edges)]
 
@@ -276,6 +321,15 @@ def run(jobs: Sequence[SweepJob], *, client: Client | None = None,
 
     Here the jobs run one after another on all cores; with a client, all at once as blocks on
     its workers. The results are the same either way, row for row.
+
+    Parameters
+    ----------
+    jobs : sequence of SweepJob
+        The jobs.
+    client : dask.distributed.Client or None, optional
+        The workers to run on; None: this process.
+    progress : bool, optional
+        Show a progress bar.
     """
     if client is None:
         return [integrate(job, progress=progress) for job in jobs]
@@ -296,7 +350,15 @@ def run(jobs: Sequence[SweepJob], *, client: Client | None = None,
 
 
 def integrate(job: SweepJob, *, progress: bool = False) -> SweepResult:
-    """Integrate one job in this process (all local cores)."""
+    """Integrate one job in this process (all local cores).
+
+    Parameters
+    ----------
+    job : SweepJob
+        The job.
+    progress : bool, optional
+        Show a progress bar.
+    """
     config, m = job.config, job.size
     # rows are shuffled so that the cores, which take contiguous blocks, share the early
     # divergers evenly; results come back in the caller's order

@@ -48,6 +48,13 @@ class StampRules:
         """What a stamped command is, given the last state published.
 
         ``take`` marks it as the last answer.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The command's stamp [ns].
+        last_published_ns : int
+            The stamp of the last state published [ns].
         """
         if stamp_ns % self.dt_ns:
             return "off_grid"
@@ -60,7 +67,13 @@ class StampRules:
         return "take"
 
     def taken(self, stamp_ns: int) -> None:
-        """Mark the state stamped ``stamp_ns`` [ns] as answered."""
+        """Mark the state stamped ``stamp_ns`` [ns] as answered.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The answered state's stamp [ns].
+        """
         self.last_answered_ns = stamp_ns
 
     def restart(self) -> None:
@@ -81,11 +94,25 @@ class DelayLine:
     waiting: deque[tuple[int, float]] = field(default_factory=deque)
 
     def due_step(self, stamp_ns: int) -> int:
-        """The step at which the answer to the state stamped ``stamp_ns`` acts."""
+        """The step at which the answer to the state stamped ``stamp_ns`` acts.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The answered state's stamp [ns].
+        """
         return stamp_ns // self.dt_ns + self.delay_steps
 
     def hold(self, step: int, theta: float) -> None:
-        """Hold θ_cmd ``theta`` [rad] until step ``step``."""
+        """Hold θ_cmd ``theta`` [rad] until step ``step``.
+
+        Parameters
+        ----------
+        step : int
+            The step at which it acts.
+        theta : float
+            The command θ_cmd [rad].
+        """
         self.waiting.append((step, theta))
 
     def next_step(self) -> int | None:
@@ -93,7 +120,13 @@ class DelayLine:
         return self.waiting[0][0] if self.waiting else None
 
     def release(self, step: int) -> list[float]:
-        """The answers due at or before ``step``, in order."""
+        """The answers due at or before ``step``, in order.
+
+        Parameters
+        ----------
+        step : int
+            The step about to be taken.
+        """
         out = []
         while self.waiting and self.waiting[0][0] <= step:
             out.append(self.waiting.popleft()[1])
@@ -110,6 +143,11 @@ def stamped_from_cdr(data: bytes) -> tuple[float, int]:
     The wire form is a JointState's CDR, bounded in size before it is decoded: a 100 000-name
     message is refused, not unpacked. Raises :class:`~blade_rig_sim.errors.InputError` (or
     :class:`~blade_rig_sim.errors.BagError`) saying why not.
+
+    Parameters
+    ----------
+    data : bytes
+        The JointState's CDR bytes.
     """
     if len(data) > MAX_COMMAND_BYTES:
         raise InputError(f"{len(data)} bytes, more than the {MAX_COMMAND_BYTES} a command may "
@@ -125,6 +163,17 @@ def stamped_from_joint_state(names: Sequence[str], positions: Sequence[float], s
 
     Θ_cmd is the ``theta_cmd`` joint, the stamp a ``builtin_interfaces/Time`` (``nanosec`` below
     10⁹, as ROS defines it). Raises :class:`~blade_rig_sim.errors.InputError` saying why not.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The message's joint names.
+    positions : sequence of float
+        Its positions.
+    sec : int
+        Whole seconds of its header stamp.
+    nanosec : int
+        Nanoseconds past ``sec``.
     """
     if not 0 <= nanosec < 1_000_000_000:
         raise InputError(f"stamp nanosec {nanosec} is not below 10⁹")
@@ -172,7 +221,13 @@ class Judge:
         self.delay.clear()
 
     def swashplate(self, data: Sequence[float]) -> tuple[float, float, float] | None:
-        """The law [θ0 rad, θs rad, Ω rad/s] a swashplate command sets, or None: refused."""
+        """The law [θ0 rad, θs rad, Ω rad/s] a swashplate command sets, or None: refused.
+
+        Parameters
+        ----------
+        data : sequence of float
+            The command's [θ0 rad, θs rad, Ω rad/s] as it arrived.
+        """
         values = list(data)
         try:
             if len(values) != 3:
@@ -190,6 +245,11 @@ class Judge:
 
         In lockstep it answers no state; free-running it must be finite (and acts at most at
         the servo's limit).
+
+        Parameters
+        ----------
+        theta : float
+            The command θ_cmd [rad] as it arrived.
         """
         if self.lockstep:
             self.tally.note("unstamped")
@@ -200,6 +260,13 @@ class Judge:
         """Whether a command stamped ``stamp_ns`` answers a state the rig takes an answer for.
 
         If so the state is answered from now on; if not, the verdict is noted.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The command's stamp [ns].
+        last_published_ns : int
+            The stamp of the last state published [ns].
         """
         verdict = self.stamps.judge(stamp_ns, last_published_ns)
         if verdict != "take":
@@ -214,6 +281,11 @@ class Judge:
 
         Beyond the limit it is noted (``saturated``) and acts at the limit: a lockstep answer
         still answers its state.
+
+        Parameters
+        ----------
+        theta : float
+            The command θ_cmd [rad] as it arrived.
         """
         if not math.isfinite(theta):
             self.tally.note("rejected", "pitch command", what="pitch command",
@@ -231,6 +303,15 @@ class Judge:
         With ``rig.command_delay_ms`` it acts at its state's step + the delay; one that comes
         later (free-running) acts at once, noted as late. Lockstep moves on only after the
         answer, so there it is never late.
+
+        Parameters
+        ----------
+        theta : float
+            The command θ_cmd [rad], within the servo's limit.
+        stamp_ns : int
+            The stamp of the state it answers [ns].
+        step : int
+            The step about to be taken.
         """
         if not self.delay.delay_steps:
             return True
@@ -243,7 +324,15 @@ class Judge:
 
     def decoded(self, decode: Callable[..., tuple[float, int]],
                 *args: object) -> tuple[float, int] | None:
-        """(θ_cmd [rad], stamp [ns]) of a stamped command ``decode(*args)``, or None: refused."""
+        """(θ_cmd [rad], stamp [ns]) of a stamped command ``decode(*args)``, or None: refused.
+
+        Parameters
+        ----------
+        decode : callable
+            Decodes the command (:func:`stamped_from_cdr` or :func:`stamped_from_joint_state`).
+        *args : object
+            What it decodes.
+        """
         try:
             return decode(*args)
         except REFUSALS as exc:

@@ -69,11 +69,23 @@ class LatencyHistogram:
         self.counts = np.zeros(self.BINS, dtype=np.int64)
 
     def add(self, seconds: float) -> None:
-        """Count one latency of ``seconds`` [s]; beyond the last bin in the last."""
+        """Count one latency of ``seconds`` [s]; beyond the last bin in the last.
+
+        Parameters
+        ----------
+        seconds : float
+            The latency [s].
+        """
         self.counts[min(max(int(seconds / self.BIN_S), 0), self.BINS - 1)] += 1
 
     def percentile(self, q: float) -> float:
-        """The ``q``-th percentile [s] (the upper edge of its bin); 0 without samples."""
+        """The ``q``-th percentile [s] (the upper edge of its bin); 0 without samples.
+
+        Parameters
+        ----------
+        q : float
+            The percentile, 0 to 100.
+        """
         total = int(self.counts.sum())
         if total == 0:
             return 0.0
@@ -98,23 +110,51 @@ class Window:
     run_latency: LatencyHistogram = field(default_factory=LatencyHistogram)
 
     def roll(self, now: float, steps: int, lost_s: float) -> None:
-        """Start a new window (the run's latencies stay)."""
+        """Start a new window (the run's latencies stay).
+
+        Parameters
+        ----------
+        now : float
+            The wall time the window starts at [s].
+        steps : int
+            The steps taken by then.
+        lost_s : float
+            The real time lost to stalls by then [s] (the pacer's count).
+        """
         self.wall0, self.steps0, self.lost0 = now, steps, lost_s
         self.latency.clear()
         self.phi_lo, self.phi_hi = math.inf, -math.inf
 
     def note_phi(self, phi: float) -> None:
-        """Widen the window's range of φ [rad]."""
+        """Widen the window's range of φ [rad].
+
+        Parameters
+        ----------
+        phi : float
+            A sample's φ [rad].
+        """
         self.phi_lo = min(self.phi_lo, phi)
         self.phi_hi = max(self.phi_hi, phi)
 
     def note_latency(self, seconds: float) -> None:
-        """Count one command latency [s] in the window and the run."""
+        """Count one command latency [s] in the window and the run.
+
+        Parameters
+        ----------
+        seconds : float
+            The latency [s].
+        """
         self.latency.append(seconds)
         self.run_latency.add(seconds)
 
     def motion(self, diverged: bool) -> str:
-        """``diverged``, ``unknown`` (no sample yet), ``static`` or ``oscillating``."""
+        """``diverged``, ``unknown`` (no sample yet), ``static`` or ``oscillating``.
+
+        Parameters
+        ----------
+        diverged : bool
+            Whether the run has diverged.
+        """
         if diverged:
             return "diverged"
         if not math.isfinite(self.phi_lo):
@@ -122,7 +162,13 @@ class Window:
         return "static" if self.phi_hi - self.phi_lo < MOTION_STATIC_PTP_RAD else "oscillating"
 
     def latency_percentiles(self, whole_run: bool) -> tuple[float, float]:
-        """(p50, p99) command latency [s], of the window or of the whole run."""
+        """(p50, p99) command latency [s], of the window or of the whole run.
+
+        Parameters
+        ----------
+        whole_run : bool
+            Of the whole run rather than the window.
+        """
         if whole_run:
             return self.run_latency.percentile(50), self.run_latency.percentile(99)
         lat = np.asarray(self.latency) if self.latency else np.zeros(1)
@@ -181,6 +227,19 @@ def report(s: RunState, pacer: Pacer, window: Window, c: Counters, *,
 
     With ``whole_run`` the achieved real-time factor and the command latency are the run's. Pure:
     reading changes nothing.
+
+    Parameters
+    ----------
+    s : RunState
+        The run's state now.
+    pacer : Pacer
+        The run's pacing (its stalls).
+    window : Window
+        The current window.
+    c : Counters
+        The run's counters.
+    whole_run : bool, optional
+        The achieved real-time factor and the latency of the whole run.
     """
     achieved = (s.steps - window.steps0) * s.dt / max(s.now - window.wall0, 1e-9)
     if whole_run:
@@ -231,6 +290,11 @@ def typed(values: Mapping[str, str]) -> dict[str, object]:
 
     Numbers become numbers (one that is not finite null), ``true``/``false`` booleans, an
     empty value null, and the rest stays text.
+
+    Parameters
+    ----------
+    values : mapping
+        A report's values.
     """
     out: dict[str, object] = {}
     for key, text in values.items():
@@ -253,6 +317,11 @@ def run_summary(values: Mapping[str, str]) -> list[str]:
     """A whole-run report in a few lines for a person.
 
     How the run ended, its pace, its commands and its recording.
+
+    Parameters
+    ----------
+    values : mapping
+        A report's values.
     """
     v = values
     ended = (f"ended ({v['ended']}) at t = {float(v['ended_at_s']):.3f} s" if v.get("ended")

@@ -31,7 +31,21 @@ _FREEPLAY = PARAMETERS[FREEPLAY_KEY]
 
 
 class Disturbances:
-    """The sensors and the scheduled faults of one run, applied to its stepper and servo."""
+    """The sensors and the scheduled faults of one run, applied to its stepper and servo.
+
+    Parameters
+    ----------
+    sensors : SensorSpec
+        The sensors of each channel.
+    faults : sequence of Fault
+        The run's fault list.
+    inputs : KernelInputs
+        The kernel's inputs (gusts and model faults act through them).
+    servo : Servo
+        The servo (servo faults act on it).
+    period_s : float
+        The publish period [s] (the sensors sample at it).
+    """
 
     def __init__(self, sensors: SensorSpec, faults: Sequence[Fault], *, inputs: KernelInputs,
                  servo: Servo, period_s: float) -> None:
@@ -58,22 +72,47 @@ class Disturbances:
         """The sensors on a new publish period [s], not yet installed (InputError if they cannot).
 
         Install it with :meth:`set_chain`: a parameter change checks first, then applies.
+
+        Parameters
+        ----------
+        period_s : float
+            The new publish period [s].
         """
         return None if self.chain is None else SensorChain(self.sensors, period_s)
 
     def set_chain(self, chain: SensorChain | None) -> None:
-        """The sensors start again on the chain :meth:`chain_for` made."""
+        """The sensors start again on the chain :meth:`chain_for` made.
+
+        Parameters
+        ----------
+        chain : SensorChain or None
+            The chain :meth:`chain_for` made; None: no sensors (the truth).
+        """
         self.chain = chain
 
     def check_faults(self, faults: Sequence[Fault]) -> None:
-        """InputError, in one line, for a list this run cannot take (before it is set)."""
+        """InputError, in one line, for a list this run cannot take (before it is set).
+
+        Parameters
+        ----------
+        faults : sequence of Fault
+            The list.
+        """
         if any(f.kind == "freeplay_growth" for f in faults) and \
                 not self.stepper.config.model.has_freeplay:
             raise InputError("freeplay_growth needs a case with freeplay (A or C)")
 
     # --- the schedule ------------------------------------------------------------------------
     def set_faults(self, faults: Sequence[Fault], t_s: float) -> list[dict[str, Any]]:
-        """A new list from sim time ``t_s``: what was active ends (its events returned)."""
+        """A new list from sim time ``t_s``: what was active ends (its events returned).
+
+        Parameters
+        ----------
+        faults : sequence of Fault
+            The new list.
+        t_s : float
+            Sim time now [s] (the list's times count from it).
+        """
         self.check_faults(faults)
         events = [self._event("end", f, t_s) for f in self.schedule.active]
         self._grown_deg = self.phi_a_deg - self._freeplay0  # a new list keeps what grew
@@ -89,6 +128,11 @@ class Disturbances:
         """The faults that start and end at sim time ``t_ns`` [ns] (their events), applied.
 
         The gusts and the growing freeplay are brought up to it.
+
+        Parameters
+        ----------
+        t_ns : int
+            Sim time now [ns].
         """
         if not self.schedule:
             return []
@@ -156,7 +200,13 @@ class Disturbances:
         self.servo.impair(**{arg: effects[arg].combine(v) for arg, v in values.items()})
 
     def gust_mps(self, t_s: float) -> float:
-        """The sum of the active gusts at sim time ``t_s`` [m/s] (each its kind's ``gust``)."""
+        """The sum of the active gusts at sim time ``t_s`` [m/s] (each its kind's ``gust``).
+
+        Parameters
+        ----------
+        t_s : float
+            Sim time [s].
+        """
         total = 0.0
         for f in self._acting["airspeed"]:
             gust = KINDS[f.kind].gust
@@ -183,6 +233,15 @@ class Disturbances:
         """What ``/joint_states`` carries at this publish, or None when it carries nothing.
 
         The sensors' reading, then each acting sensor fault's ``measure`` in the list's order.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The publish's sim time [ns].
+        angles : list of float
+            The true (β, φ) [rad].
+        rates : list of float
+            The true (β', φ') [rad/s].
         """
         if self.chain is not None:
             angles, rates = self.chain.measure(stamp_ns, angles, rates)

@@ -230,7 +230,15 @@ class Fault:
     values: tuple[tuple[str, ParamValue], ...] = ()
 
     def get(self, name: str, default: ParamValue | None = None) -> Any:
-        """A field's value (``default`` when it was not given)."""
+        """A field's value (``default`` when it was not given).
+
+        Parameters
+        ----------
+        name : str
+            The field's name.
+        default : ParamValue or None, optional
+            Its value when it was not given.
+        """
         return self.fields.get(name, default)
 
     @functools.cached_property
@@ -281,6 +289,13 @@ def parse(text: str, now_s: float = 0.0) -> tuple[Fault, ...]:
     """The faults of a ``rig.faults`` JSON text; InputError (one line) for anything amiss.
 
     A fault without ``at_s`` starts at ``now_s`` (when the list is set).
+
+    Parameters
+    ----------
+    text : str
+        The JSON text.
+    now_s : float, optional
+        Sim time now [s]: the list's times count from it.
     """
     if len(text) > MAX_TEXT:
         raise InputError(f"rig.faults is {len(text)} characters long; at most {MAX_TEXT}")
@@ -326,7 +341,13 @@ def _fault(item: object, where: str, now_s: float) -> Fault:
 
 
 def text_of(faults: Sequence[dict[str, Any]] | str) -> str:
-    """``rig.faults`` as ROS takes it: a list (a run sheet's, the bench's) as JSON text."""
+    """``rig.faults`` as ROS takes it: a list (a run sheet's, the bench's) as JSON text.
+
+    Parameters
+    ----------
+    faults : sequence of dict or str
+        The list, or already its JSON text.
+    """
     return faults if isinstance(faults, str) else json.dumps(list(faults))
 
 
@@ -334,6 +355,11 @@ class Schedule:
     """Which faults of a list are active as sim time goes, and when each starts and ends.
 
     Checked at each publish: a fault shorter than a publish period may be passed over.
+
+    Parameters
+    ----------
+    faults : sequence of Fault, optional
+        The list.
     """
 
     def __init__(self, faults: Sequence[Fault] = ()) -> None:
@@ -347,7 +373,13 @@ class Schedule:
         return bool(self.faults)
 
     def advance(self, t_ns: int) -> tuple[list[Fault], list[Fault]]:
-        """The faults that start and those that end at sim time ``t_ns`` [ns]."""
+        """The faults that start and those that end at sim time ``t_ns`` [ns].
+
+        Parameters
+        ----------
+        t_ns : int
+            Sim time now [ns].
+        """
         started, ended = [], []
         for i, f in enumerate(self.faults):
             start, end = f.span_ns

@@ -42,7 +42,7 @@ class KernelInputs:
         The rig's stepper, whose inputs nothing else writes.
     airspeed_mps : float
         The set point U [m/s].
-    law : Law
+    law : tuple of float
         The swashplate law.
     on_held : callable
         Called with (held, wanted, seen [m/s]) when U + gust starts (True) or stops (False)
@@ -73,31 +73,64 @@ class KernelInputs:
         ------
         InputError
             For a set point outside ``airspeed_mps``'s range; nothing changes then.
+
+        Parameters
+        ----------
+        airspeed_mps : float
+            The set point U [m/s].
         """
         checked_inputs({"airspeed_mps": airspeed_mps})
         self.airspeed_set = float(airspeed_mps)
         self._apply_airspeed()
 
     def set_gust(self, gust_mps: float) -> None:
-        """The sum of the active gusts now [m/s]."""
+        """The sum of the active gusts now [m/s].
+
+        Parameters
+        ----------
+        gust_mps : float
+            The active gusts' sum [m/s].
+        """
         if gust_mps != self.gust_mps:
             self.gust_mps = gust_mps
             self._apply_airspeed()
 
     def set_law(self, law: Law) -> None:
-        """A new swashplate law: it acts now, or when the external command stops acting."""
+        """A new swashplate law: it acts now, or when the external command stops acting.
+
+        Parameters
+        ----------
+        law : tuple of float
+            The swashplate law.
+        """
         self.law = law
         self._apply_law()
 
     def set_external(self, acting: bool) -> None:
-        """Whether an external command acts (the law's inputs zero) or the law does."""
+        """Whether an external command acts (the law's inputs zero) or the law does.
+
+        Parameters
+        ----------
+        acting : bool
+            Whether an external command acts.
+        """
         self.external = acting
         self._apply_law()
         if not acting:
             self.stepper.set_external(0.0)
 
     def drive(self, theta: float, theta_dot: float, theta_ddot: float) -> None:
-        """The servo's pitch over the next step [rad, rad/s, rad/s²], while a command acts."""
+        """The servo's pitch over the next step [rad, rad/s, rad/s²], while a command acts.
+
+        Parameters
+        ----------
+        theta : float
+            The servo's pitch [rad].
+        theta_dot : float
+            Its rate [rad/s].
+        theta_ddot : float
+            Its acceleration [rad/s²].
+        """
         self.stepper.set_external(theta, theta_dot, theta_ddot)
 
     def _apply_airspeed(self) -> None:

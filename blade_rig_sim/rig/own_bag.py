@@ -41,6 +41,13 @@ def offered(topic: str, rig_qos: str) -> tuple[QosDict, ...]:
     """The QoS the node offers on a topic it publishes, as a bag states it.
 
     None for the commands it takes.
+
+    Parameters
+    ----------
+    topic : str
+        The topic.
+    rig_qos : str
+        The rig's ``rig.qos`` setting.
     """
     if topic in COMMAND_TOPICS:
         return ()
@@ -49,7 +56,19 @@ def offered(topic: str, rig_qos: str) -> tuple[QosDict, ...]:
 
 
 class SelfRecording:
-    """The current bag of a rig (or none), written at the log times of the rig's steps."""
+    """The current bag of a rig (or none), written at the log times of the rig's steps.
+
+    Parameters
+    ----------
+    settings : RigSettings
+        The rig's settings (its bag folder, size limit, QoS).
+    dt_ns : int
+        The step [ns].
+    log : callable
+        Where a line about the bag goes (the node's logger).
+    epoch_ns : callable, optional
+        The wall clock a bag's log times start from [ns].
+    """
 
     def __init__(self, settings: RigSettings, dt_ns: int, log: Callable[[str], None],
                  epoch_ns: Callable[[], int] = time.time_ns) -> None:
@@ -92,7 +111,15 @@ class SelfRecording:
         return path
 
     def start(self, step_count: int, config_json: str) -> Path:
-        """A new bag, its log times beginning now at ``step_count``; raises BladeRigError."""
+        """A new bag, its log times beginning now at ``step_count``; raises BladeRigError.
+
+        Parameters
+        ----------
+        step_count : int
+            The rig's steps so far.
+        config_json : str
+            The run's configuration, as JSON (a metadata record).
+        """
         path = self._path()
         bag = BagWriter(path, flush_interval_s=self.flush_interval_s)
         #: The topics declared: the truth's come with its first message.
@@ -115,7 +142,17 @@ class SelfRecording:
         self._base_ns = max(self.epoch_ns(), self._last_ns)
 
     def write(self, topic: str, step_count: int, data: bytes) -> bool:
-        """``data`` at the log time of ``step_count``; False when this write ended the bag."""
+        """``data`` at the log time of ``step_count``; False when this write ended the bag.
+
+        Parameters
+        ----------
+        topic : str
+            The topic.
+        step_count : int
+            The step whose log time the message gets.
+        data : bytes
+            The message's CDR bytes.
+        """
         if self.bag is None or self.bag.closed:
             return True
         log_ns = self._base_ns + step_count * self.dt_ns
@@ -132,11 +169,27 @@ class SelfRecording:
         return True
 
     def write_sample(self, step_count: int, messages: tuple[tuple[str, bytes], ...]) -> bool:
-        """A step's sample messages at its log time; False when a write ended the bag."""
+        """A step's sample messages at its log time; False when a write ended the bag.
+
+        Parameters
+        ----------
+        step_count : int
+            The step whose log time the messages get.
+        messages : tuple
+            (topic, CDR bytes) of each.
+        """
         return all(self.write(topic, step_count, data) for topic, data in messages)
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
-        """An MCAP metadata record (a write error ends the bag, kept in :attr:`error`)."""
+        """An MCAP metadata record (a write error ends the bag, kept in :attr:`error`).
+
+        Parameters
+        ----------
+        name : str
+            The record's name.
+        values : dict
+            Its entries.
+        """
         if not self.active:
             return
         assert self.bag is not None
@@ -146,7 +199,13 @@ class SelfRecording:
             self.error = str(exc)
 
     def diverged(self, t_s: float) -> None:
-        """Note in the bag's metadata that the run diverged at ``t_s`` [s]."""
+        """Note in the bag's metadata that the run diverged at ``t_s`` [s].
+
+        Parameters
+        ----------
+        t_s : float
+            Sim time of the divergence [s].
+        """
         self.metadata(EVENTS_METADATA, {"diverged_at_s": f"{t_s:.6f}"})
 
     def new_segment(self, event_json: str, t_before_s: float) -> None:
@@ -154,6 +213,13 @@ class SelfRecording:
 
         The reset event, at a log time after everything before it, where the new segment's log times
         begin (and a metadata record of it).
+
+        Parameters
+        ----------
+        event_json : str
+            The reset event, as JSON.
+        t_before_s : float
+            Sim time the previous segment ended at [s].
         """
         if not self.active:
             return

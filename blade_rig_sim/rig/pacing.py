@@ -35,14 +35,32 @@ class Pacer:
     _lateness: list[float] = field(default_factory=list)
 
     def set_real_time_factor(self, factor: float, now: float, steps: int) -> None:
-        """Change the real-time factor from step ``steps`` at wall time ``now`` [s]."""
+        """Change the real-time factor from step ``steps`` at wall time ``now`` [s].
+
+        Parameters
+        ----------
+        factor : float
+            The new real-time factor.
+        now : float
+            Wall time [s].
+        steps : int
+            The steps taken by then.
+        """
         if not math.isfinite(factor) or factor < 0:
             raise InputError(f"real_time_factor must be finite and >= 0, got {factor}")
         self.real_time_factor = factor
         self.anchor(now, steps)
 
     def anchor(self, now: float, steps: int) -> None:
-        """Restart the schedule from (now, steps): after a pause, a reset or a rate change."""
+        """Restart the schedule from (now, steps): after a pause, a reset or a rate change.
+
+        Parameters
+        ----------
+        now : float
+            Wall time [s].
+        steps : int
+            The steps taken by then.
+        """
         self._anchor_wall = now
         self._anchor_steps = steps
 
@@ -52,7 +70,15 @@ class Pacer:
         return self.dt / self.real_time_factor if self.real_time_factor > 0 else 0.0
 
     def due(self, now: float, steps: int) -> int:
-        """How many steps to take now, given the steps taken so far."""
+        """How many steps to take now, given the steps taken so far.
+
+        Parameters
+        ----------
+        now : float
+            Wall time [s].
+        steps : int
+            The steps taken so far.
+        """
         if self.real_time_factor == 0:
             return self.as_fast_chunk
         if self._anchor_wall is None:
@@ -79,6 +105,13 @@ class Pacer:
         """Whether ``steps`` taken by ``now`` put sim time ahead of the scaled wall clock.
 
         Never, as fast as possible; lockstep waits for it as well as for answers.
+
+        Parameters
+        ----------
+        now : float
+            Wall time [s].
+        steps : int
+            The steps taken by then.
         """
         if self.real_time_factor == 0:
             return False

@@ -102,6 +102,11 @@ def check_rig_values(values: Mapping[str, ParamValue]) -> None:
     """The rig's rules for a full set of values, before a rig starts on them.
 
     Each declared key in its range, and the durations at least one step of ``dt_s``.
+
+    Parameters
+    ----------
+    values : mapping
+        Validated values of every parameter.
     """
     for key, value in values.items():
         spec = ALL_PARAMETERS.get(key)
@@ -117,7 +122,15 @@ def check_rig_values(values: Mapping[str, ParamValue]) -> None:
 
 
 def publish_every(rate_hz: float, dt_s: float) -> int:
-    """Steps between two publishes at ``rig.publish_rate_hz`` (at least one)."""
+    """Steps between two publishes at ``rig.publish_rate_hz`` (at least one).
+
+    Parameters
+    ----------
+    rate_hz : float
+        The publish rate [Hz].
+    dt_s : float
+        The step [s].
+    """
     return max(1, round(1.0 / (rate_hz * dt_s)))
 
 
@@ -151,7 +164,13 @@ class RigSettings:
 
     @classmethod
     def from_values(cls, values: Mapping[str, ParamValue]) -> RigSettings:
-        """From validated values (each as its parameter declares it)."""
+        """From validated values (each as its parameter declares it).
+
+        Parameters
+        ----------
+        values : mapping
+            Validated values by parameter name.
+        """
         def typed(name: str) -> ParamValue:
             spec = NODE_PARAMETERS[f"rig.{name}"]
             value: ParamValue = spec.kind(values[spec.key])

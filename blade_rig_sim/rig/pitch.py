@@ -16,7 +16,15 @@ __all__ = ["Law", "PitchSource"]
 
 
 class PitchSource:
-    """The pitch of one run: the law in ``inputs`` until an external command is taken."""
+    """The pitch of one run: the law in ``inputs`` until an external command is taken.
+
+    Parameters
+    ----------
+    inputs : KernelInputs
+        The kernel's inputs (the law's and the servo's pitch go there).
+    servo : Servo
+        The servo external commands drive.
+    """
 
     def __init__(self, inputs: KernelInputs, servo: Servo) -> None:
         self.inputs, self.stepper, self.servo = inputs, inputs.stepper, servo
@@ -38,7 +46,13 @@ class PitchSource:
         return (self.stepper.step_count - self.last_command_step) * self.stepper.dt
 
     def take(self, theta: float) -> None:
-        """θ_cmd [rad] from now on; from the law, the servo starts where the law's pitch is."""
+        """θ_cmd [rad] from now on; from the law, the servo starts where the law's pitch is.
+
+        Parameters
+        ----------
+        theta : float
+            The command θ_cmd [rad].
+        """
         if not self.external:
             out = self.stepper.outputs()
             self.servo.reset(float(out[self._o["theta_con"]]), float(out[self._o["theta_con_dot"]]))
@@ -47,7 +61,13 @@ class PitchSource:
         self.last_command_step = self.stepper.step_count
 
     def set_law(self, law: Law) -> None:
-        """A new law; it acts now, or when an external command acting now goes stale."""
+        """A new law; it acts now, or when an external command acting now goes stale.
+
+        Parameters
+        ----------
+        law : tuple of float
+            The swashplate law.
+        """
         self.inputs.set_law(law)
 
     def fall_back(self) -> bool:

@@ -58,7 +58,19 @@ class RigSample:
 
 
 class SampleEncoder:
-    """Samples from a stepper's state and outputs (by their labels), stamped with sim time."""
+    """Samples from a stepper's state and outputs (by their labels), stamped with sim time.
+
+    Parameters
+    ----------
+    output_index : mapping
+        Where each output is in the stepper's output vector.
+    state_labels : sequence of str
+        The names of the state's coordinates.
+    aero_names : sequence of str
+        The aerodynamics topic's joint names (strips, then the section).
+    dt_ns : int
+        The step [ns].
+    """
 
     def __init__(self, output_index: Mapping[str, int | slice], state_labels: Sequence[str],
                  aero_names: Sequence[str], dt_ns: int) -> None:
@@ -72,6 +84,15 @@ class SampleEncoder:
 
         From its state ``q`` and outputs ``out``, indexed by
         :attr:`~blade_rig_sim.model.kernel.output_index` (a value or a strip's list).
+
+        Parameters
+        ----------
+        step_count : int
+            The step.
+        q : list of float
+            The state.
+        out : list of object
+            The outputs.
         """
         if not math.isfinite(sum(out) + sum(q)):  # (any nan or inf makes the sum one)
             return None
@@ -96,6 +117,19 @@ class SampleEncoder:
         """``sample`` with ``/joint_states`` as measured, stamped ``stamp_ns`` (None: lost).
 
         The truth beside it: the true joint states and the airspeed the blade sees [m/s].
+
+        Parameters
+        ----------
+        sample : RigSample
+            The true sample.
+        stamp_ns : int or None
+            The measurement's stamp [ns]; None: lost.
+        angles : list of float
+            The measured (β, φ) [rad].
+        rates : list of float
+            The measured (β', φ') [rad/s].
+        airspeed_mps : float
+            The airspeed U [m/s] it is published with.
         """
         truth, rest = sample.messages[0][1], sample.messages[1:]
         measured = () if stamp_ns is None else ((SAMPLE_TOPICS[0], _encoded(

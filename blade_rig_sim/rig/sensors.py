@@ -170,6 +170,11 @@ class SensorSpec:
         """From the rig's validated values (``rig.sensors.*``; a missing key is its default).
 
         A key at its default takes the value of ``rig.sensors.preset``'s set, if it has one.
+
+        Parameters
+        ----------
+        values : mapping
+            The rig's validated values.
         """
         preset = PRESETS[str(values.get("rig.sensors.preset", "perfect"))]
 
@@ -189,7 +194,13 @@ class SensorSpec:
         return cls(flap=channel("flap"), pitch=channel("pitch"), **shared)
 
     def channel(self, name: str) -> ChannelSpec:
-        """One channel's sensor, by its joint's name."""
+        """One channel's sensor, by its joint's name.
+
+        Parameters
+        ----------
+        name : str
+            The joint's name (``flap`` or ``pitch``).
+        """
         spec: ChannelSpec = getattr(self, name)
         return spec
 
@@ -246,7 +257,15 @@ Measurement = tuple[list[float], list[float]]
 
 
 class SensorChain:
-    """The sensors of one run, called at every publish (period ``period_s``) with the truth."""
+    """The sensors of one run, called at every publish (period ``period_s``) with the truth.
+
+    Parameters
+    ----------
+    spec : SensorSpec
+        The sensors of each channel.
+    period_s : float
+        The publish period [s].
+    """
 
     def __init__(self, spec: SensorSpec, period_s: float) -> None:
         self.spec = spec
@@ -273,7 +292,17 @@ class SensorChain:
         self._line: deque[Measurement] = deque(maxlen=self.delay_periods + 1)
 
     def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Measurement:
-        """What the sensors deliver at sim time ``stamp_ns`` for the true angles and rates."""
+        """What the sensors deliver at sim time ``stamp_ns`` for the true angles and rates.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The publish's sim time [ns].
+        angles : list of float
+            The true (β, φ) [rad].
+        rates : list of float
+            The true (β', φ') [rad/s].
+        """
         t = stamp_ns * 1e-9
         w = self._rng.standard_normal(4).tolist() if self._noisy else [0.0] * 4
         analog = [f(x + c.bias_rad + c.drift_radps * t + s * n) for f, x, c, s, n in zip(

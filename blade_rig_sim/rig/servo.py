@@ -34,7 +34,13 @@ class ServoSpec:
 
     @classmethod
     def from_values(cls, values: Mapping[str, object]) -> ServoSpec:
-        """The servo of a rig's (validated) ``rig.servo.*`` parameters."""
+        """The servo of a rig's (validated) ``rig.servo.*`` parameters.
+
+        Parameters
+        ----------
+        values : mapping
+            The rig's validated values.
+        """
         def f(key: str) -> float:
             return float(values[f"rig.servo.{key}"])  # type: ignore[arg-type]
 
@@ -44,7 +50,15 @@ class ServoSpec:
 
 
 class Servo:
-    """Second-order rate- and position-limited servo, stepped at a fixed dt."""
+    """Second-order rate- and position-limited servo, stepped at a fixed dt.
+
+    Parameters
+    ----------
+    spec : ServoSpec
+        Its bandwidth, damping and limits.
+    dt : float
+        The step [s].
+    """
 
     def __init__(self, spec: ServoSpec, dt: float) -> None:
         if spec.bandwidth_hz <= 0 or spec.damping <= 0 or dt <= 0:
@@ -63,6 +77,17 @@ class Servo:
 
         Or stuck at a position; no arguments restore the servo its
         :class:`~blade_rig_sim.rig.servo.ServoSpec` describes.
+
+        Parameters
+        ----------
+        bandwidth_hz : float or None, optional
+            The new bandwidth [Hz]; None: unchanged.
+        rate_limit_radps : float or None, optional
+            The new rate limit [rad/s]; None: unchanged.
+        dead_band_rad : float, optional
+            The dead band [rad] (0: none).
+        stuck_at : float or None, optional
+            The position it sticks at [rad]; None: not stuck.
         """
         self.bandwidth_hz = bandwidth_hz or self.spec.bandwidth_hz
         self.rate_limit = rate_limit_radps or self.spec.rate_limit_radps
@@ -79,7 +104,15 @@ class Servo:
         self._pending = None
 
     def reset(self, theta: float, theta_dot: float = 0.0) -> None:
-        """Start from (θ, θ') with the command held at θ (no jump when it takes over)."""
+        """Start from (θ, θ') with the command held at θ (no jump when it takes over).
+
+        Parameters
+        ----------
+        theta : float
+            The pitch θ [rad].
+        theta_dot : float, optional
+            Its rate [rad/s].
+        """
         self.theta = self._clip_pos(theta)
         self.theta_dot = self._clip_rate(theta_dot)
         self.command = self.theta
@@ -94,7 +127,13 @@ class Servo:
         return min(max(x, -lim), lim)
 
     def set_command(self, theta_cmd: float) -> None:
-        """A new θ_cmd [rad], clipped to the position limit."""
+        """A new θ_cmd [rad], clipped to the position limit.
+
+        Parameters
+        ----------
+        theta_cmd : float
+            The command [rad].
+        """
         self.command = self._clip_pos(theta_cmd)
         self._pending = None
 

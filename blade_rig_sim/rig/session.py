@@ -61,7 +61,19 @@ MAX_TICK_S = 0.02
 
 
 class RigSession:
-    """One run of the rig: validated parameters in, samples, bag and diagnostics out."""
+    """One run of the rig: validated parameters in, samples, bag and diagnostics out.
+
+    Parameters
+    ----------
+    values : mapping
+        Validated values of every parameter.
+    outputs : RigOutputs
+        Where samples, events and diagnostics go (the node's publishers, the live view).
+    wall : callable, optional
+        The wall clock [s].
+    epoch_ns : callable, optional
+        The clock bag log times start from [ns].
+    """
 
     def __init__(self, values: Mapping[str, ParamValue], outputs: RigOutputs, *,
                  wall: Callable[[], float] = time.monotonic,
@@ -140,7 +152,13 @@ class RigSession:
         return self.recorder.active
 
     def set_recording(self, on: bool) -> Outcome:
-        """Start recording into a new bag, or close the current one."""
+        """Start recording into a new bag, or close the current one.
+
+        Parameters
+        ----------
+        on : bool
+            Start (True) or stop recording.
+        """
         return self.broadcast.set_recording(on, self.config_json)
 
     def close(self) -> str | None:
@@ -160,7 +178,15 @@ class RigSession:
 
     # --- commands: the doors are :attr:`intake` ----------------------------------------------
     def qos_incompatible(self, topic: str, policy: str) -> None:
-        """A peer's endpoint on ``topic`` cannot match the rig's (``policy`` is why)."""
+        """A peer's endpoint on ``topic`` cannot match the rig's (``policy`` is why).
+
+        Parameters
+        ----------
+        topic : str
+            The topic.
+        policy : str
+            The QoS policy that does not match.
+        """
         self._last_qos_problem = f"{topic}: {policy}"
         self.tally.note("qos", topic=topic, policy=policy)
 
@@ -178,7 +204,13 @@ class RigSession:
         return self.loop.reset()
 
     def pause(self, paused: bool) -> Outcome:
-        """Pause or resume stepping; on resume the pacing starts again from now."""
+        """Pause or resume stepping; on resume the pacing starts again from now.
+
+        Parameters
+        ----------
+        paused : bool
+            Pause (True) or resume.
+        """
         return self.loop.pause(paused)
 
     def step_paused(self) -> Outcome:
@@ -190,6 +222,11 @@ class RigSession:
 
         The clock starts when one does, or when the wait is over (without one, said as a warning);
         the bag's log times start then too.
+
+        Parameters
+        ----------
+        present : bool
+            Whether a peer publishes pitch commands.
         """
         verdict = self.turns.controller(present, self.wall())
         if not verdict:
@@ -209,6 +246,11 @@ class RigSession:
 
         :meth:`plan_parameters`, then :meth:`apply_parameters`. Unknown keys are ignored (they
         belong to rclpy).
+
+        Parameters
+        ----------
+        changes : mapping
+            New values by parameter name.
         """
         planned = self.plan_parameters(changes)
         if isinstance(planned, Outcome):
@@ -239,7 +281,13 @@ class RigSession:
             return Outcome(False, str(exc))
 
     def apply_parameters(self, plan: ParameterPlan) -> None:
-        """Apply a :meth:`plan_parameters` plan: it was checked, so nothing here refuses."""
+        """Apply a :meth:`plan_parameters` plan: it was checked, so nothing here refuses.
+
+        Parameters
+        ----------
+        plan : ParameterPlan
+            The plan.
+        """
         updates, merged, settings = plan.updates, plan.merged, plan.settings
         self.disturb.set_chain(plan.chain)
         operating = OperatingPoint.from_values(merged)  # the one conversion of the units
@@ -290,6 +338,11 @@ class RigSession:
         With ``whole_run``, the run's real-time factor and latency.
         :func:`~blade_rig_sim.rig.diagnostics.report` reads and changes nothing, so an error path
         may report without shortening the next report's window.
+
+        Parameters
+        ----------
+        whole_run : bool, optional
+            Over the whole run rather than the window.
         """
         loop = self.loop
         state = RunState(

@@ -42,7 +42,13 @@ DEFAULTS: dict[str, Any] = {k: s.default for k, s in CONTROLLER_PARAMETERS.items
 
 
 class PitchController(Node):
-    """The example PD pitch controller: answers each stamped state with θ_cmd."""
+    """The example PD pitch controller: answers each stamped state with θ_cmd.
+
+    Parameters
+    ----------
+    **kwargs : object
+        Passed on to ``rclpy.node.Node`` (``context``, ``parameter_overrides`` …).
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("pitch_controller", **kwargs)
@@ -80,7 +86,17 @@ class PitchController(Node):
             self.law = (msg.data[0], msg.data[1], msg.data[2])
 
     def command(self, t: float, phi: float, phi_dot: float) -> float:
-        """θ_cmd at sim time ``t`` for the measured φ, φ'."""
+        """θ_cmd at sim time ``t`` for the measured φ, φ'.
+
+        Parameters
+        ----------
+        t : float
+            Sim time of the state [s].
+        phi : float
+            The measured φ [rad].
+        phi_dot : float
+            The measured φ' [rad/s].
+        """
         theta0, theta_s, omega = self.law
         law = theta0 + theta_s * math.sin(omega * t)
         g = self.gains
@@ -108,7 +124,13 @@ class PitchController(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Run the PD controller node until it is interrupted."""
+    """Run the PD controller node until it is interrupted.
+
+    Parameters
+    ----------
+    args : sequence of str or None, optional
+        ROS arguments; None: the process's.
+    """
     return run_node("pitch_controller", sys.argv if args is None else args, PitchController)
 
 

@@ -72,7 +72,15 @@ class RecordOptions:
     flush_interval_s: float = 1.0
 
     def pattern(self, text: str, option: str) -> re.Pattern[str] | None:
-        """``text`` compiled, or None when empty; a bad expression names ``option``."""
+        """``text`` compiled, or None when empty; a bad expression names ``option``.
+
+        Parameters
+        ----------
+        text : str
+            The regular expression (empty: none).
+        option : str
+            The option it came from, for the error message.
+        """
         try:
             return re.compile(text) if text else None
         except re.error as exc:
@@ -94,6 +102,13 @@ def definition_from_sources(response: Any, msgtype: str) -> str | None:
     sources. A description of another type, with a name that is not a ROS type name, a forged
     separator or over :data:`MAX_DEFINITION_BYTES` is refused with
     :class:`~blade_rig_sim.errors.InputError`.
+
+    Parameters
+    ----------
+    response : object
+        A ``GetTypeDescription`` response.
+    msgtype : str
+        The type, as ``pkg/msg/Type``.
     """
     sources = {s.type_name: s.raw_file_contents for s in response.type_sources
                if s.encoding == "msg"}
@@ -118,7 +133,15 @@ def definition_from_sources(response: Any, msgtype: str) -> str | None:
 
 
 class Recorder(Node):
-    """The recording node: subscribes to matching topics as they appear and writes what arrives."""
+    """The recording node: subscribes to matching topics as they appear and writes what arrives.
+
+    Parameters
+    ----------
+    bag : BagWriter
+        The bag it writes.
+    opts : RecordOptions
+        What to record.
+    """
 
     def __init__(self, bag: BagWriter, opts: RecordOptions) -> None:
         super().__init__("blade_rig_recorder", parameter_overrides=[
@@ -235,6 +258,11 @@ class Recorder(Node):
         """End the recording at wall time ``stop_ns`` [ns]: no new topics.
 
         Returns :meth:`take_queued` at that time, for the drain after the signal.
+
+        Parameters
+        ----------
+        stop_ns : int
+            Wall time the recording ends [ns].
         """
         self._discovery.cancel()
         self._past_stop: set[str] = set()
@@ -294,7 +322,15 @@ class Recorder(Node):
 
 
 def main(out: Path, opts: RecordOptions) -> int:
-    """Record until interrupted; one line on what the bag holds."""
+    """Record until interrupted; one line on what the bag holds.
+
+    Parameters
+    ----------
+    out : Path
+        The bag directory to create.
+    opts : RecordOptions
+        What to record.
+    """
     for text, option in ((opts.regex, "--regex"), (opts.exclude, "--exclude")):
         opts.pattern(text, option)  # a bad pattern is one line before anything starts
     bag = BagWriter(out, flush_interval_s=opts.flush_interval_s, compression=opts.compression,

@@ -71,6 +71,11 @@ class RigNode(Node):
     """The rig: a session wired to parameters, topics, services and a timer.
 
     The session is a :class:`~blade_rig_sim.rig.session.RigSession`; this node only wires it.
+
+    Parameters
+    ----------
+    **kwargs : object
+        Passed on to ``rclpy.node.Node`` (``context``, ``parameter_overrides`` …).
     """
 
     def __init__(self, **kwargs: Any) -> None:
@@ -257,7 +262,15 @@ class RigNode(Node):
 
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
-        """Publish a step's sample; the clock too when it is ``fresh``."""
+        """Publish a step's sample; the clock too when it is ``fresh``.
+
+        Parameters
+        ----------
+        sample : RigSample
+            The step's sample.
+        fresh : bool
+            Whether sim time moved since the last publish (the clock is published then).
+        """
         for topic, data in sample.messages:  # the session's CDR, as it records it
             if topic == protocol.CLOCK.name and not fresh:
                 continue
@@ -269,7 +282,13 @@ class RigNode(Node):
             self.live.offer(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
-        """Publish a diagnostics report on ``/diagnostics``."""
+        """Publish a diagnostics report on ``/diagnostics``.
+
+        Parameters
+        ----------
+        report : Diagnostics
+            The report.
+        """
         status = DiagnosticStatus(name=protocol.STATUS_NAME, hardware_id=protocol.HARDWARE_ID,
                                   level=_LEVELS[report.level], message=report.message)
         status.values = [KeyValue(key=k, value=v) for k, v in report.values.items()]
@@ -280,11 +299,23 @@ class RigNode(Node):
             self.live.diagnostics(report)
 
     def event(self, text: str) -> None:
-        """Publish an event line on the events topic."""
+        """Publish an event line on the events topic.
+
+        Parameters
+        ----------
+        text : str
+            The event, one JSON line.
+        """
         self.pub_events.publish(String(data=text))
 
     def config(self, text: str) -> None:
-        """Publish the run's parameters (JSON) and tell the live view."""
+        """Publish the run's parameters (JSON) and tell the live view.
+
+        Parameters
+        ----------
+        text : str
+            The parameters, as JSON.
+        """
         self.pub_config.publish(String(data=text))
         if self.live is not None:
             self.live.config_changed()
@@ -299,6 +330,11 @@ class RigNode(Node):
         Through rclpy's store, so that GetParameters says what the rig runs, into the session, which
         validates and announces it, and the timer's period. A value is typed as its parameter is
         declared first (a JSON 14 is the float 14.0 for a float parameter).
+
+        Parameters
+        ----------
+        changes : dict
+            New values by parameter name.
         """
         params = []
         for key, value in changes.items():
@@ -313,7 +349,15 @@ class RigNode(Node):
         return Outcome(result.successful, result.reason)
 
     def log(self, level: Level, text: str) -> None:
-        """Log ``text`` at ``level`` on the node's logger."""
+        """Log ``text`` at ``level`` on the node's logger.
+
+        Parameters
+        ----------
+        level : {"info", "warn", "error"}
+            ``info``, ``warn`` or ``error``.
+        text : str
+            The line.
+        """
         logger = self.get_logger()
         if level == "error":
             logger.error(text)
@@ -328,6 +372,11 @@ def main(args: Sequence[str] | None = None) -> int:
 
     The command line's parameters are checked before rclpy starts: a value the rig cannot use
     is one line and exit status 2, before anything runs.
+
+    Parameters
+    ----------
+    args : sequence of str or None, optional
+        ROS arguments; None: the process's.
     """
     argv = sys.argv if args is None else args
     try:

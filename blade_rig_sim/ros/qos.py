@@ -15,7 +15,13 @@ __all__ = ["ANY_STREAM", "COMMANDS", "FRESHEST", "LATCHED", "RECORDING_DEPTH", "
 
 
 def profile(qos: protocol.Qos) -> QoSProfile:
-    """The rclpy profile of a protocol QoS."""
+    """The rclpy profile of a protocol QoS.
+
+    Parameters
+    ----------
+    qos : Qos
+        The protocol's QoS.
+    """
     return QoSProfile(depth=qos.depth, reliability=ReliabilityPolicy[qos.reliability.upper()],
                       durability=DurabilityPolicy[qos.durability.upper()])
 
@@ -49,7 +55,13 @@ def _time(duration: Any) -> dict[str, int]:
 
 
 def as_metadata(qos: QoSProfile) -> QosDict:
-    """A profile in rosbag2's version-9 ``offered_qos_profiles`` form."""
+    """A profile in rosbag2's version-9 ``offered_qos_profiles`` form.
+
+    Parameters
+    ----------
+    qos : rclpy.qos.QoSProfile
+        The rclpy profile.
+    """
     return {
         "history": qos.history.name.lower(), "depth": int(qos.depth),
         "reliability": qos.reliability.name.lower(), "durability": qos.durability.name.lower(),
@@ -75,6 +87,13 @@ def subscription_qos(offered: Sequence[QosDict], depth: int) -> QoSProfile:
 
     Reliable if every publisher offers reliable, best effort otherwise; latched as
     ``_durability``.
+
+    Parameters
+    ----------
+    offered : sequence of dict
+        The profiles the publishers offer.
+    depth : int
+        The history depth.
     """
     reliable = _every(offered, "reliability", "reliable")
     return QoSProfile(
@@ -86,6 +105,13 @@ def from_metadata(profiles: Sequence[QosDict], depth: int) -> QoSProfile:
     """What a player offers for a recorded topic.
 
     Reliable, latched as the recording's publishers were, as ``ros2 bag play`` does.
+
+    Parameters
+    ----------
+    profiles : sequence of dict
+        The profiles the recorded publishers offered.
+    depth : int
+        The history depth to offer.
     """
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=_durability(profiles))

@@ -58,7 +58,13 @@ class ReplayOptions:
 
 
 def parse_remaps(items: Sequence[str]) -> tuple[tuple[str, str], ...]:
-    """``FROM:=TO`` remaps as pairs; anything else is refused with one line."""
+    """``FROM:=TO`` remaps as pairs; anything else is refused with one line.
+
+    Parameters
+    ----------
+    items : sequence of str
+        The remaps.
+    """
     pairs = []
     for item in items:
         src, sep, dst = item.partition(":=")
@@ -86,6 +92,13 @@ def plan(bag: Bag, opts: ReplayOptions) -> _Plan:
     """The topics with messages and the start, from the summaries alone.
 
     The topics are those of ``opts.topics``, without ``/clock`` when the replay makes its own.
+
+    Parameters
+    ----------
+    bag : Bag
+        The open bag.
+    opts : ReplayOptions
+        How to replay it.
     """
     chosen = {t.name: t for t in bag.topics.values() if t.count
               and (not opts.topics or t.name in opts.topics)
@@ -109,6 +122,13 @@ class Replayer(Node):
     """Publishes the bag's messages on their schedule, streamed from the files.
 
     It starts once subscribers are matched, or after ``wait_for_subscribers_s``.
+
+    Parameters
+    ----------
+    bag : Bag
+        The open bag.
+    opts : ReplayOptions
+        How to replay it.
     """
 
     def __init__(self, bag: Bag, opts: ReplayOptions) -> None:
@@ -184,6 +204,13 @@ class Replayer(Node):
         """What was published, how late, and how long the start took.
 
         From the process's start to the first message read, and to it published.
+
+        Parameters
+        ----------
+        bag : Path
+            The bag's path, as the report names it.
+        started : float
+            Wall time [s] the replay was asked for.
         """
         span = (self.plan.end_ns - self.t0) * 1e-9
         return {"bag": str(bag), "published": self.published, "bag_span_s": span,
@@ -196,7 +223,15 @@ class Replayer(Node):
 
 
 def main(bag: Path, opts: ReplayOptions) -> int:
-    """Replay ``bag`` as ``opts`` says; a JSON line on what was published."""
+    """Replay ``bag`` as ``opts`` says; a JSON line on what was published.
+
+    Parameters
+    ----------
+    bag : Path
+        The bag directory or ``.mcap`` file.
+    opts : ReplayOptions
+        How to replay it.
+    """
     if not opts.rate > 0:
         raise InputError(f"--rate must be positive, got {opts.rate}")
     started = time.monotonic()

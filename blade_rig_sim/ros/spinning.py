@@ -34,6 +34,13 @@ def spin_until_shutdown(executor: Any, done: Callable[[], bool] = lambda: False)
 
     ``EventsExecutor.spin()`` does not return on shutdown in rclpy 7.1.6, hence ``spin_once``;
     a publish that races the shutdown raises RCLError, which ends the loop instead of failing.
+
+    Parameters
+    ----------
+    executor : object
+        The executor.
+    done : callable, optional
+        Whether to stop spinning.
     """
     while rclpy.ok() and not done():
         try:
@@ -102,6 +109,11 @@ def keep_discovery_local(name: str) -> None:
 
     Every node on a graph can set the rig's parameters and publish on its topics, so the graph is
     not opened to the network by default. Says so, once, on stderr.
+
+    Parameters
+    ----------
+    name : str
+        The program's name, for its one line.
     """
     if DISCOVERY_RANGE not in os.environ:
         os.environ[DISCOVERY_RANGE] = "LOCALHOST"
@@ -139,6 +151,23 @@ def run_node(
     ``drain``, ``drain(node, the signal's wall time [ns])`` returns the node's way of taking
     what is queued for it, which ``_drain`` calls until what came before is in, so that nothing
     sent before the signal is lost.
+
+    Parameters
+    ----------
+    name : str
+        The program's name (its error lines start with it).
+    args : sequence of str
+        ROS arguments.
+    make : callable
+        Builds the node.
+    done : callable, optional
+        Whether the node's work is done (the spin ends).
+    on_exit : callable, optional
+        Runs after the spin, before the node is destroyed.
+    drain : callable or None, optional
+        The node's way of taking what is queued for it after a signal; None: nothing to drain.
+    status : callable, optional
+        The exit status, from how the node's work ended.
     """
     from rclpy.experimental import EventsExecutor
 
@@ -176,6 +205,15 @@ def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
     a log folder; the package's Fast DDS profile unless one is named), set while rclpy and the
     node start and restored after: the bench runs a user's own node beside the rig this way,
     in the user's test process.
+
+    Parameters
+    ----------
+    make : callable
+        Builds the node in the context it is given.
+    environment : mapping
+        The graph's environment variables.
+    keep_going : callable
+        Whether to spin on.
     """
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor

@@ -49,7 +49,13 @@ def _stamp_ns(msg: JointState) -> int:
 
 
 class FlutterSuppressor(Node):
-    """The flutter suppressor node: a stored design answering the rig's stamped states."""
+    """The flutter suppressor node: a stored design answering the rig's stamped states.
+
+    Parameters
+    ----------
+    **kwargs : object
+        Passed on to ``rclpy.node.Node`` (``context``, ``parameter_overrides`` …).
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -134,7 +140,13 @@ class FlutterSuppressor(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Run the suppressor node; on exit a JSON line with its answers and skipped states."""
+    """Run the suppressor node; on exit a JSON line with its answers and skipped states.
+
+    Parameters
+    ----------
+    args : sequence of str or None, optional
+        ROS arguments; None: the process's.
+    """
     return run_node(NODE_NAME, sys.argv if args is None else args, FlutterSuppressor,
                     on_exit=lambda node: print(json.dumps(
                         {"answers": node.answers, "states_skipped": node.skipped}), flush=True))

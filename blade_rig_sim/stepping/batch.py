@@ -36,6 +36,17 @@ class SampleBuffer:
     ``x[m, i]``, ``dx[m, i]`` are at the start of step ``step0 + i`` of
     :meth:`BatchStepper.advance`, valid for ``i < count[m]`` (a row that diverges keeps the
     samples of the steps it completed).
+
+    Parameters
+    ----------
+    labels : sequence of str
+        The sampled state columns' names.
+    columns : sequence of int
+        Their indices in the state.
+    rows : int
+        The batch's rows.
+    capacity : int
+        The most steps it holds.
     """
 
     def __init__(self, labels: Sequence[str], columns: Sequence[int], rows: int,
@@ -123,7 +134,13 @@ class BatchStepper(SteppingBase):
         return self._views[0]
 
     def set_state(self, state: npt.ArrayLike) -> None:
-        """Move the live rows to ``state`` (M, n) at the current time."""
+        """Move the live rows to ``state`` (M, n) at the current time.
+
+        Parameters
+        ----------
+        state : array_like
+            One state per live row.
+        """
         q = np.asarray(state, dtype=np.float64)
         if q.shape != self._q.shape:
             raise InputError(f"state must have shape {self._q.shape}, got {q.shape}")
@@ -141,6 +158,19 @@ class BatchStepper(SteppingBase):
 
         The rows start at ``state`` (M, n), or at the configured initial state with the
         structural columns given per row (scalars broadcast).
+
+        Parameters
+        ----------
+        state : array_like or None, optional
+            One state for every row (or one per row); None: the configured one.
+        beta : array_like or None, optional
+            β per row [rad], over ``state``.
+        beta_dot : array_like or None, optional
+            β' per row [rad/s].
+        phi : array_like or None, optional
+            φ per row [rad].
+        phi_dot : array_like or None, optional
+            φ' per row [rad/s].
         """
         if state is not None:
             q = np.asarray(state, dtype=np.float64)
@@ -156,7 +186,13 @@ class BatchStepper(SteppingBase):
         self._step_count = 0
 
     def fork(self, state: npt.ArrayLike) -> BatchStepper:
-        """A batch with these inputs, time and dead rows, its live rows at ``state``."""
+        """A batch with these inputs, time and dead rows, its live rows at ``state``.
+
+        Parameters
+        ----------
+        state : array_like
+            The live rows' states.
+        """
         twin = self.select(np.arange(self.size))
         twin.set_state(state)
         return twin
@@ -165,6 +201,11 @@ class BatchStepper(SteppingBase):
         """A new batch of the ``rows`` (indices) of this one, as they are now.
 
         It has their states, inputs and divergence, at this time.
+
+        Parameters
+        ----------
+        rows : array_like
+            The row indices.
         """
         index = np.asarray(rows, dtype=np.intp)
         part = BatchStepper(self.config, index.size, arithmetic=self.arithmetic)
@@ -176,7 +217,14 @@ class BatchStepper(SteppingBase):
         return part
 
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
-        """Set the operating point per row (scalars broadcast); takes effect at the next step."""
+        """Set the operating point per row (scalars broadcast); takes effect at the next step.
+
+        Parameters
+        ----------
+        **inputs : array_like
+            Values by input name (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`), one per
+            row or one for all.
+        """
         for col, values in checked_inputs(inputs).items():
             self._u[:, col] = self._column(values)
 
@@ -187,7 +235,15 @@ class BatchStepper(SteppingBase):
         return arr
 
     def sample_buffer(self, labels: Sequence[str], capacity: int) -> SampleBuffer:
-        """A buffer for :meth:`advance` to sample the state columns ``labels`` into."""
+        """A buffer for :meth:`advance` to sample the state columns ``labels`` into.
+
+        Parameters
+        ----------
+        labels : sequence of str
+            The state columns to sample.
+        capacity : int
+            The most steps it holds.
+        """
         unknown = [x for x in labels if x not in self.state_labels]
         if unknown:
             raise InputError(f"unknown state labels {unknown}")
@@ -199,7 +255,15 @@ class BatchStepper(SteppingBase):
         self.advance(1)
 
     def advance(self, nsteps: int, *, record: SampleBuffer | None = None) -> None:
-        """Advance every live row ``nsteps`` steps; with ``record``, sample into it."""
+        """Advance every live row ``nsteps`` steps; with ``record``, sample into it.
+
+        Parameters
+        ----------
+        nsteps : int
+            How many steps.
+        record : SampleBuffer or None, optional
+            The buffer to sample into; None: no samples.
+        """
         if record is None:
             columns, x, dx = _NO_COLUMNS, _NO_SAMPLES, _NO_SAMPLES
         else:

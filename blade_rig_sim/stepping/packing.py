@@ -34,7 +34,13 @@ SCALARS = {"freeplay.phi_a_deg": (kernel.P_PHIA, math.radians)}
 
 
 def initial_state(config: SimConfig) -> FloatArray:
-    """The state vector of eq. (21) at t = 0: prescribed structural values, zero aero states."""
+    """The state vector of eq. (21) at t = 0: prescribed structural values, zero aero states.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The configuration.
+    """
     q = np.zeros(config.model.n_states)
     ic = config.initial
     q[:4] = (ic.beta_dot, ic.beta, ic.phi_dot, ic.phi)
@@ -47,6 +53,15 @@ def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0
 
     Its entries are U [m/s], the swashplate law (θ0, θs [rad], Ω [rad/s]) and an external
     pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to the law.
+
+    Parameters
+    ----------
+    airspeed_mps : float
+        The airspeed U [m/s].
+    law : tuple, optional
+        The swashplate law's (θ0 [rad], θs [rad], Ω [rad/s]).
+    external : tuple, optional
+        An external command's pitch (θ [rad], θ' [rad/s], θ'' [rad/s²]).
     """
     u = np.zeros(kernel.N_INPUTS)
     u[kernel.U_AIRSPEED] = airspeed_mps
@@ -56,7 +71,13 @@ def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0
 
 
 def operating_inputs(config: SimConfig) -> FloatArray:
-    """The kernel input vector for the configured operating point (no external command)."""
+    """The kernel input vector for the configured operating point (no external command).
+
+    Parameters
+    ----------
+    config : SimConfig
+        The configuration.
+    """
     return kernel_inputs(config.operating.airspeed_mps, law=config.operating.law)
 
 
@@ -65,6 +86,11 @@ def checked_arithmetic(arithmetic: object) -> Arithmetic:
 
     One of :data:`~blade_rig_sim.model.arithmetic.ARITHMETIC`, else
     :class:`~blade_rig_sim.errors.InputError` in one line.
+
+    Parameters
+    ----------
+    arithmetic : object
+        A value that should be ``exact`` or ``fused``.
     """
     if arithmetic not in ARITHMETIC:
         raise InputError(f"arithmetic must be one of {', '.join(ARITHMETIC)}, "
@@ -73,14 +99,28 @@ def checked_arithmetic(arithmetic: object) -> Arithmetic:
 
 
 def packed_parameters(config: SimConfig) -> FloatArray:
-    """The model's constants as the kernel reads them (:func:`~blade_rig_sim.model.kernel.pack`)."""
+    """The model's constants as the kernel reads them (:func:`~blade_rig_sim.model.kernel.pack`).
+
+    Parameters
+    ----------
+    config : SimConfig
+        The configuration.
+    """
     return kernel.pack(
         config.model, phi_max_rad=config.phi_max_rad, beta_max_rad=config.beta_max_rad
     )
 
 
 def finite(name: str, value: float) -> float:
-    """``value`` as a float, or :class:`~blade_rig_sim.errors.InputError` if it is not finite."""
+    """``value`` as a float, or :class:`~blade_rig_sim.errors.InputError` if it is not finite.
+
+    Parameters
+    ----------
+    name : str
+        The value's name, for the error message.
+    value : float
+        The value.
+    """
     value = float(value)
     if not math.isfinite(value):
         raise InputError(f"{name} must be finite, got {value!r}")
@@ -88,7 +128,13 @@ def finite(name: str, value: float) -> float:
 
 
 def checked_inputs(inputs: dict[str, npt.ArrayLike]) -> dict[int, FloatArray]:
-    """Kernel input columns → values, each checked against its parameter's range."""
+    """Kernel input columns → values, each checked against its parameter's range.
+
+    Parameters
+    ----------
+    inputs : dict
+        Values by input name.
+    """
     out: dict[int, FloatArray] = {}
     for name, values in inputs.items():
         if name not in _INPUT_COLUMNS:
@@ -110,7 +156,13 @@ ArrayT = TypeVar("ArrayT", bound=np.ndarray[Any, Any])
 
 
 def read_only(a: ArrayT) -> ArrayT:
-    """A read-only view of ``a``: what a stepper hands out of its own arrays."""
+    """A read-only view of ``a``: what a stepper hands out of its own arrays.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        The array.
+    """
     view: ArrayT = a.view()
     view.flags.writeable = False
     return view

@@ -50,7 +50,13 @@ class SteppedSystem(Protocol):
         ...
 
     def advance(self, nsteps: int) -> object:
-        """Advance ``nsteps`` steps in one compiled call, inputs held."""
+        """Advance ``nsteps`` steps in one compiled call, inputs held.
+
+        Parameters
+        ----------
+        nsteps : int
+            How many steps.
+        """
         ...
 
     def current_state(self) -> FloatArray:
@@ -58,17 +64,43 @@ class SteppedSystem(Protocol):
         ...
 
     def set_state(self, state: npt.ArrayLike) -> None:
-        """Move to ``state`` at the current time (diverged rows stay diverged)."""
+        """Move to ``state`` at the current time (diverged rows stay diverged).
+
+        Parameters
+        ----------
+        state : array_like
+            The new state.
+        """
         ...
 
     def reinit(self, state: npt.ArrayLike | None = None) -> None:
-        """Back to t = 0, at the configured initial state or at ``state``."""
+        """Back to t = 0, at the configured initial state or at ``state``.
+
+        Parameters
+        ----------
+        state : array_like or None, optional
+            The state at t = 0; None: the configured one.
+        """
         ...
 
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
-        """Change inputs of :data:`INPUT_NAMES`; they apply from the next step."""
+        """Change inputs of :data:`INPUT_NAMES`; they apply from the next step.
+
+        Parameters
+        ----------
+        **inputs : array_like
+            Values by input name.
+        """
         ...
 
     def set_parameter(self, key: str, value: ParamValue) -> None:
-        """Change one model parameter (a key of ``PARAMETERS``) from the next step on."""
+        """Change one model parameter (a key of ``PARAMETERS``) from the next step on.
+
+        Parameters
+        ----------
+        key : str
+            The parameter.
+        value : ParamValue
+            Its new value.
+        """
         ...

@@ -121,7 +121,13 @@ class SteppingBase(ABC):
 
     @abstractmethod
     def set_inputs(self, **inputs: npt.ArrayLike) -> None:
-        """Set kernel inputs by name (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`)."""
+        """Set kernel inputs by name (:data:`~blade_rig_sim.stepping.protocol.INPUT_NAMES`).
+
+        Parameters
+        ----------
+        **inputs : array_like
+            Values by input name.
+        """
 
 
 class Stepper(SteppingBase):
@@ -182,15 +188,33 @@ class Stepper(SteppingBase):
         return self._views[0]
 
     def input(self, label: str) -> float:
-        """One input now, by its label (``kernel.INPUT_LABELS``: ``airspeed_mps`` …)."""
+        """One input now, by its label (``kernel.INPUT_LABELS``: ``airspeed_mps`` …).
+
+        Parameters
+        ----------
+        label : str
+            The input's name.
+        """
         return float(self._u[kernel.INPUT_LABELS.index(label)])
 
     def set_state(self, state: npt.ArrayLike) -> None:
-        """Replace the state (``state_labels``, finite), keeping time and inputs."""
+        """Replace the state (``state_labels``, finite), keeping time and inputs.
+
+        Parameters
+        ----------
+        state : array_like
+            The new state.
+        """
         self._q[:] = self._checked_state(state)
 
     def reinit(self, state: npt.ArrayLike | None = None) -> None:
-        """Back to t = 0, at ``state`` or at the configured initial state."""
+        """Back to t = 0, at ``state`` or at the configured initial state.
+
+        Parameters
+        ----------
+        state : array_like or None, optional
+            The state at t = 0; None: the configured one.
+        """
         q = initial_state(self.config) if state is None else self._checked_state(state)
         self._q[:] = q
         self._step_count = 0
@@ -292,6 +316,11 @@ class Stepper(SteppingBase):
 
         The trajectory holds the current state first, then each step's; a run that diverges
         ends at the step that did.
+
+        Parameters
+        ----------
+        nsteps : int
+            How many steps.
         """
         n = self._q.size
         check_memory((nsteps + 1) * (2 * n + self._out.size) * 8,

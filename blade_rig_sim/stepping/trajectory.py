@@ -34,7 +34,13 @@ class Trajectory:
     meta: dict[str, object] = field(default_factory=dict)
 
     def state(self, label: str) -> FloatArray:
-        """One state over time, by label (``state_labels``; rad, rad/s, or dimensionless)."""
+        """One state over time, by label (``state_labels``; rad, rad/s, or dimensionless).
+
+        Parameters
+        ----------
+        label : str
+            The state's name.
+        """
         return self.states[:, self.state_labels.index(label)]
 
     @property
@@ -53,11 +59,23 @@ class Trajectory:
         return self.state("phi_dot")
 
     def output(self, label: str) -> FloatArray:
-        """One output over time, by label (``output_labels``: α_i [rad], C_l,i, C_m,i, …)."""
+        """One output over time, by label (``output_labels``: α_i [rad], C_l,i, C_m,i, …).
+
+        Parameters
+        ----------
+        label : str
+            The output's name.
+        """
         return self.outputs[:, self.output_labels.index(label)]
 
     def save_npz(self, path: str | Path) -> Path:
-        """Write time, all states, derivatives, outputs (α, C_l, C_m …) and the parameters."""
+        """Write time, all states, derivatives, outputs (α, C_l, C_m …) and the parameters.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
@@ -80,7 +98,13 @@ class Trajectory:
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:
-        """A trajectory saved by :meth:`save_npz`, its configuration rebuilt and validated."""
+        """A trajectory saved by :meth:`save_npz`, its configuration rebuilt and validated.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        """
         with np.load(path, allow_pickle=False) as z:
             config = config_from_values(json.loads(str(z["parameters"])))
             div = float(z["diverged_at"])

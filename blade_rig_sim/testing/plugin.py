@@ -39,7 +39,13 @@ _SESSION_LEASE = pytest.StashKey[Lease]()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    """The plugin's option: the ROS domain its benches use."""
+    """The plugin's option: the ROS domain its benches use.
+
+    Parameters
+    ----------
+    parser : pytest.Parser
+        pytest's option parser.
+    """
     parser.addoption("--blade-rig-domain", type=int, default=None,
                      help="the ROS domain id of every blade_rig fixture run, held for the "
                           "session (default: a free one leased per test)")
@@ -50,6 +56,11 @@ def pytest_configure(config: pytest.Config) -> None:
 
     pytest-xdist's controller runs no test and leases nothing (its workers each try, and all
     but one are refused: one domain cannot serve two workers).
+
+    Parameters
+    ----------
+    config : pytest.Config
+        pytest's configuration.
     """
     chosen = config.getoption("--blade-rig-domain")
     xdist_controller = bool(getattr(config.option, "numprocesses", None)) and not hasattr(
@@ -63,7 +74,13 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    """Give the session's domain back."""
+    """Give the session's domain back.
+
+    Parameters
+    ----------
+    config : pytest.Config
+        pytest's configuration.
+    """
     held = config.stash.get(_SESSION_LEASE, None)
     if held is not None:
         held.release()
@@ -83,7 +100,13 @@ def blade_rig(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Bench]
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
-    """Every bench run of the session in one line each, after the tests (no ``-s`` needed)."""
+    """Every bench run of the session in one line each, after the tests (no ``-s`` needed).
+
+    Parameters
+    ----------
+    terminalreporter : pytest.TerminalReporter
+        pytest's terminal reporter.
+    """
     lines = [f"{report.nodeid.split('::')[-1]}: {value}"
              for reports in terminalreporter.stats.values() for report in reports
              if getattr(report, "when", None) == "call"

@@ -17,21 +17,45 @@ __all__ = ["CONTROLLERS", "controller", "items", "mapping", "number", "path", "t
 
 
 def mapping(value: object, what: str) -> dict[str, Any]:
-    """``value`` if it is a mapping with string keys; else refused naming ``what``."""
+    """``value`` if it is a mapping with string keys; else refused naming ``what``.
+
+    Parameters
+    ----------
+    value : object
+        The document's value.
+    what : str
+        Where it is in the document, for the error message.
+    """
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
         raise InputError(f"{what} must be a mapping")
     return value
 
 
 def items(value: object, what: str) -> list[Any]:
-    """``value`` if it is a list; else refused naming ``what``."""
+    """``value`` if it is a list; else refused naming ``what``.
+
+    Parameters
+    ----------
+    value : object
+        The document's value.
+    what : str
+        Where it is in the document, for the error message.
+    """
     if not isinstance(value, list):
         raise InputError(f"{what} must be a list")
     return value
 
 
 def text(value: object, what: str) -> str:
-    """``value`` if it is a non-empty string; else refused naming ``what``."""
+    """``value`` if it is a non-empty string; else refused naming ``what``.
+
+    Parameters
+    ----------
+    value : object
+        The document's value.
+    what : str
+        Where it is in the document, for the error message.
+    """
     if not isinstance(value, str) or not value:
         raise InputError(f"{what} must be a non-empty string")
     return value
@@ -42,6 +66,17 @@ def number(value: object, what: str, *, minimum: float = -math.inf,
     """``value`` as a float if it is a finite number from ``minimum`` to ``maximum``.
 
     Else refused naming ``what`` (a 400-digit integer too, without echoing it).
+
+    Parameters
+    ----------
+    value : object
+        The document's value.
+    what : str
+        Where it is in the document, for the error message.
+    minimum : float, optional
+        The least value accepted.
+    maximum : float, optional
+        The largest value accepted.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{what} must be a number, got {value!r:.40}")
@@ -60,7 +95,17 @@ def number(value: object, what: str, *, minimum: float = -math.inf,
 
 
 def path(base: Path, value: object, what: str) -> Path:
-    """``value`` (a non-empty string) as a path relative to ``base``."""
+    """``value`` (a non-empty string) as a path relative to ``base``.
+
+    Parameters
+    ----------
+    base : Path
+        The document's folder.
+    value : object
+        The document's value.
+    what : str
+        Where it is in the document, for the error message.
+    """
     return base / text(value, what)
 
 
@@ -75,6 +120,13 @@ def controller(value: object, what: str) -> dict[str, Any]:
     ``argv`` (a list of strings) is run as it is, with ``start_time_s`` the sim time it
     switches on (what μ_pp before and after are split at); or in_process, a node the caller
     runs itself beside the rig (the bench's), with its ``start_time_s``.
+
+    Parameters
+    ----------
+    value : object
+        The controller's entry as the document has it.
+    what : str
+        Where it is in the document, for the error message.
     """
     items = dict(mapping(value, what))
     kind = items.pop("type", "pd")

@@ -19,7 +19,13 @@ __all__ = ["add_onera_set", "add_run_options", "add_sweep_options", "load", "one
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """Add the operating-point options (``--config``, ``--case``, ``--U``, …, ``--set``)."""
+    """Add the operating-point options (``--config``, ``--case``, ``--U``, …, ``--set``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The verb's parser.
+    """
     p.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
     p.add_argument("--case", choices=("A", "B", "C"))
     p.add_argument("--U", dest="airspeed_mps", type=float, metavar="M_PER_S", help="airspeed")
@@ -39,7 +45,13 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_onera_set(p: argparse.ArgumentParser) -> None:
-    """Add ``--onera-set``."""
+    """Add ``--onera-set``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The verb's parser.
+    """
     from blade_rig_sim.model.onera_sets import ONERA_SETS
 
     p.add_argument("--onera-set", metavar="NAME", help="a named set of ONERA constants ("
@@ -55,7 +67,13 @@ _OPTION_KEYS = {
 
 
 def overrides(args: argparse.Namespace) -> dict[str, object]:
-    """The model parameters the options set, as ``{key: value}``."""
+    """The model parameters the options set, as ``{key: value}``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    """
     out: dict[str, object] = {
         key: getattr(args, attr)
         for attr, key in _OPTION_KEYS.items()
@@ -66,7 +84,13 @@ def overrides(args: argparse.Namespace) -> dict[str, object]:
 
 
 def set_values(items: Sequence[str]) -> dict[str, int | float | str]:
-    """``--set KEY=VALUE`` options as a flat mapping (values typed as int, float or str)."""
+    """``--set KEY=VALUE`` options as a flat mapping (values typed as int, float or str).
+
+    Parameters
+    ----------
+    items : sequence of str
+        The ``KEY=VALUE`` texts.
+    """
     out: dict[str, int | float | str] = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -77,7 +101,13 @@ def set_values(items: Sequence[str]) -> dict[str, int | float | str]:
 
 
 def scalar(text: str) -> int | float | str:
-    """A ``--set`` value: an int, else a float, else the text."""
+    """A ``--set`` value: an int, else a float, else the text.
+
+    Parameters
+    ----------
+    text : str
+        The value's text.
+    """
     try:
         return int(text)
     except ValueError:
@@ -89,14 +119,26 @@ def scalar(text: str) -> int | float | str:
 
 
 def load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    """The run's configuration from ``--config`` and the options."""
+    """The run's configuration from ``--config`` and the options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    """
     from blade_rig_sim.model.presets import load_config
 
     return load_config(args.config, overrides(args), onera=onera_values(args))
 
 
 def onera_values(args: argparse.Namespace) -> dict[str, float] | None:
-    """The values of the set ``--onera-set`` names, if any."""
+    """The values of the set ``--onera-set`` names, if any.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    """
     from blade_rig_sim.model.onera_sets import onera_set
 
     return None if args.onera_set is None else onera_set(args.onera_set).values()
@@ -108,6 +150,11 @@ def add_sweep_options(p: argparse.ArgumentParser) -> None:
     """Add how sweeps run.
 
     ``--arithmetic``, ``--scheduler``, ``--allow-remote-scheduler`` and the ``--tls-*`` files.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The verb's parser.
     """
     from blade_rig_sim.model.arithmetic import ARITHMETIC, SWEEP_ARITHMETIC
 
@@ -126,7 +173,13 @@ def add_sweep_options(p: argparse.ArgumentParser) -> None:
 
 @contextlib.contextmanager
 def scheduler(args: argparse.Namespace) -> Iterator[Any]:
-    """The dask client ``--scheduler`` names (None without one), closed at the end."""
+    """The dask client ``--scheduler`` names (None without one), closed at the end.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    """
     from blade_rig_sim.report.cluster import SchedulerTLS, connect
 
     tls_files = (args.tls_ca, args.tls_cert, args.tls_key)

@@ -26,6 +26,11 @@ def ros_value(value: object) -> str:
 
     ROS's YAML parser reads it back as the same value and type: floats keep their decimal point,
     ``"7"`` stays a string.
+
+    Parameters
+    ----------
+    value : object
+        The value.
     """
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -39,7 +44,15 @@ def ros_value(value: object) -> str:
 
 
 def ros_args(params_file: Path | None, params: Mapping[str, object]) -> list[str]:
-    """``--ros-args`` with a parameters file and ``-p`` for each parameter."""
+    """``--ros-args`` with a parameters file and ``-p`` for each parameter.
+
+    Parameters
+    ----------
+    params_file : Path or None
+        A parameters file; None: none.
+    params : mapping
+        Parameters, each as ``-p``.
+    """
     args = ["--ros-args"]
     if params_file is not None:
         args += ["--params-file", str(params_file)]
@@ -49,7 +62,15 @@ def ros_args(params_file: Path | None, params: Mapping[str, object]) -> list[str
 
 
 def rig_command(params_file: Path, params: Mapping[str, object]) -> list[str]:
-    """The command line of a rig node process."""
+    """The command line of a rig node process.
+
+    Parameters
+    ----------
+    params_file : Path
+        The parameters file the rig reads.
+    params : mapping
+        Parameters set on the command line, over the file's.
+    """
     return [sys.executable, "-m", "blade_rig_sim.ros.node", *ros_args(params_file, params)]
 
 
@@ -57,6 +78,11 @@ def controller_command(params: Mapping[str, object]) -> list[str]:
     """The command of a controller a document describes.
 
     As :func:`~blade_rig_sim.tools.documents.controller` checked it.
+
+    Parameters
+    ----------
+    params : mapping
+        The controller's entry (its type and parameters).
     """
     if params.get("type") == "command":
         argv = params["argv"]
@@ -68,5 +94,13 @@ def controller_command(params: Mapping[str, object]) -> list[str]:
 
 
 def recorder_command(output: Path, topics: Sequence[str]) -> list[str]:
-    """The command line of a recorder process for ``topics``."""
+    """The command line of a recorder process for ``topics``.
+
+    Parameters
+    ----------
+    output : Path
+        The bag directory to create.
+    topics : sequence of str
+        The topics to record.
+    """
     return [sys.executable, "-m", "blade_rig_sim", "record", *topics, "-o", str(output)]

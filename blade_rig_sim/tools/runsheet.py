@@ -109,7 +109,13 @@ class Sheet:
 
 
 def load_sheet(path: Path) -> Sheet:
-    """The run sheet at ``path``, every run's parameters checked before any runs."""
+    """The run sheet at ``path``, every run's parameters checked before any runs.
+
+    Parameters
+    ----------
+    path : Path
+        The run sheet's YAML file.
+    """
     return sheet_of(read_yaml(path, "run sheet"), path.parent, str(path))
 
 
@@ -117,6 +123,15 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
     """A run sheet's document, checked (``path`` names it in errors; ``base`` its folder).
 
     Every run's parameters are checked, by the rig's own rules, before any run starts.
+
+    Parameters
+    ----------
+    doc : object
+        The parsed YAML document.
+    base : Path
+        The sheet's folder (relative paths start there).
+    path : str
+        The sheet's name in errors.
     """
     if not isinstance(doc, dict):
         raise InputError(f"{path}: a run sheet is a mapping with output and runs")
@@ -199,7 +214,15 @@ CONTROLLER_WAIT_S = 120.0
 
 
 def rig_parameters(sheet: Sheet, run: Run) -> dict[str, Any]:
-    """The parameters a run's rig is started with: the line's, and what the sheet sets."""
+    """The parameters a run's rig is started with: the line's, and what the sheet sets.
+
+    Parameters
+    ----------
+    sheet : Sheet
+        The run sheet.
+    run : Run
+        One of its runs.
+    """
     params: dict[str, Any] = {
         **run.params, "rig.record": True, "rig.bag_dir": str(sheet.output),
         "rig.bag_name": run.name, "rig.duration_s": run.dwell_s, "rig.qos": "reliable",
@@ -222,6 +245,13 @@ def deadline_s(sheet: Sheet, run: Run) -> float:
     The line's ``deadline_s``, else :data:`STARTUP_S`, the first answer's wait and the dwell
     at :data:`~blade_rig_sim.tools.runsheet.SLOWEST_PACE` of real time (or half the run's real-time
     factor, if slower).
+
+    Parameters
+    ----------
+    sheet : Sheet
+        The run sheet.
+    run : Run
+        One of its runs.
     """
     if run.deadline_s is not None:
         return run.deadline_s

@@ -21,7 +21,13 @@ __all__ = ["COUNTS", "FINAL_DIAGNOSTICS", "final_diagnostics", "finite_number", 
 
 
 def finite_number(text: object) -> float | None:
-    """A finite float from ``text``, or None (JSON holds no NaN or infinity)."""
+    """A finite float from ``text``, or None (JSON holds no NaN or infinity).
+
+    Parameters
+    ----------
+    text : object
+        A value from the rig's log.
+    """
     try:
         x = float(text)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -36,7 +42,13 @@ COUNTS = ("commands_accepted", "commands_rejected", "commands_saturated", "comma
 
 
 def final_diagnostics(log: Path) -> dict[str, str]:
-    """The rig's final diagnostics, from its log ({} if it printed none)."""
+    """The rig's final diagnostics, from its log ({} if it printed none).
+
+    Parameters
+    ----------
+    log : Path
+        The rig's log file.
+    """
     for line in log.read_text(errors="replace").splitlines():
         if line.startswith(FINAL_DIAGNOSTICS):
             try:
@@ -52,6 +64,15 @@ def summary(bag: Path, controller: dict[str, Any] | None,
     """μ, μ_pp, class and frequencies of the run's bag; with a controller, its effect.
 
     None when the bag holds too little to analyse (a run that diverged at once).
+
+    Parameters
+    ----------
+    bag : Path
+        The run's bag.
+    controller : dict or None
+        The line's controller; None: none.
+    final : mapping
+        The rig's final diagnostics.
     """
     from blade_rig_sim.analysis.amplitude import before_after
     from blade_rig_sim.analysis.signals import load_recording
@@ -80,7 +101,13 @@ def summary(bag: Path, controller: dict[str, Any] | None,
 
 
 def markdown(index: list[dict[str, Any]]) -> str:
-    """``index.md``: the sheet's index as a table, one row a line."""
+    """``index.md``: the sheet's index as a table, one row a line.
+
+    Parameters
+    ----------
+    index : list of dict
+        The index, one entry a line.
+    """
     rows = ["| run | parameters | controller | μ | μ_pp | class | μ_pp before → after | "
             "latency p50 / p99 |", "|---|---|---|---|---|---|---|---|"]
     for e in index:

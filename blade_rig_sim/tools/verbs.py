@@ -36,7 +36,13 @@ MAX_KEQ_RATIO = 100.0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """``blade-rig simulate``: one run offline; its summary as JSON."""
+    """``blade-rig simulate``: one run offline; its summary as JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.analysis.amplitude import reference_phi, run_amplitude
     from blade_rig_sim.stepping.simulate import simulate
 
@@ -63,7 +69,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_flutter(args: argparse.Namespace) -> int:
-    """``blade-rig flutter``: the flutter boundary, and the LCO amplitude at ``--U``, as JSON."""
+    """``blade-rig flutter``: the flutter boundary, and the LCO amplitude at ``--U``, as JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.model import flutter
 
     config = load(args)
@@ -115,7 +127,13 @@ def _model_overrides(args: argparse.Namespace) -> argparse.Namespace:
 
 
 def cmd_linearize(args: argparse.Namespace) -> int:
-    """``blade-rig linearize``: the state-space model at an operating point."""
+    """``blade-rig linearize``: the state-space model at an operating point.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.control.linear import linearize
 
     lm = linearize(load(_model_overrides(args)), servo=_servo(args), side=args.side)
@@ -130,7 +148,13 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
 
 def cmd_suppressor_design(args: argparse.Namespace) -> int:
-    """``blade-rig suppressor-design``: an LQR + Kalman design, with its margins."""
+    """``blade-rig suppressor-design``: an LQR + Kalman design, with its margins.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.control.design import (
         Weights,
         delay_margin,
@@ -156,7 +180,13 @@ def cmd_suppressor_design(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """``blade-rig record``: record topics into a bag."""
+    """``blade-rig record``: record topics into a bag.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.ros.graph_recorder import RecordOptions
     from blade_rig_sim.ros.graph_recorder import main as record_main
 
@@ -177,7 +207,13 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    """``blade-rig replay``: publish a bag's messages on their schedule."""
+    """``blade-rig replay``: publish a bag's messages on their schedule.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.ros.replay import ReplayOptions, parse_remaps
     from blade_rig_sim.ros.replay import main as replay_main
 
@@ -196,7 +232,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_runsheet(args: argparse.Namespace) -> int:
-    """``blade-rig runsheet``: run a test matrix, one bag per run."""
+    """``blade-rig runsheet``: run a test matrix, one bag per run.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.tools.runsheet import execute, load_sheet
 
     index = execute(load_sheet(args.sheet))
@@ -206,14 +248,26 @@ def cmd_runsheet(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    """``blade-rig up``: the rig, a recorder and controllers from one file."""
+    """``blade-rig up``: the rig, a recorder and controllers from one file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.tools.bringup import up
 
     return up(args.config_file)
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    """``blade-rig paper``: the paper's figures and claims, as a report."""
+    """``blade-rig paper``: the paper's figures and claims, as a report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.report.paper import build
 
     only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
@@ -229,7 +283,13 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_bifurcation(args: argparse.Namespace) -> int:
-    """``blade-rig bifurcation``: a bifurcation diagram along one parameter."""
+    """``blade-rig bifurcation``: a bifurcation diagram along one parameter.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.report.axes import check_span, diagram_values
     from blade_rig_sim.report.bifurcation import bifurcation
     from blade_rig_sim.report.figures import bifurcation_diagram
@@ -255,7 +315,13 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
 
 
 def cmd_node(args: argparse.Namespace) -> int:
-    """``blade-rig node``: the rig node itself."""
+    """``blade-rig node``: the rig node itself.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.ros.node import main as node_main
 
     return node_main(node_argv(args))
@@ -266,6 +332,11 @@ def node_argv(args: argparse.Namespace) -> list[str]:
 
     The parameters file, the ONERA set's values, ``--live``, then the user's ``-p`` items (rcl
     applies them in this order, so the user's win).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
     """
     from blade_rig_sim.resources import default_config_path
 
@@ -289,7 +360,13 @@ def _joints(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    """``blade-rig analyze``: a bag's summary and figures."""
+    """``blade-rig analyze``: a bag's summary and figures.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.analysis.plots import figure_note, plot_recording
     from blade_rig_sim.analysis.signals import load_segments
     from blade_rig_sim.analysis.summary import summarize
@@ -324,7 +401,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """``blade-rig compare``: two recordings side by side."""
+    """``blade-rig compare``: two recordings side by side.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.analysis.plots import plot_comparison
     from blade_rig_sim.analysis.signals import load_recording
     from blade_rig_sim.analysis.summary import summarize
@@ -346,7 +429,13 @@ def _default_analysis_dir(bag: Path) -> Path:
 
 
 def cmd_bag_info(args: argparse.Namespace) -> int:
-    """``blade-rig bag info``: what a bag holds, as a table or JSON."""
+    """``blade-rig bag info``: what a bag holds, as a table or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.bags.reader import bag_info
     from blade_rig_sim.tools.baginfo import info_table
 
@@ -356,7 +445,13 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
 
 
 def cmd_bag_repair(args: argparse.Namespace) -> int:
-    """``blade-rig bag repair``: make a bag's files whole again."""
+    """``blade-rig bag repair``: make a bag's files whole again.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
     from blade_rig_sim.bags.repair import repair
 
     print(json.dumps(repair(args.bag).as_dict()))
