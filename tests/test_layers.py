@@ -155,9 +155,22 @@ def test_every_layer_says_what_each_of_its_modules_is_for() -> None:
     assert not unnamed, "not named by their layer's docstring: " + ", ".join(unnamed)
 
 
-#: The longest a module and a class of the package may be [lines]: past them, a part has more
-#: than one job.
-MAX_MODULE_LINES, MAX_CLASS_LINES = 400, 260
+#: The longest a module and a class of the package may be [lines of code]: past them, a part has
+#: more than one job. Docstrings do not count: every argument's description (python-control's
+#: habit, :mod:`test_docstrings`) makes a part longer, not busier.
+MAX_MODULE_LINES, MAX_CLASS_LINES = 400, 250
+
+
+def _docstring_lines(tree: ast.Module) -> set[int]:
+    lines: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) \
+                and node.body and isinstance(node.body[0], ast.Expr) \
+                and isinstance(node.body[0].value, ast.Constant) \
+                and isinstance(node.body[0].value.value, str):
+            doc = node.body[0]
+            lines |= set(range(doc.lineno, (doc.end_lineno or doc.lineno) + 1))
+    return lines
 
 
 def test_no_module_and_no_class_outgrows_one_job() -> None:
@@ -165,11 +178,16 @@ def test_no_module_and_no_class_outgrows_one_job() -> None:
     for path in sorted(PACKAGE.rglob("*.py")):
         text = path.read_text()
         name = path.relative_to(PACKAGE).as_posix()
-        if len(text.splitlines()) > MAX_MODULE_LINES:
-            long.append(f"{name}: {len(text.splitlines())} lines")
-        long += [f"{name}: class {n.name}: {n.end_lineno - n.lineno + 1} lines"
-                 for n in ast.walk(ast.parse(text)) if isinstance(n, ast.ClassDef)
-                 and n.end_lineno is not None and n.end_lineno - n.lineno + 1 > MAX_CLASS_LINES]
+        tree = ast.parse(text)
+        docs = _docstring_lines(tree)
+        code = len(text.splitlines()) - len(docs)
+        if code > MAX_MODULE_LINES:
+            long.append(f"{name}: {code} lines of code")
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef) and node.end_lineno is not None:
+                size = len(set(range(node.lineno, node.end_lineno + 1)) - docs)
+                if size > MAX_CLASS_LINES:
+                    long.append(f"{name}: class {node.name}: {size} lines of code")
     assert not long, "\n".join(long)
 
 
