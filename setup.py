@@ -26,7 +26,7 @@ setup(
     install_requires=[
         "ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "numpy", "scipy", "numba",
         "PyYAML", "matplotlib", "rosbags", "mcap", "zstandard", "lz4", "tqdm", "dask",
-        "distributed", "websockets", "control",
+        "distributed", "websockets", "control", "fmpy", "pythonfmu", "pythonfmu3",
     ],
     zip_safe=False,
     maintainer="blade_rig_sim developers",

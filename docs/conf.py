@@ -31,7 +31,7 @@ nitpick_ignore_regex = [
               r"concurrent|typing|types|io|asyncio|websockets|control|scipy|rosbags|tqdm|"
               r"http|socket|ssl|enum|datetime|re|os|threading|selectors|json|builtin_interfaces|"
               r"sensor_msgs|std_msgs|diagnostic_msgs|rcl_interfaces|_pytest|pytest|struct|abc|"
-              r"str|npt|builtins)(\..*)?"),
+              r"str|npt|builtins|pythonfmu|pythonfmu3|fmpy)(\..*)?"),
     # private helpers and type variables in a public signature: named, deliberately undocumented
     ("py:.*", r"blade_rig_sim\.[\w.]*\._\w+|blade_rig_sim\.[\w.]*\.\w+T"),
     # type aliases as the signatures spell them (annotations are strings in this package)

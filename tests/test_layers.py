@@ -19,9 +19,10 @@ LAYERS: dict[str, set[str]] = {
     "report": {"model", "stepping", "analysis"},
     "live": {"model", "stepping", "bags", "rig", "analysis"},
     "control": {"model", "stepping", "rig"},
+    "fmi": {"model", "stepping", "rig"},
     "ros": {"model", "stepping", "bags", "rig", "live", "control"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
-              "control"},
+              "control", "fmi"},
     "testing": {"analysis", "model", "ros", "tools"},
 }
 #: Below every layer; they import only each other.
@@ -29,7 +30,8 @@ BASE = {"errors", "resources", "files", "network", "protocol", "faces"}
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",),
               "matplotlib": ("analysis.plots", "report.figures", "report.collect"),
-              "websockets": ("live.",)}
+              "websockets": ("live.",),
+              "pythonfmu": ("fmi.slave2", "fmi.export"), "pythonfmu3": ("fmi.slave3", "fmi.export")}
 
 
 def modules() -> dict[str, Path]:

@@ -176,6 +176,16 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("bag", type=Path)
     rep.set_defaults(func=verbs.cmd_bag_repair)
 
+    fmu = sub.add_parser("fmu", help="the blade as an FMU (FMI 2.0 / 3.0 co-simulation)")
+    fmu_sub = fmu.add_subparsers(dest="fmu_command", required=True, parser_class=_Parser)
+    exp = fmu_sub.add_parser("export", help="write a co-simulation FMU of the configured blade")
+    add_run_options(exp)
+    exp.add_argument("-o", "--output", type=Path, required=True, help="the .fmu file to write")
+    exp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version")
+    exp.add_argument("--servo", action="append", default=[], metavar="KEY=VALUE",
+                     help="a servo parameter (rig.servo.* without the prefix); repeatable")
+    exp.set_defaults(func=verbs.cmd_fmu_export)
+
     node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
     node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")
     add_onera_set(node)

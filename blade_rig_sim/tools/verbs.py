@@ -22,9 +22,9 @@ from blade_rig_sim.tools.options import (
 )
 
 __all__ = ["EXIT_USAGE", "MAX_FLUSH_INTERVAL_S", "MAX_KEQ_RATIO", "cmd_analyze", "cmd_bag_info",
-           "cmd_bag_repair", "cmd_bifurcation", "cmd_compare", "cmd_flutter", "cmd_linearize",
-           "cmd_node", "cmd_paper", "cmd_record", "cmd_replay", "cmd_runsheet", "cmd_simulate",
-           "cmd_suppressor_design", "cmd_up", "node_argv"]
+           "cmd_bag_repair", "cmd_bifurcation", "cmd_compare", "cmd_flutter", "cmd_fmu_export",
+           "cmd_linearize", "cmd_node", "cmd_paper", "cmd_record", "cmd_replay", "cmd_runsheet",
+           "cmd_simulate", "cmd_suppressor_design", "cmd_up", "node_argv"]
 
 
 EXIT_USAGE = 2
@@ -455,6 +455,23 @@ def cmd_bag_repair(args: argparse.Namespace) -> int:
     from blade_rig_sim.bags.repair import repair
 
     print(json.dumps(repair(args.bag).as_dict()))
+    return 0
+
+
+def cmd_fmu_export(args: argparse.Namespace) -> int:
+    """``blade-rig fmu export``: the configured blade as a co-simulation FMU.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
+    from blade_rig_sim.fmi.export import export_fmu
+
+    values = {**load(args).values,
+              **{f"rig.servo.{k}": v for k, v in set_values(args.servo).items()}}
+    out = export_fmu(values, args.output, fmi_version=args.fmi)
+    print(json.dumps({"fmu": str(out), "fmi_version": args.fmi, "bytes": out.stat().st_size}))
     return 0
 
 
