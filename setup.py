@@ -27,6 +27,7 @@ setup(
         "ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "numpy", "scipy", "numba",
         "PyYAML", "matplotlib", "rosbags", "mcap", "zstandard", "lz4", "tqdm", "dask",
         "distributed", "websockets", "control", "fmpy", "pythonfmu", "pythonfmu3",
+        "defusedxml",
     ],
     zip_safe=False,
     maintainer="blade_rig_sim developers",
