@@ -41,6 +41,7 @@ setup(
             "rig_node = blade_rig_sim.ros.node:main",
             "pitch_controller = blade_rig_sim.ros.controller:main",
             "flutter_suppressor = blade_rig_sim.ros.suppressor:main",
+            "fmu_controller = blade_rig_sim.ros.fmu_controller:main",
         ],
         "pytest11": ["blade_rig = blade_rig_sim.testing.plugin"],
     },

@@ -20,7 +20,7 @@ LAYERS: dict[str, set[str]] = {
     "live": {"model", "stepping", "bags", "rig", "analysis"},
     "control": {"model", "stepping", "rig"},
     "fmi": {"model", "stepping", "rig"},
-    "ros": {"model", "stepping", "bags", "rig", "live", "control"},
+    "ros": {"model", "stepping", "bags", "rig", "live", "control", "fmi"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
               "control", "fmi"},
     "testing": {"analysis", "model", "ros", "tools"},

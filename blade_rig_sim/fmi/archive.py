@@ -86,6 +86,8 @@ class FmuInfo:
         Its variables by name.
     default_step_s : float or None
         Its default experiment's step size [s], if it states one.
+    token : str
+        Its ``guid`` (FMI 2) or ``instantiationToken`` (FMI 3).
     """
 
     path: Path
@@ -94,6 +96,7 @@ class FmuInfo:
     model_identifier: str
     variables: dict[str, Variable]
     default_step_s: float | None
+    token: str
 
 
 def open_fmu(path: str | Path, folder: str | Path) -> FmuInfo:
@@ -192,7 +195,9 @@ def _describe(fmu: Path, out: Path) -> FmuInfo:
         default_step = float(step) if step is not None else None
     except ValueError:
         default_step = None
-    return FmuInfo(fmu, out, major, identifier, variables, default_step)  # type: ignore[arg-type]
+    token = root.get("guid" if major == "2.0" else "instantiationToken", "")
+    return FmuInfo(fmu, out, major, identifier, variables, default_step,  # type: ignore[arg-type]
+                   token)
 
 
 def _variables(fmu: Path, root: object, major: str) -> dict[str, Variable]:

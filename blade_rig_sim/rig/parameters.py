@@ -14,8 +14,9 @@ from blade_rig_sim.model.params import PARAMETERS, ParamSpec, ParamValue, whole_
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.sensors import SENSOR_PARAMETERS, SensorChain, SensorSpec
 
-__all__ = ["ALL_PARAMETERS", "CONTROLLER_PARAMETERS", "NODE_PARAMETERS", "SUPPRESSOR_PARAMETERS",
-           "RigSettings", "check_rig_values", "publish_every"]
+__all__ = ["ALL_PARAMETERS", "CONTROLLER_PARAMETERS", "FMU_CONTROLLER_PARAMETERS",
+           "NODE_PARAMETERS", "SUPPRESSOR_PARAMETERS", "RigSettings", "check_rig_values",
+           "publish_every"]
 
 
 #: The node's own parameters (the model's are
@@ -216,5 +217,19 @@ SUPPRESSOR_PARAMETERS: dict[str, ParamSpec] = {
                   unit="s", lo=0.0, hi=1e7),
         ParamSpec("limit_deg", 10.0, "bound of the feedback |θ_cmd − law|", unit="deg",
                   lo=0.0, hi=30.0),
+    )
+}
+
+#: A controller FMU's node's parameters (``fmu_controller``, run sheets, the bench).
+FMU_CONTROLLER_PARAMETERS: dict[str, ParamSpec] = {
+    s.key: s
+    for s in (
+        ParamSpec("fmu", "", "the controller FMU (FMI 2.0 or 3.0 co-simulation)"),
+        ParamSpec("mapping", "", "the mapping of rig signals to FMU variables (YAML or JSON; "
+                  "empty: by the signals' names)"),
+        ParamSpec("start_time_s", 0.0, "sim time from which the FMU's command is sent (the "
+                  "swashplate law before)", unit="s", lo=0.0, hi=1e7),
+        ParamSpec("step_deadline_s", 0.5, "the longest one doStep may take before the FMU is "
+                  "taken as hung", unit="s", lo=0.0, hi=60.0, lo_open=True),
     )
 }

@@ -185,6 +185,16 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--servo", action="append", default=[], metavar="KEY=VALUE",
                      help="a servo parameter (rig.servo.* without the prefix); repeatable")
     exp.set_defaults(func=verbs.cmd_fmu_export)
+    ctl = fmu_sub.add_parser("controller", help="a controller FMU answering the rig's states "
+                             "(the fmu_controller node)")
+    ctl.add_argument("fmu", type=Path, help="the controller FMU (FMI 2.0 or 3.0 co-simulation)")
+    ctl.add_argument("--mapping", type=Path, help="rig signals to FMU variables (YAML or JSON)")
+    ctl.add_argument("--start-time", type=float, default=0.0, metavar="S",
+                     help="sim time from which the FMU's command is sent (the law before)")
+    ctl.add_argument("--step-deadline", type=float, default=0.5, metavar="S",
+                     help="the longest one doStep may take [s of wall time]")
+    ctl.add_argument("ros_args", nargs=argparse.REMAINDER, help="further --ros-args")
+    ctl.set_defaults(func=verbs.cmd_fmu_controller)
 
     node = sub.add_parser("node", help="run the ROS 2 rig node (rig_node)")
     node.add_argument("--config", type=Path, help="ROS parameters YAML (default: config/rig.yaml)")

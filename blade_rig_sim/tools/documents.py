@@ -10,8 +10,12 @@ import math
 from pathlib import Path
 from typing import Any
 
-from blade_rig_sim.errors import ConfigError, InputError
-from blade_rig_sim.rig.parameters import CONTROLLER_PARAMETERS, SUPPRESSOR_PARAMETERS
+from blade_rig_sim.errors import BladeRigError, ConfigError, InputError
+from blade_rig_sim.rig.parameters import (
+    CONTROLLER_PARAMETERS,
+    FMU_CONTROLLER_PARAMETERS,
+    SUPPRESSOR_PARAMETERS,
+)
 
 __all__ = ["CONTROLLERS", "controller", "items", "mapping", "number", "path", "text"]
 
@@ -110,16 +114,18 @@ def path(base: Path, value: object, what: str) -> Path:
 
 
 #: The controllers a run sheet or bring-up can start, and their parameter tables.
-CONTROLLERS = {"pd": CONTROLLER_PARAMETERS, "suppressor": SUPPRESSOR_PARAMETERS}
+CONTROLLERS = {"pd": CONTROLLER_PARAMETERS, "suppressor": SUPPRESSOR_PARAMETERS,
+               "fmu": FMU_CONTROLLER_PARAMETERS}
 
 
-def controller(value: object, what: str) -> dict[str, Any]:
+def controller(value: object, what: str, base: Path | None = None) -> dict[str, Any]:
     """A controller's parameters, validated against that controller's own table.
 
-    ``type`` is pd (the default), suppressor, or command: a controller of the user's own, whose
-    ``argv`` (a list of strings) is run as it is, with ``start_time_s`` the sim time it
-    switches on (what μ_pp before and after are split at); or in_process, a node the caller
-    runs itself beside the rig (the bench's), with its ``start_time_s``.
+    ``type`` is pd (the default), suppressor, fmu (a controller FMU: ``fmu`` and ``mapping``
+    relative to ``base``, checked here, before anything starts), or command: a controller of
+    the user's own, whose ``argv`` (a list of strings) is run as it is, with ``start_time_s``
+    the sim time it switches on (what μ_pp before and after are split at); or in_process, a
+    node the caller runs itself beside the rig (the bench's), with its ``start_time_s``.
 
     Parameters
     ----------
@@ -127,6 +133,9 @@ def controller(value: object, what: str) -> dict[str, Any]:
         The controller's entry as the document has it.
     what : str
         Where it is in the document, for the error message.
+    base : Path or None, optional
+        The document's folder, which an FMU controller's ``fmu`` and ``mapping`` are relative
+        to; None: the current directory.
     """
     items = dict(mapping(value, what))
     kind = items.pop("type", "pd")
@@ -146,9 +155,30 @@ def controller(value: object, what: str) -> dict[str, Any]:
             checked = spec.validate(v)
         except ConfigError as exc:
             raise InputError(f"{what}: {exc}") from None
-        assert isinstance(checked, (int, float, bool))
         out[key] = checked
+    if kind == "fmu":
+        _check_fmu(out, what, Path.cwd() if base is None else base)
     return out
+
+
+def _check_fmu(params: dict[str, Any], what: str, base: Path) -> None:
+    """An FMU controller's files made absolute and checked (unpacked and wired), in place."""
+    import tempfile
+
+    from blade_rig_sim.fmi.archive import open_fmu
+    from blade_rig_sim.fmi.mapping import read_mapping, wire
+
+    if not params.get("fmu"):
+        raise InputError(f"{what}: an fmu controller names its FMU (fmu: PATH)")
+    for key in ("fmu", "mapping"):
+        if params.get(key):
+            params[key] = str((base / params[key]).resolve())
+    try:
+        with tempfile.TemporaryDirectory(prefix="blade-fmu-check-") as tmp:
+            info = open_fmu(params["fmu"], Path(tmp) / "fmu")
+            wire(info, read_mapping(params["mapping"]) if params.get("mapping") else None)
+    except BladeRigError as exc:
+        raise InputError(f"{what}: {exc}") from None
 
 
 def _own_controller(kind: str, given: dict[str, Any], what: str) -> dict[str, Any]:

@@ -88,7 +88,8 @@ def controller_command(params: Mapping[str, object]) -> list[str]:
         argv = params["argv"]
         assert isinstance(argv, list)
         return [str(a) for a in argv]
-    module = {"pd": "controller", "suppressor": "suppressor"}[str(params.get("type", "pd"))]
+    module = {"pd": "controller", "suppressor": "suppressor",
+              "fmu": "fmu_controller"}[str(params.get("type", "pd"))]
     rest = {k: v for k, v in params.items() if k != "type"}
     return [sys.executable, "-m", f"blade_rig_sim.ros.{module}", *ros_args(None, rest)]
 

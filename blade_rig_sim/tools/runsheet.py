@@ -159,7 +159,7 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
             raise InputError(f"{path}: run {name}: dwell_s must be positive")
         ctl = item.pop("controller", None)
         if ctl is not None:
-            ctl = documents.controller(ctl, f"{path}: run {name}: controller")
+            ctl = documents.controller(ctl, f"{path}: run {name}: controller", base)
         free = item.pop("free_running", False)
         if not isinstance(free, bool) or (free and ctl is None):
             raise InputError(f"{path}: run {name}: free_running is true or false, and needs a "

@@ -22,9 +22,9 @@ from blade_rig_sim.tools.options import (
 )
 
 __all__ = ["EXIT_USAGE", "MAX_FLUSH_INTERVAL_S", "MAX_KEQ_RATIO", "cmd_analyze", "cmd_bag_info",
-           "cmd_bag_repair", "cmd_bifurcation", "cmd_compare", "cmd_flutter", "cmd_fmu_export",
-           "cmd_linearize", "cmd_node", "cmd_paper", "cmd_record", "cmd_replay", "cmd_runsheet",
-           "cmd_simulate", "cmd_suppressor_design", "cmd_up", "node_argv"]
+           "cmd_bag_repair", "cmd_bifurcation", "cmd_compare", "cmd_flutter", "cmd_fmu_controller",
+           "cmd_fmu_export", "cmd_linearize", "cmd_node", "cmd_paper", "cmd_record", "cmd_replay",
+           "cmd_runsheet", "cmd_simulate", "cmd_suppressor_design", "cmd_up", "node_argv"]
 
 
 EXIT_USAGE = 2
@@ -473,6 +473,25 @@ def cmd_fmu_export(args: argparse.Namespace) -> int:
     out = export_fmu(values, args.output, fmi_version=args.fmi)
     print(json.dumps({"fmu": str(out), "fmi_version": args.fmi, "bytes": out.stat().st_size}))
     return 0
+
+
+def cmd_fmu_controller(args: argparse.Namespace) -> int:
+    """``blade-rig fmu controller``: a controller FMU as a node of its own.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The verb's parsed options.
+    """
+    from blade_rig_sim.ros.fmu_controller import main as fmu_main
+    from blade_rig_sim.tools.processes import ros_args
+
+    params = {"fmu": str(args.fmu.resolve()), "start_time_s": args.start_time,
+              "step_deadline_s": args.step_deadline}
+    if args.mapping is not None:
+        params["mapping"] = str(args.mapping.resolve())
+    extra = [a for a in args.ros_args if a != "--ros-args"]
+    return fmu_main(["fmu_controller", *ros_args(None, params), *extra])
 
 
 def _num(x: float) -> float | None:
