@@ -111,3 +111,26 @@ def test_the_host_steps_fmi_2_and_3_fmus_as_they_step_themselves(version: int,
             (phi,) = host.step(k * 0.01, 0.01, [0.0, 12.0])
             unit.do_step(0.01, theta_cmd=0.0, airspeed_mps=12.0, command_on=False)
             assert phi == unit.outputs()["phi"]
+
+
+@pytest.mark.integration  # the verb as a user runs it
+def test_the_verb_refuses_an_fmu_it_cannot_take_in_one_line(tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+    import zipfile
+
+    bad = tmp_path / "me.fmu"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("modelDescription.xml", '<fmiModelDescription fmiVersion="2.0">'
+                   '<ModelExchange modelIdentifier="m"/><ModelVariables/>'
+                   '</fmiModelDescription>')
+    env = {**os.environ, "ROS_LOG_DIR": str(tmp_path), "ROS_DOMAIN_ID": "0",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    for fmu, why in ((bad, "no co-simulation"), (tmp_path / "none.fmu", "no such FMU file")):
+        done = subprocess.run([sys.executable, "-m", "blade_rig_sim", "fmu", "controller",
+                               str(fmu)], capture_output=True, text=True, env=env,
+                              timeout=120, check=False)
+        assert done.returncode == 2, done.stderr
+        lines = [x for x in done.stderr.splitlines() if x.strip()]
+        assert len(lines) == 1 and why in lines[0], done.stderr

@@ -1,6 +1,6 @@
 """``fmu_controller``: a controller FMU in the loop, answering each stamped state of the rig.
 
-The FMU (FMI 2.0 or 3.0 co-simulation, :mod:`blade_rig_sim.fmi`) is checked, wired through its
+The FMU (FMI 2.0 or 3.0 co-simulation, ``blade_rig_sim.fmi``) is checked, wired through its
 mapping and run in a process of its own (:class:`~blade_rig_sim.fmi.host.FmuHost`). For each
 state of ``/joint_states`` the rig signals (the state's time, β, β', φ, φ' and the swashplate
 law at that time) go to the FMU's inputs, one ``doStep`` is taken from the state's time over
