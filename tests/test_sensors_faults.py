@@ -20,6 +20,8 @@ from blade_rig_sim.bags import cdr
 from blade_rig_sim.bags.reader import BagContents, read_bag
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.protocol import (
+    AERO,
+    AIRSPEED_JOINTS,
     EVENTS_TOPIC,
     JOINT_STATES,
     SAMPLE_TOPICS,
@@ -51,7 +53,7 @@ def recorded(tmp_path: Path, steps: int, fault_list: list[dict[str, Any]] | None
 
 def series(bag: BagContents, topic: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A JointState topic's stamps [s], positions and velocities (one row a message)."""
-    joints = ("airspeed",) if topic == TRUTH_AIRSPEED.name else ("flap", "pitch")
+    joints = AIRSPEED_JOINTS if topic == TRUTH_AIRSPEED.name else ("flap", "pitch")
     cols = cdr.decode_joint_states([m.data for m in bag.messages if m.topic == topic], joints)
     return cols["t"], cols["position"], cols["velocity"]
 
@@ -153,6 +155,67 @@ def test_gusts_shape_the_airspeed_the_blade_sees(tmp_path: Path) -> None:
     expected[(t >= 0.4 - 1e-9) & (t < 0.5 - 1e-9)] = 11.0
     np.testing.assert_allclose(u[:, 0], expected, rtol=0, atol=1e-9)
     assert u[:, 0].max() == pytest.approx(14.0)
+
+
+def test_vertical_gusts_are_recorded_as_the_blade_sees_them(tmp_path: Path) -> None:
+    gusts = [{"kind": "gust_w_step", "at_s": 0.1, "for_s": 0.1, "amplitude_mps": 0.5},
+             {"kind": "gust_w_1cos", "at_s": 0.3, "amplitude_mps": 1.0, "gradient_m": 1.2}]
+    _, _, bag = recorded(tmp_path, 600, gusts, airspeed_mps=12.0, gust_w_mps=-0.2)
+    t, u, _ = series(bag, TRUTH_AIRSPEED.name)
+    expected = np.full(t.size, -0.2)  # the steady vertical gust (the parameter) under them all
+    expected[(t >= 0.1 - 1e-9) & (t < 0.2 - 1e-9)] += 0.5
+    s = 12.0 * (t - 0.3)  # CS-25: the distance penetrated, over 2H = 2.4 m (0.2 s at 12 m/s)
+    in_gust = (s >= -1e-9) & (s <= 2.4)
+    expected[in_gust] += 0.5 * (1 - np.cos(np.pi * s[in_gust] / 1.2))
+    np.testing.assert_allclose(u[:, 1], expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(u[:, 0], 12.0)  # U untouched
+    assert u[:, 1].max() == pytest.approx(0.8, abs=1e-6)
+
+
+def test_a_vertical_gust_adds_about_w_over_u_to_every_strips_angle_of_attack(
+        tmp_path: Path) -> None:
+    still = {"case": "A", "airspeed_mps": 12.0, "theta0_deg": 0.0, "theta_s_deg": 0.0,
+             "freq_hz": 0.0, "initial__phi_rad": 0.0, "initial__phi_dot_radps": 0.0}
+    _, _, bag = recorded(tmp_path, 3, [{"kind": "gust_w_step", "amplitude_mps": 0.12}], **still)
+    msgs = [m.data for m in bag.messages if m.topic == AERO.name]
+    cols = cdr.decode_joint_states(msgs, [f"strip_{i}" for i in range(1, 5)])
+    alpha = cols["position"][0]  # at rest, θ = 0, β' = 0: α = atan2(w, U) on every strip
+    np.testing.assert_allclose(alpha, math.atan2(0.12, 12.0), rtol=0, atol=1e-15)
+    assert alpha[0] == pytest.approx(0.12 / 12.0, rel=1e-4)  # w/U, small angles
+
+
+def test_vertical_dryden_turbulence_has_its_spectrum_variance_and_correlation() -> None:
+    sigma, scale, airspeed, n = 1.0, 6.0, 12.0, 400_000  # 400 s: 800 times L/U
+    fault = faults.parse(json.dumps([{"kind": "dryden_w", "intensity_mps": sigma,
+                                      "scale_m": scale, "seed": 5}]))[0]
+    gust, state = faults.KINDS["dryden_w"].gust, {}
+    assert gust is not None
+    w = np.array([gust(fault, k * 1_000_000 * 1e-9, airspeed, state) for k in range(n)])
+    assert w.var() == pytest.approx(sigma**2, rel=0.02)
+    f, psd = welch(w, fs=1 / DT, nperseg=16384)  # one-sided, per Hz
+    x = scale * 2 * np.pi * f / airspeed
+    phi_w = sigma**2 * scale / (np.pi * airspeed) * (1 + 3 * x**2) / (1 + x**2) ** 2
+    band = (f > 0.2) & (f < 20.0)
+    ratio = psd[band] / (2 * np.pi * phi_w[band])  # Φ_w is per rad/s: 2π of it per Hz
+    assert ratio.mean() == pytest.approx(1.0, rel=0.02)
+    t_l = scale / airspeed  # R_w(τ) = σ² (1 − τ/(2T)) e^(−τ/T), T = L_w/U
+    for lag in (50, 250, 500):
+        r = np.dot(w[lag:], w[:-lag]) / (n - lag)
+        expected = sigma**2 * (1 - lag * DT / (2 * t_l)) * math.exp(-lag * DT / t_l)
+        assert r == pytest.approx(expected, abs=0.03)
+
+
+def test_the_bag_records_the_vertical_dryden_process(tmp_path: Path) -> None:
+    spec = {"kind": "dryden_w", "intensity_mps": 2.0, "scale_m": 3.0, "seed": 9}
+    _, _, bag = recorded(tmp_path, 2000, [spec], airspeed_mps=12.0, case="A")
+    t, u, _ = series(bag, TRUTH_AIRSPEED.name)
+    fault, state = faults.parse(json.dumps([spec]))[0], {}
+    gust = faults.KINDS["dryden_w"].gust
+    assert gust is not None
+    # the rig samples it at each publish (1 kHz), from the fault's start at t = 0
+    expected = [gust(fault, k * 1_000_000 * 1e-9, 12.0, state) for k in range(t.size)]
+    np.testing.assert_allclose(u[:, 1], expected, rtol=0, atol=1e-12)
+    assert np.std(u[:, 1]) > 0.5
 
 
 def test_dryden_turbulence_has_its_intensity_and_scale(tmp_path: Path) -> None:
@@ -405,9 +468,10 @@ def test_every_kind_carries_the_effect_of_what_it_acts_on() -> None:
     from blade_rig_sim.rig.faults import KINDS
 
     for kind in KINDS.values():
-        effects = {"sensor": kind.measure, "servo": kind.servo, "airspeed": kind.gust,
+        effects = {"sensor": kind.measure, "servo": kind.servo, "gust": kind.gust,
                    "model": kind.grows or None}
-        assert effects.pop(kind.target) is not None, kind.name
+        effect = "gust" if kind.target in ("airspeed", "vertical") else kind.target
+        assert effects.pop(effect) is not None, kind.name
         assert not any(effects.values()), kind.name  # one target, one effect
 
 

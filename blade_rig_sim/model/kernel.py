@@ -40,10 +40,10 @@ __all__ = ["DIVERGED", "FLUSH_BELOW", "INPUT_LABELS", "N_INPUTS", "N_TOTALS", "O
            "P_KVL", "P_KVM", "P_LAML", "P_LAMM", "P_M0", "P_NSTRIP", "P_ONERA", "P_PHIA", "P_PHIC",
            "P_PHIMAX", "P_R", "P_R2", "P_SIGL", "P_SIGM", "P_SL", "P_SM", "P_SPRING", "P_SQR0",
            "P_WB2", "P_YAC", "STATE_LABELS_STRIP", "STATE_LABELS_STRUCT", "STRIP_OUTPUTS",
-           "TOTAL_LABELS", "U_AIRSPEED", "U_EXT_A", "U_EXT_P", "U_EXT_V", "U_OMEGA", "U_THETA0",
-           "U_THETA_S", "FloatArray", "Kernel", "circulatory_rate", "flush", "n_outputs",
-           "output_index", "output_labels", "pack", "restoring_moment", "stall_rate",
-           "state_labels"]
+           "TOTAL_LABELS", "U_AIRSPEED", "U_EXT_A", "U_EXT_P", "U_EXT_V", "U_GUST_W", "U_OMEGA",
+           "U_THETA0", "U_THETA_S", "FloatArray", "Kernel", "circulatory_rate", "flush",
+           "n_outputs", "output_index", "output_labels", "pack", "restoring_moment",
+           "stall_rate", "state_labels"]
 
 
 FloatArray = npt.NDArray[np.float64]
@@ -57,10 +57,11 @@ FloatArray = npt.NDArray[np.float64]
 ) = range(38)
 
 # --- inputs ------------------------------------------------------------------------------------
-U_AIRSPEED, U_THETA0, U_THETA_S, U_OMEGA, U_EXT_P, U_EXT_V, U_EXT_A, N_INPUTS = range(8)
+(U_AIRSPEED, U_THETA0, U_THETA_S, U_OMEGA, U_EXT_P, U_EXT_V, U_EXT_A, U_GUST_W,
+ N_INPUTS) = range(9)
 INPUT_LABELS = (
     "airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps",
-    "ext_theta_rad", "ext_theta_dot_radps", "ext_theta_ddot_radps2",
+    "ext_theta_rad", "ext_theta_dot_radps", "ext_theta_ddot_radps2", "gust_w_mps",
 )
 
 # --- outputs, after the 3N strip values (alpha_i, cl_i, cm_i) ------------------------------------

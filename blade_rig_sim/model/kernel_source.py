@@ -43,6 +43,7 @@ FASTMATH = {fastmath}
 #: totals...)``.
 RHS = '''\
 big_u = u[U_AIRSPEED]
+w_gust = u[U_GUST_W]
 omega = u[U_OMEGA]
 theta_s = u[U_THETA_S]
 # eq. (10) plus the external command
@@ -100,7 +101,7 @@ outs = ({alphas}, {cls}, {cms}, cl_tot, cm_tot, flap, pitch, th_c, th_c_d, th_c_
 # of the 2 x 2 mass matrix and right-hand side of the structural equations (1), (2)
 STRIP_LOADS = '''\
 r_{i} = radius * c[{rbar}]
-u_p_{i} = theta * big_u - r_{i} * beta_d
+u_p_{i} = theta * big_u - r_{i} * beta_d + w_gust
 u_t_{i} = big_u + r_{i} * theta * beta_d
 u2_{i} = u_p_{i} * u_p_{i} + u_t_{i} * u_t_{i}
 inv_u2_{i} = 1.0 / u2_{i}

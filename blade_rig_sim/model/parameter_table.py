@@ -121,6 +121,8 @@ PARAMETERS: dict[str, ParamSpec] = {
         _p("theta_s_deg", 1.5, "cyclic pitch amplitude θs", unit="deg", lo=0.0, hi=30.0,
            runtime=True),
         _p("freq_hz", 11.0, "cyclic frequency Ω/2π", unit="Hz", lo=0.0, hi=200.0, runtime=True),
+        _p("gust_w_mps", 0.0, "vertical gust w (up positive), added to every strip's "
+           "perpendicular inflow U_P", unit="m/s", lo=-50.0, hi=50.0, runtime=True),
         _p("initial.beta_rad", 0.0, "initial flap angle β(0)", unit="rad", lo=-_PI, hi=_PI),
         _p("initial.beta_dot_radps", 0.0, "initial flap rate β'(0)", unit="rad/s",
            lo=-1000.0, hi=1000.0),

@@ -160,17 +160,22 @@ class Model:
 INPUT_UNITS: Mapping[str, tuple[str, float]] = MappingProxyType({
     "airspeed_mps": ("airspeed_mps", 1.0), "theta0_rad": ("theta0_deg", math.pi / 180.0),
     "theta_s_rad": ("theta_s_deg", math.pi / 180.0), "omega_radps": ("freq_hz", 2 * math.pi),
+    "gust_w_mps": ("gust_w_mps", 1.0),
 })
 
 
 @dataclass(frozen=True, kw_only=True)
 class OperatingPoint:
-    """The inputs a tunnel operator sets: airspeed and the swashplate law θ0 + θs sin Ωt (10)."""
+    """The inputs a tunnel operator sets.
+
+    The airspeed, the swashplate law θ0 + θs sin Ωt (10) and a steady vertical gust w.
+    """
 
     airspeed_mps: float
     theta0_rad: float = 0.0
     theta_s_rad: float = 0.0
     omega_radps: float = 0.0
+    gust_w_mps: float = 0.0
 
     @classmethod
     def from_values(cls, values: Mapping[str, object]) -> OperatingPoint:

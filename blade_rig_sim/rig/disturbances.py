@@ -199,16 +199,18 @@ class Disturbances:
             effects[effect.argument] = effect
         self.servo.impair(**{arg: effects[arg].combine(v) for arg, v in values.items()})
 
-    def gust_mps(self, t_s: float) -> float:
+    def gust_mps(self, t_s: float, target: Target = "airspeed") -> float:
         """The sum of the active gusts at sim time ``t_s`` [m/s] (each its kind's ``gust``).
 
         Parameters
         ----------
         t_s : float
             Sim time [s].
+        target : {"airspeed", "vertical"}, optional
+            The gusts on U, or the vertical gusts w.
         """
         total = 0.0
-        for f in self._acting["airspeed"]:
+        for f in self._acting[target]:
             gust = KINDS[f.kind].gust
             assert gust is not None
             total += gust(f, t_s, self.inputs.airspeed_set, self._state.setdefault(f, {}))
@@ -216,6 +218,7 @@ class Disturbances:
 
     def _apply_airspeed(self, t_s: float) -> None:
         self.inputs.set_gust(self.gust_mps(t_s))
+        self.inputs.set_gust_w(self.gust_mps(t_s, "vertical"))
 
     def _apply_freeplay(self, t_s: float) -> None:
         """φ_a at ``t_s``: the configured width, what ended faults grew, what active ones grow.

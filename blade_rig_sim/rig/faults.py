@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from scipy.linalg import expm, solve_continuous_lyapunov
 
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
@@ -28,8 +29,9 @@ __all__ = ["KINDS", "MAX_FAULTS", "MAX_TEXT", "TIMING", "Fault", "FaultKind", "G
            "text_of"]
 
 
-#: What a kind acts on: the published measurement, the servo, the airspeed, the model.
-Target = Literal["sensor", "servo", "airspeed", "model"]
+#: What a kind acts on: the published measurement, the servo, the airspeed U, the vertical
+#: gust w, the model.
+Target = Literal["sensor", "servo", "airspeed", "vertical", "model"]
 
 
 @dataclass
@@ -77,8 +79,8 @@ class FaultKind:
 
     A field is a :class:`ParamSpec` (its default gives its type, its range or choices bound
     it); those in ``optional`` may be left out. Its effect is data too, the one for its
-    ``target``: ``measure`` (sensor), ``servo``, ``gust`` (airspeed) or ``grows`` (model: the
-    field that is dφ_a/dt [deg/s]); ``onset`` takes what it holds when it starts.
+    ``target``: ``measure`` (sensor), ``servo``, ``gust`` (airspeed, vertical) or ``grows``
+    (model: the field that is dφ_a/dt [deg/s]); ``onset`` takes what it holds when it starts.
     """
 
     name: str
@@ -133,6 +135,52 @@ def _dryden(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> float:
             state["rng"].standard_normal())
     state["t_s"] = t_s
     return float(state["u"])
+
+
+def _cs25(f: Fault, t_s: float, u_set: float, _state: dict[str, Any]) -> float:
+    """CS-25's discrete gust: U_ds/2 (1 − cos(π s/H)) over the distance s = U (t − at_s) ≤ 2H."""
+    s = u_set * (t_s - f.at_s)
+    h = float(f.get("gradient_m"))
+    return 0.5 * float(f.get("amplitude_mps")) * (1.0 - math.cos(math.pi * s / h)) \
+        if 0.0 <= s <= 2.0 * h else 0.0
+
+
+def _dryden_w(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """Dryden's vertical turbulence, sampled exactly at whatever times it is asked for.
+
+    The shaping filter (1 + √3 T s)/(1 + T s)², T = L_w/U, driven by white noise and scaled
+    to variance σ_w²; between two samples Δt apart its state moves by e^{AΔt} and a Gaussian
+    of covariance P − e^{AΔt} P e^{AᵀΔt} (P the stationary covariance): the discrete process
+    has the continuous one's statistics at any Δt, so its spectrum is Φ_w (aliased) at any
+    publish rate. The transition is computed once per set point and step length (on the
+    nanosecond grid of sim time), the step itself in scalars.
+    """
+    if not state or state["u_set"] != u_set:
+        t = float(f.get("scale_m")) / u_set
+        a = np.array([[0.0, 1.0], [-1.0 / t**2, -2.0 / t]])
+        p = solve_continuous_lyapunov(a, -np.array([[0.0, 0.0], [0.0, 1.0]]))
+        c = np.array([1.0 / t**2, math.sqrt(3.0) / t])
+        c *= float(f.get("intensity_mps")) / math.sqrt(float(c @ p @ c))
+        state.update(a=a, p=p, c=(float(c[0]), float(c[1])), u_set=u_set, dt_ns=None)
+        state.setdefault("x", (0.0, 0.0))
+        state.setdefault("t_s", None)
+        state.setdefault("rng", np.random.default_rng(int(f.get("seed", 0))))
+    if state["t_s"] is not None and t_s > state["t_s"]:
+        dt_ns = round((t_s - state["t_s"]) * 1e9)
+        if dt_ns != state["dt_ns"]:  # one matrix exponential per step length (usually one)
+            phi = expm(state["a"] * (dt_ns * 1e-9))
+            q = state["p"] - phi @ state["p"] @ phi.T
+            low = np.linalg.cholesky(q + 1e-300 * np.eye(2))
+            state.update(dt_ns=dt_ns, phi=tuple(float(v) for v in phi.ravel()),
+                         low=(float(low[0, 0]), float(low[1, 0]), float(low[1, 1])))
+        (p00, p01, p10, p11), (l00, l10, l11) = state["phi"], state["low"]
+        x0, x1 = state["x"]
+        n0, n1 = state["rng"].standard_normal(2).tolist()
+        state["x"] = (p00 * x0 + p01 * x1 + l00 * n0, p10 * x0 + p11 * x1 + l10 * n0 + l11 * n1)
+    state["t_s"] = t_s
+    c0, c1 = state["c"]
+    x0, x1 = state["x"]
+    return c0 * x0 + c1 * x1
 
 
 def _field(name: str) -> Callable[[Fault, Any], float]:
@@ -202,6 +250,24 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
                          lo_open=True),
                ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
               gust=_dryden),
+    FaultKind("gust_w_step", "vertical", "the vertical gust w steps by an amount (up positive)",
+              (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
+              gust=lambda f, t_s, u, state: float(f.get("amplitude_mps"))),
+    FaultKind("gust_w_1cos", "vertical", "CS-25's discrete vertical gust: w = U_ds/2 (1 − "
+              "cos(π s/H)) over the distance s = U (t − at_s) from 0 to 2H, 0 after",
+              (ParamSpec("amplitude_mps", 0.0, "the design gust velocity U_ds", unit="m/s",
+                         lo=-50.0, hi=50.0),
+               ParamSpec("gradient_m", 0.0, "the gradient distance H (CS-25: 9 to 107 m)",
+                         unit="m", lo=0.0, hi=1e4, lo_open=True)),
+              gust=_cs25),
+    FaultKind("dryden_w", "vertical", "Dryden vertical turbulence w_g: spectrum σ_w² (L_w/(πU)) "
+              "(1 + 3 (L_w ω/U)²) / (1 + (L_w ω/U)²)², one-sided in ω; sampled exactly (no "
+              "discretisation error) at every publish and held between",
+              (ParamSpec("intensity_mps", 0.0, "σ_w", unit="m/s", lo=0.0, hi=10.0),
+               ParamSpec("scale_m", 0.0, "the length scale L_w", unit="m", lo=0.0, hi=1e4,
+                         lo_open=True),
+               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
+              gust=_dryden_w),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",
               (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),),

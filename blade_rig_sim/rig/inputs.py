@@ -8,8 +8,10 @@ only here, in one order:
 1. the airspeed the blade sees, U_set + gust, held from below at :data:`AIRSPEED_FLOOR_MPS`
    (or at U_set, if that is lower) and from above at the parameter's top (a held value is
    announced once, at its start and its end, so the rig keeps running and says what it did);
-2. the law's inputs (θ0, θs, Ω): the law, or zeros while an external command acts;
-3. the external pitch input (θ, θ', θ'' over the next step): the servo's, or zero.
+2. the vertical gust the blade sees, w_set (the parameter ``gust_w_mps``) + the vertical
+   gusts, held within the parameter's range (±50 m/s);
+3. the law's inputs (θ0, θs, Ω): the law, or zeros while an external command acts;
+4. the external pitch input (θ, θ', θ'' over the next step): the servo's, or zero.
 
 A change from any door takes effect at the next step, the others' contributions kept: a new
 set point keeps an active gust on top of it.
@@ -30,7 +32,7 @@ __all__ = ["AIRSPEED_FLOOR_MPS", "KernelInputs", "Law"]
 Law = tuple[float, float, float]
 #: The least airspeed the blade is stepped at [m/s]: U + gust below it is held there.
 AIRSPEED_FLOOR_MPS = 0.1
-_AIRSPEED = PARAMETERS["airspeed_mps"]
+_AIRSPEED, _GUST_W = PARAMETERS["airspeed_mps"], PARAMETERS["gust_w_mps"]
 
 
 class KernelInputs:
@@ -54,6 +56,9 @@ class KernelInputs:
         self.stepper = stepper
         self.airspeed_set = airspeed_mps
         self.gust_mps = 0.0
+        #: The steady vertical gust (the parameter) and the vertical gusts' sum [m/s].
+        self.gust_w_set = stepper.input("gust_w_mps")
+        self.gust_w_mps = 0.0
         self.law = law
         self.external = False
         self.held = False
@@ -94,6 +99,34 @@ class KernelInputs:
         if gust_mps != self.gust_mps:
             self.gust_mps = gust_mps
             self._apply_airspeed()
+
+    def set_vertical(self, gust_w_mps: float) -> None:
+        """A new steady vertical gust w [m/s] (the parameter); the vertical gusts stay on top.
+
+        Parameters
+        ----------
+        gust_w_mps : float
+            The steady vertical gust [m/s], up positive.
+        """
+        self.gust_w_set = float(gust_w_mps)
+        self._apply_vertical()
+
+    def set_gust_w(self, gust_w_mps: float) -> None:
+        """The sum of the active vertical gusts now [m/s].
+
+        Parameters
+        ----------
+        gust_w_mps : float
+            The active vertical gusts' sum [m/s].
+        """
+        if gust_w_mps != self.gust_w_mps:
+            self.gust_w_mps = gust_w_mps
+            self._apply_vertical()
+
+    @property
+    def gust_w_seen(self) -> float:
+        """The vertical gust the blade sees at the next step [m/s]."""
+        return self.stepper.input("gust_w_mps")
 
     def set_law(self, law: Law) -> None:
         """A new swashplate law: it acts now, or when the external command stops acting.
@@ -142,6 +175,11 @@ class KernelInputs:
         if held != self.held:
             self.held = held
             self._on_held(held, wanted, seen)
+
+    def _apply_vertical(self) -> None:
+        seen = min(max(self.gust_w_set + self.gust_w_mps, _GUST_W.lo), _GUST_W.hi)
+        if seen != self.stepper.input("gust_w_mps"):
+            self.stepper.set_inputs(gust_w_mps=seen)
 
     def _apply_law(self) -> None:
         theta0, theta_s, omega = (0.0, 0.0, 0.0) if self.external else self.law

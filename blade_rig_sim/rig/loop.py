@@ -214,7 +214,7 @@ class Loop:
         measured = self.encoder.measured(
             sample, None if m is None else m.stamp_ns,
             *((m.angles, m.rates) if m is not None else ([], [])),
-            self.stepper.input("airspeed_mps"))
+            self.stepper.input("airspeed_mps"), self.stepper.input("gust_w_mps"))
         return measured, m is not None and m.stamp_ns == sample.stamp_ns
 
     def apply_faults(self) -> None:

@@ -113,10 +113,11 @@ class SampleEncoder:
 
     @staticmethod
     def measured(sample: RigSample, stamp_ns: int | None, angles: list[float],
-                 rates: list[float], airspeed_mps: float) -> RigSample:
+                 rates: list[float], airspeed_mps: float, gust_w_mps: float) -> RigSample:
         """``sample`` with ``/joint_states`` as measured, stamped ``stamp_ns`` (None: lost).
 
-        The truth beside it: the true joint states and the airspeed the blade sees [m/s].
+        The truth beside it: the true joint states, and the airspeed U and vertical gust w
+        the blade sees [m/s].
 
         Parameters
         ----------
@@ -130,12 +131,14 @@ class SampleEncoder:
             The measured (β', φ') [rad/s].
         airspeed_mps : float
             The airspeed U [m/s] it is published with.
+        gust_w_mps : float
+            The vertical gust w [m/s] it is published with.
         """
         truth, rest = sample.messages[0][1], sample.messages[1:]
         measured = () if stamp_ns is None else ((SAMPLE_TOPICS[0], _encoded(
             stamp_ns, JOINTS, JointValues(angles, rates, sample.joints.effort))),)
         airspeed = _encoded(sample.stamp_ns, AIRSPEED_JOINTS,
-                            JointValues([airspeed_mps], [], []))
+                            JointValues([airspeed_mps, gust_w_mps], [], []))
         return RigSample(sample.stamp_ns, sample.joints, sample.aero, sample.pitch,
                          (*measured, *rest, *zip(TRUTH_TOPICS, (truth, airspeed), strict=True)))
 

@@ -293,6 +293,8 @@ class RigSession:
         operating = OperatingPoint.from_values(merged)  # the one conversion of the units
         if "airspeed_mps" in updates:  # the model's runtime keys are the operating point's
             self.inputs.set_airspeed(operating.airspeed_mps)
+        if "gust_w_mps" in updates:
+            self.inputs.set_vertical(operating.gust_w_mps)
         if {"theta0_deg", "theta_s_deg", "freq_hz"} & updates.keys():
             self.inputs.set_law(operating.law)
         if "rig.real_time_factor" in updates:

@@ -28,6 +28,7 @@ __all__ = ["SCALARS", "ArrayT", "checked_arithmetic", "checked_inputs", "finite"
 _INPUT_COLUMNS = {
     "airspeed_mps": kernel.U_AIRSPEED, "theta0_rad": kernel.U_THETA0,
     "theta_s_rad": kernel.U_THETA_S, "omega_radps": kernel.U_OMEGA,
+    "gust_w_mps": kernel.U_GUST_W,
 }
 #: Model parameters the kernel reads as one number each: (its index, from the parameter's unit).
 SCALARS = {"freeplay.phi_a_deg": (kernel.P_PHIA, math.radians)}
@@ -48,11 +49,13 @@ def initial_state(config: SimConfig) -> FloatArray:
 
 
 def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                  external: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> FloatArray:
+                  external: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                  gust_w_mps: float = 0.0) -> FloatArray:
     """Build the kernel's input vector.
 
     Its entries are U [m/s], the swashplate law (θ0, θs [rad], Ω [rad/s]) and an external
-    pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to the law.
+    pitch command (θ [rad], θ' [rad/s], θ'' [rad/s²]) added to the law, and the vertical gust w
+    [m/s].
 
     Parameters
     ----------
@@ -62,11 +65,14 @@ def kernel_inputs(airspeed_mps: float, *, law: tuple[float, float, float] = (0.0
         The swashplate law's (θ0 [rad], θs [rad], Ω [rad/s]).
     external : tuple, optional
         An external command's pitch (θ [rad], θ' [rad/s], θ'' [rad/s²]).
+    gust_w_mps : float, optional
+        The vertical gust w [m/s], up positive.
     """
     u = np.zeros(kernel.N_INPUTS)
     u[kernel.U_AIRSPEED] = airspeed_mps
     u[kernel.U_THETA0], u[kernel.U_THETA_S], u[kernel.U_OMEGA] = law
     u[kernel.U_EXT_P], u[kernel.U_EXT_V], u[kernel.U_EXT_A] = external
+    u[kernel.U_GUST_W] = gust_w_mps
     return u
 
 
@@ -78,7 +84,8 @@ def operating_inputs(config: SimConfig) -> FloatArray:
     config : SimConfig
         The configuration.
     """
-    return kernel_inputs(config.operating.airspeed_mps, law=config.operating.law)
+    op = config.operating
+    return kernel_inputs(op.airspeed_mps, law=op.law, gust_w_mps=op.gust_w_mps)
 
 
 def checked_arithmetic(arithmetic: object) -> Arithmetic:

@@ -26,7 +26,7 @@ __all__ = ["INPUT_NAMES", "FloatArray", "SteppedSystem"]
 FloatArray = npt.NDArray[np.float64]
 
 #: The inputs :meth:`SteppedSystem.set_inputs` takes: the operating point (eq. 10).
-INPUT_NAMES = ("airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps")
+INPUT_NAMES = ("airspeed_mps", "theta0_rad", "theta_s_rad", "omega_radps", "gust_w_mps")
 
 
 class SteppedSystem(Protocol):
