@@ -180,7 +180,7 @@ def _dryden_w(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> floa
     state["t_s"] = t_s
     c0, c1 = state["c"]
     x0, x1 = state["x"]
-    return c0 * x0 + c1 * x1
+    return float(c0 * x0 + c1 * x1)
 
 
 def _field(name: str) -> Callable[[Fault, Any], float]:
