@@ -30,7 +30,7 @@ from blade_rig_sim.protocol import (
 )
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.inputs import AIRSPEED_FLOOR_MPS
-from blade_rig_sim.rig.sensors import PRESETS, ChannelSpec, SensorChain, SensorSpec
+from blade_rig_sim.rig.sensors import PRESETS, REALISTIC, ChannelSpec, SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from tests.test_session import Collector, session
 
@@ -493,3 +493,21 @@ def test_a_bias_step_offsets_one_measured_angle_from_its_start() -> None:
     assert after["position"][0, 0] == truth[150_000_000].position[0] + 0.01
     assert after["position"][0, 1] == truth[150_000_000].position[1]  # the other channel
     assert after["velocity"][0, 0] == truth[150_000_000].velocity[0]  # its rate as it was
+
+
+def test_a_delay_that_is_not_whole_publish_periods_is_refused_in_one_line() -> None:
+    with pytest.raises(InputError, match=r"5 ms is 2\.5 publish periods of 2 ms; .*: 4 or 6 ms"):
+        SensorChain(SensorSpec(delay_ms=5.0), 0.002)
+    assert SensorChain(SensorSpec(delay_ms=6.0), 0.002).delay_periods == 3
+    assert SensorChain(SensorSpec(delay_ms=5.0), 0.001).delay_periods == 5
+    rig, _out, _wall = session(rig__sensors__delay_ms=5.0)
+    outcome = rig.set_parameters({"rig.publish_rate_hz": 500.0})  # the rig keeps its 1 kHz
+    assert not outcome.ok and "2.5 publish periods" in outcome.message
+    rig.close()
+
+
+def test_the_realistic_flap_noise_is_what_its_description_computes() -> None:
+    (entry,) = [p for p in REALISTIC if p.key == "rig.sensors.flap.noise_psd"]
+    assert entry.value == pytest.approx(math.radians(0.01) ** 2 / 500.0, rel=0.02)
+    assert "(1.75e-4 rad)² / 500 Hz" in entry.source
+

@@ -83,7 +83,7 @@ REALISTIC = (
                 "0.022° a count"),
     PresetValue("rig.sensors.flap.noise_psd", 6e-11,
                 "a strain-gauge bridge at the flap flexure: 0.01° rms over a 500 Hz band, "
-                "(1.75e-4 rad)²/500 Hz × 2 (one-sided)"),
+                "(1.75e-4 rad)² / 500 Hz (one-sided: σ² = S · 500 Hz)"),
     PresetValue("rig.sensors.flap.bias_rad", 8.7e-4, "the bridge's zero after calibration: "
                 "0.05°"),
     PresetValue("rig.sensors.flap.drift_radps", 1.5e-6,
@@ -278,7 +278,14 @@ class SensorChain:
         self._rate_sigma = [math.sqrt(c.rate_noise_psd / (2 * period_s))
                             for c in self.channels]
         self._noisy = any(self._sigma) or any(self._rate_sigma)
-        self.delay_periods = round(spec.delay_ms * 1e-3 / period_s)
+        periods = spec.delay_ms * 1e-3 / period_s
+        self.delay_periods = round(periods)
+        if abs(periods - self.delay_periods) > 1e-6:  # never rounded without a word
+            ms = period_s * 1e3
+            raise InputError(f"rig.sensors.delay_ms = {spec.delay_ms:g} ms is {periods:g} "
+                             f"publish periods of {ms:g} ms; a measurement's delay is a whole "
+                             f"number of periods: {math.floor(periods) * ms:g} or "
+                             f"{math.ceil(periods) * ms:g} ms")
         self._sample_ns = round(1e9 / spec.sample_rate_hz) if spec.sample_rate_hz else 0
         self.reset()
 
