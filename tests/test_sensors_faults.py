@@ -511,3 +511,23 @@ def test_the_realistic_flap_noise_is_what_its_description_computes() -> None:
     assert entry.value == pytest.approx(math.radians(0.01) ** 2 / 500.0, rel=0.02)
     assert "(1.75e-4 rad)² / 500 Hz" in entry.source
 
+
+def test_burst_loss_has_the_gilbert_elliott_chains_bursts(tmp_path: Path) -> None:
+    p_gb, p_bg = 0.01, 0.2
+    _, _, bag = recorded(tmp_path, 60000, [{"kind": "burst_loss", "p_good_bad": p_gb,
+                                            "p_bad_good": p_bg}], case="A")
+    t, _, _ = series(bag, "/joint_states")
+    t_true, _, _ = series(bag, TRUTH_JOINT_STATES.name)
+    lost = ~np.isin(np.round(t_true, 6), np.round(t, 6))
+    edges = np.diff(np.concatenate(([0], lost.astype(int), [0])))
+    bursts = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    assert t_true.size == 60001
+    # bursts begin at the rate π_good · p_gb: ≈ 60000 p_gb p_bg/(p_gb + p_bg) ≈ 570 of them
+    assert bursts.size == pytest.approx(60000 * p_gb * p_bg / (p_gb + p_bg), rel=0.15)
+    assert lost.mean() == pytest.approx(p_gb / (p_gb + p_bg), rel=0.15)  # the time in bad
+    assert bursts.mean() == pytest.approx(1 / p_bg, rel=0.1)  # ±3 standard errors  # geometric, mean 1/p_bad_good
+    # geometric: P(length ≥ k + 1 | length ≥ k) = 1 − p_bg for every k
+    survive = [np.count_nonzero(bursts >= k + 1) / np.count_nonzero(bursts >= k)
+               for k in (1, 2, 3)]
+    np.testing.assert_allclose(survive, 1 - p_bg, atol=0.05)
+

@@ -116,6 +116,16 @@ def _lose(f: Fault, _onset: Any, r: Reading, rng: np.random.Generator) -> None:
     r.lost = r.lost or float(rng.random()) < f.get("probability")  # one draw while not lost
 
 
+def _burst_loss(f: Fault, chain: dict[str, bool], r: Reading, rng: np.random.Generator) -> None:
+    """One message through the Gilbert–Elliott channel: the chain moves, then the state's loss."""
+    bad = chain["bad"]
+    bad = float(rng.random()) >= f.get("p_bad_good", 1.0) if bad else \
+        float(rng.random()) < f.get("p_good_bad")
+    chain["bad"] = bad
+    loss = f.get("loss_bad", 1.0) if bad else f.get("loss_good", 0.0)
+    r.lost = r.lost or float(rng.random()) < loss
+
+
 def _bias(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
     r.angles[_channel(f)] += f.get("bias_rad")
 
@@ -198,6 +208,20 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "(drawn from `rig.sensors.seed`)",
               (ParamSpec("probability", 0.0, "the chance a message is lost", lo=0.0, hi=1.0),),
               measure=_lose),
+    FaultKind("burst_loss", "sensor", "`/joint_states` messages lost in bursts: a "
+              "Gilbert–Elliott channel, a two-state Markov chain (good, bad) moved once a "
+              "message, each state losing with its own probability (drawn from "
+              "`rig.sensors.seed`); bursts in the bad state last 1/p_bad_good messages on "
+              "average, and p_good_bad/(p_good_bad + p_bad_good) of the time is bad",
+              (ParamSpec("p_good_bad", 0.0, "the chance a message moves the chain from good to "
+                         "bad", lo=0.0, hi=1.0),
+               ParamSpec("p_bad_good", 1.0, "the chance a message moves it from bad to good",
+                         lo=0.0, hi=1.0, lo_open=True),
+               ParamSpec("loss_good", 0.0, "the loss probability in the good state", lo=0.0,
+                         hi=1.0),
+               ParamSpec("loss_bad", 1.0, "the loss probability in the bad state", lo=0.0,
+                         hi=1.0)), ("p_bad_good", "loss_good", "loss_bad"),
+              onset=lambda f, o: {"bad": False}, measure=_burst_loss),
     FaultKind("frozen_stamp", "sensor", "`/joint_states` keeps the header stamp it had when "
               "the fault began; the values go on",
               onset=lambda f, o: o.last.stamp_ns if o.last is not None else 0,
