@@ -525,7 +525,7 @@ def test_burst_loss_has_the_gilbert_elliott_chains_bursts(tmp_path: Path) -> Non
     # bursts begin at the rate π_good · p_gb: ≈ 60000 p_gb p_bg/(p_gb + p_bg) ≈ 570 of them
     assert bursts.size == pytest.approx(60000 * p_gb * p_bg / (p_gb + p_bg), rel=0.15)
     assert lost.mean() == pytest.approx(p_gb / (p_gb + p_bg), rel=0.15)  # the time in bad
-    assert bursts.mean() == pytest.approx(1 / p_bg, rel=0.1)  # ±3 standard errors  # geometric, mean 1/p_bad_good
+    assert bursts.mean() == pytest.approx(1 / p_bg, rel=0.1)  # geometric 1/p_bad_good, ±3 SE
     # geometric: P(length ≥ k + 1 | length ≥ k) = 1 − p_bg for every k
     survive = [np.count_nonzero(bursts >= k + 1) / np.count_nonzero(bursts >= k)
                for k in (1, 2, 3)]
