@@ -531,3 +531,19 @@ def test_burst_loss_has_the_gilbert_elliott_chains_bursts(tmp_path: Path) -> Non
                for k in (1, 2, 3)]
     np.testing.assert_allclose(survive, 1 - p_bg, atol=0.05)
 
+
+def test_scale_coupling_and_backlash_read_as_their_definitions(tmp_path: Path) -> None:
+    plan = [{"kind": "scale_factor", "channel": "flap", "error": 0.02},
+            {"kind": "cross_coupling", "channel": "pitch", "coefficient": 0.1},
+            {"kind": "backlash", "channel": "pitch", "width_rad": 0.004}]
+    _, _, bag = recorded(tmp_path, 1000, plan, case="A", airspeed_mps=12.0)
+    t, measured, _ = series(bag, "/joint_states")
+    _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    np.testing.assert_allclose(measured[:, 0], 1.02 * truth[:, 0], rtol=1e-12, atol=0)
+    coupled = truth[:, 1] + 0.1 * measured[:, 0]  # the flap as read, scale error and all
+    gap = measured[:, 1] - coupled  # the play: within ±w/2 of its input, at both ends in turn
+    assert np.all(np.abs(gap) <= 0.002 + 1e-15)
+    assert gap.max() == pytest.approx(0.002) and gap.min() == pytest.approx(-0.002)
+    moving = np.abs(np.diff(measured[:, 1])) > 0
+    assert 0.1 < moving.mean() < 0.99  # it sticks where the pitch turns, and follows between
+

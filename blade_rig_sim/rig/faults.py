@@ -126,6 +126,31 @@ def _burst_loss(f: Fault, chain: dict[str, bool], r: Reading, rng: np.random.Gen
     r.lost = r.lost or float(rng.random()) < loss
 
 
+def _scale(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
+    i, gain = _channel(f), 1.0 + f.get("error")
+    r.angles[i] *= gain
+    r.rates[i] *= gain
+
+
+def _couple(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
+    i = _channel(f)
+    j, k = 1 - i, f.get("coefficient")  # the other channel's reading leaks into this one
+    r.angles[i] += k * r.angles[j]
+    r.rates[i] += k * r.rates[j]
+
+
+def _backlash(f: Fault, held: dict[str, float], r: Reading, _rng: np.random.Generator) -> None:
+    """The play operator: the reading moves only once the input has crossed half the gap."""
+    i, half = _channel(f), 0.5 * f.get("width_rad")
+    x = r.angles[i]
+    last = held.get("y", x)
+    y = min(max(last, x - half), x + half)
+    held["y"] = y
+    if y == last:
+        r.rates[i] = 0.0
+    r.angles[i] = y
+
+
 def _bias(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
     r.angles[_channel(f)] += f.get("bias_rad")
 
@@ -241,6 +266,21 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               (_CHANNEL, ParamSpec("bias_rad", 0.0, "the offset", unit="rad", lo=-_ANGLE,
                                    hi=_ANGLE)),
               measure=_bias),
+    FaultKind("scale_factor", "sensor", "one angle (and its rate) reads (1 + error) times what "
+              "it should", (_CHANNEL, ParamSpec("error", 0.0, "the scale error (0.01: 1 % "
+                                                "high)", lo=-0.5, hi=0.5)),
+              measure=_scale),
+    FaultKind("cross_coupling", "sensor", "one angle (and its rate) reads a share of the other "
+              "channel's reading besides its own",
+              (_CHANNEL, ParamSpec("coefficient", 0.0, "the share of the other channel",
+                                   lo=-0.5, hi=0.5)),
+              measure=_couple),
+    FaultKind("backlash", "sensor", "one angle reads through a play of a width (hysteresis: "
+              "the reading stays put, its rate 0, until the angle has moved half the width "
+              "the other way)",
+              (_CHANNEL, ParamSpec("width_rad", 0.0, "the play's width", unit="rad", lo=0.0,
+                                   hi=0.1)),
+              onset=lambda f, o: {}, measure=_backlash),
     FaultKind("servo_stuck", "servo", "the pitch servo holds a position whatever it is "
               "commanded", (ParamSpec("position_rad", 0.0, "where (absent: where it is at "
                                       "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE),),
