@@ -537,7 +537,7 @@ def test_scale_coupling_and_backlash_read_as_their_definitions(tmp_path: Path) -
             {"kind": "cross_coupling", "channel": "pitch", "coefficient": 0.1},
             {"kind": "backlash", "channel": "pitch", "width_rad": 0.004}]
     _, _, bag = recorded(tmp_path, 1000, plan, case="A", airspeed_mps=12.0)
-    t, measured, _ = series(bag, "/joint_states")
+    _, measured, _ = series(bag, "/joint_states")
     _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
     np.testing.assert_allclose(measured[:, 0], 1.02 * truth[:, 0], rtol=1e-12, atol=0)
     coupled = truth[:, 1] + 0.1 * measured[:, 0]  # the flap as read, scale error and all
