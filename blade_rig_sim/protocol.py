@@ -119,9 +119,9 @@ TRUTH_JOINT_STATES = Topic(
     "are set (the analysis reads it before `/joint_states`)", optional=True)
 TRUTH_AIRSPEED = Topic(
     "/blade_rig/truth/airspeed", "sensor_msgs/msg/JointState", "out", "stream",
-    "joints `airspeed`, `gust_w`: position U and the vertical gust w [m/s] as the blade sees "
-    "them (the set points and the gusts), at every publish, when sensors or faults are set",
-    optional=True)
+    "joints `airspeed`, `gust_w`, `phi_a`: position U and the vertical gust w [m/s] as the "
+    "blade sees them (the set points and the gusts) and the freeplay half-width φ_a [rad] (as "
+    "a fault grows it), at every publish, when sensors or faults are set", optional=True)
 AERO = Topic(
     "/aero/coefficients", "sensor_msgs/msg/JointState", "out", "stream",
     "joints `strip_1`…`strip_N`, `section`: position α [rad] (section: span mean); velocity "
@@ -169,7 +169,7 @@ BY_NAME = {t.name: t for t in TOPICS}
 SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
 #: A sample's topics besides, on a rig with sensors or faults set.
 TRUTH_TOPICS = (TRUTH_JOINT_STATES.name, TRUTH_AIRSPEED.name)
-AIRSPEED_JOINTS = ("airspeed", "gust_w")
+AIRSPEED_JOINTS = ("airspeed", "gust_w", "phi_a")
 COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
 #: The rig node's name: its services and parameters are under ``/rig_node/``.
 NODE_NAME = "rig_node"

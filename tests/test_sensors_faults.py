@@ -547,3 +547,26 @@ def test_scale_coupling_and_backlash_read_as_their_definitions(tmp_path: Path) -
     moving = np.abs(np.diff(measured[:, 1])) > 0
     assert 0.1 < moving.mean() < 0.99  # it sticks where the pitch turns, and follows between
 
+
+def test_a_bias_random_walk_has_its_intensity(tmp_path: Path) -> None:
+    sigma = 1e-3
+    _, _, bag = recorded(tmp_path, 20000, [{"kind": "bias_walk", "channel": "flap",
+                                            "sigma_radps": sigma}], case="A")
+    _, measured, _ = series(bag, "/joint_states")
+    _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    bias = measured[:, 0] - truth[:, 0]
+    assert bias[0] == 0.0  # it starts at nothing
+    steps = np.diff(bias)
+    assert steps.std() == pytest.approx(sigma * math.sqrt(DT), rel=0.03)  # σ √Δt a reading
+    assert abs(np.corrcoef(steps[1:], steps[:-1])[0, 1]) < 0.03  # independent increments
+
+
+def test_a_growing_freeplay_is_recorded_as_it_grows(tmp_path: Path) -> None:
+    grow = [{"kind": "freeplay_growth", "rate_degps": 2.0, "at_s": 0.1, "for_s": 0.25}]
+    _, _, bag = recorded(tmp_path, 500, grow, case="A")
+    t, u, _ = series(bag, TRUTH_AIRSPEED.name)
+    phi_a = np.degrees(u[:, 2])
+    expected = 1.0 + 2.0 * np.clip(t - 0.1, 0.0, 0.25)  # 1° growing at 2°/s for 0.25 s
+    np.testing.assert_allclose(phi_a, expected, atol=2.0 * DT + 1e-9)  # within one step
+    assert phi_a[-1] == pytest.approx(1.5)
+

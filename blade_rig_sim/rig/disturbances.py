@@ -2,7 +2,7 @@
 
 :class:`Disturbances` is the room the session asks at each publish what the controller
 measures (:class:`~.sensors.SensorChain`, then the sensor and link faults), and at each step
-which faults start and end (:class:`~.faults.Schedule`), applying them: the servo's faults to
+which faults start and end (:class:`Schedule`), applying them: the servo's faults to
 the servo, the gusts' sum to the kernel's inputs (:class:`~.inputs.KernelInputs`, which adds it
 to the set point U), the growing freeplays' sum to the model's φ_a (one number of the kernel's,
 not a new configuration). With perfect sensors and no faults it is idle, and the rig is what it is
@@ -18,12 +18,12 @@ import numpy as np
 
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.params import PARAMETERS
-from blade_rig_sim.rig.faults import KINDS, Fault, Onset, Reading, Schedule, ServoEffect, Target
+from blade_rig_sim.rig.faults import KINDS, Fault, Onset, Reading, ServoEffect, Target
 from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
 
-__all__ = ["FREEPLAY_KEY", "Disturbances"]
+__all__ = ["FREEPLAY_KEY", "Disturbances", "Schedule"]
 
 
 FREEPLAY_KEY = "freeplay.phi_a_deg"
@@ -255,3 +255,53 @@ class Disturbances:
             effect(f, self._onset.get(f), reading, self._loss)
         self._last = reading
         return None if reading.lost else reading
+
+
+class Schedule:
+    """Which faults of a list are active as sim time goes, and when each starts and ends.
+
+    Checked at each publish: a fault shorter than a publish period may be passed over.
+
+    Parameters
+    ----------
+    faults : sequence of Fault, optional
+        The list.
+    """
+
+    def __init__(self, faults: Sequence[Fault] = ()) -> None:
+        self.faults = tuple(faults)
+        self._state = ["pending"] * len(self.faults)
+        #: The faults acting now, in the list's order (remade only when one starts or ends).
+        self.active: tuple[Fault, ...] = ()
+
+    def __bool__(self) -> bool:
+        """Whether the list has any fault."""
+        return bool(self.faults)
+
+    def advance(self, t_ns: int) -> tuple[list[Fault], list[Fault]]:
+        """The faults that start and those that end at sim time ``t_ns`` [ns].
+
+        Parameters
+        ----------
+        t_ns : int
+            Sim time now [ns].
+        """
+        started, ended = [], []
+        for i, f in enumerate(self.faults):
+            start, end = f.span_ns
+            if self._state[i] == "active" and t_ns >= end:
+                self._state[i] = "done"
+                ended.append(f)
+            elif self._state[i] == "pending" and t_ns >= start:
+                self._state[i] = "active" if t_ns < end else "done"
+                if t_ns < end:
+                    started.append(f)
+        if started or ended:
+            self.active = tuple(f for f, s in zip(self.faults, self._state, strict=True)
+                                if s == "active")
+        return started, ended
+
+    def restart(self) -> None:
+        """Sim time starts again at 0 (a reset): the faults run again, from the first."""
+        self._state = ["pending"] * len(self.faults)
+        self.active = ()

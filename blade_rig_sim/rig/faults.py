@@ -4,12 +4,13 @@
 the kind (:data:`KINDS`), when it starts [s of sim time; absent: when the list is set, 0 at
 start-up], how long it lasts [s; absent: to the end of the run] and the kind's own fields.
 A run sheet or the bench may give the list itself; ROS takes the JSON text, at start-up or at
-run time (a new list replaces the old: what was active ends). :class:`Schedule` says which
-faults start and end as sim time goes; :mod:`.disturbances` applies them.
+run time (a new list replaces the old: what was active ends). :mod:`.disturbances` says which
+faults start and end as sim time goes (its :class:`~.disturbances.Schedule`) and applies them.
 """
 
 from __future__ import annotations
 
+import difflib
 import functools
 import json
 import math
@@ -18,14 +19,14 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy.linalg import expm, solve_continuous_lyapunov
 
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
+from blade_rig_sim.rig import gusts
 
 __all__ = ["KINDS", "MAX_FAULTS", "MAX_TEXT", "TIMING", "Fault", "FaultKind", "GustEffect",
-           "Onset", "Reading", "Schedule", "SensorEffect", "ServoEffect", "Target", "parse",
+           "Onset", "Reading", "SensorEffect", "ServoEffect", "Target", "parse",
            "text_of"]
 
 
@@ -151,71 +152,20 @@ def _backlash(f: Fault, held: dict[str, float], r: Reading, _rng: np.random.Gene
     r.angles[i] = y
 
 
+def _bias_walk(f: Fault, walk: dict[str, float], r: Reading, rng: np.random.Generator) -> None:
+    """A bias that random-walks: b grows by σ √Δt times a unit Gaussian between readings."""
+    i = _channel(f)
+    last = walk.get("stamp_ns")
+    if last is not None and r.stamp_ns > last:
+        walk["bias"] += f.get("sigma_radps") * math.sqrt((r.stamp_ns - last) * 1e-9) * float(
+            rng.standard_normal())
+    walk.setdefault("bias", 0.0)
+    walk["stamp_ns"] = r.stamp_ns
+    r.angles[i] += walk["bias"]
+
+
 def _bias(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
     r.angles[_channel(f)] += f.get("bias_rad")
-
-
-def _one_minus_cos(f: Fault, t_s: float, _u: float, _state: dict[str, Any]) -> float:
-    peak = float(f.get("amplitude_mps"))
-    return 0.5 * peak * (1.0 - math.cos(2 * math.pi * (t_s - f.at_s) / f.for_s))
-
-
-def _dryden(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """The first-order Gauss–Markov form of Dryden's longitudinal filter, exact at any Δt."""
-    if not state:
-        state.update(u=0.0, t_s=None, rng=np.random.default_rng(int(f.get("seed", 0))))
-    if state["t_s"] is not None and t_s > state["t_s"]:
-        a = math.exp(-u_set * (t_s - state["t_s"]) / f.get("scale_m"))
-        state["u"] = a * state["u"] + f.get("intensity_mps") * math.sqrt(1 - a * a) * float(
-            state["rng"].standard_normal())
-    state["t_s"] = t_s
-    return float(state["u"])
-
-
-def _cs25(f: Fault, t_s: float, u_set: float, _state: dict[str, Any]) -> float:
-    """CS-25's discrete gust: U_ds/2 (1 − cos(π s/H)) over the distance s = U (t − at_s) ≤ 2H."""
-    s = u_set * (t_s - f.at_s)
-    h = float(f.get("gradient_m"))
-    return 0.5 * float(f.get("amplitude_mps")) * (1.0 - math.cos(math.pi * s / h)) \
-        if 0.0 <= s <= 2.0 * h else 0.0
-
-
-def _dryden_w(f: Fault, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """Dryden's vertical turbulence, sampled exactly at whatever times it is asked for.
-
-    The shaping filter (1 + √3 T s)/(1 + T s)², T = L_w/U, driven by white noise and scaled
-    to variance σ_w²; between two samples Δt apart its state moves by e^{AΔt} and a Gaussian
-    of covariance P − e^{AΔt} P e^{AᵀΔt} (P the stationary covariance): the discrete process
-    has the continuous one's statistics at any Δt, so its spectrum is Φ_w (aliased) at any
-    publish rate. The transition is computed once per set point and step length (on the
-    nanosecond grid of sim time), the step itself in scalars.
-    """
-    if not state or state["u_set"] != u_set:
-        t = float(f.get("scale_m")) / u_set
-        a = np.array([[0.0, 1.0], [-1.0 / t**2, -2.0 / t]])
-        p = solve_continuous_lyapunov(a, -np.array([[0.0, 0.0], [0.0, 1.0]]))
-        c = np.array([1.0 / t**2, math.sqrt(3.0) / t])
-        c *= float(f.get("intensity_mps")) / math.sqrt(float(c @ p @ c))
-        state.update(a=a, p=p, c=(float(c[0]), float(c[1])), u_set=u_set, dt_ns=None)
-        state.setdefault("x", (0.0, 0.0))
-        state.setdefault("t_s", None)
-        state.setdefault("rng", np.random.default_rng(int(f.get("seed", 0))))
-    if state["t_s"] is not None and t_s > state["t_s"]:
-        dt_ns = round((t_s - state["t_s"]) * 1e9)
-        if dt_ns != state["dt_ns"]:  # one matrix exponential per step length (usually one)
-            phi = expm(state["a"] * (dt_ns * 1e-9))
-            q = state["p"] - phi @ state["p"] @ phi.T
-            low = np.linalg.cholesky(q + 1e-300 * np.eye(2))
-            state.update(dt_ns=dt_ns, phi=tuple(float(v) for v in phi.ravel()),
-                         low=(float(low[0, 0]), float(low[1, 0]), float(low[1, 1])))
-        (p00, p01, p10, p11), (l00, l10, l11) = state["phi"], state["low"]
-        x0, x1 = state["x"]
-        n0, n1 = state["rng"].standard_normal(2).tolist()
-        state["x"] = (p00 * x0 + p01 * x1 + l00 * n0, p10 * x0 + p11 * x1 + l10 * n0 + l11 * n1)
-    state["t_s"] = t_s
-    c0, c1 = state["c"]
-    x0, x1 = state["x"]
-    return float(c0 * x0 + c1 * x1)
 
 
 def _field(name: str) -> Callable[[Fault, Any], float]:
@@ -266,6 +216,12 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               (_CHANNEL, ParamSpec("bias_rad", 0.0, "the offset", unit="rad", lo=-_ANGLE,
                                    hi=_ANGLE)),
               measure=_bias),
+    FaultKind("bias_walk", "sensor", "one angle's bias random-walks from 0: between two "
+              "readings Δt apart it moves by σ √Δt times a unit Gaussian (drawn from "
+              "`rig.sensors.seed`; its rate as it was)",
+              (_CHANNEL, ParamSpec("sigma_radps", 0.0, "the walk's intensity σ",
+                                   unit="rad/√s", lo=0.0, hi=1.0)),
+              onset=lambda f, o: {}, measure=_bias_walk),
     FaultKind("scale_factor", "sensor", "one angle (and its rate) reads (1 + error) times what "
               "it should", (_CHANNEL, ParamSpec("error", 0.0, "the scale error (0.01: 1 % "
                                                 "high)", lo=-0.5, hi=0.5)),
@@ -305,7 +261,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("gust_1cos", "airspeed", "U + A/2 (1 − cos 2π(t − at_s)/for_s): a discrete gust "
               "of peak A lasting `for_s` (required)",
               (ParamSpec("amplitude_mps", 0.0, "the peak A", unit="m/s", lo=-50.0, hi=50.0),),
-              needs_length=True, gust=_one_minus_cos),
+              needs_length=True, gust=gusts.one_minus_cos),
     FaultKind("dryden", "airspeed", "Dryden longitudinal turbulence u_g: first-order "
               "Gauss–Markov with σ_u and time constant L_u/U (spectrum σ_u² 2L_u/(πU) / "
               "(1 + (L_u ω/U)²)), one-sided",
@@ -313,7 +269,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
                ParamSpec("scale_m", 0.0, "the length scale L_u", unit="m", lo=0.0, hi=1e4,
                          lo_open=True),
                ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
-              gust=_dryden),
+              gust=gusts.dryden_u),
     FaultKind("gust_w_step", "vertical", "the vertical gust w steps by an amount (up positive)",
               (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
               gust=lambda f, t_s, u, state: float(f.get("amplitude_mps"))),
@@ -323,7 +279,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
                          lo=-50.0, hi=50.0),
                ParamSpec("gradient_m", 0.0, "the gradient distance H (CS-25: 9 to 107 m)",
                          unit="m", lo=0.0, hi=1e4, lo_open=True)),
-              gust=_cs25),
+              gust=gusts.cs25),
     FaultKind("dryden_w", "vertical", "Dryden vertical turbulence w_g: spectrum σ_w² (L_w/(πU)) "
               "(1 + 3 (L_w ω/U)²) / (1 + (L_w ω/U)²)², one-sided in ω; sampled exactly (no "
               "discretisation error) at every publish and held between",
@@ -331,7 +287,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
                ParamSpec("scale_m", 0.0, "the length scale L_w", unit="m", lo=0.0, hi=1e4,
                          lo_open=True),
                ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
-              gust=_dryden_w),
+              gust=gusts.dryden_w),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",
               (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),),
@@ -448,7 +404,10 @@ def _fault(item: object, where: str, now_s: float) -> Fault:
     name = item.get("kind")
     kind = KINDS.get(name) if isinstance(name, str) else None
     if kind is None:
-        raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}")
+        close = difflib.get_close_matches(name, KINDS, n=1) if isinstance(name, str) else []
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise InputError(f"{where}: kind must be one of the {len(KINDS)} kinds of the HIL "
+                         f"reference ({hint}{', '.join(list(KINDS)[:4])} …)")
     where = f"{where} ({kind.name})"
     known = _COMMON | {f.key for f in kind.fields}
     unknown = [k for k in item if k not in known]
@@ -479,53 +438,3 @@ def text_of(faults: Sequence[dict[str, Any]] | str) -> str:
         The list, or already its JSON text.
     """
     return faults if isinstance(faults, str) else json.dumps(list(faults))
-
-
-class Schedule:
-    """Which faults of a list are active as sim time goes, and when each starts and ends.
-
-    Checked at each publish: a fault shorter than a publish period may be passed over.
-
-    Parameters
-    ----------
-    faults : sequence of Fault, optional
-        The list.
-    """
-
-    def __init__(self, faults: Sequence[Fault] = ()) -> None:
-        self.faults = tuple(faults)
-        self._state = ["pending"] * len(self.faults)
-        #: The faults acting now, in the list's order (remade only when one starts or ends).
-        self.active: tuple[Fault, ...] = ()
-
-    def __bool__(self) -> bool:
-        """Whether the list has any fault."""
-        return bool(self.faults)
-
-    def advance(self, t_ns: int) -> tuple[list[Fault], list[Fault]]:
-        """The faults that start and those that end at sim time ``t_ns`` [ns].
-
-        Parameters
-        ----------
-        t_ns : int
-            Sim time now [ns].
-        """
-        started, ended = [], []
-        for i, f in enumerate(self.faults):
-            start, end = f.span_ns
-            if self._state[i] == "active" and t_ns >= end:
-                self._state[i] = "done"
-                ended.append(f)
-            elif self._state[i] == "pending" and t_ns >= start:
-                self._state[i] = "active" if t_ns < end else "done"
-                if t_ns < end:
-                    started.append(f)
-        if started or ended:
-            self.active = tuple(f for f, s in zip(self.faults, self._state, strict=True)
-                                if s == "active")
-        return started, ended
-
-    def restart(self) -> None:
-        """Sim time starts again at 0 (a reset): the faults run again, from the first."""
-        self._state = ["pending"] * len(self.faults)
-        self.active = ()

@@ -12,6 +12,7 @@ no controller answers in time, as :data:`~blade_rig_sim.protocol.ENDINGS` names 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -214,7 +215,8 @@ class Loop:
         measured = self.encoder.measured(
             sample, None if m is None else m.stamp_ns,
             *((m.angles, m.rates) if m is not None else ([], [])),
-            self.stepper.input("airspeed_mps"), self.stepper.input("gust_w_mps"))
+            self.stepper.input("airspeed_mps"), self.stepper.input("gust_w_mps"),
+            math.radians(self.disturb.phi_a_deg))
         return measured, m is not None and m.stamp_ns == sample.stamp_ns
 
     def apply_faults(self) -> None:

@@ -113,11 +113,12 @@ class SampleEncoder:
 
     @staticmethod
     def measured(sample: RigSample, stamp_ns: int | None, angles: list[float],
-                 rates: list[float], airspeed_mps: float, gust_w_mps: float) -> RigSample:
+                 rates: list[float], airspeed_mps: float, gust_w_mps: float,
+                 phi_a_rad: float) -> RigSample:
         """``sample`` with ``/joint_states`` as measured, stamped ``stamp_ns`` (None: lost).
 
         The truth beside it: the true joint states, and the airspeed U and vertical gust w
-        the blade sees [m/s].
+        [m/s] and the freeplay half-width φ_a [rad] the blade sees.
 
         Parameters
         ----------
@@ -133,12 +134,14 @@ class SampleEncoder:
             The airspeed U [m/s] it is published with.
         gust_w_mps : float
             The vertical gust w [m/s] it is published with.
+        phi_a_rad : float
+            The freeplay half-width φ_a [rad] (a growing freeplay's, as it grows).
         """
         truth, rest = sample.messages[0][1], sample.messages[1:]
         measured = () if stamp_ns is None else ((SAMPLE_TOPICS[0], _encoded(
             stamp_ns, JOINTS, JointValues(angles, rates, sample.joints.effort))),)
         airspeed = _encoded(sample.stamp_ns, AIRSPEED_JOINTS,
-                            JointValues([airspeed_mps, gust_w_mps], [], []))
+                            JointValues([airspeed_mps, gust_w_mps, phi_a_rad], [], []))
         return RigSample(sample.stamp_ns, sample.joints, sample.aero, sample.pitch,
                          (*measured, *rest, *zip(TRUTH_TOPICS, (truth, airspeed), strict=True)))
 
