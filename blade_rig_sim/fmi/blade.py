@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from blade_rig_sim.errors import BladeRigError, InputError
 from blade_rig_sim.fmi.variables import INPUTS, OUTPUTS, PARAMETER_SPECS
@@ -27,8 +29,8 @@ from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.servo import Servo, ServoSpec
 from blade_rig_sim.stepping.stepper import Stepper
 
-__all__ = ["CONFIGURATION_FILE", "WHOLE_TOLERANCE", "BladeUnit", "Exchange", "checked_values",
-           "steps_of"]
+__all__ = ["CONFIGURATION_FILE", "WHOLE_TOLERANCE", "BladeUnit", "Declaration", "Exchange",
+           "checked_values", "steps_of"]
 
 #: How far a communication step may be from a whole number of RK4 steps [steps]: rounding of
 #: the importer's own time arithmetic, not a fraction of a step.
@@ -167,6 +169,49 @@ class BladeUnit:
 
 #: The configuration an exported FMU carries in its resources folder (parameter values, JSON).
 CONFIGURATION_FILE = "blade_configuration.json"
+_KINDS: dict[type, str] = {float: "real", int: "integer", bool: "boolean", str: "string"}
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """One FMU variable as both FMI faces declare it, with its getter and setter.
+
+    Parameters
+    ----------
+    name : str
+        Its FMI name.
+    kind : {"real", "integer", "boolean", "string"}
+        Its type.
+    causality : {"parameter", "input", "output"}
+        Its causality.
+    variability : {"fixed", "continuous", "discrete"}
+        Its variability.
+    description : str
+        What it is.
+    unit : str
+        Its unit ("" for none).
+    getter : callable
+        Reads its value.
+    setter : callable or None
+        Writes it (None for an output).
+    """
+
+    name: str
+    kind: str
+    causality: str
+    variability: str
+    description: str
+    unit: str
+    getter: Callable[[], Any]
+    setter: Callable[[Any], None] | None
+
+
+def _get(store: dict[str, Any], key: str) -> Callable[[], Any]:
+    return lambda: store[key]
+
+
+def _set(store: dict[str, Any], key: str) -> Callable[[Any], None]:
+    return lambda value: store.__setitem__(key, value)
 
 
 class Exchange:
@@ -190,6 +235,20 @@ class Exchange:
         self.out: dict[str, float] = {s.name: 0.0 for s in OUTPUTS}
         self.unit: BladeUnit | None = None
 
+    def declarations(self) -> Iterator[Declaration]:
+        """Every FMU variable with its accessors: parameters, inputs, then outputs."""
+        for key, spec in PARAMETER_SPECS.items():
+            yield Declaration(key, _KINDS[spec.kind], "parameter", "fixed", spec.doc,
+                              spec.unit if spec.kind is float else "", _get(self.values, key),
+                              _set(self.values, key))
+        for s in INPUTS:
+            yield Declaration(s.name, s.kind, "input",
+                              "continuous" if s.kind == "real" else "discrete", s.description,
+                              s.unit, _get(self.signals, s.name), _set(self.signals, s.name))
+        for s in OUTPUTS:
+            yield Declaration(s.name, "real", "output", "continuous", s.description, s.unit,
+                              _get(self.out, s.name), None)
+
     def start(self) -> str | None:
         """Build the blade from the parameters as set; the error line, or None."""
         try:
@@ -197,7 +256,7 @@ class Exchange:
         except BladeRigError as exc:
             return f"blade FMU: {exc}"
         self.signals["U"] = self.unit.inputs.airspeed_set
-        self.out = self.unit.outputs()
+        self.out.update(self.unit.outputs())
         return None
 
     def step(self, t_s: float, step_s: float) -> str | None:
@@ -221,5 +280,5 @@ class Exchange:
                               command_on=bool(self.signals["command_on"]))
         except BladeRigError as exc:
             return f"blade FMU: {exc}"
-        self.out = unit.outputs()
+        self.out.update(unit.outputs())
         return None if ok else f"blade FMU: the run diverged at t = {unit.time:g} s"

@@ -22,11 +22,11 @@ from pythonfmu import (
 from pythonfmu.enums import Fmi2Status
 
 from blade_rig_sim.fmi.blade import Exchange
-from blade_rig_sim.fmi.variables import DESCRIPTION, INPUTS, OUTPUTS, PARAMETER_SPECS
+from blade_rig_sim.fmi.variables import DESCRIPTION
 
 __all__ = ["BladeSection"]
 
-_TYPES: dict[type, Any] = {float: Real, int: Integer, bool: Boolean, str: String}
+_TYPES: dict[str, Any] = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 
 
 class BladeSection(Fmi2Slave):  # type: ignore[misc]  # pythonfmu has no type hints
@@ -46,23 +46,12 @@ class BladeSection(Fmi2Slave):  # type: ignore[misc]  # pythonfmu has no type hi
         x = self.x = Exchange(str(self.resources))
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=10.0, step_size=float(x.values["dt_s"]))
-        for key, spec in PARAMETER_SPECS.items():
-            self.register_variable(_TYPES[spec.kind](
-                key, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                description=spec.doc, getter=lambda k=key: x.values[k],
-                setter=lambda v, k=key: x.values.__setitem__(k, v)))
-        for s in INPUTS:
-            self.register_variable((Real if s.kind == "real" else Boolean)(
-                s.name, causality=Fmi2Causality.input, description=s.description,
-                variability=(Fmi2Variability.continuous if s.kind == "real"
-                             else Fmi2Variability.discrete),
-                getter=lambda n=s.name: x.signals[n],
-                setter=lambda v, n=s.name: x.signals.__setitem__(n, v)))
-        for s in OUTPUTS:
-            self.register_variable(Real(s.name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous,
-                                        description=s.description,
-                                        getter=lambda n=s.name: x.out[n]))
+        for d in x.declarations():
+            extra = {"setter": d.setter} if d.setter is not None else {}
+            self.register_variable(_TYPES[d.kind](
+                d.name, causality=getattr(Fmi2Causality, d.causality),
+                variability=getattr(Fmi2Variability, d.variability),
+                description=d.description, getter=d.getter, **extra))
 
     def exit_initialization_mode(self) -> None:
         """Build the blade from the parameters as the importer set them."""

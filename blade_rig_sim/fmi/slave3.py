@@ -23,11 +23,11 @@ from pythonfmu3 import (
 )
 
 from blade_rig_sim.fmi.blade import Exchange
-from blade_rig_sim.fmi.variables import DESCRIPTION, INPUTS, OUTPUTS, PARAMETER_SPECS
+from blade_rig_sim.fmi.variables import DESCRIPTION
 
 __all__ = ["BladeSection"]
 
-_TYPES: dict[type, Any] = {float: Float64, int: Int32, bool: Boolean, str: String}
+_TYPES: dict[str, Any] = {"real": Float64, "integer": Int32, "boolean": Boolean, "string": String}
 
 
 class BladeSection(Fmi3Slave):  # type: ignore[misc]  # pythonfmu3 has no type hints
@@ -48,30 +48,18 @@ class BladeSection(Fmi3Slave):  # type: ignore[misc]  # pythonfmu3 has no type h
         self.time = 0.0
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=10.0, step_size=float(x.values["dt_s"]))
-        units = {s.unit for s in (*INPUTS, *OUTPUTS)} | {s.unit for s in PARAMETER_SPECS.values()}
-        self.register_units([Unit(u) for u in sorted(units - {""})])
+        declared = list(x.declarations())
+        self.register_units([Unit(u) for u in sorted({d.unit for d in declared} - {""})])
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous))
-        for key, spec in PARAMETER_SPECS.items():
-            unit = {"unit": spec.unit} if spec.kind is float and spec.unit else {}
-            self.register_variable(_TYPES[spec.kind](
-                key, causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
-                description=spec.doc, getter=lambda k=key: x.values[k],
-                setter=lambda v, k=key: x.values.__setitem__(k, v), **unit))
-        for s in INPUTS:
-            unit = {"unit": s.unit} if s.unit else {}
-            self.register_variable((Float64 if s.kind == "real" else Boolean)(
-                s.name, causality=Fmi3Causality.input, description=s.description,
-                variability=(Fmi3Variability.continuous if s.kind == "real"
-                             else Fmi3Variability.discrete),
-                getter=lambda n=s.name: x.signals[n],
-                setter=lambda v, n=s.name: x.signals.__setitem__(n, v), **unit))
-        for s in OUTPUTS:
-            unit = {"unit": s.unit} if s.unit else {}
-            self.register_variable(Float64(s.name, causality=Fmi3Causality.output,
-                                           variability=Fmi3Variability.continuous,
-                                           description=s.description,
-                                           getter=lambda n=s.name: x.out[n], **unit))
+        for d in declared:
+            extra: dict[str, Any] = {"setter": d.setter} if d.setter is not None else {}
+            if d.unit and d.kind == "real":
+                extra["unit"] = d.unit
+            self.register_variable(_TYPES[d.kind](
+                d.name, causality=getattr(Fmi3Causality, d.causality),
+                variability=getattr(Fmi3Variability, d.variability),
+                description=d.description, getter=d.getter, **extra))
 
     def exit_initialization_mode(self) -> None:
         """Build the blade from the parameters as the importer set them."""

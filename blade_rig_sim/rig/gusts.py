@@ -6,7 +6,9 @@ point U and its own state between calls, the gust's value [m/s] now.
 
 from __future__ import annotations
 
+import inspect
 import math
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -14,7 +16,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 
 from blade_rig_sim.model.parameter_table import ParamValue
 
-__all__ = ["GustFields", "cs25", "dryden_u", "dryden_w", "one_minus_cos"]
+__all__ = ["GustFields", "GustModel", "cs25", "dryden_u", "dryden_w", "one_minus_cos"]
 
 
 class GustFields(Protocol):
@@ -40,38 +42,39 @@ class GustFields(Protocol):
         """
 
 
-def one_minus_cos(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """A discrete gust on U: A/2 (1 − cos 2π(t − at_s)/for_s).
+#: Every gust model's arguments, as each one's docstring states them.
+_PARAMETERS = """
+Parameters
+----------
+f : GustFields
+    The fault (its fields).
+t_s : float
+    Sim time [s].
+u_set : float
+    The set point U [m/s].
+state : dict
+    The gust's own state between calls (empty at its start).
+"""
 
-    Parameters
-    ----------
-    f : GustFields
-        The fault (its fields).
-    t_s : float
-        Sim time [s].
-    u_set : float
-        The set point U [m/s].
-    state : dict
-        The gust's own state between calls (empty at its start).
-    """
+GustModel = Callable[[GustFields, float, float, dict[str, Any]], float]
+
+
+def _gust_model(model: GustModel) -> GustModel:
+    """``model`` with the arguments every gust model takes appended to its docstring."""
+    model.__doc__ = inspect.cleandoc(model.__doc__ or "") + "\n" + _PARAMETERS
+    return model
+
+
+@_gust_model
+def one_minus_cos(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """A discrete gust on U: A/2 (1 − cos 2π(t − at_s)/for_s)."""
     peak = float(f.get("amplitude_mps"))
     return 0.5 * peak * (1.0 - math.cos(2 * math.pi * (t_s - f.at_s) / f.for_s))
 
 
+@_gust_model
 def dryden_u(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """The first-order Gauss–Markov form of Dryden's longitudinal filter, exact at any Δt.
-
-    Parameters
-    ----------
-    f : GustFields
-        The fault (its fields).
-    t_s : float
-        Sim time [s].
-    u_set : float
-        The set point U [m/s].
-    state : dict
-        The gust's own state between calls (empty at its start).
-    """
+    """The first-order Gauss–Markov form of Dryden's longitudinal filter, exact at any Δt."""
     if not state:
         state.update(u=0.0, t_s=None, rng=np.random.default_rng(int(f.get("seed", 0))))
     if state["t_s"] is not None and t_s > state["t_s"]:
@@ -82,26 +85,16 @@ def dryden_u(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> 
     return float(state["u"])
 
 
+@_gust_model
 def cs25(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """CS-25's discrete gust: U_ds/2 (1 − cos(π s/H)) over the distance s = U (t − at_s) ≤ 2H.
-
-    Parameters
-    ----------
-    f : GustFields
-        The fault (its fields).
-    t_s : float
-        Sim time [s].
-    u_set : float
-        The set point U [m/s].
-    state : dict
-        The gust's own state between calls (empty at its start).
-    """
+    """CS-25's discrete gust: U_ds/2 (1 − cos(π s/H)) over the distance s = U (t − at_s) ≤ 2H."""
     s = u_set * (t_s - f.at_s)
     h = float(f.get("gradient_m"))
     return 0.5 * float(f.get("amplitude_mps")) * (1.0 - math.cos(math.pi * s / h)) \
         if 0.0 <= s <= 2.0 * h else 0.0
 
 
+@_gust_model
 def dryden_w(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
     """Dryden's vertical turbulence, sampled exactly at whatever times it is asked for.
 
@@ -111,17 +104,6 @@ def dryden_w(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> 
     has the continuous one's statistics at any Δt, so its spectrum is Φ_w (aliased) at any
     publish rate. The transition is computed once per set point and step length (on the
     nanosecond grid of sim time), the step itself in scalars.
-
-    Parameters
-    ----------
-    f : GustFields
-        The fault (its fields).
-    t_s : float
-        Sim time [s].
-    u_set : float
-        The set point U [m/s].
-    state : dict
-        The gust's own state between calls (empty at its start).
     """
     if not state or state["u_set"] != u_set:
         t = float(f.get("scale_m")) / u_set
