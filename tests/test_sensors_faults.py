@@ -570,3 +570,49 @@ def test_a_growing_freeplay_is_recorded_as_it_grows(tmp_path: Path) -> None:
     np.testing.assert_allclose(phi_a, expected, atol=2.0 * DT + 1e-9)  # within one step
     assert phi_a[-1] == pytest.approx(1.5)
 
+
+def test_a_nonlinearity_and_missed_counts_read_as_their_definitions(tmp_path: Path) -> None:
+    count = 2 * math.pi / 16384
+    plan = [{"kind": "nonlinearity", "channel": "flap", "cubic_per_rad2": 5.0},
+            {"kind": "missed_counts", "channel": "pitch", "probability": 0.05,
+             "count_rad": count}]
+    _, _, bag = recorded(tmp_path, 2000, plan, case="A", airspeed_mps=12.0)
+    _, measured, _ = series(bag, "/joint_states")
+    _, truth, rates = series(bag, TRUTH_JOINT_STATES.name)
+    np.testing.assert_allclose(measured[:, 0], truth[:, 0] + 5.0 * truth[:, 0] ** 3,
+                               rtol=0, atol=1e-15)
+    offset = measured[:, 1] - truth[:, 1]  # whole counts, each against the motion
+    np.testing.assert_allclose(offset / count, np.round(offset / count), atol=1e-6)
+    steps = np.round(np.diff(offset) / count)
+    assert set(np.unique(steps)) <= {-1.0, 0.0, 1.0}
+    missed = steps != 0
+    assert np.all(steps[missed] == -np.sign(rates[1:, 1][missed]))
+    assert missed.mean() == pytest.approx(0.05, abs=0.015)
+
+
+def test_flicker_noise_falls_as_one_over_f() -> None:
+    level = 1e-8
+    fault = faults.parse(json.dumps([{"kind": "flicker_noise", "channel": "pitch",
+                                      "level_rad2_per_hz": level}]))[0]
+    effect, bank, rng = faults.KINDS["flicker_noise"].measure, {}, np.random.default_rng(1)
+    assert effect is not None
+    n = 300_000  # 300 s at 1 kHz: 3 decades below its 1 Hz level
+    noise = np.empty(n)
+    for k in range(n):
+        reading = faults.Reading(k * 1_000_000, [0.0, 0.0], [0.0, 0.0])
+        effect(fault, bank, reading, rng)
+        noise[k] = reading.angles[1]
+    f, psd = welch(noise, fs=1 / DT, nperseg=2**16)
+    for at in (0.1, 1.0, 10.0):  # S(f) = level / f, within 10 %, over two decades
+        band = (f > at / 1.2) & (f < at * 1.2)
+        assert psd[band].mean() == pytest.approx(level / at, rel=0.1)
+
+
+def test_the_bag_records_flicker_noise_on_its_channel(tmp_path: Path) -> None:
+    spec = {"kind": "flicker_noise", "channel": "flap", "level_rad2_per_hz": 1e-8}
+    _, _, bag = recorded(tmp_path, 500, [spec], case="A")
+    _, measured, _ = series(bag, "/joint_states")
+    _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    noise = measured[:, 0] - truth[:, 0]
+    assert np.all(measured[:, 1] == truth[:, 1]) and noise.std() > 1e-5
+

@@ -23,7 +23,7 @@ import numpy as np
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
-from blade_rig_sim.rig import gusts
+from blade_rig_sim.rig import gusts, sensor_errors
 
 __all__ = ["KINDS", "MAX_FAULTS", "MAX_TEXT", "TIMING", "Fault", "FaultKind", "GustEffect",
            "Onset", "Reading", "SensorEffect", "ServoEffect", "Target", "parse",
@@ -117,16 +117,6 @@ def _lose(f: Fault, _onset: Any, r: Reading, rng: np.random.Generator) -> None:
     r.lost = r.lost or float(rng.random()) < f.get("probability")  # one draw while not lost
 
 
-def _burst_loss(f: Fault, chain: dict[str, bool], r: Reading, rng: np.random.Generator) -> None:
-    """One message through the Gilbert–Elliott channel: the chain moves, then the state's loss."""
-    bad = chain["bad"]
-    bad = float(rng.random()) >= f.get("p_bad_good", 1.0) if bad else \
-        float(rng.random()) < f.get("p_good_bad")
-    chain["bad"] = bad
-    loss = f.get("loss_bad", 1.0) if bad else f.get("loss_good", 0.0)
-    r.lost = r.lost or float(rng.random()) < loss
-
-
 def _scale(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
     i, gain = _channel(f), 1.0 + f.get("error")
     r.angles[i] *= gain
@@ -138,30 +128,6 @@ def _couple(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> Non
     j, k = 1 - i, f.get("coefficient")  # the other channel's reading leaks into this one
     r.angles[i] += k * r.angles[j]
     r.rates[i] += k * r.rates[j]
-
-
-def _backlash(f: Fault, held: dict[str, float], r: Reading, _rng: np.random.Generator) -> None:
-    """The play operator: the reading moves only once the input has crossed half the gap."""
-    i, half = _channel(f), 0.5 * f.get("width_rad")
-    x = r.angles[i]
-    last = held.get("y", x)
-    y = min(max(last, x - half), x + half)
-    held["y"] = y
-    if y == last:
-        r.rates[i] = 0.0
-    r.angles[i] = y
-
-
-def _bias_walk(f: Fault, walk: dict[str, float], r: Reading, rng: np.random.Generator) -> None:
-    """A bias that random-walks: b grows by σ √Δt times a unit Gaussian between readings."""
-    i = _channel(f)
-    last = walk.get("stamp_ns")
-    if last is not None and r.stamp_ns > last:
-        walk["bias"] += f.get("sigma_radps") * math.sqrt((r.stamp_ns - last) * 1e-9) * float(
-            rng.standard_normal())
-    walk.setdefault("bias", 0.0)
-    walk["stamp_ns"] = r.stamp_ns
-    r.angles[i] += walk["bias"]
 
 
 def _bias(f: Fault, _onset: Any, r: Reading, _rng: np.random.Generator) -> None:
@@ -196,7 +162,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
                          hi=1.0),
                ParamSpec("loss_bad", 1.0, "the loss probability in the bad state", lo=0.0,
                          hi=1.0)), ("p_bad_good", "loss_good", "loss_bad"),
-              onset=lambda f, o: {"bad": False}, measure=_burst_loss),
+              onset=lambda f, o: {"bad": False}, measure=sensor_errors.burst_loss),
     FaultKind("frozen_stamp", "sensor", "`/joint_states` keeps the header stamp it had when "
               "the fault began; the values go on",
               onset=lambda f, o: o.last.stamp_ns if o.last is not None else 0,
@@ -221,7 +187,27 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "`rig.sensors.seed`; its rate as it was)",
               (_CHANNEL, ParamSpec("sigma_radps", 0.0, "the walk's intensity σ",
                                    unit="rad/√s", lo=0.0, hi=1.0)),
-              onset=lambda f, o: {}, measure=_bias_walk),
+              onset=lambda f, o: {}, measure=sensor_errors.bias_walk),
+    FaultKind("nonlinearity", "sensor", "one angle reads x + k x³ (a cubic nonlinearity; its "
+              "rate through the slope)",
+              (_CHANNEL, ParamSpec("cubic_per_rad2", 0.0, "k", unit="1/rad²", lo=-100.0,
+                                   hi=100.0)),
+              measure=sensor_errors.cubic),
+    FaultKind("missed_counts", "sensor", "one angle's encoder misses counts: at each reading "
+              "while the angle moves, with a probability, one count of the motion is not "
+              "counted, and the reading stays that much behind (drawn from `rig.sensors.seed`)",
+              (_CHANNEL, ParamSpec("probability", 0.0, "the chance a reading misses a count",
+                                   lo=0.0, hi=1.0),
+               ParamSpec("count_rad", 0.0, "one count (2π / counts a revolution)", unit="rad",
+                         lo=0.0, hi=0.1, lo_open=True)),
+              onset=lambda f, o: {}, measure=sensor_errors.missed_counts),
+    FaultKind("flicker_noise", "sensor", "1/f noise on one angle: one-sided S(f) = level / f "
+              "[rad²/Hz at f in Hz] from f_min to 500 Hz, a sum of first-order processes two "
+              "a decade (drawn from `rig.sensors.seed`)",
+              (_CHANNEL, ParamSpec("level_rad2_per_hz", 0.0, "S(1 Hz)", unit="rad²/Hz",
+                                   lo=0.0, hi=1e-2),
+               ParamSpec("f_min_hz", 0.01, "the lowest corner", unit="Hz", lo=1e-4, hi=10.0)),
+              ("f_min_hz",), onset=lambda f, o: {}, measure=sensor_errors.flicker),
     FaultKind("scale_factor", "sensor", "one angle (and its rate) reads (1 + error) times what "
               "it should", (_CHANNEL, ParamSpec("error", 0.0, "the scale error (0.01: 1 % "
                                                 "high)", lo=-0.5, hi=0.5)),
@@ -236,7 +222,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "the other way)",
               (_CHANNEL, ParamSpec("width_rad", 0.0, "the play's width", unit="rad", lo=0.0,
                                    hi=0.1)),
-              onset=lambda f, o: {}, measure=_backlash),
+              onset=lambda f, o: {}, measure=sensor_errors.backlash),
     FaultKind("servo_stuck", "servo", "the pitch servo holds a position whatever it is "
               "commanded", (ParamSpec("position_rad", 0.0, "where (absent: where it is at "
                                       "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE),),
