@@ -14,11 +14,12 @@ from __future__ import annotations
 import ast
 import functools
 import importlib
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["face", "public_names"]
+__all__ = ["face", "public_names", "with_parameters"]
 
 
 def public_names(path: Path) -> list[str]:
@@ -88,3 +89,23 @@ def face(package: str, init_file: str) -> tuple[Callable[[], list[str]],
         return names()
 
     return names, getattr_, dir_
+
+
+def with_parameters(parameters: str) -> Callable[[Any], Any]:
+    """A decorator appending a family's shared numpydoc ``Parameters`` text to a docstring.
+
+    For functions that all take the same arguments (the gust models, the sensor errors): the
+    section is written once, and numpydoc and Sphinx read it from ``__doc__`` as if written
+    in each.
+
+    Parameters
+    ----------
+    parameters : str
+        The section, ``Parameters`` heading included.
+    """
+    def decorate(func: Any) -> Any:
+        func.__doc__ = inspect.cleandoc(func.__doc__ or "") + "\n" + parameters
+        return func
+
+    return decorate
+

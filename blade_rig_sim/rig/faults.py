@@ -140,6 +140,7 @@ def _field(name: str) -> Callable[[Fault, Any], float]:
 
 _CHANNEL = ParamSpec("channel", "pitch", "the angle's joint", choices=JOINTS)
 _ANGLE = math.pi
+_SEED = ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)
 #: Every kind, by name: the table the docs print, :func:`parse` checks against and
 #: :class:`~.disturbances.Disturbances` applies.
 KINDS: dict[str, FaultKind] = {k.name: k for k in (
@@ -243,7 +244,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               servo=ServoEffect("dead_band_rad", _field("width_rad"), max)),
     FaultKind("gust_step", "airspeed", "U steps by an amount",
               (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
-              gust=lambda f, t_s, u, state: float(f.get("amplitude_mps"))),
+              gust=gusts.step),
     FaultKind("gust_1cos", "airspeed", "U + A/2 (1 − cos 2π(t − at_s)/for_s): a discrete gust "
               "of peak A lasting `for_s` (required)",
               (ParamSpec("amplitude_mps", 0.0, "the peak A", unit="m/s", lo=-50.0, hi=50.0),),
@@ -254,11 +255,11 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               (ParamSpec("intensity_mps", 0.0, "σ_u", unit="m/s", lo=0.0, hi=20.0),
                ParamSpec("scale_m", 0.0, "the length scale L_u", unit="m", lo=0.0, hi=1e4,
                          lo_open=True),
-               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
+               _SEED), ("seed",),
               gust=gusts.dryden_u),
     FaultKind("gust_w_step", "vertical", "the vertical gust w steps by an amount (up positive)",
               (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
-              gust=lambda f, t_s, u, state: float(f.get("amplitude_mps"))),
+              gust=gusts.step),
     FaultKind("gust_w_1cos", "vertical", "CS-25's discrete vertical gust: w = U_ds/2 (1 − "
               "cos(π s/H)) over the distance s = U (t − at_s) from 0 to 2H, 0 after",
               (ParamSpec("amplitude_mps", 0.0, "the design gust velocity U_ds", unit="m/s",
@@ -272,7 +273,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               (ParamSpec("intensity_mps", 0.0, "σ_w", unit="m/s", lo=0.0, hi=10.0),
                ParamSpec("scale_m", 0.0, "the length scale L_w", unit="m", lo=0.0, hi=1e4,
                          lo_open=True),
-               ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)), ("seed",),
+               _SEED), ("seed",),
               gust=gusts.dryden_w),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",

@@ -6,7 +6,6 @@ point U and its own state between calls, the gust's value [m/s] now.
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -14,13 +13,17 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
-from blade_rig_sim.model.parameter_table import ParamValue
+from blade_rig_sim.faces import with_parameters
+from blade_rig_sim.rig.sensor_errors import Fields
 
-__all__ = ["GustFields", "GustModel", "cs25", "dryden_u", "dryden_w", "one_minus_cos"]
+__all__ = ["GustFields", "GustModel", "cs25", "dryden_u", "dryden_w", "one_minus_cos", "step"]
 
 
-class GustFields(Protocol):
-    """What a gust model reads of its fault (:class:`~.faults.Fault` is one)."""
+class GustFields(Fields, Protocol):
+    """What a gust model reads of its fault: its fields and its times.
+
+    :class:`~.faults.Fault` is one.
+    """
 
     @property
     def at_s(self) -> float:
@@ -29,17 +32,6 @@ class GustFields(Protocol):
     @property
     def for_s(self) -> float:
         """How long it lasts [s]."""
-
-    def get(self, name: str, default: ParamValue | None = None) -> Any:
-        """A field's value (``default`` when it was not given).
-
-        Parameters
-        ----------
-        name : str
-            The field's name.
-        default : ParamValue or None, optional
-            Its value when it was not given.
-        """
 
 
 #: Every gust model's arguments, as each one's docstring states them.
@@ -57,12 +49,13 @@ state : dict
 """
 
 GustModel = Callable[[GustFields, float, float, dict[str, Any]], float]
+_gust_model = with_parameters(_PARAMETERS)
 
 
-def _gust_model(model: GustModel) -> GustModel:
-    """``model`` with the arguments every gust model takes appended to its docstring."""
-    model.__doc__ = inspect.cleandoc(model.__doc__ or "") + "\n" + _PARAMETERS
-    return model
+@_gust_model
+def step(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """A step of ``amplitude_mps`` [m/s] while it lasts."""
+    return float(f.get("amplitude_mps"))
 
 
 @_gust_model

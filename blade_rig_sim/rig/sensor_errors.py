@@ -7,13 +7,13 @@ a play, a random-walk bias, a cubic nonlinearity, missed encoder counts and 1/f 
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
+from blade_rig_sim.faces import with_parameters
 from blade_rig_sim.model.parameter_table import ParamValue
 from blade_rig_sim.protocol import JOINTS
 
@@ -60,12 +60,7 @@ rng : numpy.random.Generator
 """
 
 SensorError = Callable[[Fields, Any, Readout, np.random.Generator], None]
-
-
-def _sensor_error(model: SensorError) -> SensorError:
-    """``model`` with the arguments every sensor error takes appended to its docstring."""
-    model.__doc__ = inspect.cleandoc(model.__doc__ or "") + "\n" + _PARAMETERS
-    return model
+_sensor_error = with_parameters(_PARAMETERS)
 
 
 def channel(f: Fields) -> int:
