@@ -6,6 +6,9 @@ STAMP  := $(VENV)/.installed
 # Debian's browser, for the dashboard's tests (playwright drives it; its own downloads are
 # not reachable here)
 CHROMIUM := /usr/bin/chromium
+# Node.js and npm, for the live view's tests by Foxglove's own client and schemas (tests/js)
+NPM := /usr/bin/npm
+JS_STAMP := tests/js/node_modules/.installed
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
@@ -17,7 +20,7 @@ export MPLBACKEND := Agg
 
 all: test
 
-$(STAMP): requirements.txt requirements-dev.txt requirements-docs.txt setup.py setup.cfg package.xml | $(CHROMIUM)
+$(STAMP): requirements.txt requirements-dev.txt requirements-docs.txt setup.py setup.cfg package.xml $(JS_STAMP) | $(CHROMIUM)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==26.3
 	$(PY) -m pip install --quiet -r requirements-dev.txt
@@ -29,6 +32,14 @@ venv: $(STAMP)
 
 $(CHROMIUM):
 	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
+
+$(NPM):
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nodejs npm
+
+# the versions package-lock.json pins, exactly
+$(JS_STAMP): tests/js/package.json tests/js/package-lock.json | $(NPM)
+	npm ci --prefix tests/js --no-audit --no-fund --loglevel=error
+	touch $@
 
 # the rig in real time with its live view: open the printed address in a browser (Ctrl-C ends)
 live: $(STAMP)

@@ -5,30 +5,80 @@ their units), the services, the MCAP metadata keys of its bags, the diagnostics 
 keys, meanings: every value is a string), and the live view's channels and subprotocols. The
 session, the node, the recorder, the replay, the live view, the analysis and the controllers
 read their names from here; :mod:`blade_rig_sim.ros.qos` turns the QoS into rclpy profiles;
-the user guide's tables are generated from it (:func:`markdown_tables`), and a test fails when
-they differ.
+the user guide's tables are generated from it (:mod:`blade_rig_sim.protocol_tables`), and a test
+fails when they differ.
 
 No ROS and no third-party import here: it is below every layer.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["AERO", "AIRSPEED", "AIRSPEED_JOINTS", "BY_NAME", "CLOCK", "COMMAND_QOS",
-           "COMMAND_TOPICS", "CONFIG", "CONFIG_METADATA", "CONFIG_TOPIC", "DIAGNOSTICS",
-           "DIAGNOSTICS_QOS", "DIAGNOSTIC_KEYS", "ENDINGS", "EVENTS", "EVENTS_METADATA",
-           "EVENTS_TOPIC", "EVENT_QOS", "HARDWARE_ID", "JOINTS", "JOINT_STATES", "LATCHED_QOS",
-           "LIVE_CHANNELS", "LIVE_MOTION", "LIVE_POINCARE", "LIVE_SAMPLES", "NODE_NAME",
-           "PITCH_APPLIED", "PITCH_COMMAND", "PITCH_JOINTS", "PROGRESS_PREFIX",
-           "RECORDING_METADATA", "RESET_METADATA", "SAMPLE_TOPICS", "SECTION_JOINT", "SERVICES",
-           "STAMPED_COMMAND", "STAMPED_COMMAND_TOPIC", "STAMPED_JOINTS", "STATUS_NAME",
-           "STREAM_QOS", "SUBPROTOCOLS", "SWASHPLATE", "TABLES", "TOPICS", "TRUTH_AIRSPEED",
-           "TRUTH_JOINT_STATES", "TRUTH_TOPICS", "Durability", "Ending", "Qos", "Reliability",
-           "Service", "Topic", "diagnostics_table", "endings_table", "live_table",
-           "markdown_tables", "qos_table", "strip_joints", "topics_table"]
+__all__ = [
+    "AERO",
+    "AIRSPEED",
+    "AIRSPEED_JOINTS",
+    "BY_NAME",
+    "CLOCK",
+    "COMMAND_QOS",
+    "COMMAND_TOPICS",
+    "CONFIG",
+    "CONFIG_METADATA",
+    "CONFIG_TOPIC",
+    "DIAGNOSTICS",
+    "DIAGNOSTICS_QOS",
+    "DIAGNOSTIC_KEYS",
+    "ENDINGS",
+    "EVENTS",
+    "EVENTS_METADATA",
+    "EVENTS_TOPIC",
+    "EVENT_QOS",
+    "HARDWARE_ID",
+    "JOINTS",
+    "JOINT_STATES",
+    "LATCHED_QOS",
+    "LIVE_CHANNELS",
+    "LIVE_MOTION",
+    "LIVE_POINCARE",
+    "LIVE_SAMPLES",
+    "LIVE_SCENE",
+    "LIVE_TRANSFORMS",
+    "NODE_NAME",
+    "PITCH_APPLIED",
+    "PITCH_COMMAND",
+    "PITCH_JOINTS",
+    "POINCARE",
+    "POINCARE_JOINTS",
+    "PROFILES",
+    "PROGRESS_PREFIX",
+    "RECORDING_METADATA",
+    "RESET_METADATA",
+    "SAMPLE_TOPICS",
+    "SCENE",
+    "SCENE_QOS",
+    "SECTION_JOINT",
+    "SERVICES",
+    "STAMPED_COMMAND",
+    "STAMPED_COMMAND_TOPIC",
+    "STAMPED_JOINTS",
+    "STATUS_NAME",
+    "STREAM_QOS",
+    "SUBPROTOCOLS",
+    "SWASHPLATE",
+    "TOPICS",
+    "TRUTH_AIRSPEED",
+    "TRUTH_JOINT_STATES",
+    "TRUTH_TOPICS",
+    "Durability",
+    "Ending",
+    "Qos",
+    "Reliability",
+    "Service",
+    "Topic",
+    "strip_joints",
+]
 
 
 Reliability = Literal["reliable", "best_effort"]
@@ -60,9 +110,11 @@ COMMAND_QOS = Qos("best_effort", depth=1000)
 #: The rig's events and diagnostics: every one delivered.
 EVENT_QOS = Qos("reliable", depth=1000)
 DIAGNOSTICS_QOS = Qos("reliable", depth=10)
+#: The 3D scene: every one sent, a few kept (as RViz subscribes to markers).
+SCENE_QOS = Qos("reliable", depth=5)
 #: The fixed profiles by the names the docs' tables give them (the streams' is ``rig.qos``'s).
-_PROFILES = {"latched": LATCHED_QOS, "command": COMMAND_QOS, "event": EVENT_QOS,
-             "diagnostics": DIAGNOSTICS_QOS}
+PROFILES = {"latched": LATCHED_QOS, "command": COMMAND_QOS, "event": EVENT_QOS,
+             "diagnostics": DIAGNOSTICS_QOS, "scene": SCENE_QOS}
 
 
 @dataclass(frozen=True)
@@ -94,6 +146,8 @@ PITCH_JOINTS = ("theta_con",)
 STAMPED_JOINTS = ("theta_cmd",)
 #: The per-strip names of /aero/coefficients, and the span mean's.
 SECTION_JOINT = "section"
+#: The joint of a Poincaré section point.
+POINCARE_JOINTS = ("pitch",)
 
 
 def strip_joints(n_strips: int) -> tuple[str, ...]:
@@ -160,10 +214,20 @@ STAMPED_COMMAND = Topic(
     "joint `theta_cmd`, position θ_cmd [rad]; header stamp = the stamp of the state it "
     "answers (free-running and lockstep; at most 4 KiB)")
 AIRSPEED = Topic("/airspeed", "std_msgs/msg/Float64", "in", COMMAND_QOS, "U [m/s]")
+SCENE = Topic(
+    "/blade_rig/scene", "visualization_msgs/msg/MarkerArray", "out", SCENE_QOS,
+    "the rig in 3D, `rig.scene_rate_hz` times a sim second, stamped as the sample it draws: "
+    "every marker posed in the fixed frame `tunnel` (x downstream, y along the span, z up), a "
+    "`DELETEALL` first (the live and 3D guide)", optional=True)
+POINCARE = Topic(
+    "/blade_rig/poincare", "sensor_msgs/msg/JointState", "out", "stream",
+    "joint `pitch`: position φ [rad], velocity φ' [rad/s] at each external-clock section point "
+    "(sin Ωt = 0, cos Ωt > 0, located between samples), stamped at its time; while Ω > 0",
+    optional=True)
 
 TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, TRUTH_JOINT_STATES,
-                             TRUTH_AIRSPEED, DIAGNOSTICS, CONFIG, EVENTS, SWASHPLATE,
-                             PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
+                             TRUTH_AIRSPEED, POINCARE, SCENE, DIAGNOSTICS, CONFIG, EVENTS,
+                             SWASHPLATE, PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
 BY_NAME = {t.name: t for t in TOPICS}
 #: The three JointState streams, in the order of a sample's messages, and /clock.
 SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
@@ -285,8 +349,11 @@ DIAGNOSTIC_KEYS: dict[str, str] = {
 #: schemas): the three JointState streams decimated to ``rig.live_rate_hz`` (one message per
 #: sample, as Foxglove's panels plot them), the same at full rate in batches, and the rest.
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
-LIVE_SAMPLES, LIVE_POINCARE, LIVE_MOTION = ("/blade_rig/samples", "/blade_rig/poincare",
-                                            "/blade_rig/motion")
+LIVE_SAMPLES, LIVE_MOTION = "/blade_rig/samples", "/blade_rig/motion"
+LIVE_POINCARE = POINCARE.name
+#: The 3D scene in Foxglove's schemas: the parts (``foxglove.SceneUpdate``, on the ROS topic's
+#: name) and the frames they hang in (``foxglove.FrameTransforms``).
+LIVE_SCENE, LIVE_TRANSFORMS = SCENE.name, "/blade_rig/transforms"
 #: The live view's channels and what each carries.
 LIVE_CHANNELS: dict[str, str] = {
     JOINT_STATES.name: "the JointState layout of `/joint_states`, as JSON, at most "
@@ -299,88 +366,14 @@ LIVE_CHANNELS: dict[str, str] = {
                           "messages a wall second): `{t, beta, phi, beta_dot, phi_dot, "
                           "theta_con}` arrays [s, rad, rad/s] and `alpha`, `cl` [rad, –] as one "
                           "array per step of one value per strip",
-    LIVE_POINCARE: "`{t, phi, phi_dot}`: each external-clock section point "
-                           "(sin Ωt = 0, cos Ωt > 0) as it happens",
+    LIVE_POINCARE: "the JointState layout of the ROS topic: each external-clock section "
+                   "point (sin Ωt = 0, cos Ωt > 0) as it happens",
+    LIVE_SCENE: "`foxglove.SceneUpdate`: the rig's parts in their frames, the blade, axes, "
+                "servo chord and freeplay wedge once (to a new subscriber and each wall "
+                "second), the tufts, flow, needle and labels with every sample sent",
+    LIVE_TRANSFORMS: "`foxglove.FrameTransforms`: `tunnel` → `flap_hinge` (β about x) → "
+                     "`pitch_servo` (θ_con about y) → `blade` (φ about y), stamped as the "
+                     "sample, with every sample sent",
     LIVE_MOTION: "`{class, section_points}`: the §7.3 class of the recent section "
                          "points, once a second",
 }
-
-
-def _table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def _qos_name(t: Topic) -> str:
-    """A topic's QoS by the name of its profile in :func:`qos_table`."""
-    if t.qos == "stream":
-        return "stream"
-    return next(name for name, q in _PROFILES.items() if q == t.qos)
-
-
-def topics_table() -> str:
-    """The topics as a Markdown table (the user guide's); their QoS by profile name."""
-    rows = [(f"`{t.name}`", "rig → you" if t.direction == "out" else "you → rig",
-             f"`{t.type.replace('/msg/', '/')}`", _qos_name(t), t.content) for t in TOPICS]
-    rows += [(f"`{v.name}`", "service", f"`{v.type.replace('/srv/', '/')}`", "–", v.doc)
-             for v in SERVICES]
-    return _table(("topic", "direction", "type", "QoS", "content (units)"), rows)
-
-
-def qos_table() -> str:
-    """The QoS profiles the topics table names, as a Markdown table."""
-    rows = [("stream", " / ".join(f"`rig.qos: {k}`: {q.text()}" for k, q in STREAM_QOS.items()))]
-    rows += [(name, q.text()) for name, q in _PROFILES.items()]
-    return _table(("profile", "QoS"), rows)
-
-
-def diagnostics_table() -> str:
-    """The diagnostics' keys and meanings as a Markdown table."""
-    return _table(("key", "meaning"), [(f"`{k}`", v) for k, v in DIAGNOSTIC_KEYS.items()])
-
-
-def endings_table() -> str:
-    """How a run ends, with the rig's exit status, as a Markdown table."""
-    return _table(("ended", "exit status", "when"),
-                  [(f"`{e.name}`", str(e.status), e.doc) for e in ENDINGS.values()])
-
-
-def live_table() -> str:
-    """The live view's channels as a Markdown table."""
-    return _table(("channel", "content"), [(f"`{k}`", v) for k, v in LIVE_CHANNELS.items()])
-
-
-#: The user guide's generated tables (``docs/guide/``), between ``<!-- protocol:NAME -->`` and
-#: ``<!-- /protocol:NAME -->``.
-TABLES = {"topics": topics_table, "qos": qos_table, "diagnostics": diagnostics_table,
-          "endings": endings_table, "live": live_table}
-
-
-def markdown_tables(text: str) -> str:
-    """``text`` with every generated table replaced by the protocol's current one.
-
-    Parameters
-    ----------
-    text : str
-        A Markdown page with generated tables between their markers.
-    """
-    for name, table in TABLES.items():
-        start, end = f"<!-- protocol:{name} -->", f"<!-- /protocol:{name} -->"
-        head, found, rest = text.partition(start)
-        if not found:
-            continue
-        _, found_end, tail = rest.partition(end)
-        if not found_end:
-            raise ValueError(f"{start} has no {end}")
-        text = f"{head}{start}\n{table()}\n{end}{tail}"
-    return text
-
-
-if __name__ == "__main__":  # python -m blade_rig_sim.protocol docs/guide/*.md: new tables
-    import sys
-    from pathlib import Path
-
-    for name in sys.argv[1:]:
-        path = Path(name)
-        path.write_text(markdown_tables(path.read_text()))

@@ -35,7 +35,8 @@ nitpick_ignore_regex = [
     # private helpers and type variables in a public signature: named, deliberately undocumented
     ("py:.*", r"blade_rig_sim\.[\w.]*\._\w+|blade_rig_sim\.[\w.]*\.\w+T"),
     # type aliases as the signatures spell them (annotations are strings in this package)
-    ("py:class", r"Path|FloatArray|ParamValue|Client|Case|Direction|np\.\w+|_\w+"),
+    ("py:class", r"Path|FloatArray|ParamValue|Client|Case|Direction|Vector|Quaternion|Color|"
+                 r"Shape|np\.\w+|_\w+"),
 ]
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"

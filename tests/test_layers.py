@@ -14,19 +14,20 @@ LAYERS: dict[str, set[str]] = {
     "model": set(),
     "stepping": {"model"},
     "bags": set(),
-    "rig": {"model", "stepping", "bags"},
+    "scene": {"model"},
+    "rig": {"model", "stepping", "bags", "scene"},
     "analysis": {"model", "stepping", "bags"},
     "report": {"model", "stepping", "analysis"},
-    "live": {"model", "stepping", "bags", "rig", "analysis"},
+    "live": {"model", "stepping", "bags", "rig", "analysis", "scene"},
     "control": {"model", "stepping", "rig"},
     "fmi": {"model", "stepping", "rig"},
-    "ros": {"model", "stepping", "bags", "rig", "live", "control", "fmi"},
+    "ros": {"model", "stepping", "bags", "rig", "live", "control", "fmi", "scene"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
-              "control", "fmi"},
+              "control", "fmi", "scene"},
     "testing": {"analysis", "model", "ros", "tools"},
 }
 #: Below every layer; they import only each other.
-BASE = {"errors", "resources", "files", "network", "protocol", "faces"}
+BASE = {"errors", "resources", "files", "network", "protocol", "protocol_tables", "faces"}
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",),
               "matplotlib": ("analysis.plots", "report.figures", "report.collect"),

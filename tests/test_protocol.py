@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from blade_rig_sim import protocol
+from blade_rig_sim import protocol, protocol_tables
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.live.server import CHANNELS
 from blade_rig_sim.live.wsserver import SUBPROTOCOLS
@@ -21,12 +21,12 @@ GUIDE = Path(__file__).resolve().parent.parent / "docs/guide"
 
 def test_the_guides_tables_are_the_protocols() -> None:
     pages = {p: p.read_text() for p in sorted(GUIDE.glob("*.md"))}
-    for name in protocol.TABLES:
+    for name in protocol_tables.TABLES:
         assert any(f"<!-- protocol:{name} -->" in t for t in pages.values()), name
     for path, text in pages.items():
-        assert protocol.markdown_tables(text) == text, (
+        assert protocol_tables.markdown_tables(text) == text, (
             f"{path.name}'s generated tables differ from blade_rig_sim/protocol.py: run "
-            "'python -m blade_rig_sim.protocol docs/guide/*.md'")
+            "'python -m blade_rig_sim.protocol_tables docs/guide/*.md'")
 
 
 def test_the_diagnostics_are_the_documented_keys_all_strings() -> None:
@@ -62,8 +62,8 @@ def test_the_live_channels_and_subprotocols_are_the_protocols() -> None:
 
 def test_the_generated_tables_replace_only_their_own_text() -> None:
     text = "a\n<!-- protocol:live -->\nstale\n<!-- /protocol:live -->\nb\n"
-    out = protocol.markdown_tables(text)
+    out = protocol_tables.markdown_tables(text)
     assert out.startswith("a\n<!-- protocol:live -->\n| channel |") and out.endswith("-->\nb\n")
-    assert "stale" not in out and protocol.markdown_tables(out) == out
+    assert "stale" not in out and protocol_tables.markdown_tables(out) == out
     with pytest.raises(ValueError, match="has no"):
-        protocol.markdown_tables("<!-- protocol:live -->\n")
+        protocol_tables.markdown_tables("<!-- protocol:live -->\n")

@@ -24,7 +24,9 @@ from blade_rig_sim.protocol import (
     AIRSPEED_JOINTS,
     EVENTS_TOPIC,
     JOINT_STATES,
+    POINCARE,
     SAMPLE_TOPICS,
+    SCENE,
     TRUTH_AIRSPEED,
     TRUTH_JOINT_STATES,
 )
@@ -69,7 +71,9 @@ def test_a_rig_asked_for_no_sensors_or_faults_publishes_and_records_as_before(
         tmp_path: Path) -> None:
     rig, out, bag = recorded(tmp_path, 50)
     assert not rig.disturb.active
-    assert all([topic for topic, _ in s.messages] == list(SAMPLE_TOPICS) for s in out.samples)
+    drawn = {POINCARE.name, SCENE.name}  # what the rig draws of its samples, with or without
+    assert all([topic for topic, _ in s.messages if topic not in drawn] == list(SAMPLE_TOPICS)
+               for s in out.samples)
     assert TRUTH_JOINT_STATES.name not in bag.topics and TRUTH_AIRSPEED.name not in bag.topics
 
 

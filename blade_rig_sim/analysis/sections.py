@@ -2,7 +2,8 @@
 
 A section point is never the nearest sample.
 
-Two sources, one interpolant (``hermite``, a compiled function):
+Two sources, one interpolant (``hermite`` of :mod:`blade_rig_sim.stepping.interpolation`, a
+compiled function):
 
 * a sampled run (a bag or a whole simulated run): the external clock (sin Ωt = 0, cos Ωt > 0),
   the internal clock (β = 0 crossings) and the maxima of φ, from
@@ -26,9 +27,10 @@ import numpy.typing as npt
 from blade_rig_sim.analysis.defaults import DEFAULTS
 from blade_rig_sim.analysis.signals import Recording
 from blade_rig_sim.stepping.batch import BatchStepper, SampleBuffer
+from blade_rig_sim.stepping.interpolation import hermite
 
 __all__ = ["ROOT_BISECTIONS", "STREAM_LABELS", "FloatArray", "Section", "SectionStream",
-           "StreamedSections", "after_transient", "distinct_points", "external_section", "hermite",
+           "StreamedSections", "after_transient", "distinct_points", "external_section",
            "internal_section", "maxima_section", "period_order"]
 
 
@@ -37,21 +39,6 @@ FloatArray = npt.NDArray[np.float64]
 STREAM_LABELS = ("phi", "phi_dot")
 #: Bisections that locate a maximum of φ inside its step, as for a recorded run's sections.
 ROOT_BISECTIONS = DEFAULTS.root_bisections
-
-
-# numba's decorators carry no type hints
-@numba.vectorize(["float64(float64, float64, float64, float64, float64, float64)"],  # type: ignore[untyped-decorator, no-untyped-call]
-                 cache=True)
-def hermite(x0: float, d0: float, x1: float, d1: float, s: float, h: float) -> float:
-    """The cubic Hermite interpolant of (x0, x0') and (x1, x1') a step ``h`` [s] apart.
-
-    It is evaluated at the fraction ``s`` of the step (a ufunc: arrays in numpy code, scalars
-    in compiled code).
-    """
-    s2 = s * s
-    s3 = s2 * s
-    return ((2 * s3 - 3 * s2 + 1) * x0 + (s3 - 2 * s2 + s) * h * d0
-            + (-2 * s3 + 3 * s2) * x1 + (s3 - s2) * h * d1)
 
 
 # --- sections of a sampled run ---------------------------------------------------------------

@@ -1,7 +1,8 @@
 """A static file server for the dashboard.
 
-GET of the files in ``dashboard/`` and ``/config.json`` (where the Foxglove WebSocket server is),
-nothing else, on loopback unless configured otherwise.
+GET of the files in ``dashboard/`` and ``/config.json`` (where the Foxglove WebSocket server is,
+and the blade's dimensions for the side view), nothing else, on loopback unless configured
+otherwise.
 
 It answers only requests whose ``Host`` is a name it is reached by (a DNS-rebinding page sends
 its own), holds at most :data:`MAX_CONNECTIONS` connections, and drops one idle for
@@ -13,6 +14,7 @@ from __future__ import annotations
 import json
 import mimetypes
 import threading
+from collections.abc import Mapping
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
@@ -68,12 +70,17 @@ class DashboardServer:
         The live view's WebSocket port, which the page connects to.
     hosts : frozenset of str
         The names (without port) it answers to.
+    drawing : mapping, optional
+        The blade's dimensions for the dashboard's side view
+        (:meth:`~blade_rig_sim.scene.geometry.Geometry.drawing`).
     """
 
     def __init__(self, host: str, port: int, ws_port: int,
-                 hosts: frozenset[str] = frozenset()) -> None:
+                 hosts: frozenset[str] = frozenset(),
+                 drawing: Mapping[str, Any] | None = None) -> None:
         self.ws_port = ws_port
         self.hosts = hosts
+        self.drawing = dict(drawing or {})
         server = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -86,7 +93,8 @@ class DashboardServer:
                 path = self.path.split("?", 1)[0]
                 if path == "/config.json":
                     self._send(200, "application/json",
-                               json.dumps({"ws_port": server.ws_port}).encode())
+                               json.dumps({"ws_port": server.ws_port,
+                                           "drawing": server.drawing}).encode())
                 elif path == "/favicon.ico":
                     self._send(204, "image/x-icon", b"")
                 elif path in FILES:

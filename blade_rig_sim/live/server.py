@@ -3,10 +3,12 @@
 Served by :mod:`.wsserver`, for the Foxglove app and the package's browser dashboard alike.
 
 Channels (JSON, with JSON schemas, so that Foxglove and a browser decode them without CDR):
-``/joint_states``, ``/aero/coefficients``, ``/pitch/applied`` (JointState layout),
-``/diagnostics``, ``/blade_rig/config``, and two of the live view's own: ``/blade_rig/poincare``
-(the external-clock section points as they happen: sin Ωt = 0, cos Ωt > 0) and
-``/blade_rig/motion`` (the §7.3 class of the recent section points, once a second).
+``/joint_states``, ``/aero/coefficients``, ``/pitch/applied`` and ``/blade_rig/poincare`` (the
+external-clock section points as they happen, JointState layout), ``/diagnostics``,
+``/blade_rig/config``, the 3D scene in Foxglove's own schemas (``/blade_rig/scene``, a
+``foxglove.SceneUpdate``, and ``/blade_rig/transforms``, a ``foxglove.FrameTransforms``), and two
+of the live view's own: ``/blade_rig/samples`` (every step, in batches) and ``/blade_rig/motion``
+(the §7.3 class of the recent section points, once a second).
 
 The view is fed from the step loop, decimated to at most ``rate_hz`` messages a wall second,
 and costs nothing beyond one comparison per sample while no client is subscribed. Clients steer
@@ -33,20 +35,22 @@ import numpy as np
 
 from blade_rig_sim import protocol
 from blade_rig_sim.analysis.classify import classify_motion
-from blade_rig_sim.analysis.sections import hermite
 from blade_rig_sim.errors import ConfigError
 from blade_rig_sim.live.http import DashboardServer
 from blade_rig_sim.live.wsserver import WARNING, Access, FoxgloveServer, ServiceSpec
-from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS
+from blade_rig_sim.protocol import JOINTS, LIVE_CHANNELS, PITCH_JOINTS, POINCARE_JOINTS
 from blade_rig_sim.rig.diagnostics import Diagnostics
 from blade_rig_sim.rig.outputs import Outcome
 from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 from blade_rig_sim.rig.samples import JointValues, RigSample
 from blade_rig_sim.rig.session import RigSession
+from blade_rig_sim.scene import foxglove
+from blade_rig_sim.scene.geometry import Geometry, moving_parts, parts, transforms
 
 __all__ = ["CHANNELS", "CONFIG_SCHEMA", "DIAGNOSTICS_SCHEMA", "JOINT_STATE_SCHEMA",
            "LOOPBACK_NAMES", "MOTION_PERIOD_S", "MOTION_SCHEMA", "NAMED_ORIGINS", "PHI_HISTORY",
-           "POINCARE_SCHEMA", "SAMPLES", "SAMPLES_SCHEMA", "SECTION_HISTORY", "LiveView",
+           "SAMPLES", "SAMPLES_SCHEMA", "SCENE_PERIOD_S", "SCENE_SCHEMA", "SECTION_HISTORY",
+           "TRANSFORMS_SCHEMA", "LiveView",
            "allowed_origins", "host_names"]
 
 
@@ -96,6 +100,8 @@ def host_names(host: str) -> frozenset[str]:
 #: Section points kept for the live class, and how often it is published [s of wall time].
 SECTION_HISTORY = 400
 MOTION_PERIOD_S = 1.0
+#: How often the scene's fixed parts are sent again, for clients that came since [s of wall time].
+SCENE_PERIOD_S = 1.0
 #: Samples of φ kept for the live class's static test.
 PHI_HISTORY = 2000
 
@@ -116,11 +122,6 @@ DIAGNOSTICS_SCHEMA = {
     "properties": {"level": {"type": "string"}, "message": {"type": "string"},
                    "values": {"type": "object", "additionalProperties": {"type": "string"}}},
 }
-POINCARE_SCHEMA = {
-    "type": "object", "title": "external-clock section point",
-    "properties": {"t": {"type": "number"}, "phi": {"type": "number"},
-                   "phi_dot": {"type": "number"}},
-}
 SAMPLES_SCHEMA = {
     "type": "object", "title": "every step of the rig, a batch",
     "properties": {**{k: _NUMBERS for k in ("t", "beta", "phi", "beta_dot", "phi_dot",
@@ -134,6 +135,11 @@ MOTION_SCHEMA = {
 }
 CONFIG_SCHEMA = {"type": "object", "title": "the rig's parameters",
                  "additionalProperties": True}
+#: Foxglove knows its own schemas by name; these say where they are defined.
+SCENE_SCHEMA = {"type": "object", "title": foxglove.SCENE_UPDATE,
+                "$comment": "https://docs.foxglove.dev/docs/sdk/schemas/scene-update"}
+TRANSFORMS_SCHEMA = {"type": "object", "title": foxglove.FRAME_TRANSFORMS,
+                     "$comment": "https://docs.foxglove.dev/docs/sdk/schemas/frame-transforms"}
 _SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
     protocol.JOINT_STATES.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
     protocol.AERO.name: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
@@ -141,7 +147,9 @@ _SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
     protocol.DIAGNOSTICS.name: ("blade_rig/Diagnostics", DIAGNOSTICS_SCHEMA),
     protocol.CONFIG.name: ("blade_rig/Config", CONFIG_SCHEMA),
     protocol.LIVE_SAMPLES: ("blade_rig/Samples", SAMPLES_SCHEMA),
-    protocol.LIVE_POINCARE: ("blade_rig/PoincarePoint", POINCARE_SCHEMA),
+    protocol.LIVE_POINCARE: ("sensor_msgs/JointState", JOINT_STATE_SCHEMA),
+    protocol.LIVE_SCENE: (foxglove.SCENE_UPDATE, SCENE_SCHEMA),
+    protocol.LIVE_TRANSFORMS: (foxglove.FRAME_TRANSFORMS, TRANSFORMS_SCHEMA),
     protocol.LIVE_MOTION: ("blade_rig/Motion", MOTION_SCHEMA),
 }
 #: The channels of :data:`~blade_rig_sim.protocol.LIVE_CHANNELS`, with their JSON schemas.
@@ -215,8 +223,8 @@ class LiveView:
         self._requests: queue.SimpleQueue[tuple[Callable[[], object], Future[Any]]] = (
             queue.SimpleQueue())
         self._last_sent = -math.inf
-        self._previous: tuple[float, float, float] | None = None  # t, φ, φ' of the last sample
-        self._next_k = -1.0
+        self._last_parts = -math.inf
+        self._geometry: Geometry | None = None
         self._section: deque[tuple[float, float]] = deque(maxlen=SECTION_HISTORY)
         self._phi: deque[float] = deque(maxlen=PHI_HISTORY)
         self._last_motion = -math.inf
@@ -224,7 +232,8 @@ class LiveView:
         extra = allowed_origins(allowed)  # a bad setting is refused before anything binds
         names = host_names(host)
         try:
-            self.http = DashboardServer(host, http_port, port, names)
+            self.http = DashboardServer(host, http_port, port, names,
+                                        session.pictures.geometry.drawing())
         except OSError as exc:
             raise ConfigError("rig.live_http_port",
                               f"cannot serve on {host}:{http_port}: {exc.strerror}") from None
@@ -274,6 +283,8 @@ class LiveView:
         """
         if topic == protocol.CONFIG.name and delta > 0:  # Foxglove channels are not latched
             self.channels[topic].log(dict(self.session.values))
+        if topic == protocol.LIVE_SCENE and delta > 0:  # the fixed parts with the next sample
+            self._last_parts = -math.inf
 
     @property
     def watched(self) -> bool:
@@ -292,9 +303,8 @@ class LiveView:
             The rig's sample.
         """
         if not self.watched:
-            self._previous = None
             return
-        self._track(sample)
+        self._note_section(sample)
         samples = self.channels[SAMPLES]
         if samples.watched:
             _add(self._batch, sample)
@@ -311,32 +321,35 @@ class LiveView:
             _joint_message(t, self.session.aero_names, sample.aero))
         self.channels[protocol.PITCH_APPLIED.name].log(
             _joint_message(t, PITCH_JOINTS, sample.pitch))
+        self._draw(sample, now)
         if now - self._last_motion >= MOTION_PERIOD_S:
             self._last_motion = now
             self._publish_motion()
 
-    def _track(self, sample: RigSample) -> None:
-        """External-clock section points, between consecutive samples (Hermite in φ)."""
-        t = sample.stamp_ns * 1e-9
-        phi, phi_dot = sample.joints.position[1], sample.joints.velocity[1]
-        self._phi.append(phi)
-        omega = self.session.pitch.law[2]
-        prev, self._previous = self._previous, (t, phi, phi_dot)
-        if prev is None or omega <= 0.0 or t <= prev[0]:
+    def _note_section(self, sample: RigSample) -> None:
+        """The sample's section point (:class:`~blade_rig_sim.rig.pictures.SectionClock`)."""
+        self._phi.append(sample.joints.position[1])
+        if sample.section is None:
             return
-        period = 2.0 * math.pi / omega
-        if self._next_k < 0.0 or self._next_k * period <= prev[0]:
-            self._next_k = math.floor(prev[0] / period) + 1.0
-        tk = self._next_k * period
-        if tk > t:
-            return
-        self._next_k += 1.0
-        h = t - prev[0]
-        s = (tk - prev[0]) / h
-        phi_k = float(hermite(prev[1], prev[2], phi, phi_dot, s, h))
-        phi_dot_k = prev[2] + s * (phi_dot - prev[2])  # φ'' is not published: linear
+        tk, phi_k, phi_dot_k = sample.section
         self._section.append((phi_k, phi_dot_k))
-        self.channels[protocol.LIVE_POINCARE].log({"t": tk, "phi": phi_k, "phi_dot": phi_dot_k})
+        self.channels[protocol.LIVE_POINCARE].log(_joint_message(
+            round(tk * 1e9), POINCARE_JOINTS, JointValues([phi_k], [phi_dot_k], [])))
+
+    def _draw(self, sample: RigSample, now: float) -> None:
+        """The scene: its frames and moving parts, its fixed ones once a period (or when new)."""
+        scene, frames = (self.channels[protocol.LIVE_SCENE],
+                         self.channels[protocol.LIVE_TRANSFORMS])
+        view = sample.view
+        if view is None or not (scene.watched or frames.watched):
+            return
+        geometry = self.session.pictures.geometry
+        frames.log(foxglove.frame_transforms(transforms(view), view.stamp_ns))
+        drawn = moving_parts(geometry, view)
+        if now - self._last_parts >= SCENE_PERIOD_S or geometry is not self._geometry:
+            self._last_parts, self._geometry = now, geometry
+            drawn = parts(geometry) + drawn
+        scene.log(foxglove.scene_update(drawn, view.stamp_ns))
 
     def _publish_motion(self) -> None:
         if len(self._phi) < 2:

@@ -26,6 +26,7 @@ from blade_rig_sim.rig.intake import Intake
 from blade_rig_sim.rig.outputs import Outcome, RigOutputs
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import RigSettings
+from blade_rig_sim.rig.pictures import Pictures
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.samples import RigSample, SampleEncoder
 from blade_rig_sim.rig.turns import Turns
@@ -50,6 +51,7 @@ class Loop:
     pitch: PitchSource
     disturb: Disturbances
     encoder: SampleEncoder
+    pictures: Pictures
     broadcast: Broadcast
     window: Window
     tally: Tally
@@ -230,6 +232,8 @@ class Loop:
             self.turns.published_state(None, self.wall(), False)
             return
         sample, answerable = made
+        sample = self.pictures.draw(sample, self.stepper.input("airspeed_mps"),
+                                    self.stepper.input("gust_w_mps"))
         self.turns.published_state(sample.stamp_ns, self.wall(), answerable)
         self.broadcast.sample(sample)
         self.window.note_phi(sample.joints.position[1])
@@ -266,6 +270,7 @@ class Loop:
         self.stepper.reinit()
         self.pitch.fall_back()
         self.disturb.restart()
+        self.pictures.section.restart()
         self.halted = False
         self.pacer.anchor(self.wall(), 0)
         self.broadcast.reset(before)

@@ -29,6 +29,9 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
                   also=(0.0,), runtime=True),
         ParamSpec("rig.publish_rate_hz", 1000.0, "publish rate in sim time (capped at 1/dt)",
                   unit="Hz", lo=0.1, hi=1e6, runtime=True),
+        ParamSpec("rig.scene_rate_hz", 30.0,
+                  "rate of the 3D scene (/blade_rig/scene) in sim time, at most the publish "
+                  "rate; 0 = no scene", unit="Hz", lo=0.0, hi=1e6),
         ParamSpec("rig.max_catchup_steps", 200,
                   "steps one tick may take to catch up after a stall", lo=1, hi=100000),
         ParamSpec("rig.on_divergence", "stop", "what a diverged run does",
@@ -144,6 +147,7 @@ class RigSettings:
 
     real_time_factor: float
     publish_rate_hz: float
+    scene_rate_hz: float
     max_catchup_steps: int
     on_divergence: str
     command_timeout_s: float

@@ -24,6 +24,7 @@ from blade_rig_sim.protocol import (
     SAMPLE_TOPICS,
     TRUTH_TOPICS,
 )
+from blade_rig_sim.scene.geometry import View
 
 __all__ = ["JointValues", "RigSample", "SampleEncoder", "Values"]
 
@@ -46,8 +47,8 @@ class RigSample:
 
     Its stamp, the three JointState streams' true values, and each message it is as (topic,
     CDR), which the node publishes and the bag records, encoded once:
-    :data:`~blade_rig_sim.protocol.SAMPLE_TOPICS` (the three JointStates and the clock), and on a
-    rig with sensors or faults the truth.
+    :data:`~blade_rig_sim.protocol.SAMPLE_TOPICS` (the three JointStates and the clock), on a
+    rig with sensors or faults the truth, and the section point and the scene when due.
     """
 
     stamp_ns: int
@@ -55,6 +56,10 @@ class RigSample:
     aero: JointValues  # strips + section: α; C_l; C_m
     pitch: JointValues  # θ_con, θ_con', θ_con''
     messages: tuple[tuple[str, bytes], ...]
+    #: What the scene draws of it, and the section point since the last sample (t, φ, φ'),
+    #: given at its publish (:class:`~blade_rig_sim.rig.pictures.Pictures`).
+    view: View | None = None
+    section: tuple[float, float, float] | None = None
 
 
 class SampleEncoder:

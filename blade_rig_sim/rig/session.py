@@ -14,6 +14,7 @@ drive a session with a fake wall clock and fake outputs.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable, Mapping
 
@@ -43,6 +44,7 @@ from blade_rig_sim.rig.outputs import Outcome, RigOutputs
 from blade_rig_sim.rig.own_bag import SelfRecording
 from blade_rig_sim.rig.pacing import Pacer
 from blade_rig_sim.rig.parameters import RigSettings, check_rig_values, publish_every
+from blade_rig_sim.rig.pictures import Pictures, scene_every
 from blade_rig_sim.rig.pitch import PitchSource
 from blade_rig_sim.rig.samples import SampleEncoder
 from blade_rig_sim.rig.sensors import SensorSpec
@@ -124,9 +126,15 @@ class RigSession:
                              on_first_answer=lambda: self.loop.first_answer(),  # noqa: PLW0108
                              on_answered=lambda: self.loop.answered())  # noqa: PLW0108
         #: The loop: what each tick does, and how the run ends. It holds the settings now.
+        #: The section points and the 3D scene of the samples.
+        self.pictures = Pictures(self.config.model,
+                                 scene_every(s.scene_rate_hz, 1.0 / (every * self.dt)),
+                                 omega=lambda: self.pitch.law[2],
+                                 phi_a_rad=lambda: math.radians(self.disturb.phi_a_deg))
         self.loop = Loop(stepper=self.stepper, pacer=self.pacer, turns=self.turns,
                          judge=self.judge, intake=self.intake, pitch=self.pitch,
-                         disturb=self.disturb, encoder=encoder, broadcast=self.broadcast,
+                         disturb=self.disturb, encoder=encoder, pictures=self.pictures,
+                         broadcast=self.broadcast,
                          window=self.window, tally=self.tally, outputs=outputs, settings=s,
                          publish_every=every,
                          duration_steps=whole_steps(s.duration_s, self.dt, "rig.duration_s"),
@@ -301,6 +309,8 @@ class RigSession:
             self.pacer.set_real_time_factor(settings.real_time_factor, self.wall(),
                                             self.stepper.step_count)
         self.loop.publish_every, self.loop.settings = plan.publish_every, settings
+        self.pictures.every = scene_every(settings.scene_rate_hz,
+                                          1.0 / (plan.publish_every * self.dt))
         changed = {k: v for k, v in updates.items() if self.values.get(k) != v}
         self.values = merged
         if changed:

@@ -133,9 +133,11 @@ class RigNode(Node):
         s.start()
 
     def _stream(self, topic: str) -> Any:
-        """A sample stream's publisher, of its topic's type, at ``rig.qos``."""
-        return self.create_publisher(message_class(protocol.BY_NAME[topic].type), topic,
-                                     self._stream_qos, event_callbacks=self._pub_events(topic))
+        """A sample's topic's publisher, of its type, at ``rig.qos`` (a stream) or its own QoS."""
+        spec = protocol.BY_NAME[topic]
+        qos = self._stream_qos if spec.qos == "stream" else profile(spec.qos)
+        return self.create_publisher(message_class(spec.type), topic, qos,
+                                     event_callbacks=self._pub_events(topic))
 
     def _publisher(self, topic: protocol.Topic, **kwargs: Any) -> Any:
         """A publisher of one of the protocol's topics, of its type, with its QoS."""

@@ -2,7 +2,8 @@
 
 One protocol (:mod:`.protocol`) implemented by the single stepper (:mod:`.stepper`) and the
 batched one (:mod:`.batch`), over the kernel's vectors (:mod:`.packing`); whole runs
-(:mod:`.simulate`, as :mod:`.trajectory`). Above the model, below every consumer: the rig,
+(:mod:`.simulate`, as :mod:`.trajectory`), and the interpolant between two steps
+(:mod:`.interpolation`). Above the model, below every consumer: the rig,
 sweeps, Lyapunov estimation and re-simulation.
 """
 
