@@ -7,11 +7,13 @@ Starts ``rig_node`` in a child process on a private domain and reads its ``/diag
 * as fast as possible (real_time_factor 0), publishing every step and at 100 Hz of sim time:
   the achieved real-time factor;
 * real time with the live view on, without and with a Foxglove client subscribed to every
-  channel (``--live``): sim/wall, lateness, CPU, and the messages the client got;
+  channel, the 3D scene's or not (``--live``): sim/wall, lateness, CPU, and the messages the
+  client got;
+* the ROS scene's cost a step, as fast as possible at three scene rates (``--scene``);
 * real time with 64 faults of one kind acting at once, kind by kind, beside a run without
   faults, and the cost of them a step as fast as possible (``--faults``).
 
-    python benches/bench_node.py [--seconds 60] [--live | --faults]
+    python benches/bench_node.py [--seconds 60] [--live | --scene | --faults]
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from blade_rig_sim.protocol import LIVE_SCENE, LIVE_TRANSFORMS
 from blade_rig_sim.testing.domains import lease
 from blade_rig_sim.tools.processes import ros_value
 
@@ -46,11 +49,13 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 class LiveClient(threading.Thread):
-    """A Foxglove WebSocket client subscribed to every channel, counting what it gets."""
+    """A Foxglove WebSocket client subscribed to every channel (but ``without``), counting what it
+    gets."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, without: frozenset[str] = frozenset()) -> None:
         super().__init__(daemon=True)
         self.port, self.received, self.done = port, 0, threading.Event()
+        self.without = without
 
     def run(self) -> None:
         asyncio.run(self._session())
@@ -73,14 +78,15 @@ class LiveClient(threading.Thread):
                     msg = json.loads(frame)
                     if msg["op"] == "advertise":
                         await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": c["id"], "channelId": c["id"]} for c in msg["channels"]]}))
+                            {"id": c["id"], "channelId": c["id"]} for c in msg["channels"]
+                            if c["topic"] not in self.without]}))
                 else:
                     self.received += 1
 
 
 def run(seconds: float, *params: str, client_port: int | None = None,
-        flood_hz: float = 0.0, flood_value: float = math.nan,
-        joint_subscriber: Any = None) -> dict[str, float]:
+        client_without: frozenset[str] = frozenset(), flood_hz: float = 0.0,
+        flood_value: float = math.nan, joint_subscriber: Any = None) -> dict[str, float]:
     held = lease()
     domain = held.domain
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -103,7 +109,7 @@ def run(seconds: float, *params: str, client_port: int | None = None,
         node.create_subscription(JointState, "/joint_states",
                                  lambda _m: received.__setitem__(0, received[0] + 1),
                                  joint_subscriber)
-    client = LiveClient(client_port) if client_port is not None else None
+    client = LiveClient(client_port, client_without) if client_port is not None else None
     if client is not None:
         client.start()
     stop_flood = threading.Event()
@@ -194,6 +200,8 @@ def main() -> None:
                          "default subscriber, sensor_data with a sensor-data one")
     ap.add_argument("--flood", action="store_true",
                     help="only real time under a 20 kHz flood of NaN, then of valid commands")
+    ap.add_argument("--scene", action="store_true",
+                    help="the cost of the 3D scene on ROS, as fast as possible")
     ap.add_argument("--faults", action="store_true",
                     help="only real time with 64 faults of each kind acting at once")
     ns = ap.parse_args()
@@ -223,10 +231,21 @@ def main() -> None:
     if ns.live:
         live = ("rig.real_time_factor:=1.0", "rig.live:=true", "rig.live_port:=18901",
                 "rig.live_http_port:=18902")
-        for label, port in (("live view on, no client", None), ("live view, one client", 18901)):
-            res = run(ns.seconds, *live, client_port=port)
+        scene = frozenset({LIVE_SCENE, LIVE_TRANSFORMS})
+        for label, port, without in (
+                ("live view on, no client", None, frozenset()),
+                ("live view, one client of every channel but the 3D scene's", 18901, scene),
+                ("live view, one client of every channel", 18901, frozenset())):
+            res = run(ns.seconds, *live, client_port=port, client_without=without)
             print(f"{label}, {ns.seconds:g} s: " + ", ".join(
                 f"{k} {v:.3f}" for k, v in res.items()))
+        return
+    if ns.scene:  # the ROS scene's cost a step: as fast as possible, with and without it
+        for rate in ("0.0", "30.0", "1000.0"):
+            res = run(ns.seconds, "rig.real_time_factor:=0.0", f"rig.scene_rate_hz:={rate}")
+            print(f"rig.scene_rate_hz {rate}: real-time factor {res['sim_over_wall']:.2f} = "
+                  f"{1e3 / res['sim_over_wall']:.1f} µs a step (1 kHz publishing), CPU "
+                  f"{res['cpu_percent']:.0f} %")
         return
     rt = run(ns.seconds, "rig.real_time_factor:=1.0", "rig.publish_rate_hz:=1000.0")
     print(f"real time, 1 kHz physics + publishing, {ns.seconds:g} s:")

@@ -30,7 +30,8 @@ LAYERS: dict[str, set[str]] = {
 BASE = {"errors", "resources", "files", "network", "protocol", "protocol_tables", "faces"}
 #: Third-party packages that only some modules may import.
 RESTRICTED = {"rclpy": ("ros.",),
-              "matplotlib": ("analysis.plots", "report.figures", "report.collect"),
+              "matplotlib": ("analysis.plots", "analysis.scene_picture", "report.figures",
+                             "report.collect"),
               "websockets": ("live.",),
               "pythonfmu": ("fmi.slave2", "fmi.export"), "pythonfmu3": ("fmi.slave3", "fmi.export")}
 

@@ -7,6 +7,7 @@ import asyncio
 import concurrent.futures
 import contextlib
 import json
+import math
 import socket
 import struct
 import subprocess
@@ -27,6 +28,8 @@ from std_msgs.msg import String
 
 from blade_rig_sim.analysis.signals import load_recording
 from blade_rig_sim.analysis.summary import summarize
+from blade_rig_sim.bags import cdr
+from blade_rig_sim.bags.reader import Bag
 from blade_rig_sim.model.presets import preset
 from blade_rig_sim.stepping.stepper import Stepper
 from tests.rig_harness import Probe, rig, stamp_s
@@ -389,3 +392,44 @@ def test_every_door_answers_with_the_same_parameters_and_announces_each_change(
     times = [t for t, _ in summary.parameter_changes]
     assert 0 < times[0] <= times[1] < 60.0
     assert any("parameters changed during the run" in w for w in summary.warnings)
+
+
+SIDE_VIEW = """() => {
+  const svg = document.getElementById('side-view');
+  const angle = (id) => Number(document.getElementById(id).getAttribute('transform')
+    .match(/rotate\\(([-\\d.e+]+)/)[1]);
+  return svg.dataset.stamp === undefined ? null : { stamp: svg.dataset.stamp,
+    flap: angle('flap-blade'), servo: angle('servo-frame'), section: angle('section'),
+    needle: angle('gap-needle') };
+}"""
+
+
+def test_the_dashboards_side_view_draws_the_joints_of_its_stamp(chromium: Any,
+                                                                 tmp_path: Path) -> None:
+    with live_rig("case:=C", "theta0_deg:=2.0", "theta_s_deg:=2.0", "freq_hz:=8.0",
+                  "rig.record:=true", f"rig.bag_dir:={tmp_path}",
+                  "rig.bag_name:=side") as (_, _, http_port):
+        page = chromium.new_page(viewport={"width": 1200, "height": 1000})
+        page.goto(f"http://127.0.0.1:{http_port}/")
+        drawn = []
+        for _k in range(3):  # three pictures of three stamps: it moves with the state
+            known = {d["stamp"] for d in drawn}
+            page.wait_for_function(f"({SIDE_VIEW})() !== null && !{sorted(known)!r}"
+                                   f".includes(({SIDE_VIEW})().stamp)", timeout=20000)
+            drawn.append(page.evaluate(SIDE_VIEW))
+        page.screenshot(path=str(tmp_path / "side.png"))
+        page.close()
+    joints, pitch = {}, {}
+    for m in Bag(tmp_path / "side").messages(["/joint_states", "/pitch/applied"]):
+        js = cdr.decode(m.data, cdr.JOINT_STATE)
+        stamp = str(js.header.stamp.sec * 1_000_000_000 + js.header.stamp.nanosec)
+        (joints if m.topic == "/joint_states" else pitch)[stamp] = list(js.position)
+    deg = 180 / math.pi
+    for d in drawn:  # SVG turns clockwise on screen: nose up +θ, the tip up −β
+        beta, phi = joints[d["stamp"]]
+        assert d["flap"] == pytest.approx(-beta * deg, abs=1e-9)
+        assert d["servo"] == pytest.approx(pitch[d["stamp"]][0] * deg, abs=1e-9)
+        assert d["section"] == pytest.approx(phi * deg, abs=1e-9)
+        assert d["needle"] == pytest.approx(max(-80, min(80, 20 * phi * deg)), abs=1e-9)
+    assert len({(d["flap"], d["section"]) for d in drawn}) == 3
+    assert (tmp_path / "side.png").stat().st_size > 20_000

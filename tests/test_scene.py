@@ -237,3 +237,11 @@ def test_blade_rig_record_records_the_scene(tmp_path: Path) -> None:
     first = next(iter(Bag(tmp_path / "graph").messages([SCENE.name])))
     assert first.msgtype == MARKER_ARRAY
     assert len(TYPESTORE.deserialize_cdr(first.data, MARKER_ARRAY).markers) > 10
+
+
+def test_a_scene_is_drawn_without_foxglove(tmp_path: Path) -> None:
+    from blade_rig_sim.analysis.scene_picture import plot_scene
+
+    markers = TYPESTORE.deserialize_cdr(MarkerScene(GEOMETRY).encode(VIEW), MARKER_ARRAY).markers
+    out = plot_scene(markers, tmp_path / "scene.png", "a test")
+    assert out.stat().st_size > 20_000

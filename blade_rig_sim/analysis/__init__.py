@@ -4,7 +4,8 @@ A run's signals on one sim-time base, from a bag or a simulated run (:mod:`.sign
 topics read into columns: :mod:`.streams`);
 amplitudes (:mod:`.amplitude`), Poincaré sections (:mod:`.sections`), the largest Lyapunov
 exponent (:mod:`.lyapunov`), the one motion classifier (:mod:`.classify`), run summaries
-(:mod:`.summary`) and figures (:mod:`.plots`, the only module here that imports matplotlib).
+(:mod:`.summary`) and figures (:mod:`.plots`; a bag's 3D scene drawn without Foxglove:
+:mod:`.scene_picture`; the two modules here that import matplotlib).
 The analysis' defaults: :mod:`.defaults`.
 """
 

@@ -385,10 +385,10 @@ def moving_parts(g: Geometry, view: View) -> tuple[Primitive, ...]:
                       text=f"U {u:.1f} m/s, w {w:+.1f} m/s"))
     y = g.tip_face_m
     labels = (Primitive("tip_label", "blade", "text",
-                        Pose(g.section_point(0.5, 0.6, g.radius_m)), _TEXT,
+                        Pose(g.section_point(0.5, 1.5, g.radius_m)), _TEXT,
                         (0.15 * c, 0.0, 0.0), text=f"tip α {math.degrees(view.alpha[-1]):.1f}°"),
               Primitive("servo_label", "pitch_servo", "text",
-                        Pose(g.section_point(1.3, 0.0, y)), _TEXT, (0.15 * c, 0.0, 0.0),
+                        Pose(g.section_point(1.4, -0.9, y)), _TEXT, (0.15 * c, 0.0, 0.0),
                         text=f"θ_con {math.degrees(view.theta_con):.1f}°"))
     if not g.has_freeplay:
         return tufts + flow + labels

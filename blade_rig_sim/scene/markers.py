@@ -9,9 +9,9 @@ was then. The points of the parts that move only with their frames are built onc
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Sequence
-from typing import Any
 
 from blade_rig_sim.scene.geometry import (
     FIXED_FRAME,
@@ -33,39 +33,49 @@ _TYPES = {"triangles": 11, "lines": 5, "arrow": 0, "cylinder": 3, "text": 9}  # 
 _ADD, _DELETEALL = 0, 3
 
 
-class _Writer:
-    """CDR, little-endian, aligned from the end of the encapsulation header."""
-
-    def __init__(self) -> None:
-        self.parts: list[bytes] = [b"\x00\x01\x00\x00"]
-        self.size = 0
-
-    def align(self, n: int) -> None:
-        pad = -self.size % n
-        if pad:
-            self.raw(bytes(pad))
-
-    def raw(self, data: bytes) -> None:
-        self.parts.append(data)
-        self.size += len(data)
-
-    def pack(self, fmt: struct.Struct, *values: Any, align: int = 4) -> None:
-        self.align(align)
-        self.raw(fmt.pack(*values))
-
-    def string(self, text: bytes) -> None:
-        self.pack(_U32, len(text) + 1)
-        self.raw(text + b"\x00")
-
-    def header(self, sec: int, nsec: int, frame: bytes) -> None:
-        self.pack(_TIME, sec, nsec)
-        self.string(frame)
+#: A Marker's fields in CDR order: a struct code, its alignment, and ``s`` for a string (its
+#: length, then its bytes and NUL) or ``q`` for a sequence of points (its count, then 8-aligned
+#: bytes). The values :meth:`MarkerScene._marker` gives follow this order.
+_FIELDS: tuple[tuple[str, int], ...] = (
+    ("iI", 4), ("s", 4),  # header: stamp, frame_id
+    ("s", 4), ("iii", 4),  # ns; id, type, action
+    ("10d", 8), ("4f", 4),  # pose and scale; color
+    ("iIB", 4), ("q", 4),  # lifetime, frame_locked; points
+    ("I", 4), ("s", 4),  # colors (none); texture_resource
+    ("iI", 4), ("s", 4), ("s", 4), ("I", 4),  # texture: header, format, data (none)
+    ("I", 4), ("s", 4), ("s", 4),  # uv_coordinates (none); text; mesh_resource
+    ("s", 4), ("I", 4), ("B", 1),  # mesh_file: filename, data (none); embedded materials
+)
 
 
-_U32, _TIME, _I3 = struct.Struct("<I"), struct.Struct("<iI"), struct.Struct("<iii")
-_F64X10, _F32X4 = struct.Struct("<10d"), struct.Struct("<4f")
-_TAIL = struct.Struct("<iIBxxxI")  # lifetime, frame_locked, the points' count
-_EMPTY_BLOCK = struct.Struct("<I")
+@functools.lru_cache(maxsize=1024)
+def _layout(phase: int, text_bytes: int, point_bytes: int) -> struct.Struct:
+    """The struct of one marker that starts at ``phase`` (its offset mod 8 from the CDR origin).
+
+    With the frame and namespace strings and a text and points of these lengths; every padding
+    byte CDR puts between the fields is in it.
+    """
+    fmt: list[str] = ["<"]
+    offset = phase
+    strings = iter((len(_FRAME), len(_NAMESPACE), 0, len(_FRAME), 0, text_bytes, 0, 0))
+
+    def put(code: str, align: int) -> None:
+        nonlocal offset
+        pad = -offset % align
+        fmt.append(f"{pad}x{code}" if pad else code)
+        offset += pad + struct.calcsize(f"<{code}")
+
+    for code, align in _FIELDS:
+        if code == "s":
+            put("I", 4)
+            put(f"{next(strings) + 1}s", 1)
+        elif code == "q":
+            put("I", 4)
+            if point_bytes:
+                put(f"{point_bytes}s", 8)
+        else:
+            put(code, align)
+    return struct.Struct("".join(fmt))
 
 
 def frame_poses(view: View) -> dict[str, Pose]:
@@ -85,8 +95,9 @@ def frame_poses(view: View) -> dict[str, Pose]:
 class MarkerScene:
     """The MarkerArray of each picture of one geometry.
 
-    Written field by field with :mod:`struct` (the type store's serializer took 0.9 ms for the
-    scene's 600 points; the same bytes, tested against it).
+    Each marker is one :mod:`struct` pack of a layout cached by where it starts, its text's and
+    its points' lengths: 0.17 ms for the scene's 19 markers and 700 points, where the type
+    store's serializer took 0.8 ms (the same bytes, tested against it).
 
     Parameters
     ----------
@@ -110,46 +121,35 @@ class MarkerScene:
         sec, nsec = divmod(view.stamp_ns, 1_000_000_000)
         poses = frame_poses(view)
         drawn: Sequence[Primitive] = (*self._parts, *moving_parts(self.geometry, view))
-        out = _Writer()
-        out.pack(_U32, len(drawn) + 1)
-        self._marker(out, sec, nsec, 0, Pose(), None)
-        for k, part in enumerate(drawn, start=1):
-            self._marker(out, sec, nsec, k, poses[part.frame].after(part.pose), part)
-        return b"".join(out.parts)
+        out = [_ENCAPSULATION, _U32.pack(len(drawn) + 1)]
+        size = 4
+        for k, part in enumerate((None, *drawn)):
+            data = self._marker(size % 8, sec, nsec, k, poses, part)
+            out.append(data)
+            size += len(data)
+        return b"".join(out)
 
-    def _marker(self, out: _Writer, sec: int, nsec: int, k: int, pose: Pose,
-                part: Primitive | None) -> None:
-        if part is None:
-            kind, action, scale, color, text = 0, _DELETEALL, (0.0, 0.0, 0.0), (0.0,) * 4, ""
-            points = b""
+    def _marker(self, phase: int, sec: int, nsec: int, k: int, poses: dict[str, Pose],
+                part: Primitive | None) -> bytes:
+        if part is None:  # DELETEALL
+            kind, action, pose, scale, color, text, points = (
+                0, _DELETEALL, Pose(), (0.0, 0.0, 0.0), (0.0,) * 4, b"", b"")
         else:
-            kind, action, color, text = _TYPES[part.shape], _ADD, part.color, part.text
+            kind, action, color, text = _TYPES[part.shape], _ADD, part.color, part.text.encode()
+            pose = poses[part.frame].after(part.pose)
             points = self._points.get(id(part)) or _points(part)
             scale = {"triangles": (1.0, 1.0, 1.0), "lines": (part.size[0], 0.0, 0.0),
                      "text": (0.0, 0.0, part.size[0])}.get(part.shape, part.size)
-        out.header(sec, nsec, _FRAME)
-        out.string(_NAMESPACE)
-        out.pack(_I3, k, kind, action)
-        out.pack(_F64X10, *pose.position, *pose.orientation, *scale, align=8)
-        out.pack(_F32X4, *color)
-        out.pack(_TAIL, 0, 0, 0, len(points) // 24)
-        if points:
-            out.align(8)
-            out.raw(points)
-        out.pack(_EMPTY_BLOCK, 0)  # colors
-        out.string(b"")  # texture_resource
-        out.header(sec, nsec, _FRAME)  # texture: its header, format and data
-        out.string(b"")
-        out.pack(_EMPTY_BLOCK, 0)
-        out.pack(_EMPTY_BLOCK, 0)  # uv_coordinates
-        out.string(text.encode())
-        out.string(b"")  # mesh_resource
-        out.string(b"")  # mesh_file: filename and data
-        out.pack(_EMPTY_BLOCK, 0)
-        out.raw(b"\x00")  # mesh_use_embedded_materials
+        z = b""
+        return _layout(phase, len(text), len(points)).pack(
+            sec, nsec, len(_FRAME) + 1, _FRAME, len(_NAMESPACE) + 1, _NAMESPACE, k, kind, action,
+            *pose.position, *pose.orientation, *scale, *color, 0, 0, 0,
+            len(points) // 24, *((points,) if points else ()), 0, 1, z,
+            sec, nsec, len(_FRAME) + 1, _FRAME, 1, z, 0, 0, len(text) + 1, text, 1, z, 1, z, 0, 0)
 
 
 _FRAME, _NAMESPACE = FIXED_FRAME.encode(), MARKER_NAMESPACE.encode()
+_ENCAPSULATION, _U32 = b"\x00\x01\x00\x00", struct.Struct("<I")
 
 
 def _points(part: Primitive) -> bytes:

@@ -8,12 +8,17 @@ const HISTORY_S = 10;
 const ORBIT_S = 2;
 const POINCARE_MAX = 300;
 // every step arrives, in batches (/blade_rig/samples): the phase plane is the orbit itself
-const TOPICS = ["/blade_rig/samples", "/diagnostics", "/blade_rig/poincare", "/blade_rig/motion"];
+const TOPICS = ["/blade_rig/samples", "/diagnostics", "/blade_rig/poincare", "/blade_rig/motion",
+  "/joint_states", "/pitch/applied"];
+const SVG = "http://www.w3.org/2000/svg";
 
 // Everything the page knows, also for tests (window.dashboard).
 const state = {
   connected: false, samples: 0, joints: [], aero: [], poincare: [], diagnostics: null,
   motion: "–", params: {}, services: {}, refused: {}, lastMessage: "",
+  // the side view: the last sample of which both /joint_states and /pitch/applied came (stamp
+  // [ns, as a string], β, φ, θ_con [rad]), and the one drawn
+  pose: null, drawn: null, drawing: null,
 };
 window.dashboard = state;
 
@@ -32,6 +37,8 @@ function say(text) {
 // --- the protocol ----------------------------------------------------------------------------------
 async function connect() {
   const config = await (await fetch("/config.json")).json();
+  state.drawing = config.drawing;
+  buildSideView(config.drawing);
   ws = new WebSocket(`ws://${location.hostname}:${config.ws_port}`,
     ["foxglove.sdk.v1", "foxglove.websocket.v1"]);
   ws.binaryType = "arraybuffer";
@@ -103,13 +110,31 @@ function onMessage(topic, msg) {
     state.samples += msg.t.length;
     trim(state.joints, HISTORY_S);
     trim(state.aero, ORBIT_S);
+  } else if (topic === "/joint_states" || topic === "/pitch/applied") {
+    pairPose(topic, msg);
   } else if (topic === "/blade_rig/poincare") {
-    state.poincare.push(msg);
+    state.poincare.push({ phi: msg.position[0], phi_dot: msg.velocity[0] });
     if (state.poincare.length > POINCARE_MAX) state.poincare.shift();
   } else if (topic === "/blade_rig/motion") {
     state.motion = `${msg.class} (${msg.section_points} points)`;
   } else if (topic === "/diagnostics") {
     state.diagnostics = msg;
+  }
+}
+
+// the two messages of one sample, paired by their stamp
+const halves = new Map();
+function pairPose(topic, msg) {
+  const stamp = `${BigInt(msg.header.stamp.sec) * 1000000000n + BigInt(msg.header.stamp.nanosec)}`;
+  const half = halves.get(stamp) || {};
+  if (topic === "/joint_states") half.joints = msg; else half.pitch = msg;
+  halves.set(stamp, half);
+  if (half.joints && half.pitch) {
+    state.pose = { stamp, beta: half.joints.position[0], phi: half.joints.position[1],
+      thetaCon: half.pitch.position[0] };
+    halves.clear();
+  } else if (halves.size > 50) {
+    halves.delete(halves.keys().next().value);
   }
 }
 
@@ -185,6 +210,80 @@ function wireControls() {
   });
 }
 
+// --- the side view (geometry from the rig: /config.json's drawing) -------------------------------
+const FLAP = { x: 40, y: 115, length: 280 }; // the hinge [px] and the span drawn
+const SECTION = { x: 470, y: 115, chord: 250 }; // the pitch axis [px] and the chord drawn
+
+function element(parent, name, attributes) {
+  const e = document.createElementNS(SVG, name);
+  for (const [k, v] of Object.entries(attributes)) e.setAttribute(k, v);
+  parent.appendChild(e);
+  return e;
+}
+
+function buildSideView(d) {
+  const svg = document.getElementById("side-view");
+  const rot = (id) => element(svg, "g", { id, transform: "rotate(0)" });
+  // left: from downstream, the span turning about the hinge
+  element(svg, "line", { x1: FLAP.x, y1: FLAP.y, x2: FLAP.x + FLAP.length, y2: FLAP.y,
+    class: "reference" });
+  const flap = rot("flap-blade");
+  element(flap, "rect", { x: FLAP.x, y: FLAP.y - 5, width: FLAP.length, height: 10, class: "blade" });
+  element(svg, "circle", { cx: FLAP.x, cy: FLAP.y, r: 6, class: "hinge" });
+  // right: the tip section about the pitch axis, in the servo's frame
+  const c = SECTION.chord, ax = d.axis_chords;
+  const at = (x, z) => `${SECTION.x + (x - ax) * c},${SECTION.y - z * c}`;
+  const servo = rot("servo-frame");
+  element(servo, "line", { x1: SECTION.x - ax * c * 1.15, y1: SECTION.y,
+    x2: SECTION.x + (1 - ax) * c * 1.1, y2: SECTION.y, class: "servo-chord" });
+  if (d.has_freeplay) {
+    const r = 0.9 * ax * c, g = d.gap_gain, k = 12;
+    const lo = g * (d.phi_c_rad - d.phi_a_rad), hi = g * (d.phi_c_rad + d.phi_a_rad);
+    const rim = [...Array(k + 1).keys()].map((i) => lo + ((hi - lo) * i) / k);
+    const point = (a) => `${SECTION.x - r * Math.cos(a)},${SECTION.y - r * Math.sin(a)}`;
+    element(servo, "path", { id: "freeplay-gap", class: "gap",
+      d: `M${SECTION.x},${SECTION.y} L${rim.map(point).join(" L")} Z` });
+  }
+  const section = element(servo, "g", { id: "section", transform: "rotate(0)" });
+  element(section, "path", { class: "blade",
+    d: `M${d.outline.map(([x, z]) => at(x, z)).join(" L")} Z` });
+  element(section, "line", { x1: SECTION.x - ax * c, y1: SECTION.y, x2: SECTION.x + (1 - ax) * c,
+    y2: SECTION.y, class: "chord" });
+  if (d.has_freeplay) {
+    const needle = element(servo, "g", { id: "gap-needle", transform: "rotate(0)" });
+    element(needle, "line", { x1: SECTION.x, y1: SECTION.y, x2: SECTION.x - ax * c, y2: SECTION.y,
+      class: "needle" });
+  }
+  element(svg, "circle", { cx: SECTION.x, cy: SECTION.y, r: 4, class: "hinge" });
+  element(svg, "text", { id: "pose-label", x: 10, y: 222 }).textContent = "–";
+  element(svg, "text", { x: 10, y: 16 }).textContent = "from downstream: flap β";
+  element(svg, "text", { x: 360, y: 16 }).textContent = d.has_freeplay
+    ? `tip section: θ_con + φ; gap ±${(d.phi_a_rad * DEG).toFixed(2)}° drawn ×${d.gap_gain.toFixed(0)}`
+    : "tip section: θ_con + φ (no freeplay: case B)";
+}
+
+// SVG turns clockwise on screen: nose up is +θ, the tip up (seen from downstream) is −β
+function drawSideView() {
+  const p = state.pose, d = state.drawing;
+  if (!p || !d || p === state.drawn) return;
+  const svg = document.getElementById("side-view");
+  const turn = (id, deg, x, y) => {
+    const e = document.getElementById(id);
+    if (e) e.setAttribute("transform", `rotate(${deg} ${x} ${y})`);
+  };
+  turn("flap-blade", -p.beta * DEG, FLAP.x, FLAP.y);
+  turn("servo-frame", p.thetaCon * DEG, SECTION.x, SECTION.y);
+  turn("section", p.phi * DEG, SECTION.x, SECTION.y);
+  const needle = Math.max(-80, Math.min(80, d.gap_gain * p.phi * DEG));
+  turn("gap-needle", needle, SECTION.x, SECTION.y);
+  Object.assign(svg.dataset, { stamp: p.stamp, beta: `${p.beta}`, phi: `${p.phi}`,
+    thetaCon: `${p.thetaCon}` });
+  document.getElementById("pose-label").textContent =
+    `t ${(Number(p.stamp) * 1e-9).toFixed(3)} s   β ${(p.beta * DEG).toFixed(2)}°   ` +
+    `φ ${(p.phi * DEG).toFixed(2)}°   θ_con ${(p.thetaCon * DEG).toFixed(2)}°`;
+  state.drawn = p;
+}
+
 // --- drawing --------------------------------------------------------------------------------------
 // ticks at 1, 2 or 5 × 10^k, about n of them across [lo, hi]
 function ticks(lo, hi, n = 5) {
@@ -246,6 +345,7 @@ function line(ctx, map, xs, ys, colour) {
 }
 
 function draw() {
+  drawSideView();
   const j = state.joints;
   if (j.length > 1) {
     const t = j.map((s) => s.t);
