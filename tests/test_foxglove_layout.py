@@ -6,8 +6,6 @@ from __future__ import annotations
 import asyncio
 import json
 import re
-import struct
-import time
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +14,7 @@ import websockets
 
 from blade_rig_sim.bags.reader import Bag
 from blade_rig_sim.bags.writer import TYPESTORE
+from tests.test_live import frames
 
 LAYOUT = Path(__file__).resolve().parent.parent / "config/foxglove_layout.json"
 #: A message path as the layout writes them: a topic, fields with array indices, and functions.
@@ -71,14 +70,8 @@ async def first_messages(port: int, topics: set[str], timeout_s: float) -> tuple
     async with websockets.connect(f"ws://127.0.0.1:{port}",
                                   subprotocols=["foxglove.websocket.v1"]) as ws:
         names: dict[int, str] = {}
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end and not topics <= set(first):
-            try:
-                frame = await asyncio.wait_for(ws.recv(), 2.0)
-            except TimeoutError:
-                continue
-            if isinstance(frame, str):
-                msg = json.loads(frame)
+        async for msg in frames(ws, timeout_s, lambda: topics <= set(first)):
+            if isinstance(msg, dict):
                 if msg["op"] == "serverInfo":
                     info = msg
                 elif msg["op"] == "advertise":
@@ -88,8 +81,8 @@ async def first_messages(port: int, topics: set[str], timeout_s: float) -> tuple
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                         {"id": cid, "channelId": cid} for cid in wanted]}))
                 continue
-            topic = names[struct.unpack_from("<I", frame, 1)[0]]
-            first.setdefault(topic, json.loads(frame[13:]))
+            subscription, body = msg
+            first.setdefault(names[subscription], body)
     return first, info
 
 

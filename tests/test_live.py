@@ -59,6 +59,19 @@ def live_rig(*params: str) -> Iterator[tuple[Probe, int, int]]:
         yield probe, ws_port, http_port
 
 
+async def frames(ws: Any, seconds: float, done: Any = lambda: False) -> Any:
+    """Each frame a Foxglove server sends for ``seconds`` (or until ``done()``): an op as its
+    JSON object, a message as (its subscription id, its JSON payload)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not done():
+        try:
+            frame = await asyncio.wait_for(ws.recv(), 2.0)
+        except TimeoutError:
+            continue
+        yield (json.loads(frame) if isinstance(frame, str)
+               else (struct.unpack_from("<I", frame, 1)[0], json.loads(frame[13:])))
+
+
 async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
     """Subscribe to everything, send a refused parameter and malformed frames, and collect."""
     seen: dict[str, Any] = {"counts": {}, "first": {}, "status": [], "parameters": [],
@@ -66,14 +79,8 @@ async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
     async with websockets.connect(f"ws://127.0.0.1:{port}",
                                   subprotocols=["foxglove.sdk.v1"]) as ws:
         topics: dict[int, str] = {}
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            try:
-                frame = await asyncio.wait_for(ws.recv(), 2.0)
-            except TimeoutError:
-                continue
-            if isinstance(frame, str):
-                msg = json.loads(frame)
+        async for msg in frames(ws, seconds):
+            if isinstance(msg, dict):
                 if msg["op"] == "advertise":
                     topics.update({c["id"]: c["topic"] for c in msg["channels"]})
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
@@ -95,8 +102,8 @@ async def foxglove_session(port: int, seconds: float) -> dict[str, Any]:
                 elif msg["op"] == "parameterValues":
                     seen["parameters"].append(msg)
                 continue
-            topic = topics.get(struct.unpack_from("<I", frame, 1)[0], "?")
-            body = json.loads(frame[13:])
+            subscription, body = msg
+            topic = topics.get(subscription, "?")
             seen["counts"][topic] = seen["counts"].get(topic, 0) + 1
             seen["first"].setdefault(topic, body)
             if topic == "/diagnostics":
@@ -114,7 +121,7 @@ def test_a_foxglove_client_gets_decodable_channels_and_clear_refusals() -> None:
     counts = seen["counts"]
     for topic in ("/joint_states", "/aero/coefficients", "/pitch/applied", "/diagnostics",
                   "/blade_rig/config", "/blade_rig/samples", "/blade_rig/poincare",
-                  "/blade_rig/motion"):
+                  "/blade_rig/motion", "/blade_rig/scene", "/blade_rig/transforms"):
         assert counts.get(topic, 0) > 0, topic
     assert 100 < counts["/joint_states"] <= 110 * 6  # decimated: ≤ 100 Hz of wall time
     assert counts["/blade_rig/samples"] <= 110 * 6  # batches: as few messages
