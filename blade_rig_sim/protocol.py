@@ -46,6 +46,7 @@ __all__ = [
     "LIVE_SCENE",
     "LIVE_TRANSFORMS",
     "NODE_NAME",
+    "ONCE_TOPICS",
     "PITCH_APPLIED",
     "PITCH_COMMAND",
     "PITCH_JOINTS",
@@ -231,6 +232,9 @@ TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, TRUTH_JOI
 BY_NAME = {t.name: t for t in TOPICS}
 #: The three JointState streams, in the order of a sample's messages, and /clock.
 SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
+#: A sample's topics that say something happened once: not sent again when a held or lockstep
+#: rig offers its last sample again.
+ONCE_TOPICS = frozenset({CLOCK.name, POINCARE.name})
 #: A sample's topics besides, on a rig with sensors or faults set.
 TRUTH_TOPICS = (TRUTH_JOINT_STATES.name, TRUTH_AIRSPEED.name)
 AIRSPEED_JOINTS = ("airspeed", "gust_w", "phi_a")

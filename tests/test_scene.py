@@ -245,3 +245,21 @@ def test_a_scene_is_drawn_without_foxglove(tmp_path: Path) -> None:
     markers = TYPESTORE.deserialize_cdr(MarkerScene(GEOMETRY).encode(VIEW), MARKER_ARRAY).markers
     out = plot_scene(markers, tmp_path / "scene.png", "a test")
     assert out.stat().st_size > 20_000
+
+
+def test_a_held_rig_offers_its_last_scene_again_but_no_clock_and_no_section_point() -> None:
+    from tests.test_session import session
+
+    rig, out, wall = session(case="A", airspeed_mps=30.0, rig__on_divergence="hold",
+                             freq_hz=50.0, theta_s_deg=1.0, rig__scene_rate_hz=1000.0)
+    for _ in range(2000):
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.loop.halted and out.repeated
+    assert any(s.section is not None for s in out.samples)  # points while it ran
+    last = out.samples[-1]
+    for again in out.repeated:
+        topics = [t for t, _ in again.messages]
+        assert "/clock" not in topics and POINCARE.name not in topics and again.section is None
+        assert topics == [t for t, _ in last.messages if t not in ("/clock", POINCARE.name)]
+        assert SCENE.name in topics  # the scene is the rig as it is: shown again

@@ -43,6 +43,7 @@ class Collector:
 
     samples: list[RigSample] = field(default_factory=list)
     repeats: int = 0
+    repeated: list[RigSample] = field(default_factory=list)
     reports: list[Diagnostics] = field(default_factory=list)
     logs: list[tuple[Level, str]] = field(default_factory=list)
     events: list[str] = field(default_factory=list)
@@ -53,6 +54,7 @@ class Collector:
             self.samples.append(sample)
         else:
             self.repeats += 1
+            self.repeated.append(sample)
 
     def diagnostics(self, report: Diagnostics) -> None:
         self.reports.append(report)

@@ -58,9 +58,13 @@ class Broadcast:
             self._stopped()
 
     def again(self) -> None:
-        """The last sample published again (a held rig, a lockstep rig offering its state)."""
+        """The last sample published again (a held rig, a lockstep rig offering its state).
+
+        Without its clock and section point (:meth:`RigSample.again
+        <blade_rig_sim.rig.samples.RigSample.again>`).
+        """
         if self.last_sample is not None:
-            self.outputs.publish(self.last_sample, fresh=False)
+            self.outputs.publish(self.last_sample.again(), fresh=False)
 
     def record(self, topic: str, data: bytes) -> None:
         """A message of ``topic`` into the bag, at the step's log time.

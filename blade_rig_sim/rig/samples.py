@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.protocol import (
     AIRSPEED_JOINTS,
     JOINTS,
+    ONCE_TOPICS,
     PITCH_JOINTS,
     SAMPLE_TOPICS,
     TRUTH_TOPICS,
@@ -60,6 +61,13 @@ class RigSample:
     #: given at its publish (:class:`~blade_rig_sim.rig.pictures.Pictures`).
     view: View | None = None
     section: tuple[float, float, float] | None = None
+
+    def again(self) -> RigSample:
+        """The sample as a held or lockstep rig offers it again: without the messages that say
+        something happened once (:data:`~blade_rig_sim.protocol.ONCE_TOPICS`: the clock, a
+        section point)."""
+        return replace(self, messages=tuple(m for m in self.messages if m[0] not in ONCE_TOPICS),
+                       section=None)
 
 
 class SampleEncoder:

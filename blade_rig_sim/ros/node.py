@@ -264,18 +264,16 @@ class RigNode(Node):
 
     # --- RigOutputs ----------------------------------------------------------------------------
     def publish(self, sample: RigSample, *, fresh: bool) -> None:
-        """Publish a step's sample; the clock too when it is ``fresh``.
+        """Publish a step's sample (one offered again holds no clock and no section point).
 
         Parameters
         ----------
         sample : RigSample
             The step's sample.
         fresh : bool
-            Whether sim time moved since the last publish (the clock is published then).
+            Whether sim time moved since the last publish (the live view is fed then).
         """
         for topic, data in sample.messages:  # the session's CDR, as it records it
-            if topic == protocol.CLOCK.name and not fresh:
-                continue
             publisher = self.streams.get(topic)
             if publisher is None:
                 publisher = self.streams[topic] = self._stream(topic)
