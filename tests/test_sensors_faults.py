@@ -472,8 +472,8 @@ def test_every_kind_carries_the_effect_of_what_it_acts_on() -> None:
     from blade_rig_sim.rig.faults import KINDS
 
     for kind in KINDS.values():
-        effects = {"sensor": kind.measure, "servo": kind.servo, "gust": kind.gust,
-                   "model": kind.grows or None}
+        effects = {"sensor": kind.measure, "transport": kind.transport, "servo": kind.servo,
+                   "gust": kind.gust, "model": kind.grows or None}
         effect = "gust" if kind.target in ("airspeed", "vertical") else kind.target
         assert effects.pop(effect) is not None, kind.name
         assert not any(effects.values()), kind.name  # one target, one effect
@@ -620,3 +620,61 @@ def test_the_bag_records_flicker_noise_on_its_channel(tmp_path: Path) -> None:
     noise = measured[:, 0] - truth[:, 0]
     assert np.all(measured[:, 1] == truth[:, 1]) and noise.std() > 1e-5
 
+
+
+def binomial_ok(count: float, n: int, p: float) -> bool:
+    """``count`` of ``n`` draws of chance ``p`` within 4.5 standard deviations."""
+    return abs(count - n * p) <= 4.5 * math.sqrt(n * p * (1 - p))
+
+
+def joint_messages(bag: BagContents) -> list[Any]:
+    return [m for m in bag.messages if m.topic == "/joint_states"]
+
+
+def test_duplication_sends_a_message_twice_back_to_back(tmp_path: Path) -> None:
+    n, p = 20000, 0.2
+    _, _, bag = recorded(tmp_path, n, [{"kind": "duplicate", "probability": p}], case="A")
+    sent = joint_messages(bag)
+    t, _, _ = series(bag, "/joint_states")
+    twice = np.flatnonzero(np.diff(t) == 0)
+    assert all(sent[i].data == sent[i + 1].data for i in twice)  # the same message again
+    assert np.unique(np.round(t, 9)).size == n + 1 and binomial_ok(len(sent) - (n + 1), n + 1, p)
+
+
+def test_reordering_holds_a_message_behind_the_next(tmp_path: Path) -> None:
+    n, p = 20000, 0.1
+    _, _, bag = recorded(tmp_path, n, [{"kind": "reorder", "probability": p}], case="A")
+    steps = np.round(series(bag, "/joint_states")[0] / DT).astype(int)
+    assert np.unique(steps).size >= n  # every message arrives (the last may be on its way)
+    drops = np.flatnonzero(np.diff(steps) < 0)
+    assert set(np.diff(steps)[drops]) <= {-1, -2, -3}  # behind the next one, no further
+    # a run of held messages is overtaken once: runs start at the chance p (1 − p)
+    assert binomial_ok(drops.size, n, p * (1 - p))
+
+
+def test_delay_jitter_delays_uniformly_and_reorders(tmp_path: Path) -> None:
+    n, top = 20000, 3
+    _, _, bag = recorded(tmp_path, n, [{"kind": "delay_jitter", "max_periods": top}], case="A")
+    sent = joint_messages(bag)
+    logged = (np.array([m.log_time_ns for m in sent]) - sent[0].log_time_ns) / 1e6
+    stamps = np.round(series(bag, "/joint_states")[0] / DT)
+    delay = np.round(logged - stamps + (sent[0].log_time_ns - bag.messages[0].log_time_ns) / 1e6)
+    counts = np.bincount(delay.astype(int), minlength=top + 1)
+    assert counts.size == top + 1  # never more than max_periods
+    assert all(binomial_ok(c, len(sent), 1 / (top + 1)) for c in counts)
+    assert np.count_nonzero(np.diff(stamps) < 0) > n / 10  # unequal delays reorder
+
+
+def test_clock_jitter_reads_the_angle_off_its_instant_by_rate_times_epsilon(
+        tmp_path: Path) -> None:
+    sigma_us = 200.0
+    _, _, bag = recorded(tmp_path, 8000, [{"kind": "clock_jitter", "sigma_us": sigma_us}])
+    t, measured, _ = series(bag, "/joint_states")
+    _, truth, truth_rate = series(bag, TRUTH_JOINT_STATES.name)
+    moving = np.abs(truth_rate[:, 1]) > 0.5  # φ' well away from 0
+    eps = (measured[moving, 1] - truth[moving, 1]) / truth_rate[moving, 1]
+    assert eps.std() == pytest.approx(sigma_us * 1e-6, rel=0.05)
+    assert abs(eps.mean()) < 4 * sigma_us * 1e-6 / math.sqrt(eps.size)
+    assert np.allclose(measured[:, 0] - truth[:, 0],
+                       (measured[:, 1] - truth[:, 1]) * truth_rate[:, 0] / np.where(
+                           truth_rate[:, 1] == 0, np.inf, truth_rate[:, 1]), atol=1e-9)

@@ -6,7 +6,8 @@ each tick does and how the run ends, :mod:`.turns` whose turn it is in lockstep,
 at their doors (:mod:`.intake`); every counter and warning is a finding (:mod:`.findings`). The
 one writer of the kernel's inputs is :mod:`.inputs`, with the pitch law (:mod:`.pitch`) through
 the servo (:mod:`.servo`). Sensors (:mod:`.sensors`) and faults (:mod:`.faults`; the gust models in
-:mod:`.gusts`, the stateful sensor errors in :mod:`.sensor_errors`) act through
+:mod:`.gusts`, the stateful sensor errors in :mod:`.sensor_errors`, the bus to ``/joint_states``
+in :mod:`.transport`) act through
 :mod:`.disturbances`. A sample and its encoding: :mod:`.samples`; what the rig draws of it (the
 section point, the 3D scene): :mod:`.pictures`; what a run says, to its outputs (:mod:`.outputs`)
 and its bag (:mod:`.own_bag`): :mod:`.broadcast`; its diagnostics: :mod:`.diagnostics`. The rig's

@@ -1,7 +1,8 @@
 """What stands between the ideal rig and a real one: its sensors, and the faults of a run.
 
 :class:`Disturbances` is the room the session asks at each publish what the controller
-measures (:class:`~.sensors.SensorChain`, then the sensor and link faults), and at each step
+measures (:class:`~.sensors.SensorChain`, then the sensor faults, then the transport faults on
+the :class:`~.transport.Wire` to ``/joint_states``), and at each step
 which faults start and end (:class:`Schedule`), applying them: the servo's faults to
 the servo, the gusts' sum to the kernel's inputs (:class:`~.inputs.KernelInputs`, which adds it
 to the set point U), the growing freeplays' sum to the model's φ_a (one number of the kernel's,
@@ -22,6 +23,7 @@ from blade_rig_sim.rig.faults import KINDS, Fault, Onset, Reading, ServoEffect, 
 from blade_rig_sim.rig.inputs import KernelInputs
 from blade_rig_sim.rig.sensors import SensorChain, SensorSpec
 from blade_rig_sim.rig.servo import Servo
+from blade_rig_sim.rig.transport import Wire
 
 __all__ = ["FREEPLAY_KEY", "Disturbances", "Schedule"]
 
@@ -56,6 +58,7 @@ class Disturbances:
         #: φ_a now [deg]: the configured one, grown by the growing-freeplay faults.
         self.phi_a_deg = self._freeplay0
         self._loss = np.random.default_rng([sensors.seed, 1])
+        self.wire = Wire(np.random.default_rng([sensors.seed, 2]))
         self._last: Reading | None = None
         self.schedule = Schedule(())
         self.set_faults(faults, 0.0)
@@ -167,6 +170,7 @@ class Disturbances:
         self._state.clear()
         if self.chain is not None:
             self.chain.reset()
+        self.wire.restart()
         self._apply_servo()
         self._apply_airspeed(0.0)
         self._grown_deg = 0.0
@@ -232,10 +236,11 @@ class Disturbances:
             self.stepper.set_scalar(FREEPLAY_KEY, width)
 
     # --- the measurement ---------------------------------------------------------------------
-    def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Reading | None:
-        """What ``/joint_states`` carries at this publish, or None when it carries nothing.
+    def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> list[Reading]:
+        """What ``/joint_states`` carries at this publish: none, one or more readings.
 
-        The sensors' reading, then each acting sensor fault's ``measure`` in the list's order.
+        The sensors' reading, then each acting sensor fault's ``measure`` in the list's order,
+        then the transport faults' ``transport``: what arrives now, in the order it arrives.
 
         Parameters
         ----------
@@ -254,7 +259,9 @@ class Disturbances:
             assert effect is not None
             effect(f, self._onset.get(f), reading, self._loss)
         self._last = reading
-        return None if reading.lost else reading
+        acting = [(f, KINDS[f.kind].transport) for f in self._acting["transport"]]
+        return self.wire.pass_on(None if reading.lost else reading,
+                                 [(f, e) for f, e in acting if e is not None])
 
 
 class Schedule:

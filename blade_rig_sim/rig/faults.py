@@ -23,16 +23,16 @@ import numpy as np
 from blade_rig_sim.errors import ConfigError, InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
-from blade_rig_sim.rig import gusts, sensor_errors
+from blade_rig_sim.rig import gusts, sensor_errors, transport
 
 __all__ = ["KINDS", "MAX_FAULTS", "MAX_TEXT", "TIMING", "Fault", "FaultKind", "GustEffect",
            "Onset", "Reading", "SensorEffect", "ServoEffect", "Target", "parse",
            "text_of"]
 
 
-#: What a kind acts on: the published measurement, the servo, the airspeed U, the vertical
-#: gust w, the model.
-Target = Literal["sensor", "servo", "airspeed", "vertical", "model"]
+#: What a kind acts on: the published measurement, its way to ``/joint_states``, the servo, the
+#: airspeed U, the vertical gust w, the model.
+Target = Literal["sensor", "transport", "servo", "airspeed", "vertical", "model"]
 
 
 @dataclass
@@ -80,8 +80,9 @@ class FaultKind:
 
     A field is a :class:`ParamSpec` (its default gives its type, its range or choices bound
     it); those in ``optional`` may be left out. Its effect is data too, the one for its
-    ``target``: ``measure`` (sensor), ``servo``, ``gust`` (airspeed, vertical) or ``grows``
-    (model: the field that is dφ_a/dt [deg/s]); ``onset`` takes what it holds when it starts.
+    ``target``: ``measure`` (sensor), ``transport`` (each copy's delay,
+    :mod:`.transport`), ``servo``, ``gust`` (airspeed, vertical) or ``grows`` (model: the field
+    that is dφ_a/dt [deg/s]); ``onset`` takes what it holds when it starts.
     """
 
     name: str
@@ -92,6 +93,7 @@ class FaultKind:
     needs_length: bool = False  # for_s is required and positive
     onset: Callable[[Fault, Onset], Any] | None = None
     measure: SensorEffect | None = None
+    transport: transport.TransportEffect | None = None
     servo: ServoEffect | None = None
     gust: GustEffect | None = None
     grows: str = ""
@@ -141,6 +143,7 @@ def _field(name: str) -> Callable[[Fault, Any], float]:
 _CHANNEL = ParamSpec("channel", "pitch", "the angle's joint", choices=JOINTS)
 _ANGLE = math.pi
 _SEED = ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)
+_CHANCE = ParamSpec("probability", 0.0, "the chance for each message", lo=0.0, hi=1.0)
 #: Every kind, by name: the table the docs print, :func:`parse` checks against and
 #: :class:`~.disturbances.Disturbances` applies.
 KINDS: dict[str, FaultKind] = {k.name: k for k in (
@@ -168,6 +171,23 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "the fault began; the values go on",
               onset=lambda f, o: o.last.stamp_ns if o.last is not None else 0,
               measure=lambda f, onset, r, rng: setattr(r, "stamp_ns", onset)),
+    FaultKind("clock_jitter", "sensor", "the sensors' sample clock jitters: each reading is "
+              "taken ε early or late, ε Gaussian with σ (drawn from `rig.sensors.seed`), and "
+              "stamped at its nominal instant: each angle reads x + x' ε",
+              (ParamSpec("sigma_us", 0.0, "σ of ε", unit="µs", lo=0.0, hi=1e5),),
+              measure=sensor_errors.clock_jitter),
+    FaultKind("duplicate", "transport", "each `/joint_states` message sent twice, back to "
+              "back, with a probability (drawn from `rig.sensors.seed`)", (_CHANCE,),
+              transport=transport.duplicate),
+    FaultKind("reorder", "transport", "each `/joint_states` message held back one publish "
+              "period, behind the next one, with a probability", (_CHANCE,),
+              transport=transport.reorder),
+    FaultKind("delay_jitter", "transport", "each `/joint_states` message delayed by a further "
+              "0 to `max_periods` publish periods, uniformly (its stamp as sampled): unequal "
+              "delays reorder messages as on a real bus",
+              (ParamSpec("max_periods", 1, "the longest extra delay [publish periods]", lo=1,
+                         hi=1000),),
+              transport=transport.delay_jitter),
     FaultKind("stuck", "sensor", "one angle reads a constant and its rate 0",
               (_CHANNEL, ParamSpec("value_rad", 0.0, "the value read (absent: the reading at "
                                    "onset)", unit="rad", lo=-_ANGLE, hi=_ANGLE)), ("value_rad",),

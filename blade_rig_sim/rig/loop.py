@@ -213,13 +213,11 @@ class Loop:
         if sample is None or not self.disturb.active:
             return None if sample is None else (sample, True)
         j = sample.joints
-        m = self.disturb.measure(sample.stamp_ns, j.position, j.velocity)
+        readings = self.disturb.measure(sample.stamp_ns, j.position, j.velocity)
         measured = self.encoder.measured(
-            sample, None if m is None else m.stamp_ns,
-            *((m.angles, m.rates) if m is not None else ([], [])),
-            self.stepper.input("airspeed_mps"), self.stepper.input("gust_w_mps"),
-            math.radians(self.disturb.phi_a_deg))
-        return measured, m is not None and m.stamp_ns == sample.stamp_ns
+            sample, readings, self.stepper.input("airspeed_mps"),
+            self.stepper.input("gust_w_mps"), math.radians(self.disturb.phi_a_deg))
+        return measured, any(r.stamp_ns == sample.stamp_ns for r in readings)
 
     def apply_faults(self) -> None:
         """The faults that start and end now, applied; their events sent and recorded."""

@@ -25,6 +25,7 @@ from blade_rig_sim.protocol import (
     SAMPLE_TOPICS,
     TRUTH_TOPICS,
 )
+from blade_rig_sim.rig.faults import Reading
 from blade_rig_sim.scene.geometry import View
 
 __all__ = ["JointValues", "RigSample", "SampleEncoder", "Values"]
@@ -63,9 +64,11 @@ class RigSample:
     section: tuple[float, float, float] | None = None
 
     def again(self) -> RigSample:
-        """The sample as a held or lockstep rig offers it again: without the messages that say
-        something happened once (:data:`~blade_rig_sim.protocol.ONCE_TOPICS`: the clock, a
-        section point)."""
+        """The sample as a held or lockstep rig offers it again.
+
+        Without the messages that say something happened once
+        (:data:`~blade_rig_sim.protocol.ONCE_TOPICS`: the clock, a section point).
+        """
         return replace(self, messages=tuple(m for m in self.messages if m[0] not in ONCE_TOPICS),
                        section=None)
 
@@ -125,10 +128,9 @@ class SampleEncoder:
             _encoded(stamp_ns, PITCH_JOINTS, pitch), cdr.clock(sec, nsec)), strict=True)))
 
     @staticmethod
-    def measured(sample: RigSample, stamp_ns: int | None, angles: list[float],
-                 rates: list[float], airspeed_mps: float, gust_w_mps: float,
-                 phi_a_rad: float) -> RigSample:
-        """``sample`` with ``/joint_states`` as measured, stamped ``stamp_ns`` (None: lost).
+    def measured(sample: RigSample, readings: Sequence[Reading], airspeed_mps: float,
+                 gust_w_mps: float, phi_a_rad: float) -> RigSample:
+        """``sample`` with ``/joint_states`` as measured: one message a reading, or none.
 
         The truth beside it: the true joint states, and the airspeed U and vertical gust w
         [m/s] and the freeplay half-width φ_a [rad] the blade sees.
@@ -137,12 +139,8 @@ class SampleEncoder:
         ----------
         sample : RigSample
             The true sample.
-        stamp_ns : int or None
-            The measurement's stamp [ns]; None: lost.
-        angles : list of float
-            The measured (β, φ) [rad].
-        rates : list of float
-            The measured (β', φ') [rad/s].
+        readings : sequence of Reading
+            What arrives at this publish, in order; empty: nothing (lost, or still on its way).
         airspeed_mps : float
             The airspeed U [m/s] it is published with.
         gust_w_mps : float
@@ -151,8 +149,9 @@ class SampleEncoder:
             The freeplay half-width φ_a [rad] (a growing freeplay's, as it grows).
         """
         truth, rest = sample.messages[0][1], sample.messages[1:]
-        measured = () if stamp_ns is None else ((SAMPLE_TOPICS[0], _encoded(
-            stamp_ns, JOINTS, JointValues(angles, rates, sample.joints.effort))),)
+        effort = sample.joints.effort
+        measured = tuple((SAMPLE_TOPICS[0], _encoded(r.stamp_ns, JOINTS, JointValues(
+            r.angles, r.rates, effort))) for r in readings)
         airspeed = _encoded(sample.stamp_ns, AIRSPEED_JOINTS,
                             JointValues([airspeed_mps, gust_w_mps, phi_a_rad], [], []))
         return RigSample(sample.stamp_ns, sample.joints, sample.aero, sample.pitch,

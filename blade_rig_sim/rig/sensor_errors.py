@@ -2,7 +2,8 @@
 
 Each takes the fault (its fields), its own state (made at its onset), the reading it changes
 in place and the sensors' random generator (``rig.sensors.seed``): a Gilbert–Elliott channel,
-a play, a random-walk bias, a cubic nonlinearity, missed encoder counts and 1/f noise.
+a play, a random-walk bias, a cubic nonlinearity, missed encoder counts, 1/f noise and a
+jittered sample clock.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from blade_rig_sim.model.parameter_table import ParamValue
 from blade_rig_sim.protocol import JOINTS
 
 __all__ = ["FLICKER_TOP_HZ", "Fields", "Readout", "SensorError", "backlash", "bias_walk",
-           "burst_loss", "channel", "cubic", "flicker", "missed_counts"]
+           "burst_loss", "channel", "clock_jitter", "cubic", "flicker", "missed_counts"]
 
 
 class Fields(Protocol):
@@ -162,3 +163,10 @@ def flicker(f: Fields, state: dict[str, Any], r: Readout, rng: np.random.Generat
         state["x"] = state["a"] * state["x"] + state["kick"] * rng.standard_normal(state["a"].size)
     state["stamp_ns"] = r.stamp_ns
     r.angles[channel(f)] += float(np.sum(state["x"]))
+
+
+@_sensor_error
+def clock_jitter(f: Fields, state: Any, r: Readout, rng: np.random.Generator) -> None:
+    """A reading taken ε off its nominal instant: each angle x + x' ε, ε ~ N(0, σ) (no state)."""
+    eps = float(rng.standard_normal()) * float(f.get("sigma_us")) * 1e-6
+    r.angles = [x + v * eps for x, v in zip(r.angles, r.rates, strict=True)]
