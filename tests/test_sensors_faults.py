@@ -669,7 +669,7 @@ def test_clock_jitter_reads_the_angle_off_its_instant_by_rate_times_epsilon(
         tmp_path: Path) -> None:
     sigma_us = 200.0
     _, _, bag = recorded(tmp_path, 8000, [{"kind": "clock_jitter", "sigma_us": sigma_us}])
-    t, measured, _ = series(bag, "/joint_states")
+    _, measured, _ = series(bag, "/joint_states")
     _, truth, truth_rate = series(bag, TRUTH_JOINT_STATES.name)
     moving = np.abs(truth_rate[:, 1]) > 0.5  # φ' well away from 0
     eps = (measured[moving, 1] - truth[moving, 1]) / truth_rate[moving, 1]
