@@ -678,3 +678,28 @@ def test_clock_jitter_reads_the_angle_off_its_instant_by_rate_times_epsilon(
     assert np.allclose(measured[:, 0] - truth[:, 0],
                        (measured[:, 1] - truth[:, 1]) * truth_rate[:, 0] / np.where(
                            truth_rate[:, 1] == 0, np.inf, truth_rate[:, 1]), atol=1e-9)
+
+
+def test_each_channel_samples_on_its_own_clock_with_its_own_delay(tmp_path: Path) -> None:
+    _, _, bag = recorded(tmp_path, 400, rig__sensors__flap__sample_rate_hz=250.0,
+                         rig__sensors__flap__delay_ms=2.0)
+    t, measured, _ = series(bag, "/joint_states")
+    t_true, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    steps = np.round(t / DT).astype(int)
+    assert np.array_equal(t, t_true) and np.array_equal(measured[:, 1], truth[:, 1])  # φ: ideal
+    sampled = np.maximum((steps - 2) // 4 * 4, 0)  # the last 4 ms sample at least 2 ms back
+    np.testing.assert_array_equal(measured[2:, 0], truth[sampled[2:], 0])
+
+
+def test_a_sample_instant_stamp_shows_a_measurements_age(tmp_path: Path) -> None:
+    _, _, bag = recorded(tmp_path, 300, rig__sensors__delay_ms=3.0, rig__sensors__stamp="sample")
+    t, measured, _ = series(bag, "/joint_states")
+    t_true, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+    truth_at = dict(zip(np.round(t_true / DT).astype(int), truth[:, 1], strict=True))
+    stamps = np.round(t / DT).astype(int)
+    assert stamps[-1] == round(t_true[-1] / DT) - 3  # published 3 ms after it was sampled
+    assert all(measured[k, 1] == truth_at[s] for k, s in enumerate(stamps))
+    with pytest.raises(InputError, match=r"stamp = sample needs one clock for both channels"):
+        SensorChain(SensorSpec(stamp="sample", pitch=ChannelSpec(delay_ms=2.0)), DT)
+    with pytest.raises(InputError, match=r"rig\.sensors\.pitch\.delay_ms = 2\.5 ms is 2\.5"):
+        SensorChain(SensorSpec(pitch=ChannelSpec(delay_ms=2.5)), DT)

@@ -252,7 +252,9 @@ class Disturbances:
             The true (β', φ') [rad/s].
         """
         if self.chain is not None:
-            angles, rates = self.chain.measure(stamp_ns, angles, rates)
+            angles, rates, sampled = self.chain.measure(stamp_ns, angles, rates)
+            if self.sensors.stamp == "sample":
+                stamp_ns = sampled[0]
         reading = Reading(stamp_ns, list(angles), list(rates))
         for f in self._acting["sensor"]:
             effect = KINDS[f.kind].measure

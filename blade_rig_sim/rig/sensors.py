@@ -10,13 +10,18 @@ Each angle (β at the flap hinge, φ on the pitch shaft) goes through one chain,
 - **Filter**: none, first order, or a second-order Butterworth at ``cutoff_hz``, discretised at
   the publish period (the rig's analog front end runs at the rate it is published at).
 - **Sampling**: at ``sample_rate_hz`` in sim time (0: every publish); between samples the last
-  sample is held, as a DAQ's register is.
+  sample is held, as a DAQ's register is. Each channel has its own clock: a channel's
+  ``sample_rate_hz`` and ``delay_ms`` other than 0 override the shared ``rig.sensors.*`` ones.
 - **Quantisation**: to the nearest count of an encoder with ``counts_per_rev`` counts
   (a step of 2π/counts rad); 0 is none.
 - **Rates**: from a rate sensor (the true rate with white noise of ``rate_noise_psd``
   [(rad/s)²/Hz]), or by differentiation: (y_k − y_{k−1})/T_s of two successive samples, as a
   rig without rate gyros has them.
-- **Delay**: ``delay_ms``, in whole publish periods, from sampling to publishing.
+- **Delay**: ``delay_ms``, in whole publish periods, from sampling to publishing; one that is not
+  a whole number of periods is refused, in one line naming the two nearest.
+- **Stamp**: ``rig.sensors.stamp`` ``publish`` (the default: the publish's sim time, as the
+  message is sent) or ``sample`` (the sample instant of what it carries, so that a controller
+  sees the age of a delayed, held measurement; both channels must then share one clock).
 
 The defaults are perfect sensors (the chain is not built and nothing changes).
 ``rig.sensors.preset`` names a set of values (:data:`PRESETS`: the documented ``realistic``
@@ -39,13 +44,14 @@ from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
 
 __all__ = ["CHANNELS", "FILTERS", "PRESETS", "RATE_SOURCES", "REALISTIC", "SENSOR_PARAMETERS",
-           "ChannelSpec", "Measurement", "PresetValue", "SensorChain", "SensorSpec"]
+           "STAMPS", "ChannelSpec", "Measurement", "PresetValue", "SensorChain", "SensorSpec"]
 
 
 #: The measured channels, as the joints of ``/joint_states`` name them.
 CHANNELS = JOINTS
 FILTERS = ("none", "first_order", "butterworth")
 RATE_SOURCES = ("sensor", "differentiated")
+STAMPS = ("publish", "sample")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,6 +65,8 @@ class ChannelSpec:
     counts_per_rev: int = 0
     filter: str = "none"
     cutoff_hz: float = 200.0
+    sample_rate_hz: float = 0.0  # this channel's own clock (0: the shared one's)
+    delay_ms: float = 0.0  # and its own delay (0: the shared one)
 
     @property
     def quantum_rad(self) -> float:
@@ -119,8 +127,13 @@ _CHANNEL_KEYS: tuple[tuple[str, ParamValue, str, str, float, float, tuple[str, .
     ("filter", "none", "anti-alias filter of the angle", "", 0.0, 0.0, FILTERS),
     ("cutoff_hz", 200.0, "the filter's −3 dB frequency (below half the publish rate)", "Hz",
      0.0, 1e6, ()),
+    ("sample_rate_hz", 0.0, "this channel's sample rate (0 = `rig.sensors.sample_rate_hz`)",
+     "Hz", 0.0, 1e6, ()),
+    ("delay_ms", 0.0, "this channel's transport delay (0 = `rig.sensors.delay_ms`)", "ms", 0.0,
+     1000.0, ()),
 )
 _SYMBOL = {"flap": "β", "pitch": "φ"}
+
 
 
 def _channel_spec(channel: str, name: str, default: ParamValue, doc: str, unit: str, lo: float,
@@ -148,6 +161,9 @@ SENSOR_PARAMETERS: dict[str, ParamSpec] = {
                   hi=1e6, also=(0.0,)),
         ParamSpec("rig.sensors.delay_ms", 0.0, "transport delay from sampling to publishing "
                   "(whole publish periods)", unit="ms", lo=0.0, hi=1000.0),
+        ParamSpec("rig.sensors.stamp", "publish", "the stamp of a measurement: the publish "
+                  "instant, or the sample instant of what it carries (both channels on one "
+                  "clock)", choices=STAMPS),
         ParamSpec("rig.sensors.seed", 0, "seed of the sensor noise (and of packet loss)",
                   lo=0, hi=2**31 - 1),
     )
@@ -163,6 +179,7 @@ class SensorSpec:
     rates: str = "sensor"
     sample_rate_hz: float = 0.0
     delay_ms: float = 0.0
+    stamp: str = "publish"
     seed: int = 0
 
     @classmethod
@@ -185,12 +202,13 @@ class SensorSpec:
                 value = preset.get(key, spec.default)
             return spec.kind(value)
 
+        shared = {f.name: get(f"rig.sensors.{f.name}") for f in fields(cls)
+                  if f.name not in CHANNELS}
+
         def channel(ch: str) -> ChannelSpec:
             return ChannelSpec(**{f.name: get(f"rig.sensors.{ch}.{f.name}")
                                   for f in fields(ChannelSpec)})
 
-        shared = {f.name: get(f"rig.sensors.{f.name}") for f in fields(cls)
-                  if f.name not in CHANNELS}
         return cls(flap=channel("flap"), pitch=channel("pitch"), **shared)
 
     def channel(self, name: str) -> ChannelSpec:
@@ -252,8 +270,40 @@ class _Filter:
         return y
 
 
-#: One measurement: the angles (β, φ) and their rates (β', φ') [rad, rad/s].
-Measurement = tuple[list[float], list[float]]
+#: One measurement: the angles (β, φ) and their rates (β', φ') [rad, rad/s], and the sim time
+#: [ns] each channel's sample was taken at.
+Measurement = tuple[list[float], list[float], list[int]]
+
+
+class _Clock:
+    """One channel's sampling and delay (its own, or the shared ones), its hold and delay line."""
+
+    def __init__(self, name: str, own: ChannelSpec, shared: SensorSpec, period_s: float) -> None:
+        def setting(field_name: str) -> tuple[float, str]:
+            value = getattr(own, field_name)
+            key = f"rig.sensors.{name}.{field_name}" if value else f"rig.sensors.{field_name}"
+            return float(value or getattr(shared, field_name)), key
+
+        rate, key = setting("sample_rate_hz")
+        if rate and rate * period_s > 1.0 + 1e-9:
+            raise InputError(f"{key} ({rate:g} Hz) cannot exceed the publish rate "
+                             f"({1 / period_s:g} Hz)")
+        delay_ms, key = setting("delay_ms")
+        periods = delay_ms * 1e-3 / period_s
+        self.delay_periods = round(periods)
+        if abs(periods - self.delay_periods) > 1e-6:  # never rounded without a word
+            ms = period_s * 1e3
+            raise InputError(f"{key} = {delay_ms:g} ms is {periods:g} publish periods of "
+                             f"{ms:g} ms; a measurement's delay is a whole number of periods: "
+                             f"{math.floor(periods) * ms:g} or {math.ceil(periods) * ms:g} ms")
+        self.sample_ns = round(1e9 / rate) if rate else 0
+        self.reset()
+
+    def reset(self) -> None:
+        self.next_ns = 0
+        self.held: tuple[float, float, int] | None = None  # angle, rate, when sampled
+        self.last: tuple[int, float] | None = None  # the last sample, for a difference
+        self.line: deque[tuple[float, float, int]] = deque(maxlen=self.delay_periods + 1)
 
 
 class SensorChain:
@@ -271,32 +321,29 @@ class SensorChain:
         self.spec = spec
         self.period_s = period_s
         self.channels = (spec.flap, spec.pitch)
-        if spec.sample_rate_hz and spec.sample_rate_hz * period_s > 1.0 + 1e-9:
-            raise InputError(f"rig.sensors.sample_rate_hz ({spec.sample_rate_hz:g} Hz) cannot "
-                             f"exceed the publish rate ({1 / period_s:g} Hz)")
+        self._clocks = [_Clock(name, c, spec, period_s)
+                        for name, c in zip(CHANNELS, self.channels, strict=True)]
+        if spec.stamp == "sample" and len({(c.sample_ns, c.delay_periods)
+                                           for c in self._clocks}) > 1:
+            raise InputError("rig.sensors.stamp = sample needs one clock for both channels "
+                             "(the same sample_rate_hz and delay_ms): a message has one stamp")
         self._sigma = [math.sqrt(c.noise_psd / (2 * period_s)) for c in self.channels]
         self._rate_sigma = [math.sqrt(c.rate_noise_psd / (2 * period_s))
                             for c in self.channels]
         self._noisy = any(self._sigma) or any(self._rate_sigma)
-        periods = spec.delay_ms * 1e-3 / period_s
-        self.delay_periods = round(periods)
-        if abs(periods - self.delay_periods) > 1e-6:  # never rounded without a word
-            ms = period_s * 1e3
-            raise InputError(f"rig.sensors.delay_ms = {spec.delay_ms:g} ms is {periods:g} "
-                             f"publish periods of {ms:g} ms; a measurement's delay is a whole "
-                             f"number of periods: {math.floor(periods) * ms:g} or "
-                             f"{math.ceil(periods) * ms:g} ms")
-        self._sample_ns = round(1e9 / spec.sample_rate_hz) if spec.sample_rate_hz else 0
         self.reset()
 
+    @property
+    def delay_periods(self) -> int:
+        """The longest channel's delay [publish periods]."""
+        return max(c.delay_periods for c in self._clocks)
+
     def reset(self) -> None:
-        """Start again (a rig reset): fresh filters, no held sample, an empty delay line."""
+        """Start again (a rig reset): fresh filters, no held sample, empty delay lines."""
         self._rng = np.random.default_rng(self.spec.seed)
         self._filters = [_Filter(c, self.period_s) for c in self.channels]
-        self._next_ns = 0
-        self._held: Measurement | None = None
-        self._last_sample: tuple[int, list[float]] | None = None
-        self._line: deque[Measurement] = deque(maxlen=self.delay_periods + 1)
+        for clock in self._clocks:
+            clock.reset()
 
     def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Measurement:
         """What the sensors deliver at sim time ``stamp_ns`` for the true angles and rates.
@@ -312,25 +359,27 @@ class SensorChain:
         """
         t = stamp_ns * 1e-9
         w = self._rng.standard_normal(4).tolist() if self._noisy else [0.0] * 4
-        analog = [f(x + c.bias_rad + c.drift_radps * t + s * n) for f, x, c, s, n in zip(
-            self._filters, angles, self.channels, self._sigma, w[:2], strict=True)]
-        if self._held is None or stamp_ns >= self._next_ns:
-            self._next_ns = stamp_ns + self._sample_ns
-            sampled = [_quantised(x, c.quantum_rad) for x, c in zip(analog, self.channels,
-                                                                     strict=True)]
-            self._held = sampled, self._rates(stamp_ns, sampled, rates, w[2:])
-        self._line.append(self._held)
-        return self._line[0]
+        got: list[tuple[float, float, int]] = []
+        for i, (f, x, c, clock) in enumerate(zip(self._filters, angles, self.channels,
+                                                  self._clocks, strict=True)):
+            analog = f(x + c.bias_rad + c.drift_radps * t + self._sigma[i] * w[i])
+            if clock.held is None or stamp_ns >= clock.next_ns:
+                clock.next_ns = stamp_ns + clock.sample_ns
+                sampled = _quantised(analog, c.quantum_rad)
+                clock.held = (sampled, self._rate(clock, stamp_ns, sampled,
+                                                  rates[i] + self._rate_sigma[i] * w[2 + i]),
+                              stamp_ns)
+            clock.line.append(clock.held)
+            got.append(clock.line[0])
+        return [g[0] for g in got], [g[1] for g in got], [g[2] for g in got]
 
-    def _rates(self, stamp_ns: int, sampled: list[float], rates: list[float],
-               w: list[float]) -> list[float]:
+    def _rate(self, clock: _Clock, stamp_ns: int, sampled: float, sensed: float) -> float:
         if self.spec.rates == "sensor":
-            return [r + s * n for r, s, n in zip(rates, self._rate_sigma, w, strict=True)]
-        last, self._last_sample = self._last_sample, (stamp_ns, sampled)
+            return sensed
+        last, clock.last = clock.last, (stamp_ns, sampled)
         if last is None:
-            return [0.0, 0.0]
-        dt = (stamp_ns - last[0]) * 1e-9
-        return [(y - y0) / dt for y, y0 in zip(sampled, last[1], strict=True)]
+            return 0.0
+        return (sampled - last[1]) / ((stamp_ns - last[0]) * 1e-9)
 
 
 def _quantised(x: float, quantum: float) -> float:
