@@ -229,3 +229,12 @@ def test_a_sheet_line_refuses_numbers_json_cannot_hold_or_no_run_can_take(
     with pytest.raises(InputError, match=needle.replace("+", r"\+")) as refused:
         sheet_of({"output": "o", "runs": [line]}, tmp_path, "sheet.yaml")
     assert len(str(refused.value)) < 200  # no 400-digit echo
+
+
+def test_an_index_line_with_a_controller_on_from_the_start_has_no_before() -> None:
+    from blade_rig_sim.tools.sheet_index import markdown
+
+    entry = {"name": "r", "parameters": {}, "controller": {"type": "pd", "start_time_s": 0.0},
+             "summary": {"mu": 0.1, "mu_pp": 0.2, "class": "static", "mu_pp_before": None,
+                         "mu_pp_after": 0.2}}
+    assert "| – → 0.2 |" in markdown([entry])  # once a TypeError that lost the sheet's index

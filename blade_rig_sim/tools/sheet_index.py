@@ -116,10 +116,16 @@ def markdown(index: list[dict[str, Any]]) -> str:
         ctl = ", ".join(f"{k}={v}" for k, v in (e["controller"] or {}).items()) or "off"
         if e.get("free_running"):
             ctl += " (free-running)"
-        switch = (f"{s['mu_pp_before']:.3g} → {s['mu_pp_after']:.3g}" if "mu_pp_after" in s
-                  else "")
+        switch = (f"{_number(s['mu_pp_before'])} → {_number(s['mu_pp_after'])}"
+                  if "mu_pp_after" in s else "")
         latency = (f"{s['latency_p50_ms']:.2f} / {s['latency_p99_ms']:.2f} ms"
                    if "latency_p99_ms" in s else "")
         rows.append(f"| {e['name']} | {params} | {ctl} | {s.get('mu')} | {s.get('mu_pp')} | "
                     f"{s.get('class', e.get('error'))} | {switch} | {latency} |")
     return "\n".join(rows) + "\n"
+
+
+def _number(value: float | None) -> str:
+    """A number of the index to three figures; – for none (no window before a switch-on at 0)."""
+    return "–" if value is None else f"{value:.3g}"
+
