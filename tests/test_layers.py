@@ -24,7 +24,7 @@ LAYERS: dict[str, set[str]] = {
     "ros": {"model", "stepping", "bags", "rig", "live", "control", "fmi", "scene"},
     "tools": {"model", "stepping", "bags", "rig", "analysis", "report", "live", "ros",
               "control", "fmi", "scene"},
-    "testing": {"analysis", "model", "ros", "tools"},
+    "testing": {"analysis", "bags", "model", "rig", "ros", "tools"},
 }
 #: Below every layer; they import only each other.
 BASE = {"errors", "resources", "files", "network", "protocol", "protocol_tables", "faces"}

@@ -231,6 +231,75 @@ def test_a_sheet_line_refuses_numbers_json_cannot_hold_or_no_run_can_take(
     assert len(str(refused.value)) < 200  # no 400-digit echo
 
 
+def test_a_script_fires_each_step_once_on_its_trigger() -> None:
+    from blade_rig_sim.rig.script import Script, at, on_event, when
+
+    steps = [at(0.5).set(airspeed_mps=13.0),
+             on_event("fault", kind="dropout", phase="start").add_faults(
+                 [{"kind": "packet_loss", "probability": 0.1}]),
+             when(lambda s: s.phi_pp_deg(0.2) < 1.0, name="still").set(theta0_deg=1.0)]
+    script = Script(steps)
+    assert script.event({"event": "fault", "kind": "dropout", "phase": "end"}) == []
+    assert script.event({"event": "fault", "kind": "dropout", "phase": "start"}) == [steps[1]]
+    assert script.event({"event": "fault", "kind": "dropout", "phase": "start"}) == []  # once
+    assert script.sample(0.1, [0.0, 0.05], [0.0, 0.0]) == []  # no 0.2 s window yet: inf
+    assert script.sample(0.3, [0.0, 0.05], [0.0, 0.0]) == [steps[2]]  # φ still: 0° p-p
+    assert script.sample(0.5, [0.0, 0.05], [0.0, 0.0]) == [steps[0]] and script.done
+    assert steps[1].action.parameters["rig.add_faults"].startswith('[{"kind": "packet_loss"')
+    with pytest.raises(InputError, match=r"rig.faults\[0\]: kind must be one of"):
+        at(1.0).add_faults([{"kind": "no_such_kind"}])
+
+
+def test_faults_added_mid_run_leave_the_others_acting() -> None:
+    from tests.test_session import session
+
+    rig, out, wall = session(rig__faults=json.dumps([{"kind": "gust_step", "amplitude_mps": 2.0,
+                                                       "at_s": 0.05}]))
+    for _ in range(100):
+        wall.advance(1e-3)
+        rig.tick()
+    assert rig.set_parameters({"rig.add_faults": json.dumps(
+        [{"kind": "dropout", "for_s": 0.02}])}).ok
+    for _ in range(100):
+        wall.advance(1e-3)
+        rig.tick()
+    faults = [json.loads(e) for e in out.events if '"fault"' in e]
+    assert [(f["kind"], f["phase"]) for f in faults] == [
+        ("gust_step", "start"), ("dropout", "start"), ("dropout", "end")]  # the gust goes on
+    assert faults[1]["t_s"] == pytest.approx(0.1, abs=1.5e-3)
+    assert rig.inputs.airspeed_seen == pytest.approx(14.0)
+    too_many = json.dumps([{"kind": "dropout"}] * 64)
+    refused = rig.set_parameters({"rig.add_faults": too_many})
+    assert not refused.ok and "more than 64" in refused.message
+
+
+@pytest.mark.integration  # the rig, a controller and the script's node beside them
+def test_a_script_steers_a_run_and_the_bag_says_when_the_controller_reacted(
+        blade_rig: Bench) -> None:
+    from blade_rig_sim.testing import assert_reacted, at, events_of, on_event, when
+
+    result = blade_rig.run(
+        {"type": "pd", "kd": 0.0025, "start_time_s": 0.0}, dwell_s=6.0, **FLUTTER,
+        script=[at(1.0).add_faults([{"kind": "gust_w_step", "amplitude_mps": 1.0,
+                                     "for_s": 0.5}]),
+                on_event("fault", kind="gust_w_step", phase="end").add_faults(
+                    [{"kind": "dropout", "for_s": 0.1}]),
+                when(lambda s: s.t_s > 3.0 and s.phi_pp_deg(0.5) < 5.0,
+                     name="settled").set(airspeed_mps=11.5)])
+    assert [(f.name, f.ok) for f in result.script] == [
+        ("at 1 s", True), ("on fault (kind=gust_w_step, phase=end)", True), ("settled", True)]
+    events = events_of(result.bag)
+    starts = {e["kind"]: e["t_s"] for e in events if e["event"] == "fault"
+              and e["phase"] == "start"}
+    assert 1.0 <= starts["gust_w_step"] < 1.5 and starts["dropout"] >= starts["gust_w_step"] + 0.5
+    changed = [e for e in events if e["event"] == "parameters"
+               and e["changes"].get("airspeed_mps") == 11.5]
+    assert len(changed) == 1 and changed[0]["t_s"] >= 3.0
+    took = assert_reacted(result.bag, {"event": "fault", "kind": "gust_w_step", "phase": "start"},
+                          within_ms=20.0)
+    assert 0.0 <= took <= 0.02
+
+
 def test_an_index_line_with_a_controller_on_from_the_start_has_no_before() -> None:
     from blade_rig_sim.tools.sheet_index import markdown
 

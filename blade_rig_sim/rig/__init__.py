@@ -12,7 +12,7 @@ in :mod:`.transport`) act through
 section point, the 3D scene): :mod:`.pictures`; what a run says, to its outputs (:mod:`.outputs`)
 and its bag (:mod:`.own_bag`): :mod:`.broadcast`; its diagnostics: :mod:`.diagnostics`. The rig's
 parameters (:mod:`.parameters`), their changes (:mod:`.changes`) and its command line
-(:mod:`.arguments`).
+(:mod:`.arguments`); a test's script of changes, each when its trigger fires (:mod:`.script`).
 """
 
 from blade_rig_sim.faces import face

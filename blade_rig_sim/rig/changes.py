@@ -32,6 +32,7 @@ class ParameterPlan:
     merged: dict[str, ParamValue]
     settings: RigSettings
     schedule: tuple[faults.Fault, ...] | None  # a new fault list, or None: the list kept
+    added: tuple[faults.Fault, ...]  # faults added to the list from now
     publish_every: int
     chain: SensorChain | None  # the sensors on the (new) publish period
 
@@ -79,7 +80,14 @@ def plan(values: Mapping[str, ParamValue], changes: Mapping[str, object], *,
     schedule = faults.parse(settings.faults, time_s) if "rig.faults" in updates else None
     if schedule is not None:
         disturb.check_faults(schedule)
+    added = faults.parse(settings.add_faults, time_s) if "rig.add_faults" in updates else ()
+    if added:
+        kept = len(schedule if schedule is not None else disturb.schedule.faults)
+        if kept + len(added) > faults.MAX_FAULTS:
+            raise InputError(f"rig.add_faults: {len(added)} faults more than the {kept} of the "
+                             f"list make more than {faults.MAX_FAULTS}")
+        disturb.check_faults(added)
     every = publish_every(settings.publish_rate_hz, dt_s)
     chain = (disturb.chain_for(every * dt_s) if "rig.publish_rate_hz" in updates
              else disturb.chain)
-    return ParameterPlan(updates, merged, settings, schedule, every, chain)
+    return ParameterPlan(updates, merged, settings, schedule, added, every, chain)

@@ -127,6 +127,18 @@ class Disturbances:
         self._apply_airspeed(t_s)
         return events
 
+    def add_faults(self, faults: Sequence[Fault]) -> None:
+        """Faults added to the list (their times absolute); the others go on.
+
+        Their start and end events come as they start and end (:meth:`update`).
+
+        Parameters
+        ----------
+        faults : sequence of Fault
+            The faults, checked (:meth:`check_faults`).
+        """
+        self.schedule.extend(faults)
+
     def update(self, t_ns: int) -> list[dict[str, Any]]:
         """The faults that start and end at sim time ``t_ns`` [ns] (their events), applied.
 
@@ -309,6 +321,17 @@ class Schedule:
             self.active = tuple(f for f, s in zip(self.faults, self._state, strict=True)
                                 if s == "active")
         return started, ended
+
+    def extend(self, faults: Sequence[Fault]) -> None:
+        """More faults, pending until their start.
+
+        Parameters
+        ----------
+        faults : sequence of Fault
+            The faults added.
+        """
+        self.faults += tuple(faults)
+        self._state += ["pending"] * len(faults)
 
     def restart(self) -> None:
         """Sim time starts again at 0 (a reset): the faults run again, from the first."""

@@ -97,6 +97,9 @@ NODE_PARAMETERS: dict[str, ParamSpec] = {
         ParamSpec("rig.faults", "", "faults and disturbances scheduled in sim time: a JSON "
                   "list of {kind, at_s, for_s, …} (the HIL guide); a new list replaces the "
                   "old", runtime=True),
+        ParamSpec("rig.add_faults", "", "faults added from now, the list's others going on "
+                  "(a JSON list as `rig.faults`'s, its times counted from now): a test "
+                  "script's door", runtime=True),
     )
 } | SENSOR_PARAMETERS
 ALL_PARAMETERS = {**PARAMETERS, **NODE_PARAMETERS}
@@ -166,6 +169,7 @@ class RigSettings:
     flush_interval_s: float
     duration_s: float
     faults: str
+    add_faults: str
 
     @classmethod
     def from_values(cls, values: Mapping[str, ParamValue]) -> RigSettings:

@@ -318,6 +318,9 @@ class RigSession:
         if plan.schedule is not None:
             for event in self.disturb.set_faults(plan.schedule, self.stepper.time):
                 self.broadcast.event(event)
+        if plan.added:
+            self.disturb.add_faults(plan.added)
+        if plan.schedule is not None or plan.added:
             self.loop.apply_faults()
 
     def _announce(self, changes: Mapping[str, ParamValue]) -> None:

@@ -197,9 +197,9 @@ def run_node(
     return 0 if node is None else status(node)
 
 
-def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
+def run_beside(make: Callable[[Any], Node | Sequence[Node]], environment: Mapping[str, str],
                keep_going: Callable[[], bool]) -> None:
-    """Spin the node ``make(context)`` builds in this process while ``keep_going()``.
+    """Spin the node (or nodes) ``make(context)`` builds in this process while ``keep_going()``.
 
     The node joins the graph ``environment`` describes (``ROS_DOMAIN_ID``, the discovery range,
     a log folder; the package's Fast DDS profile unless one is named), set while rclpy and the
@@ -209,7 +209,7 @@ def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
     Parameters
     ----------
     make : callable
-        Builds the node in the context it is given.
+        Builds the node, or a sequence of nodes, in the context it is given.
     environment : mapping
         The graph's environment variables.
     keep_going : callable
@@ -227,7 +227,8 @@ def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
         context = Context()
         rclpy.init(context=context, domain_id=int(environment.get("ROS_DOMAIN_ID", "0")),
                    signal_handler_options=SignalHandlerOptions.NO)
-        node = make(context)
+        made = make(context)
+        nodes = [made] if isinstance(made, Node) else list(made)
     finally:
         for key, value in saved.items():
             if value is None:
@@ -235,13 +236,15 @@ def run_beside(make: Callable[[Any], Node], environment: Mapping[str, str],
             else:
                 os.environ[key] = value
     executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    for node in nodes:
+        executor.add_node(node)
     try:
         while keep_going():
             executor.spin_once(timeout_sec=0.05)
     finally:
-        executor.remove_node(node)  # the node goes while its executor and context still stand
-        node.destroy_node()
+        for node in nodes:  # each goes while its executor and context still stand
+            executor.remove_node(node)
+            node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
 

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.model.params import dotted
+from blade_rig_sim.rig.script import Fired, Script, Step
 from blade_rig_sim.tools.runsheet import FIRST_ANSWER_TIMEOUT_S, execute, sheet_of
 from blade_rig_sim.tools.supervisor import Child
 
@@ -69,6 +70,8 @@ class RunResult:
     #: and at what sim time [s].
     ended: str = "duration"
     ended_at_s: float | None = None
+    #: The script's steps that fired (:class:`~blade_rig_sim.rig.script.Fired`), in order.
+    script: tuple[Fired, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -174,7 +177,7 @@ class Bench:
             start_time_s: float = 4.0, dwell_s: float = 12.0, free_running: bool = False,
             name: str | None = None, rig: Mapping[str, Any] | None = None,
             sensors: str | Mapping[str, Any] | None = None,
-            faults: Sequence[Mapping[str, Any]] = (),
+            faults: Sequence[Mapping[str, Any]] = (), script: Sequence[Step] = (),
             first_answer_timeout_s: float = FIRST_ANSWER_TIMEOUT_S,
             deadline_s: float | None = None, **parameters: Any) -> RunResult:
         """Run the rig for ``dwell_s`` of sim time with ``controller`` beside it.
@@ -202,6 +205,11 @@ class Bench:
             (``{"preset": "realistic", "pitch": {"noise_psd": 1e-9}}``); default perfect.
         faults : sequence of mapping
             ``rig.faults``: the faults and disturbances, each ``{"kind": …, "at_s": …}``.
+        script : sequence of Step
+            Changes made as the run goes (:mod:`blade_rig_sim.rig.script`): ``at(t)``,
+            ``on_event(...)`` or ``when(condition)``, each ``.add_faults([...])`` or
+            ``.set(...)``; what fired when is the result's ``script``, and where each acted is
+            in the bag's events.
         first_answer_timeout_s : float
             How long the rig waits for the controller's first answer [s of wall time].
         deadline_s : float, optional
@@ -230,20 +238,28 @@ class Bench:
         if deadline_s is not None:
             line["deadline_s"] = deadline_s
         switch_on = 0.0
-        beside = None
-        if callable(controller):
-            factory = controller
+        watch = Script(script)
+        factory = controller if callable(controller) else None
+        if factory is not None:
             line["controller"] = {"type": "in_process", "start_time_s": start_time_s}
 
-            def beside(rig: Child, deadline: float) -> None:
-                from blade_rig_sim.ros.spinning import run_beside  # rclpy: only when it runs
+        def nodes(context: Any) -> list[Any]:
+            from blade_rig_sim.ros.script_runner import ScriptRunner  # rclpy: when it runs
 
-                run_beside(factory, self.environment,
-                           lambda: rig.running and time.monotonic() < deadline)
-        elif controller is not None:
-            line["controller"] = (dict(controller) if isinstance(controller, Mapping) else
-                                  {"type": "command", "argv": list(controller),
-                                   "start_time_s": start_time_s})
+            made = [factory(context)] if factory is not None else []
+            return made + ([ScriptRunner(watch, context=context)] if script else [])
+
+        def beside(rig: Child, deadline: float) -> None:
+            from blade_rig_sim.ros.spinning import run_beside  # rclpy: only when it runs
+
+            run_beside(nodes, self.environment,
+                       lambda: rig.running and time.monotonic() < deadline)
+
+        if isinstance(controller, Mapping):
+            line["controller"] = dict(controller)
+        elif controller is not None and not callable(controller):
+            line["controller"] = {"type": "command", "argv": list(controller),
+                                  "start_time_s": start_time_s}
         if controller is not None:
             switch_on = float(line["controller"].get("start_time_s", 0.0))
             line["free_running"] = free_running
@@ -258,7 +274,9 @@ class Bench:
         out = self.directory / run_name
         sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
                          f"bench run {run_name}")
-        (entry,) = execute(sheet, self.environment, beside, progress=_terminal())
+        (entry,) = execute(sheet, self.environment,
+                           beside if factory is not None or script else None,
+                           progress=_terminal())
         log = out / f"{run_name}.log"
         warnings = _warnings(log)
         if warnings:  # in the test's captured output, which pytest shows when it fails
@@ -278,7 +296,7 @@ class Bench:
             mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
             latency_p50_ms=summary.get("latency_p50_ms"),
             latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {},
-            start_time_s=switch_on)
+            start_time_s=switch_on, script=tuple(watch.fired))
         self._note(result.line())
         return result
 

@@ -272,9 +272,11 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
     env : mapping, optional
         Added to the environment of the rig and controller processes.
     beside : callable, optional
-        An ``in_process`` controller: ``beside(rig, deadline)``, called once the rig (a
-        :class:`~blade_rig_sim.tools.supervisor.Child`) has started, returns when the rig has
-        ended or at ``deadline`` (``time.monotonic()``); the bench runs the user's node in it.
+        What runs in this process beside each run: ``beside(rig, deadline)``, called once the
+        rig (a :class:`~blade_rig_sim.tools.supervisor.Child`) and its controller have
+        started, returns when the rig has ended or at ``deadline`` (``time.monotonic()``); the
+        bench runs the user's own node (an ``in_process`` controller) and a test's script in
+        it.
     progress : bool, optional
         Show each run's sim time as a progress bar on standard error (default: when that is
         a terminal).
@@ -318,17 +320,16 @@ def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[st
     children = [rig]
     kind = run.controller["type"] if run.controller is not None else None
     controller_log = sheet.output / f"{run.name}-controller.log"
-    if kind == "in_process":
-        assert beside is not None
+    if run.controller is not None and kind != "in_process":
+        children.append(supervisor.start(f"run {run.name}: the controller",
+                                         processes.controller_command(run.controller),
+                                         controller_log, env))
+    if beside is not None:
         try:
             beside(rig, deadline)
         except BaseException:
             supervisor.stop(children)  # the user's node failed: the rig does not outlive it
             raise
-    elif run.controller is not None:
-        children.append(supervisor.start(f"run {run.name}: the controller",
-                                         processes.controller_command(run.controller),
-                                         controller_log, env))
     verdict = _wait(rig, children[1:], deadline, run, log, show)
     codes = supervisor.stop(children)
     final = final_diagnostics(log)
