@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from blade_rig_sim.bags.reader import bag_info, read_bag
-from blade_rig_sim.testing import Bench
+from blade_rig_sim.testing import Bench, events_of
 from tests.rig_harness import next_domain
 
 REPO = Path(__file__).resolve().parent.parent
@@ -49,6 +49,35 @@ runs:
     assert any(m.topic == "/pitch_command_stamped"  # the controller was in it
                for m in read_bag(index[2]["bag"]).messages)
     assert "| lco-pd |" in (tmp_path / "out/index.md").read_text()
+
+
+@pytest.mark.integration  # the rig as a process, the timeline's node in the runner
+def test_a_sheet_lines_timeline_changes_its_run_as_it_goes(tmp_path: Path) -> None:
+    sheet = tmp_path / "sheet.yaml"
+    sheet.write_text(f"""
+output: out
+real_time_factor: 1.0
+defaults: {CASE_A}
+runs:
+  - {{name: steps, airspeed_mps: 9.0, dwell_s: 3.0,
+     rig: {{faults: [{{kind: gust_w_step, amplitude_mps: 0.5, at_s: 0.5, for_s: 0.5}}]}},
+     timeline: [{{at_s: 1.5, set: {{airspeed_mps: 10.0}}}},
+                {{on_event: {{event: fault, kind: gust_w_step, phase: end}},
+                 add_faults: [{{kind: dropout, for_s: 0.2}}]}}]}}
+""")
+    res = blade_rig("runsheet", str(sheet))
+    assert res.returncode == 0, res.stderr
+    (entry,) = json.loads((tmp_path / "out/index.json").read_text())
+    assert sorted((f["name"], f["ok"]) for f in entry["timeline"]) == [
+        ("at 1.5 s", True), ("on fault (kind=gust_w_step, phase=end)", True)]
+    events = events_of(Path(entry["bag"]))
+    faults = {(e["kind"], e["phase"]): e["t_s"] for e in events if e["event"] == "fault"}
+    assert faults[("gust_w_step", "end")] <= faults[("dropout", "start")]  # one led to the other
+    assert faults[("dropout", "end")] == pytest.approx(faults[("dropout", "start")] + 0.2,
+                                                       abs=2e-3)
+    (changed,) = [e for e in events if e["event"] == "parameters"
+                  and e["changes"].get("airspeed_mps") == 10.0]
+    assert 1.5 <= changed["t_s"] < entry["dwell_s"]
 
 
 @pytest.mark.integration

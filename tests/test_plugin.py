@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import textwrap
 from pathlib import Path
 
@@ -220,13 +221,23 @@ def test_a_taken_domain_is_refused_in_one_line(pytester: pytest.Pytester) -> Non
     ("first_answer_timeout_s", float("nan"), "first_answer_timeout_s must be a finite"),
     ("deadline_s", 0.5, "deadline_s must be a finite number ≥ 1 and ≤ 1e+06, got 0.5"),
     ("dwell_s", 10**400, "dwell_s must be a finite number, got inf"),
+    ("timeline", [], "run r: timeline: a list of 1 to 64 steps"),
+    ("timeline", [{"at_s": 1.0}], "timeline[1]: one of at_s or on_event, and one of set or"),
+    ("timeline", [{"at_s": -1.0, "set": {"airspeed_mps": 12.0}}], "at_s must be a sim time"),
+    ("timeline", [{"at_s": 1.0, "set": {"case": "B"}}],
+     "timeline[1]: case is not a parameter the rig changes as it runs"),
+    ("timeline", [{"at_s": 1.0, "set": {"airspeed_mps": -3.0}}],
+     "timeline[1]: parameter 'airspeed_mps': -3 m/s is outside"),
+    ("timeline", [{"on_event": {"kind": "dropout"}, "add_faults": []}],
+     "on_event is a mapping with the event's name"),
+    ("timeline", [{"at_s": 1.0, "add_faults": [{"kind": "nope"}]}], "kind must be one of"),
 ])
 def test_a_sheet_line_refuses_numbers_json_cannot_hold_or_no_run_can_take(
         tmp_path: Path, field: str, value: object, needle: str) -> None:
     from blade_rig_sim.tools.runsheet import sheet_of
 
     line = {"name": "r", "dwell_s": 2.0, field: value}
-    with pytest.raises(InputError, match=needle.replace("+", r"\+")) as refused:
+    with pytest.raises(InputError, match=re.escape(needle)) as refused:
         sheet_of({"output": "o", "runs": [line]}, tmp_path, "sheet.yaml")
     assert len(str(refused.value)) < 200  # no 400-digit echo
 
@@ -248,6 +259,8 @@ def test_a_script_fires_each_step_once_on_its_trigger() -> None:
     assert steps[1].action.parameters["rig.add_faults"].startswith('[{"kind": "packet_loss"')
     with pytest.raises(InputError, match=r"rig.faults\[0\]: kind must be one of"):
         at(1.0).add_faults([{"kind": "no_such_kind"}])
+    with pytest.raises(InputError, match="script: airspeed is not a parameter the rig changes"):
+        at(1.0).set(airspeed=13.0)  # a typo the rig would ignore is refused before any run
 
 
 def test_faults_added_mid_run_leave_the_others_acting() -> None:

@@ -7,7 +7,9 @@ phase="start")``) or a condition on the run's state (:func:`when`, a callable gi
 then on (``.add_faults([...])``, through ``rig.add_faults``: the list's others go on) or runtime
 parameters set (``.set(airspeed_mps=13.0)``). Each step fires once, the first time its trigger
 holds; :class:`Script` says which steps are due as the states and events come, and keeps what
-fired when (:class:`Fired`).
+fired when (:class:`Fired`). A run sheet's line writes the same steps as data
+(:func:`timeline`): ``{at_s: 4.0, set: {airspeed_mps: 12.0}}``, ``{on_event: {event: fault,
+kind: dropout, phase: start}, add_faults: [...]}``.
 
 A step acts through the rig's parameters, so it lands at the publish after the rig took the
 request: its ``parameters`` or ``fault`` event in the bag has the exact sim time it acted at.
@@ -22,9 +24,18 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from blade_rig_sim.errors import ConfigError, InputError
+from blade_rig_sim.model.parameter_files import flatten
 from blade_rig_sim.rig.faults import parse, text_of
+from blade_rig_sim.rig.parameters import ALL_PARAMETERS
 
-__all__ = ["Action", "Fired", "RunState", "Script", "Step", "Trigger", "at", "on_event", "when"]
+__all__ = ["MAX_STEPS", "Action", "Fired", "RunState", "Script", "Step", "Trigger", "at",
+           "on_event", "timeline", "when"]
+
+#: The most steps one run's script takes.
+MAX_STEPS = 64
+_FAULT_LISTS = ("rig.faults", "rig.add_faults")  # parameters that take a list of faults
+_TRIGGERS, _ACTIONS = {"at_s", "on_event"}, {"set", "add_faults"}  # a timeline entry's keys
 
 
 @dataclass
@@ -110,9 +121,7 @@ class Trigger:
         faults : sequence of mapping
             The faults.
         """
-        text = text_of([dict(f) for f in faults])
-        parse(text)  # a bad list is refused here, in one line, before any run
-        return Step(self, Action({"rig.add_faults": text}))
+        return Step(self, Action.of({"rig.add_faults": [dict(f) for f in faults]}))
 
     def set(self, **parameters: Any) -> Step:
         """The step that sets runtime parameters (dots written ``__``).
@@ -122,7 +131,7 @@ class Trigger:
         **parameters
             The parameters' new values.
         """
-        return Step(self, Action({k.replace("__", "."): v for k, v in parameters.items()}))
+        return Step(self, Action.of({k.replace("__", "."): v for k, v in parameters.items()}))
 
 
 @dataclass(frozen=True)
@@ -130,6 +139,41 @@ class Action:
     """What a step does: runtime parameters set on the rig (faults added through one)."""
 
     parameters: Mapping[str, Any]
+
+    @classmethod
+    def of(cls, parameters: Mapping[str, Any], where: str = "script") -> Action:
+        """Runtime parameters checked as the rig declares them, before any run starts.
+
+        A fault list (``rig.faults``, ``rig.add_faults``) may be given as the list itself.
+
+        Parameters
+        ----------
+        parameters : mapping
+            Dotted parameter names and their values.
+        where : str, optional
+            What names the step in an error.
+
+        Raises
+        ------
+        InputError
+            In one line, naming the parameter: one the rig does not have or does not change
+            as it runs, or a value it would refuse.
+        """
+        if not parameters:
+            raise InputError(f"{where}: sets nothing")
+        checked: dict[str, Any] = {}
+        for key, value in parameters.items():
+            spec = ALL_PARAMETERS.get(key)
+            if spec is None or not spec.runtime:
+                raise InputError(f"{where}: {key} is not a parameter the rig changes as it runs")
+            listed = key in _FAULT_LISTS and isinstance(value, list)
+            try:
+                checked[key] = spec.validate(text_of(value) if listed else value)
+            except ConfigError as exc:
+                raise InputError(f"{where}: {exc}") from None
+            if key in _FAULT_LISTS:
+                parse(str(checked[key]))  # a bad list is refused here, in one line
+        return cls(checked)
 
     def describe(self) -> str:
         """The action in a few words."""
@@ -195,6 +239,53 @@ def when(condition: Callable[[RunState], bool], name: str = "") -> Trigger:
         What the condition is, for the result.
     """
     return Trigger(condition=condition, name=name or getattr(condition, "__name__", "when"))
+
+
+def timeline(entries: object, where: str) -> tuple[Step, ...]:
+    """A run sheet's ``timeline``: its steps, each checked, in one line for anything amiss.
+
+    Each entry has one trigger, ``at_s`` (a sim time [s]) or ``on_event`` (the event's name
+    and the fields it must have), and one action, ``set`` (runtime parameters, nested or
+    dotted) or ``add_faults`` (a ``rig.faults`` list, its times counted from then).
+
+    Parameters
+    ----------
+    entries : object
+        The line's ``timeline``, as YAML gives it.
+    where : str
+        What names the line in an error.
+    """
+    if not isinstance(entries, list) or not 0 < len(entries) <= MAX_STEPS:
+        raise InputError(f"{where}: a list of 1 to {MAX_STEPS} steps")
+    steps = []
+    for i, entry in enumerate(entries, 1):
+        here = f"{where}[{i}]"
+        keys = set(entry) if isinstance(entry, dict) else set()
+        if not isinstance(entry, dict) or len(keys) != 2 or not (
+                len(keys & _TRIGGERS) == 1 and len(keys & _ACTIONS) == 1):
+            raise InputError(f"{here}: one of at_s or on_event, and one of set or add_faults")
+        if "at_s" in entry:
+            t_s = entry["at_s"]
+            if isinstance(t_s, bool) or not isinstance(t_s, int | float) or not (
+                    math.isfinite(t_s) and t_s >= 0):
+                raise InputError(f"{here}: at_s must be a sim time, a number >= 0 [s]")
+            trigger = at(t_s)
+        else:
+            match = entry["on_event"]
+            if not (isinstance(match, dict) and isinstance(match.get("event"), str)
+                    and all(isinstance(k, str) for k in match)):
+                raise InputError(f"{here}: on_event is a mapping with the event's name (event) "
+                                 "and the fields it must have")
+            trigger = on_event(**match)
+        if "set" in entry:
+            if not isinstance(entry["set"], dict):
+                raise InputError(f"{here}: set is a mapping of runtime parameters")
+            steps.append(Step(trigger, Action.of(flatten(entry["set"]), here)))
+        elif not isinstance(entry["add_faults"], list):
+            raise InputError(f"{here}: add_faults is a list of faults, as rig.faults")
+        else:
+            steps.append(Step(trigger, Action.of({"rig.add_faults": entry["add_faults"]}, here)))
+    return tuple(steps)
 
 
 class Script:

@@ -17,16 +17,14 @@ from __future__ import annotations
 import itertools
 import math
 import sys
-import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from blade_rig_sim.model.params import dotted
-from blade_rig_sim.rig.script import Fired, Script, Step
+from blade_rig_sim.rig.script import Fired, Step
 from blade_rig_sim.tools.runsheet import FIRST_ANSWER_TIMEOUT_S, execute, sheet_of
-from blade_rig_sim.tools.supervisor import Child
 
 __all__ = ["Bench", "NodeFactory", "RunError", "RunResult", "assert_suppressed"]
 
@@ -238,22 +236,9 @@ class Bench:
         if deadline_s is not None:
             line["deadline_s"] = deadline_s
         switch_on = 0.0
-        watch = Script(script)
         factory = controller if callable(controller) else None
         if factory is not None:
             line["controller"] = {"type": "in_process", "start_time_s": start_time_s}
-
-        def nodes(context: Any) -> list[Any]:
-            from blade_rig_sim.ros.script_runner import ScriptRunner  # rclpy: when it runs
-
-            made = [factory(context)] if factory is not None else []
-            return made + ([ScriptRunner(watch, context=context)] if script else [])
-
-        def beside(rig: Child, deadline: float) -> None:
-            from blade_rig_sim.ros.spinning import run_beside  # rclpy: only when it runs
-
-            run_beside(nodes, self.environment,
-                       lambda: rig.running and time.monotonic() < deadline)
 
         if isinstance(controller, Mapping):
             line["controller"] = dict(controller)
@@ -274,8 +259,9 @@ class Bench:
         out = self.directory / run_name
         sheet = sheet_of({"output": str(out), "runs": [line]}, self.directory,
                          f"bench run {run_name}")
+        sheet = replace(sheet, runs=[replace(sheet.runs[0], timeline=tuple(script))])
         (entry,) = execute(sheet, self.environment,
-                           beside if factory is not None or script else None,
+                           None if factory is None else lambda context: [factory(context)],
                            progress=_terminal())
         log = out / f"{run_name}.log"
         warnings = _warnings(log)
@@ -296,7 +282,8 @@ class Bench:
             mu_pp_before=summary.get("mu_pp_before"), mu_pp_after=summary.get("mu_pp_after"),
             latency_p50_ms=summary.get("latency_p50_ms"),
             latency_p99_ms=summary.get("latency_p99_ms"), counts=summary.get("counts") or {},
-            start_time_s=switch_on, script=tuple(watch.fired))
+            start_time_s=switch_on,
+            script=tuple(Fired(**fired) for fired in entry.get("timeline", ())))
         self._note(result.line())
         return result
 

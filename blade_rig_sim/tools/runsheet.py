@@ -32,6 +32,19 @@ the list itself; the rig takes it as JSON). For a run with a controller the inde
 gives μ_pp before switch-on and after it, and the run's command-to-state latency from the rig's
 final diagnostics.
 
+A line's ``timeline`` changes its run as it goes: each step a trigger (``at_s``, a sim time;
+``on_event``, an event of the rig's) and an action (``set``: runtime parameters; ``add_faults``:
+faults added from then, the list's others going on)::
+
+      - {name: u11-steps, airspeed_mps: 11.0, dwell_s: 12.0,
+         timeline: [{at_s: 4.0, set: {airspeed_mps: 12.0}},
+                    {on_event: {event: fault, kind: gust_w_1cos, phase: end},
+                     add_faults: [{kind: dropout, for_s: 0.1}]}]}
+
+The runner carries the steps out beside the run (:mod:`blade_rig_sim.rig.script`); the index
+says what fired, when, and what the rig answered (``timeline``), and the bag has the exact sim
+time each acted at (its ``parameters`` and ``fault`` events).
+
 Every run ends: at its duration, at divergence, when its controller has not answered within
 ``first_answer_timeout_s`` (a line's own, default :data:`FIRST_ANSWER_TIMEOUT_S`), when its
 controller exits before the rig, or at its wall-clock ``deadline_s`` (a line's own, default
@@ -44,10 +57,11 @@ signal to the runner, stops everything that was started, grandchildren included.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +75,7 @@ from blade_rig_sim.protocol import ENDINGS, PROGRESS_PREFIX
 from blade_rig_sim.resources import default_config_path
 from blade_rig_sim.rig import faults
 from blade_rig_sim.rig.parameters import NODE_PARAMETERS, check_rig_values
+from blade_rig_sim.rig.script import Script, Step, timeline
 from blade_rig_sim.tools import documents, processes
 from blade_rig_sim.tools.sheet_index import final_diagnostics, finite_number, markdown, summary
 from blade_rig_sim.tools.supervisor import Child, Supervisor
@@ -87,7 +102,7 @@ SLOWEST_PACE = 0.05
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a sheet: its name, dwell [s], parameters and controller."""
+    """One run of a sheet: its name, dwell [s], parameters, controller and timeline."""
 
     name: str
     dwell_s: float
@@ -96,6 +111,7 @@ class Run:
     free_running: bool = False
     first_answer_timeout_s: float = FIRST_ANSWER_TIMEOUT_S
     deadline_s: float | None = None  # wall time; None: :func:`deadline_s`
+    timeline: tuple[Step, ...] = ()  # changes made as the run goes
 
 
 @dataclass(frozen=True)
@@ -171,6 +187,8 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
         if deadline is not None:
             deadline = documents.number(deadline, f"{path}: run {name}: deadline_s",
                                         minimum=1.0, maximum=1e6)
+        steps = (timeline(item.pop("timeline"), f"{path}: run {name}: timeline")
+                 if "timeline" in item else ())
         params = {**defaults, **flatten(item)}
         try:
             checked = validate_values({**base_values, **params})
@@ -180,7 +198,7 @@ def sheet_of(doc: object, base: Path, path: str) -> Sheet:
         params = {k: checked[k] for k in params}  # typed as the rig declares them
         if any(r.name == name for r in runs):
             raise InputError(f"{path}: run name {name!r} is used twice")
-        runs.append(Run(name, dwell, params, ctl, free, answer, deadline))
+        runs.append(Run(name, dwell, params, ctl, free, answer, deadline, steps))
     output = documents.path(base, doc["output"], f"{path}: output")
     if output.exists():
         raise InputError(f"{output} exists already; a run sheet never overwrites")
@@ -261,7 +279,7 @@ def deadline_s(sheet: Sheet, run: Run) -> float:
 
 
 def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
-            beside: Callable[[Child, float], None] | None = None,
+            nodes: Callable[[Any], list[Any]] | None = None,
             progress: bool | None = None) -> list[dict[str, Any]]:
     """Run every line of the sheet; write and return the index.
 
@@ -271,12 +289,11 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
         The checked sheet (:func:`load_sheet`).
     env : mapping, optional
         Added to the environment of the rig and controller processes.
-    beside : callable, optional
-        What runs in this process beside each run: ``beside(rig, deadline)``, called once the
-        rig (a :class:`~blade_rig_sim.tools.supervisor.Child`) and its controller have
-        started, returns when the rig has ended or at ``deadline`` (``time.monotonic()``); the
-        bench runs the user's own node (an ``in_process`` controller) and a test's script in
-        it.
+    nodes : callable, optional
+        The caller's nodes for each run, spun in this process beside it: ``nodes(context)``
+        builds them in the rclpy context it is given, once the rig and its controller have
+        started; they go when the rig has ended or at the run's deadline. The bench runs the
+        user's own node (an ``in_process`` controller) so.
     progress : bool, optional
         Show each run's sim time as a progress bar on standard error (default: when that is
         a terminal).
@@ -286,7 +303,7 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
     list of dict
         The index: one entry a run, as ``index.json`` holds it.
     """
-    if beside is None and any(r.controller and r.controller["type"] == "in_process"
+    if nodes is None and any(r.controller and r.controller["type"] == "in_process"
                               for r in sheet.runs):
         raise InputError("an in_process controller is run by the bench (Bench.run with a node "
                          "factory), not from a run sheet")
@@ -296,7 +313,7 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
     try:
         with Supervisor() as supervisor:
             for run in sheet.runs:
-                entry = _execute_run(supervisor, sheet, run, env, beside, show)
+                entry = _execute_run(supervisor, sheet, run, env, nodes, show)
                 index.append(entry)
                 result = entry["summary"] or {"error": entry["error"]}
                 print(json.dumps({"run": run.name, "ended": entry["ended"], **result}),
@@ -308,7 +325,7 @@ def execute(sheet: Sheet, env: Mapping[str, str] | None = None,
 
 
 def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[str, str] | None,
-                 beside: Callable[[Child, float], None] | None,
+                 nodes: Callable[[Any], list[Any]] | None,
                  show: bool) -> dict[str, Any]:
     """One line of the sheet, from the rig's start to its index entry."""
     log = sheet.output / f"{run.name}.log"
@@ -324,9 +341,10 @@ def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[st
         children.append(supervisor.start(f"run {run.name}: the controller",
                                          processes.controller_command(run.controller),
                                          controller_log, env))
-    if beside is not None:
+    script = Script(run.timeline)
+    if nodes is not None or run.timeline:
         try:
-            beside(rig, deadline)
+            _spin_beside(rig, deadline, nodes, script, env)
         except BaseException:
             supervisor.stop(children)  # the user's node failed: the rig does not outlive it
             raise
@@ -350,9 +368,25 @@ def _execute_run(supervisor: Supervisor, sheet: Sheet, run: Run, env: Mapping[st
     }.get(ended)
     if error is not None:
         entry["error"] = error
+    if run.timeline:
+        entry["timeline"] = [asdict(fired) for fired in script.fired]
     if ended in ("duration", "diverged"):
         entry["summary"] = summary(sheet.output / run.name, run.controller, final)
     return entry
+
+
+def _spin_beside(rig: Child, deadline: float, nodes: Callable[[Any], list[Any]] | None,
+                 script: Script, env: Mapping[str, str] | None) -> None:
+    """The caller's nodes and the run's script, spun here until the rig ends or the deadline."""
+    from blade_rig_sim.ros.script_runner import ScriptRunner  # rclpy: only when a run needs it
+    from blade_rig_sim.ros.spinning import run_beside
+
+    def made(context: Any) -> list[Any]:
+        runner = [ScriptRunner(script, context=context)] if script.steps else []
+        return [*(nodes(context) if nodes is not None else []), *runner]
+
+    run_beside(made, {**os.environ, **(env or {})},
+               lambda: rig.running and time.monotonic() < deadline)
 
 
 #: How a rig's exit status names its ending (:data:`~blade_rig_sim.protocol.ENDINGS`).
