@@ -36,6 +36,8 @@ __all__ = [
     "EVENTS_TOPIC",
     "EVENT_QOS",
     "HARDWARE_ID",
+    "INSTRUMENTS",
+    "INSTRUMENT_JOINTS",
     "JOINTS",
     "JOINT_STATES",
     "LATCHED_QOS",
@@ -177,6 +179,13 @@ TRUTH_AIRSPEED = Topic(
     "joints `airspeed`, `gust_w`, `phi_a`: position U and the vertical gust w [m/s] as the "
     "blade sees them (the set points and the gusts) and the freeplay half-width φ_a [rad] (as "
     "a fault grows it), at every publish, when sensors or faults are set", optional=True)
+#: What the rig's other instruments read (the pitot, the servo's position sensor).
+INSTRUMENTS = Topic(
+    "/blade_rig/instruments", "sensor_msgs/msg/JointState", "out", "stream",
+    "joints `airspeed`, `theta_con`: position U [m/s] as the pitot reads it and θ_con [rad] as "
+    "the servo's position sensor reads it (`rig.sensors.airspeed.*`, `rig.sensors.servo.*`: "
+    "the truth unless those are set), at every publish, when sensors or faults are set",
+    optional=True)
 AERO = Topic(
     "/aero/coefficients", "sensor_msgs/msg/JointState", "out", "stream",
     "joints `strip_1`…`strip_N`, `section`: position α [rad] (section: span mean); velocity "
@@ -227,8 +236,8 @@ POINCARE = Topic(
     optional=True)
 
 TOPICS: tuple[Topic, ...] = (JOINT_STATES, AERO, PITCH_APPLIED, CLOCK, TRUTH_JOINT_STATES,
-                             TRUTH_AIRSPEED, POINCARE, SCENE, DIAGNOSTICS, CONFIG, EVENTS,
-                             SWASHPLATE, PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
+                             TRUTH_AIRSPEED, INSTRUMENTS, POINCARE, SCENE, DIAGNOSTICS, CONFIG,
+                             EVENTS, SWASHPLATE, PITCH_COMMAND, STAMPED_COMMAND, AIRSPEED)
 BY_NAME = {t.name: t for t in TOPICS}
 #: The three JointState streams, in the order of a sample's messages, and /clock.
 SAMPLE_TOPICS = (JOINT_STATES.name, AERO.name, PITCH_APPLIED.name, CLOCK.name)
@@ -238,6 +247,7 @@ ONCE_TOPICS = frozenset({CLOCK.name, POINCARE.name})
 #: A sample's topics besides, on a rig with sensors or faults set.
 TRUTH_TOPICS = (TRUTH_JOINT_STATES.name, TRUTH_AIRSPEED.name)
 AIRSPEED_JOINTS = ("airspeed", "gust_w", "phi_a")
+INSTRUMENT_JOINTS = ("airspeed", "theta_con")
 COMMAND_TOPICS = frozenset(t.name for t in TOPICS if t.direction == "in")
 #: The rig node's name: its services and parameters are under ``/rig_node/``.
 NODE_NAME = "rig_node"

@@ -5,7 +5,8 @@ each tick does and how the run ends, :mod:`.turns` whose turn it is in lockstep,
 :mod:`.pacing` keeps sim time to the wall clock. Commands are judged (:mod:`.commands`) and taken
 at their doors (:mod:`.intake`); every counter and warning is a finding (:mod:`.findings`). The
 one writer of the kernel's inputs is :mod:`.inputs`, with the pitch law (:mod:`.pitch`) through
-the servo (:mod:`.servo`). Sensors (:mod:`.sensors`) and faults (:mod:`.faults`; the gust models in
+the servo (:mod:`.servo`). Sensors (:mod:`.sensors`; the pitot and the servo's position
+sensor beside them: :mod:`.instruments`) and faults (:mod:`.faults`; the gust models in
 :mod:`.gusts`, the stateful sensor errors in :mod:`.sensor_errors`, the bus to ``/joint_states``
 in :mod:`.transport`) act through
 :mod:`.disturbances`. A sample and its encoding: :mod:`.samples`; what the rig draws of it (the

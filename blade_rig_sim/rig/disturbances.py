@@ -277,6 +277,22 @@ class Disturbances:
         return self.wire.pass_on(None if reading.lost else reading,
                                  [(f, e) for f, e in acting if e is not None])
 
+    def read_instruments(self, airspeed_mps: float, theta_con_rad: float) -> list[float]:
+        """What the pitot and the servo's position sensor read: [U m/s, θ_con rad].
+
+        The truth when the sensors are perfect (:mod:`.instruments`).
+
+        Parameters
+        ----------
+        airspeed_mps : float
+            The airspeed the blade sees [m/s].
+        theta_con_rad : float
+            The servo's position θ_con [rad].
+        """
+        if self.chain is None:
+            return [airspeed_mps, theta_con_rad]
+        return self.chain.instruments.read(airspeed_mps, theta_con_rad)
+
 
 class Schedule:
     """Which faults of a list are active as sim time goes, and when each starts and ends.

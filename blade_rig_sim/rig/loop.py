@@ -214,9 +214,11 @@ class Loop:
             return None if sample is None else (sample, True)
         j = sample.joints
         readings = self.disturb.measure(sample.stamp_ns, j.position, j.velocity)
+        airspeed = self.stepper.input("airspeed_mps")
         measured = self.encoder.measured(
-            sample, readings, self.stepper.input("airspeed_mps"),
-            self.stepper.input("gust_w_mps"), math.radians(self.disturb.phi_a_deg))
+            sample, readings, airspeed, self.stepper.input("gust_w_mps"),
+            math.radians(self.disturb.phi_a_deg),
+            self.disturb.read_instruments(airspeed, sample.pitch.position[0]))
         return measured, any(r.stamp_ns == sample.stamp_ns for r in readings)
 
     def apply_faults(self) -> None:

@@ -5,8 +5,9 @@ A :class:`RigSample` is a step's three JointState streams
 bag records, encoded once by :class:`SampleEncoder` (Python floats from the start: a handful of
 numbers a step, where numpy's per-call overhead was a quarter of the 1 kHz budget). A step with any
 non-finite value is never a sample. On a rig with sensors or faults, :meth:`SampleEncoder.measured`
-puts what the sensors measured on ``/joint_states`` (or nothing, for a lost message) and the truth
-on :data:`~blade_rig_sim.protocol.TRUTH_TOPICS`.
+puts what the sensors measured on ``/joint_states`` (or nothing, for a lost message), the truth
+on :data:`~blade_rig_sim.protocol.TRUTH_TOPICS` and what the instruments read on
+:data:`~blade_rig_sim.protocol.INSTRUMENTS`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from typing import Any
 from blade_rig_sim.bags import cdr
 from blade_rig_sim.protocol import (
     AIRSPEED_JOINTS,
+    INSTRUMENT_JOINTS,
+    INSTRUMENTS,
     JOINTS,
     ONCE_TOPICS,
     PITCH_JOINTS,
@@ -129,7 +132,7 @@ class SampleEncoder:
 
     @staticmethod
     def measured(sample: RigSample, readings: Sequence[Reading], airspeed_mps: float,
-                 gust_w_mps: float, phi_a_rad: float) -> RigSample:
+                 gust_w_mps: float, phi_a_rad: float, instruments: Values) -> RigSample:
         """``sample`` with ``/joint_states`` as measured: one message a reading, or none.
 
         The truth beside it: the true joint states, and the airspeed U and vertical gust w
@@ -147,6 +150,8 @@ class SampleEncoder:
             The vertical gust w [m/s] it is published with.
         phi_a_rad : float
             The freeplay half-width φ_a [rad] (a growing freeplay's, as it grows).
+        instruments : list of float
+            What the pitot and the servo's position sensor read: [U m/s, θ_con rad].
         """
         truth, rest = sample.messages[0][1], sample.messages[1:]
         effort = sample.joints.effort
@@ -154,8 +159,10 @@ class SampleEncoder:
             r.angles, r.rates, effort))) for r in readings)
         airspeed = _encoded(sample.stamp_ns, AIRSPEED_JOINTS,
                             JointValues([airspeed_mps, gust_w_mps, phi_a_rad], [], []))
+        read = _encoded(sample.stamp_ns, INSTRUMENT_JOINTS, JointValues(instruments, [], []))
         return RigSample(sample.stamp_ns, sample.joints, sample.aero, sample.pitch,
-                         (*measured, *rest, *zip(TRUTH_TOPICS, (truth, airspeed), strict=True)))
+                         (*measured, *rest, *zip(TRUTH_TOPICS, (truth, airspeed), strict=True),
+                          (INSTRUMENTS.name, read)))
 
 
 def _encoded(stamp_ns: int, names: Sequence[str], v: JointValues) -> bytes:

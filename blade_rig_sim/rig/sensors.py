@@ -23,7 +23,9 @@ Each angle (β at the flap hinge, φ on the pitch shaft) goes through one chain,
   message is sent) or ``sample`` (the sample instant of what it carries, so that a controller
   sees the age of a delayed, held measurement; both channels must then share one clock).
 
-The defaults are perfect sensors (the chain is not built and nothing changes).
+The instruments beside the angles (a pitot, the servo's position sensor) are
+:mod:`.instruments`'; the chain reads them too. The defaults are perfect sensors (the chain is
+not built and nothing changes).
 ``rig.sensors.preset`` names a set of values (:data:`PRESETS`: the documented ``realistic``
 rig); a ``rig.sensors.*`` value other than its default overrides the preset's. The rig's
 parameters for it are :data:`SENSOR_PARAMETERS`.
@@ -42,6 +44,12 @@ import numpy as np
 from blade_rig_sim.errors import InputError
 from blade_rig_sim.model.parameter_table import ParamSpec, ParamValue
 from blade_rig_sim.protocol import JOINTS
+from blade_rig_sim.rig.instruments import (
+    INSTRUMENT_PARAMETERS,
+    Instruments,
+    InstrumentSpec,
+    quantised,
+)
 
 __all__ = ["CHANNELS", "FILTERS", "PRESETS", "RATE_SOURCES", "REALISTIC", "SENSOR_PARAMETERS",
            "STAMPS", "ChannelSpec", "Measurement", "PresetValue", "SensorChain", "SensorSpec"]
@@ -107,6 +115,14 @@ REALISTIC = (
     PresetValue("rig.sensors.sample_rate_hz", 1000.0, "the DAQ's 1 kHz frame"),
     PresetValue("rig.sensors.delay_ms", 1.0,
                 "one DAQ frame between sampling and the sample on the bus"),
+    PresetValue("rig.sensors.airspeed.lag_s", 0.02,
+                "a pitot-static probe on 1 m of 1.6 mm tubing to a differential pressure "
+                "transducer: τ ≈ 20 ms"),
+    PresetValue("rig.sensors.airspeed.noise_psd", 2e-5,
+                "the transducer's noise: 0.1 m/s rms over a 500 Hz band, (0.1 m/s)² / 500 Hz"),
+    PresetValue("rig.sensors.servo.counts_per_rev", 36864,
+                "a 12-bit readout of the actuator's LVDT over ±20° of pitch: 40°/4096 = "
+                "0.0098° a count"),
 )
 #: Named sensor sets: the rig's values for each (``perfect`` is the defaults).
 PRESETS: dict[str, dict[str, ParamValue]] = {
@@ -167,15 +183,16 @@ SENSOR_PARAMETERS: dict[str, ParamSpec] = {
         ParamSpec("rig.sensors.seed", 0, "seed of the sensor noise (and of packet loss)",
                   lo=0, hi=2**31 - 1),
     )
-}
+} | INSTRUMENT_PARAMETERS
 
 
 @dataclass(frozen=True, kw_only=True)
 class SensorSpec:
-    """Both channels' sensors and what they share (rates, sampling, delay, seed)."""
+    """Both channels' sensors, what they share (rates, sampling, delay, seed), the instruments."""
 
     flap: ChannelSpec = field(default_factory=ChannelSpec)
     pitch: ChannelSpec = field(default_factory=ChannelSpec)
+    instruments: InstrumentSpec = field(default_factory=InstrumentSpec)
     rates: str = "sensor"
     sample_rate_hz: float = 0.0
     delay_ms: float = 0.0
@@ -203,13 +220,14 @@ class SensorSpec:
             return spec.kind(value)
 
         shared = {f.name: get(f"rig.sensors.{f.name}") for f in fields(cls)
-                  if f.name not in CHANNELS}
+                  if f.name not in (*CHANNELS, "instruments")}
 
         def channel(ch: str) -> ChannelSpec:
             return ChannelSpec(**{f.name: get(f"rig.sensors.{ch}.{f.name}")
                                   for f in fields(ChannelSpec)})
 
-        return cls(flap=channel("flap"), pitch=channel("pitch"), **shared)
+        return cls(flap=channel("flap"), pitch=channel("pitch"),
+                   instruments=InstrumentSpec.from_values(get), **shared)
 
     def channel(self, name: str) -> ChannelSpec:
         """One channel's sensor, by its joint's name.
@@ -224,12 +242,13 @@ class SensorSpec:
 
     @property
     def perfect(self) -> bool:
-        """Whether these sensors measure the true state exactly, at every publish."""
+        """Whether these sensors and instruments read the truth exactly, at every publish."""
         def ideal(c: ChannelSpec) -> bool:
             return c == ChannelSpec(cutoff_hz=c.cutoff_hz)
 
         return (ideal(self.flap) and ideal(self.pitch) and self.rates == "sensor"
-                and self.sample_rate_hz == 0.0 and self.delay_ms == 0.0)
+                and self.sample_rate_hz == 0.0 and self.delay_ms == 0.0
+                and self.instruments.perfect)
 
 
 class _Filter:
@@ -331,6 +350,8 @@ class SensorChain:
         self._rate_sigma = [math.sqrt(c.rate_noise_psd / (2 * period_s))
                             for c in self.channels]
         self._noisy = any(self._sigma) or any(self._rate_sigma)
+        #: The pitot and the servo's position sensor, on the same publish period.
+        self.instruments = Instruments(spec.instruments, period_s, spec.seed)
         self.reset()
 
     @property
@@ -344,6 +365,7 @@ class SensorChain:
         self._filters = [_Filter(c, self.period_s) for c in self.channels]
         for clock in self._clocks:
             clock.reset()
+        self.instruments.reset()
 
     def measure(self, stamp_ns: int, angles: list[float], rates: list[float]) -> Measurement:
         """What the sensors deliver at sim time ``stamp_ns`` for the true angles and rates.
@@ -365,7 +387,7 @@ class SensorChain:
             analog = f(x + c.bias_rad + c.drift_radps * t + self._sigma[i] * w[i])
             if clock.held is None or stamp_ns >= clock.next_ns:
                 clock.next_ns = stamp_ns + clock.sample_ns
-                sampled = _quantised(analog, c.quantum_rad)
+                sampled = quantised(analog, c.quantum_rad)
                 clock.held = (sampled, self._rate(clock, stamp_ns, sampled,
                                                   rates[i] + self._rate_sigma[i] * w[2 + i]),
                               stamp_ns)
@@ -380,7 +402,3 @@ class SensorChain:
         if last is None:
             return 0.0
         return (sampled - last[1]) / ((stamp_ns - last[0]) * 1e-9)
-
-
-def _quantised(x: float, quantum: float) -> float:
-    return quantum * round(x / quantum) if quantum else x
