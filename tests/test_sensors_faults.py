@@ -209,17 +209,45 @@ def test_vertical_dryden_turbulence_has_its_spectrum_variance_and_correlation() 
         assert r == pytest.approx(expected, abs=0.03)
 
 
-def test_the_bag_records_the_vertical_dryden_process(tmp_path: Path) -> None:
-    spec = {"kind": "dryden_w", "intensity_mps": 2.0, "scale_m": 3.0, "seed": 9}
+@pytest.mark.parametrize(("kind", "longitudinal", "spectrum", "variance"), [
+    ("von_karman_w", False,
+     lambda x: (1 + 8 / 3 * (1.339 * x) ** 2) / (1 + (1.339 * x) ** 2) ** (11 / 6), 0.962),
+    ("von_karman", True, lambda x: 2 / (1 + (1.339 * x) ** 2) ** (5 / 6), 0.969),
+])
+def test_von_karman_turbulence_has_its_spectrum_where_its_approximation_holds(
+        kind: str, longitudinal: bool, spectrum: Any, variance: float) -> None:
+    sigma, scale, airspeed, n = 1.0, 6.0, 12.0, 400_000  # 400 s: 800 times L/U
+    fault = faults.parse(json.dumps([{"kind": kind, "intensity_mps": sigma, "scale_m": scale,
+                                      "seed": 5}]))[0]
+    assert (fault.target == "airspeed") == longitudinal
+    gust, state = faults.KINDS[kind].gust, {}
+    assert gust is not None
+    w = np.array([gust(fault, k * 1_000_000 * 1e-9, airspeed, state) for k in range(n)])
+    assert w.var() == pytest.approx(variance * sigma**2, rel=0.03)  # MIL-HDBK-1797's forms
+    f, psd = welch(w, fs=1 / DT, nperseg=16384)  # one-sided, per Hz
+    x = scale * 2 * np.pi * f / airspeed  # L ω / U
+    phi = sigma**2 * scale / (np.pi * airspeed) * spectrum(x)  # von Kármán's own, per rad/s
+    band = (x > 0.6) & (x < 10.0)  # within 3 % of it up to L ω/U = 10 (50 of Welch's bins)
+    assert (psd[band] / (2 * np.pi * phi[band])).mean() == pytest.approx(1.0, rel=0.04)
+    beyond = (x > 30.0) & (x < 100.0)  # where the rational form falls faster than ω^(-5/3)
+    assert (psd[beyond] / (2 * np.pi * phi[beyond])).mean() < 0.9
+
+
+@pytest.mark.parametrize(("kind", "column"), [("dryden_w", 1), ("von_karman_w", 1),
+                                              ("von_karman", 0)])
+def test_the_bag_records_the_turbulence_the_rig_sampled(tmp_path: Path, kind: str,
+                                                         column: int) -> None:
+    spec = {"kind": kind, "intensity_mps": 2.0, "scale_m": 3.0, "seed": 9}
     _, _, bag = recorded(tmp_path, 2000, [spec], airspeed_mps=12.0, case="A")
     t, u, _ = series(bag, TRUTH_AIRSPEED.name)
     fault, state = faults.parse(json.dumps([spec]))[0], {}
-    gust = faults.KINDS["dryden_w"].gust
+    gust = faults.KINDS[kind].gust
     assert gust is not None
     # the rig samples it at each publish (1 kHz), from the fault's start at t = 0
     expected = [gust(fault, k * 1_000_000 * 1e-9, 12.0, state) for k in range(t.size)]
-    np.testing.assert_allclose(u[:, 1], expected, rtol=0, atol=1e-12)
-    assert np.std(u[:, 1]) > 0.5
+    np.testing.assert_allclose(u[:, column] - (12.0 if column == 0 else 0.0), expected,
+                               rtol=0, atol=1e-12)
+    assert np.std(u[:, column]) > 0.5
 
 
 def test_dryden_turbulence_has_its_intensity_and_scale(tmp_path: Path) -> None:

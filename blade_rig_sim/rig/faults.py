@@ -143,6 +143,15 @@ def _field(name: str) -> Callable[[Fault, Any], float]:
 _CHANNEL = ParamSpec("channel", "pitch", "the angle's joint", choices=JOINTS)
 _ANGLE = math.pi
 _SEED = ParamSpec("seed", 0, "its random seed", lo=0, hi=2**31 - 1)
+
+
+def _turbulence(sigma: str, scale: str, most: float) -> tuple[ParamSpec, ...]:
+    """A turbulence model's fields: its intensity, its length scale and its seed."""
+    return (ParamSpec("intensity_mps", 0.0, sigma, unit="m/s", lo=0.0, hi=most),
+            ParamSpec("scale_m", 0.0, f"the length scale {scale}", unit="m", lo=0.0, hi=1e4,
+                      lo_open=True), _SEED)
+
+
 _CHANCE = ParamSpec("probability", 0.0, "the chance for each message", lo=0.0, hi=1.0)
 #: Every kind, by name: the table the docs print, :func:`parse` checks against and
 #: :class:`~.disturbances.Disturbances` applies.
@@ -272,11 +281,7 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("dryden", "airspeed", "Dryden longitudinal turbulence u_g: first-order "
               "Gauss–Markov with σ_u and time constant L_u/U (spectrum σ_u² 2L_u/(πU) / "
               "(1 + (L_u ω/U)²)), one-sided",
-              (ParamSpec("intensity_mps", 0.0, "σ_u", unit="m/s", lo=0.0, hi=20.0),
-               ParamSpec("scale_m", 0.0, "the length scale L_u", unit="m", lo=0.0, hi=1e4,
-                         lo_open=True),
-               _SEED), ("seed",),
-              gust=gusts.dryden_u),
+              _turbulence("σ_u", "L_u", 20.0), ("seed",), gust=gusts.dryden_u),
     FaultKind("gust_w_step", "vertical", "the vertical gust w steps by an amount (up positive)",
               (ParamSpec("amplitude_mps", 0.0, "the step", unit="m/s", lo=-50.0, hi=50.0),),
               gust=gusts.step),
@@ -290,11 +295,17 @@ KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("dryden_w", "vertical", "Dryden vertical turbulence w_g: spectrum σ_w² (L_w/(πU)) "
               "(1 + 3 (L_w ω/U)²) / (1 + (L_w ω/U)²)², one-sided in ω; sampled exactly (no "
               "discretisation error) at every publish and held between",
-              (ParamSpec("intensity_mps", 0.0, "σ_w", unit="m/s", lo=0.0, hi=10.0),
-               ParamSpec("scale_m", 0.0, "the length scale L_w", unit="m", lo=0.0, hi=1e4,
-                         lo_open=True),
-               _SEED), ("seed",),
-              gust=gusts.dryden_w),
+              _turbulence("σ_w", "L_w", 10.0), ("seed",), gust=gusts.dryden_w),
+    FaultKind("von_karman", "airspeed", "von Kármán longitudinal turbulence u_g: spectrum σ_u² "
+              "(2L_u/(πU)) / (1 + (1.339 L_u ω/U)²)^(5/6), one-sided in ω, through MIL-HDBK-1797's "
+              "second-order approximation (within 3 % up to L_u ω/U = 10; variance 0.97 σ_u²); "
+              "sampled exactly at every publish",
+              _turbulence("σ_u", "L_u", 20.0), ("seed",), gust=gusts.von_karman_u),
+    FaultKind("von_karman_w", "vertical", "von Kármán vertical turbulence w_g: spectrum σ_w² "
+              "(L_w/(πU)) (1 + (8/3)(1.339 L_w ω/U)²) / (1 + (1.339 L_w ω/U)²)^(11/6), one-sided "
+              "in ω, through MIL-HDBK-1797's third-order approximation (within 3 % up to "
+              "L_w ω/U = 10; variance 0.96 σ_w²); sampled exactly at every publish",
+              _turbulence("σ_w", "L_w", 10.0), ("seed",), gust=gusts.von_karman_w),
     FaultKind("freeplay_growth", "model", "the freeplay half-width φ_a grows at a rate while "
               "it lasts, and stays grown (cases A and C)",
               (ParamSpec("rate_degps", 0.0, "dφ_a/dt", unit="deg/s", lo=-10.0, hi=10.0),),

@@ -1,4 +1,4 @@
-"""The gust models: discrete gusts and Dryden turbulence, on U and on the vertical gust w.
+"""The gust models: discrete gusts, Dryden and von Kármán turbulence, on U and on the gust w.
 
 Each is a fault kind's ``gust`` effect (:mod:`.faults`): given the fault, the sim time, the set
 point U and its own state between calls, the gust's value [m/s] now.
@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from operator import mul
 from typing import Any, Protocol
 
 import numpy as np
@@ -16,7 +18,9 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 from blade_rig_sim.faces import with_parameters
 from blade_rig_sim.rig.sensor_errors import Fields
 
-__all__ = ["GustFields", "GustModel", "cs25", "dryden_u", "dryden_w", "one_minus_cos", "step"]
+__all__ = ["DRYDEN_W", "VON_KARMAN_U", "VON_KARMAN_W", "GustFields", "GustModel", "Shaping",
+           "cs25", "dryden_u", "dryden_w", "one_minus_cos", "step", "von_karman_u",
+           "von_karman_w"]
 
 
 class GustFields(Fields, Protocol):
@@ -87,40 +91,88 @@ def cs25(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> floa
         if 0.0 <= s <= 2.0 * h else 0.0
 
 
-@_gust_model
-def dryden_w(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
-    """Dryden's vertical turbulence, sampled exactly at whatever times it is asked for.
+@dataclass(frozen=True)
+class Shaping:
+    """A rational shaping filter N(T s)/D(T s), T = L/U, that colours white noise into a gust.
 
-    The shaping filter (1 + √3 T s)/(1 + T s)², T = L_w/U, driven by white noise and scaled
-    to variance σ_w²; between two samples Δt apart its state moves by e^{AΔt} and a Gaussian
-    of covariance P − e^{AΔt} P e^{AᵀΔt} (P the stationary covariance): the discrete process
-    has the continuous one's statistics at any Δt, so its spectrum is Φ_w (aliased) at any
-    publish rate. The transition is computed once per set point and step length (on the
-    nanosecond grid of sim time), the step itself in scalars.
+    Its coefficients ascend in powers of T s; ``low_frequency`` places its spectrum:
+    Φ(0) = low_frequency · σ² L/(πU), one-sided in ω (1 for a vertical spectrum, 2 for a
+    longitudinal one).
+    """
+
+    numerator: tuple[float, ...]
+    denominator: tuple[float, ...]
+    low_frequency: float
+
+
+#: Dryden's vertical filter, exact: (1 + √3 T s)/(1 + T s)².
+DRYDEN_W = Shaping((1.0, math.sqrt(3.0)), (1.0, 2.0, 1.0), 1.0)
+#: von Kármán's longitudinal spectrum through MIL-HDBK-1797's rational approximation (within
+#: 3 % of the spectrum up to L ω/U = 10).
+VON_KARMAN_U = Shaping((1.0, 0.25), (1.0, 1.357, 0.1987), 2.0)
+#: And its vertical spectrum (the same).
+VON_KARMAN_W = Shaping((1.0, 2.7478, 0.3398), (1.0, 2.9958, 1.9754, 0.1539), 1.0)
+
+
+def _sampled(shape: Shaping, f: GustFields, t_s: float, u_set: float,
+             state: dict[str, Any]) -> float:
+    """The shaped process at ``t_s``, sampled exactly (no discretisation error) at any times.
+
+    The filter in companion form (A, B, C), its gain set by its spectrum at 0; between two
+    samples Δt apart its state moves by e^{AΔt} and a Gaussian of covariance
+    P − e^{AΔt} P e^{AᵀΔt} (P the stationary covariance, A P + P Aᵀ + B Bᵀ = 0), so that the
+    discrete process has the continuous one's statistics at any Δt: its spectrum is the
+    filter's (aliased) at any publish rate. The transition is computed once per set point and
+    step length (on the nanosecond grid of sim time), the step itself in scalars.
     """
     if not state or state["u_set"] != u_set:
-        t = float(f.get("scale_m")) / u_set
-        a = np.array([[0.0, 1.0], [-1.0 / t**2, -2.0 / t]])
-        p = solve_continuous_lyapunov(a, -np.array([[0.0, 0.0], [0.0, 1.0]]))
-        c = np.array([1.0 / t**2, math.sqrt(3.0) / t])
-        c *= float(f.get("intensity_mps")) / math.sqrt(float(c @ p @ c))
-        state.update(a=a, p=p, c=(float(c[0]), float(c[1])), u_set=u_set, dt_ns=None)
-        state.setdefault("x", (0.0, 0.0))
+        scale, sigma = float(f.get("scale_m")), float(f.get("intensity_mps"))
+        t = scale / u_set
+        den = [d * t**k for k, d in enumerate(shape.denominator)]
+        num = [c * t**k for k, c in enumerate(shape.numerator)]
+        n = len(den) - 1
+        a = np.zeros((n, n))
+        a[:-1, 1:] = np.eye(n - 1)
+        a[-1] = -np.array(den[:-1]) / den[-1]
+        b = np.zeros(n)
+        b[-1] = 1.0
+        p = solve_continuous_lyapunov(a, -np.outer(b, b))
+        c = np.array(num + [0.0] * (n - len(num))) / den[-1]
+        c *= sigma * math.sqrt(shape.low_frequency * scale / u_set) / (c[0] / -a[-1, 0])
+        state.update(a=a, p=p, c=c.tolist(), u_set=u_set, dt_ns=None)
+        state.setdefault("x", [0.0] * n)
         state.setdefault("t_s", None)
         state.setdefault("rng", np.random.default_rng(int(f.get("seed", 0))))
+        state.setdefault("noise", [])
     if state["t_s"] is not None and t_s > state["t_s"]:
         dt_ns = round((t_s - state["t_s"]) * 1e9)
         if dt_ns != state["dt_ns"]:  # one matrix exponential per step length (usually one)
             phi = expm(state["a"] * (dt_ns * 1e-9))
             q = state["p"] - phi @ state["p"] @ phi.T
-            low = np.linalg.cholesky(q + 1e-300 * np.eye(2))
-            state.update(dt_ns=dt_ns, phi=tuple(float(v) for v in phi.ravel()),
-                         low=(float(low[0, 0]), float(low[1, 0]), float(low[1, 1])))
-        (p00, p01, p10, p11), (l00, l10, l11) = state["phi"], state["low"]
-        x0, x1 = state["x"]
-        n0, n1 = state["rng"].standard_normal(2).tolist()
-        state["x"] = (p00 * x0 + p01 * x1 + l00 * n0, p10 * x0 + p11 * x1 + l10 * n0 + l11 * n1)
+            low = np.linalg.cholesky(q + 1e-300 * np.eye(len(q)))
+            # x ← e^{AΔt} x + L n, as one row of [e^{AΔt} | L] against [x | n] a state
+            state.update(dt_ns=dt_ns, rows=np.hstack([phi, low]).tolist())
+        if not state["noise"]:  # drawn a block at a time: the same stream, a fraction of calls
+            state["noise"] = state["rng"].standard_normal((256, len(state["x"]))).tolist()[::-1]
+        z = state["x"] + state["noise"].pop()
+        state["x"] = [sum(map(mul, row, z)) for row in state["rows"]]
     state["t_s"] = t_s
-    c0, c1 = state["c"]
-    x0, x1 = state["x"]
-    return float(c0 * x0 + c1 * x1)
+    return float(sum(map(mul, state["c"], state["x"])))
+
+
+@_gust_model
+def dryden_w(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """Dryden's vertical turbulence: the filter :data:`DRYDEN_W`, variance σ_w², exact."""
+    return _sampled(DRYDEN_W, f, t_s, u_set, state)
+
+
+@_gust_model
+def von_karman_u(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """Turbulence of von Kármán's longitudinal spectrum, through :data:`VON_KARMAN_U`."""
+    return _sampled(VON_KARMAN_U, f, t_s, u_set, state)
+
+
+@_gust_model
+def von_karman_w(f: GustFields, t_s: float, u_set: float, state: dict[str, Any]) -> float:
+    """Turbulence of von Kármán's vertical spectrum, through :data:`VON_KARMAN_W`."""
+    return _sampled(VON_KARMAN_W, f, t_s, u_set, state)
