@@ -13,7 +13,7 @@ Starts ``rig_node`` in a child process on a private domain and reads its ``/diag
 * real time with 64 faults of one kind acting at once, kind by kind, beside a run without
   faults, and the cost of them a step as fast as possible (``--faults``).
 
-    python benches/bench_node.py [--seconds 60] [--live | --scene | --faults]
+    python benches/bench_node.py [--seconds 60] [--live | --scene | --faults [KIND ...]]
 """
 
 from __future__ import annotations
@@ -169,19 +169,23 @@ MAX_FAULT_LISTS: dict[str, dict[str, Any]] = {
     "servo_rate_limit": {"kind": "servo_rate_limit", "rate_limit_radps": 5.0},
     "packet_loss": {"kind": "packet_loss", "probability": 0.001},
     "stuck": {"kind": "stuck", "channel": "flap"},
+    "von_karman_w": {"kind": "von_karman_w", "intensity_mps": 0.01, "scale_m": 10.0},
+    "flicker_noise": {"kind": "flicker_noise", "channel": "pitch", "level_rad2_per_hz": 1e-12},
+    "backlash": {"kind": "backlash", "channel": "pitch", "width_rad": 0.001},
+    "delay_jitter": {"kind": "delay_jitter", "max_periods": 2},
 }
 
 
-def faults_table(seconds: float) -> None:
-    """64 faults of each kind at once: real time kept, and their cost a step."""
+def faults_table(seconds: float, kinds: list[str]) -> None:
+    """64 faults of each of ``kinds`` at once: real time kept, and their cost a step."""
     base = ("case:=A", "rig.publish_rate_hz:=1000.0")
     plain_rt = run(seconds, *base, "rig.real_time_factor:=1.0")
     plain_fast = run(seconds / 2, *base, "rig.real_time_factor:=0.0")
     print(f"no faults: real time sim/wall {plain_rt['sim_over_wall']:.4f}, lateness p99 "
           f"{plain_rt['lateness_p99_ms']:.2f} ms; as fast as possible RTF "
           f"{plain_fast['sim_over_wall']:.2f}")
-    for kind, fault in MAX_FAULT_LISTS.items():
-        listed = f"rig.faults:={ros_value(json.dumps([fault] * 64))}"
+    for kind in kinds:
+        listed = f"rig.faults:={ros_value(json.dumps([MAX_FAULT_LISTS[kind]] * 64))}"
         rt = run(seconds, *base, "rig.real_time_factor:=1.0", listed)
         fast = run(seconds / 2, *base, "rig.real_time_factor:=0.0", listed)
         cost_us = 1e3 / fast["sim_over_wall"] - 1e3 / plain_fast["sim_over_wall"]
@@ -202,11 +206,12 @@ def main() -> None:
                     help="only real time under a 20 kHz flood of NaN, then of valid commands")
     ap.add_argument("--scene", action="store_true",
                     help="the cost of the 3D scene on ROS, as fast as possible")
-    ap.add_argument("--faults", action="store_true",
-                    help="only real time with 64 faults of each kind acting at once")
+    ap.add_argument("--faults", nargs="*", choices=sorted(MAX_FAULT_LISTS), default=None,
+                    metavar="KIND", help="only real time with 64 faults of each kind acting at "
+                    "once (of these kinds; all when none is named)")
     ns = ap.parse_args()
-    if ns.faults:
-        faults_table(ns.seconds)
+    if ns.faults is not None:
+        faults_table(ns.seconds, ns.faults or list(MAX_FAULT_LISTS))
         return
     if ns.flood:
         for label, value in (("NaN", math.nan), ("valid", 0.0)):

@@ -650,6 +650,36 @@ def test_the_bag_records_flicker_noise_on_its_channel(tmp_path: Path) -> None:
 
 
 
+def test_two_equal_entries_of_a_list_are_two_faults_each_with_its_own_state(
+        tmp_path: Path) -> None:
+    spec = {"kind": "flicker_noise", "channel": "flap", "level_rad2_per_hz": 1e-8}
+    psd = []
+    for n in (1, 2):
+        _, _, bag = recorded(tmp_path / str(n), 8192, [spec] * n, case="A")
+        _, measured, _ = series(bag, "/joint_states")
+        _, truth, _ = series(bag, TRUTH_JOINT_STATES.name)
+        f, p = welch(measured[:, 0] - truth[:, 0], fs=1 / DT, nperseg=512)
+        psd.append(p[(f > 2.0) & (f < 200.0)].mean())
+    assert psd[1] / psd[0] == pytest.approx(2.0, rel=0.15)  # independent: twice, not 4 times
+
+
+def test_a_growing_freeplay_rebuilds_the_scenes_fixed_parts_only_for_a_scene(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from blade_rig_sim.rig import pictures
+
+    built: list[Any] = []
+    scene = pictures.MarkerScene
+    monkeypatch.setattr(pictures, "MarkerScene", lambda g: built.append(g) or scene(g))
+    grow = [{"kind": "freeplay_growth", "rate_degps": 0.1, "at_s": 0.0}]
+    rig, out, wall = session(case="A", rig__faults=json.dumps(grow), rig__scene_rate_hz=30.0)
+    for _ in range(1000):
+        wall.advance(DT)
+        rig.tick()
+    scenes = sum(1 for s in out.samples for topic, _ in s.messages if topic == SCENE.name)
+    assert 25 <= scenes <= 35 and len(built) <= scenes + 1  # not one a step (1.4 ms each)
+    assert built[-1].phi_a_rad == pytest.approx(math.radians(rig.disturb.phi_a_deg), rel=0.01)
+
+
 def binomial_ok(count: float, n: int, p: float) -> bool:
     """``count`` of ``n`` draws of chance ``p`` within 4.5 standard deviations."""
     return abs(count - n * p) <= 4.5 * math.sqrt(n * p * (1 - p))

@@ -12,6 +12,7 @@ without it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, get_args
 
@@ -121,8 +122,9 @@ class Disturbances:
         self._grown_deg = self.phi_a_deg - self._freeplay0  # a new list keeps what grew
         self.schedule = Schedule(faults)
         self._sort_acting()
-        self._onset: dict[Fault, Any] = {}
-        self._state: dict[Fault, dict[str, Any]] = {}  # a gust's own (Dryden's filter)
+        # by the fault's identity: two equal entries of a list are two faults, each its own
+        self._onset: dict[int, Any] = {}  # what a fault holds from its onset
+        self._state: dict[int, dict[str, Any]] = {}  # a gust's own (Dryden's filter)
         self._apply_servo()
         self._apply_airspeed(t_s)
         return events
@@ -156,14 +158,14 @@ class Disturbances:
         if started or ended:
             self._sort_acting()
         for f in started:
-            self._onset[f] = self._onset_value(f)
+            self._onset[id(f)] = self._onset_value(f)
         for f in ended:
             if f.kind == "freeplay_growth":  # grown to its end (within range), and stays so
                 self._grown_deg = min(max(self._grown_deg + f.get(KINDS[f.kind].grows) * f.for_s,
                                           _FREEPLAY.lo - self._freeplay0),
                                       _FREEPLAY.hi - self._freeplay0)
-            self._onset.pop(f, None)
-            self._state.pop(f, None)
+            self._onset.pop(id(f), None)
+            self._state.pop(id(f), None)
         if any(f.target == "servo" for f in (*started, *ended)):
             self._apply_servo()
         self._apply_airspeed(t_s)
@@ -193,6 +195,10 @@ class Disturbances:
         self._acting: dict[str, tuple[Fault, ...]] = {
             target: tuple(f for f in self.schedule.active if f.target == target)
             for target in get_args(Target)}
+        rates = [(f.get(KINDS[f.kind].grows), f.at_s) for f in self._acting["model"]]
+        #: The growing freeplays' Σ rate [deg/s] and Σ rate · start [deg]: φ_a grows by
+        #: Σ rate (t − start) = t Σ rate − Σ rate · start, two numbers a step however many.
+        self._growth = (sum(r for r, _ in rates), sum(r * at for r, at in rates))
 
     @staticmethod
     def _event(phase: str, fault: Fault, t_s: float) -> dict[str, Any]:
@@ -211,7 +217,7 @@ class Disturbances:
         for f in self._acting["servo"]:
             effect = KINDS[f.kind].servo
             assert effect is not None
-            values.setdefault(effect.argument, []).append(effect.value(f, self._onset.get(f)))
+            values.setdefault(effect.argument, []).append(effect.value(f, self._onset.get(id(f))))
             effects[effect.argument] = effect
         self.servo.impair(**{arg: effects[arg].combine(v) for arg, v in values.items()})
 
@@ -229,7 +235,7 @@ class Disturbances:
         for f in self._acting[target]:
             gust = KINDS[f.kind].gust
             assert gust is not None
-            total += gust(f, t_s, self.inputs.airspeed_set, self._state.setdefault(f, {}))
+            total += gust(f, t_s, self.inputs.airspeed_set, self._state.setdefault(id(f), {}))
         return total
 
     def _apply_airspeed(self, t_s: float) -> None:
@@ -241,7 +247,8 @@ class Disturbances:
 
         One write of one kernel number, however many faults grow it (within its range).
         """
-        growing = sum(f.get(KINDS[f.kind].grows) * (t_s - f.at_s) for f in self._acting["model"])
+        rate, offset = self._growth
+        growing = rate * t_s - offset
         width = min(max(self._freeplay0 + self._grown_deg + growing, _FREEPLAY.lo), _FREEPLAY.hi)
         if width != self.phi_a_deg:
             self.phi_a_deg = width
@@ -271,7 +278,7 @@ class Disturbances:
         for f in self._acting["sensor"]:
             effect = KINDS[f.kind].measure
             assert effect is not None
-            effect(f, self._onset.get(f), reading, self._loss)
+            effect(f, self._onset.get(id(f)), reading, self._loss)
         self._last = reading
         acting = [(f, KINDS[f.kind].transport) for f in self._acting["transport"]]
         return self.wire.pass_on(None if reading.lost else reading,
@@ -310,6 +317,7 @@ class Schedule:
         self._state = ["pending"] * len(self.faults)
         #: The faults acting now, in the list's order (remade only when one starts or ends).
         self.active: tuple[Fault, ...] = ()
+        self._next_ns: float = 0  # the earliest start or end to come: no scan before it
 
     def __bool__(self) -> bool:
         """Whether the list has any fault."""
@@ -323,7 +331,10 @@ class Schedule:
         t_ns : int
             Sim time now [ns].
         """
-        started, ended = [], []
+        started: list[Fault] = []
+        ended: list[Fault] = []
+        if t_ns < self._next_ns:
+            return started, ended
         for i, f in enumerate(self.faults):
             start, end = f.span_ns
             if self._state[i] == "active" and t_ns >= end:
@@ -336,6 +347,9 @@ class Schedule:
         if started or ended:
             self.active = tuple(f for f, s in zip(self.faults, self._state, strict=True)
                                 if s == "active")
+        self._next_ns = min((f.span_ns[0] if s == "pending" else f.span_ns[1]
+                             for f, s in zip(self.faults, self._state, strict=True)
+                             if s != "done"), default=math.inf)
         return started, ended
 
     def extend(self, faults: Sequence[Fault]) -> None:
@@ -348,8 +362,10 @@ class Schedule:
         """
         self.faults += tuple(faults)
         self._state += ["pending"] * len(faults)
+        self._next_ns = 0
 
     def restart(self) -> None:
         """Sim time starts again at 0 (a reset): the faults run again, from the first."""
         self._state = ["pending"] * len(self.faults)
         self.active = ()
+        self._next_ns = 0

@@ -108,13 +108,10 @@ class Pictures:
         self.every = every
         self._omega, self._phi_a = omega, phi_a_rad
         self.section = SectionClock()
-        self.markers = MarkerScene(Geometry.of(model))
+        #: The geometry drawn now (a growing freeplay's wedge as wide as it is).
+        self.geometry = Geometry.of(model)
+        self._markers = MarkerScene(self.geometry)
         self._count = 0
-
-    @property
-    def geometry(self) -> Geometry:
-        """The geometry drawn now."""
-        return self.markers.geometry
 
     def draw(self, sample: RigSample, airspeed_mps: float, gust_w_mps: float) -> RigSample:
         """``sample`` with its view, its section point and its scene, if due.
@@ -130,7 +127,7 @@ class Pictures:
         """
         phi_a = self._phi_a()
         if phi_a != self.geometry.phi_a_rad:  # a growing freeplay: its wedge grows
-            self.markers = MarkerScene(replace(self.geometry, phi_a_rad=phi_a))
+            self.geometry = replace(self.geometry, phi_a_rad=phi_a)
         j = sample.joints
         view = View(sample.stamp_ns, j.position[0], j.position[1], sample.pitch.position[0],
                     sample.aero.position[:-1], airspeed_mps, gust_w_mps)
@@ -144,6 +141,8 @@ class Pictures:
                                                       [point[2]], [])),)
         if self.every:
             if self._count % self.every == 0:
-                extra += ((SCENE.name, self.markers.encode(view)),)
+                if self._markers.geometry is not self.geometry:  # its fixed parts, once a scene
+                    self._markers = MarkerScene(self.geometry)
+                extra += ((SCENE.name, self._markers.encode(view)),)
             self._count += 1
         return replace(sample, messages=sample.messages + extra, view=view, section=point)

@@ -154,15 +154,22 @@ def flicker(f: Fields, state: dict[str, Any], r: Readout, rng: np.random.Generat
         tau = 1.0 / (2 * math.pi * corners)
         unit = float(np.sum(4 * tau / (1 + (2 * math.pi * tau) ** 2)))  # S(1 Hz) at σ² = 1
         state.update(tau=tau, sigma=math.sqrt(f.get("level_rad2_per_hz") / unit),
-                    x=np.zeros(corners.size), stamp_ns=None, dt_ns=None)
+                     x=[0.0] * corners.size, stamp_ns=None, dt_ns=None)
     if state["stamp_ns"] is not None and r.stamp_ns > state["stamp_ns"]:
         dt_ns = r.stamp_ns - state["stamp_ns"]
         if dt_ns != state["dt_ns"]:  # the decays once per reading interval (usually one)
             a = np.exp(-dt_ns * 1e-9 / state["tau"])
-            state.update(dt_ns=dt_ns, a=a, kick=state["sigma"] * np.sqrt(1 - a * a))
-        state["x"] = state["a"] * state["x"] + state["kick"] * rng.standard_normal(state["a"].size)
+            state.update(dt_ns=dt_ns, a=a.tolist(),
+                         kick=(state["sigma"] * np.sqrt(1 - a * a)).tolist())
+        # in scalars, the noise drawn 256 readings at a time: ten components, where numpy's
+        # per-call cost was the most of it
+        if not state.get("noise"):
+            state["noise"] = rng.standard_normal((256, len(state["x"]))).tolist()
+        noise = state["noise"].pop()
+        state["x"] = [a * x + k * n for a, x, k, n in zip(state["a"], state["x"], state["kick"],
+                                                          noise, strict=True)]
     state["stamp_ns"] = r.stamp_ns
-    r.angles[channel(f)] += float(np.sum(state["x"]))
+    r.angles[channel(f)] += sum(state["x"])
 
 
 @_sensor_error
