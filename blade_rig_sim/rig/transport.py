@@ -18,9 +18,23 @@ from typing import Any
 
 import numpy as np
 
+from blade_rig_sim.faces import with_parameters
 from blade_rig_sim.rig.sensor_errors import Fields
 
 __all__ = ["TransportEffect", "Wire", "delay_jitter", "duplicate", "reorder"]
+
+#: Every transport effect's arguments, as each one's docstring states them.
+_PARAMETERS = """
+Parameters
+----------
+f : Fields
+    The fault.
+delays : list of int
+    Each copy's delay [publish periods].
+rng : numpy.random.Generator
+    The draws' generator.
+"""
+_transport_effect = with_parameters(_PARAMETERS)
 
 
 #: A transport fault's effect: ``(fault, each copy's delay [publish periods], generator)`` →
@@ -28,50 +42,23 @@ __all__ = ["TransportEffect", "Wire", "delay_jitter", "duplicate", "reorder"]
 TransportEffect = Callable[[Fields, list[int], np.random.Generator], list[int]]
 
 
+@_transport_effect
 def duplicate(f: Fields, delays: list[int], rng: np.random.Generator) -> list[int]:
-    """Each copy sent twice, back to back, with the fault's ``probability``.
-
-    Parameters
-    ----------
-    f : Fields
-        The fault.
-    delays : list of int
-        Each copy's delay [publish periods].
-    rng : numpy.random.Generator
-        The draws' generator.
-    """
+    """Each copy sent twice, back to back, with the fault's ``probability``."""
     p = float(f.get("probability"))
     return [d for d in delays for _ in range(2 if float(rng.random()) < p else 1)]
 
 
+@_transport_effect
 def reorder(f: Fields, delays: list[int], rng: np.random.Generator) -> list[int]:
-    """Each copy held back one publish, behind the next message, with the ``probability``.
-
-    Parameters
-    ----------
-    f : Fields
-        The fault.
-    delays : list of int
-        Each copy's delay [publish periods].
-    rng : numpy.random.Generator
-        The draws' generator.
-    """
+    """Each copy held back one publish, behind the next message, with the ``probability``."""
     p = float(f.get("probability"))
     return [d + (1 if float(rng.random()) < p else 0) for d in delays]
 
 
+@_transport_effect
 def delay_jitter(f: Fields, delays: list[int], rng: np.random.Generator) -> list[int]:
-    """Each copy delayed by a further 0 to ``max_periods`` publish periods, uniformly.
-
-    Parameters
-    ----------
-    f : Fields
-        The fault.
-    delays : list of int
-        Each copy's delay [publish periods].
-    rng : numpy.random.Generator
-        The draws' generator.
-    """
+    """Each copy delayed by a further 0 to ``max_periods`` publish periods, uniformly."""
     top = int(f.get("max_periods"))
     return [d + int(rng.integers(0, top + 1)) for d in delays]
 
