@@ -227,6 +227,8 @@ def test_blade_rig_record_records_the_scene(tmp_path: Path) -> None:
              "-o", str(tmp_path / "graph")],
             env=dict(os.environ, ROS_DOMAIN_ID=str(probe.node.context.get_domain_id())),
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # counted from when the recorder is on the graph: its start-up is no part of the run
+        assert probe.spin_until(lambda: probe.node.count_subscribers(SCENE.name) > 0, 60)
         n = len(probe.joints)
         assert probe.spin_until(lambda: len(probe.joints) > n + 3000, 60)
         recorder.send_signal(signal.SIGINT)

@@ -108,6 +108,7 @@ class RigNode(Node):
         self.pub_diag = self._publisher(protocol.DIAGNOSTICS)
         # latched, and again for every new subscriber: one with the tutorials' volatile QoS
         # gets it too (it would wait forever for a latched message it cannot see)
+        self._config_again = 0  # reports at which the configuration is sent again
         self.pub_config = self._publisher(
             protocol.CONFIG,
             event_callbacks=PublisherEventCallbacks(matched=self._on_config_matched))
@@ -158,6 +159,9 @@ class RigNode(Node):
         """
         self.diagnostics(self.session.diagnostics())
         self.session.roll()
+        if self._config_again:
+            self._config_again -= 1
+            self.config(self.session.config_json)
         if self.session.loop.settings.progress:
             print(f"{protocol.PROGRESS_PREFIX.decode()}{self.session.stepper.time:.3f} s",
                   file=sys.stderr, flush=True)
@@ -321,8 +325,15 @@ class RigNode(Node):
             self.live.config_changed()
 
     def _on_config_matched(self, info: Any) -> None:
+        """A new subscriber of the configuration: sent to it now, and at the next two reports.
+
+        A volatile subscriber (the tutorials' QoS) gets only what is sent once its side has
+        matched too, which on a loaded machine can come after this side's event: the sends a
+        second later reach it whatever the order.
+        """
         if info.current_count_change > 0:
             self.config(self.session.config_json)
+            self._config_again = 2
 
     def apply_parameters(self, changes: dict[str, object]) -> Outcome:
         """The one path of a parameter change from any door (ROS, the live view).
