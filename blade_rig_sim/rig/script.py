@@ -17,6 +17,7 @@ request: its ``parameters`` or ``fault`` event in the bag has the exact sim time
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections import deque
@@ -80,8 +81,10 @@ class RunState:
         """
         if not self.history or self.t_s - self.history[0][0] < window_s - 1e-9:
             return math.inf
-        recent = [phi for t, phi in self.history if t >= self.t_s - window_s]
-        return math.degrees(max(recent) - min(recent))
+        start = self.t_s - window_s
+        recent = list(itertools.takewhile(lambda s: s[0] >= start, reversed(self.history)))
+        phis = [phi for _, phi in recent]  # the window alone, from the newest back: not the
+        return math.degrees(max(phis) - min(phis))  # whole history at every sample
 
 
 @dataclass(frozen=True)
